@@ -1,0 +1,75 @@
+#include "bake_report.h"
+
+#include "scene/errors.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <unistd.h>
+
+namespace caustic::bake {
+
+nlohmann::json statsToJson(const BakeStats& s) {
+  nlohmann::json j;
+  j["program_version"] = CAUSTICS_VERSION;
+  j["vertex_rays"] = s.vertexRays;
+  j["faces"] = s.faces;
+  j["beams"] = s.beams;
+  j["sections"] = s.sections;
+  j["voxel_samples"] = s.voxelSamples;
+  j["degenerate_sections"] = s.degenerateSections;
+  j["non_finite_samples"] = s.nonFiniteSamples;
+  j["active_voxels"] = s.activeVoxels;
+  j["emitted_power_w"] = s.emittedPowerW;
+  j["beam_power_w"] = s.specularPowerW;
+  j["incoherent_power_w"] = s.incoherentPowerW;
+  j["seconds"] = s.seconds;
+  j["peak_rss_bytes"] = s.peakRssBytes;
+  j["voxel_size"] = s.voxelSize;
+  j["grid_bounds"] = {{"min", {s.gridBounds.min.x(), s.gridBounds.min.y(), s.gridBounds.min.z()}},
+                      {"max", {s.gridBounds.max.x(), s.gridBounds.max.y(), s.gridBounds.max.z()}}};
+  j["beams_per_second"] = s.seconds > 0 ? double(s.beams) / s.seconds : 0.0;
+  j["voxel_samples_per_second"] = s.seconds > 0 ? double(s.voxelSamples) / s.seconds : 0.0;
+  return j;
+}
+
+std::string formatSummary(const BakeStats& s, uint64_t fileBytes) {
+  char buf[1024];
+  std::snprintf(buf, sizeof buf,
+                "beams %llu, sections %llu, vertex rays %llu, active voxels %llu\n"
+                "beam power %.4g W of %.4g W emitted; lost on incoherent light-image triangles %.4g W\n"
+                "time %.2f s, peak memory %.1f MiB, file %.1f MiB\n",
+                (unsigned long long)s.beams, (unsigned long long)s.sections,
+                (unsigned long long)s.vertexRays, (unsigned long long)s.activeVoxels, s.specularPowerW,
+                s.emittedPowerW, s.incoherentPowerW, s.seconds, s.peakRssBytes / 1048576.0,
+                fileBytes / 1048576.0);
+  std::string out = buf;
+  if (s.degenerateSections || s.nonFiniteSamples)
+    out += "skipped: " + std::to_string(s.degenerateSections) + " degenerate sections, " +
+           std::to_string(s.nonFiniteSamples) + " non-finite samples\n";
+  return out;
+}
+
+void writeJsonFile(const nlohmann::json& json, const std::string& path) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  const fs::path temp = dir / ("." + target.filename().string() + ".tmp-" + std::to_string(::getpid()));
+  std::error_code ec;
+  {
+    std::ofstream out(temp);
+    if (!out) throw OutputError(path + ": cannot write (folder missing or not writable)");
+    out << json.dump(2) << "\n";
+    if (!out) {
+      fs::remove(temp, ec);
+      throw OutputError(path + ": write failed");
+    }
+  }
+  fs::rename(temp, target, ec);
+  if (ec) {
+    fs::remove(temp, ec);
+    throw OutputError(path + ": cannot move the finished file into place: " + ec.message());
+  }
+}
+
+}  // namespace caustic::bake

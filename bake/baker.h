@@ -1,0 +1,55 @@
+// The baker's entry point: for every point light, build the light image, trace its vertex rays,
+// form beams and rasterize their sections into sparse VDB grids (paper sections 2 and 3).
+#pragma once
+#include "scene/ray_tracer.h"
+#include "scene/scene.h"
+
+#include <openvdb/openvdb.h>
+
+#include <cstdint>
+#include <string>
+
+namespace caustic::bake {
+
+struct BakeOptions {
+  bool quiet = false;   // no progress line on stderr
+  int threads = 0;      // 0: all cores
+};
+
+struct BakeStats {
+  uint64_t vertexRays = 0;     // light-image vertex rays traced (each once, then shared)
+  uint64_t beams = 0;          // beams rasterized (one per light-image triangle and object path)
+  uint64_t sections = 0;       // beam sections rasterized
+  uint64_t faces = 0;          // cube faces that see a specular object (others are skipped)
+  uint64_t voxelSamples = 0;   // voxel-centre evaluations inside sections
+  uint64_t degenerateSections = 0;  // skipped: rays too far from the mean direction
+  uint64_t nonFiniteSamples = 0;    // rejected samples whose E was NaN or Inf (never written)
+  uint64_t activeVoxels = 0;
+  double emittedPowerW = 0.0;         // band-averaged power of the lights
+  double specularPowerW = 0.0;        // power entering beams after their first specular event
+  double incoherentPowerW = 0.0;      // power of light-image triangles whose rays disagree on the path
+  double seconds = 0.0;
+  uint64_t peakRssBytes = 0;
+  Bounds gridBounds;
+  double voxelSize = 0.0;
+};
+
+struct BakeResult {
+  openvdb::FloatGrid::Ptr fluence;     // grids::kFluence
+  openvdb::Vec3fGrid::Ptr fluenceRgb;  // grids::kFluenceRgb
+  openvdb::Vec3fGrid::Ptr flux;        // grids::kFlux
+  BakeStats stats;
+};
+
+// Bakes every light of the scene. Throws ResourceError when the grid estimate exceeds the
+// memory limit in scene.bake.
+BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeOptions& options);
+
+// Writes the grids and metadata (units, voxel size, bake settings, program version) to `path`
+// through a temporary file renamed into place: on failure nothing is left behind.
+void writeCausticsVdb(const BakeResult& result, const Scene& scene, const std::string& path);
+
+// Reads the grids back (used by tests and tools). Throws InputError naming the file.
+BakeResult readCausticsVdb(const std::string& path);
+
+}  // namespace caustic::bake

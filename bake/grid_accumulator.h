@@ -1,0 +1,29 @@
+// Per-thread accumulation grids. Each TBB worker scatters into its own grids without locks;
+// the grids are summed at the end (pattern of OpenVDB points/PointTransfer.h).
+#pragma once
+#include "scene/vec.h"
+
+#include <openvdb/openvdb.h>
+
+namespace caustic::bake {
+
+struct GridAccumulator {
+  openvdb::FloatGrid::Ptr fluence = openvdb::FloatGrid::create(0.0f);
+  openvdb::Vec3fGrid::Ptr fluenceRgb = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
+  openvdb::Vec3fGrid::Ptr flux = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
+  openvdb::FloatGrid::Accessor fluenceAcc = fluence->getAccessor();
+  openvdb::Vec3fGrid::Accessor rgbAcc = fluenceRgb->getAccessor();
+  openvdb::Vec3fGrid::Accessor fluxAcc = flux->getAccessor();
+
+  // Adds flux density E (per RGB band, W/m^2) travelling along unit direction d at voxel ijk.
+  void add(const openvdb::Coord& ijk, const Rgb& e, const Vec3& d) {
+    const double eMean = meanComponent(e);
+    fluenceAcc.modifyValue(ijk, [&](float& v) { v += float(eMean); });
+    rgbAcc.modifyValue(ijk, [&](openvdb::Vec3f& v) { v += openvdb::Vec3f(float(e.x()), float(e.y()), float(e.z())); });
+    fluxAcc.modifyValue(ijk, [&](openvdb::Vec3f& v) {
+      v += openvdb::Vec3f(float(eMean * d.x()), float(eMean * d.y()), float(eMean * d.z()));
+    });
+  }
+};
+
+}  // namespace caustic::bake

@@ -1,0 +1,45 @@
+// The light image of a point light: the six faces of a cube around the light (paper section 2.2:
+// "each point light can require up to six light images, defining a cube around the source").
+// Face f is a uniform (N+1)x(N+1) grid of vertices in gnomonic coordinates (u, v) in [-1, 1]; each
+// vertex is the direction of one supporting light ray. Cells are split into two triangles; each
+// triangle is the solid angle of one light beam (paper section 2, Fig. 2).
+// Straight lines on a face are great circles on the sphere, so the triangles tile the sphere
+// exactly and their solid angles sum to 4*pi.
+#pragma once
+#include "scene/scene.h"
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace caustic::bake {
+
+struct CubeFace {
+  Vec3 axis;  // outward major axis (+-x, +-y, +-z)
+  Vec3 u, v;  // face coordinates: direction = axis + u*uc + v*vc
+};
+
+// The six faces in a fixed order: +x, -x, +y, -y, +z, -z.
+const std::array<CubeFace, 6>& cubeFaces();
+
+// Unit direction of vertex (i, j), 0 <= i, j <= resolution, on face `face`.
+Vec3 faceVertexDirection(const CubeFace& face, int resolution, int i, int j);
+
+// Solid angle of the spherical triangle with unit corner directions a, b, c
+// (Van Oosterom and Strackee 1983: tan(Omega/2) = |a.(b x c)| / (1 + a.b + b.c + c.a)).
+double sphericalTriangleSolidAngle(const Vec3& a, const Vec3& b, const Vec3& c);
+
+// Which cells of a face can see a specular object: a cell is active when it overlaps the
+// projection, from the light, of a specular shape's world bounds (grown by one cell). Faces and
+// cells that see none are skipped: direct light is the renderer's job.
+struct FaceMask {
+  int resolution = 0;
+  std::vector<uint8_t> cellActive;  // resolution*resolution, row-major (j*resolution + i)
+  int activeCells = 0;
+  bool cell(int i, int j) const { return cellActive[size_t(j) * resolution + i] != 0; }
+};
+
+FaceMask specularCellMask(const Scene& scene, const Vec3& lightPosition, const CubeFace& face,
+                          int resolution);
+
+}  // namespace caustic::bake

@@ -1,0 +1,60 @@
+// caustic-bake: bakes the specular light flux of a scene's point lights into a sparse OpenVDB
+// file. Parses options, calls the library, and is the only place that catches exceptions.
+#include "bake_report.h"
+#include "baker.h"
+
+#include "scene/errors.h"
+#include "scene/scene_json.h"
+
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "caustic-bake: trace light beams from the point lights of SCENE.json through perfect\n"
+      "reflections and refractions and write the caustic flux (fluence, RGB fluence and flux\n"
+      "vector, W/m^2) into a sparse OpenVDB file. See docs/scene-format.md and docs/grid-format.md."};
+  std::string scenePath, outPath, statsPath;
+  caustic::bake::BakeOptions options;
+  app.add_option("scene", scenePath, "scene description (JSON)")->required();
+  app.add_option("-o,--output", outPath, "output .vdb file")->required();
+  app.add_option("--stats", statsPath, "also write the bake statistics as JSON to this file");
+  app.add_flag("-q,--quiet", options.quiet, "no progress line and no summary");
+  app.add_option("--threads", options.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    const std::filesystem::path outFolder = std::filesystem::path(outPath).parent_path();
+    if (!outFolder.empty() && !std::filesystem::is_directory(outFolder))
+      throw caustic::OutputError(outPath + ": cannot write: folder '" + outFolder.string() + "' does not exist");
+    const caustic::Scene scene = caustic::loadScene(scenePath);
+    const caustic::RayTracer tracer(scene);
+    const auto result = caustic::bake::bakeCaustics(scene, tracer, options);
+    caustic::bake::writeCausticsVdb(result, scene, outPath);
+    if (!statsPath.empty()) {
+      try {
+        caustic::bake::writeJsonFile(caustic::bake::statsToJson(result.stats), statsPath);
+      } catch (...) {
+        std::error_code ec;
+        std::filesystem::remove(outPath, ec);  // nothing half-written: no .vdb without its stats
+        throw;
+      }
+    }
+    if (!options.quiet) {
+      std::error_code ec;
+      const auto bytes = std::filesystem::file_size(outPath, ec);
+      std::cerr << caustic::bake::formatSummary(result.stats, ec ? 0 : bytes);
+      std::cerr << "wrote " << outPath << "\n";
+    }
+    return 0;
+  } catch (const caustic::InputError& e) {
+    std::cerr << "caustic-bake: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "caustic-bake: error: " << e.what() << "\n";
+    return 2;
+  }
+}

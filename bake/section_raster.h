@@ -1,0 +1,44 @@
+// Rasterizing one light-beam section into voxels (paper section 3, Fig. 5).
+//
+// A section joins two consecutive nodes of a beam: start points A_i and end points B_i of its
+// three supporting rays (i = 0..2). For a voxel centre P the paper builds the plane through P
+// oriented along the average direction n of the three rays, intersects the rays with it at X_i,
+// and takes
+//     E(P) = I * dOmega * T(P) / dA(P)        (triangle-area flux density, section 3)
+// where dA is the area of triangle X_0 X_1 X_2, T(P) the barycentric interpolation of the
+// rays' throughputs and dOmega the beam's solid angle at the light. P is inside the section when
+// its barycentric coordinates in X_0 X_1 X_2 are non-negative and its interpolated ray parameter
+// s = sum b_i s_i (s_i = |X_i - A_i| / |B_i - A_i|) lies in [0, 1); the half-open range keeps
+// consecutive sections of one beam from counting a voxel twice. The propagation direction at P is
+// the barycentric interpolation of the ray directions.
+#pragma once
+#include "grid_accumulator.h"
+
+#include <array>
+#include <cstdint>
+
+namespace caustic::bake {
+
+struct SectionGeometry {
+  std::array<Vec3, 3> start;      // A_i, world
+  std::array<Vec3, 3> end;        // B_i, world
+  std::array<Rgb, 3> throughput;  // T_i carried along the section
+};
+
+struct RasterGrid {
+  double voxelSize = 0.0;         // h; voxel (i,j,k) is centred at (i,j,k) * h
+  openvdb::CoordBBox indexBounds; // voxels that may be written
+};
+
+struct RasterCounters {
+  uint64_t voxelSamples = 0;       // voxel centres found inside sections
+  uint64_t degenerateSections = 0; // rays more than ~87 degrees from the mean direction
+  uint64_t nonFiniteSamples = 0;   // samples rejected because E was not finite
+};
+
+// Deposits E(P) and E(P)*d(P) at every voxel centre P inside the section.
+// `intensityTimesSolidAngle` is I * dOmega per RGB band (W).
+void rasterizeSection(const SectionGeometry& section, const Rgb& intensityTimesSolidAngle,
+                      const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters);
+
+}  // namespace caustic::bake

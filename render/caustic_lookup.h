@@ -1,0 +1,87 @@
+// Reading baked caustics back: opens a caustics .vdb (grid names in scene/caustic_grids.h) and
+// answers "how much specular light reaches this surface point", the renderer's only use of the
+// baked grids (paper section 3.2: the flux density at P and its interpolated incident direction
+// are inserted in the local reflection model).
+//
+// Lookup convention (irradiance on a diffuse surface at world point P with unit normal n):
+//
+//   E_scalar(P, n) = max(0, -F(P) . n)                      [W/m^2, band average]
+//   E_rgb(P, n)    = fluence_rgb(P) * E_scalar / fluence(P)  when fluence(P) > kMinFluence, else 0
+//
+// F (flux vector), fluence and fluence_rgb are each sampled trilinearly (OpenVDB BoxSampler) in
+// their own grid's index space; inactive voxels read as 0. n must point to the side the light is
+// wanted from (the renderer passes the normal facing the eye), so light arriving from behind
+// the surface gives 0.
+// The first line is exact when every beam at P arrives from the front side of the surface
+// (DESIGN.md: sum_b E_b max(0, -d_b . n) = max(0, -F . n)). The colour split is exact when all
+// beams at P share one direction (then E_rgb,c = fluence_rgb,c * cos); with several beam
+// directions of different colours it distributes the scalar irradiance in proportion to each
+// band's fluence, an approximation the three grids cannot avoid.
+// Results are always finite and >= 0: non-finite samples read as 0 and are counted.
+#pragma once
+#include "scene/vec.h"
+
+#include <openvdb/openvdb.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace caustic::render {
+
+class CausticLookup {
+ public:
+  // Fluence values at or below this (W/m^2) count as "no specular light here"; it only guards the
+  // division fluence_rgb / fluence, far below any irradiance an image can show.
+  static constexpr double kMinFluence = 1e-20;
+
+  // Opens `path` and reads the grids kFluence (float), kFluenceRgb (Vec3f) and kFlux (Vec3f).
+  // Throws InputError naming the file when it cannot be opened, is not a VDB file, has a newer
+  // grid format version, or a grid is missing or of the wrong type.
+  explicit CausticLookup(const std::string& path);
+  // Uses grids already in memory (e.g. straight from the baker). `sourceName` names them in
+  // messages. Throws InputError when a grid is null.
+  CausticLookup(openvdb::FloatGrid::ConstPtr fluence, openvdb::Vec3fGrid::ConstPtr fluenceRgb,
+                openvdb::Vec3fGrid::ConstPtr flux, std::string sourceName);
+
+  const std::string& sourceName() const { return sourceName_; }
+  const openvdb::FloatGrid& fluence() const { return *fluence_; }
+  const openvdb::Vec3fGrid& fluenceRgb() const { return *fluenceRgb_; }
+  const openvdb::Vec3fGrid& flux() const { return *flux_; }
+
+  // A per-thread (or per-tile) query object: it owns its ValueAccessors, which must not be shared
+  // between threads. Cheap to create; keep one per tile. The CausticLookup must outlive it.
+  class Sampler {
+   public:
+    explicit Sampler(const CausticLookup& lookup);
+    Sampler(Sampler&&) noexcept;
+    Sampler& operator=(Sampler&&) noexcept;
+    ~Sampler();
+
+    // Caustic irradiance RGB (W/m^2 per band) at world point pWorld on a surface with unit normal
+    // nWorld, by the convention above. Never NaN/Inf, never negative.
+    Rgb irradiance(const Vec3& pWorld, const Vec3& nWorld);
+    // Raw trilinear samples at pWorld (0 outside the active voxels).
+    double fluenceAt(const Vec3& pWorld);
+    Vec3 fluxAt(const Vec3& pWorld);
+    Rgb fluenceRgbAt(const Vec3& pWorld);
+
+    // Lookups whose samples were not finite (and were read as 0).
+    uint64_t nonFiniteCount() const { return nonFinite_; }
+
+   private:
+    struct Accessors;
+    std::unique_ptr<Accessors> acc_;
+    uint64_t nonFinite_ = 0;
+  };
+
+  Sampler sampler() const { return Sampler(*this); }
+
+ private:
+  openvdb::FloatGrid::ConstPtr fluence_;
+  openvdb::Vec3fGrid::ConstPtr fluenceRgb_;
+  openvdb::Vec3fGrid::ConstPtr flux_;
+  std::string sourceName_;
+};
+
+}  // namespace caustic::render

@@ -1,0 +1,110 @@
+// Image files through OpenImageIO: linear float EXR and 8-bit sRGB PNG, each written to a
+// temporary file in the destination folder and renamed into place. Every OIIO call is checked
+// and its error message is passed on with the file name.
+#include "render/image_output.h"
+
+#include "scene/errors.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <system_error>
+
+namespace caustic::render {
+namespace fs = std::filesystem;
+namespace {
+
+void checkImage(const Image& image, const std::string& path) {
+  if (image.width <= 0 || image.height <= 0 ||
+      image.rgb.size() != size_t(image.width) * size_t(image.height) * 3) {
+    throw OutputError(path + ": cannot write an empty or inconsistent image (" +
+                      std::to_string(image.width) + "x" + std::to_string(image.height) + ", " +
+                      std::to_string(image.rgb.size()) + " values)");
+  }
+}
+
+// A temporary name beside `path`, keeping its extension so OIIO picks the same format.
+fs::path temporaryPathFor(const fs::path& path) {
+  static std::atomic<unsigned> counter{0};
+  const std::string name = "." + path.stem().string() + ".tmp-" + std::to_string(::getpid()) +
+                           "-" + std::to_string(counter++) + path.extension().string();
+  return path.parent_path() / name;
+}
+
+// Writes `pixels` (format `type`, spec.nchannels per pixel) to `pathString` via a temporary file.
+void writeThroughTemporary(const std::string& pathString, const OIIO::ImageSpec& spec,
+                           OIIO::TypeDesc type, const void* pixels) {
+  const fs::path path(pathString);
+  const fs::path folder = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) {
+    throw OutputError(pathString + ": cannot write image: folder '" + folder.string() +
+                      "' does not exist");
+  }
+  if (fs::is_directory(path, ec)) {
+    throw OutputError(pathString + ": cannot write image: a folder of that name exists");
+  }
+  const fs::path tmp = temporaryPathFor(path);
+  const std::string tmpString = tmp.string();
+  auto fail = [&](const std::string& what) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw OutputError(pathString + ": cannot write image: " + what);
+  };
+
+  auto out = OIIO::ImageOutput::create(tmpString);
+  if (!out) fail("no OpenImageIO writer for this format: " + OIIO::geterror());
+  if (!out->open(tmpString, spec)) fail(out->geterror());
+  if (!out->write_image(type, pixels)) {
+    const std::string message = out->geterror();
+    out->close();
+    fail(message);
+  }
+  if (!out->close()) fail(out->geterror());
+  out.reset();
+
+  fs::rename(tmp, path, ec);
+  if (ec) fail("cannot rename temporary file '" + tmpString + "': " + ec.message());
+}
+
+}  // namespace
+
+double linearToSrgb(double linear) {
+  return linear <= 0.0031308 ? 12.92 * linear : 1.055 * std::pow(linear, 1.0 / 2.4) - 0.055;
+}
+
+void writeExr(const Image& image, const std::string& path) {
+  checkImage(image, path);
+  OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::FLOAT);
+  spec.attribute("compression", "zip");
+  spec.attribute("oiio:ColorSpace", "Linear");
+  spec.attribute("Software", "caustic-render");
+  writeThroughTemporary(path, spec, OIIO::TypeDesc::FLOAT, image.rgb.data());
+}
+
+void writePng(const Image& image, const std::string& path, double exposureStops) {
+  checkImage(image, path);
+  if (!std::isfinite(exposureStops)) {
+    throw OutputError(path + ": exposure must be a finite number of stops");
+  }
+  const double scale = std::exp2(exposureStops);
+  std::vector<uint8_t> bytes(image.rgb.size());
+  for (size_t i = 0; i < image.rgb.size(); ++i) {
+    double v = double(image.rgb[i]) * scale;
+    v = std::isnan(v) ? 0.0 : std::clamp(v, 0.0, 1.0);  // clip tonemap
+    bytes[i] = uint8_t(std::lround(255.0 * linearToSrgb(v)));
+  }
+  OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
+  spec.attribute("oiio:ColorSpace", "sRGB");
+  spec.attribute("Software", "caustic-render");
+  writeThroughTemporary(path, spec, OIIO::TypeDesc::UINT8, bytes.data());
+}
+
+}  // namespace caustic::render

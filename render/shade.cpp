@@ -1,0 +1,111 @@
+// Surface shading along eye rays (Briere and Poulin, section 3.2 "Shading": "The flux density at
+// P and its interpolated incident direction are inserted in the local reflection model"). Here
+// the local model is Lambertian, the flux density and direction come from the flux-vector grid
+// (CausticLookup), and direct light from the point lights is added with shadow rays. Mirrors and
+// dielectrics are followed as perfect specular surfaces; a dielectric splits into reflection
+// (Fresnel R) and refraction (1 - R), or reflection only on total internal reflection.
+#include "render/shade.h"
+
+#include "scene/optics.h"
+
+#include <cmath>
+
+namespace caustic::render {
+namespace {
+constexpr double kInvPi = 0.31830988618379067154;
+}  // namespace
+
+SurfaceShader::SurfaceShader(const Scene& scene, const RayTracer& tracer,
+                             const ShadeOptions& options)
+    : scene_(scene), tracer_(tracer), options_(options) {}
+
+Rgb SurfaceShader::radiance(const Ray& ray, CausticLookup::Sampler* caustics,
+                            ShadeCounters& counters) const {
+  const Rgb l = trace(ray.origin, ray.direction, 0, 1.0, caustics, counters);
+  if (!isFinite(l)) {
+    ++counters.nonFinite;
+    return Rgb(0.0);
+  }
+  return l;
+}
+
+Rgb SurfaceShader::directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng) const {
+  Rgb e(0.0);
+  const double eps = tracer_.epsilonAt(p);
+  for (const PointLight& light : scene_.lights) {
+    const Vec3 toLight = light.position - p;
+    const double dist2 = toLight.lengthSqr();
+    if (!(dist2 > eps * eps)) continue;  // the light sits on the surface: no defined direction
+    const double dist = std::sqrt(dist2);
+    const Vec3 dir = toLight / dist;
+    const double cosTheta = n.dot(dir);
+    if (cosTheta <= 0.0 || ng.dot(dir) <= 0.0) continue;  // light behind the surface
+    // Shadow ray from just off the surface; any surface on the way blocks (see shade.h).
+    const Vec3 origin = p + ng * eps;
+    const Vec3 toLightFromOrigin = light.position - origin;
+    const double shadowLength = toLightFromOrigin.length();
+    if (tracer_.occluded(origin, toLightFromOrigin / shadowLength, 0.0, shadowLength - eps)) {
+      continue;
+    }
+    e += light.intensityRgb() * (cosTheta / dist2);
+  }
+  return e;
+}
+
+Rgb SurfaceShader::trace(const Vec3& origin, const Vec3& direction, int specularDepth,
+                         double weight, CausticLookup::Sampler* caustics,
+                         ShadeCounters& counters) const {
+  const std::optional<Hit> hit = tracer_.intersect(origin, direction, 0.0);
+  if (!hit) return scene_.render.background;
+
+  const Material& material = scene_.materialOf(hit->shape);
+  // Normals turned to the side the ray came from.
+  const Vec3 ng = hit->geometricNormal.dot(direction) < 0.0 ? hit->geometricNormal
+                                                             : -hit->geometricNormal;
+  const Vec3 n = hit->shadingNormal.dot(direction) < 0.0 ? hit->shadingNormal
+                                                          : -hit->shadingNormal;
+  const Vec3& p = hit->position;
+
+  if (material.kind == MaterialKind::Diffuse) {
+    Rgb e(0.0);
+    if (options_.direct) e += directIrradiance(p, n, ng);
+    if (options_.caustics && caustics) e += caustics->irradiance(p, n);
+    return material.albedo * kInvPi * e;
+  }
+
+  // Perfect specular surfaces.
+  if (specularDepth >= scene_.render.maxEyeDepth) {
+    ++counters.depthLimited;
+    return Rgb(0.0);
+  }
+  const double eps = tracer_.epsilonAt(p);
+  const Vec3 frontOrigin = p + ng * eps;  // the side the ray came from
+  const Vec3 backOrigin = p - ng * eps;
+
+  if (material.kind == MaterialKind::Mirror) {
+    const double w = weight * maxComponent(material.reflectance);
+    if (w < kMinBranchWeight) return Rgb(0.0);
+    const Vec3 r = normalized(reflect(direction, n));
+    return material.reflectance *
+           trace(frontOrigin, r, specularDepth + 1, w, caustics, counters);
+  }
+
+  // Dielectric: the shading normal as given is outward (by winding for meshes).
+  const DielectricSplit split = splitAtDielectric(direction, hit->shadingNormal, material.ior);
+  Rgb l(0.0);
+  const double wR = weight * split.reflectance;
+  if (wR >= kMinBranchWeight) {
+    l += split.reflectance *
+         trace(frontOrigin, split.reflected, specularDepth + 1, wR, caustics, counters);
+  }
+  if (split.refracted) {
+    const double t = 1.0 - split.reflectance;
+    const double wT = weight * t;
+    if (wT >= kMinBranchWeight) {
+      l += t * trace(backOrigin, *split.refracted, specularDepth + 1, wT, caustics, counters);
+    }
+  }
+  return l;
+}
+
+}  // namespace caustic::render

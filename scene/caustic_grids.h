@@ -1,0 +1,26 @@
+// Names and conventions of the grids in a caustics .vdb file (docs/grid-format.md is the
+// authority). Shared by the baker (writer) and the renderer (reader).
+//
+// All grids share one transform: a uniform linear transform with voxel size h, voxel (i,j,k)
+// centred at world position (i*h, j*h, k*h) (OpenVDB convention: index-space centre at integers).
+// GridClass is fog volume; background 0; inactive voxels mean "no specular flux here".
+#pragma once
+
+namespace caustic::grids {
+
+// float, W/m^2: fluence rate phi = sum over beams of flux density E, averaged over the RGB bands.
+inline constexpr const char* kFluence = "fluence";
+// Vec3f, W/m^2 per RGB band: phi per band (vector type: invariant).
+inline constexpr const char* kFluenceRgb = "fluence_rgb";
+// Vec3f, W/m^2: flux vector F = sum over beams of E * d (band average), d the unit propagation
+// direction (vector type: contravariant relative). Irradiance on a surface with normal n is
+// max(0, -F.n) when all beams arrive from the front side.
+inline constexpr const char* kFlux = "flux";
+
+// File-level metadata keys.
+inline constexpr const char* kMetaUnits = "caustic_units";
+inline constexpr const char* kMetaVersion = "caustic_program_version";
+inline constexpr const char* kMetaFormatVersion = "caustic_grid_format_version";
+inline constexpr int kGridFormatVersion = 1;
+
+}  // namespace caustic::grids

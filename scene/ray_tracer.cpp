@@ -1,0 +1,280 @@
+// Embree 3 scene built from the scene model. Triangle meshes use Embree's triangle geometry;
+// spheres and disks are user geometry intersected exactly (in object space, so any affine
+// transform is allowed). Every hit Embree reports is refined in double precision against the
+// primitive it found, so the beam geometry built on it keeps double accuracy.
+#include "ray_tracer.h"
+
+#include "errors.h"
+
+#include <embree3/rtcore.h>
+
+#include <limits>
+#include <string>
+
+namespace caustic {
+namespace {
+
+// Ray-sphere roots in object space for the unit-less parameter t of world ray o + t d
+// (t is preserved by the affine map). Returns the smallest root in (tMin, tMax) or -1.
+double intersectSphereObject(const Shape& s, const Vec3& oWorld, const Vec3& dWorld, double tMin,
+                             double tMax) {
+  const Vec3 o = s.worldToObject.transform(oWorld) - s.center;
+  const Vec3 d = s.worldToObject.transform3x3(dWorld);
+  const double a = d.dot(d);
+  const double halfB = o.dot(d);
+  const double c = o.dot(o) - s.radius * s.radius;
+  const double disc = halfB * halfB - a * c;
+  if (disc < 0.0) return -1.0;
+  const double sq = std::sqrt(disc);
+  // Numerically stable roots (no cancellation between -halfB and sq).
+  const double q = halfB >= 0.0 ? -(halfB + sq) : -(halfB - sq);
+  double t0 = q / a;
+  double t1 = q != 0.0 ? c / q : t0;
+  if (t0 > t1) std::swap(t0, t1);
+  if (t0 > tMin && t0 < tMax) return t0;
+  if (t1 > tMin && t1 < tMax) return t1;
+  return -1.0;
+}
+
+double intersectDiskObject(const Shape& s, const Vec3& oWorld, const Vec3& dWorld, double tMin,
+                           double tMax) {
+  const Vec3 o = s.worldToObject.transform(oWorld);
+  const Vec3 d = s.worldToObject.transform3x3(dWorld);
+  const double denom = d.dot(s.normal);
+  if (denom == 0.0) return -1.0;
+  const double t = (s.center - o).dot(s.normal) / denom;
+  if (!(t > tMin && t < tMax)) return -1.0;
+  const Vec3 p = o + d * t - s.center;
+  return p.lengthSqr() <= s.radius * s.radius ? t : -1.0;
+}
+
+double intersectAnalytic(const Shape& s, const Vec3& o, const Vec3& d, double tMin, double tMax) {
+  return s.kind == ShapeKind::Sphere ? intersectSphereObject(s, o, d, tMin, tMax)
+                                     : intersectDiskObject(s, o, d, tMin, tMax);
+}
+
+Vec3 analyticNormal(const Shape& s, const Vec3& pWorld) {
+  const Vec3 nObject = s.kind == ShapeKind::Sphere ? s.worldToObject.transform(pWorld) - s.center
+                                                   : s.normal;
+  // Normals transform with the inverse transpose of objectToWorld. OpenVDB matrices act on row
+  // vectors (p' = p M), so n' = n (M^-1)^T = worldToObject applied on the other side.
+  const Mat4& w2o = s.worldToObject;
+  const Vec3 nWorld(w2o(0, 0) * nObject.x() + w2o(0, 1) * nObject.y() + w2o(0, 2) * nObject.z(),
+                    w2o(1, 0) * nObject.x() + w2o(1, 1) * nObject.y() + w2o(1, 2) * nObject.z(),
+                    w2o(2, 0) * nObject.x() + w2o(2, 1) * nObject.y() + w2o(2, 2) * nObject.z());
+  return normalized(nWorld);
+}
+
+struct UserGeometry {
+  const Shape* shape;
+};
+
+void boundsFunction(const RTCBoundsFunctionArguments* args) {
+  const Shape& s = *static_cast<const UserGeometry*>(args->geometryUserPtr)->shape;
+  const double r = s.radius;
+  Vec3 lo(1e300), hi(-1e300);
+  for (int corner = 0; corner < 8; ++corner) {
+    const Vec3 pObject = s.center + Vec3(corner & 1 ? r : -r, corner & 2 ? r : -r, corner & 4 ? r : -r);
+    const Vec3 p = s.objectToWorld.transform(pObject);
+    lo = minComponent(lo, p);
+    hi = maxComponent(hi, p);
+  }
+  // Pad by a relative float ulp margin so Embree's float traversal never culls a true hit.
+  const Vec3 pad = (hi - lo) * 1e-5 + Vec3(1e-30);
+  args->bounds_o->lower_x = float(lo.x() - pad.x());
+  args->bounds_o->lower_y = float(lo.y() - pad.y());
+  args->bounds_o->lower_z = float(lo.z() - pad.z());
+  args->bounds_o->upper_x = float(hi.x() + pad.x());
+  args->bounds_o->upper_y = float(hi.y() + pad.y());
+  args->bounds_o->upper_z = float(hi.z() + pad.z());
+}
+
+void intersectFunction(const RTCIntersectFunctionNArguments* args) {
+  if (!args->valid[0]) return;
+  const Shape& s = *static_cast<const UserGeometry*>(args->geometryUserPtr)->shape;
+  RTCRayHit* rh = reinterpret_cast<RTCRayHit*>(args->rayhit);
+  const Vec3 o(rh->ray.org_x, rh->ray.org_y, rh->ray.org_z);
+  const Vec3 d(rh->ray.dir_x, rh->ray.dir_y, rh->ray.dir_z);
+  const double t = intersectAnalytic(s, o, d, rh->ray.tnear, rh->ray.tfar);
+  if (t < 0.0) return;
+  rh->ray.tfar = float(t);
+  rh->hit.u = rh->hit.v = 0.0f;
+  rh->hit.Ng_x = rh->hit.Ng_y = 0.0f;
+  rh->hit.Ng_z = 1.0f;
+  rh->hit.primID = args->primID;
+  rh->hit.geomID = args->geomID;
+  rh->hit.instID[0] = args->context->instID[0];
+}
+
+void occludedFunction(const RTCOccludedFunctionNArguments* args) {
+  if (!args->valid[0]) return;
+  const Shape& s = *static_cast<const UserGeometry*>(args->geometryUserPtr)->shape;
+  RTCRay* ray = reinterpret_cast<RTCRay*>(args->ray);
+  const Vec3 o(ray->org_x, ray->org_y, ray->org_z);
+  const Vec3 d(ray->dir_x, ray->dir_y, ray->dir_z);
+  if (intersectAnalytic(s, o, d, ray->tnear, ray->tfar) >= 0.0)
+    ray->tfar = -std::numeric_limits<float>::infinity();
+}
+
+// Double-precision Moller-Trumbore; returns t (or -1) and barycentrics (u, v) of p1, p2.
+double intersectTriangle(const Vec3& p0, const Vec3& p1, const Vec3& p2, const Vec3& o,
+                         const Vec3& d, double& u, double& v) {
+  const Vec3 e1 = p1 - p0, e2 = p2 - p0;
+  const Vec3 pv = d.cross(e2);
+  const double det = e1.dot(pv);
+  if (det == 0.0) return -1.0;
+  const double inv = 1.0 / det;
+  const Vec3 tv = o - p0;
+  u = tv.dot(pv) * inv;
+  const Vec3 qv = tv.cross(e1);
+  v = d.dot(qv) * inv;
+  return e2.dot(qv) * inv;
+}
+
+}  // namespace
+
+struct RayTracer::Impl {
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+  std::vector<UserGeometry> userGeometries;
+  double sceneScale = 1.0;
+};
+
+RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique<Impl>()) {
+  impl_->device = rtcNewDevice(nullptr);
+  if (!impl_->device) throw ResourceError("cannot create the Embree device");
+  impl_->scene = rtcNewScene(impl_->device);
+  rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
+  impl_->userGeometries.reserve(scene.shapes.size());
+  for (size_t i = 0; i < scene.shapes.size(); ++i) {
+    const Shape& shape = scene.shapes[i];
+    RTCGeometry geom = nullptr;
+    if (shape.kind == ShapeKind::TriangleMesh) {
+      const TriangleMesh& mesh = shape.mesh;
+      geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+      auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
+          geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.positions.size()));
+      for (size_t v = 0; v < mesh.positions.size(); ++v)
+        for (int c = 0; c < 3; ++c) vertices[3 * v + c] = float(mesh.positions[v][c]);
+      auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+          geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.triangles.size()));
+      for (size_t t = 0; t < mesh.triangles.size(); ++t)
+        for (int c = 0; c < 3; ++c) indices[3 * t + c] = mesh.triangles[t][c];
+    } else {
+      impl_->userGeometries.push_back({&shape});
+      geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_USER);
+      rtcSetGeometryUserPrimitiveCount(geom, 1);
+      rtcSetGeometryUserData(geom, &impl_->userGeometries.back());
+      rtcSetGeometryBoundsFunction(geom, boundsFunction, nullptr);
+      rtcSetGeometryIntersectFunction(geom, intersectFunction);
+      rtcSetGeometryOccludedFunction(geom, occludedFunction);
+    }
+    rtcCommitGeometry(geom);
+    rtcAttachGeometryByID(impl_->scene, geom, unsigned(i));
+    rtcReleaseGeometry(geom);
+  }
+  rtcCommitScene(impl_->scene);
+  const Bounds b = scene.geometryBounds();
+  if (!b.empty()) impl_->sceneScale = std::max(1e-300, maxComponent(b.max - b.min));
+}
+
+RayTracer::~RayTracer() {
+  if (impl_->scene) rtcReleaseScene(impl_->scene);
+  if (impl_->device) rtcReleaseDevice(impl_->device);
+}
+
+double RayTracer::epsilonAt(const Vec3& p) const {
+  // Embree traverses in float (relative precision ~6e-8); 1e-5 relative leaves a wide margin
+  // while staying far below any feature size a scene at that scale can resolve.
+  const double magnitude = std::max({std::abs(p.x()), std::abs(p.y()), std::abs(p.z())});
+  return 1e-5 * std::max(magnitude, 1e-2 * impl_->sceneScale);
+}
+
+std::optional<Hit> RayTracer::intersect(const Vec3& origin, const Vec3& direction, double tMin,
+                                        double tMax) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRayHit rh;
+  rh.ray.org_x = float(origin.x());
+  rh.ray.org_y = float(origin.y());
+  rh.ray.org_z = float(origin.z());
+  rh.ray.dir_x = float(direction.x());
+  rh.ray.dir_y = float(direction.y());
+  rh.ray.dir_z = float(direction.z());
+  rh.ray.tnear = float(tMin);
+  rh.ray.tfar = float(std::min(tMax, 3.0e38));
+  rh.ray.time = 0.0f;
+  rh.ray.mask = ~0u;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(impl_->scene, &context, &rh);
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+
+  Hit hit;
+  hit.shape = int(rh.hit.geomID);
+  hit.primitive = int(rh.hit.primID);
+  const Shape& shape = scene_.shapes[hit.shape];
+  double t = rh.ray.tfar;
+  if (shape.kind == ShapeKind::TriangleMesh) {
+    const auto& tri = shape.mesh.triangles[hit.primitive];
+    const Vec3& p0 = shape.mesh.positions[tri[0]];
+    const Vec3& p1 = shape.mesh.positions[tri[1]];
+    const Vec3& p2 = shape.mesh.positions[tri[2]];
+    double u = rh.hit.u, v = rh.hit.v;
+    double uRefined = 0.0, vRefined = 0.0;
+    const double tRefined = intersectTriangle(p0, p1, p2, origin, direction, uRefined, vRefined);
+    // Keep the double solution unless the float hit was an edge case the double test disagrees on.
+    if (tRefined > 0.0 && std::abs(tRefined - t) <= 1e-4 * std::max(1.0, t)) {
+      t = tRefined;
+      u = std::clamp(uRefined, 0.0, 1.0);
+      v = std::clamp(vRefined, 0.0, 1.0 - u);
+    }
+    hit.geometricNormal = normalized((p1 - p0).cross(p2 - p0));
+    hit.shadingNormal = hit.geometricNormal;
+    if (!shape.mesh.normals.empty()) {
+      const Vec3 n = shape.mesh.normals[tri[0]] * (1.0 - u - v) + shape.mesh.normals[tri[1]] * u +
+                     shape.mesh.normals[tri[2]] * v;
+      Vec3 ns = normalized(n);
+      if (ns.lengthSqr() > 0.0) {
+        if (ns.dot(hit.geometricNormal) < 0.0) ns = -ns;
+        hit.shadingNormal = ns;
+      }
+    }
+  } else {
+    // Re-solve in double from the double ray, taking the root nearest Embree's float one.
+    const double slack = 1e-4 * std::max(1.0, t);
+    const double tRefined = intersectAnalytic(shape, origin, direction, std::max(tMin, t - slack), t + slack);
+    if (tRefined > 0.0) t = tRefined;
+    hit.position = origin + direction * t;
+    hit.geometricNormal = analyticNormal(shape, hit.position);
+    hit.shadingNormal = hit.geometricNormal;
+  }
+  hit.t = t;
+  hit.position = origin + direction * t;
+  return hit;
+}
+
+bool RayTracer::occluded(const Vec3& origin, const Vec3& direction, double tMin, double tMax) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRay ray;
+  ray.org_x = float(origin.x());
+  ray.org_y = float(origin.y());
+  ray.org_z = float(origin.z());
+  ray.dir_x = float(direction.x());
+  ray.dir_y = float(direction.y());
+  ray.dir_z = float(direction.z());
+  ray.tnear = float(tMin);
+  ray.tfar = float(std::min(tMax, 3.0e38));
+  ray.time = 0.0f;
+  ray.mask = ~0u;
+  ray.id = 0;
+  ray.flags = 0;
+  rtcOccluded1(impl_->scene, &context, &ray);
+  return ray.tfar < 0.0f;
+}
+
+}  // namespace caustic

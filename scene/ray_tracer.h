@@ -1,0 +1,47 @@
+// Ray queries against the scene through Embree 3. Embree finds the primitive in float; the hit is
+// then refined in double precision (exact sphere/disk roots, double Moller-Trumbore for triangles)
+// so beam geometry downstream keeps double accuracy.
+#pragma once
+#include "scene.h"
+
+#include <memory>
+#include <optional>
+
+namespace caustic {
+
+struct Hit {
+  double t = 0.0;       // distance along the (unit) ray direction
+  Vec3 position{0.0};   // world space
+  Vec3 geometricNormal{0.0};  // unit, outward (sphere) / by winding (triangles) / disk normal
+  Vec3 shadingNormal{0.0};    // unit; interpolated vertex normal for smooth meshes, same side as geometricNormal
+  int shape = -1;       // index into Scene::shapes
+  int primitive = -1;   // triangle index for meshes, 0 otherwise
+};
+
+class RayTracer {
+ public:
+  explicit RayTracer(const Scene& scene);
+  ~RayTracer();
+  RayTracer(const RayTracer&) = delete;
+  RayTracer& operator=(const RayTracer&) = delete;
+
+  // Closest hit along origin + t*direction for t in (tMin, tMax); direction must be unit length.
+  std::optional<Hit> intersect(const Vec3& origin, const Vec3& direction, double tMin,
+                               double tMax = kInfinity) const;
+  // True if anything lies on the open segment (tMin, tMax).
+  bool occluded(const Vec3& origin, const Vec3& direction, double tMin, double tMax) const;
+
+  // Offset distance to leave a surface at p without re-hitting it (relative to coordinates and
+  // scene size; Embree works in float).
+  double epsilonAt(const Vec3& p) const;
+  const Scene& scene() const { return scene_; }
+
+  static constexpr double kInfinity = 1e30;
+
+ private:
+  struct Impl;
+  const Scene& scene_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace caustic

@@ -1,0 +1,113 @@
+// The scene model shared by caustic-bake and caustic-render. Everything here is in world space
+// and SI-like units: lengths in scene units (metres by convention), intensity in W/sr.
+// Loading and validation live in scene_json.{h,cpp}; the format is documented in
+// docs/scene-format.md.
+#pragma once
+#include "vec.h"
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace caustic {
+
+inline constexpr int kSceneFormatVersion = 1;
+
+// An isotropic point light. Per-channel intensity is intensity * colour, in W/sr per RGB band.
+struct PointLight {
+  std::string name;
+  Vec3 position{0.0};
+  double intensity = 1.0;  // W/sr
+  Rgb colour{1.0};
+  Rgb intensityRgb() const { return colour * intensity; }
+};
+
+enum class MaterialKind { Diffuse, Mirror, Dielectric };
+
+struct Material {
+  std::string name;
+  MaterialKind kind = MaterialKind::Diffuse;
+  Rgb albedo{0.8};      // diffuse: Lambertian albedo
+  Rgb reflectance{1.0}; // mirror: reflectance per channel
+  double ior = 1.5;     // dielectric: index of refraction relative to the surrounding medium (air)
+  bool isSpecular() const { return kind != MaterialKind::Diffuse; }
+};
+
+enum class ShapeKind { Sphere, Disk, TriangleMesh };
+
+// A world-space triangle mesh. Quads, boxes and OBJ meshes all become one.
+struct TriangleMesh {
+  std::vector<Vec3> positions;
+  std::vector<Vec3> normals;  // per vertex, empty when the mesh is flat shaded
+  std::vector<std::array<uint32_t, 3>> triangles;
+  std::size_t droppedDegenerateTriangles = 0;  // zero-area triangles removed on load (OBJ meshes)
+};
+
+// One shape. Spheres and disks are analytic and intersected exactly in object space;
+// objectToWorld may be any invertible affine transform.
+struct Shape {
+  std::string name;
+  ShapeKind kind = ShapeKind::Sphere;
+  int material = 0;  // index into Scene::materials
+  // Sphere: centre and radius in object space. Disk: centre, unit normal and radius in object space.
+  Vec3 center{0.0};
+  double radius = 1.0;
+  Vec3 normal{0.0, 0.0, 1.0};
+  Mat4 objectToWorld = Mat4::identity();
+  Mat4 worldToObject = Mat4::identity();
+  // TriangleMesh only, already in world space: the shape's transform has been applied to it, and
+  // objectToWorld/worldToObject are kept for reference only (do not apply them again).
+  TriangleMesh mesh;
+};
+
+struct Camera {
+  Vec3 eye{0.0, -5.0, 2.0};
+  Vec3 lookAt{0.0};
+  Vec3 up{0.0, 0.0, 1.0};
+  double fovYDegrees = 40.0;  // vertical field of view
+  int width = 512;
+  int height = 512;
+};
+
+struct Bounds {
+  Vec3 min{0.0};
+  Vec3 max{0.0};
+  bool empty() const { return !(min.x() < max.x() && min.y() < max.y() && min.z() < max.z()); }
+};
+
+// World-space bounds of one shape (spheres and disks: the transformed object-space box).
+Bounds worldBounds(const Shape& shape);
+
+struct BakeSettings {
+  bool autoBounds = true;
+  Bounds bounds;              // used when autoBounds is false
+  double voxelSize = 0.02;    // world units
+  int lightImageResolution = 64;  // vertices per cube-face edge = resolution + 1
+  int maxSpecularEvents = 8;  // reflections + refractions along one path
+  double receiverExtension = 2.0;  // terminal sections extend this many voxels past the receiver (Fig. 8)
+  double memoryLimitGiB = 8.0;     // refuse bakes whose grid estimate exceeds this
+};
+
+struct RenderSettings {
+  int maxEyeDepth = 8;     // mirror/glass bounces followed by eye rays
+  int samplesPerPixel = 1; // jittered, fixed seed
+  double exposure = 0.0;   // stops, applied to the PNG only
+  Rgb background{0.0};
+};
+
+struct Scene {
+  std::string sourcePath;  // the file it was loaded from, for messages
+  std::vector<PointLight> lights;
+  std::vector<Material> materials;
+  std::vector<Shape> shapes;
+  Camera camera;
+  BakeSettings bake;
+  RenderSettings render;
+
+  const Material& materialOf(int shapeIndex) const { return materials[shapes[shapeIndex].material]; }
+  Bounds geometryBounds() const;  // world bounds of all shapes
+};
+
+}  // namespace caustic

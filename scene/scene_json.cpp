@@ -1,0 +1,795 @@
+// Scene JSON loading and validation; the format (version 1) is documented in docs/scene-format.md.
+//
+// Every error is an InputError that names the file and the place, and unknown keys are errors,
+// never ignored (pbrt-v4 src/pbrt/paramdict.cpp, Mitsuba 3 src/core/xml.cpp):
+//   FILE:LINE:COL: malformed JSON: <what>
+//   FILE: /json/pointer: expected <what>, got <value>
+//   FILE: /json/pointer: unknown key "k" in <object>; allowed keys: a, b, c
+// Shapes come out as the scene model wants them: spheres and disks analytic in object space with
+// their transform, quads, boxes and OBJ meshes as world-space triangle meshes.
+#include "scene_json.h"
+
+#include "errors.h"
+#include "mesh_obj.h"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <utility>
+
+namespace caustic {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+using Pointer = Json::json_pointer;
+using Check = bool (*)(double);
+
+// Tolerances, relative so that they do not depend on the scene's unit of length.
+constexpr double kSingularDeterminant = 1e-12;  // |det A| <= this * (max |a_ij|)^3: singular
+constexpr double kDegenerateArea = 1e-14;       // |e1 x e2| <= this * |e1| |e2|: zero area
+constexpr double kParallelSine = 1e-9;          // camera up parallel to the view direction
+constexpr int kMaxImageSize = 32768;            // camera width and height
+constexpr int kMaxLightImageResolution = 4096;
+constexpr int kMaxSpecularEvents = 64;
+constexpr int kMaxEyeDepth = 64;
+constexpr int kMaxSamplesPerPixel = 65536;
+constexpr std::size_t kMaxDescribedChars = 60;  // "got ..." is cut after this many bytes
+
+bool anyNumber(double) { return true; }
+bool nonNegative(double x) { return x >= 0.0; }
+bool positive(double x) { return x > 0.0; }
+bool unitInterval(double x) { return x >= 0.0 && x <= 1.0; }
+bool nonZero(double x) { return x != 0.0; }
+
+std::string pointerText(const Pointer& p) {
+  const std::string s = p.to_string();
+  return s.empty() ? "/" : s;
+}
+
+std::string describe(const Json& v) {
+  std::string s = v.dump(-1, ' ', false, Json::error_handler_t::replace);
+  if (s.size() > kMaxDescribedChars) {
+    std::size_t cut = kMaxDescribedChars - 3;
+    while (cut > 0 && (static_cast<unsigned char>(s[cut]) & 0xC0) == 0x80) --cut;  // UTF-8 boundary
+    s = s.substr(0, cut) + "...";
+  }
+  return s;
+}
+
+std::string describe(const Vec3& v) {
+  std::ostringstream out;
+  out.precision(17);
+  out << "[" << v.x() << ", " << v.y() << ", " << v.z() << "]";
+  return out.str();
+}
+
+std::string joinKeys(const std::vector<std::string>& keys, const char* quote = "") {
+  std::string s;
+  for (const std::string& k : keys) s += (s.empty() ? "" : ", ") + (quote + k + quote);
+  return s;
+}
+
+std::size_t editDistance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+// Produces the error messages; knows the file name.
+class JsonReader {
+ public:
+  explicit JsonReader(std::string file) : file_(std::move(file)) {}
+  const std::string& file() const { return file_; }
+
+  [[noreturn]] void fail(const Pointer& at, const std::string& message) const {
+    throw InputError(file_ + ": " + pointerText(at) + ": " + message);
+  }
+  [[noreturn]] void expected(const Pointer& at, const std::string& what, const std::string& got) const {
+    fail(at, "expected " + what + ", got " + got);
+  }
+
+ private:
+  std::string file_;
+};
+
+// A value in the document (or a missing key) with its JSON pointer. Every accessor validates and
+// names the place on error.
+class Value {
+ public:
+  Value(const JsonReader& reader, const Json* json, Pointer pointer)
+      : reader_(&reader), json_(json), pointer_(std::move(pointer)) {}
+
+  bool present() const { return json_ != nullptr; }
+  const Json& json() const { return *json_; }
+  const Pointer& pointer() const { return pointer_; }
+
+  [[noreturn]] void fail(const std::string& message) const { reader_->fail(pointer_, message); }
+  [[noreturn]] void expected(const std::string& what) const {
+    reader_->expected(pointer_, what, present() ? describe(*json_) : "nothing (this key is required)");
+  }
+  [[noreturn]] void expected(const std::string& what, const std::string& got) const {
+    reader_->expected(pointer_, what, got);
+  }
+
+  // A member of this object (call object() first); not present() when the key is absent.
+  Value operator[](const std::string& key) const {
+    const auto it = json_->find(key);
+    return Value(*reader_, it == json_->end() ? nullptr : &*it, pointer_ / key);
+  }
+  Value operator[](std::size_t index) const { return Value(*reader_, &json_->at(index), pointer_ / index); }
+
+  // Requires an object (`what` names it) whose keys are all in `allowed`.
+  void object(const std::string& what, const std::vector<std::string>& allowed) const {
+    if (!present() || !json_->is_object()) expected(what + " (a JSON object)");
+    for (const auto& item : json_->items()) {
+      const std::string& key = item.key();
+      if (std::find(allowed.begin(), allowed.end(), key) != allowed.end()) continue;
+      std::string hint;
+      for (const std::string& candidate : allowed) {
+        if (editDistance(key, candidate) <= std::max<std::size_t>(1, candidate.size() / 4)) {
+          hint = " (did you mean \"" + candidate + "\"?)";
+          break;
+        }
+      }
+      reader_->fail(pointer_ / key, "unknown key \"" + key + "\" in " + what + hint +
+                                        "; allowed keys: " + joinKeys(allowed));
+    }
+  }
+
+  // Requires an array with at least `minSize` elements.
+  std::size_t array(const std::string& what, std::size_t minSize = 0) const {
+    if (!present() || !json_->is_array() || json_->size() < minSize) expected(what);
+    return json_->size();
+  }
+
+  // A finite number passing `ok`.
+  double number(const std::string& what, Check ok = anyNumber) const {
+    if (!present() || !json_->is_number()) expected(what);
+    const double x = json_->get<double>();
+    if (!std::isfinite(x) || !ok(x)) expected(what);
+    return x;
+  }
+
+  // An integer in lo..hi (a number with an integral value, so 512.0 is accepted).
+  int integer(int lo, int hi) const {
+    const std::string what = "an integer in " + std::to_string(lo) + ".." + std::to_string(hi);
+    const double x = number(what);
+    if (x != std::floor(x) || x < lo || x > hi) expected(what);
+    return static_cast<int>(x);
+  }
+
+  std::string string(const std::string& what) const {
+    if (!present() || !json_->is_string()) expected(what);
+    return json_->get<std::string>();
+  }
+
+  std::string oneOf(const std::string& what, const std::vector<std::string>& options) const {
+    const std::string full = what + " (one of " + joinKeys(options, "\"") + ")";
+    const std::string s = string(full);
+    if (std::find(options.begin(), options.end(), s) == options.end()) expected(full);
+    return s;
+  }
+
+  // An array of 3 numbers, each passing `ok` (checked at the element's own pointer).
+  Vec3 vec3(const std::string& what, const std::string& elementWhat, Check ok = anyNumber) const {
+    if (!present() || !json_->is_array() || json_->size() != 3) expected(what);
+    Vec3 v;
+    for (std::size_t i = 0; i < 3; ++i) v[int(i)] = (*this)[i].number(elementWhat, ok);
+    return v;
+  }
+  Vec3 point() const { return vec3("an [x, y, z] array of 3 numbers", "a finite number"); }
+  Vec3 direction() const {
+    const Vec3 v = vec3("an [x, y, z] array of 3 numbers, not all zero", "a finite number");
+    if (!(v.length() > 0.0) || !std::isfinite(v.length())) expected("a non-zero, finite [x, y, z] vector");
+    return v;
+  }
+  Rgb colour(Check ok, const std::string& range) const {
+    return vec3("an [r, g, b] array of 3 numbers " + range, "a number " + range, ok);
+  }
+
+ private:
+  const JsonReader* reader_;
+  const Json* json_;
+  Pointer pointer_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Parsing with positions
+
+// Follows the parser so that a duplicate key, or a number too large for a double, can be reported
+// with its JSON pointer: nlohmann::json keeps the last of two equal keys silently and reports a
+// number overflow without a position.
+class ParseTracker {
+ public:
+  struct DuplicateKey {
+    Pointer at;
+    std::string key;
+  };
+
+  bool onEvent(Json::parse_event_t event, const Json& parsed) {
+    switch (event) {
+      case Json::parse_event_t::object_start: frames_.push_back({false, 0, {}, {}}); break;
+      case Json::parse_event_t::array_start: frames_.push_back({true, 0, {}, {}}); break;
+      case Json::parse_event_t::key: {
+        Frame& frame = frames_.back();
+        frame.key = parsed.get<std::string>();
+        if (!frame.keys.insert(frame.key).second) throw DuplicateKey{current(), frame.key};
+        break;
+      }
+      case Json::parse_event_t::object_end:
+      case Json::parse_event_t::array_end:
+        frames_.pop_back();
+        elementDone();
+        break;
+      case Json::parse_event_t::value: elementDone(); break;
+    }
+    return true;
+  }
+  // The pointer of the value being read.
+  Pointer current() const {
+    Pointer p;
+    for (const Frame& f : frames_) p = f.array ? p / f.index : p / f.key;
+    return p;
+  }
+
+ private:
+  struct Frame {
+    bool array;
+    std::size_t index;
+    std::string key;
+    std::set<std::string> keys;
+  };
+  void elementDone() {
+    if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
+  }
+  std::vector<Frame> frames_;
+};
+
+// 1-based line and column (in UTF-8 code points) of nlohmann's parse_error::byte, which is the
+// 1-based index of the last character read (size + 1 at the end of the input).
+std::pair<std::size_t, std::size_t> lineAndColumn(const std::string& text, std::size_t byte) {
+  std::size_t end = std::min(byte > 0 ? byte - 1 : 0, text.size());
+  while (end > 0 && end < text.size() && (static_cast<unsigned char>(text[end]) & 0xC0) == 0x80) --end;
+  std::size_t line = 1, column = 1;
+  for (std::size_t i = 0; i < end; ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      column = 1;
+    } else if ((static_cast<unsigned char>(text[i]) & 0xC0) != 0x80) {
+      ++column;
+    }
+  }
+  return {line, column};
+}
+
+// "[json.exception.parse_error.101] parse error at line 1, column 9: syntax error ..." -> "syntax error ..."
+std::string parseErrorDetail(std::string what) {
+  const std::size_t bracket = what.find("] ");
+  if (what.rfind("[json.exception.", 0) == 0 && bracket != std::string::npos) what = what.substr(bracket + 2);
+  const std::size_t colon = what.find(": ");
+  if (what.rfind("parse error", 0) == 0 && colon != std::string::npos) what = what.substr(colon + 2);
+  return what;
+}
+
+Json parseJson(const std::string& text, const JsonReader& reader) {
+  ParseTracker tracker;
+  try {
+    return Json::parse(text, [&tracker](int, Json::parse_event_t event, Json& parsed) {
+      return tracker.onEvent(event, parsed);
+    });
+  } catch (const Json::parse_error& e) {
+    const auto [line, column] = lineAndColumn(text, e.byte);
+    throw InputError(reader.file() + ":" + std::to_string(line) + ":" + std::to_string(column) +
+                     ": malformed JSON: " + parseErrorDetail(e.what()));
+  } catch (const ParseTracker::DuplicateKey& d) {
+    reader.fail(d.at, "duplicate key \"" + d.key + "\" (each key may appear once per object)");
+  } catch (const Json::out_of_range& e) {  // 406: "number overflow parsing '1e999'"
+    const std::string what = e.what();
+    const std::size_t open = what.find('\''), close = what.rfind('\'');
+    const std::string token = open < close ? what.substr(open + 1, close - open - 1) : "a number";
+    reader.expected(tracker.current(), "a finite number", token + " (too large for a double)");
+  } catch (const Json::exception& e) {
+    throw InputError(reader.file() + ": malformed JSON: " + parseErrorDetail(e.what()));
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Transforms
+
+// An affine map in the usual column-vector convention: p' = a p + t.
+struct Affine {
+  double a[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  double t[3] = {0, 0, 0};
+};
+
+Affine operator*(const Affine& l, const Affine& r) {  // apply r first, then l
+  Affine m;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      m.a[i][j] = l.a[i][0] * r.a[0][j] + l.a[i][1] * r.a[1][j] + l.a[i][2] * r.a[2][j];
+    }
+    m.t[i] = l.a[i][0] * r.t[0] + l.a[i][1] * r.t[1] + l.a[i][2] * r.t[2] + l.t[i];
+  }
+  return m;
+}
+
+// OpenVDB's row-vector form (p' = p * M, translation in the last row) is the transpose.
+Mat4 toMat4(const Affine& m) {
+  return Mat4(m.a[0][0], m.a[1][0], m.a[2][0], 0.0,  //
+              m.a[0][1], m.a[1][1], m.a[2][1], 0.0,  //
+              m.a[0][2], m.a[1][2], m.a[2][2], 0.0,  //
+              m.t[0], m.t[1], m.t[2], 1.0);
+}
+
+struct Transform {
+  Mat4 objectToWorld = Mat4::identity();
+  Mat4 worldToObject = Mat4::identity();
+  double determinant = 1.0;  // of the linear part; < 0 flips handedness
+};
+
+// Rotation by `degrees` about unit `axis` (right-handed), Rodrigues' formula. Multiples of 90
+// degrees are exact, so rotated boxes stay exactly axis-aligned.
+Affine rotation(const Vec3& axis, double degrees) {
+  const double turn = std::fmod(degrees, 360.0);
+  double c, s;
+  if (std::fmod(turn, 90.0) == 0.0) {
+    const int quarter = (static_cast<int>(turn / 90.0) % 4 + 4) % 4;
+    const double cs[4][2] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}};
+    c = cs[quarter][0];
+    s = cs[quarter][1];
+  } else {
+    const double radians = turn * M_PI / 180.0;
+    c = std::cos(radians);
+    s = std::sin(radians);
+  }
+  const Vec3 k = normalized(axis);
+  const double cross[3][3] = {{0, -k.z(), k.y()}, {k.z(), 0, -k.x()}, {-k.y(), k.x(), 0}};
+  Affine r;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) r.a[i][j] = (i == j ? c : 0.0) + s * cross[i][j] + (1.0 - c) * k[i] * k[j];
+  }
+  return r;
+}
+
+Affine parseMatrix(const Value& v) {
+  v.array("an array of 16 numbers (a row-major 4x4 affine matrix, last row 0 0 0 1)");
+  if (v.json().size() != 16) v.expected("an array of 16 numbers (a row-major 4x4 affine matrix, last row 0 0 0 1)");
+  Affine m;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) m.a[i][j] = v[std::size_t(4 * i + j)].number("a finite number");
+    m.t[i] = v[std::size_t(4 * i + 3)].number("a finite number");
+  }
+  const double lastRow[4] = {0, 0, 0, 1};
+  for (int j = 0; j < 4; ++j) {
+    const Value e = v[std::size_t(12 + j)];
+    if (e.number("a finite number") != lastRow[j]) {
+      e.expected(std::string(j < 3 ? "0" : "1") + " (the last row of an affine matrix is 0 0 0 1)");
+    }
+  }
+  return m;
+}
+
+Transform parseTransform(const Value& v) {
+  v.object("a transform", {"translate", "rotate", "scale", "matrix"});
+  Affine m;
+  if (v["matrix"].present()) {
+    for (const char* key : {"translate", "rotate", "scale"}) {
+      if (v[key].present()) v[key].fail("\"matrix\" cannot be combined with translate, rotate or scale");
+    }
+    m = parseMatrix(v["matrix"]);
+  } else {
+    Affine scale, rotate, translate;
+    if (const Value s = v["scale"]; s.present()) {
+      const Vec3 factors = s.json().is_array()
+                               ? s.vec3("a non-zero number or an array of 3 non-zero numbers", "a non-zero number", nonZero)
+                               : Vec3(s.number("a non-zero number or an array of 3 non-zero numbers", nonZero));
+      for (int i = 0; i < 3; ++i) scale.a[i][i] = factors[i];
+    }
+    if (const Value r = v["rotate"]; r.present()) {
+      r.object("a rotation", {"axis", "degrees"});
+      const Vec3 axis = r["axis"].direction();
+      rotate = rotation(axis, r["degrees"].number("a finite number (degrees)"));
+    }
+    if (const Value t = v["translate"]; t.present()) {
+      const Vec3 d = t.point();
+      for (int i = 0; i < 3; ++i) translate.t[i] = d[i];
+    }
+    m = translate * rotate * scale;
+  }
+  // Singular or overflowing transforms are rejected here; the vertices are checked again later.
+  double largest = 0.0;
+  for (const auto& row : m.a) for (double x : row) largest = std::max(largest, std::abs(x));
+  Transform xf;
+  xf.objectToWorld = toMat4(m);
+  xf.determinant = xf.objectToWorld.det();
+  if (!std::isfinite(xf.determinant) || !std::isfinite(largest) ||
+      !(std::abs(xf.determinant) > kSingularDeterminant * largest * largest * largest)) {
+    std::ostringstream det;
+    det << xf.determinant;
+    v.expected("an invertible transform with a finite determinant", "a determinant of " + det.str());
+  }
+  xf.worldToObject = xf.objectToWorld.inverse();
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) {
+      if (!std::isfinite(xf.worldToObject(i, j)) || !std::isfinite(xf.objectToWorld(i, j))) {
+        v.fail("expected an invertible transform with finite entries, got one whose inverse overflows");
+      }
+    }
+  }
+  return xf;
+}
+
+
+// ---------------------------------------------------------------------------------------------
+// Shapes
+
+// Moves an object-space mesh to world space: positions by objectToWorld, normals by the inverse
+// transpose (renormalised), and the winding reversed when the transform flips handedness so that
+// the geometric normal (by winding) stays on the same side of the surface as before. Zero-area
+// triangles are then dropped and counted, and vertices no triangle uses are removed.
+void meshToWorld(TriangleMesh& mesh, const Transform& xf, const Value& where) {
+  const std::string finite = "geometry that stays finite in world space";
+  for (Vec3& p : mesh.positions) {
+    p = xf.objectToWorld.transform(p);
+    if (!isFinite(p)) where.expected(finite, "a non-finite vertex after the transform");
+  }
+  if (!mesh.normals.empty()) {
+    const Mat4 normalToWorld = xf.worldToObject.transpose();
+    for (Vec3& n : mesh.normals) {
+      const Vec3 w = normalToWorld.transform3x3(n);
+      const double length = w.length();
+      if (!(length > 0.0) || !std::isfinite(length)) where.expected(finite, "a degenerate vertex normal after the transform");
+      n = w / length;
+    }
+  }
+  if (xf.determinant < 0.0) {
+    for (auto& t : mesh.triangles) std::swap(t[1], t[2]);
+  }
+
+  std::vector<std::array<uint32_t, 3>> kept;
+  kept.reserve(mesh.triangles.size());
+  for (const auto& t : mesh.triangles) {
+    const Vec3 e1 = mesh.positions[t[1]] - mesh.positions[t[0]];
+    const Vec3 e2 = mesh.positions[t[2]] - mesh.positions[t[0]];
+    const double twiceArea = e1.cross(e2).length();
+    if (!std::isfinite(twiceArea)) where.expected(finite, "a triangle whose area overflows");
+    if (twiceArea > kDegenerateArea * e1.length() * e2.length()) kept.push_back(t);
+  }
+  if (kept.size() == mesh.triangles.size()) return;
+
+  TriangleMesh compact;
+  compact.droppedDegenerateTriangles = mesh.droppedDegenerateTriangles + (mesh.triangles.size() - kept.size());
+  std::vector<uint32_t> remap(mesh.positions.size(), UINT32_MAX);
+  for (const auto& t : kept) {
+    std::array<uint32_t, 3> out;
+    for (int c = 0; c < 3; ++c) {
+      uint32_t& to = remap[t[c]];
+      if (to == UINT32_MAX) {
+        to = uint32_t(compact.positions.size());
+        compact.positions.push_back(mesh.positions[t[c]]);
+        if (!mesh.normals.empty()) compact.normals.push_back(mesh.normals[t[c]]);
+      }
+      out[c] = to;
+    }
+    compact.triangles.push_back(out);
+  }
+  mesh = std::move(compact);
+}
+
+// The parallelogram corner + a*edge1 + b*edge2, a, b in [0, 1]; geometric normal edge1 x edge2.
+TriangleMesh quadMesh(const Vec3& corner, const Vec3& edge1, const Vec3& edge2) {
+  TriangleMesh m;
+  m.positions = {corner, corner + edge1, corner + edge1 + edge2, corner + edge2};
+  m.triangles = {{0, 1, 2}, {0, 2, 3}};
+  return m;
+}
+
+// 8 shared corners (corner c has x from bit 0, y from bit 1, z from bit 2), 12 triangles wound
+// counter-clockwise seen from outside, so the geometric normals point outwards.
+TriangleMesh boxMesh(const Vec3& lo, const Vec3& hi) {
+  TriangleMesh m;
+  for (int c = 0; c < 8; ++c) {
+    m.positions.emplace_back(c & 1 ? hi.x() : lo.x(), c & 2 ? hi.y() : lo.y(), c & 4 ? hi.z() : lo.z());
+  }
+  for (int axis = 0; axis < 3; ++axis) {
+    const int u = (axis + 1) % 3, v = (axis + 2) % 3;  // e_u x e_v = e_axis
+    for (int side = 0; side < 2; ++side) {
+      auto corner = [&](int du, int dv) { return uint32_t((side << axis) | (du << u) | (dv << v)); };
+      const std::array<uint32_t, 4> q = side == 1
+          ? std::array<uint32_t, 4>{corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)}   // normal +axis
+          : std::array<uint32_t, 4>{corner(0, 0), corner(0, 1), corner(1, 1), corner(1, 0)};  // normal -axis
+      m.triangles.push_back({q[0], q[1], q[2]});
+      m.triangles.push_back({q[0], q[2], q[3]});
+    }
+  }
+  return m;
+}
+
+struct ShapeContext {
+  const std::map<std::string, int>& materialIndex;
+  fs::path baseDir;  // mesh files are relative to the scene file's folder
+};
+
+const std::vector<std::string> kShapeTypes = {"sphere", "disk", "quad", "box", "mesh"};
+
+std::vector<std::string> shapeKeys(const std::string& type) {
+  std::vector<std::string> keys = {"name", "type", "material", "transform"};
+  const std::map<std::string, std::vector<std::string>> extra = {
+      {"sphere", {"center", "radius"}}, {"disk", {"center", "normal", "radius"}},
+      {"quad", {"corner", "edge1", "edge2"}}, {"box", {"min", "max"}}, {"mesh", {"file"}}};
+  for (const auto& [t, more] : extra) {
+    if (type.empty() || type == t) {
+      for (const std::string& k : more) {
+        if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
+      }
+    }
+  }
+  return keys;
+}
+
+Shape parseShape(const Value& v, std::size_t index, const ShapeContext& context) {
+  v.object("a shape", shapeKeys(""));  // typos first, with a hint
+  const std::string type = v["type"].oneOf("a shape type", kShapeTypes);
+  v.object("a " + type + " shape", shapeKeys(type));
+
+  Shape shape;
+  shape.name = v["name"].present() ? v["name"].string("a string") : "shape" + std::to_string(index);
+  const Value material = v["material"];
+  const std::string materialName = material.string("the name of a material (a string)");
+  const auto found = context.materialIndex.find(materialName);
+  if (found == context.materialIndex.end()) {
+    std::vector<std::string> names;
+    for (const auto& [name, i] : context.materialIndex) names.push_back(name);
+    material.expected(names.empty() ? "the name of a material (none are defined in /materials)"
+                                    : "the name of a material (one of " + joinKeys(names, "\"") + ")");
+  }
+  shape.material = found->second;
+
+  const Transform xf = v["transform"].present() ? parseTransform(v["transform"]) : Transform{};
+  shape.objectToWorld = xf.objectToWorld;
+  shape.worldToObject = xf.worldToObject;
+
+  const std::string radiusWhat = "a number > 0 (world units before the transform)";
+  if (type == "sphere" || type == "disk") {
+    shape.kind = type == "sphere" ? ShapeKind::Sphere : ShapeKind::Disk;
+    shape.center = v["center"].point();
+    if (type == "disk") shape.normal = normalized(v["normal"].direction());
+    shape.radius = v["radius"].number(radiusWhat, positive);
+    const Bounds b = worldBounds(shape);
+    if (!isFinite(b.min) || !isFinite(b.max)) {
+      v.expected("geometry that stays finite in world space", "non-finite bounds after the transform");
+    }
+    return shape;
+  }
+
+  shape.kind = ShapeKind::TriangleMesh;
+  if (type == "quad") {
+    const Vec3 corner = v["corner"].point();
+    const Vec3 edge1 = v["edge1"].point(), edge2 = v["edge2"].point();
+    const double twiceArea = edge1.cross(edge2).length();
+    if (!std::isfinite(twiceArea) || !(twiceArea > kDegenerateArea * edge1.length() * edge2.length())) {
+      v.expected("a quad of non-zero, finite area (edge1 x edge2 != 0)",
+                 "edge1 = " + describe(edge1) + ", edge2 = " + describe(edge2));
+    }
+    shape.mesh = quadMesh(corner, edge1, edge2);
+  } else if (type == "box") {
+    const Vec3 lo = v["min"].point(), hi = v["max"].point();
+    if (!(hi.x() > lo.x() && hi.y() > lo.y() && hi.z() > lo.z())) {
+      v["max"].expected("a point greater than \"min\" in every component", describe(hi) + " with min " + describe(lo));
+    }
+    shape.mesh = boxMesh(lo, hi);
+  } else {  // mesh
+    const Value file = v["file"];
+    const std::string name = file.string("an OBJ file path (relative to the scene file's folder)");
+    if (name.empty()) file.expected("an OBJ file path (relative to the scene file's folder)");
+    std::error_code ec;
+    fs::path resolved = fs::absolute(context.baseDir / name, ec);
+    if (ec) resolved = context.baseDir / name;
+    resolved = resolved.lexically_normal();
+    try {
+      shape.mesh = loadObjMesh(resolved.string());
+    } catch (const MeshError& e) {
+      file.fail(std::string(e.kind() == MeshError::Kind::CannotOpen ? "cannot open" : "cannot read") + " mesh '" +
+                name + "' (resolved to " + resolved.string() + "): " + e.what());
+    }
+  }
+  const std::size_t loaded = shape.mesh.triangles.size();
+  meshToWorld(shape.mesh, xf, v);
+  if (shape.mesh.triangles.empty()) {
+    v.expected("a mesh with at least one triangle of non-zero area",
+               std::to_string(loaded) + " triangles, all of zero area");
+  }
+  return shape;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Lights, materials, camera, settings
+
+PointLight parseLight(const Value& v, std::size_t index) {
+  v.object("a point light", {"name", "position", "intensity", "colour", "color"});
+  PointLight light;
+  light.name = v["name"].present() ? v["name"].string("a string") : "light" + std::to_string(index);
+  light.position = v["position"].point();
+  light.intensity = v["intensity"].number("a number >= 0 (W/sr)", nonNegative);
+  const Value colour = v["colour"], color = v["color"];
+  if (colour.present() && color.present()) color.fail("give \"colour\" or its synonym \"color\", not both");
+  const Value& given = colour.present() ? colour : color;
+  if (given.present()) light.colour = given.colour(nonNegative, ">= 0");
+  return light;
+}
+
+Material parseMaterial(const Value& v) {
+  v.object("a material", {"name", "type", "albedo", "reflectance", "ior"});  // typos first
+  const std::string type = v["type"].oneOf("a material type", {"diffuse", "mirror", "dielectric"});
+  const std::map<std::string, std::string> parameter = {
+      {"diffuse", "albedo"}, {"mirror", "reflectance"}, {"dielectric", "ior"}};
+  v.object("a " + type + " material", {"name", "type", parameter.at(type)});
+
+  Material m;
+  const std::string nameWhat = "a material name (a non-empty string)";
+  m.name = v["name"].string(nameWhat);
+  if (m.name.empty()) v["name"].expected(nameWhat);
+  if (type == "diffuse") {
+    m.kind = MaterialKind::Diffuse;
+    if (v["albedo"].present()) m.albedo = v["albedo"].colour(unitInterval, "in [0, 1]");
+  } else if (type == "mirror") {
+    m.kind = MaterialKind::Mirror;
+    if (v["reflectance"].present()) m.reflectance = v["reflectance"].colour(unitInterval, "in [0, 1]");
+  } else {
+    m.kind = MaterialKind::Dielectric;
+    if (v["ior"].present()) m.ior = v["ior"].number("a number > 0 (index of refraction)", positive);
+  }
+  return m;
+}
+
+Camera parseCamera(const Value& v) {
+  v.object("the camera", {"eye", "look_at", "up", "fov_y_degrees", "width", "height"});
+  Camera c;
+  c.eye = v["eye"].point();
+  c.lookAt = v["look_at"].point();
+  const Vec3 view = c.lookAt - c.eye;
+  if (!(view.length() > 0.0) || !std::isfinite(view.length())) {
+    v["look_at"].expected("a point different from \"eye\" " + describe(c.eye));
+  }
+  if (v["up"].present()) c.up = v["up"].direction();
+  c.up = normalized(c.up);
+  if (!(normalized(view).cross(c.up).length() > kParallelSine)) {
+    v["up"].expected("an up vector not parallel to the view direction (look_at - eye)",
+                     describe(c.up) + (v["up"].present() ? "" : " (the default)"));
+  }
+  c.fovYDegrees = v["fov_y_degrees"].number("a number of degrees in (0, 180)",
+                                            [](double x) { return x > 0.0 && x < 180.0; });
+  c.width = v["width"].integer(1, kMaxImageSize);
+  c.height = v["height"].integer(1, kMaxImageSize);
+  return c;
+}
+
+BakeSettings parseBake(const Value& v) {
+  v.object("the bake settings", {"bounds", "voxel_size", "light_image_resolution", "max_specular_events",
+                                 "receiver_extension_voxels", "memory_limit_gib"});
+  BakeSettings b;
+  if (const Value bounds = v["bounds"]; bounds.present()) {
+    const std::string what = "\"auto\" or an object {\"min\": [x, y, z], \"max\": [x, y, z]}";
+    if (bounds.json().is_string()) {
+      if (bounds.json() != "auto") bounds.expected(what);
+      b.autoBounds = true;
+    } else {
+      if (!bounds.json().is_object()) bounds.expected(what);
+      bounds.object("the bake bounds", {"min", "max"});
+      b.bounds.min = bounds["min"].point();
+      b.bounds.max = bounds["max"].point();
+      if (b.bounds.empty()) {
+        bounds["max"].expected("a point greater than \"min\" in every component",
+                               describe(b.bounds.max) + " with min " + describe(b.bounds.min));
+      }
+      b.autoBounds = false;
+    }
+  }
+  b.voxelSize = v["voxel_size"].number("a number > 0 (world units)", positive);
+  b.lightImageResolution = v["light_image_resolution"].integer(1, kMaxLightImageResolution);
+  b.maxSpecularEvents = v["max_specular_events"].integer(0, kMaxSpecularEvents);
+  if (v["receiver_extension_voxels"].present()) {
+    b.receiverExtension = v["receiver_extension_voxels"].number("a number >= 0 (voxels)", nonNegative);
+  }
+  if (v["memory_limit_gib"].present()) {
+    b.memoryLimitGiB = v["memory_limit_gib"].number("a number > 0 (GiB)", positive);
+  }
+  return b;
+}
+
+RenderSettings parseRender(const Value& v) {
+  v.object("the render settings", {"max_eye_depth", "samples_per_pixel", "exposure", "background"});
+  RenderSettings r;
+  if (v["max_eye_depth"].present()) r.maxEyeDepth = v["max_eye_depth"].integer(0, kMaxEyeDepth);
+  if (v["samples_per_pixel"].present()) r.samplesPerPixel = v["samples_per_pixel"].integer(1, kMaxSamplesPerPixel);
+  if (v["exposure"].present()) r.exposure = v["exposure"].number("a finite number (stops)");
+  if (v["background"].present()) r.background = v["background"].colour(nonNegative, ">= 0");
+  return r;
+}
+
+Scene buildScene(const Json& doc, const JsonReader& reader, const fs::path& baseDir) {
+  const Value root(reader, &doc, Pointer());
+  if (!doc.is_object()) root.expected("a JSON object (the scene)");
+
+  // The version first, so that a file written for another version fails with that message.
+  const std::string version = std::to_string(kSceneFormatVersion);
+  const std::string versionWhat = "format version " + version + " (\"version\": " + version + ")";
+  const Value v = root["version"];
+  if (!v.present() || !v.json().is_number()) v.expected(versionWhat);
+  if (v.json().get<double>() != kSceneFormatVersion) {
+    v.expected(versionWhat, describe(v.json()) + " (this program reads version " + version + " only)");
+  }
+  root.object("the scene", {"version", "lights", "materials", "shapes", "camera", "bake", "render"});
+
+  Scene scene;
+  const Value lights = root["lights"];
+  const std::size_t lightCount = lights.array("a non-empty array of point lights", 1);
+  for (std::size_t i = 0; i < lightCount; ++i) scene.lights.push_back(parseLight(lights[i], i));
+
+  std::map<std::string, int> materialIndex;
+  if (const Value materials = root["materials"]; materials.present()) {
+    const std::size_t count = materials.array("an array of materials");
+    for (std::size_t i = 0; i < count; ++i) {
+      Material m = parseMaterial(materials[i]);
+      const auto [it, inserted] = materialIndex.emplace(m.name, int(i));
+      if (!inserted) {
+        materials[i]["name"].expected("a material name not used before",
+                                      "\"" + m.name + "\" (already the name of /materials/" + std::to_string(it->second) + ")");
+      }
+      scene.materials.push_back(std::move(m));
+    }
+  }
+
+  if (const Value shapes = root["shapes"]; shapes.present()) {
+    const ShapeContext context{materialIndex, baseDir};
+    const std::size_t count = shapes.array("an array of shapes");
+    for (std::size_t i = 0; i < count; ++i) scene.shapes.push_back(parseShape(shapes[i], i, context));
+  }
+
+  scene.camera = parseCamera(root["camera"]);
+  scene.bake = parseBake(root["bake"]);
+  if (root["render"].present()) scene.render = parseRender(root["render"]);
+  return scene;
+}
+
+}  // namespace
+
+Scene parseScene(const std::string& text, const std::string& sourceName) {
+  const JsonReader reader(sourceName);
+  const Json doc = parseJson(text, reader);
+  const fs::path folder = fs::path(sourceName).parent_path();
+  Scene scene = buildScene(doc, reader, folder.empty() ? fs::path(".") : folder);
+  scene.sourcePath = sourceName;
+  return scene;
+}
+
+Scene loadScene(const std::string& path) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw InputError(path + ": cannot open scene file: is a directory");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open scene file: " + std::strerror(errno));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError(path + ": cannot read scene file");
+  return parseScene(text.str(), path);
+}
+
+}  // namespace caustic

@@ -1,0 +1,16 @@
+// Loading and validating a scene JSON file (docs/scene-format.md). Every error is an InputError
+// whose message starts with the file name and the place: "file:line:col" for malformed JSON,
+// "file: /json/pointer" for a bad value, and says what was expected.
+#pragma once
+#include "scene.h"
+
+#include <string>
+
+namespace caustic {
+
+// Parses, validates and loads meshes (paths relative to the scene file). Throws InputError.
+Scene loadScene(const std::string& path);
+// Same, from text; `sourceName` names the text in messages and resolves relative mesh paths.
+Scene parseScene(const std::string& text, const std::string& sourceName);
+
+}  // namespace caustic

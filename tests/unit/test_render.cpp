@@ -1,0 +1,371 @@
+// Unit tests of the renderer against closed forms: the pinhole camera and its inverse, direct
+// light on a Lambertian floor (albedo/pi * I cos / d^2), shadows cast by specular surfaces,
+// caustic lookups from a hand-made grid (albedo/pi * E0), a white-furnace glass sphere
+// (lossless Fresnel splits return the background), image files, and determinism.
+#include "render/camera_rays.h"
+#include "render/caustic_lookup.h"
+#include "render/image_output.h"
+#include "render/renderer.h"
+#include "scene/caustic_grids.h"
+#include "scene/errors.h"
+#include "scene/ray_tracer.h"
+
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+#include <openvdb/io/File.h>
+#include <openvdb/openvdb.h>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+namespace caustic::render {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+Shape quad(double z, double x0, double x1, double y0, double y1, int material) {
+  Shape s;
+  s.name = "quad";
+  s.kind = ShapeKind::TriangleMesh;
+  s.material = material;
+  s.mesh.positions = {Vec3(x0, y0, z), Vec3(x1, y0, z), Vec3(x1, y1, z), Vec3(x0, y1, z)};
+  s.mesh.triangles = {{0, 1, 2}, {0, 2, 3}};  // counter-clockwise seen from +z: normal +z
+  return s;
+}
+
+// A Lambertian floor z = 0 over [-2, 2]^2, one point light above it, a camera looking down.
+Scene floorScene() {
+  Scene scene;
+  scene.sourcePath = "test_render";
+  Material floor;
+  floor.name = "floor";
+  floor.kind = MaterialKind::Diffuse;
+  floor.albedo = Rgb(0.2, 0.5, 0.8);
+  scene.materials.push_back(floor);
+  scene.shapes.push_back(quad(0.0, -2.0, 2.0, -2.0, 2.0, 0));
+  PointLight light;
+  light.name = "light";
+  light.position = Vec3(0.3, -0.2, 1.5);
+  light.intensity = 10.0;
+  light.colour = Rgb(1.0, 0.5, 0.25);
+  scene.lights.push_back(light);
+  scene.camera.eye = Vec3(0.0, 0.0, 3.0);
+  scene.camera.lookAt = Vec3(0.0, 0.0, 0.0);
+  scene.camera.up = Vec3(0.0, 1.0, 0.0);
+  scene.camera.fovYDegrees = 60.0;
+  scene.camera.width = 64;
+  scene.camera.height = 48;
+  scene.render.samplesPerPixel = 1;
+  return scene;
+}
+
+RenderOptions quietOptions(bool direct, bool caustics) {
+  RenderOptions o;
+  o.direct = direct;
+  o.caustics = caustics;
+  o.samplesPerPixel = 1;
+  o.quiet = true;
+  return o;
+}
+
+// Where the centre ray of pixel (x, y) meets the plane z = 0.
+Vec3 floorPointOfPixel(const PinholeCamera& camera, int x, int y) {
+  const Ray r = camera.rayThrough(x + 0.5, y + 0.5);
+  const double t = -r.origin.z() / r.direction.z();
+  return r.origin + r.direction * t;
+}
+
+// The pixel that contains world point p.
+std::pair<int, int> pixelOf(const PinholeCamera& camera, const Vec3& p) {
+  const auto pp = camera.project(p);
+  EXPECT_TRUE(pp.has_value());
+  return {int(std::floor(pp->x)), int(std::floor(pp->y))};
+}
+
+Rgb closedFormDirect(const Scene& scene, const Vec3& p) {
+  const PointLight& light = scene.lights[0];
+  const Vec3 toLight = light.position - p;
+  const double d2 = toLight.lengthSqr();
+  const double cosTheta = toLight.z() / std::sqrt(d2);
+  return scene.materials[0].albedo / kPi * light.intensityRgb() * (cosTheta / d2);
+}
+
+void expectRelativeNear(const float* actual, const Rgb& expected, double tolerance,
+                        const std::string& where) {
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(actual[c], expected[c], tolerance * std::abs(expected[c]))
+        << where << " channel " << c;
+  }
+}
+
+TEST(RenderCamera, CentreRayPointsAtLookAtAndProjectionInverts) {
+  Camera cam;
+  cam.eye = Vec3(1.0, -4.0, 2.5);
+  cam.lookAt = Vec3(-0.5, 0.5, 0.2);
+  cam.up = Vec3(0.0, 0.0, 1.0);
+  cam.fovYDegrees = 35.0;
+  cam.width = 101;
+  cam.height = 81;
+  const PinholeCamera camera(cam);
+  // Odd sizes: the centre of pixel (50, 40) is the image centre.
+  const Ray centre = camera.rayThrough(50.5, 40.5);
+  const Vec3 expected = normalized(cam.lookAt - cam.eye);
+  EXPECT_NEAR((centre.direction - expected).length(), 0.0, 1e-12);
+  EXPECT_NEAR((centre.origin - cam.eye).length(), 0.0, 1e-12);
+
+  // The vertical field of view: the top edge ray makes fov/2 with the axis.
+  const Ray top = camera.rayThrough(50.5, 0.0);
+  EXPECT_NEAR(std::acos(top.direction.dot(expected)) * 180.0 / kPi, 17.5, 1e-9);
+  // Image up is world up here: row 0 looks higher than the centre.
+  EXPECT_GT(top.direction.z(), centre.direction.z());
+
+  for (const auto& [px, py] : {std::pair{0.0, 0.0}, {100.9, 80.9}, {13.25, 61.5}, {77.0, 3.7}}) {
+    const Ray r = camera.rayThrough(px, py);
+    const auto back = camera.project(r.origin + r.direction * 7.3);
+    ASSERT_TRUE(back.has_value());
+    EXPECT_NEAR(back->x, px, 1e-9);
+    EXPECT_NEAR(back->y, py, 1e-9);
+  }
+  EXPECT_FALSE(camera.project(cam.eye - expected).has_value());  // behind the eye
+
+  Camera degenerate = cam;
+  degenerate.up = expected;
+  EXPECT_THROW(PinholeCamera{degenerate}, InputError);
+}
+
+TEST(RenderShade, LambertianFloorMatchesClosedForm) {
+  const Scene scene = floorScene();
+  const RayTracer tracer(scene);
+  const Image image = renderImage(scene, tracer, nullptr, quietOptions(true, false));
+  ASSERT_EQ(image.width, 64);
+  ASSERT_EQ(image.height, 48);
+  const PinholeCamera camera(scene.camera);
+  const auto below = pixelOf(camera, Vec3(0.3, -0.2, 0.0));
+  for (const auto& [x, y] : {below, std::pair{0, 0}, {63, 47}, {20, 30}, {45, 10}}) {
+    const Vec3 p = floorPointOfPixel(camera, x, y);
+    expectRelativeNear(image.pixel(x, y), closedFormDirect(scene, p), 1e-4,
+                       "pixel " + std::to_string(x) + "," + std::to_string(y));
+  }
+}
+
+TEST(RenderShade, MirrorBlocksDirectLight) {
+  Scene scene = floorScene();
+  Material mirror;
+  mirror.name = "mirror";
+  mirror.kind = MaterialKind::Mirror;
+  scene.materials.push_back(mirror);
+  // A small mirror just below the light: its shadow on the floor is +-0.75 around (0.3, -0.2).
+  scene.shapes.push_back(quad(1.4, 0.25, 0.35, -0.25, -0.15, 1));
+  const RayTracer tracer(scene);
+  const Image image = renderImage(scene, tracer, nullptr, quietOptions(true, false));
+  const PinholeCamera camera(scene.camera);
+
+  const auto [sx, sy] = pixelOf(camera, Vec3(0.3, -0.2, 0.0));
+  const Vec3 shadowed = floorPointOfPixel(camera, sx, sy);
+  // The eye sees the floor there, not the mirror.
+  const Ray r = camera.rayThrough(sx + 0.5, sy + 0.5);
+  const Vec3 atMirrorHeight = r.origin + r.direction * ((1.4 - r.origin.z()) / r.direction.z());
+  ASSERT_FALSE(atMirrorHeight.x() > 0.25 && atMirrorHeight.x() < 0.35 &&
+               atMirrorHeight.y() > -0.25 && atMirrorHeight.y() < -0.15);
+  ASSERT_GT(closedFormDirect(scene, shadowed).x(), 0.1);  // lit without the mirror
+  for (int c = 0; c < 3; ++c) EXPECT_EQ(image.pixel(sx, sy)[c], 0.0f) << "channel " << c;
+
+  const auto [lx, ly] = pixelOf(camera, Vec3(-1.0, 0.8, 0.0));  // outside the shadow
+  expectRelativeNear(image.pixel(lx, ly),
+                     closedFormDirect(scene, floorPointOfPixel(camera, lx, ly)), 1e-4, "lit");
+}
+
+TEST(RenderShade, MirrorReflectsBackgroundWeightedByReflectance) {
+  Scene scene = floorScene();
+  scene.materials[0].kind = MaterialKind::Mirror;
+  scene.materials[0].reflectance = Rgb(0.5, 0.7, 0.9);
+  scene.render.background = Rgb(0.25, 1.0, 2.0);
+  scene.lights.clear();
+  const RayTracer tracer(scene);
+  const Image image = renderImage(scene, tracer, nullptr, quietOptions(true, false));
+  expectRelativeNear(image.pixel(32, 24), Rgb(0.125, 0.7, 1.8), 1e-6, "mirror");
+}
+
+TEST(RenderShade, GlassSphereFurnaceReturnsBackground) {
+  Scene scene;
+  Material glass;
+  glass.kind = MaterialKind::Dielectric;
+  glass.ior = 1.5;
+  scene.materials.push_back(glass);
+  Shape sphere;
+  sphere.kind = ShapeKind::Sphere;
+  sphere.center = Vec3(0.0);
+  sphere.radius = 1.0;
+  scene.shapes.push_back(sphere);
+  scene.camera.eye = Vec3(0.0, -4.0, 0.0);
+  scene.camera.lookAt = Vec3(0.0);
+  scene.camera.up = Vec3(0.0, 0.0, 1.0);
+  scene.camera.fovYDegrees = 35.0;
+  scene.camera.width = 24;
+  scene.camera.height = 24;
+  scene.render.maxEyeDepth = 32;
+  scene.render.background = Rgb(0.3, 0.6, 0.9);
+  const RayTracer tracer(scene);
+  const Image image = renderImage(scene, tracer, nullptr, quietOptions(true, false));
+  // R + T = 1 at every split: whatever the path, the background comes back (up to the branches
+  // dropped below SurfaceShader::kMinBranchWeight).
+  for (int y = 0; y < 24; ++y) {
+    for (int x = 0; x < 24; ++x) {
+      expectRelativeNear(image.pixel(x, y), scene.render.background, 1e-4,
+                         "pixel " + std::to_string(x) + "," + std::to_string(y));
+    }
+  }
+}
+
+// Writes fluence E0, fluence_rgb E0 * colour and flux F over a slab around z = 0.
+std::string writeConstantCaustics(const std::string& name, float e0, const openvdb::Vec3f& colour,
+                                  const openvdb::Vec3f& flux, bool withFlux = true) {
+  openvdb::initialize();
+  const auto xform = openvdb::math::Transform::createLinearTransform(0.05);
+  const openvdb::CoordBBox box(openvdb::Coord(-30, -30, -3), openvdb::Coord(30, 30, 3));
+  auto fluence = openvdb::FloatGrid::create(0.0f);
+  fluence->setName(grids::kFluence);
+  fluence->setTransform(xform);
+  fluence->denseFill(box, e0, true);
+  auto rgb = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
+  rgb->setName(grids::kFluenceRgb);
+  rgb->setTransform(xform);
+  rgb->denseFill(box, colour * e0, true);
+  auto f = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
+  f->setName(grids::kFlux);
+  f->setTransform(xform);
+  f->denseFill(box, flux, true);
+  openvdb::GridPtrVec gridsOut{fluence, rgb};
+  if (withFlux) gridsOut.push_back(f);
+  const std::string path = ::testing::TempDir() + "/caustic_render_" + name + ".vdb";
+  openvdb::io::File(path).write(gridsOut);
+  return path;
+}
+
+TEST(RenderCaustics, ConstantGridGivesAlbedoOverPiTimesE0) {
+  const float e0 = 7.5f;
+  const openvdb::Vec3f colour(1.2f, 1.0f, 0.8f);  // band average 1: fluence is the mean
+  const std::string path = writeConstantCaustics("down", e0, colour, {0.0f, 0.0f, -e0});
+  const CausticLookup lookup(path);
+  const Scene scene = floorScene();
+  const RayTracer tracer(scene);
+  const PinholeCamera camera(scene.camera);
+  const Image caustic = renderImage(scene, tracer, &lookup, quietOptions(false, true));
+  const Image both = renderImage(scene, tracer, &lookup, quietOptions(true, true));
+  const Rgb albedo = scene.materials[0].albedo;
+  const Rgb expected = albedo / kPi * Rgb(colour.x(), colour.y(), colour.z()) * double(e0);
+  for (const Vec3& p : {Vec3(0.0, 0.0, 0.0), Vec3(0.3, -0.2, 0.0), Vec3(1.2, 1.2, 0.0)}) {
+    const auto [x, y] = pixelOf(camera, p);
+    expectRelativeNear(caustic.pixel(x, y), expected, 1e-5, "caustic");
+    const Rgb sum = expected + closedFormDirect(scene, floorPointOfPixel(camera, x, y));
+    expectRelativeNear(both.pixel(x, y), sum, 1e-4, "direct + caustic");
+  }
+  const auto [ox, oy] = pixelOf(camera, Vec3(2.0 - 1e-3, 0.0, 0.0));  // beyond the grid (1.5)
+  for (int c = 0; c < 3; ++c) EXPECT_EQ(caustic.pixel(ox, oy)[c], 0.0f);
+
+  // A trilinear lookup half a voxel inside the edge of the region blends with the empty outside,
+  // fluence and flux alike: the colour ratio survives, the irradiance halves.
+  auto sampler = lookup.sampler();
+  const Rgb edge = sampler.irradiance(Vec3(30.5 * 0.05, 0.0, 0.0), Vec3(0.0, 0.0, 1.0));
+  EXPECT_NEAR(edge.x(), 0.5 * e0 * colour.x(), 1e-5 * e0);
+  EXPECT_EQ(sampler.nonFiniteCount(), 0u);
+}
+
+TEST(RenderCaustics, LightFromBelowDoesNotReachTheTopSide) {
+  const float e0 = 3.0f;
+  const std::string path = writeConstantCaustics("up", e0, {1.0f, 1.0f, 1.0f}, {0.0f, 0.0f, e0});
+  const CausticLookup lookup(path);
+  auto sampler = lookup.sampler();
+  const Rgb top = sampler.irradiance(Vec3(0.1, 0.2, 0.0), Vec3(0.0, 0.0, 1.0));
+  const Rgb bottom = sampler.irradiance(Vec3(0.1, 0.2, 0.0), Vec3(0.0, 0.0, -1.0));
+  EXPECT_EQ(top, Rgb(0.0));
+  EXPECT_NEAR(bottom.y(), e0, 1e-6 * e0);
+  // Oblique normal: the cosine factor of -F.n.
+  const Vec3 n = normalized(Vec3(1.0, 0.0, -1.0));
+  EXPECT_NEAR(sampler.irradiance(Vec3(0.0), n).x(), e0 * std::sqrt(0.5), 1e-6 * e0);
+}
+
+TEST(RenderCaustics, MissingFileOrGridIsAnInputErrorNamingTheFile) {
+  const std::string missing = ::testing::TempDir() + "/caustic_render_no_such_file.vdb";
+  try {
+    CausticLookup lookup(missing);
+    FAIL() << "no exception";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(missing), std::string::npos) << e.what();
+  }
+  const std::string noFlux =
+      writeConstantCaustics("noflux", 1.0f, {1.0f, 1.0f, 1.0f}, {0.0f, 0.0f, -1.0f}, false);
+  try {
+    CausticLookup lookup(noFlux);
+    FAIL() << "no exception";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(noFlux), std::string::npos) << what;
+    EXPECT_NE(what.find(grids::kFlux), std::string::npos) << what;
+  }
+}
+
+TEST(RenderImage, ExrRoundTripsAndPngIsEncoded) {
+  Image image(3, 2);
+  for (size_t i = 0; i < image.rgb.size(); ++i) image.rgb[i] = 0.125f * float(i);
+  image.pixel(0, 0)[0] = 0.25f;  // sRGB(0.25) = 0.5371 -> 137
+  image.pixel(0, 0)[1] = 0.5f;   // with exposure +1: 1.0 -> 255
+  const std::string dir = ::testing::TempDir();
+  const std::string exr = dir + "/caustic_render_roundtrip.exr";
+  writeExr(image, exr);
+  auto in = OIIO::ImageInput::open(exr);
+  ASSERT_TRUE(in) << OIIO::geterror();
+  ASSERT_EQ(in->spec().width, 3);
+  ASSERT_EQ(in->spec().nchannels, 3);
+  std::vector<float> back(image.rgb.size());
+  ASSERT_TRUE(in->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, back.data()));
+  in->close();
+  EXPECT_EQ(back, image.rgb);
+
+  const std::string png = dir + "/caustic_render_preview.png";
+  writePng(image, png, 1.0);
+  auto pin = OIIO::ImageInput::open(png);
+  ASSERT_TRUE(pin) << OIIO::geterror();
+  std::vector<uint8_t> bytes(image.rgb.size());
+  ASSERT_TRUE(pin->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, bytes.data()));
+  pin->close();
+  EXPECT_EQ(bytes[0], uint8_t(std::lround(255.0 * linearToSrgb(0.5))));
+  EXPECT_EQ(bytes[1], 255);
+  EXPECT_EQ(bytes[2], uint8_t(std::lround(255.0 * linearToSrgb(0.5))));  // 0.25 * 2
+
+  const std::string bad = dir + "/caustic_render_no_such_folder/out.exr";
+  try {
+    writeExr(image, bad);
+    FAIL() << "no exception";
+  } catch (const OutputError& e) {
+    EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
+  }
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    EXPECT_EQ(entry.path().filename().string().find(".caustic_render_roundtrip.tmp"),
+              std::string::npos) << "temporary file left behind: " << entry.path();
+  }
+}
+
+TEST(RenderImage, JitteredRenderIsDeterministicAcrossThreadCounts) {
+  const Scene scene = floorScene();
+  const RayTracer tracer(scene);
+  RenderOptions options = quietOptions(true, false);
+  options.samplesPerPixel = 5;
+  options.threads = 1;
+  const Image one = renderImage(scene, tracer, nullptr, options);
+  options.threads = 0;
+  const Image all = renderImage(scene, tracer, nullptr, options);
+  EXPECT_EQ(one.rgb, all.rgb);
+  SamplePoint samples[5];
+  pixelSamples(7, 9, 5, samples);
+  for (const SamplePoint& s : samples) {
+    EXPECT_GE(s.x, 7.0);
+    EXPECT_LT(s.x, 8.0);
+    EXPECT_GE(s.y, 9.0);
+    EXPECT_LT(s.y, 10.0);
+  }
+}
+
+}  // namespace
+}  // namespace caustic::render
