@@ -18,10 +18,12 @@ const std::array<CubeFace, 6>& cubeFaces() {
   return faces;
 }
 
-Vec3 faceVertexDirection(const CubeFace& face, int resolution, int i, int j) {
-  const double uc = 2.0 * double(i) / resolution - 1.0;
-  const double vc = 2.0 * double(j) / resolution - 1.0;
+Vec3 faceDirection(const CubeFace& face, double uc, double vc) {
   return normalized(face.axis + face.u * uc + face.v * vc);
+}
+
+Vec3 faceVertexDirection(const CubeFace& face, int resolution, int i, int j) {
+  return faceDirection(face, 2.0 * double(i) / resolution - 1.0, 2.0 * double(j) / resolution - 1.0);
 }
 
 double sphericalTriangleSolidAngle(const Vec3& a, const Vec3& b, const Vec3& c) {
@@ -57,39 +59,43 @@ FaceMask specularCellMask(const Scene& scene, const Vec3& lightPosition, const C
   FaceMask mask;
   mask.resolution = resolution;
   mask.cellActive.assign(size_t(resolution) * resolution, 0);
+  // Each specular shape is bounded by the sphere around its world bounds; from the light that
+  // sphere is a cone of half-angle asin(radius / distance) (every direction, if the light is
+  // inside it). A cell is active when its own bounding cone (centre direction, angular radius to
+  // its farthest corner) meets a shape's cone, with one cell's angular size to spare.
+  struct Cone {
+    Vec3 axis;
+    double halfAngle;
+  };
+  std::vector<Cone> cones;
   for (size_t s = 0; s < scene.shapes.size(); ++s) {
     if (!scene.materialOf(int(s)).isSpecular()) continue;
     const Bounds b = shapeBounds(scene.shapes[s]);
-    // Project the 8 corners onto the face plane at unit distance along the axis. Central
-    // projection maps lines to lines, so the box's projection lies in the corners' hull. A box
-    // that straddles the plane through the light projects to an unbounded region: take the face.
-    double uMin = 1e300, uMax = -1e300, vMin = 1e300, vMax = -1e300;
-    int inFront = 0;
-    for (int corner = 0; corner < 8; ++corner) {
-      const Vec3 p(corner & 1 ? b.max.x() : b.min.x(), corner & 2 ? b.max.y() : b.min.y(),
-                   corner & 4 ? b.max.z() : b.min.z());
-      const Vec3 w = p - lightPosition;
-      const double depth = w.dot(face.axis);
-      if (depth <= 0.0) continue;
-      ++inFront;
-      const double uc = w.dot(face.u) / depth, vc = w.dot(face.v) / depth;
-      uMin = std::min(uMin, uc);
-      uMax = std::max(uMax, uc);
-      vMin = std::min(vMin, vc);
-      vMax = std::max(vMax, vc);
-    }
-    if (inFront == 0) continue;
-    if (inFront < 8) uMin = vMin = -1.0, uMax = vMax = 1.0;
-    // Face coordinate c in [-1, 1] maps to cell (c + 1) / 2 * N; grow by one cell on each side.
-    auto toCell = [&](double c) { return (c + 1.0) * 0.5 * resolution; };
-    const int i0 = std::max(0, int(std::floor(toCell(std::max(uMin, -2.0)))) - 1);
-    const int i1 = std::min(resolution - 1, int(std::floor(toCell(std::min(uMax, 2.0)))) + 1);
-    const int j0 = std::max(0, int(std::floor(toCell(std::max(vMin, -2.0)))) - 1);
-    const int j1 = std::min(resolution - 1, int(std::floor(toCell(std::min(vMax, 2.0)))) + 1);
-    for (int j = j0; j <= j1; ++j)
-      for (int i = i0; i <= i1; ++i) mask.cellActive[size_t(j) * resolution + i] = 1;
+    const Vec3 centre = (b.min + b.max) * 0.5;
+    const double radius = 0.5 * (b.max - b.min).length();
+    const Vec3 toCentre = centre - lightPosition;
+    const double distance = toCentre.length();
+    if (distance <= radius) cones.push_back({face.axis, M_PI});
+    else cones.push_back({toCentre / distance, std::asin(radius / distance)});
   }
-  for (uint8_t a : mask.cellActive) mask.activeCells += a;
+  for (int j = 0; j < resolution && !cones.empty(); ++j) {
+    for (int i = 0; i < resolution; ++i) {
+      const Vec3 centre = faceDirection(face, (2.0 * (i + 0.5)) / resolution - 1.0,
+                                        (2.0 * (j + 0.5)) / resolution - 1.0);
+      double cellRadius = 0.0;
+      for (int c = 0; c < 4; ++c)
+        cellRadius = std::max(cellRadius, std::acos(std::clamp(
+            centre.dot(faceVertexDirection(face, resolution, i + (c & 1), j + (c >> 1))), -1.0, 1.0)));
+      for (const Cone& cone : cones) {
+        const double angle = std::acos(std::clamp(centre.dot(cone.axis), -1.0, 1.0));
+        if (angle <= cone.halfAngle + 2.0 * cellRadius) {
+          mask.cellActive[size_t(j) * resolution + i] = 1;
+          ++mask.activeCells;
+          break;
+        }
+      }
+    }
+  }
   return mask;
 }
 

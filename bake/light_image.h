@@ -22,6 +22,9 @@ struct CubeFace {
 // The six faces in a fixed order: +x, -x, +y, -y, +z, -z.
 const std::array<CubeFace, 6>& cubeFaces();
 
+// Unit direction through face coordinates (uc, vc) in [-1, 1]^2.
+Vec3 faceDirection(const CubeFace& face, double uc, double vc);
+
 // Unit direction of vertex (i, j), 0 <= i, j <= resolution, on face `face`.
 Vec3 faceVertexDirection(const CubeFace& face, int resolution, int i, int j);
 
@@ -29,8 +32,8 @@ Vec3 faceVertexDirection(const CubeFace& face, int resolution, int i, int j);
 // (Van Oosterom and Strackee 1983: tan(Omega/2) = |a.(b x c)| / (1 + a.b + b.c + c.a)).
 double sphericalTriangleSolidAngle(const Vec3& a, const Vec3& b, const Vec3& c);
 
-// Which cells of a face can see a specular object: a cell is active when it overlaps the
-// projection, from the light, of a specular shape's world bounds (grown by one cell). Faces and
+// Which cells of a face can see a specular object: a cell is active when its cone of directions
+// meets the cone, from the light, of a specular shape's bounding sphere (with a cell to spare). Faces and
 // cells that see none are skipped: direct light is the renderer's job.
 struct FaceMask {
   int resolution = 0;

@@ -10,8 +10,8 @@ namespace {
 // Rays within this cosine of the mean direction only (about 87 degrees); wider beams have no
 // meaningful perpendicular plane and are skipped (counted as degenerate).
 constexpr double kMinCosToMean = 0.05;
-// Sections are scanned in chunks along their length so that the scanned boxes follow slanted,
-// thin beams instead of covering their whole bounding box.
+// Sections are scanned in slabs along the mean direction so that the scanned boxes follow
+// slanted, thin beams instead of covering their whole bounding box.
 constexpr double kChunkLengthVoxels = 4.0;
 constexpr int kMaxChunks = 1 << 14;
 
@@ -39,32 +39,42 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
   std::array<double, 3> startDotN;
   for (int i = 0; i < 3; ++i) startDotN[i] = sec.start[i].dot(n);
 
-  // s_i - s_j is affine in P, so its spread over the section is bounded by its spread at the six
-  // corner points; a chunk [s0, s1) of interpolated s lies within the rays' points at
-  // [s0 - spread, s1 + spread].
-  double spread = 0.0;
-  for (int c = 0; c < 6; ++c) {
-    const Vec3& q = c < 3 ? sec.start[c] : sec.end[c - 3];
-    const double qn = q.dot(n);
-    double lo = 1e300, hi = -1e300;
-    for (int i = 0; i < 3; ++i) {
-      const double s = (qn - startDotN[i]) / edgeDotN[i];
-      lo = std::min(lo, s);
-      hi = std::max(hi, s);
-    }
-    spread = std::max(spread, hi - lo);
+  // Everything the construction needs at P depends on P only through tau = P.n: the plane through
+  // P crosses ray i at s_i(tau) = (tau - A_i.n) / (E_i.n). So the section is scanned in slabs of
+  // tau; within a slab the beam lies in the hull of the two perpendicular slice triangles X(tau0),
+  // X(tau1), which gives a tight box even when the node triangles are oblique (grazing hits).
+  // A point can be inside only if some s_i(tau) reaches [0, 1]:
+  double tauMin = 1e300, tauMax = -1e300;
+  for (int i = 0; i < 3; ++i) {
+    tauMin = std::min(tauMin, startDotN[i]);
+    tauMax = std::max(tauMax, sec.end[i].dot(n));
   }
-  double maxLength = 0.0;
-  for (int i = 0; i < 3; ++i) maxLength = std::max(maxLength, edge[i].length());
-  const int chunks = std::clamp(int(std::ceil(maxLength / (kChunkLengthVoxels * h))), 1, kMaxChunks);
+  // Clip the slab range to the grid (escaping sections end far outside it).
+  {
+    const openvdb::Coord& a = grid.indexBounds.min();
+    const openvdb::Coord& b = grid.indexBounds.max();
+    double gridLo = 1e300, gridHi = -1e300;
+    for (int c = 0; c < 8; ++c) {
+      const Vec3 corner((c & 1 ? b.x() : a.x()) * h, (c & 2 ? b.y() : a.y()) * h, (c & 4 ? b.z() : a.z()) * h);
+      gridLo = std::min(gridLo, corner.dot(n));
+      gridHi = std::max(gridHi, corner.dot(n));
+    }
+    tauMin = std::max(tauMin, gridLo - h);
+    tauMax = std::min(tauMax, gridHi + h);
+  }
+  if (!(tauMin < tauMax)) return;
+  const int chunks = std::clamp(int(std::ceil((tauMax - tauMin) / (kChunkLengthVoxels * h))), 1, kMaxChunks);
+  const double chunkLength = (tauMax - tauMin) / chunks;
+  auto rayPoint = [&](int i, double tau) { return sec.start[i] + edge[i] * ((tau - startDotN[i]) / edgeDotN[i]); };
 
   const Rgb& iOmega = intensityTimesSolidAngle;
   for (int chunk = 0; chunk < chunks; ++chunk) {
-    const double s0 = double(chunk) / chunks, s1 = double(chunk + 1) / chunks;
+    const double tau0 = tauMin + chunk * chunkLength;
+    const double tau1 = chunk + 1 == chunks ? tauMax : tau0 + chunkLength;
     Vec3 lo(1e300), hi(-1e300);
     for (int i = 0; i < 3; ++i) {
-      for (double s : {s0 - spread, s1 + spread}) {
-        const Vec3 p = sec.start[i] + edge[i] * std::clamp(s, -1.0, 2.0);
+      for (double tau : {tau0, tau1}) {
+        const Vec3 p = rayPoint(i, tau);
         lo = minComponent(lo, p);
         hi = maxComponent(hi, p);
       }
@@ -80,6 +90,7 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
         for (int z = box.min().z(); z <= box.max().z(); ++z) {
           const Vec3 p(x * h, y * h, z * h);
           const double pn = p.dot(n);
+          if (pn < tau0 || pn >= tau1) continue;
           std::array<Vec3, 3> xi;
           std::array<double, 3> si;
           for (int i = 0; i < 3; ++i) {
@@ -94,7 +105,7 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
           const double b2 = 1.0 - b0 - b1;
           if (b0 < 0.0 || b1 < 0.0 || b2 < 0.0) continue;
           const double s = b0 * si[0] + b1 * si[1] + b2 * si[2];
-          if (s < s0 || s >= s1) continue;
+          if (s < 0.0 || s >= 1.0) continue;
           const double area = 0.5 * std::abs(area2);
           const Rgb t = sec.throughput[0] * b0 + sec.throughput[1] * b1 + sec.throughput[2] * b2;
           const Rgb e(iOmega.x() * t.x() / area, iOmega.y() * t.y() / area, iOmega.z() * t.z() / area);

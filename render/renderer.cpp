@@ -50,17 +50,19 @@ class Progress {
     std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
     if (!lock.owns_lock() || (t - lastPrint_ < kProgressPeriodSeconds && done != total_)) return;
     lastPrint_ = t;
-    printed_ = true;
+    lastPrintedDone_ = done;
     std::fprintf(stderr, "\rcaustic-render: rendering %3d%% (%zu/%zu tiles, %.1f s)",
                  int(100.0 * double(done) / double(total_)), done, total_, t);
     std::fflush(stderr);
   }
   void finish() {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (printed_) {
-      std::fprintf(stderr, "\rcaustic-render: rendering 100%% (%zu/%zu tiles, %.1f s)\n", total_,
+    if (lastPrintedDone_ == 0) return;  // never printed: a short render stays quiet
+    if (lastPrintedDone_ != total_) {
+      std::fprintf(stderr, "\rcaustic-render: rendering 100%% (%zu/%zu tiles, %.1f s)", total_,
                    total_, seconds());
     }
+    std::fputc('\n', stderr);
   }
   double seconds() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
 
@@ -71,7 +73,7 @@ class Progress {
   std::atomic<size_t> done_{0};
   std::mutex mutex_;
   double lastPrint_ = 0.0;
-  bool printed_ = false;
+  size_t lastPrintedDone_ = 0;
 };
 
 }  // namespace

@@ -15,6 +15,7 @@
 #include <openvdb/io/File.h>
 #include <openvdb/openvdb.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -34,7 +35,7 @@ Shape quad(double z, double x0, double x1, double y0, double y1, int material) {
   return s;
 }
 
-// A Lambertian floor z = 0 over [-2, 2]^2, one point light above it, a camera looking down.
+// A Lambertian floor z = 0 over [-3, 3]^2 (wider than the view), one point light above it, a camera looking down.
 Scene floorScene() {
   Scene scene;
   scene.sourcePath = "test_render";
@@ -43,7 +44,7 @@ Scene floorScene() {
   floor.kind = MaterialKind::Diffuse;
   floor.albedo = Rgb(0.2, 0.5, 0.8);
   scene.materials.push_back(floor);
-  scene.shapes.push_back(quad(0.0, -2.0, 2.0, -2.0, 2.0, 0));
+  scene.shapes.push_back(quad(0.0, -3.0, 3.0, -3.0, 3.0, 0));
   PointLight light;
   light.name = "light";
   light.position = Vec3(0.3, -0.2, 1.5);
@@ -141,12 +142,22 @@ TEST(RenderShade, LambertianFloorMatchesClosedForm) {
   ASSERT_EQ(image.width, 64);
   ASSERT_EQ(image.height, 48);
   const PinholeCamera camera(scene.camera);
-  const auto below = pixelOf(camera, Vec3(0.3, -0.2, 0.0));
-  for (const auto& [x, y] : {below, std::pair{0, 0}, {63, 47}, {20, 30}, {45, 10}}) {
-    const Vec3 p = floorPointOfPixel(camera, x, y);
-    expectRelativeNear(image.pixel(x, y), closedFormDirect(scene, p), 1e-4,
-                       "pixel " + std::to_string(x) + "," + std::to_string(y));
+  double maxRelativeError = 0.0;
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width; ++x) {
+      const Rgb expected = closedFormDirect(scene, floorPointOfPixel(camera, x, y));
+      for (int c = 0; c < 3; ++c) {
+        ASSERT_GT(expected[c], 0.0);
+        maxRelativeError =
+            std::max(maxRelativeError, std::abs(image.pixel(x, y)[c] - expected[c]) / expected[c]);
+      }
+    }
   }
+  EXPECT_LT(maxRelativeError, 1e-4);
+  // The brightest spot is right below the light.
+  const auto [bx, by] = pixelOf(camera, Vec3(0.3, -0.2, 0.0));
+  expectRelativeNear(image.pixel(bx, by), closedFormDirect(scene, floorPointOfPixel(camera, bx, by)),
+                     1e-4, "below the light");
 }
 
 TEST(RenderShade, MirrorBlocksDirectLight) {
@@ -204,15 +215,18 @@ TEST(RenderShade, GlassSphereFurnaceReturnsBackground) {
   scene.camera.fovYDegrees = 35.0;
   scene.camera.width = 24;
   scene.camera.height = 24;
-  scene.render.maxEyeDepth = 32;
+  // Near the silhouette R is ~0.9 at every internal bounce: 32 bounces would lose ~6e-4.
+  scene.render.maxEyeDepth = 200;
   scene.render.background = Rgb(0.3, 0.6, 0.9);
   const RayTracer tracer(scene);
-  const Image image = renderImage(scene, tracer, nullptr, quietOptions(true, false));
+  RenderStats stats;
+  const Image image = renderImage(scene, tracer, nullptr, quietOptions(true, false), &stats);
+  EXPECT_EQ(stats.nonFiniteSamples, 0u);
   // R + T = 1 at every split: whatever the path, the background comes back (up to the branches
   // dropped below SurfaceShader::kMinBranchWeight).
   for (int y = 0; y < 24; ++y) {
     for (int x = 0; x < 24; ++x) {
-      expectRelativeNear(image.pixel(x, y), scene.render.background, 1e-4,
+      expectRelativeNear(image.pixel(x, y), scene.render.background, 1e-5,
                          "pixel " + std::to_string(x) + "," + std::to_string(y));
     }
   }

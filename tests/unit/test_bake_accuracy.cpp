@@ -1,0 +1,244 @@
+// Accuracy of the baked grids against closed forms (issue: foundation tests a, b, d).
+//  (a) flat mirror: floor irradiance equals the image-source value rho * I * cos(theta) / d^2;
+//  (b) glass sphere: power crossing a plane above the floor equals an independent quadrature of
+//      the same light paths (Fresnel transmission twice, and the outer reflection);
+//  (d) ring: the brightest caustic pixel lies at the paraxial cusp, R/3 from the centre.
+#include "bake/baker.h"
+#include "render/camera_rays.h"
+#include "render/caustic_lookup.h"
+#include "render/renderer.h"
+#include "scene/scene_json.h"
+
+#include <gtest/gtest.h>
+#include <openvdb/tools/Interpolation.h>
+
+#include <cmath>
+#include <random>
+
+using namespace caustic;
+
+namespace {
+
+std::string dataPath(const std::string& rel) { return std::string(CAUSTICS_DATA_DIR) + "/" + rel; }
+
+bake::BakeResult bakeQuiet(const Scene& scene) {
+  const RayTracer tracer(scene);
+  bake::BakeOptions options;
+  options.quiet = true;
+  return bake::bakeCaustics(scene, tracer, options);
+}
+
+// Independent ray-triangle test (not the tracer's), for the image-source footprint.
+bool segmentHitsTriangle(const Vec3& o, const Vec3& q, const Vec3& a, const Vec3& b, const Vec3& c,
+                         Vec3* where) {
+  const Vec3 d = q - o;
+  const Vec3 n = (b - a).cross(c - a);
+  const double denom = d.dot(n);
+  if (std::abs(denom) < 1e-300) return false;
+  const double t = (a - o).dot(n) / denom;
+  if (t <= 0.0 || t >= 1.0) return false;
+  const Vec3 p = o + d * t;
+  const double w0 = (b - p).cross(c - p).dot(n), w1 = (c - p).cross(a - p).dot(n),
+               w2 = (a - p).cross(b - p).dot(n);
+  if (w0 < 0 || w1 < 0 || w2 < 0) return false;
+  if (where) *where = p;
+  return true;
+}
+
+}  // namespace
+
+// (a) Tolerance 2% (issue). Sources of error, all far below it: the planar light-image triangle
+// vs its spherical solid angle, O((cell angle)^2) ~ 1e-3 at resolution 64; trilinear
+// interpolation of a 1/d^2 field, O((h/d)^2) ~ 1e-4; float storage, 1e-7.
+TEST(BakeAccuracy, FlatMirrorMatchesImageSource) {
+  const Scene scene = loadScene(dataPath("scenes/flat_mirror.json"));
+  const auto result = bakeQuiet(scene);
+  ASSERT_GT(result.stats.activeVoxels, 0u);
+
+  int mirrorShape = -1, floorShape = -1;
+  for (size_t s = 0; s < scene.shapes.size(); ++s)
+    (scene.materialOf(int(s)).kind == MaterialKind::Mirror ? mirrorShape : floorShape) = int(s);
+  ASSERT_GE(mirrorShape, 0);
+  ASSERT_GE(floorShape, 0);
+  const TriangleMesh& mirror = scene.shapes[mirrorShape].mesh;
+  const TriangleMesh& floor = scene.shapes[floorShape].mesh;
+  const double floorZ = floor.positions[0].z();
+  for (const Vec3& p : floor.positions) ASSERT_NEAR(p.z(), floorZ, 1e-12) << "test assumes a level floor";
+  const Vec3 floorNormal(0, 0, 1);
+
+  const Vec3 light = scene.lights[0].position;
+  const double intensity = meanComponent(scene.lights[0].intensityRgb());
+  const double rho = meanComponent(scene.materials[scene.shapes[mirrorShape].material].reflectance);
+  const Vec3 m0 = mirror.positions[mirror.triangles[0][0]];
+  const Vec3 mn = normalized((mirror.positions[mirror.triangles[0][1]] - m0)
+                                 .cross(mirror.positions[mirror.triangles[0][2]] - m0));
+  const Vec3 image = light - mn * (2.0 * (light - m0).dot(mn));  // image source
+  auto reflects = [&](const Vec3& q) {
+    for (const auto& t : mirror.triangles)
+      if (segmentHitsTriangle(image, q, mirror.positions[t[0]], mirror.positions[t[1]],
+                              mirror.positions[t[2]], nullptr))
+        return true;
+    return false;
+  };
+
+  const double h = scene.bake.voxelSize;
+  const Bounds& gb = result.stats.gridBounds;
+  std::mt19937 rng(12345);
+  std::uniform_real_distribution<double> ux(gb.min.x(), gb.max.x()), uy(gb.min.y(), gb.max.y());
+  openvdb::tools::GridSampler<openvdb::Vec3fGrid, openvdb::tools::BoxSampler> sampler(*result.flux);
+  int tested = 0;
+  double worst = 0.0;
+  for (int attempt = 0; attempt < 20000 && tested < 40; ++attempt) {
+    const Vec3 q(ux(rng), uy(rng), floorZ);
+    // More than two voxels from the edge of the reflection: all points 2.5 h around also reflect.
+    bool interior = reflects(q);
+    for (int k = 0; k < 8 && interior; ++k) {
+      const double a = k * M_PI / 4;
+      interior = reflects(q + Vec3(std::cos(a), std::sin(a), 0) * (2.5 * h));
+    }
+    if (!interior) continue;
+    // The light must reach the mirror point unobstructed from the front side (it does here:
+    // the mirror is the only object above the floor).
+    const Vec3 toImage = image - q;
+    const double d = toImage.length();
+    const double expected = rho * intensity * std::max(0.0, toImage.dot(floorNormal) / d) / (d * d);
+    const openvdb::Vec3f f = sampler.wsSample(openvdb::Vec3d(q.x(), q.y(), q.z()));
+    const double baked = std::max(0.0, -double(f.z()));
+    const double rel = std::abs(baked - expected) / expected;
+    worst = std::max(worst, rel);
+    EXPECT_LT(rel, 0.02) << "at floor point (" << q.x() << ", " << q.y() << "): baked " << baked
+                         << " W/m^2, image source " << expected;
+    ++tested;
+  }
+  EXPECT_GE(tested, 20) << "too few interior sample points in the reflection";
+  RecordProperty("worst_relative_error", std::to_string(worst));
+}
+
+// (b) Power through the plane z = z0 (a voxel layer just above the floor), from the flux
+// vector: P = sum over the layer of -F_z h^2 (the plane integral of the normal flux component).
+// Expected: the same paths by quadrature over the sphere's solid angle, with closed-form
+// sphere hits and Fresnel: two refractions (I T(theta)^2 domega, exits through the plane inside
+// the grid) plus the outer reflection where it crosses the plane inside the grid. Max specular
+// events is 2, so paths with internal reflections end inside the sphere.
+// Tolerance 3% (issue); the dominant error is the light-image triangles on the sphere's
+// silhouette, whose rays disagree on the path and are dropped (reported as incoherent power): at
+// resolution 256 they are a band about one cell wide on the sphere's outline.
+TEST(BakeAccuracy, GlassSpherePowerThroughPlaneMatchesQuadrature) {
+  Scene scene = loadScene(dataPath("scenes/glass_sphere.json"));
+  scene.bake.maxSpecularEvents = 2;
+  scene.bake.lightImageResolution = 256;
+  const auto result = bakeQuiet(scene);
+  const double h = scene.bake.voxelSize;
+  const int layer = 2;  // z = 2h above the floor at z = 0
+  const double z0 = layer * h;
+
+  double gridPower = 0.0;
+  const openvdb::CoordBBox bbox = result.flux->evalActiveVoxelBoundingBox();
+  auto acc = result.flux->getConstAccessor();
+  for (int x = bbox.min().x(); x <= bbox.max().x(); ++x)
+    for (int y = bbox.min().y(); y <= bbox.max().y(); ++y)
+      gridPower += -double(acc.getValue(openvdb::Coord(x, y, layer)).z()) * h * h;
+
+  // Independent closed-form optics.
+  int sphereShape = -1;
+  for (size_t s = 0; s < scene.shapes.size(); ++s)
+    if (scene.shapes[s].kind == ShapeKind::Sphere) sphereShape = int(s);
+  ASSERT_GE(sphereShape, 0);
+  const Vec3 c = scene.shapes[sphereShape].objectToWorld.transform(scene.shapes[sphereShape].center);
+  const double r = scene.shapes[sphereShape].radius;
+  const double n = scene.materials[scene.shapes[sphereShape].material].ior;
+  const Vec3 light = scene.lights[0].position;
+  const double intensity = meanComponent(scene.lights[0].intensityRgb());
+  const Bounds& gb = result.stats.gridBounds;
+  auto fresnel = [](double cosI, double n1, double n2) {
+    const double sinT = n1 / n2 * std::sqrt(std::max(0.0, 1 - cosI * cosI));
+    if (sinT >= 1) return 1.0;
+    const double cosT = std::sqrt(1 - sinT * sinT);
+    const double rs = (n1 * cosI - n2 * cosT) / (n1 * cosI + n2 * cosT);
+    const double rp = (n2 * cosI - n1 * cosT) / (n2 * cosI + n1 * cosT);
+    return 0.5 * (rs * rs + rp * rp);
+  };
+  auto crossesInside = [&](const Vec3& p, const Vec3& d) {
+    if (d.z() >= 0 || p.z() <= z0) return false;
+    const Vec3 q = p + d * ((z0 - p.z()) / d.z());
+    return q.x() >= gb.min.x() && q.x() <= gb.max.x() && q.y() >= gb.min.y() && q.y() <= gb.max.y();
+  };
+  const Vec3 axis = normalized(c - light);
+  Vec3 t1, t2;
+  orthonormalBasis(axis, t1, t2);
+  const double cosAlpha = std::sqrt(1 - r * r / (c - light).lengthSqr());
+  const int nCos = 4000, nPhi = 720;
+  double expected = 0.0;
+  for (int i = 0; i < nCos; ++i) {
+    const double cosT = 1 - (1 - cosAlpha) * (i + 0.5) / nCos;  // uniform in cos: domega = dcos dphi
+    const double sinT = std::sqrt(1 - cosT * cosT);
+    for (int j = 0; j < nPhi; ++j) {
+      const double phi = 2 * M_PI * (j + 0.5) / nPhi;
+      const Vec3 d = axis * cosT + (t1 * std::cos(phi) + t2 * std::sin(phi)) * sinT;
+      const double domega = (1 - cosAlpha) / nCos * 2 * M_PI / nPhi;
+      const Vec3 oc = light - c;
+      const double b = oc.dot(d), disc = b * b - (oc.lengthSqr() - r * r);
+      if (disc <= 0) continue;
+      const Vec3 p = light + d * (-b - std::sqrt(disc));
+      const Vec3 nrm = (p - c) / r;
+      const double cosI = -d.dot(nrm);
+      const double R = fresnel(cosI, 1.0, n);
+      const Vec3 refl = d + nrm * (2 * cosI);
+      if (crossesInside(p, refl)) expected += intensity * R * domega;
+      // Refract in (Snell), cross the sphere, refract out.
+      const double eta = 1 / n, k = 1 - eta * eta * (1 - cosI * cosI);
+      const Vec3 din = normalized(d * eta + nrm * (eta * cosI - std::sqrt(k)));
+      const Vec3 q = p + din * (-2 * (p - c).dot(din));
+      const Vec3 nq = (q - c) / r;
+      const double cosI2 = din.dot(nq);
+      const double k2 = 1 - n * n * (1 - cosI2 * cosI2);
+      if (k2 <= 0) continue;  // total internal reflection: not a two-refraction path
+      const Vec3 dout = normalized(din * n + (-nq) * (n * cosI2 - std::sqrt(k2)));
+      const double T = (1 - R) * (1 - fresnel(cosI2, n, 1.0));
+      if (crossesInside(q, dout)) expected += intensity * T * domega;
+    }
+  }
+  ASSERT_GT(expected, 0.0);
+  const double rel = std::abs(gridPower - expected) / expected;
+  EXPECT_LT(rel, 0.03) << "grid " << gridPower << " W, quadrature " << expected << " W";
+  RecordProperty("relative_error", std::to_string(rel));
+}
+
+// (d) Ring with the light directly above its rim (x = +R): on the horizontal cross-section the
+// paraxial mirror equation 1/s + 1/s' = 2/R with s = 2R puts the cusp at s' = 2R/3 from the far
+// wall, i.e. R/3 from the centre at x = -R/3. The brightest caustic floor pixel must lie within
+// 0.05 R of it.
+TEST(BakeAccuracy, RingCardioidCuspAtParaxialFocus) {
+  Scene scene = loadScene(dataPath("scenes/ring.json"));
+  const double R = 1.0;  // data/scenes/ring.json: inner wall radius 1, centred at the origin
+  ASSERT_NEAR(scene.lights[0].position.x(), R, 1e-9);
+  ASSERT_NEAR(scene.lights[0].position.y(), 0.0, 1e-9);
+  const auto result = bakeQuiet(scene);
+  const RayTracer tracer(scene);
+  const render::CausticLookup lookup(result.fluence, result.fluenceRgb, result.flux, "ring bake");
+  render::RenderOptions options;
+  options.direct = false;
+  options.samplesPerPixel = 1;
+  options.quiet = true;
+  const render::Image image = render::renderImage(scene, tracer, &lookup, options);
+
+  const render::PinholeCamera camera(scene.camera);
+  double best = -1.0;
+  Vec3 bestPoint(0.0);
+  for (int y = 0; y < image.height; ++y)
+    for (int x = 0; x < image.width; ++x) {
+      const float* px = image.pixel(x, y);
+      const double v = px[0] + px[1] + px[2];
+      const render::Ray ray = camera.rayThrough(x + 0.5, y + 0.5);
+      if (ray.direction.z() >= 0) continue;
+      const Vec3 floorPoint = ray.origin + ray.direction * (-ray.origin.z() / ray.direction.z());
+      if (floorPoint.length() > 0.98 * R) continue;  // inside the ring, away from the wall
+      if (v > best) best = v, bestPoint = floorPoint;
+    }
+  ASSERT_GT(best, 0.0);
+  const Vec3 cusp(-R / 3.0, 0.0, 0.0);
+  const double miss = (bestPoint - cusp).length();
+  EXPECT_LT(miss, 0.05 * R) << "brightest caustic pixel at (" << bestPoint.x() << ", " << bestPoint.y()
+                            << "), paraxial cusp at (" << cusp.x() << ", 0)";
+  RecordProperty("cusp_miss_over_R", std::to_string(miss / R));
+}
