@@ -1,5 +1,20 @@
 // Section rasterization, paper section 3 (Fig. 5): plane through P along the mean direction,
-// triangle-area flux density E = I dOmega T / dA.
+// triangle-area flux density E = I dOmega T / dA, box-filtered per voxel.
+//
+// Voxel values are box averages (1/V) int_voxel E dV (DESIGN.md track-length identity). Two
+// schemes compute them, chosen per slab of the section (slabs are cut along the mean direction):
+//  * smooth slabs: the paper's construction evaluated at the voxel centre. The centre value is
+//    the box average up to (h^2/24) E''/E. Near a focus at distance D, E ~ 1/A with A ~ D^2, so
+//    with rho = relative area change per voxel (~ 2h/D) that error is ~ rho^2/16: rho <=
+//    kMaxAreaChangePerVoxel = 0.25 keeps it under 0.4%. Beams tile the light image, so each
+//    voxel centre lies in exactly one beam of a tiling however thin the beams are; only the
+//    outline of a coherent region is decided by voxel centres (error +-h/2 there).
+//  * focusing, inverting or very thin (< kMinAltitudeVoxels) slabs: the beam is split into k^2 beamlets (sub-triangles of its light-image
+//    triangle, uniform in barycentric coordinates, so their density reproduces E = Phi / dA), and
+//    each deposits Phi_b * (length inside the voxel) / V by exact ray-voxel traversal
+//    (Amanatides-Woo). This is exact track length: beams thinner than a voxel keep their power,
+//    and a focus gives a large but finite value. k is chosen so beamlets are at most
+//    kBeamletSpacingVoxels apart.
 #include "section_raster.h"
 
 #include <cmath>
@@ -10,114 +25,250 @@ namespace {
 // Rays within this cosine of the mean direction only (about 87 degrees); wider beams have no
 // meaningful perpendicular plane and are skipped (counted as degenerate).
 constexpr double kMinCosToMean = 0.05;
-// Sections are scanned in slabs along the mean direction so that the scanned boxes follow
-// slanted, thin beams instead of covering their whole bounding box.
-constexpr double kChunkLengthVoxels = 4.0;
-constexpr int kMaxChunks = 1 << 14;
+// Slab thickness along the mean direction, in voxels.
+constexpr double kSlabVoxels = 4.0;
+constexpr int kMaxSlabs = 1 << 14;
+// Point sampling is used where the slice area changes by at most this fraction per voxel of
+// depth and the slice triangle's smallest altitude is at least kMinAltitudeVoxels.
+constexpr double kMaxAreaChangePerVoxel = 0.25;
+constexpr double kMinAltitudeVoxels = 0.5;
+// Beamlet spacing in voxels, and the cap on beamlets per triangle edge.
+constexpr double kBeamletSpacingVoxels = 0.5;
+constexpr int kMaxBeamletsPerEdge = 48;
+// Fixed direction deciding which of two triangles owns a voxel centre on their shared edge.
+const Vec3 kEdgeOwner = normalized(Vec3(0.5773502691896258, 0.5780, 0.5766));
+constexpr double kEdgeTolerance = 1e-12;
+
+struct SectionFrame {
+  const SectionGeometry& sec;
+  std::array<Vec3, 3> edge, dir;
+  Vec3 n;
+  std::array<double, 3> startDotN, edgeDotN;
+  // The plane through P perpendicular to n meets ray i at parameter s_i(tau), tau = P.n.
+  double rayParameter(int i, double tau) const { return (tau - startDotN[i]) / edgeDotN[i]; }
+  Vec3 rayPoint(int i, double tau) const { return sec.start[i] + edge[i] * rayParameter(i, tau); }
+};
+
+// Signed area (along n) and smallest altitude of the slice triangle at tau.
+void sliceShape(const SectionFrame& f, double tau, double& signedArea, double& minAltitude, double& maxEdge) {
+  const Vec3 x0 = f.rayPoint(0, tau), x1 = f.rayPoint(1, tau), x2 = f.rayPoint(2, tau);
+  signedArea = 0.5 * (x1 - x0).cross(x2 - x0).dot(f.n);
+  maxEdge = std::max({(x1 - x0).length(), (x2 - x1).length(), (x0 - x2).length()});
+  minAltitude = maxEdge > 0.0 ? 2.0 * std::abs(signedArea) / maxEdge : 0.0;
+}
+
+// True if a voxel centre on the edge opposite vertex k (b_k == 0) belongs to this triangle:
+// exactly one of two triangles sharing the edge has its outward edge normal along kEdgeOwner.
+bool ownsEdge(const std::array<Vec3, 3>& x, int k, const Vec3& n) {
+  const Vec3& a = x[(k + 1) % 3];
+  const Vec3& b = x[(k + 2) % 3];
+  Vec3 outward = n.cross(b - a);
+  if (outward.dot(x[k] - a) > 0.0) outward = -outward;
+  return outward.dot(kEdgeOwner) > 0.0;
+}
+
+void pointSampleSlab(const SectionFrame& f, double tau0, double tau1, const Rgb& iOmega,
+                     const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
+  const double h = grid.voxelSize;
+  Vec3 lo(1e300), hi(-1e300);
+  for (int i = 0; i < 3; ++i)
+    for (double tau : {tau0, tau1}) {
+      const Vec3 p = f.rayPoint(i, tau);
+      lo = minComponent(lo, p);
+      hi = maxComponent(hi, p);
+    }
+  openvdb::CoordBBox box(
+      openvdb::Coord(int(std::ceil(lo.x() / h)), int(std::ceil(lo.y() / h)), int(std::ceil(lo.z() / h))),
+      openvdb::Coord(int(std::floor(hi.x() / h)), int(std::floor(hi.y() / h)), int(std::floor(hi.z() / h))));
+  box.intersect(grid.indexBounds);
+  if (box.empty()) return;
+  const Vec3& n = f.n;
+  for (int x = box.min().x(); x <= box.max().x(); ++x)
+    for (int y = box.min().y(); y <= box.max().y(); ++y)
+      for (int z = box.min().z(); z <= box.max().z(); ++z) {
+        const Vec3 p(x * h, y * h, z * h);
+        const double tau = p.dot(n);
+        if (tau < tau0 || tau >= tau1) continue;
+        std::array<Vec3, 3> xi;
+        std::array<double, 3> si;
+        for (int i = 0; i < 3; ++i) {
+          si[i] = f.rayParameter(i, tau);
+          xi[i] = f.sec.start[i] + f.edge[i] * si[i];
+        }
+        // Barycentric coordinates of p in X0 X1 X2 within the plane (signed areas along n).
+        const double area2 = (xi[1] - xi[0]).cross(xi[2] - xi[0]).dot(n);
+        if (area2 == 0.0) continue;
+        std::array<double, 3> b;
+        b[0] = (xi[1] - p).cross(xi[2] - p).dot(n) / area2;
+        b[1] = (xi[2] - p).cross(xi[0] - p).dot(n) / area2;
+        b[2] = 1.0 - b[0] - b[1];
+        bool inside = true;
+        for (int k = 0; k < 3 && inside; ++k) {
+          if (b[k] < -kEdgeTolerance) inside = false;
+          else if (b[k] <= kEdgeTolerance) inside = ownsEdge(xi, k, n);
+        }
+        if (!inside) continue;
+        const double s = b[0] * si[0] + b[1] * si[1] + b[2] * si[2];
+        if (s < 0.0 || s >= 1.0) continue;
+        const double area = 0.5 * std::abs(area2);
+        const Rgb t = f.sec.throughput[0] * b[0] + f.sec.throughput[1] * b[1] + f.sec.throughput[2] * b[2];
+        const Rgb e(iOmega.x() * t.x() / area, iOmega.y() * t.y() / area, iOmega.z() * t.z() / area);
+        const Vec3 d = normalized(f.dir[0] * b[0] + f.dir[1] * b[1] + f.dir[2] * b[2]);
+        if (!isFinite(e) || !isFinite(d)) {
+          ++counters.nonFiniteSamples;
+          continue;
+        }
+        out.add(openvdb::Coord(x, y, z), e, d);
+        ++counters.voxelSamples;
+      }
+}
+
+// Deposits power `phi` (W per band) travelling along the segment p0 -> p1 into the voxels it
+// crosses, as phi * length / h^3 (Amanatides-Woo traversal; voxel i spans [(i - 1/2) h, (i + 1/2) h]).
+void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& phi, const RasterGrid& grid,
+                        GridAccumulator& out, RasterCounters& counters) {
+  const double h = grid.voxelSize;
+  const Vec3 a = p0 / h + Vec3(0.5), b = p1 / h + Vec3(0.5);  // index space, voxel i = [i, i+1)
+  const Vec3 d = b - a;
+  const double lengthWorld = (p1 - p0).length();
+  if (!(lengthWorld > 0.0)) return;
+  // Clip to the grid's index box.
+  double t0 = 0.0, t1 = 1.0;
+  const openvdb::Coord& bmin = grid.indexBounds.min();
+  const openvdb::Coord& bmax = grid.indexBounds.max();
+  for (int axis = 0; axis < 3; ++axis) {
+    const double lo = bmin[axis], hi = bmax[axis] + 1.0;
+    if (d[axis] == 0.0) {
+      if (a[axis] < lo || a[axis] >= hi) return;
+      continue;
+    }
+    double ta = (lo - a[axis]) / d[axis], tb = (hi - a[axis]) / d[axis];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  if (!(t0 < t1)) return;
+  const Vec3 dirWorld = (p1 - p0) / lengthWorld;
+  const Rgb perLength = phi / (h * h * h);  // W/m^2 per metre of track
+  const Vec3 start = a + d * t0;
+  openvdb::Coord ijk(int(std::floor(start.x())), int(std::floor(start.y())), int(std::floor(start.z())));
+  std::array<int, 3> step;
+  std::array<double, 3> tNext, tDelta;
+  for (int axis = 0; axis < 3; ++axis) {
+    if (d[axis] > 0.0) {
+      step[axis] = 1;
+      tNext[axis] = (ijk[axis] + 1.0 - a[axis]) / d[axis];
+      tDelta[axis] = 1.0 / d[axis];
+    } else if (d[axis] < 0.0) {
+      step[axis] = -1;
+      tNext[axis] = (ijk[axis] - a[axis]) / d[axis];
+      tDelta[axis] = -1.0 / d[axis];
+    } else {
+      step[axis] = 0;
+      tNext[axis] = tDelta[axis] = 1e300;
+    }
+  }
+  double t = t0;
+  for (int guard = 0; guard < 1 << 20 && t < t1; ++guard) {
+    const int axis = tNext[0] < tNext[1] ? (tNext[0] < tNext[2] ? 0 : 2) : (tNext[1] < tNext[2] ? 1 : 2);
+    const double tExit = std::min(tNext[axis], t1);
+    const double length = (tExit - t) * lengthWorld;
+    if (length > 0.0 && grid.indexBounds.isInside(ijk)) {
+      out.add(ijk, perLength * length, dirWorld);
+      ++counters.voxelSamples;
+    }
+    t = tExit;
+    ijk[axis] += step[axis];
+    tNext[axis] += tDelta[axis];
+  }
+}
+
+void beamletSlab(const SectionFrame& f, double tau0, double tau1, int k, const Rgb& iOmega,
+                 const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
+  // Sub-triangles of the barycentric triangle, k^2 of them, each with weight 1/k^2: "upright"
+  // (i, j) with centroid ((i + 1/3), (j + 1/3)) / k and "inverted" with ((i + 2/3), (j + 2/3)) / k.
+  const double w = 1.0 / (double(k) * k);
+  for (int i = 0; i < k; ++i)
+    for (int j = 0; i + j < k; ++j)
+      for (int flip = 0; flip < 2; ++flip) {
+        if (flip && i + j + 1 >= k) continue;
+        const double u = (i + (flip ? 2.0 : 1.0) / 3.0) / k, v = (j + (flip ? 2.0 : 1.0) / 3.0) / k;
+        const double b[3] = {1.0 - u - v, u, v};
+        const Vec3 a = f.sec.start[0] * b[0] + f.sec.start[1] * b[1] + f.sec.start[2] * b[2];
+        const Vec3 e = f.edge[0] * b[0] + f.edge[1] * b[1] + f.edge[2] * b[2];
+        // Beamlet points a + sigma e, sigma in [0, 1), restricted to the slab tau in [tau0, tau1).
+        const double an = a.dot(f.n), en = e.dot(f.n);
+        if (!(en > 0.0)) continue;
+        const double sigma0 = std::max(0.0, (tau0 - an) / en), sigma1 = std::min(1.0, (tau1 - an) / en);
+        if (!(sigma0 < sigma1)) continue;
+        const Rgb t = f.sec.throughput[0] * b[0] + f.sec.throughput[1] * b[1] + f.sec.throughput[2] * b[2];
+        const Rgb phi(iOmega.x() * t.x() * w, iOmega.y() * t.y() * w, iOmega.z() * t.z() * w);
+        depositTrackLength(a + e * sigma0, a + e * sigma1, phi, grid, out, counters);
+      }
+}
 
 }  // namespace
 
 void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolidAngle,
                       const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
   const double h = grid.voxelSize;
-  std::array<Vec3, 3> edge, dir;
+  SectionFrame f{sec, {}, {}, Vec3(0.0), {}, {}};
   Vec3 meanDir(0.0);
   for (int i = 0; i < 3; ++i) {
-    edge[i] = sec.end[i] - sec.start[i];
-    dir[i] = normalized(edge[i]);
-    meanDir += dir[i];
+    f.edge[i] = sec.end[i] - sec.start[i];
+    f.dir[i] = normalized(f.edge[i]);
+    meanDir += f.dir[i];
   }
-  const Vec3 n = normalized(meanDir);
-  std::array<double, 3> edgeDotN;  // E_i . n: ray parameter s_i = (P - A_i).n / (E_i . n)
+  f.n = normalized(meanDir);
   for (int i = 0; i < 3; ++i) {
-    if (dir[i].dot(n) < kMinCosToMean || !isFinite(edge[i])) {
+    if (f.dir[i].dot(f.n) < kMinCosToMean || !isFinite(f.edge[i])) {
       ++counters.degenerateSections;
       return;
     }
-    edgeDotN[i] = edge[i].dot(n);
+    f.edgeDotN[i] = f.edge[i].dot(f.n);
+    f.startDotN[i] = sec.start[i].dot(f.n);
   }
-  std::array<double, 3> startDotN;
-  for (int i = 0; i < 3; ++i) startDotN[i] = sec.start[i].dot(n);
 
-  // Everything the construction needs at P depends on P only through tau = P.n: the plane through
-  // P crosses ray i at s_i(tau) = (tau - A_i.n) / (E_i.n). So the section is scanned in slabs of
-  // tau; within a slab the beam lies in the hull of the two perpendicular slice triangles X(tau0),
-  // X(tau1), which gives a tight box even when the node triangles are oblique (grazing hits).
-  // A point can be inside only if some s_i(tau) reaches [0, 1]:
+  // The plane through P meets the rays at parameters depending on tau = P.n only, so the section
+  // is scanned in slabs of tau; a point can be inside only if some s_i(tau) reaches [0, 1].
   double tauMin = 1e300, tauMax = -1e300;
   for (int i = 0; i < 3; ++i) {
-    tauMin = std::min(tauMin, startDotN[i]);
-    tauMax = std::max(tauMax, sec.end[i].dot(n));
+    tauMin = std::min(tauMin, f.startDotN[i]);
+    tauMax = std::max(tauMax, sec.end[i].dot(f.n));
   }
-  // Clip the slab range to the grid (escaping sections end far outside it).
-  {
+  {  // clip to the grid (escaping sections end far outside it)
     const openvdb::Coord& a = grid.indexBounds.min();
     const openvdb::Coord& b = grid.indexBounds.max();
     double gridLo = 1e300, gridHi = -1e300;
     for (int c = 0; c < 8; ++c) {
       const Vec3 corner((c & 1 ? b.x() : a.x()) * h, (c & 2 ? b.y() : a.y()) * h, (c & 4 ? b.z() : a.z()) * h);
-      gridLo = std::min(gridLo, corner.dot(n));
-      gridHi = std::max(gridHi, corner.dot(n));
+      gridLo = std::min(gridLo, corner.dot(f.n));
+      gridHi = std::max(gridHi, corner.dot(f.n));
     }
     tauMin = std::max(tauMin, gridLo - h);
     tauMax = std::min(tauMax, gridHi + h);
   }
   if (!(tauMin < tauMax)) return;
-  const int chunks = std::clamp(int(std::ceil((tauMax - tauMin) / (kChunkLengthVoxels * h))), 1, kMaxChunks);
-  const double chunkLength = (tauMax - tauMin) / chunks;
-  auto rayPoint = [&](int i, double tau) { return sec.start[i] + edge[i] * ((tau - startDotN[i]) / edgeDotN[i]); };
-
+  const int slabs = std::clamp(int(std::ceil((tauMax - tauMin) / (kSlabVoxels * h))), 1, kMaxSlabs);
+  const double slabLength = (tauMax - tauMin) / slabs;
   const Rgb& iOmega = intensityTimesSolidAngle;
-  for (int chunk = 0; chunk < chunks; ++chunk) {
-    const double tau0 = tauMin + chunk * chunkLength;
-    const double tau1 = chunk + 1 == chunks ? tauMax : tau0 + chunkLength;
-    Vec3 lo(1e300), hi(-1e300);
-    for (int i = 0; i < 3; ++i) {
-      for (double tau : {tau0, tau1}) {
-        const Vec3 p = rayPoint(i, tau);
-        lo = minComponent(lo, p);
-        hi = maxComponent(hi, p);
-      }
-    }
-    openvdb::CoordBBox box(openvdb::Coord(int(std::ceil(lo.x() / h)), int(std::ceil(lo.y() / h)),
-                                          int(std::ceil(lo.z() / h))),
-                           openvdb::Coord(int(std::floor(hi.x() / h)), int(std::floor(hi.y() / h)),
-                                          int(std::floor(hi.z() / h))));
-    box.intersect(grid.indexBounds);
-    if (box.empty()) continue;
-    for (int x = box.min().x(); x <= box.max().x(); ++x) {
-      for (int y = box.min().y(); y <= box.max().y(); ++y) {
-        for (int z = box.min().z(); z <= box.max().z(); ++z) {
-          const Vec3 p(x * h, y * h, z * h);
-          const double pn = p.dot(n);
-          if (pn < tau0 || pn >= tau1) continue;
-          std::array<Vec3, 3> xi;
-          std::array<double, 3> si;
-          for (int i = 0; i < 3; ++i) {
-            si[i] = (pn - startDotN[i]) / edgeDotN[i];
-            xi[i] = sec.start[i] + edge[i] * si[i];
-          }
-          // Barycentric coordinates of p in X0 X1 X2 within the plane (signed areas along n).
-          const double area2 = (xi[1] - xi[0]).cross(xi[2] - xi[0]).dot(n);
-          if (area2 == 0.0) continue;
-          const double b0 = (xi[1] - p).cross(xi[2] - p).dot(n) / area2;
-          const double b1 = (xi[2] - p).cross(xi[0] - p).dot(n) / area2;
-          const double b2 = 1.0 - b0 - b1;
-          if (b0 < 0.0 || b1 < 0.0 || b2 < 0.0) continue;
-          const double s = b0 * si[0] + b1 * si[1] + b2 * si[2];
-          if (s < 0.0 || s >= 1.0) continue;
-          const double area = 0.5 * std::abs(area2);
-          const Rgb t = sec.throughput[0] * b0 + sec.throughput[1] * b1 + sec.throughput[2] * b2;
-          const Rgb e(iOmega.x() * t.x() / area, iOmega.y() * t.y() / area, iOmega.z() * t.z() / area);
-          const Vec3 d = normalized(dir[0] * b0 + dir[1] * b1 + dir[2] * b2);
-          if (!isFinite(e) || !isFinite(d)) {
-            ++counters.nonFiniteSamples;
-            continue;
-          }
-          out.add(openvdb::Coord(x, y, z), e, d);
-          ++counters.voxelSamples;
-        }
-      }
+  for (int slab = 0; slab < slabs; ++slab) {
+    const double tau0 = tauMin + slab * slabLength;
+    const double tau1 = slab + 1 == slabs ? tauMax : tau0 + slabLength;
+    double area0, alt0, edge0, area1, alt1, edge1;
+    sliceShape(f, tau0, area0, alt0, edge0);
+    sliceShape(f, tau1, area1, alt1, edge1);
+    const double areaLo = std::min(std::abs(area0), std::abs(area1));
+    const double areaHi = std::max(std::abs(area0), std::abs(area1));
+    const bool smooth = area0 * area1 > 0.0 &&
+                        areaHi - areaLo <= kMaxAreaChangePerVoxel * areaLo * (tau1 - tau0) / h &&
+                        std::min(alt0, alt1) >= kMinAltitudeVoxels * h;
+    if (smooth) {
+      pointSampleSlab(f, tau0, tau1, iOmega, grid, out, counters);
+    } else {
+      const int k = std::clamp(int(std::ceil(std::max(edge0, edge1) / (kBeamletSpacingVoxels * h))), 1,
+                               kMaxBeamletsPerEdge);
+      beamletSlab(f, tau0, tau1, k, iOmega, grid, out, counters);
     }
   }
 }

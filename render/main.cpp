@@ -52,8 +52,9 @@ struct Args {
 
 bool endsWithIgnoringCase(const std::string& s, const std::string& suffix) {
   if (s.size() < suffix.size()) return false;
-  return std::equal(suffix.rbegin(), suffix.rend(), s.rbegin(),
-                    [](char x, char y) { return std::tolower((unsigned char)x) == std::tolower((unsigned char)y); });
+  return std::equal(suffix.rbegin(), suffix.rend(), s.rbegin(), [](char x, char y) {
+    return std::tolower(static_cast<unsigned char>(x)) == std::tolower(static_cast<unsigned char>(y));
+  });
 }
 
 // Checks what CLI11 cannot express; throws InputError.

@@ -10,6 +10,8 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -24,8 +26,9 @@ namespace caustic::render {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr double kProgressDelaySeconds = 1.0;   // quiet for renders shorter than this
-constexpr double kProgressPeriodSeconds = 0.25; // at most this often
+constexpr double kProgressDelaySeconds = 1.0;       // quiet for renders shorter than this
+constexpr double kProgressPeriodSeconds = 0.25;     // at most this often on a terminal
+constexpr double kProgressLogPeriodSeconds = 5.0;   // one line per this when stderr is a file
 
 // SplitMix64: a small, well-mixed generator; seeded per pixel.
 struct SplitMix64 {
@@ -41,34 +44,42 @@ struct SplitMix64 {
 
 class Progress {
  public:
-  Progress(size_t total, bool quiet) : total_(total), quiet_(quiet), start_(Clock::now()) {}
+  Progress(size_t total, bool quiet)
+      : total_(total),
+        quiet_(quiet),
+        terminal_(::isatty(::fileno(stderr)) != 0),
+        start_(Clock::now()) {}
   void tileDone() {
     const size_t done = ++done_;
     if (quiet_) return;
     const double t = seconds();
     if (t < kProgressDelaySeconds) return;
     std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
-    if (!lock.owns_lock() || (t - lastPrint_ < kProgressPeriodSeconds && done != total_)) return;
+    const double period = terminal_ ? kProgressPeriodSeconds : kProgressLogPeriodSeconds;
+    if (!lock.owns_lock() || (t - lastPrint_ < period && done != total_)) return;
+    if (done <= lastPrintedDone_) return;  // a slower thread with an older count
     lastPrint_ = t;
     lastPrintedDone_ = done;
-    std::fprintf(stderr, "\rcaustic-render: rendering %3d%% (%zu/%zu tiles, %.1f s)",
-                 int(100.0 * double(done) / double(total_)), done, total_, t);
+    std::fprintf(stderr, "%scaustic-render: rendering %3d%% (%zu/%zu tiles, %.1f s)%s",
+                 terminal_ ? "\r" : "", int(100.0 * double(done) / double(total_)), done, total_,
+                 t, terminal_ ? "" : "\n");
     std::fflush(stderr);
   }
   void finish() {
     std::lock_guard<std::mutex> lock(mutex_);
     if (lastPrintedDone_ == 0) return;  // never printed: a short render stays quiet
     if (lastPrintedDone_ != total_) {
-      std::fprintf(stderr, "\rcaustic-render: rendering 100%% (%zu/%zu tiles, %.1f s)", total_,
-                   total_, seconds());
+      std::fprintf(stderr, "%scaustic-render: rendering 100%% (%zu/%zu tiles, %.1f s)%s",
+                   terminal_ ? "\r" : "", total_, total_, seconds(), terminal_ ? "" : "\n");
     }
-    std::fputc('\n', stderr);
+    if (terminal_) std::fputc('\n', stderr);
   }
   double seconds() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
 
  private:
   size_t total_;
   bool quiet_;
+  bool terminal_;
   Clock::time_point start_;
   std::atomic<size_t> done_{0};
   std::mutex mutex_;

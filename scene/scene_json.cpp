@@ -534,9 +534,9 @@ std::vector<std::string> shapeKeys(const std::string& type) {
   const std::map<std::string, std::vector<std::string>> extra = {
       {"sphere", {"center", "radius"}}, {"disk", {"center", "normal", "radius"}},
       {"quad", {"corner", "edge1", "edge2"}}, {"box", {"min", "max"}}, {"mesh", {"file"}}};
-  for (const auto& [t, more] : extra) {
+  for (const std::string& t : kShapeTypes) {
     if (type.empty() || type == t) {
-      for (const std::string& k : more) {
+      for (const std::string& k : extra.at(t)) {
         if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
       }
     }

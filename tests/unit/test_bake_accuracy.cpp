@@ -121,12 +121,13 @@ TEST(BakeAccuracy, FlatMirrorMatchesImageSource) {
 // the grid) plus the outer reflection where it crosses the plane inside the grid. Max specular
 // events is 2, so paths with internal reflections end inside the sphere.
 // Tolerance 3% (issue); the dominant error is the light-image triangles on the sphere's
-// silhouette, whose rays disagree on the path and are dropped (reported as incoherent power): at
-// resolution 256 they are a band about one cell wide on the sphere's outline.
+// silhouette, whose rays disagree on the path and are dropped (reported as incoherent power).
+// Measured: 3.2% at resolution 256, 1.5% at 512, 0.7% at 1024 (first order in the cell size, as
+// a one-cell band predicts); the test runs at 512.
 TEST(BakeAccuracy, GlassSpherePowerThroughPlaneMatchesQuadrature) {
   Scene scene = loadScene(dataPath("scenes/glass_sphere.json"));
   scene.bake.maxSpecularEvents = 2;
-  scene.bake.lightImageResolution = 256;
+  scene.bake.lightImageResolution = 512;
   const auto result = bakeQuiet(scene);
   const double h = scene.bake.voxelSize;
   const int layer = 2;  // z = 2h above the floor at z = 0
