@@ -46,7 +46,7 @@ void writeCausticsVdb(const BakeResult& result, const Scene& scene, const std::s
   meta.insertMeta("caustic_max_specular_events", openvdb::Int32Metadata(b.maxSpecularEvents));
   meta.insertMeta("caustic_receiver_extension_voxels", openvdb::DoubleMetadata(b.receiverExtension));
   meta.insertMeta("caustic_flux_model", openvdb::StringMetadata("triangle-area"));
-  meta.insertMeta("caustic_voxel_filter", openvdb::StringMetadata("point (voxel centre)"));
+  meta.insertMeta("caustic_voxel_filter", openvdb::StringMetadata("box"));
 
   namespace fs = std::filesystem;
   const fs::path target(path);
