@@ -149,6 +149,30 @@ void rasterizeTriangle(const FaceTrace& ft, const std::array<size_t, 3>& vertex,
       if (!find(pa, p) || !find(list == &pb ? pc : pb, p)) tally.incoherentPower += power(p) / 3.0;
 }
 
+// Index bounds of world bounds `b` at voxel size h. Throws ResourceError, with the estimate,
+// when the grid could need more than `limitGiB` (dense upper bound) or leaves OpenVDB's range.
+openvdb::CoordBBox indexBoundsThatFit(const Bounds& b, double h, double limitGiB) {
+  const Vec3 lo = b.min / h, hi = b.max / h;
+  const double range = double(1 << 30);
+  for (int axis = 0; axis < 3; ++axis)
+    if (std::abs(lo[axis]) > range || std::abs(hi[axis]) > range)
+      throw ResourceError("grid bounds / voxel size exceed OpenVDB's index range (2^30 voxels per axis)");
+  const Vec3 extent = hi - lo;
+  const double voxels = std::max(1.0, extent.x()) * std::max(1.0, extent.y()) * std::max(1.0, extent.z());
+  const double bytes = voxels * kBytesPerVoxel;
+  if (bytes > limitGiB * 1073741824.0) {
+    std::ostringstream msg;
+    msg.precision(3);
+    msg << "the grid is too large: " << voxels << " voxels (" << extent.x() << " x " << extent.y() << " x "
+        << extent.z() << ") need up to " << bytes / 1073741824.0 << " GiB when dense, over the limit of "
+        << limitGiB << " GiB (bake.memory_limit_gib); increase bake.voxel_size or shrink bake.bounds";
+    throw ResourceError(msg.str());
+  }
+  return openvdb::CoordBBox(
+      openvdb::Coord(int(std::ceil(lo.x())), int(std::ceil(lo.y())), int(std::ceil(lo.z()))),
+      openvdb::Coord(int(std::floor(hi.x())), int(std::floor(hi.y())), int(std::floor(hi.z()))));
+}
+
 }  // namespace
 
 BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeOptions& options) {
@@ -168,6 +192,9 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   PathTraceSettings traceSettings;
   traceSettings.maxSpecularEvents = settings.maxSpecularEvents;
   traceSettings.escapeDistance = 2.0 * std::max(1e-300, (world.max - world.min).length());
+
+  // Explicit bounds are checked before any work is done.
+  if (!settings.autoBounds) indexBoundsThatFit(settings.bounds, h, settings.memoryLimitGiB);
 
   // 1. Trace the vertex rays of every face that sees a specular object.
   std::vector<FaceTrace> faces;
@@ -191,28 +218,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   result.stats.gridBounds = bounds;
   RasterGrid grid;
   grid.voxelSize = h;
-  if (!bounds.empty()) {
-    const Vec3 lo = bounds.min / h, hi = bounds.max / h;
-    const double limit = double(1 << 30);
-    if (std::abs(lo.x()) > limit || std::abs(lo.y()) > limit || std::abs(lo.z()) > limit ||
-        std::abs(hi.x()) > limit || std::abs(hi.y()) > limit || std::abs(hi.z()) > limit)
-      throw ResourceError("grid bounds / voxel size exceed OpenVDB's index range (2^30 voxels per axis)");
-    const Vec3 extent = hi - lo;
-    const double voxels = std::max(1.0, extent.x()) * std::max(1.0, extent.y()) * std::max(1.0, extent.z());
-    const double bytes = voxels * kBytesPerVoxel;
-    if (bytes > settings.memoryLimitGiB * 1073741824.0) {
-      std::ostringstream msg;
-      msg.precision(3);
-      msg << "the grid is too large: " << voxels << " voxels (" << extent.x() << " x " << extent.y()
-          << " x " << extent.z() << ") need up to " << bytes / 1073741824.0
-          << " GiB when dense, over the limit of " << settings.memoryLimitGiB
-          << " GiB (bake.memory_limit_gib); increase bake.voxel_size or shrink bake.bounds";
-      throw ResourceError(msg.str());
-    }
-    grid.indexBounds = openvdb::CoordBBox(
-        openvdb::Coord(int(std::ceil(lo.x())), int(std::ceil(lo.y())), int(std::ceil(lo.z()))),
-        openvdb::Coord(int(std::floor(hi.x())), int(std::floor(hi.y())), int(std::floor(hi.z()))));
-  }
+  if (!bounds.empty()) grid.indexBounds = indexBoundsThatFit(bounds, h, settings.memoryLimitGiB);
 
   // 3. Rasterize beams: parallel over active cells, one accumulator per thread, no locks.
   struct CellTask {

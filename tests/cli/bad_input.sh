@@ -76,7 +76,7 @@ generator_ok=1
 variant() {
   sed -e "$2" "$scenes/valid.json" >"$scenes/$1.json"
   if cmp -s "$scenes/valid.json" "$scenes/$1.json"; then
-    echo "FAIL generator: the edit for '$1' did not change the scene"
+    echo "the edit for '$1' did not change the scene"
     generator_ok=0
   fi
 }
@@ -151,7 +151,6 @@ rm -rf "${out:?}"/* "$out"/.[!.]* 2>/dev/null
 
 # ---------------------------------------------------------------------------------------------
 # 1. The broken scenes.
-light='{"name": "key", "position": \[0.0, -1.5, 1.2\], '
 variant malformed     's/"intensity": 10.0, "colour"/"intensity": 10.0 "colour"/'    # missing comma, line 4
 variant nan_literal   's/"intensity": 10.0/"intensity": NaN/'                        # not JSON, line 4
 variant unknown_key   's/"intensity": 10.0,/"intensity": 10.0, "intnsity": 3.0,/'
@@ -166,38 +165,39 @@ variant voxel_zero    's/"voxel_size": 0.02/"voxel_size": 0/'
 variant voxel_negative 's/"voxel_size": 0.02/"voxel_size": -0.01/'
 variant grid_too_large 's/"bounds": {[^}]*}/"bounds": {"min": [-1000, -1000, -1000], "max": [1000, 1000, 1000]}/; s/"voxel_size": 0.02/"voxel_size": 0.001/'
 (cd "$scenes" && ls -A) >"$tmp/scene-list"
-if [ "$generator_ok" -ne 1 ]; then failures=$((failures + 1)); fi
+if [ "$generator_ok" -eq 1 ]; then pass "scene generator"; else fail "scene generator" "see above"; fi
 
 s="$scenes"
 expect_failure "bake: malformed JSON (missing comma, line 4)" \
-  "$s/malformed.json:4:" "malformed JSON" \
+  "$s/malformed.json:4:" "malformed JSON" "expected '}'" \
   -- "$CAUSTIC_BAKE" "$s/malformed.json" "${bake_args[@]}"
 expect_failure "bake: NaN literal (line 4)" \
-  "$s/nan_literal.json:4:" "malformed JSON" \
+  "$s/nan_literal.json:4:" "malformed JSON" "invalid literal" \
   -- "$CAUSTIC_BAKE" "$s/nan_literal.json" "${bake_args[@]}"
 expect_failure "bake: unknown key" \
-  "$s/unknown_key.json: /lights/0/intnsity: unknown key \"intnsity\"" "allowed keys:" "intensity" \
+  "$s/unknown_key.json: /lights/0/intnsity: unknown key \"intnsity\"" \
+  'did you mean "intensity"' "allowed keys: name, position, intensity" \
   -- "$CAUSTIC_BAKE" "$s/unknown_key.json" "${bake_args[@]}"
 expect_failure "bake: wrong type (string for a number)" \
-  "$s/wrong_type.json: /bake/voxel_size: expected a number" 'got "0.02"' \
+  "$s/wrong_type.json: /bake/voxel_size: expected a number > 0" 'got "0.02"' \
   -- "$CAUSTIC_BAKE" "$s/wrong_type.json" "${bake_args[@]}"
 expect_failure "bake: negative intensity" \
   "$s/neg_intensity.json: /lights/0/intensity: expected a number >= 0" "got -3" \
   -- "$CAUSTIC_BAKE" "$s/neg_intensity.json" "${bake_args[@]}"
 expect_failure "bake: ior 0" \
-  "$s/ior_zero.json: /materials/2/ior: expected a number > 0" "got 0" \
+  "$s/ior_zero.json: /materials/2/ior: expected a number > 0" "(index of refraction), got 0" \
   -- "$CAUSTIC_BAKE" "$s/ior_zero.json" "${bake_args[@]}"
 expect_failure "bake: ior -1" \
-  "$s/ior_negative.json: /materials/2/ior: expected a number > 0" "got -1" \
+  "$s/ior_negative.json: /materials/2/ior: expected a number > 0" "(index of refraction), got -1" \
   -- "$CAUSTIC_BAKE" "$s/ior_negative.json" "${bake_args[@]}"
 expect_failure "bake: 1e999 (overflows to Inf)" \
-  "$s/inf_number.json: /lights/0/intensity: expected a finite number" "1e999" \
+  "$s/inf_number.json: /lights/0/intensity: expected a finite number" "got 1e999" \
   -- "$CAUSTIC_BAKE" "$s/inf_number.json" "${bake_args[@]}"
 expect_failure "bake: -1e999 (overflows to -Inf)" \
-  "$s/neg_inf.json: /bake/voxel_size: expected a finite number" "-1e999" \
+  "$s/neg_inf.json: /bake/voxel_size: expected a finite number" "got -1e999" \
   -- "$CAUSTIC_BAKE" "$s/neg_inf.json" "${bake_args[@]}"
 expect_failure "bake: missing mesh file" \
-  "$s/missing_mesh.json: /shapes/2/file: cannot open mesh 'no_such.obj'" "$s/no_such.obj" \
+  "$s/missing_mesh.json: /shapes/2/file: cannot open mesh 'no_such.obj'" "(resolved to $s/no_such.obj)" \
   -- "$CAUSTIC_BAKE" "$s/missing_mesh.json" "${bake_args[@]}"
 expect_failure "bake: voxel_size 0" \
   "$s/voxel_zero.json: /bake/voxel_size: expected a number > 0" "got 0" \
@@ -214,10 +214,10 @@ expect_failure "bake: missing scene file" \
   "$s/no_such_scene.json: cannot open scene file" \
   -- "$CAUSTIC_BAKE" "$s/no_such_scene.json" "${bake_args[@]}"
 expect_failure "bake: output folder does not exist" \
-  "$tmp/no_such_folder/out.vdb" "no_such_folder" "does not exist" \
+  "$tmp/no_such_folder/out.vdb: cannot write" "'$tmp/no_such_folder' does not exist" \
   -- "$CAUSTIC_BAKE" "$s/valid.json" -o "$tmp/no_such_folder/out.vdb" --stats "$out/out.json" --quiet
 expect_failure "bake: stats folder does not exist" \
-  "$tmp/no_such_folder/out.json" \
+  "$tmp/no_such_folder/out.json: cannot write" \
   -- "$CAUSTIC_BAKE" "$s/valid.json" -o "$out/out.vdb" --stats "$tmp/no_such_folder/out.json" --quiet
 
 # ---------------------------------------------------------------------------------------------
@@ -246,7 +246,7 @@ expect_failure "render: corrupt caustics file (text named x.vdb)" \
   "$good/x.vdb: cannot open caustics file" \
   -- "$CAUSTIC_RENDER" "$s/valid.json" --caustics "$good/x.vdb" -o "$out/img.exr" --png "$out/img.png" --quiet
 
-echo "$((cases - failures + (generator_ok == 1 ? 0 : 1))) of $cases cases passed"
+echo "bad_input: $((cases - failures)) of $cases cases passed"
 if [ "$failures" -ne 0 ]; then
   echo "bad_input: $failures failure(s)"
   exit 1
