@@ -1,11 +1,10 @@
 #include "bake_report.h"
 
+#include "scene/atomic_write.h"
 #include "scene/errors.h"
 
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
-#include <unistd.h>
 
 namespace caustic::bake {
 
@@ -51,25 +50,12 @@ std::string formatSummary(const BakeStats& s, uint64_t fileBytes) {
 }
 
 void writeJsonFile(const nlohmann::json& json, const std::string& path) {
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  const fs::path temp = dir / ("." + target.filename().string() + ".tmp-" + std::to_string(::getpid()));
-  std::error_code ec;
-  {
+  writeAtomically(path, "statistics", [&](const std::string& temp) {
     std::ofstream out(temp);
-    if (!out) throw OutputError(path + ": cannot write (folder missing or not writable)");
     out << json.dump(2) << "\n";
-    if (!out) {
-      fs::remove(temp, ec);
-      throw OutputError(path + ": write failed");
-    }
-  }
-  fs::rename(temp, target, ec);
-  if (ec) {
-    fs::remove(temp, ec);
-    throw OutputError(path + ": cannot move the finished file into place: " + ec.message());
-  }
+    out.close();
+    if (!out) throw OutputError("write failed");
+  });
 }
 
 }  // namespace caustic::bake

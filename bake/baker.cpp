@@ -151,19 +151,20 @@ void rasterizeTriangle(const FaceTrace& ft, const std::array<size_t, 3>& vertex,
 
 // Index bounds of world bounds `b` at voxel size h. Throws ResourceError, with the estimate,
 // when the grid could need more than `limitGiB` (dense upper bound) or leaves OpenVDB's range.
-openvdb::CoordBBox indexBoundsThatFit(const Bounds& b, double h, double limitGiB) {
+// `where` names the scene file and place for the message.
+openvdb::CoordBBox indexBoundsThatFit(const Bounds& b, double h, double limitGiB, const std::string& where) {
   const Vec3 lo = b.min / h, hi = b.max / h;
   const double range = double(1 << 30);
   for (int axis = 0; axis < 3; ++axis)
     if (std::abs(lo[axis]) > range || std::abs(hi[axis]) > range)
-      throw ResourceError("grid bounds / voxel size exceed OpenVDB's index range (2^30 voxels per axis)");
+      throw ResourceError(where + ": grid bounds / voxel size exceed OpenVDB's index range (2^30 voxels per axis)");
   const Vec3 extent = hi - lo;
   const double voxels = std::max(1.0, extent.x()) * std::max(1.0, extent.y()) * std::max(1.0, extent.z());
   const double bytes = voxels * kBytesPerVoxel;
   if (bytes > limitGiB * 1073741824.0) {
     std::ostringstream msg;
     msg.precision(3);
-    msg << "the grid is too large: " << voxels << " voxels (" << extent.x() << " x " << extent.y() << " x "
+    msg << where << ": the grid is too large: " << voxels << " voxels (" << extent.x() << " x " << extent.y() << " x "
         << extent.z() << ") need up to " << bytes / 1073741824.0 << " GiB when dense, over the limit of "
         << limitGiB << " GiB (bake.memory_limit_gib); increase bake.voxel_size or shrink bake.bounds";
     throw ResourceError(msg.str());
@@ -194,7 +195,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   traceSettings.escapeDistance = 2.0 * std::max(1e-300, (world.max - world.min).length());
 
   // Explicit bounds are checked before any work is done.
-  if (!settings.autoBounds) indexBoundsThatFit(settings.bounds, h, settings.memoryLimitGiB);
+  if (!settings.autoBounds) indexBoundsThatFit(settings.bounds, h, settings.memoryLimitGiB, scene.sourcePath + ": /bake/bounds");
 
   // 1. Trace the vertex rays of every face that sees a specular object.
   std::vector<FaceTrace> faces;
@@ -218,7 +219,8 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   result.stats.gridBounds = bounds;
   RasterGrid grid;
   grid.voxelSize = h;
-  if (!bounds.empty()) grid.indexBounds = indexBoundsThatFit(bounds, h, settings.memoryLimitGiB);
+  if (!bounds.empty()) grid.indexBounds = indexBoundsThatFit(bounds, h, settings.memoryLimitGiB,
+                                          scene.sourcePath + (settings.autoBounds ? ": /bake/bounds (auto)" : ": /bake/bounds"));
 
   // 3. Rasterize beams: parallel over active cells, one accumulator per thread, no locks.
   struct CellTask {

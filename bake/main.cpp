@@ -50,7 +50,10 @@ int main(int argc, char** argv) {
       std::cerr << "wrote " << outPath << "\n";
     }
     return 0;
-  } catch (const caustic::InputError& e) {
+  } catch (const caustic::InputError& e) {  // bad scene or options
+    std::cerr << "caustic-bake: error: " << e.what() << "\n";
+    return 1;
+  } catch (const caustic::ResourceError& e) {  // settings the machine cannot satisfy
     std::cerr << "caustic-bake: error: " << e.what() << "\n";
     return 1;
   } catch (const std::exception& e) {

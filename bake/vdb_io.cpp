@@ -2,12 +2,10 @@
 // and the temporary-file-then-rename write so that a failed bake leaves no partial file.
 #include "baker.h"
 
+#include "scene/atomic_write.h"
 #include "scene/caustic_grids.h"
 #include "scene/errors.h"
 
-#include <cstdio>
-#include <filesystem>
-#include <unistd.h>
 
 namespace caustic::bake {
 namespace {
@@ -48,27 +46,11 @@ void writeCausticsVdb(const BakeResult& result, const Scene& scene, const std::s
   meta.insertMeta("caustic_flux_model", openvdb::StringMetadata("triangle-area"));
   meta.insertMeta("caustic_voxel_filter", openvdb::StringMetadata("box"));
 
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    throw OutputError(path + ": cannot write: folder '" + dir.string() + "' does not exist");
-  const fs::path temp = dir / ("." + target.filename().string() + ".tmp-" + std::to_string(::getpid()));
-  try {
-    openvdb::io::File file(temp.string());
-    openvdb::GridPtrVec grids{fluence, rgb, flux};
-    file.write(grids, meta);
+  writeAtomically(path, "caustics grids", [&](const std::string& temp) {
+    openvdb::io::File file(temp);
+    file.write(openvdb::GridPtrVec{fluence, rgb, flux}, meta);
     file.close();
-  } catch (const std::exception& e) {
-    fs::remove(temp, ec);
-    throw OutputError(path + ": cannot write: " + e.what());
-  }
-  fs::rename(temp, target, ec);
-  if (ec) {
-    fs::remove(temp, ec);
-    throw OutputError(path + ": cannot move the finished file into place: " + ec.message());
-  }
+  });
 }
 
 BakeResult readCausticsVdb(const std::string& path) {

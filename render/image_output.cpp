@@ -3,6 +3,8 @@
 // and its error message is passed on with the file name.
 #include "render/image_output.h"
 
+#include "scene/atomic_write.h"
+
 #include "scene/errors.h"
 
 #include <OpenImageIO/imageio.h>
@@ -30,48 +32,20 @@ void checkImage(const Image& image, const std::string& path) {
   }
 }
 
-// A temporary name beside `path`, keeping its extension so OIIO picks the same format.
-fs::path temporaryPathFor(const fs::path& path) {
-  static std::atomic<unsigned> counter{0};
-  const std::string name = "." + path.stem().string() + ".tmp-" + std::to_string(::getpid()) +
-                           "-" + std::to_string(counter++) + path.extension().string();
-  return path.parent_path() / name;
-}
-
-// Writes `pixels` (format `type`, spec.nchannels per pixel) to `pathString` via a temporary file.
-void writeThroughTemporary(const std::string& pathString, const OIIO::ImageSpec& spec,
-                           OIIO::TypeDesc type, const void* pixels) {
-  const fs::path path(pathString);
-  const fs::path folder = path.parent_path().empty() ? fs::path(".") : path.parent_path();
-  std::error_code ec;
-  if (!fs::is_directory(folder, ec)) {
-    throw OutputError(pathString + ": cannot write image: folder '" + folder.string() +
-                      "' does not exist");
-  }
-  if (fs::is_directory(path, ec)) {
-    throw OutputError(pathString + ": cannot write image: a folder of that name exists");
-  }
-  const fs::path tmp = temporaryPathFor(path);
-  const std::string tmpString = tmp.string();
-  auto fail = [&](const std::string& what) {
-    std::error_code ignored;
-    fs::remove(tmp, ignored);
-    throw OutputError(pathString + ": cannot write image: " + what);
-  };
-
-  auto out = OIIO::ImageOutput::create(tmpString);
-  if (!out) fail("no OpenImageIO writer for this format: " + OIIO::geterror());
-  if (!out->open(tmpString, spec)) fail(out->geterror());
-  if (!out->write_image(type, pixels)) {
-    const std::string message = out->geterror();
-    out->close();
-    fail(message);
-  }
-  if (!out->close()) fail(out->geterror());
-  out.reset();
-
-  fs::rename(tmp, path, ec);
-  if (ec) fail("cannot rename temporary file '" + tmpString + "': " + ec.message());
+// Writes `pixels` (format `type`, spec.nchannels per pixel) to `path` via a temporary file.
+void writeThroughTemporary(const std::string& path, const OIIO::ImageSpec& spec, OIIO::TypeDesc type,
+                           const void* pixels) {
+  writeAtomically(path, "image", [&](const std::string& tmp) {
+    auto out = OIIO::ImageOutput::create(tmp);
+    if (!out) throw OutputError("no OpenImageIO writer for this format: " + OIIO::geterror());
+    if (!out->open(tmp, spec)) throw OutputError(out->geterror());
+    if (!out->write_image(type, pixels)) {
+      const std::string message = out->geterror();
+      out->close();
+      throw OutputError(message);
+    }
+    if (!out->close()) throw OutputError(out->geterror());
+  });
 }
 
 }  // namespace
