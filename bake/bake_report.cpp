@@ -19,6 +19,7 @@ nlohmann::json statsToJson(const BakeStats& s) {
   j["degenerate_sections"] = s.degenerateSections;
   j["non_finite_samples"] = s.nonFiniteSamples;
   j["active_voxels"] = s.activeVoxels;
+  j["narrow_band_voxels"] = s.bandVoxels;
   j["emitted_power_w"] = s.emittedPowerW;
   j["beam_power_w"] = s.specularPowerW;
   j["incoherent_power_w"] = s.incoherentPowerW;

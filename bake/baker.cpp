@@ -11,6 +11,7 @@
 #include "light_image.h"
 #include "light_paths.h"
 #include "process_memory.h"
+#include "receiver_band.h"
 #include "progress.h"
 #include "section_raster.h"
 
@@ -232,7 +233,14 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
     for (const auto& c : faces[f].activeCells) tasks.push_back({int(f), c});
   for (const PointLight& l : scene.lights) result.stats.emittedPowerW += 4.0 * M_PI * meanComponent(l.intensityRgb());
 
-  tbb::enumerable_thread_specific<GridAccumulator> accumulators;
+  // Narrow band: without participating media only the voxels around diffuse receivers are used.
+  openvdb::MaskGrid::Ptr band;
+  if (settings.narrowBandVoxels > 0.0 && !grid.indexBounds.empty()) {
+    band = receiverBandMask(scene, h, settings.narrowBandVoxels, grid.indexBounds);
+    grid.band = band.get();
+    result.stats.bandVoxels = band->activeVoxelCount();
+  }
+  tbb::enumerable_thread_specific<GridAccumulator> accumulators([&] { return GridAccumulator(band.get()); });
   tbb::enumerable_thread_specific<BeamTally> tallies;
   if (!grid.indexBounds.empty()) {
     Progress progress("caustic-bake: rasterizing", tasks.size(), !options.quiet);

@@ -25,6 +25,7 @@ struct BakeStats {
   uint64_t degenerateSections = 0;  // skipped: rays too far from the mean direction
   uint64_t nonFiniteSamples = 0;    // rejected samples whose E was NaN or Inf (never written)
   uint64_t activeVoxels = 0;
+  uint64_t bandVoxels = 0;     // voxels of the narrow band around receivers (0: full volume)
   double emittedPowerW = 0.0;         // band-averaged power of the lights
   double specularPowerW = 0.0;        // power entering beams after their first specular event
   double incoherentPowerW = 0.0;      // power of light-image triangles whose rays disagree on the path

@@ -5,6 +5,8 @@
 
 #include <openvdb/openvdb.h>
 
+#include <optional>
+
 namespace caustic::bake {
 
 struct GridAccumulator {
@@ -15,8 +17,15 @@ struct GridAccumulator {
   openvdb::Vec3fGrid::Accessor rgbAcc = fluenceRgb->getAccessor();
   openvdb::Vec3fGrid::Accessor fluxAcc = flux->getAccessor();
 
+  // Voxels outside this mask are not stored (the narrow band around receivers); none if unset.
+  std::optional<openvdb::MaskGrid::ConstAccessor> bandAcc;
+  explicit GridAccumulator(const openvdb::MaskGrid* band = nullptr) {
+    if (band) bandAcc.emplace(band->getConstAccessor());
+  }
+
   // Adds flux density E (per RGB band, W/m^2) travelling along unit direction d at voxel ijk.
   void add(const openvdb::Coord& ijk, const Rgb& e, const Vec3& d) {
+    if (bandAcc && !bandAcc->isValueOn(ijk)) return;
     const double eMean = meanComponent(e);
     fluenceAcc.modifyValue(ijk, [&](float& v) { v += float(eMean); });
     rgbAcc.modifyValue(ijk, [&](openvdb::Vec3f& v) { v += openvdb::Vec3f(float(e.x()), float(e.y()), float(e.z())); });

@@ -17,6 +17,8 @@
 //    kBeamletSpacingVoxels apart.
 #include "section_raster.h"
 
+#include "receiver_band.h"
+
 #include <cmath>
 
 namespace caustic::bake {
@@ -67,8 +69,9 @@ bool ownsEdge(const std::array<Vec3, 3>& x, int k, const Vec3& n) {
   return outward.dot(kEdgeOwner) > 0.0;
 }
 
-void pointSampleSlab(const SectionFrame& f, double tau0, double tau1, const Rgb& iOmega,
-                     const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
+// Voxel centres inside the bounding box of the slice triangles at tau0 and tau1, which bound the
+// slab's part of the beam; not clipped to the grid.
+openvdb::CoordBBox slabVoxels(const SectionFrame& f, double tau0, double tau1, const RasterGrid& grid) {
   const double h = grid.voxelSize;
   Vec3 lo(1e300), hi(-1e300);
   for (int i = 0; i < 3; ++i)
@@ -80,8 +83,12 @@ void pointSampleSlab(const SectionFrame& f, double tau0, double tau1, const Rgb&
   openvdb::CoordBBox box(
       openvdb::Coord(int(std::ceil(lo.x() / h)), int(std::ceil(lo.y() / h)), int(std::ceil(lo.z() / h))),
       openvdb::Coord(int(std::floor(hi.x() / h)), int(std::floor(hi.y() / h)), int(std::floor(hi.z() / h))));
-  box.intersect(grid.indexBounds);
-  if (box.empty()) return;
+  return box;  // may be empty (min > max) for a beam thinner than a voxel
+}
+
+void pointSampleSlab(const SectionFrame& f, double tau0, double tau1, const openvdb::CoordBBox& box,
+                     const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
+  const double h = grid.voxelSize;
   const Vec3& n = f.n;
   for (int x = box.min().x(); x <= box.max().x(); ++x)
     for (int y = box.min().y(); y <= box.max().y(); ++y)
@@ -255,6 +262,15 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
   for (int slab = 0; slab < slabs; ++slab) {
     const double tau0 = tauMin + slab * slabLength;
     const double tau1 = slab + 1 == slabs ? tauMax : tau0 + slabLength;
+    // Voxels whose centre lies in the slab's bounds (point sampling), and those whose cube can
+    // meet it (one voxel more: beamlet traversal, and the narrow-band test).
+    const openvdb::CoordBBox centres = slabVoxels(f, tau0, tau1, grid);
+    openvdb::CoordBBox touched(centres.min() - openvdb::Coord(1), centres.max() + openvdb::Coord(1));
+    touched.intersect(grid.indexBounds);
+    if (touched.empty()) continue;
+    if (grid.band && !bandTouches(*grid.band, touched)) continue;
+    openvdb::CoordBBox box = centres;
+    box.intersect(grid.indexBounds);
     double area0, alt0, edge0, area1, alt1, edge1;
     sliceShape(f, tau0, area0, alt0, edge0);
     sliceShape(f, tau1, area1, alt1, edge1);
@@ -264,7 +280,7 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
                         areaHi - areaLo <= kMaxAreaChangePerVoxel * areaLo * (tau1 - tau0) / h &&
                         std::min(alt0, alt1) >= kMinAltitudeVoxels * h;
     if (smooth) {
-      pointSampleSlab(f, tau0, tau1, iOmega, grid, out, counters);
+      if (!box.empty()) pointSampleSlab(f, tau0, tau1, box, iOmega, grid, out, counters);
     } else {
       const int k = std::clamp(int(std::ceil(std::max(edge0, edge1) / (kBeamletSpacingVoxels * h))), 1,
                                kMaxBeamletsPerEdge);

@@ -28,6 +28,7 @@ struct SectionGeometry {
 struct RasterGrid {
   double voxelSize = 0.0;         // h; voxel (i,j,k) is centred at (i,j,k) * h
   openvdb::CoordBBox indexBounds; // voxels that may be written
+  const openvdb::MaskGrid* band = nullptr;  // narrow band: slabs that miss it are skipped
 };
 
 struct RasterCounters {

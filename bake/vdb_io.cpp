@@ -43,6 +43,7 @@ void writeCausticsVdb(const BakeResult& result, const Scene& scene, const std::s
   meta.insertMeta("caustic_light_image_resolution", openvdb::Int32Metadata(b.lightImageResolution));
   meta.insertMeta("caustic_max_specular_events", openvdb::Int32Metadata(b.maxSpecularEvents));
   meta.insertMeta("caustic_receiver_extension_voxels", openvdb::DoubleMetadata(b.receiverExtension));
+  meta.insertMeta("caustic_narrow_band_voxels", openvdb::DoubleMetadata(b.narrowBandVoxels));
   meta.insertMeta("caustic_flux_model", openvdb::StringMetadata("triangle-area"));
   meta.insertMeta("caustic_voxel_filter", openvdb::StringMetadata("box"));
 

@@ -87,6 +87,9 @@ struct BakeSettings {
   int lightImageResolution = 64;  // vertices per cube-face edge = resolution + 1
   int maxSpecularEvents = 8;  // reflections + refractions along one path
   double receiverExtension = 2.0;  // terminal sections extend this many voxels past the receiver (Fig. 8)
+  // Without participating media only voxels within this distance (in voxels) of a diffuse
+  // receiver are stored and rasterized; 0 stores the full volume.
+  double narrowBandVoxels = 2.0;
   double memoryLimitGiB = 8.0;     // refuse bakes whose grid estimate exceeds this
 };
 

@@ -683,7 +683,7 @@ Camera parseCamera(const Value& v) {
 
 BakeSettings parseBake(const Value& v) {
   v.object("the bake settings", {"bounds", "voxel_size", "light_image_resolution", "max_specular_events",
-                                 "receiver_extension_voxels", "memory_limit_gib"});
+                                 "receiver_extension_voxels", "narrow_band_voxels", "memory_limit_gib"});
   BakeSettings b;
   if (const Value bounds = v["bounds"]; bounds.present()) {
     const std::string what = "\"auto\" or an object {\"min\": [x, y, z], \"max\": [x, y, z]}";
@@ -707,6 +707,9 @@ BakeSettings parseBake(const Value& v) {
   b.maxSpecularEvents = v["max_specular_events"].integer(0, kMaxSpecularEvents);
   if (v["receiver_extension_voxels"].present()) {
     b.receiverExtension = v["receiver_extension_voxels"].number("a number >= 0 (voxels)", nonNegative);
+  }
+  if (v["narrow_band_voxels"].present()) {
+    b.narrowBandVoxels = v["narrow_band_voxels"].number("a number >= 0 (voxels; 0 stores the full volume)", nonNegative);
   }
   if (v["memory_limit_gib"].present()) {
     b.memoryLimitGiB = v["memory_limit_gib"].number("a number > 0 (GiB)", positive);

@@ -130,7 +130,7 @@ TEST(BakeAccuracy, GlassSpherePowerThroughPlaneMatchesQuadrature) {
   scene.bake.lightImageResolution = 512;
   const auto result = bakeQuiet(scene);
   const double h = scene.bake.voxelSize;
-  const int layer = 2;  // z = 2h above the floor at z = 0
+  const int layer = 1;  // z = h above the floor at z = 0, inside the default narrow band
   const double z0 = layer * h;
 
   double gridPower = 0.0;
