@@ -41,6 +41,7 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 add_subdirectory(scene)
 add_subdirectory(bake)
 add_subdirectory(render)
+add_subdirectory(bench)
 
 include(CTest)
 if(BUILD_TESTING)

@@ -18,6 +18,7 @@
 #include "section_raster.h"
 
 #include "receiver_band.h"
+#include "track_length.h"
 
 #include <cmath>
 
@@ -128,66 +129,6 @@ void pointSampleSlab(const SectionFrame& f, double tau0, double tau1, const open
         out.add(openvdb::Coord(x, y, z), e, d);
         ++counters.voxelSamples;
       }
-}
-
-// Deposits power `phi` (W per band) travelling along the segment p0 -> p1 into the voxels it
-// crosses, as phi * length / h^3 (Amanatides-Woo traversal; voxel i spans [(i - 1/2) h, (i + 1/2) h]).
-void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& phi, const RasterGrid& grid,
-                        GridAccumulator& out, RasterCounters& counters) {
-  const double h = grid.voxelSize;
-  const Vec3 a = p0 / h + Vec3(0.5), b = p1 / h + Vec3(0.5);  // index space, voxel i = [i, i+1)
-  const Vec3 d = b - a;
-  const double lengthWorld = (p1 - p0).length();
-  if (!(lengthWorld > 0.0)) return;
-  // Clip to the grid's index box.
-  double t0 = 0.0, t1 = 1.0;
-  const openvdb::Coord& bmin = grid.indexBounds.min();
-  const openvdb::Coord& bmax = grid.indexBounds.max();
-  for (int axis = 0; axis < 3; ++axis) {
-    const double lo = bmin[axis], hi = bmax[axis] + 1.0;
-    if (d[axis] == 0.0) {
-      if (a[axis] < lo || a[axis] >= hi) return;
-      continue;
-    }
-    double ta = (lo - a[axis]) / d[axis], tb = (hi - a[axis]) / d[axis];
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
-  }
-  if (!(t0 < t1)) return;
-  const Vec3 dirWorld = (p1 - p0) / lengthWorld;
-  const Rgb perLength = phi / (h * h * h);  // W/m^2 per metre of track
-  const Vec3 start = a + d * t0;
-  openvdb::Coord ijk(int(std::floor(start.x())), int(std::floor(start.y())), int(std::floor(start.z())));
-  std::array<int, 3> step;
-  std::array<double, 3> tNext, tDelta;
-  for (int axis = 0; axis < 3; ++axis) {
-    if (d[axis] > 0.0) {
-      step[axis] = 1;
-      tNext[axis] = (ijk[axis] + 1.0 - a[axis]) / d[axis];
-      tDelta[axis] = 1.0 / d[axis];
-    } else if (d[axis] < 0.0) {
-      step[axis] = -1;
-      tNext[axis] = (ijk[axis] - a[axis]) / d[axis];
-      tDelta[axis] = -1.0 / d[axis];
-    } else {
-      step[axis] = 0;
-      tNext[axis] = tDelta[axis] = 1e300;
-    }
-  }
-  double t = t0;
-  for (int guard = 0; guard < 1 << 20 && t < t1; ++guard) {
-    const int axis = tNext[0] < tNext[1] ? (tNext[0] < tNext[2] ? 0 : 2) : (tNext[1] < tNext[2] ? 1 : 2);
-    const double tExit = std::min(tNext[axis], t1);
-    const double length = (tExit - t) * lengthWorld;
-    if (length > 0.0 && grid.indexBounds.isInside(ijk)) {
-      out.add(ijk, perLength * length, dirWorld);
-      ++counters.voxelSamples;
-    }
-    t = tExit;
-    ijk[axis] += step[axis];
-    tNext[axis] += tDelta[axis];
-  }
 }
 
 void beamletSlab(const SectionFrame& f, double tau0, double tau1, int k, const Rgb& iOmega,

@@ -1,0 +1,17 @@
+// Exact track-length deposition into box-filtered voxels (DESIGN.md track-length identity):
+// power Phi travelling along a segment adds Phi * (length inside the voxel) / h^3 to each voxel
+// it crosses (Amanatides-Woo traversal). Shared by the beamlets of thin beam sections and by the
+// photon baseline, so both estimators write the same voxels the same way.
+#pragma once
+#include "grid_accumulator.h"
+#include "section_raster.h"
+
+namespace caustic::bake {
+
+// Deposits power `phi` (W per RGB band) along the world segment p0 -> p1 into the voxels of
+// `grid` it crosses (voxel i spans [(i - 1/2) h, (i + 1/2) h]); the part outside the grid's
+// index bounds is dropped.
+void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& phi, const RasterGrid& grid,
+                        GridAccumulator& out, RasterCounters& counters);
+
+}  // namespace caustic::bake
