@@ -1,13 +1,14 @@
 // Baking: light image -> supporting rays -> beams -> rasterized sections (paper sections 2, 3).
 //
-// For every light and every cube face that sees a specular object, the vertex rays of active
-// cells are traced once and cached; each cell is split into two light-image triangles and every
-// object path shared by a triangle's three rays is one beam (paper section 2). Beams end on the
+// For every light, the adaptive light image (adaptive_light_image.h, paper 2.1) traces each vertex
+// ray once and tiles the faces that see specular objects with triangles; every object path shared
+// by a triangle's three rays is one beam (paper section 2). Beams end on the
 // first diffuse surface, and the terminal section is extended past it (paper Fig. 8) so a lookup
 // at the surface is not biased by the voxels behind it. Light-image triangles whose rays disagree
 // on the path are not rasterized (paper section 5.2); their power is reported.
 #include "baker.h"
 
+#include "adaptive_light_image.h"
 #include "light_image.h"
 #include "light_paths.h"
 #include "process_memory.h"
@@ -18,9 +19,8 @@
 #include "scene/errors.h"
 
 #include <openvdb/tools/Composite.h>
-#include <tbb/enumerable_thread_specific.h>
 #include <tbb/global_control.h>
-#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 
 #include <chrono>
 #include <cmath>
@@ -32,67 +32,24 @@ namespace {
 
 // Bytes per active voxel summed over the three grids (float + 2 x Vec3f) for the dense estimate.
 constexpr double kBytesPerVoxel = 4.0 + 12.0 + 12.0;
-
-// The traced vertex rays of one cube face of one light.
-struct FaceTrace {
-  int light = 0;
-  int face = 0;
-  FaceMask mask;
-  std::vector<std::vector<LightPath>> vertexPaths;  // (N+1)^2, empty for inactive vertices
-  std::vector<std::array<int, 2>> activeCells;
-  size_t vertexIndex(int i, int j) const { return size_t(j) * (mask.resolution + 1) + i; }
-};
-
-Bounds unionBounds(Bounds a, const Bounds& b) {
-  if (b.empty()) return a;
-  if (a.empty()) return b;
-  return {minComponent(a.min, b.min), maxComponent(a.max, b.max)};
-}
-
-FaceTrace traceFace(const Scene& scene, const RayTracer& tracer, int lightIndex, int faceIndex,
-                    const PathTraceSettings& settings, Progress& progress) {
-  FaceTrace ft;
-  ft.light = lightIndex;
-  ft.face = faceIndex;
-  const int n = scene.bake.lightImageResolution;
-  const Vec3& lightPos = scene.lights[lightIndex].position;
-  const CubeFace& face = cubeFaces()[faceIndex];
-  ft.mask = specularCellMask(scene, lightPos, face, n);
-  if (ft.mask.activeCells == 0) return ft;
-  std::vector<uint8_t> vertexActive(size_t(n + 1) * (n + 1), 0);
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i)
-      if (ft.mask.cell(i, j)) {
-        ft.activeCells.push_back({i, j});
-        for (int c = 0; c < 4; ++c) vertexActive[ft.vertexIndex(i + (c & 1), j + (c >> 1))] = 1;
-      }
-  ft.vertexPaths.resize(vertexActive.size());
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, vertexActive.size(), 64), [&](const auto& r) {
-    for (size_t v = r.begin(); v != r.end(); ++v) {
-      if (!vertexActive[v]) continue;
-      const int i = int(v % (n + 1)), j = int(v / (n + 1));
-      traceSupportingRay(tracer, lightPos, faceVertexDirection(face, n, i, j), settings, ft.vertexPaths[v]);
-    }
-    progress.advance(r.size());
-  });
-  return ft;
-}
+// Light-image triangles are rasterized in this many fixed chunks, merged in a fixed order.
+constexpr size_t kRasterChunks = 64;
 
 // Bounds of every node of every specular path (escape nodes excluded), grown by the receiver
 // extension: "automatic from where beams go".
-Bounds beamBounds(const std::vector<FaceTrace>& faces, double extension) {
-  Bounds b;
-  for (const FaceTrace& ft : faces)
-    for (const auto& paths : ft.vertexPaths)
-      for (const LightPath& path : paths)
+Bounds beamBounds(const std::vector<LightImage>& images, double extension) {
+  Bounds b = Bounds::none();
+  for (const LightImage& image : images)
+    for (const LightImageVertex& v : image.vertices)
+      for (const LightPath& path : v.paths)
         for (size_t k = 0; k < path.nodes.size(); ++k) {
-          if (k + 1 == path.nodes.size() && path.terminal() == PathEvent::Escape) continue;
-          Vec3 p = path.nodes[k].position;
-          Bounds nb{p, p};
-          if (k + 1 == path.nodes.size() && path.terminal() == PathEvent::DiffuseReceiver)
-            nb = unionBounds(nb, {minComponent(p, p + path.nodes[k].direction * extension),
-                                  maxComponent(p, p + path.nodes[k].direction * extension)});
-          b = unionBounds(b, nb);
+          const bool last = k + 1 == path.nodes.size();
+          if (last && path.terminal() == PathEvent::Escape) continue;
+          const Vec3& p = path.nodes[k].position;
+          b.grow(p);
+          if (last && path.terminal() == PathEvent::DiffuseReceiver) {
+            b.grow(p + path.nodes[k].direction * extension);
+          }
         }
   return b;
 }
@@ -100,32 +57,34 @@ Bounds beamBounds(const std::vector<FaceTrace>& faces, double extension) {
 struct BeamTally {
   uint64_t beams = 0, sections = 0;
   double specularPower = 0.0, incoherentPower = 0.0;
+  std::vector<double> incoherentPerLight;
   RasterCounters raster;
 };
 
-// Rasterizes every beam of light-image triangle (va, vb, vc) of one face.
-void rasterizeTriangle(const FaceTrace& ft, const std::array<size_t, 3>& vertex,
-                       const std::array<Vec3, 3>& directions, const Rgb& intensity,
+// Rasterizes every beam of one light-image triangle: each object path its three rays share.
+void rasterizeTriangle(const std::array<const LightImageVertex*, 3>& v, int light, const Rgb& intensity,
                        const RasterGrid& grid, double extension, GridAccumulator& acc, BeamTally& tally) {
-  const double solidAngle = sphericalTriangleSolidAngle(directions[0], directions[1], directions[2]);
+  const double solidAngle = sphericalTriangleSolidAngle(v[0]->direction, v[1]->direction, v[2]->direction);
   const Rgb iOmega = intensity * solidAngle;
   const double iOmegaMean = meanComponent(iOmega);
-  const auto& pa = ft.vertexPaths[vertex[0]];
-  const auto& pb = ft.vertexPaths[vertex[1]];
-  const auto& pc = ft.vertexPaths[vertex[2]];
   auto find = [](const std::vector<LightPath>& paths, const LightPath& p) -> const LightPath* {
     for (const LightPath& q : paths)
       if (q.sameObjectPath(p)) return &q;
     return nullptr;
   };
   auto power = [&](const LightPath& p) { return iOmegaMean * meanComponent(p.nodes.back().throughput); };
-  for (const LightPath& a : pa) {
-    const LightPath* b = find(pb, a);
-    const LightPath* c = b ? find(pc, a) : nullptr;
-    if (!c) {
-      tally.incoherentPower += power(a) / 3.0;
-      continue;
-    }
+  // A vertex's path that another vertex lacks cannot form a beam (paper 5.2): its third of the
+  // triangle's power is lost, and reported.
+  for (int r = 0; r < 3; ++r)
+    for (const LightPath& p : v[r]->paths)
+      if (!find(v[(r + 1) % 3]->paths, p) || !find(v[(r + 2) % 3]->paths, p)) {
+        tally.incoherentPower += power(p) / 3.0;
+        tally.incoherentPerLight[light] += power(p) / 3.0;
+      }
+  for (const LightPath& a : v[0]->paths) {
+    const LightPath* b = find(v[1]->paths, a);
+    const LightPath* c = b ? find(v[2]->paths, a) : nullptr;
+    if (!c) continue;
     ++tally.beams;
     tally.specularPower += (power(a) + power(*b) + power(*c)) / 3.0;
     const std::array<const LightPath*, 3> rays = {&a, b, c};
@@ -144,11 +103,54 @@ void rasterizeTriangle(const FaceTrace& ft, const std::array<size_t, 3>& vertex,
       ++tally.sections;
     }
   }
-  // Paths of b and c that a lacks are lost too.
-  for (const auto* list : {&pb, &pc})
-    for (const LightPath& p : *list)
-      if (!find(pa, p) || !find(list == &pb ? pc : pb, p)) tally.incoherentPower += power(p) / 3.0;
 }
+
+// Deterministic parallel rasterization: tbb::parallel_deterministic_reduce with a fixed grain
+// splits and joins the same way for any thread count, so the float sums, and the grids, are
+// bit-identical across runs and thread counts.
+struct RasterBody {
+  const std::vector<LightImage>& images;
+  const std::vector<std::array<uint32_t, 2>>& tasks;  // (light, triangle)
+  const Scene& scene;
+  const RasterGrid& grid;
+  double extension;
+  Progress& progress;
+  GridAccumulator acc;
+  BeamTally tally;
+
+  RasterBody(const std::vector<LightImage>& i, const std::vector<std::array<uint32_t, 2>>& t, const Scene& s,
+             const RasterGrid& g, double e, Progress& p)
+      : images(i), tasks(t), scene(s), grid(g), extension(e), progress(p), acc(g.band) {
+    tally.incoherentPerLight.assign(s.lights.size(), 0.0);
+  }
+  RasterBody(RasterBody& o, tbb::split)
+      : images(o.images), tasks(o.tasks), scene(o.scene), grid(o.grid), extension(o.extension),
+        progress(o.progress), acc(o.grid.band) {
+    tally.incoherentPerLight.assign(scene.lights.size(), 0.0);
+  }
+  void operator()(const tbb::blocked_range<size_t>& r) {
+    for (size_t t = r.begin(); t != r.end(); ++t) {
+      const LightImage& image = images[tasks[t][0]];
+      const LightImageTriangle& tri = image.triangles[tasks[t][1]];
+      rasterizeTriangle({&image.vertices[tri.vertex[0]], &image.vertices[tri.vertex[1]], &image.vertices[tri.vertex[2]]},
+                        int(tasks[t][0]), scene.lights[tasks[t][0]].intensityRgb(), grid, extension, acc, tally);
+    }
+    progress.advance(r.size());
+  }
+  void join(RasterBody& o) {
+    openvdb::tools::compSum(*acc.fluence, *o.acc.fluence);
+    openvdb::tools::compSum(*acc.fluenceRgb, *o.acc.fluenceRgb);
+    openvdb::tools::compSum(*acc.flux, *o.acc.flux);
+    tally.beams += o.tally.beams;
+    tally.sections += o.tally.sections;
+    tally.specularPower += o.tally.specularPower;
+    tally.incoherentPower += o.tally.incoherentPower;
+    for (size_t l = 0; l < tally.incoherentPerLight.size(); ++l) tally.incoherentPerLight[l] += o.tally.incoherentPerLight[l];
+    tally.raster.voxelSamples += o.tally.raster.voxelSamples;
+    tally.raster.degenerateSections += o.tally.raster.degenerateSections;
+    tally.raster.nonFiniteSamples += o.tally.raster.nonFiniteSamples;
+  }
+};
 
 // Index bounds of world bounds `b` at voxel size h. Throws ResourceError, with the estimate,
 // when the grid could need more than `limitGiB` (dense upper bound) or leaves OpenVDB's range.
@@ -186,11 +188,11 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   const BakeSettings& settings = scene.bake;
   const double h = settings.voxelSize;
   const double extension = settings.receiverExtension * h;
-  const int n = settings.lightImageResolution;
 
-  Bounds world = scene.geometryBounds();
-  for (const PointLight& l : scene.lights) world = unionBounds(world, {l.position, l.position});
-  if (!settings.autoBounds) world = unionBounds(world, settings.bounds);
+  Bounds world = Bounds::none();
+  world.grow(scene.geometryBounds());
+  for (const PointLight& l : scene.lights) world.grow(l.position);
+  if (!settings.autoBounds) world.grow(settings.bounds);
   PathTraceSettings traceSettings;
   traceSettings.maxSpecularEvents = settings.maxSpecularEvents;
   traceSettings.escapeDistance = 2.0 * std::max(1e-300, (world.max - world.min).length());
@@ -198,23 +200,24 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   // Explicit bounds are checked before any work is done.
   if (!settings.autoBounds) indexBoundsThatFit(settings.bounds, h, settings.memoryLimitGiB, scene.sourcePath + ": /bake/bounds");
 
-  // 1. Trace the vertex rays of every face that sees a specular object.
-  std::vector<FaceTrace> faces;
+  // 1. The adaptive light image of every light: vertex rays traced once and cached.
+  RefinementSettings refine;
+  refine.baseResolution = settings.lightImageResolution;
+  refine.maxLevel = settings.lightImageMaxLevel;
+  refine.maxAngleRadians = settings.refineAngleDegrees * M_PI / 180.0;
+  refine.maxFluxRatio = settings.refineFluxRatio;
+  refine.maxBeamWidth = settings.maxBeamWidthVoxels * h;
+  std::vector<LightImage> images;
   {
-    Progress progress("caustic-bake: tracing", uint64_t(scene.lights.size()) * 6 * (n + 1) * (n + 1),
-                      !options.quiet);
-    for (size_t l = 0; l < scene.lights.size(); ++l)
-      for (int f = 0; f < 6; ++f) {
-        FaceTrace ft = traceFace(scene, tracer, int(l), f, traceSettings, progress);
-        if (!ft.activeCells.empty()) faces.push_back(std::move(ft));
-        else progress.advance(uint64_t(n + 1) * (n + 1));
-      }
+    Progress progress("caustic-bake: light image", uint64_t(scene.lights.size()) * 6, !options.quiet);
+    for (const PointLight& light : scene.lights)
+      images.push_back(buildLightImage(scene, tracer, light.position, refine, traceSettings, &progress));
   }
 
   // 2. Grid bounds, and refusal of grids that cannot fit.
-  Bounds bounds = settings.autoBounds ? beamBounds(faces, extension) : settings.bounds;
-  if (settings.autoBounds && !bounds.empty())
-    bounds = {bounds.min - Vec3(2.0 * h), bounds.max + Vec3(2.0 * h)};
+  Bounds bounds = settings.autoBounds ? beamBounds(images, extension) : settings.bounds;
+  if (settings.autoBounds)  // flat or point bounds become a slab or box of voxels
+    bounds = bounds.hasPoints() ? Bounds{bounds.min - Vec3(2.0 * h), bounds.max + Vec3(2.0 * h)} : Bounds{};
   BakeResult result;
   result.stats.voxelSize = h;
   result.stats.gridBounds = bounds;
@@ -223,14 +226,10 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   if (!bounds.empty()) grid.indexBounds = indexBoundsThatFit(bounds, h, settings.memoryLimitGiB,
                                           scene.sourcePath + (settings.autoBounds ? ": /bake/bounds (auto)" : ": /bake/bounds"));
 
-  // 3. Rasterize beams: parallel over active cells, one accumulator per thread, no locks.
-  struct CellTask {
-    int face;
-    std::array<int, 2> cell;
-  };
-  std::vector<CellTask> tasks;
-  for (size_t f = 0; f < faces.size(); ++f)
-    for (const auto& c : faces[f].activeCells) tasks.push_back({int(f), c});
+  // 3. Rasterize the beams of every light-image triangle, without locks (see RasterBody).
+  std::vector<std::array<uint32_t, 2>> tasks;
+  for (size_t l = 0; l < images.size(); ++l)
+    for (size_t t = 0; t < images[l].triangles.size(); ++t) tasks.push_back({uint32_t(l), uint32_t(t)});
   for (const PointLight& l : scene.lights) result.stats.emittedPowerW += 4.0 * M_PI * meanComponent(l.intensityRgb());
 
   // Narrow band: without participating media only the voxels around diffuse receivers are used.
@@ -240,56 +239,43 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
     grid.band = band.get();
     result.stats.bandVoxels = band->activeVoxelCount();
   }
-  tbb::enumerable_thread_specific<GridAccumulator> accumulators([&] { return GridAccumulator(band.get()); });
-  tbb::enumerable_thread_specific<BeamTally> tallies;
+  Progress progress("caustic-bake: rasterizing", tasks.size(), !options.quiet && !grid.indexBounds.empty());
+  RasterBody body(images, tasks, scene, grid, extension, progress);
   if (!grid.indexBounds.empty()) {
-    Progress progress("caustic-bake: rasterizing", tasks.size(), !options.quiet);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, tasks.size(), 4), [&](const auto& r) {
-      GridAccumulator& acc = accumulators.local();
-      BeamTally& tally = tallies.local();
-      for (size_t t = r.begin(); t != r.end(); ++t) {
-        const FaceTrace& ft = faces[tasks[t].face];
-        const CubeFace& face = cubeFaces()[ft.face];
-        const Rgb intensity = scene.lights[ft.light].intensityRgb();
-        const int i = tasks[t].cell[0], j = tasks[t].cell[1];
-        const size_t v00 = ft.vertexIndex(i, j), v10 = ft.vertexIndex(i + 1, j);
-        const size_t v01 = ft.vertexIndex(i, j + 1), v11 = ft.vertexIndex(i + 1, j + 1);
-        const Vec3 d00 = faceVertexDirection(face, n, i, j), d10 = faceVertexDirection(face, n, i + 1, j);
-        const Vec3 d01 = faceVertexDirection(face, n, i, j + 1), d11 = faceVertexDirection(face, n, i + 1, j + 1);
-        rasterizeTriangle(ft, {v00, v10, v11}, {d00, d10, d11}, intensity, grid, extension, acc, tally);
-        rasterizeTriangle(ft, {v00, v11, v01}, {d00, d11, d01}, intensity, grid, extension, acc, tally);
+    // A fixed number of chunks (not per thread): each chunk's grids cost a tree allocation, and
+    // the split tree must not depend on the thread count.
+    const size_t grain = std::max<size_t>(1, (tasks.size() + kRasterChunks - 1) / kRasterChunks);
+    tbb::parallel_deterministic_reduce(tbb::blocked_range<size_t>(0, tasks.size(), grain), body,
+                                       tbb::simple_partitioner());
+  }
+  result.fluence = body.acc.fluence;
+  result.fluenceRgb = body.acc.fluenceRgb;
+  result.flux = body.acc.flux;
+  result.stats.beams = body.tally.beams;
+  result.stats.sections = body.tally.sections;
+  result.stats.voxelSamples = body.tally.raster.voxelSamples;
+  result.stats.degenerateSections = body.tally.raster.degenerateSections;
+  result.stats.nonFiniteSamples = body.tally.raster.nonFiniteSamples;
+  result.stats.specularPowerW = body.tally.specularPower;
+  result.stats.incoherentPowerW = body.tally.incoherentPower;
+  for (const LightImage& image : images) {
+    result.stats.vertexRays += image.vertices.size();
+    result.stats.lightImageTriangles += image.triangles.size();
+    result.stats.cappedLeaves += image.cappedLeaves;
+    if (result.stats.leavesPerLevel.size() < image.leavesPerLevel.size())
+      result.stats.leavesPerLevel.resize(image.leavesPerLevel.size(), 0);
+    for (size_t k = 0; k < image.leavesPerLevel.size(); ++k) result.stats.leavesPerLevel[k] += image.leavesPerLevel[k];
+  }
+  result.stats.incoherentPowerPerLightW = body.tally.incoherentPerLight;
+  if (!options.lightImagePicture.empty())
+    for (size_t l = 0; l < images.size(); ++l) {
+      std::string path = options.lightImagePicture;
+      if (images.size() > 1) {
+        const auto dot = path.rfind('.');
+        path = path.substr(0, dot) + "_light" + std::to_string(l) + (dot == std::string::npos ? "" : path.substr(dot));
       }
-      progress.advance(r.size());
-    });
-  }
-
-  // 4. Merge the per-thread grids.
-  result.fluence = openvdb::FloatGrid::create(0.0f);
-  result.fluenceRgb = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
-  result.flux = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
-  for (GridAccumulator& acc : accumulators) {
-    openvdb::tools::compSum(*result.fluence, *acc.fluence);
-    openvdb::tools::compSum(*result.fluenceRgb, *acc.fluenceRgb);
-    openvdb::tools::compSum(*result.flux, *acc.flux);
-  }
-  for (const BeamTally& t : tallies) {
-    result.stats.beams += t.beams;
-    result.stats.sections += t.sections;
-    result.stats.voxelSamples += t.raster.voxelSamples;
-    result.stats.degenerateSections += t.raster.degenerateSections;
-    result.stats.nonFiniteSamples += t.raster.nonFiniteSamples;
-    result.stats.specularPowerW += t.specularPower;
-    result.stats.incoherentPowerW += t.incoherentPower;
-  }
-  result.stats.faces = faces.size();
-  uint64_t tracedVertices = 0;
-  for (const FaceTrace& ft : faces) {
-    std::vector<uint8_t> seen(ft.vertexPaths.size(), 0);
-    for (const auto& c : ft.activeCells)
-      for (int k = 0; k < 4; ++k) seen[ft.vertexIndex(c[0] + (k & 1), c[1] + (k >> 1))] = 1;
-    for (uint8_t s : seen) tracedVertices += s;
-  }
-  result.stats.vertexRays = tracedVertices;
+      writeLightImagePicture(images[l], path);
+    }
 
   const auto transform = openvdb::math::Transform::createLinearTransform(h);
   result.fluence->setTransform(transform);

@@ -8,12 +8,14 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace caustic::bake {
 
 struct BakeOptions {
   bool quiet = false;   // no progress line on stderr
   int threads = 0;      // 0: all cores
+  std::string lightImagePicture;  // if set, write the subdivided light image(s) here (PNG)
 };
 
 struct BakeStats {
@@ -29,6 +31,10 @@ struct BakeStats {
   double emittedPowerW = 0.0;         // band-averaged power of the lights
   double specularPowerW = 0.0;        // power entering beams after their first specular event
   double incoherentPowerW = 0.0;      // power of light-image triangles whose rays disagree on the path
+  std::vector<double> incoherentPowerPerLightW;  // the same, per light
+  uint64_t lightImageTriangles = 0;   // triangles of the adaptive light images
+  std::vector<uint64_t> leavesPerLevel;  // quadtree leaves per refinement level
+  uint64_t cappedLeaves = 0;          // leaves whose rays still disagreed at the maximum level
   double seconds = 0.0;
   uint64_t peakRssBytes = 0;
   Bounds gridBounds;

@@ -32,6 +32,23 @@ Vec3 faceVertexDirection(const CubeFace& face, int resolution, int i, int j);
 // (Van Oosterom and Strackee 1983: tan(Omega/2) = |a.(b x c)| / (1 + a.b + b.c + c.a)).
 double sphericalTriangleSolidAngle(const Vec3& a, const Vec3& b, const Vec3& c);
 
+// A cone of directions from the light: every direction within halfAngle of axis.
+struct DirectionCone {
+  Vec3 axis;
+  double halfAngle = 0.0;  // radians; pi: all directions
+  int shape = -1;
+};
+
+// The cones, seen from the light, of the bounding spheres of the scene's specular shapes.
+std::vector<DirectionCone> specularCones(const Scene& scene, const Vec3& lightPosition);
+
+// The bounding cone of cell (i, j) of a face at `resolution` cells per edge, with fractional
+// cell coordinates allowed (a cell of a finer level is (i, j) at a finer resolution).
+DirectionCone cellCone(const CubeFace& face, int resolution, int i, int j);
+
+// True if the two cones share a direction, or come within `margin` radians of each other.
+bool conesMeet(const DirectionCone& a, const DirectionCone& b, double margin = 0.0);
+
 // Which cells of a face can see a specular object: a cell is active when its cone of directions
 // meets the cone, from the light, of a specular shape's bounding sphere (with a cell to spare). Faces and
 // cells that see none are skipped: direct light is the renderer's job.

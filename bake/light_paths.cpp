@@ -64,15 +64,10 @@ struct Tracer {
     };
     const Vec3& n = hit->shadingNormal;
     if (material.kind == MaterialKind::Mirror) {
-      Vec3 r = normalized(reflect(dir, n));
-      // A smooth-shading normal can send the reflection below the geometric surface; fall back
-      // to the geometric normal there so the ray stays on the lit side.
-      if (r.dot(hit->geometricNormal) * dir.dot(hit->geometricNormal) > 0.0)
-        r = normalized(reflect(dir, hit->geometricNormal));
-      branch(PathEvent::MirrorReflect, r, throughput * material.reflectance);
+      branch(PathEvent::MirrorReflect, reflectShaded(dir, n, hit->geometricNormal), throughput * material.reflectance);
       return;
     }
-    const DielectricSplit split = splitAtDielectric(dir, n, material.ior);
+    const DielectricSplit split = splitAtDielectric(dir, hit->geometricNormal, n, material.ior);
     branch(PathEvent::DielectricReflect, split.reflected, throughput * split.reflectance);
     if (split.refracted)
       branch(PathEvent::DielectricRefract, *split.refracted, throughput * (1.0 - split.reflectance));

@@ -31,7 +31,7 @@ typename GridT::ConstPtr readTypedGrid(openvdb::io::File& file, const std::strin
   openvdb::GridBase::Ptr base;
   try {
     base = file.readGrid(name);
-  } catch (const openvdb::Exception& e) {
+  } catch (const std::exception& e) {  // OpenVDB errors, and bad_alloc from a corrupt size field
     throw InputError(path + ": cannot read grid '" + name + "': " + e.what());
   }
   auto typed = openvdb::gridPtrCast<GridT>(base);
@@ -68,7 +68,7 @@ CausticLookup::CausticLookup(const std::string& path) : sourceName_(path) {
   openvdb::io::File file(path);
   try {
     file.open(/*delayLoad=*/false);
-  } catch (const openvdb::Exception& e) {
+  } catch (const std::exception& e) {
     throw InputError(path + ": cannot open caustics file: " + e.what());
   }
   try {

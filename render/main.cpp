@@ -11,6 +11,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include <filesystem>
+
 #include <algorithm>
 #include <cctype>
 #include <chrono>
@@ -109,7 +111,15 @@ int run(const Args& a) {
   const render::Image image = render::renderImage(scene, tracer, lookup.get(), options, &stats);
 
   render::writeExr(image, a.exrPath);
-  if (!a.pngPath.empty()) render::writePng(image, a.pngPath, scene.render.exposure);
+  if (!a.pngPath.empty()) {
+    try {
+      render::writePng(image, a.pngPath, scene.render.exposure);
+    } catch (...) {
+      std::error_code ignored;
+      std::filesystem::remove(a.exrPath, ignored);  // nothing half-written: both images or neither
+      throw;
+    }
+  }
 
   if (!a.quiet) {
     const double total =

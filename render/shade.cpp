@@ -85,13 +85,14 @@ Rgb SurfaceShader::trace(const Vec3& origin, const Vec3& direction, int specular
   if (material.kind == MaterialKind::Mirror) {
     const double w = weight * maxComponent(material.reflectance);
     if (w < kMinBranchWeight) return Rgb(0.0);
-    const Vec3 r = normalized(reflect(direction, n));
+    const Vec3 r = reflectShaded(direction, n, ng);
     return material.reflectance *
            trace(frontOrigin, r, specularDepth + 1, w, caustics, counters);
   }
 
-  // Dielectric: the shading normal as given is outward (by winding for meshes).
-  const DielectricSplit split = splitAtDielectric(direction, hit->shadingNormal, material.ior);
+  // Dielectric: normals as given are outward (by winding for meshes); the geometric one decides
+  // the side.
+  const DielectricSplit split = splitAtDielectric(direction, hit->geometricNormal, hit->shadingNormal, material.ior);
   Rgb l(0.0);
   const double wR = weight * split.reflectance;
   if (wR >= kMinBranchWeight) {

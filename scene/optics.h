@@ -46,6 +46,14 @@ struct DielectricSplit {
   bool entering = true;           // d arrives from the outside (against the outward normal)
 };
 
+// Mirror reflection about a smooth-shading normal that stays on the lit side of the geometric
+// surface: where the shading normal would send the ray below it, the geometric normal is used.
+inline Vec3 reflectShaded(const Vec3& d, const Vec3& shadingNormal, const Vec3& geometricNormal) {
+  const Vec3 r = normalized(reflect(d, shadingNormal));
+  if (r.dot(geometricNormal) * d.dot(geometricNormal) < 0.0) return r;
+  return normalized(reflect(d, geometricNormal));
+}
+
 inline DielectricSplit splitAtDielectric(const Vec3& d, const Vec3& outwardNormal, double ior) {
   DielectricSplit s;
   s.entering = d.dot(outwardNormal) < 0.0;
@@ -55,6 +63,23 @@ inline DielectricSplit splitAtDielectric(const Vec3& d, const Vec3& outwardNorma
   s.reflected = normalized(reflect(d, nFacing));
   s.refracted = refract(d, nFacing, etaI, etaT);
   s.reflectance = s.refracted ? fresnelDielectric(-d.dot(nFacing), etaI, etaT) : 1.0;
+  return s;
+}
+
+// The same at a surface with a smooth-shading normal: whether the ray enters is decided by the
+// geometric normal (the true surface), the directions and Fresnel by the shading normal; where
+// the shading normal would put a child ray on the wrong side of the geometric surface (coarse
+// meshes near silhouettes) the geometric normal is used instead.
+inline DielectricSplit splitAtDielectric(const Vec3& d, const Vec3& outwardGeometric,
+                                         const Vec3& outwardShading, double ior) {
+  const bool entering = d.dot(outwardGeometric) < 0.0;
+  const Vec3 shading = outwardShading.dot(outwardGeometric) >= 0.0 ? outwardShading : -outwardShading;
+  DielectricSplit s = splitAtDielectric(d, shading, ior);
+  const bool sameSide = s.entering == entering;
+  const double dg = d.dot(outwardGeometric);
+  const bool reflectedOk = s.reflected.dot(outwardGeometric) * dg < 0.0;
+  const bool refractedOk = !s.refracted || s.refracted->dot(outwardGeometric) * dg > 0.0;
+  if (!sameSide || !reflectedOk || !refractedOk) s = splitAtDielectric(d, outwardGeometric, ior);
   return s;
 }
 

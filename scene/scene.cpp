@@ -33,7 +33,7 @@ struct BoundsBuilder {
       add(objectToWorld.transform(p));
     }
   }
-  Bounds result() const { return any ? Bounds{lo, hi} : Bounds{}; }
+  Bounds result() const { return any ? Bounds{lo, hi} : Bounds::none(); }
 };
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -74,7 +75,20 @@ struct Camera {
 struct Bounds {
   Vec3 min{0.0};
   Vec3 max{0.0};
+  // No volume (a point or a flat box is empty too).
   bool empty() const { return !(min.x() < max.x() && min.y() < max.y() && min.z() < max.z()); }
+
+  // Accumulating bounds: start from none(), grow by points and boxes; a single point or a flat
+  // box is kept (hasPoints), unlike empty().
+  static Bounds none() { return {Vec3(std::numeric_limits<double>::infinity()), Vec3(-std::numeric_limits<double>::infinity())}; }
+  bool hasPoints() const { return min.x() <= max.x() && min.y() <= max.y() && min.z() <= max.z(); }
+  void grow(const Vec3& p) {
+    min = minComponent(min, p);
+    max = maxComponent(max, p);
+  }
+  void grow(const Bounds& b) {
+    if (b.hasPoints()) grow(b.min), grow(b.max);
+  }
 };
 
 // World-space bounds of one shape (spheres and disks: the transformed object-space box).
@@ -84,7 +98,11 @@ struct BakeSettings {
   bool autoBounds = true;
   Bounds bounds;              // used when autoBounds is false
   double voxelSize = 0.02;    // world units
-  int lightImageResolution = 64;  // vertices per cube-face edge = resolution + 1
+  int lightImageResolution = 64;  // base cells per cube-face edge (level 0 of the quadtree)
+  int lightImageMaxLevel = 0;     // refinement levels beyond the base (paper 2.1); 0: uniform
+  double refineAngleDegrees = 2.0;  // refine while directions after an event differ more
+  double refineFluxRatio = 0.1;     // refine while a cell's two triangles' flux densities differ more
+  double maxBeamWidthVoxels = 64.0; // refine while a beam's node triangle is wider than this
   int maxSpecularEvents = 8;  // reflections + refractions along one path
   double receiverExtension = 2.0;  // terminal sections extend this many voxels past the receiver (Fig. 8)
   // Without participating media only voxels within this distance (in voxels) of a diffuse

@@ -682,8 +682,10 @@ Camera parseCamera(const Value& v) {
 }
 
 BakeSettings parseBake(const Value& v) {
-  v.object("the bake settings", {"bounds", "voxel_size", "light_image_resolution", "max_specular_events",
-                                 "receiver_extension_voxels", "narrow_band_voxels", "memory_limit_gib"});
+  v.object("the bake settings", {"bounds", "voxel_size", "light_image_resolution", "light_image_max_level",
+                                 "refine_angle_degrees", "refine_flux_ratio", "max_beam_width_voxels",
+                                 "max_specular_events", "receiver_extension_voxels", "narrow_band_voxels",
+                                 "memory_limit_gib"});
   BakeSettings b;
   if (const Value bounds = v["bounds"]; bounds.present()) {
     const std::string what = "\"auto\" or an object {\"min\": [x, y, z], \"max\": [x, y, z]}";
@@ -704,6 +706,21 @@ BakeSettings parseBake(const Value& v) {
   }
   b.voxelSize = v["voxel_size"].number("a number > 0 (world units)", positive);
   b.lightImageResolution = v["light_image_resolution"].integer(1, kMaxLightImageResolution);
+  if (v["light_image_max_level"].present()) {
+    b.lightImageMaxLevel = v["light_image_max_level"].integer(0, 12);
+    if ((int64_t(b.lightImageResolution) << b.lightImageMaxLevel) > (int64_t(1) << 20))
+      v["light_image_max_level"].expected("a level with light_image_resolution * 2^level <= 2^20",
+                                          std::to_string(b.lightImageMaxLevel));
+  }
+  if (v["refine_angle_degrees"].present()) {
+    b.refineAngleDegrees = v["refine_angle_degrees"].number("a number > 0 (degrees)", positive);
+  }
+  if (v["refine_flux_ratio"].present()) {
+    b.refineFluxRatio = v["refine_flux_ratio"].number("a number > 0 (relative flux density difference)", positive);
+  }
+  if (v["max_beam_width_voxels"].present()) {
+    b.maxBeamWidthVoxels = v["max_beam_width_voxels"].number("a number > 0 (voxels)", positive);
+  }
   b.maxSpecularEvents = v["max_specular_events"].integer(0, kMaxSpecularEvents);
   if (v["receiver_extension_voxels"].present()) {
     b.receiverExtension = v["receiver_extension_voxels"].number("a number >= 0 (voxels)", nonNegative);

@@ -1,0 +1,131 @@
+// caustic-compare: error of a caustics grid against a reference (bench/grid_error.h), or against
+// the analytic flat-mirror reference (bench/mirror_reference.h). Used by tools/bench. Parses
+// options, calls the library, and is the only place that catches exceptions.
+#include "grid_error.h"
+#include "mirror_reference.h"
+
+#include "bake/receiver_band.h"
+
+#include "scene/errors.h"
+#include "scene/ray_tracer.h"
+#include "scene/scene_json.h"
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <optional>
+
+namespace {
+
+nlohmann::json toJson(const caustic::bench::GridError& e) {
+  auto finite = [](double v) -> nlohmann::json { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  return {{"rel_l1", finite(e.relL1)},
+          {"rel_rmse", finite(e.relRmse)},
+          {"rel_max", finite(e.relMax)},
+          {"rel_bias", finite(e.relBias())},
+          {"voxels", e.voxels},
+          {"test_only_voxels", e.testOnlyVoxels},
+          {"reference_only_voxels", e.referenceOnlyVoxels},
+          {"test_sum", e.testSum},
+          {"reference_sum", e.referenceSum},
+          {"max_abs_diff", e.maxAbsDiff},
+          {"reference_max", e.referenceMax}};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "caustic-compare: error of the fluence grid of TEST.vdb against REFERENCE.vdb over the union of\n"
+      "their active voxels: fluence-weighted relative L1 = sum|a-b|/sum|b|, relative RMSE =\n"
+      "sqrt(sum (a-b)^2 / sum b^2), relative max = max|a-b| / max|b|. With --analytic-mirror the\n"
+      "reference is the box-averaged image-source fluence of a flat-mirror scene; with\n"
+      "--write-reference it is also (or only, without TEST.vdb) written to a .vdb file."};
+  std::string testPath, referencePath, mirrorScenePath, writeReferencePath, regionScenePath;
+  int samples = caustic::bench::kMirrorReferenceSamplesPerAxis;
+  int threads = 0;
+  double withinVoxels = 1.0;
+  bool json = false;
+  app.add_option("test", testPath, "grids to evaluate (.vdb from caustic-bake or caustic-photons)");
+  app.add_option("reference", referencePath, "reference grids (.vdb)");
+  app.add_option("--analytic-mirror", mirrorScenePath,
+                 "use the analytic image-source reference of this flat-mirror scene (JSON)");
+  app.add_option("--samples", samples, "sub-cells per voxel edge of the analytic reference (default 8)")
+      ->check(CLI::Range(1, 64));
+  app.add_option("--write-reference", writeReferencePath, "write the analytic reference grid to this .vdb");
+  app.add_option("--region-scene", regionScenePath,
+                 "compare only the voxels within --within voxels of this scene's diffuse receivers");
+  app.add_option("--within", withinVoxels, "distance of the --region-scene region, in voxels (default 1)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--threads", threads, "worker threads for the analytic reference (0: all cores)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--json", json, "print the metrics as JSON on stdout");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    openvdb::initialize();
+    namespace bench = caustic::bench;
+    openvdb::FloatGrid::Ptr reference;
+    if (!mirrorScenePath.empty()) {
+      if (!referencePath.empty()) throw caustic::InputError("give either REFERENCE.vdb or --analytic-mirror, not both");
+      const caustic::Scene scene = caustic::loadScene(mirrorScenePath);
+      const caustic::RayTracer tracer(scene);
+      reference = bench::flatMirrorFluence(scene, tracer, samples, threads);
+      if (!writeReferencePath.empty()) {
+        const std::filesystem::path tmp = writeReferencePath + ".tmp";
+        {
+          openvdb::io::File file(tmp.string());
+          file.write(openvdb::GridPtrVec{reference});
+          file.close();
+        }
+        std::filesystem::rename(tmp, writeReferencePath);
+      }
+      if (testPath.empty()) {
+        if (writeReferencePath.empty()) throw caustic::InputError("nothing to do: give TEST.vdb or --write-reference");
+        if (json) std::cout << nlohmann::json{{"reference", writeReferencePath}, {"active_voxels", reference->activeVoxelCount()}}.dump() << "\n";
+        return 0;
+      }
+    } else {
+      if (testPath.empty() || referencePath.empty())
+        throw caustic::InputError("give TEST.vdb and REFERENCE.vdb (or --analytic-mirror SCENE.json)");
+      if (!writeReferencePath.empty()) throw caustic::InputError("--write-reference needs --analytic-mirror");
+      reference = bench::readFluenceGrid(referencePath);
+    }
+    const auto test = bench::readFluenceGrid(testPath);
+
+    openvdb::MaskGrid::Ptr region;
+    if (!regionScenePath.empty()) {
+      const caustic::Scene scene = caustic::loadScene(regionScenePath);
+      openvdb::CoordBBox box = test->evalActiveVoxelBoundingBox();
+      box.expand(reference->evalActiveVoxelBoundingBox());
+      if (!box.empty()) region = caustic::bake::receiverBandMask(scene, test->voxelSize()[0], withinVoxels, box);
+      else region = openvdb::MaskGrid::create();
+    }
+    const bench::GridError e = bench::compareFluence(*test, *reference, region.get());
+    if (json) {
+      nlohmann::json j = toJson(e);
+      j["test"] = testPath;
+      j["reference"] = mirrorScenePath.empty() ? referencePath : "analytic-mirror:" + mirrorScenePath;
+      if (region) j["region_within_voxels"] = withinVoxels;
+      std::cout << j.dump(2) << "\n";
+    } else {
+      std::printf("rel L1 %.5g  rel RMSE %.5g  rel max %.5g  bias %+.4g  over %llu voxels (%llu test only, %llu reference only)\n",
+                  e.relL1, e.relRmse, e.relMax, e.relBias(), (unsigned long long)e.voxels,
+                  (unsigned long long)e.testOnlyVoxels, (unsigned long long)e.referenceOnlyVoxels);
+    }
+    return 0;
+  } catch (const caustic::InputError& e) {
+    std::cerr << "caustic-compare: error: " << e.what() << "\n";
+    return 1;
+  } catch (const caustic::ResourceError& e) {
+    std::cerr << "caustic-compare: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "caustic-compare: error: " << e.what() << "\n";
+    return 2;
+  }
+}

@@ -1,0 +1,106 @@
+// caustic-photons: the photon baseline of the benchmark (bench/photon_tracer.h). Traces photons
+// from the point lights of a scene through its mirrors and dielectrics and writes the same grids
+// as caustic-bake, by track-length deposition. Parses options, calls the library, and is the only
+// place that catches exceptions.
+#include "photon_tracer.h"
+
+#include "bake/bake_report.h"
+#include "bake/baker.h"
+
+#include "scene/errors.h"
+#include "scene/scene_json.h"
+
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "caustic-photons: the photon baseline of tools/bench. Emits photons from the point lights of\n"
+      "SCENE.json toward its specular objects (scrambled Sobol points), follows them through perfect\n"
+      "reflections and refractions (Russian roulette at dielectrics) and deposits their power by\n"
+      "track length into the same box-filtered sparse grids as caustic-bake (fluence, RGB fluence,\n"
+      "flux vector, W/m^2)."};
+  std::string scenePath, outPath, statsPath;
+  caustic::bench::PhotonOptions options;
+  bool quiet = false;
+  app.add_option("scene", scenePath, "scene description (JSON)")->required();
+  app.add_option("-o,--output", outPath, "output .vdb file")->required();
+  app.add_option("--photons", options.photonCount, "photons over all lights (1 to 2^32)")
+      ->required()
+      ->check(CLI::Range(uint64_t(1), caustic::bench::kMaxPhotons));
+  app.add_option("--seed", options.seed, "seed of the scrambling and the Russian roulette (default 1)");
+  app.add_option("--threads", options.threads, "worker threads (0: all cores); the result does not depend on it")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--stats", statsPath, "also write statistics (photons, seconds, peak memory) as JSON to this file");
+  app.add_flag("-q,--quiet", quiet, "no summary on stderr");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    const std::filesystem::path outFolder = std::filesystem::path(outPath).parent_path();
+    if (!outFolder.empty() && !std::filesystem::is_directory(outFolder))
+      throw caustic::OutputError(outPath + ": cannot write: folder '" + outFolder.string() + "' does not exist");
+    const caustic::Scene scene = caustic::loadScene(scenePath);
+    const caustic::RayTracer tracer(scene);
+    caustic::bench::PhotonStats ps;
+    auto result = caustic::bench::bakePhotons(scene, tracer, options, &ps);
+    for (openvdb::GridBase* g : {static_cast<openvdb::GridBase*>(result.fluence.get()),
+                                 static_cast<openvdb::GridBase*>(result.fluenceRgb.get()),
+                                 static_cast<openvdb::GridBase*>(result.flux.get())}) {
+      g->insertMeta("caustic_estimator", openvdb::StringMetadata("photons, track length"));
+      g->insertMeta("caustic_photons", openvdb::Int64Metadata(int64_t(ps.photons)));
+      g->insertMeta("caustic_photon_seed", openvdb::Int64Metadata(int64_t(options.seed)));
+    }
+    caustic::bake::writeCausticsVdb(result, scene, outPath);
+    const auto& s = result.stats;
+    if (!statsPath.empty()) {
+      nlohmann::json j;
+      j["program_version"] = CAUSTICS_VERSION;
+      j["estimator"] = "photons";
+      j["photons"] = ps.photons;
+      j["specular_photons"] = ps.specularPhotons;
+      j["segments"] = ps.segments;
+      j["blocks"] = ps.blocks;
+      j["seed"] = options.seed;
+      j["emission_solid_angle_sr"] = ps.emittedSolidAngleSr;
+      j["voxel_samples"] = s.voxelSamples;
+      j["active_voxels"] = s.activeVoxels;
+      j["narrow_band_voxels"] = s.bandVoxels;
+      j["emitted_power_w"] = s.emittedPowerW;
+      j["specular_power_w"] = s.specularPowerW;
+      j["seconds"] = s.seconds;
+      j["peak_rss_bytes"] = s.peakRssBytes;
+      j["voxel_size"] = s.voxelSize;
+      j["grid_bounds"] = {{"min", {s.gridBounds.min.x(), s.gridBounds.min.y(), s.gridBounds.min.z()}},
+                          {"max", {s.gridBounds.max.x(), s.gridBounds.max.y(), s.gridBounds.max.z()}}};
+      j["photons_per_second"] = s.seconds > 0 ? double(ps.photons) / s.seconds : 0.0;
+      try {
+        caustic::bake::writeJsonFile(j, statsPath);
+      } catch (...) {
+        std::error_code ec;
+        std::filesystem::remove(outPath, ec);  // no .vdb without its stats
+        throw;
+      }
+    }
+    if (!quiet) {
+      std::fprintf(stderr,
+                   "photons %llu (%llu with a specular first hit), segments %llu, active voxels %llu\n"
+                   "specular power %.4g W of %.4g W emitted; %.3f s, peak memory %.1f MiB\nwrote %s\n",
+                   (unsigned long long)ps.photons, (unsigned long long)ps.specularPhotons,
+                   (unsigned long long)ps.segments, (unsigned long long)s.activeVoxels, s.specularPowerW,
+                   s.emittedPowerW, s.seconds, double(s.peakRssBytes) / 1048576.0, outPath.c_str());
+    }
+    return 0;
+  } catch (const caustic::InputError& e) {
+    std::cerr << "caustic-photons: error: " << e.what() << "\n";
+    return 1;
+  } catch (const caustic::ResourceError& e) {
+    std::cerr << "caustic-photons: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "caustic-photons: error: " << e.what() << "\n";
+    return 2;
+  }
+}

@@ -1,0 +1,445 @@
+// Photon baseline: projection-map emission, specular tracing with Russian roulette at dielectrics,
+// track-length deposition (see photon_tracer.h).
+#include "photon_tracer.h"
+
+#include "bake/grid_accumulator.h"
+#include "bake/process_memory.h"
+#include "bake/receiver_band.h"
+#include "bake/section_raster.h"
+#include "bake/track_length.h"
+
+#include "scene/errors.h"
+#include "scene/optics.h"
+
+#include <openvdb/tools/Composite.h>
+#include <tbb/blocked_range.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/partitioner.h>
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <sstream>
+#include <vector>
+
+namespace caustic::bench {
+namespace {
+
+// Bytes per active voxel summed over the three grids (float + 2 x Vec3f), as the baker's estimate.
+constexpr double kBytesPerVoxel = 4.0 + 12.0 + 12.0;
+// Work blocks: about this many photons each, at most kMaxBlocks blocks (merge cost), so the
+// partition depends on the photon count only.
+constexpr uint64_t kPhotonsPerBlock = 2048;
+constexpr uint64_t kMaxBlocks = 256;
+// Automatic bounds: the geometry grown by the receiver extension and this many voxels (the baker
+// pads its beam bounds by two voxels).
+constexpr double kAutoBoundsPadVoxels = 2.0;
+// Bounding spheres are grown by this fraction so that rounding cannot clip a silhouette.
+constexpr double kConeMargin = 1e-6;
+
+// ---- low-discrepancy points --------------------------------------------------------------------
+
+uint64_t splitmix64(uint64_t x) {
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+
+uint32_t reverseBits(uint32_t x) {
+  x = ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
+  x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
+  x = ((x >> 4) & 0x0f0f0f0fu) | ((x & 0x0f0f0f0fu) << 4);
+  x = ((x >> 8) & 0x00ff00ffu) | ((x & 0x00ff00ffu) << 8);
+  return (x >> 16) | (x << 16);
+}
+
+// Nested uniform (Owen) scrambling of a 0.32 fixed-point value, Burley 2020 ("Practical
+// hash-based Owen scrambling", JCGT 9(4)), Laine-Karras style permutation.
+uint32_t owenScramble(uint32_t x, uint32_t seed) {
+  x = reverseBits(x);
+  x += seed;
+  x ^= x * 0x6c50b47cu;
+  x ^= x * 0xb82f1e52u;
+  x ^= x * 0xc7afe638u;
+  x ^= x * 0x8d22f6e6u;
+  return reverseBits(x);
+}
+
+// The first two Sobol dimensions as 0.32 fixed point: van der Corput and the Pascal-matrix
+// dimension (Kollig and Keller 2002).
+uint32_t sobolDim0(uint32_t i) { return reverseBits(i); }
+uint32_t sobolDim1(uint32_t i) {
+  uint32_t r = 0;
+  for (uint32_t v = 1u << 31; i; i >>= 1, v ^= v >> 1)
+    if (i & 1u) r ^= v;
+  return r;
+}
+
+double toUnit(uint32_t x) { return (double(x) + 0.5) * (1.0 / 4294967296.0); }  // in (0, 1)
+
+// ---- emission cones ----------------------------------------------------------------------------
+
+struct Cone {
+  Vec3 axis, t, b;   // orthonormal frame around the axis
+  double cosHalfAngle = 1.0;
+  double solidAngle = 0.0;  // 2 pi (1 - cos)
+};
+
+struct LightEmission {
+  Vec3 position;
+  Rgb intensity;
+  std::vector<Cone> cones;
+  std::vector<double> cdf;      // cumulative solid angle fraction, cdf.back() == 1
+  double solidAngle = 0.0;      // sum over the cones
+  uint64_t firstPhoton = 0, photonCount = 0;
+  uint32_t scramble0 = 0, scramble1 = 0;
+
+  int coneCount(const Vec3& d) const {
+    int m = 0;
+    for (const Cone& c : cones) m += d.dot(c.axis) >= c.cosHalfAngle ? 1 : 0;
+    return std::max(m, 1);
+  }
+};
+
+// Largest stretch of the linear part of an affine transform (an upper bound of its largest
+// singular value: the square root of the infinity norm of L^T L, exact for similarity transforms).
+double maxStretch(const Mat4& m) {
+  double norm = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    double row = 0.0;
+    for (int j = 0; j < 3; ++j) {
+      double a = 0.0;  // (L L^T)_ij with rows of L the images of the basis vectors (p' = p M)
+      for (int k = 0; k < 3; ++k) a += m(i, k) * m(j, k);
+      row += std::abs(a);
+    }
+    norm = std::max(norm, row);
+  }
+  return std::sqrt(norm);
+}
+
+// A world-space bounding sphere of a shape: exact for spheres and disks under similarity
+// transforms, the box centre and farthest vertex for meshes.
+void boundingSphere(const Shape& shape, Vec3& centre, double& radius) {
+  if (shape.kind == ShapeKind::TriangleMesh) {
+    Bounds b = worldBounds(shape);
+    centre = (b.min + b.max) * 0.5;
+    radius = 0.0;
+    for (const Vec3& p : shape.mesh.positions) radius = std::max(radius, (p - centre).length());
+  } else {
+    centre = shape.objectToWorld.transform(shape.center);
+    radius = shape.radius * maxStretch(shape.objectToWorld);
+  }
+  radius *= 1.0 + kConeMargin;
+}
+
+// The cone, from `light`, of each specular shape's bounding sphere (the whole sphere of
+// directions when the light is inside it); the baker's light-image mask bounds shapes the same
+// way, with the sphere around the world box.
+std::vector<Cone> specularCones(const Scene& scene, const Vec3& light) {
+  std::vector<Cone> cones;
+  for (size_t s = 0; s < scene.shapes.size(); ++s) {
+    if (!scene.materialOf(int(s)).isSpecular()) continue;
+    const Shape& shape = scene.shapes[s];
+    if (shape.kind == ShapeKind::TriangleMesh && shape.mesh.positions.empty()) continue;
+    Vec3 centre;
+    double radius = 0.0;
+    boundingSphere(shape, centre, radius);
+    const Vec3 toCentre = centre - light;
+    const double distance = toCentre.length();
+    Cone c;
+    if (distance <= radius) {
+      c.axis = Vec3(0, 0, 1);
+      c.cosHalfAngle = -1.0;
+    } else {
+      c.axis = toCentre / distance;
+      c.cosHalfAngle = std::sqrt(std::max(0.0, 1.0 - (radius / distance) * (radius / distance)));
+    }
+    orthonormalBasis(c.axis, c.t, c.b);
+    c.solidAngle = 2.0 * M_PI * (1.0 - c.cosHalfAngle);
+    cones.push_back(c);
+  }
+  return cones;
+}
+
+Bounds unionBounds(Bounds a, const Bounds& b) {
+  if (b.empty()) return a;
+  if (a.empty()) return b;
+  return {minComponent(a.min, b.min), maxComponent(a.max, b.max)};
+}
+
+// Same rule as the baker's: voxel centres i*h within the world bounds, refused beyond the memory
+// limit or OpenVDB's index range.
+openvdb::CoordBBox indexBoundsThatFit(const Bounds& b, double h, double limitGiB, const std::string& where) {
+  const Vec3 lo = b.min / h, hi = b.max / h;
+  const double range = double(1 << 30);
+  for (int axis = 0; axis < 3; ++axis)
+    if (std::abs(lo[axis]) > range || std::abs(hi[axis]) > range)
+      throw ResourceError(where + ": grid bounds / voxel size exceed OpenVDB's index range (2^30 voxels per axis)");
+  const Vec3 extent = hi - lo;
+  const double voxels = std::max(1.0, extent.x()) * std::max(1.0, extent.y()) * std::max(1.0, extent.z());
+  if (voxels * kBytesPerVoxel > limitGiB * 1073741824.0) {
+    std::ostringstream msg;
+    msg.precision(3);
+    msg << where << ": the grid is too large: " << voxels << " voxels need up to "
+        << voxels * kBytesPerVoxel / 1073741824.0 << " GiB when dense, over the limit of " << limitGiB
+        << " GiB (bake.memory_limit_gib)";
+    throw ResourceError(msg.str());
+  }
+  return openvdb::CoordBBox(
+      openvdb::Coord(int(std::ceil(lo.x())), int(std::ceil(lo.y())), int(std::ceil(lo.z()))),
+      openvdb::Coord(int(std::floor(hi.x())), int(std::floor(hi.y())), int(std::floor(hi.z()))));
+}
+
+// ---- tracing -----------------------------------------------------------------------------------
+
+struct Block {
+  bake::GridAccumulator acc;
+  bake::RasterCounters counters;
+  uint64_t specularPhotons = 0, segments = 0;
+  double specularPower = 0.0;
+  explicit Block(const openvdb::MaskGrid* band) : acc(band) {}
+};
+
+// The value reduced over blocks: null until a block has been traced.
+struct BlockRef {
+  std::shared_ptr<Block> block;
+};
+
+struct PhotonTracer {
+  const Scene& scene;
+  const RayTracer& rt;
+  const bake::RasterGrid& grid;
+  const std::vector<LightEmission>& lights;
+  uint64_t seed;
+  double extension;       // receiver extension, world units
+  double escapeDistance;  // escaping photons run this far (then clipped by the grid)
+  const openvdb::MaskGrid* band;
+
+  // Russian roulette variate for event `event` of photon `photon`.
+  double roulette(uint64_t photon, int event) const {
+    const uint64_t x = splitmix64(splitmix64(seed ^ 0x5851f42d4c957f2dull) ^ (photon * 64 + uint64_t(event)));
+    return double(x >> 11) * (1.0 / 9007199254740992.0);
+  }
+
+  void deposit(const Vec3& p0, const Vec3& p1, const Rgb& phi, Block& out) const {
+    bake::depositTrackLength(p0, p1, phi, grid, out.acc, out.counters);
+    ++out.segments;
+  }
+
+  void trace(const LightEmission& light, uint64_t globalIndex, Block& out) const {
+    const uint32_t i = uint32_t(globalIndex - light.firstPhoton);
+    double u0 = toUnit(owenScramble(sobolDim0(i), light.scramble0));
+    const double u1 = toUnit(owenScramble(sobolDim1(i), light.scramble1));
+    // The first coordinate picks the cone by solid angle and is rescaled within it.
+    size_t k = 0;
+    while (k + 1 < light.cones.size() && u0 >= light.cdf[k]) ++k;
+    const double lo = k == 0 ? 0.0 : light.cdf[k - 1];
+    u0 = std::clamp((u0 - lo) / std::max(1e-300, light.cdf[k] - lo), 0.0, 1.0);
+    const Cone& cone = light.cones[k];
+    const double cosTheta = 1.0 - u0 * (1.0 - cone.cosHalfAngle);
+    const double sinTheta = std::sqrt(std::max(0.0, 1.0 - cosTheta * cosTheta));
+    const double phi = 2.0 * M_PI * u1;
+    Vec3 dir = normalized(cone.t * (std::cos(phi) * sinTheta) + cone.b * (std::sin(phi) * sinTheta) +
+                          cone.axis * cosTheta);
+    const Rgb power = light.intensity * (light.solidAngle / (double(light.photonCount) * light.coneCount(dir)));
+
+    Vec3 origin = light.position;
+    Rgb throughput(1.0);
+    const int maxEvents = scene.bake.maxSpecularEvents;
+    for (int events = 0;; ++events) {
+      const bool direct = events == 0;  // the segment from the light: direct light, not deposited
+      const auto hit = rt.intersect(origin, dir, rt.epsilonAt(origin));
+      if (!hit) {
+        if (!direct) deposit(origin, origin + dir * escapeDistance, power * throughput, out);
+        return;
+      }
+      const Material& material = scene.materialOf(hit->shape);
+      if (material.kind == MaterialKind::Diffuse) {
+        if (!direct) deposit(origin, hit->position + dir * extension, power * throughput, out);
+        return;
+      }
+      if (!direct) deposit(origin, hit->position, power * throughput, out);
+      if (events >= maxEvents) return;  // absorbed at the specular hit, as the baker's paths
+
+      // The baker's optics (bake/light_paths.cpp): shading normal for directions and Fresnel,
+      // kept on the lit side of the geometric surface.
+      const Vec3& n = hit->shadingNormal;
+      if (material.kind == MaterialKind::Mirror) {
+        dir = reflectShaded(dir, n, hit->geometricNormal);
+        throughput = throughput * material.reflectance;
+      } else {
+        const DielectricSplit split = splitAtDielectric(dir, hit->geometricNormal, n, material.ior);
+        // Russian roulette with the Fresnel probability: unit weights, unbiased.
+        if (!split.refracted || roulette(globalIndex, events) < split.reflectance) dir = split.reflected;
+        else dir = *split.refracted;
+      }
+      if (direct) {
+        ++out.specularPhotons;
+        out.specularPower += meanComponent(power * throughput);
+      }
+      origin = hit->position;
+    }
+  }
+};
+
+}  // namespace
+
+GridLayout benchGridLayout(const Scene& scene) {
+  const BakeSettings& settings = scene.bake;
+  const double h = settings.voxelSize;
+  GridLayout layout;
+  layout.bounds = settings.bounds;
+  if (settings.autoBounds) {
+    layout.bounds = scene.geometryBounds();
+    const double pad = (settings.receiverExtension + kAutoBoundsPadVoxels) * h;
+    if (!layout.bounds.empty()) layout.bounds = {layout.bounds.min - Vec3(pad), layout.bounds.max + Vec3(pad)};
+  }
+  layout.grid.voxelSize = h;
+  if (!layout.bounds.empty())
+    layout.grid.indexBounds = indexBoundsThatFit(
+        layout.bounds, h, settings.memoryLimitGiB,
+        scene.sourcePath + (settings.autoBounds ? ": /bake/bounds (auto)" : ": /bake/bounds"));
+  if (settings.narrowBandVoxels > 0.0 && !layout.grid.indexBounds.empty()) {
+    layout.band = bake::receiverBandMask(scene, h, settings.narrowBandVoxels, layout.grid.indexBounds);
+    layout.grid.band = layout.band.get();
+    // Nothing outside the band is stored, so segments are clipped to the band's box before
+    // their voxel walk (exact, and what spares the baker its slabs that miss the band).
+    openvdb::CoordBBox bandBox = layout.band->evalActiveVoxelBoundingBox();
+    layout.grid.indexBounds.intersect(bandBox);
+  }
+  return layout;
+}
+
+bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const PhotonOptions& options,
+                             PhotonStats* photonStats) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (options.photonCount == 0 || options.photonCount > kMaxPhotons)
+    throw InputError("photon count must be between 1 and 2^32, got " + std::to_string(options.photonCount));
+  std::unique_ptr<tbb::global_control> threadLimit;
+  if (options.threads > 0)
+    threadLimit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                        size_t(options.threads));
+  const BakeSettings& settings = scene.bake;
+  const double h = settings.voxelSize;
+  const double extension = settings.receiverExtension * h;
+  GridLayout layout = benchGridLayout(scene);
+  const Bounds& bounds = layout.bounds;
+  const bake::RasterGrid& grid = layout.grid;
+  const openvdb::MaskGrid::Ptr& band = layout.band;
+  bake::BakeResult result;
+  result.stats.voxelSize = h;
+  result.stats.gridBounds = bounds;
+  if (band) result.stats.bandVoxels = band->activeVoxelCount();
+
+  // Lights: photons in proportion to the power they send toward specular objects.
+  Bounds world = unionBounds(scene.geometryBounds(), bounds);
+  std::vector<LightEmission> lights;
+  double totalWeight = 0.0;
+  for (size_t l = 0; l < scene.lights.size(); ++l) {
+    const PointLight& pl = scene.lights[l];
+    world = unionBounds(world, {pl.position, pl.position});
+    result.stats.emittedPowerW += 4.0 * M_PI * meanComponent(pl.intensityRgb());
+    LightEmission e;
+    e.position = pl.position;
+    e.intensity = pl.intensityRgb();
+    e.cones = specularCones(scene, pl.position);
+    for (const Cone& c : e.cones) e.solidAngle += c.solidAngle;
+    if (e.cones.empty() || !(e.solidAngle > 0.0) || !(meanComponent(e.intensity) > 0.0)) continue;
+    double acc = 0.0;
+    for (const Cone& c : e.cones) e.cdf.push_back((acc += c.solidAngle) / e.solidAngle);
+    e.cdf.back() = 1.0;
+    const uint64_t s = splitmix64(options.seed * 0x9e3779b97f4a7c15ull + l);
+    e.scramble0 = uint32_t(splitmix64(s ^ 1));
+    e.scramble1 = uint32_t(splitmix64(s ^ 2));
+    totalWeight += meanComponent(e.intensity) * e.solidAngle;
+    lights.push_back(std::move(e));
+  }
+  const uint64_t n = options.photonCount;
+  uint64_t assigned = 0;
+  for (size_t l = 0; l < lights.size(); ++l) {
+    LightEmission& e = lights[l];
+    uint64_t count = l + 1 == lights.size()
+        ? n - assigned
+        : uint64_t(std::llround(double(n) * meanComponent(e.intensity) * e.solidAngle / totalWeight));
+    count = std::min(count, n - assigned);
+    e.firstPhoton = assigned;
+    e.photonCount = count;
+    assigned += count;
+  }
+  std::vector<LightEmission> used;
+  for (LightEmission& e : lights)
+    if (e.photonCount > 0) used.push_back(std::move(e));
+  lights.swap(used);
+  const double escapeDistance = 2.0 * std::max(1e-300, (world.max - world.min).length());
+
+  PhotonStats ps;
+  for (const LightEmission& e : lights) ps.emittedSolidAngleSr += e.solidAngle;
+  const uint64_t photons = lights.empty() ? 0 : n;
+  const uint64_t blocks = std::clamp<uint64_t>((photons + kPhotonsPerBlock - 1) / kPhotonsPerBlock, 1, kMaxBlocks);
+  const uint64_t perBlock = (photons + blocks - 1) / std::max<uint64_t>(1, blocks);
+  ps.photons = photons;
+  ps.blocks = photons ? blocks : 0;
+
+  PhotonTracer pt{scene, tracer, grid, lights, options.seed, extension, escapeDistance, band.get()};
+  BlockRef merged;
+  if (photons > 0 && !grid.indexBounds.empty()) {
+    merged = tbb::parallel_deterministic_reduce(
+        tbb::blocked_range<uint64_t>(0, blocks, 1), BlockRef{},
+        [&](const tbb::blocked_range<uint64_t>& r, BlockRef value) {
+          if (!value.block) value.block = std::make_shared<Block>(band.get());
+          Block& out = *value.block;
+          for (uint64_t b = r.begin(); b != r.end(); ++b) {
+            const uint64_t first = b * perBlock, last = std::min(photons, first + perBlock);
+            size_t l = 0;
+            for (uint64_t p = first; p < last; ++p) {
+              while (p >= lights[l].firstPhoton + lights[l].photonCount) ++l;
+              pt.trace(lights[l], p, out);
+            }
+          }
+          return value;
+        },
+        [](BlockRef a, BlockRef b) {
+          if (!a.block) return b;
+          if (!b.block) return a;
+          openvdb::tools::compSum(*a.block->acc.fluence, *b.block->acc.fluence);
+          openvdb::tools::compSum(*a.block->acc.fluenceRgb, *b.block->acc.fluenceRgb);
+          openvdb::tools::compSum(*a.block->acc.flux, *b.block->acc.flux);
+          a.block->counters.voxelSamples += b.block->counters.voxelSamples;
+          a.block->specularPhotons += b.block->specularPhotons;
+          a.block->segments += b.block->segments;
+          a.block->specularPower += b.block->specularPower;
+          return a;
+        },
+        tbb::simple_partitioner());
+  }
+
+  if (merged.block) {
+    result.fluence = merged.block->acc.fluence;
+    result.fluenceRgb = merged.block->acc.fluenceRgb;
+    result.flux = merged.block->acc.flux;
+    ps.specularPhotons = merged.block->specularPhotons;
+    ps.segments = merged.block->segments;
+    result.stats.voxelSamples = merged.block->counters.voxelSamples;
+    result.stats.specularPowerW = merged.block->specularPower;
+    merged.block.reset();  // drops the accessors; the grids live on in `result`
+  } else {
+    result.fluence = openvdb::FloatGrid::create(0.0f);
+    result.fluenceRgb = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
+    result.flux = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
+  }
+  const auto transform = openvdb::math::Transform::createLinearTransform(h);
+  result.fluence->setTransform(transform);
+  result.fluenceRgb->setTransform(transform);
+  result.flux->setTransform(transform);
+  result.stats.vertexRays = ps.photons;
+  result.stats.sections = ps.segments;
+  result.stats.activeVoxels = result.fluence->activeVoxelCount();
+  result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  result.stats.peakRssBytes = bake::peakResidentBytes();
+  if (photonStats) *photonStats = ps;
+  return result;
+}
+
+}  // namespace caustic::bench
