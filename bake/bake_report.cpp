@@ -21,6 +21,10 @@ nlohmann::json statsToJson(const BakeStats& s) {
   j["active_voxels"] = s.activeVoxels;
   j["narrow_band_voxels"] = s.bandVoxels;
   j["emitted_power_w"] = s.emittedPowerW;
+  j["light_image_triangles"] = s.lightImageTriangles;
+  j["leaves_per_level"] = s.leavesPerLevel;
+  j["capped_leaves"] = s.cappedLeaves;
+  j["incoherent_power_per_light_w"] = s.incoherentPowerPerLightW;
   j["beam_power_w"] = s.specularPowerW;
   j["incoherent_power_w"] = s.incoherentPowerW;
   j["seconds"] = s.seconds;

@@ -22,6 +22,9 @@ int main(int argc, char** argv) {
   app.add_option("scene", scenePath, "scene description (JSON)")->required();
   app.add_option("-o,--output", outPath, "output .vdb file")->required();
   app.add_option("--stats", statsPath, "also write the bake statistics as JSON to this file");
+  app.add_option("--light-image", options.lightImagePicture,
+                 "also write the subdivided light image as a PNG (cube faces +x -x +y / -y +z -z; "
+                 "brighter: finer cells; dark edges: cell borders)");
   app.add_flag("-q,--quiet", options.quiet, "no progress line and no summary");
   app.add_option("--threads", options.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);

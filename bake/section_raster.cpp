@@ -36,7 +36,7 @@ constexpr int kMaxSlabs = 1 << 14;
 constexpr double kMaxAreaChangePerVoxel = 0.25;
 constexpr double kMinAltitudeVoxels = 0.5;
 // Beamlet spacing in voxels, and the cap on beamlets per triangle edge.
-constexpr double kBeamletSpacingVoxels = 0.5;
+constexpr double kBeamletSpacingVoxels = 0.25;
 constexpr int kMaxBeamletsPerEdge = 48;
 // Fixed direction deciding which of two triangles owns a voxel centre on their shared edge.
 const Vec3 kEdgeOwner = normalized(Vec3(0.5773502691896258, 0.5780, 0.5766));

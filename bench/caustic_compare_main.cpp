@@ -58,7 +58,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 64));
   app.add_option("--write-reference", writeReferencePath, "write the analytic reference grid to this .vdb");
   app.add_option("--region-scene", regionScenePath,
-                 "compare only the voxels within --within voxels of this scene's diffuse receivers");
+                 "also compare over the voxels within --within voxels of this scene's diffuse receivers\n"
+                 "(what a surface lookup reads)");
   app.add_option("--within", withinVoxels, "distance of the --region-scene region, in voxels (default 1)")
       ->check(CLI::PositiveNumber);
   app.add_option("--threads", threads, "worker threads for the analytic reference (0: all cores)")
@@ -97,25 +98,35 @@ int main(int argc, char** argv) {
     }
     const auto test = bench::readFluenceGrid(testPath);
 
-    openvdb::MaskGrid::Ptr region;
+    // Over the union of active voxels, and (with --region-scene) over the voxels near receivers.
+    const bench::GridError e = bench::compareFluence(*test, *reference);
+    std::optional<bench::GridError> near;
     if (!regionScenePath.empty()) {
       const caustic::Scene scene = caustic::loadScene(regionScenePath);
       openvdb::CoordBBox box = test->evalActiveVoxelBoundingBox();
       box.expand(reference->evalActiveVoxelBoundingBox());
-      if (!box.empty()) region = caustic::bake::receiverBandMask(scene, test->voxelSize()[0], withinVoxels, box);
-      else region = openvdb::MaskGrid::create();
+      openvdb::MaskGrid::Ptr region = box.empty()
+          ? openvdb::MaskGrid::create()
+          : caustic::bake::receiverBandMask(scene, test->voxelSize()[0], withinVoxels, box);
+      near = bench::compareFluence(*test, *reference, region.get());
     }
-    const bench::GridError e = bench::compareFluence(*test, *reference, region.get());
     if (json) {
       nlohmann::json j = toJson(e);
       j["test"] = testPath;
       j["reference"] = mirrorScenePath.empty() ? referencePath : "analytic-mirror:" + mirrorScenePath;
-      if (region) j["region_within_voxels"] = withinVoxels;
+      if (near) {
+        j["region"] = toJson(*near);
+        j["region"]["within_voxels"] = withinVoxels;
+      }
       std::cout << j.dump(2) << "\n";
     } else {
-      std::printf("rel L1 %.5g  rel RMSE %.5g  rel max %.5g  bias %+.4g  over %llu voxels (%llu test only, %llu reference only)\n",
-                  e.relL1, e.relRmse, e.relMax, e.relBias(), (unsigned long long)e.voxels,
-                  (unsigned long long)e.testOnlyVoxels, (unsigned long long)e.referenceOnlyVoxels);
+      auto line = [](const char* what, const bench::GridError& g) {
+        std::printf("%s: rel L1 %.5g  rel RMSE %.5g  rel max %.5g  bias %+.4g  over %llu voxels (%llu test only, %llu reference only)\n",
+                    what, g.relL1, g.relRmse, g.relMax, g.relBias(), (unsigned long long)g.voxels,
+                    (unsigned long long)g.testOnlyVoxels, (unsigned long long)g.referenceOnlyVoxels);
+      };
+      line("all active voxels", e);
+      if (near) line("near receivers", *near);
     }
     return 0;
   } catch (const caustic::InputError& e) {

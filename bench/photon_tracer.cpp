@@ -11,7 +11,6 @@
 #include "scene/errors.h"
 #include "scene/optics.h"
 
-#include <openvdb/tools/Composite.h>
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_reduce.h>
@@ -28,10 +27,13 @@ namespace {
 
 // Bytes per active voxel summed over the three grids (float + 2 x Vec3f), as the baker's estimate.
 constexpr double kBytesPerVoxel = 4.0 + 12.0 + 12.0;
-// Work blocks: about this many photons each, at most kMaxBlocks blocks (merge cost), so the
-// partition depends on the photon count only.
-constexpr uint64_t kPhotonsPerBlock = 2048;
-constexpr uint64_t kMaxBlocks = 256;
+// Work blocks: a power of two B of them, with at least kMinPhotonsPerBlock photons each and at most
+// kMaxBlocks, so the partition depends on the photon count only. Block j traces the photons whose
+// index within their light is j modulo B: under the (Owen-scrambled) van der Corput first
+// coordinate those fill one stripe of width 1/B in the cone's cos(theta), so each block's grids
+// cover a ring of the caustic rather than all of it, and merging costs about one grid, not B.
+constexpr uint64_t kMinPhotonsPerBlock = 4096;
+constexpr uint64_t kMaxBlocks = 64;
 // Automatic bounds: the geometry grown by the receiver extension and this many voxels (the baker
 // pads its beam bounds by two voxels).
 constexpr double kAutoBoundsPadVoxels = 2.0;
@@ -201,6 +203,25 @@ struct Block {
   double specularPower = 0.0;
   explicit Block(const openvdb::MaskGrid* band) : acc(band) {}
 };
+
+// a += b voxel by voxel, b left empty: b's leaves move into a where a has none, and are summed
+// into a's where it has (one addition per voxel, in a fixed order: deterministic). Cheaper than
+// tools::compSum, which visits every tile slot of both trees.
+template <typename GridT>
+void addInto(GridT& a, GridT& b) {
+  using LeafT = typename GridT::TreeType::LeafNodeType;
+  std::vector<LeafT*> leaves;
+  b.tree().stealNodes(leaves);
+  auto& tree = a.tree();
+  for (LeafT* leaf : leaves) {
+    if (LeafT* target = tree.probeLeaf(leaf->origin())) {
+      for (auto it = leaf->cbeginValueOn(); it; ++it) target->setValueOn(it.pos(), target->getValue(it.pos()) + *it);
+      delete leaf;
+    } else {
+      tree.addLeaf(leaf);
+    }
+  }
+}
 
 // The value reduced over blocks: null until a block has been traced.
 struct BlockRef {
@@ -377,8 +398,8 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
   PhotonStats ps;
   for (const LightEmission& e : lights) ps.emittedSolidAngleSr += e.solidAngle;
   const uint64_t photons = lights.empty() ? 0 : n;
-  const uint64_t blocks = std::clamp<uint64_t>((photons + kPhotonsPerBlock - 1) / kPhotonsPerBlock, 1, kMaxBlocks);
-  const uint64_t perBlock = (photons + blocks - 1) / std::max<uint64_t>(1, blocks);
+  uint64_t blocks = 1;
+  while (blocks * 2 <= kMaxBlocks && blocks * 2 * kMinPhotonsPerBlock <= photons) blocks *= 2;
   ps.photons = photons;
   ps.blocks = photons ? blocks : 0;
 
@@ -390,22 +411,17 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
         [&](const tbb::blocked_range<uint64_t>& r, BlockRef value) {
           if (!value.block) value.block = std::make_shared<Block>(band.get());
           Block& out = *value.block;
-          for (uint64_t b = r.begin(); b != r.end(); ++b) {
-            const uint64_t first = b * perBlock, last = std::min(photons, first + perBlock);
-            size_t l = 0;
-            for (uint64_t p = first; p < last; ++p) {
-              while (p >= lights[l].firstPhoton + lights[l].photonCount) ++l;
-              pt.trace(lights[l], p, out);
-            }
-          }
+          for (uint64_t b = r.begin(); b != r.end(); ++b)
+            for (const LightEmission& light : lights)
+              for (uint64_t p = b; p < light.photonCount; p += blocks) pt.trace(light, light.firstPhoton + p, out);
           return value;
         },
         [](BlockRef a, BlockRef b) {
           if (!a.block) return b;
           if (!b.block) return a;
-          openvdb::tools::compSum(*a.block->acc.fluence, *b.block->acc.fluence);
-          openvdb::tools::compSum(*a.block->acc.fluenceRgb, *b.block->acc.fluenceRgb);
-          openvdb::tools::compSum(*a.block->acc.flux, *b.block->acc.flux);
+          addInto(*a.block->acc.fluence, *b.block->acc.fluence);
+          addInto(*a.block->acc.fluenceRgb, *b.block->acc.fluenceRgb);
+          addInto(*a.block->acc.flux, *b.block->acc.flux);
           a.block->counters.voxelSamples += b.block->counters.voxelSamples;
           a.block->specularPhotons += b.block->specularPhotons;
           a.block->segments += b.block->segments;

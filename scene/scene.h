@@ -100,8 +100,8 @@ struct BakeSettings {
   double voxelSize = 0.02;    // world units
   int lightImageResolution = 64;  // base cells per cube-face edge (level 0 of the quadtree)
   int lightImageMaxLevel = 0;     // refinement levels beyond the base (paper 2.1); 0: uniform
-  double refineAngleDegrees = 2.0;  // refine while directions after an event differ more
-  double refineFluxRatio = 0.1;     // refine while a cell's two triangles' flux densities differ more
+  double refineAngleDegrees = 10.0;  // refine while directions after an event differ more
+  double refineFluxRatio = 0.5;     // refine while a cell's two triangles' flux densities differ more
   double maxBeamWidthVoxels = 64.0; // refine while a beam's node triangle is wider than this
   int maxSpecularEvents = 8;  // reflections + refractions along one path
   double receiverExtension = 2.0;  // terminal sections extend this many voxels past the receiver (Fig. 8)

@@ -128,6 +128,7 @@ TEST(BakeAccuracy, GlassSpherePowerThroughPlaneMatchesQuadrature) {
   Scene scene = loadScene(dataPath("scenes/glass_sphere.json"));
   scene.bake.maxSpecularEvents = 2;
   scene.bake.lightImageResolution = 512;
+  scene.bake.lightImageMaxLevel = 0;  // uniform: the measured numbers below are for uniform images
   const auto result = bakeQuiet(scene);
   const double h = scene.bake.voxelSize;
   const int layer = 1;  // z = h above the floor at z = 0, inside the default narrow band

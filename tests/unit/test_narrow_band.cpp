@@ -25,6 +25,7 @@ bake::BakeResult bakeWithBand(Scene scene, double bandVoxels) {
 TEST(NarrowBand, FewerVoxelsFasterSameFloorIrradiance) {
   Scene scene = loadScene(std::string(CAUSTICS_DATA_DIR) + "/scenes/glass_sphere.json");
   scene.bake.lightImageResolution = 128;  // modest: the comparison, not the caustic, is tested
+  scene.bake.lightImageMaxLevel = 0;
   const auto full = bakeWithBand(scene, 0.0);
   const auto band = bakeWithBand(scene, 2.0);
   ASSERT_GT(band.stats.activeVoxels, 0u);

@@ -271,15 +271,14 @@ TEST(Wavefront, BallLensOffAxisMatchesThreeRayTube) {
     }
     const double tubeFlux = sourceArea / signedArea(y[0], y[1], y[2], central.dir);
     const double waveFlux = propagate(w, L).fluxFactor;
-    EXPECT_LT(relErr(waveFlux, tubeFlux), kTube) << "L = " << L << " wave " << waveFlux << " tube " << tubeFlux;
+    EXPECT_LT(relErr(waveFlux, tubeFlux), kTube)
+        << "L = " << L << " wave " << waveFlux << " tube " << tubeFlux;
   }
   EXPECT_LT(propagate(w, between).fluxFactor, 0.0);  // between the two foci: one crossed
 }
 
 // A triangle of a sphere (radius R, centre c) spanning `span` radians around direction axis.
-struct SphereTriangle {
-  Vec3 p[3], n[3];
-};
+struct SphereTriangle { Vec3 p[3], n[3]; };
 SphereTriangle sphereTriangle(const Vec3& c, double radius, const Vec3& axis, double span) {
   Vec3 t, b;
   orthonormalBasis(axis, t, b);
@@ -287,10 +286,7 @@ SphereTriangle sphereTriangle(const Vec3& c, double radius, const Vec3& axis, do
                         normalized(axis + t * span * 0.6 - b * span * 0.2),
                         normalized(axis + t * span * 0.1 + b * span * 0.7)};
   SphereTriangle tri;
-  for (int i = 0; i < 3; ++i) {
-    tri.n[i] = dirs[i];
-    tri.p[i] = c + dirs[i] * radius;
-  }
+  for (int i = 0; i < 3; ++i) tri.n[i] = dirs[i], tri.p[i] = c + dirs[i] * radius;
   return tri;
 }
 
@@ -334,10 +330,8 @@ TEST(Wavefront, MeshCurvatureFromCylinderVertexNormals) {
   const double phi[3] = {0.30, 0.32, 0.305};
   const double z[3] = {0.0, 0.004, 0.018};
   Vec3 p[3], n[3];
-  for (int i = 0; i < 3; ++i) {
-    n[i] = Vec3(std::cos(phi[i]), std::sin(phi[i]), 0.0);
-    p[i] = n[i] * radius + Vec3(0, 0, z[i]);
-  }
+  for (int i = 0; i < 3; ++i)
+    n[i] = Vec3(std::cos(phi[i]), std::sin(phi[i]), 0.0), p[i] = n[i] * radius + Vec3(0, 0, z[i]);
   const SurfaceCurvature s = meshCurvatureFromVertexNormals(p[0], p[1], p[2], n[0], n[1], n[2],
                                                             Vec3(0.3, 0.3, 0.4));
   const auto k = eigen(s.s11, s.s12, s.s22);
@@ -400,13 +394,14 @@ TEST(Wavefront, InterpolationIsFrameIndependentAndSpherical) {
 }
 
 TEST(Wavefront, GrazingRefractionStaysFinite) {
-  // Leaving glass exactly at the critical angle: the refracted ray is tangent (cos_t = 0).
-  const Vec3 n(0, 0, 1);
+  // Leaving a glass sphere (outward normal +z at the origin) exactly at the critical angle: the
+  // refracted ray is tangent (cos_t = 0); curvature and flux saturate instead of becoming Inf.
   const double critical = std::asin(1.0 / 1.5);
-  const Vec3 d(std::sin(critical), 0.0, -std::cos(critical));
-  const Wavefront w = refractWavefront(wavefrontFromPointLight(d, 0.4), sphereCurvature(Vec3(0, 0, -1), 1.0, Vec3(0.0)),
-                                       Vec3(1, 0, 0), 1.5, 1.0);
+  const Vec3 d(std::sin(critical), 0.0, std::cos(critical));
+  const SurfaceCurvature sc = sphereCurvature(Vec3(0, 0, -1), 1.0, Vec3(0.0));
+  const Wavefront w = refractWavefront(wavefrontFromPointLight(d, 0.4), sc, Vec3(1, 0, 0), 1.5, 1.0);
   EXPECT_TRUE(finite(w));
+  EXPECT_EQ(std::abs(w.fluxFactor), kMaxWavefrontValue);
   EXPECT_TRUE(finite(propagate(w, 0.5)));
 }
 
