@@ -26,6 +26,7 @@ nlohmann::json statsToJson(const BakeStats& s) {
   j["capped_leaves"] = s.cappedLeaves;
   j["incoherent_power_per_light_w"] = s.incoherentPowerPerLightW;
   j["beam_power_w"] = s.specularPowerW;
+  j["track_length_power_w_m"] = s.trackLengthPowerWm;
   j["incoherent_power_w"] = s.incoherentPowerW;
   j["seconds"] = s.seconds;
   j["peak_rss_bytes"] = s.peakRssBytes;

@@ -22,6 +22,7 @@
 #include <tbb/global_control.h>
 #include <tbb/parallel_reduce.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -58,8 +59,26 @@ struct BeamTally {
   uint64_t beams = 0, sections = 0;
   double specularPower = 0.0, incoherentPower = 0.0;
   std::vector<double> incoherentPerLight;
+  double trackLengthPower = 0.0;  // sum over sections of Phi * length inside the grid (W m)
   RasterCounters raster;
 };
+
+// Length of segment a -> b inside the box (slab clipping).
+double segmentLengthInBox(const Vec3& a, const Vec3& b, const Bounds& box) {
+  const Vec3 d = b - a;
+  double t0 = 0.0, t1 = 1.0;
+  for (int axis = 0; axis < 3; ++axis) {
+    if (d[axis] == 0.0) {
+      if (a[axis] < box.min[axis] || a[axis] > box.max[axis]) return 0.0;
+      continue;
+    }
+    double ta = (box.min[axis] - a[axis]) / d[axis], tb = (box.max[axis] - a[axis]) / d[axis];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  return t1 > t0 ? (t1 - t0) * d.length() : 0.0;
+}
 
 // Rasterizes every beam of one light-image triangle: each object path its three rays share.
 void rasterizeTriangle(const std::array<const LightImageVertex*, 3>& v, int light, const Rgb& intensity,
@@ -81,6 +100,16 @@ void rasterizeTriangle(const std::array<const LightImageVertex*, 3>& v, int ligh
         tally.incoherentPower += power(p) / 3.0;
         tally.incoherentPerLight[light] += power(p) / 3.0;
       }
+  // The paths of one ray form a tree: paths that share an object-path prefix share its sections
+  // (the chord inside a glass sphere is the prefix of both the refract-out and the reflect-inside
+  // paths). Each section is rasterized once, by the first beam whose path has that prefix.
+  std::vector<std::vector<uint32_t>> rasterizedPrefixes;
+  auto firstWithPrefix = [&](const LightPath& p, size_t k) {  // prefix: codes of nodes 0..k
+    for (const auto& q : rasterizedPrefixes)
+      if (q.size() == k + 1 && std::equal(q.begin(), q.end(), p.objectPath.begin())) return false;
+    rasterizedPrefixes.emplace_back(p.objectPath.begin(), p.objectPath.begin() + k + 1);
+    return true;
+  };
   for (const LightPath& a : v[0]->paths) {
     const LightPath* b = find(v[1]->paths, a);
     const LightPath* c = b ? find(v[2]->paths, a) : nullptr;
@@ -90,6 +119,7 @@ void rasterizeTriangle(const std::array<const LightImageVertex*, 3>& v, int ligh
     const std::array<const LightPath*, 3> rays = {&a, b, c};
     const size_t nodeCount = a.nodes.size();
     for (size_t k = 0; k + 1 < nodeCount; ++k) {
+      if (!firstWithPrefix(a, k)) continue;
       SectionGeometry sec;
       const bool terminalDiffuse = k + 2 == nodeCount && a.terminal() == PathEvent::DiffuseReceiver;
       for (int r = 0; r < 3; ++r) {
@@ -101,6 +131,9 @@ void rasterizeTriangle(const std::array<const LightImageVertex*, 3>& v, int ligh
       }
       rasterizeSection(sec, iOmega, grid, acc, tally.raster);
       ++tally.sections;
+      for (int r = 0; r < 3; ++r)
+        tally.trackLengthPower += iOmegaMean / 3.0 * meanComponent(sec.throughput[r]) *
+                                  segmentLengthInBox(sec.start[r], sec.end[r], grid.worldBox);
     }
   }
 }
@@ -145,6 +178,7 @@ struct RasterBody {
     tally.sections += o.tally.sections;
     tally.specularPower += o.tally.specularPower;
     tally.incoherentPower += o.tally.incoherentPower;
+    tally.trackLengthPower += o.tally.trackLengthPower;
     for (size_t l = 0; l < tally.incoherentPerLight.size(); ++l) tally.incoherentPerLight[l] += o.tally.incoherentPerLight[l];
     tally.raster.voxelSamples += o.tally.raster.voxelSamples;
     tally.raster.degenerateSections += o.tally.raster.degenerateSections;
@@ -223,8 +257,13 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   result.stats.gridBounds = bounds;
   RasterGrid grid;
   grid.voxelSize = h;
-  if (!bounds.empty()) grid.indexBounds = indexBoundsThatFit(bounds, h, settings.memoryLimitGiB,
+  if (!bounds.empty()) {
+    grid.indexBounds = indexBoundsThatFit(bounds, h, settings.memoryLimitGiB,
                                           scene.sourcePath + (settings.autoBounds ? ": /bake/bounds (auto)" : ": /bake/bounds"));
+    // The region the voxels cover: voxel i spans [(i - 1/2) h, (i + 1/2) h].
+    grid.worldBox = {Vec3(grid.indexBounds.min().x() - 0.5, grid.indexBounds.min().y() - 0.5, grid.indexBounds.min().z() - 0.5) * h,
+                     Vec3(grid.indexBounds.max().x() + 0.5, grid.indexBounds.max().y() + 0.5, grid.indexBounds.max().z() + 0.5) * h};
+  }
 
   // 3. Rasterize the beams of every light-image triangle, without locks (see RasterBody).
   std::vector<std::array<uint32_t, 2>> tasks;
@@ -258,6 +297,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   result.stats.nonFiniteSamples = body.tally.raster.nonFiniteSamples;
   result.stats.specularPowerW = body.tally.specularPower;
   result.stats.incoherentPowerW = body.tally.incoherentPower;
+  result.stats.trackLengthPowerWm = body.tally.trackLengthPower;
   for (const LightImage& image : images) {
     result.stats.vertexRays += image.vertices.size();
     result.stats.lightImageTriangles += image.triangles.size();

@@ -30,6 +30,7 @@ struct BakeStats {
   uint64_t bandVoxels = 0;     // voxels of the narrow band around receivers (0: full volume)
   double emittedPowerW = 0.0;         // band-averaged power of the lights
   double specularPowerW = 0.0;        // power entering beams after their first specular event
+  double trackLengthPowerWm = 0.0;    // sum over sections of Phi * (length inside the grid), W m
   double incoherentPowerW = 0.0;      // power of light-image triangles whose rays disagree on the path
   std::vector<double> incoherentPowerPerLightW;  // the same, per light
   uint64_t lightImageTriangles = 0;   // triangles of the adaptive light images

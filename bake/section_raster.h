@@ -14,6 +14,8 @@
 #pragma once
 #include "grid_accumulator.h"
 
+#include "scene/scene.h"
+
 #include <array>
 #include <cstdint>
 
@@ -29,6 +31,7 @@ struct RasterGrid {
   double voxelSize = 0.0;         // h; voxel (i,j,k) is centred at (i,j,k) * h
   openvdb::CoordBBox indexBounds; // voxels that may be written
   const openvdb::MaskGrid* band = nullptr;  // narrow band: slabs that miss it are skipped
+  Bounds worldBox;                 // the world region the voxels of indexBounds cover
 };
 
 struct RasterCounters {

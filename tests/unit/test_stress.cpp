@@ -87,6 +87,8 @@ using Json = nlohmann::json;
 constexpr int kScenesPerFamily = CAUSTIC_STRESS_SANITIZED ? 6 : 24;
 constexpr double kMinScale = 1e-3, kMaxScale = 1e4;
 constexpr double kMinIor = 1.0001, kMaxIor = 3.0;
+// Light image cells x 4^level x max_specular_events per scene (resolution is lowered to fit).
+constexpr double kCostBudget = 1600.0;
 // Float accumulation: values are sums of up to ~1e5 float terms in different orders per grid.
 constexpr double kGridRelTol = 1e-3;
 // (P1) rounding of the double sums; (P1') loss allowed for a light inside a glass sphere:
@@ -247,14 +249,20 @@ class Builder {
     }
     const Vec3 extent = hi - lo;
     const double longest = std::max({extent.x(), extent.y(), extent.z()});
-    const double voxel = longest / rng_.integer(16, 48);  // at most 48^3 ~ 1.1e5 voxels
+    const double voxel = longest / rng_.integer(16, 40);  // at most 40^3 = 64000 voxels
+    // Cost ~ light-image triangles x sections per path: keep res^2 4^level events under a budget.
+    const int events = rng_.chance(0.05) ? 0 : rng_.integer(1, 8);
+    const int level = adaptiveLightImage && rng_.chance(0.4) ? 1 : 0;
+    int resolution = rng_.integer(8, 24);
+    while (resolution > 8 && double(resolution) * resolution * (1 << (2 * level)) * std::max(1, events) > kCostBudget)
+      --resolution;
     Json bake = {{"bounds", {{"min", vec(world(lo))}, {"max", vec(world(hi))}}},
                  {"voxel_size", voxel * s_},
-                 {"light_image_resolution", rng_.integer(8, 24)},
-                 {"max_specular_events", rng_.chance(0.05) ? 0 : rng_.integer(1, 8)},
+                 {"light_image_resolution", resolution},
+                 {"max_specular_events", events},
                  {"receiver_extension_voxels", rng_.uniform(0.0, 3.0)},
                  {"narrow_band_voxels", rng_.chance(0.5) ? 0.0 : rng_.uniform(1.0, 3.0)}};
-    if (adaptiveLightImage && rng_.chance(0.5)) bake["light_image_max_level"] = rng_.integer(1, 2);
+    if (level > 0) bake["light_image_max_level"] = level;
     if (lights_.empty()) lightAtUnit(Vec3(0.0, 0.0, 0.9));
     return {{"version", 1},
             {"lights", lights_},
@@ -1000,6 +1008,7 @@ void runCase(const FamilyInfo& family, int index, const fs::path& dir, Summary& 
     options.threads = 2;
     two = bake::bakeCaustics(scene, tracer, options);
     summary.bakeSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - tBake).count();
+    if (getenv("STRESS_SLOW")) { double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - tBake).count(); if (dt > 0.4) std::cout << "SLOW " << dt << " " << where << " " << gen.doc["bake"].dump() << " voxels " << one.stats.activeVoxels << " sections " << one.stats.sections << " tris " << one.stats.lightImageTriangles << "\n"; }
     ++summary.baked;
 
     // Grids.
@@ -1143,23 +1152,23 @@ TEST(StressScenes, LightOnSurface) { runFamily(kLightOnSurface); }
 TEST(StressScenes, GrazingIncidence) { runFamily(kGrazing); }
 TEST(StressScenes, DegenerateAndNeedleTriangles) { runFamily(kDegenerate); }
 
-// The reproduction of kBakerDepositsSharedPrefixPerPath: a glass slab (IOR 1.01, R ~ 2.5e-5 at
-// normal incidence) under a light, two specular events, full volume. The internal reflection
-// carries almost no power, so the fluence integral must stay at the physical track length; a
-// baker that deposits the in-slab section once per path (refract-refract and refract-reflect)
-// puts Phi * thickness in twice. Tolerance: the light-image discretisation and Monte Carlo noise
-// measured on the same scene with IOR 1.0001 (no reflection branch): within 10%.
+// The reproduction of kBakerDepositsSharedPrefixPerPath: the glass sphere of
+// data/scenes/glass_sphere.json (IOR 1.5) with three specular events and the full volume stored.
+// Most power crosses the sphere on refract-refract paths, but the refract-reflect-* paths share
+// their in-glass section, so a baker that deposits every section once per path puts it in
+// several times. Expected: the physical track length (Monte Carlo, 256^2 directions, sigma ~3%),
+// less the power of incoherent light-image triangles (~15% at resolution 64): within [0.75, 1.1].
 TEST(StressScenes, SharedSectionDepositedOnce) {
   const std::string text = R"({"version": 1,
     "lights": [{"position": [0, 0, 3], "intensity": 10}],
-    "materials": [{"name": "floor", "type": "diffuse"}, {"name": "glass", "type": "dielectric", "ior": 1.01}],
+    "materials": [{"name": "floor", "type": "diffuse"}, {"name": "glass", "type": "dielectric", "ior": 1.5}],
     "shapes": [
       {"type": "quad", "material": "floor", "corner": [-2, -2, 0], "edge1": [4, 0, 0], "edge2": [0, 4, 0]},
-      {"type": "box", "material": "glass", "min": [-0.5, -0.5, 0.5], "max": [0.5, 0.5, 0.7]}],
+      {"type": "sphere", "material": "glass", "center": [0, 0, 0.9], "radius": 0.5}],
     "camera": {"eye": [0, -3, 2], "look_at": [0, 0, 0.4], "fov_y_degrees": 40, "width": 8, "height": 8},
     "bake": {"bounds": {"min": [-1.5, -1.5, -0.1], "max": [1.5, 1.5, 1.5]}, "voxel_size": 0.03,
-             "light_image_resolution": 96, "max_specular_events": 2, "narrow_band_voxels": 0}})";
-  const Scene scene = parseScene(text, "slab.json");
+             "light_image_resolution": 64, "max_specular_events": 3, "narrow_band_voxels": 0}})";
+  const Scene scene = parseScene(text, "glass_sphere_3_events.json");
   const RayTracer tracer(scene);
   bake::BakeOptions options;
   options.quiet = true;
@@ -1179,13 +1188,13 @@ TEST(StressScenes, SharedSectionDepositedOnce) {
   std::cout << "shared section: " << msg.str() << std::endl;
   RecordProperty("ratio_to_physical", std::to_string(integral / est.physical.value));
   if (kBakerDepositsSharedPrefixPerPath) {
-    if (integral <= 1.1 * est.physical.value)
+    if (integral <= 1.1 * est.physical.value + 3.0 * est.physical.sigma)
       std::cout << "shared section: the baker now deposits shared sections once; set "
                    "kBakerDepositsSharedPrefixPerPath = false in tests/unit/test_stress.cpp" << std::endl;
     GTEST_SKIP() << "known baker issue (kBakerDepositsSharedPrefixPerPath): " << msg.str();
   }
-  EXPECT_LE(integral, 1.1 * est.physical.value) << msg.str();
-  EXPECT_GE(integral, 0.8 * est.physical.value) << msg.str();
+  EXPECT_LE(integral, 1.1 * est.physical.value + 3.0 * est.physical.sigma) << msg.str();
+  EXPECT_GE(integral, 0.75 * est.physical.value - 3.0 * est.physical.sigma) << msg.str();
 }
 
 // Fuzzer findings kept as regression cases (tools/fuzz): every file in fuzz/regressions/ must
