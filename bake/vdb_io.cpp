@@ -41,6 +41,7 @@ void writeCausticsVdb(const BakeResult& result, const Scene& scene, const std::s
   meta.insertMeta("caustic_bounds_min", openvdb::Vec3DMetadata(result.stats.gridBounds.min));
   meta.insertMeta("caustic_bounds_max", openvdb::Vec3DMetadata(result.stats.gridBounds.max));
   meta.insertMeta("caustic_light_image_resolution", openvdb::Int32Metadata(b.lightImageResolution));
+  meta.insertMeta("caustic_light_image_max_level", openvdb::Int32Metadata(b.lightImageMaxLevel));
   meta.insertMeta("caustic_max_specular_events", openvdb::Int32Metadata(b.maxSpecularEvents));
   meta.insertMeta("caustic_receiver_extension_voxels", openvdb::DoubleMetadata(b.receiverExtension));
   meta.insertMeta("caustic_narrow_band_voxels", openvdb::DoubleMetadata(b.narrowBandVoxels));

@@ -150,20 +150,27 @@ openvdb::FloatGrid::Ptr flatMirrorFluence(const Scene& scene, const RayTracer& t
     return rhoI / (p - image).lengthSqr();
   };
 
+  // K^3 Halton points (bases 2, 3, 5) per voxel rather than a K^3 midpoint grid: the outline of
+  // the reflection and the end of the receiver extension cut voxels along planes, often aligned
+  // with the grid, where a regular grid errs by up to 1/(2K) of the voxel and a Halton set by
+  // about 1/K^3.
   const int k = samplesPerAxis;
+  const int count = k * k * k;
+  std::vector<Vec3> offsets(count);
+  auto radicalInverse = [](int base, int i) {
+    double inv = 1.0 / base, f = inv, r = 0.0;
+    for (; i > 0; i /= base, f *= inv) r += f * (i % base);
+    return r;
+  };
+  for (int i = 0; i < count; ++i)
+    offsets[i] = Vec3(radicalInverse(2, i + 1), radicalInverse(3, i + 1), radicalInverse(5, i + 1)) - Vec3(0.5);
   std::vector<float> values(voxels.size(), 0.0f);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, voxels.size(), 16), [&](const auto& r) {
     for (size_t v = r.begin(); v != r.end(); ++v) {
-      const openvdb::Coord& c = voxels[v];
+      const Vec3 centre(voxels[v].x(), voxels[v].y(), voxels[v].z());
       double sum = 0.0;
-      for (int a = 0; a < k; ++a)
-        for (int b = 0; b < k; ++b)
-          for (int cc = 0; cc < k; ++cc) {
-            const Vec3 p((c.x() - 0.5 + (a + 0.5) / k) * h, (c.y() - 0.5 + (b + 0.5) / k) * h,
-                         (c.z() - 0.5 + (cc + 0.5) / k) * h);
-            sum += fluenceAt(p);
-          }
-      values[v] = float(sum / (double(k) * k * k));
+      for (const Vec3& o : offsets) sum += fluenceAt((centre + o) * h);
+      values[v] = float(sum / count);
     }
   });
 

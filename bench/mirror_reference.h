@@ -5,9 +5,10 @@
 // wherever the segment L' -> P crosses the mirror at X, the light reaches X unoccluded, and P lies
 // on the reflected ray from X no farther than its first hit (a diffuse hit extended by
 // bake.receiverExtension voxels, as the baker's terminal sections, paper Fig. 8). The voxel value
-// is the box average of phi over the voxel, by the midpoint rule on K^3 sub-cells; the indicator
-// is discontinuous at the beam's outline, where the midpoint rule errs by O(1/K) of an outline
-// voxel's value.
+// is the box average of phi over the voxel, by quasi-Monte Carlo on K^3 Halton points; the
+// indicator is discontinuous at the beam's outline, where that errs by about 1/K^3 of an outline
+// voxel's value for a straight edge (a K^3 midpoint grid would err by up to 1/(2K) for edges
+// aligned with the grid).
 //
 // It applies to scenes with one point light and one specular shape, a planar mirror mesh (a quad
 // or any flat triangle mesh), with maxSpecularEvents >= 1; other light reaching the voxels (a
@@ -20,7 +21,7 @@
 
 namespace caustic::bench {
 
-// Sub-cells per voxel edge of the default reference.
+// The default reference uses K^3 points per voxel with this K.
 inline constexpr int kMirrorReferenceSamplesPerAxis = 8;
 
 // True if the scene has the form above (`why` says what does not fit otherwise).

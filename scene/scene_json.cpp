@@ -707,7 +707,7 @@ BakeSettings parseBake(const Value& v) {
   b.voxelSize = v["voxel_size"].number("a number > 0 (world units)", positive);
   b.lightImageResolution = v["light_image_resolution"].integer(1, kMaxLightImageResolution);
   if (v["light_image_max_level"].present()) {
-    b.lightImageMaxLevel = v["light_image_max_level"].integer(0, 12);
+    b.lightImageMaxLevel = v["light_image_max_level"].integer(0, 20);
     if ((int64_t(b.lightImageResolution) << b.lightImageMaxLevel) > (int64_t(1) << 20))
       v["light_image_max_level"].expected("a level with light_image_resolution * 2^level <= 2^20",
                                           std::to_string(b.lightImageMaxLevel));

@@ -8,6 +8,7 @@
 #include "render/caustic_lookup.h"
 #include "render/renderer.h"
 #include "scene/scene_json.h"
+#include "sphere_paths.h"
 
 #include <gtest/gtest.h>
 #include <openvdb/tools/Interpolation.h>
@@ -152,54 +153,16 @@ TEST(BakeAccuracy, GlassSpherePowerThroughPlaneMatchesQuadrature) {
   const Vec3 light = scene.lights[0].position;
   const double intensity = meanComponent(scene.lights[0].intensityRgb());
   const Bounds& gb = result.stats.gridBounds;
-  auto fresnel = [](double cosI, double n1, double n2) {
-    const double sinT = n1 / n2 * std::sqrt(std::max(0.0, 1 - cosI * cosI));
-    if (sinT >= 1) return 1.0;
-    const double cosT = std::sqrt(1 - sinT * sinT);
-    const double rs = (n1 * cosI - n2 * cosT) / (n1 * cosI + n2 * cosT);
-    const double rp = (n2 * cosI - n1 * cosT) / (n2 * cosI + n1 * cosT);
-    return 0.5 * (rs * rs + rp * rp);
-  };
   auto crossesInside = [&](const Vec3& p, const Vec3& d) {
     if (d.z() >= 0 || p.z() <= z0) return false;
     const Vec3 q = p + d * ((z0 - p.z()) / d.z());
     return q.x() >= gb.min.x() && q.x() <= gb.max.x() && q.y() >= gb.min.y() && q.y() <= gb.max.y();
   };
-  const Vec3 axis = normalized(c - light);
-  Vec3 t1, t2;
-  orthonormalBasis(axis, t1, t2);
-  const double cosAlpha = std::sqrt(1 - r * r / (c - light).lengthSqr());
-  const int nCos = 4000, nPhi = 720;
   double expected = 0.0;
-  for (int i = 0; i < nCos; ++i) {
-    const double cosT = 1 - (1 - cosAlpha) * (i + 0.5) / nCos;  // uniform in cos: domega = dcos dphi
-    const double sinT = std::sqrt(1 - cosT * cosT);
-    for (int j = 0; j < nPhi; ++j) {
-      const double phi = 2 * M_PI * (j + 0.5) / nPhi;
-      const Vec3 d = axis * cosT + (t1 * std::cos(phi) + t2 * std::sin(phi)) * sinT;
-      const double domega = (1 - cosAlpha) / nCos * 2 * M_PI / nPhi;
-      const Vec3 oc = light - c;
-      const double b = oc.dot(d), disc = b * b - (oc.lengthSqr() - r * r);
-      if (disc <= 0) continue;
-      const Vec3 p = light + d * (-b - std::sqrt(disc));
-      const Vec3 nrm = (p - c) / r;
-      const double cosI = -d.dot(nrm);
-      const double R = fresnel(cosI, 1.0, n);
-      const Vec3 refl = d + nrm * (2 * cosI);
-      if (crossesInside(p, refl)) expected += intensity * R * domega;
-      // Refract in (Snell), cross the sphere, refract out.
-      const double eta = 1 / n, k = 1 - eta * eta * (1 - cosI * cosI);
-      const Vec3 din = normalized(d * eta + nrm * (eta * cosI - std::sqrt(k)));
-      const Vec3 q = p + din * (-2 * (p - c).dot(din));
-      const Vec3 nq = (q - c) / r;
-      const double cosI2 = din.dot(nq);
-      const double k2 = 1 - n * n * (1 - cosI2 * cosI2);
-      if (k2 <= 0) continue;  // total internal reflection: not a two-refraction path
-      const Vec3 dout = normalized(din * n + (-nq) * (n * cosI2 - std::sqrt(k2)));
-      const double T = (1 - R) * (1 - fresnel(cosI2, n, 1.0));
-      if (crossesInside(q, dout)) expected += intensity * T * domega;
-    }
-  }
+  closed_form::forEachSpherePath(light, c, r, n, 4000, 720, [&](const closed_form::SpherePathSample& s) {
+    if (crossesInside(s.entry, s.reflected)) expected += intensity * s.r1 * s.domega;
+    if (s.out && crossesInside(s.exit, *s.out)) expected += intensity * (1 - s.r1) * (1 - s.r2) * s.domega;
+  });
   ASSERT_GT(expected, 0.0);
   const double rel = std::abs(gridPower - expected) / expected;
   EXPECT_LT(rel, 0.03) << "grid " << gridPower << " W, quadrature " << expected << " W";

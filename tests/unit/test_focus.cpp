@@ -4,6 +4,7 @@
 // and that sum matches an independent quadrature of the same paths with closed-form optics.
 #include "bake/baker.h"
 #include "scene/scene_json.h"
+#include "sphere_paths.h"
 
 #include <gtest/gtest.h>
 
@@ -38,15 +39,6 @@ double lengthInBox(const Vec3& a, const Vec3& d, double tMax, const Bounds& box)
     t1 = std::min(t1, tb);
   }
   return t1 > t0 ? t1 - t0 : 0.0;
-}
-
-double fresnel(double cosI, double n1, double n2) {
-  const double sinT = n1 / n2 * std::sqrt(std::max(0.0, 1 - cosI * cosI));
-  if (sinT >= 1) return 1.0;
-  const double cosT = std::sqrt(1 - sinT * sinT);
-  const double rs = (n1 * cosI - n2 * cosT) / (n1 * cosI + n2 * cosT);
-  const double rp = (n2 * cosI - n1 * cosT) / (n2 * cosI + n1 * cosT);
-  return 0.5 * (rs * rs + rp * rp);
 }
 
 }  // namespace
@@ -90,50 +82,21 @@ TEST(Focus, BallLensIsFiniteAndConservesTrackLength) {
   //    next hit (where the second event ends the path). Tolerance 2%: light-image triangles on
   //    the lens's outline are dropped (their power is reported as incoherent), 6 levels of
   //    refinement there leave well under 1%.
-  const Vec3 light = scene.lights[0].position, c(0.0), axis(0, 0, -1);
+  const Vec3 light = scene.lights[0].position, c(0.0);
   const double r = 0.3, n = 1.5, intensity = 10.0;
   const Bounds& box = {result.stats.gridBounds.min, result.stats.gridBounds.max};
   Bounds voxelBox{Vec3(std::ceil(box.min.x() / h) - 0.5, std::ceil(box.min.y() / h) - 0.5, std::ceil(box.min.z() / h) - 0.5) * h,
                   Vec3(std::floor(box.max.x() / h) + 0.5, std::floor(box.max.y() / h) + 0.5, std::floor(box.max.z() / h) + 0.5) * h};
-  Vec3 t1, t2;
-  orthonormalBasis(axis, t1, t2);
-  const double cosAlpha = std::sqrt(1 - r * r / (c - light).lengthSqr());
   const double far = 100.0;
   double expected = 0.0;
-  const int nCos = 3000, nPhi = 64;  // axisymmetric scene in a square box: phi matters only outside
-  for (int i = 0; i < nCos; ++i) {
-    const double cosT = 1 - (1 - cosAlpha) * (i + 0.5) / nCos;
-    const double sinT = std::sqrt(1 - cosT * cosT);
-    for (int j = 0; j < nPhi; ++j) {
-      const double phi = 2 * M_PI * (j + 0.5) / nPhi;
-      const Vec3 d = axis * cosT + (t1 * std::cos(phi) + t2 * std::sin(phi)) * sinT;
-      const double domega = (1 - cosAlpha) / nCos * 2 * M_PI / nPhi;
-      const Vec3 oc = light - c;
-      const double b = oc.dot(d), disc = b * b - (oc.lengthSqr() - r * r);
-      if (disc <= 0) continue;
-      const Vec3 p = light + d * (-b - std::sqrt(disc));
-      const Vec3 nrm = (p - c) / r;
-      const double cosI = -d.dot(nrm);
-      const double R1 = fresnel(cosI, 1.0, n);
-      expected += intensity * domega * R1 * lengthInBox(p, d + nrm * (2 * cosI), far, voxelBox);
-      const double eta = 1 / n, k = 1 - eta * eta * (1 - cosI * cosI);
-      const Vec3 din = normalized(d * eta + nrm * (eta * cosI - std::sqrt(k)));
-      const double chord = -2 * (p - c).dot(din);
-      const Vec3 q = p + din * chord;
-      expected += intensity * domega * (1 - R1) * lengthInBox(p, din, chord, voxelBox);
-      const Vec3 nq = (q - c) / r;
-      const double cosI2 = din.dot(nq);
-      const double R2 = fresnel(cosI2, n, 1.0);
-      const double k2 = 1 - n * n * (1 - cosI2 * cosI2);
-      if (k2 > 0) {
-        const Vec3 dout = normalized(din * n - nq * (n * cosI2 - std::sqrt(k2)));
-        expected += intensity * domega * (1 - R1) * (1 - R2) * lengthInBox(q, dout, far, voxelBox);
-      }
-      const Vec3 dref = din - nq * (2 * cosI2);
-      const double chord2 = -2 * (q - c).dot(dref);
-      expected += intensity * domega * (1 - R1) * R2 * lengthInBox(q, dref, chord2, voxelBox);
-    }
-  }
+  // Axisymmetric scene in a square box: phi matters only near the box walls.
+  closed_form::forEachSpherePath(light, c, r, n, 3000, 64, [&](const closed_form::SpherePathSample& s) {
+    const double w = intensity * s.domega;
+    expected += w * s.r1 * lengthInBox(s.entry, s.reflected, far, voxelBox);
+    expected += w * (1 - s.r1) * lengthInBox(s.entry, s.inside, s.chord, voxelBox);
+    if (s.out) expected += w * (1 - s.r1) * (1 - s.r2) * lengthInBox(s.exit, *s.out, far, voxelBox);
+    expected += w * (1 - s.r1) * s.r2 * lengthInBox(s.exit, s.reflectedInside, s.chord2, voxelBox);
+  });
   EXPECT_NEAR(trackLength / expected, 1.0, 0.02) << "baker " << trackLength << " W m, quadrature " << expected;
   RecordProperty("track_length_over_quadrature", std::to_string(trackLength / expected));
 }

@@ -1,0 +1,40 @@
+# libFuzzer target for the scene parser (issue part 5). A separate small CMake project, built by
+# tools/fuzz into build-fuzz/ with clang:
+#
+#   CXX=clang++ cmake -S fuzz -B build-fuzz -G Ninja && cmake --build build-fuzz
+#
+# It compiles the parser's sources (scene/scene_json.cpp, mesh_obj.cpp, scene.cpp) directly, all
+# instrumented with -fsanitize=fuzzer,address,undefined; nothing else of the project is needed
+# (no Embree, TBB or OpenVDB library: the scene model only uses OpenVDB's header-only math).
+cmake_minimum_required(VERSION 3.20)
+project(caustics_fuzz LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "the fuzzer needs clang (libFuzzer): configure with CXX=clang++")
+endif()
+
+get_filename_component(CAUSTICS_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/.." ABSOLUTE)
+
+find_package(nlohmann_json 3 REQUIRED)
+find_package(tinyobjloader REQUIRED)
+
+set(FUZZ_SANITIZERS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+
+add_executable(scene_parser_fuzzer
+  scene_parser_fuzzer.cpp
+  ${CAUSTICS_ROOT}/scene/scene_json.cpp
+  ${CAUSTICS_ROOT}/scene/mesh_obj.cpp
+  ${CAUSTICS_ROOT}/scene/scene.cpp)
+target_include_directories(scene_parser_fuzzer PRIVATE ${CAUSTICS_ROOT})
+target_include_directories(scene_parser_fuzzer SYSTEM PRIVATE /usr/include/Imath)
+target_compile_definitions(scene_parser_fuzzer PRIVATE
+  CAUSTIC_FUZZ_MESH_DIR="${CMAKE_CURRENT_SOURCE_DIR}/meshes"
+  CAUSTICS_VERSION="fuzz")
+target_compile_options(scene_parser_fuzzer PRIVATE ${FUZZ_SANITIZERS} -Wall -Wextra -Wno-unused-parameter)
+target_link_options(scene_parser_fuzzer PRIVATE ${FUZZ_SANITIZERS})
+target_link_libraries(scene_parser_fuzzer PRIVATE nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader)
