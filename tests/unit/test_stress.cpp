@@ -111,7 +111,7 @@ constexpr uint64_t kMinContributingSamples = 200;
 // is true, (P3) compares with the Monte Carlo that counts shared sections the same way (still
 // catching any other power creation) and StressScenes.SharedSectionDepositedOnce is skipped with
 // the measured excess. Set to false once the baker deposits each section once.
-constexpr bool kBakerDepositsSharedPrefixPerPath = true;
+constexpr bool kBakerDepositsSharedPrefixPerPath = false;  // fixed: shared sections are deposited once
 // Determinism across thread counts: bit equality is what the baker promises.
 constexpr bool kRequireBitIdentical = true;
 // Used only if kRequireBitIdentical is false: relative to the voxel's fluence.
