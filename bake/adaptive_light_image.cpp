@@ -43,13 +43,15 @@ class FaceBuilder {
       traceNewVertices();
       std::vector<uint8_t> refine(evaluate.size(), 0), capped(evaluate.size(), 0);
       tbb::parallel_for(size_t(0), evaluate.size(), [&](size_t c) {
-        if (!disagrees(evaluate[c], corners[c])) return;
+        const Disagreement why = disagrees(evaluate[c], corners[c]);
+        if (why == Disagreement::None) return;
         if (evaluate[c][0] < settings_.maxLevel) refine[c] = 1;
-        else capped[c] = 1;
+        else capped[c] = why == Disagreement::Tolerance ? 2 : 1;
       });
       std::vector<std::array<int, 3>> next;
       for (size_t c = 0; c < evaluate.size(); ++c) {
         if (capped[c]) cappedCells_.push_back(cellKey(evaluate[c][0], evaluate[c][1], evaluate[c][2]));
+        if (capped[c] == 2) ++out_.toleranceCappedLeaves;
         if (!refine[c]) continue;
         for (const auto& child : split(evaluate[c])) next.push_back(child);
       }
@@ -102,42 +104,74 @@ class FaceBuilder {
     return nullptr;
   }
 
+  enum class Disagreement { None, Criteria, Tolerance };
   // The refinement criteria of paper section 2.1 on a cell's four corner rays.
-  bool disagrees(const std::array<int, 3>& cell, const std::array<uint32_t, 4>& corner) const {
+  Disagreement disagrees(const std::array<int, 3>& cell, const std::array<uint32_t, 4>& corner) const {
     const auto& v = out_.vertices;
     // Object paths: the same set at every corner.
     for (int c = 1; c < 4; ++c) {
-      if (v[corner[c]].paths.size() != v[corner[0]].paths.size()) return true;
+      if (v[corner[c]].paths.size() != v[corner[0]].paths.size()) return Disagreement::Criteria;
       for (const LightPath& p : v[corner[0]].paths)
-        if (!find(v[corner[c]].paths, p)) return true;
+        if (!find(v[corner[c]].paths, p)) return Disagreement::Criteria;
     }
     if (v[corner[0]].paths.empty()) {
       // Small objects: a specular shape smaller than the cell that its rays all missed.
       const DirectionCone cone = cellCone(face_, settings_.baseResolution << cell[0], cell[1], cell[2]);
       for (const DirectionCone& s : cones_)
-        if (s.halfAngle < cone.halfAngle && conesMeet(cone, s)) return true;
-      return false;
+        if (s.halfAngle < cone.halfAngle && conesMeet(cone, s)) return Disagreement::Criteria;
+      return Disagreement::None;
     }
-    const double cosMax = std::cos(settings_.maxAngleRadians);
-    const double omegaA = sphericalTriangleSolidAngle(v[corner[0]].direction, v[corner[1]].direction, v[corner[2]].direction);
-    const double omegaB = sphericalTriangleSolidAngle(v[corner[0]].direction, v[corner[2]].direction, v[corner[3]].direction);
+    // Beam cross-section: the largest edge of the corner rays' node triangles (escape nodes,
+    // far outside the grid, excluded). A node triangle wider than maxBeamWidth is refined.
+    // Between two nodes each edge moves linearly, so a section is never wider than its ends.
+    double widest = 0.0;
+    std::vector<std::array<const LightPath*, 4>> corners;
     for (const LightPath& p : v[corner[0]].paths) {
       std::array<const LightPath*, 4> q = {&p, find(v[corner[1]].paths, p), find(v[corner[2]].paths, p),
                                            find(v[corner[3]].paths, p)};
+      corners.push_back(q);
       const size_t nodes = p.nodes.size();
       for (size_t k = 0; k < nodes; ++k) {
-        const bool escapeNode = k + 1 == nodes && p.terminal() == PathEvent::Escape;
-        double maxEdge = 0.0;
-        for (int c = 1; c < 4; ++c) {
-          // Direction after any event.
-          if (k + 1 < nodes && q[c]->nodes[k].direction.dot(p.nodes[k].direction) < cosMax) return true;
-          if (!escapeNode)
-            for (int e = 0; e < c; ++e)
-              maxEdge = std::max(maxEdge, (q[c]->nodes[k].position - q[e]->nodes[k].position).length());
-        }
-        // Beam cross-section after an event.
-        if (maxEdge > settings_.maxBeamWidth) return true;
+        if (k + 1 == nodes && p.terminal() == PathEvent::Escape) continue;
+        for (int c = 1; c < 4; ++c)
+          for (int e = 0; e < c; ++e)
+            widest = std::max(widest, (q[c]->nodes[k].position - q[e]->nodes[k].position).length());
       }
+    }
+    if (widest > settings_.maxBeamWidth) return Disagreement::Criteria;
+    // The a-posteriori estimate (paper section 3): triangle-area against interpolated-wavefront
+    // flux density (per unit intensity, Fresnel excluded) at the receiver, for both triangles.
+    if (settings_.tolerance > 0.0) {
+      const double omega[2] = {
+          sphericalTriangleSolidAngle(v[corner[0]].direction, v[corner[1]].direction, v[corner[2]].direction),
+          sphericalTriangleSolidAngle(v[corner[0]].direction, v[corner[2]].direction, v[corner[3]].direction)};
+      const int tri[2][3] = {{0, 1, 2}, {0, 2, 3}};
+      for (const auto& q : corners) {
+        if (q[0]->terminal() != PathEvent::DiffuseReceiver) continue;
+        for (int t = 0; t < 2; ++t) {
+          const PathNode &a = q[tri[t][0]]->nodes.back(), &b = q[tri[t][1]]->nodes.back(), &c = q[tri[t][2]]->nodes.back();
+          const Vec3 n = normalized(a.direction + b.direction + c.direction);
+          const double area = 0.5 * std::abs((b.position - a.position).cross(c.position - a.position).dot(n));
+          const double eArea = area > 0.0 ? omega[t] / area : 1e300;
+          const double eWave = (std::abs(a.fluxFactor) + std::abs(b.fluxFactor) + std::abs(c.fluxFactor)) / 3.0;
+          if (std::abs(eArea - eWave) > settings_.tolerance * std::max(eArea, eWave)) return Disagreement::Tolerance;
+        }
+      }
+    }
+    // Direction and flux-density disagreement only matter while the beam is wider than
+    // minBeamWidth: below it, the beam's power lands in the right voxels whatever its inner
+    // shape (box-filtered voxels, section_raster.cpp deposits thin beams by track length).
+    if (widest <= settings_.minBeamWidth) return Disagreement::None;
+    const double cosMax = std::cos(settings_.maxAngleRadians);
+    const double omegaA = sphericalTriangleSolidAngle(v[corner[0]].direction, v[corner[1]].direction, v[corner[2]].direction);
+    const double omegaB = sphericalTriangleSolidAngle(v[corner[0]].direction, v[corner[2]].direction, v[corner[3]].direction);
+    for (const auto& q : corners) {
+      const LightPath& p = *q[0];
+      const size_t nodes = p.nodes.size();
+      // Direction after any event.
+      for (size_t k = 0; k + 1 < nodes; ++k)
+        for (int c = 1; c < 4; ++c)
+          if (q[c]->nodes[k].direction.dot(p.nodes[k].direction) < cosMax) return Disagreement::Criteria;
       // Flux density at the terminal node: E ~ dOmega / (area perpendicular to the beam).
       auto flux = [&](int a, int b, int c, double omega) {
         const Vec3 n = normalized(q[a]->nodes.back().direction + q[b]->nodes.back().direction + q[c]->nodes.back().direction);
@@ -146,9 +180,9 @@ class FaceBuilder {
         return area > 0.0 ? omega / area : 1e300;
       };
       const double eA = flux(0, 1, 2, omegaA), eB = flux(0, 2, 3, omegaB);
-      if (std::max(eA, eB) > (1.0 + settings_.maxFluxRatio) * std::min(eA, eB)) return true;
+      if (std::max(eA, eB) > (1.0 + settings_.maxFluxRatio) * std::min(eA, eB)) return Disagreement::Criteria;
     }
-    return false;
+    return Disagreement::None;
   }
 
   bool isLeaf(int level, int i, int j) const {

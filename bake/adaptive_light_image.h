@@ -4,6 +4,10 @@
 //   * the direction after any event (angle above a threshold),
 //   * the flux density (the two triangles of the cell differ beyond a ratio),
 //   * the beam cross-section (a node triangle wider than a bound),
+// the direction and flux-density criteria only while the beam is wider than a lower bound (about
+// a voxel: finer detail cannot show in box-filtered voxels),
+// or, with a tolerance, while the two flux models of paper section 3 (triangle area, and the
+// interpolated wavefronts of the corner rays) disagree at the receiver by more than it,
 // or while it overlaps a specular object smaller than the cell that none of its rays hit (so small
 // objects are not missed). The quadtree is kept balanced (neighbours differ by at most one level)
 // and each leaf is triangulated with its T-vertices as in Fig. 4, so the light-image triangles
@@ -28,6 +32,10 @@ struct RefinementSettings {
   double maxAngleRadians = 0.035;  // direction disagreement after any event
   double maxFluxRatio = 0.1;       // flux density disagreement between a cell's two triangles
   double maxBeamWidth = 1e300;     // world units; node triangles wider than this are refined
+  double minBeamWidth = 0.0;       // world units; beams no wider are not refined by direction or flux
+  // Refine while the triangle-area and wavefront flux densities at a beam's receiver differ by
+  // more than this fraction (paper section 3's a-posteriori estimate); 0: off.
+  double tolerance = 0.0;
 };
 
 struct LightImageVertex {
@@ -53,6 +61,7 @@ struct LightImage {
   std::vector<LightImageCell> leaves;
   std::vector<uint64_t> leavesPerLevel;
   uint64_t cappedLeaves = 0;  // leaves that still disagreed at the maximum level
+  uint64_t toleranceCappedLeaves = 0;  // of those, leaves whose flux models disagreed beyond the tolerance
 };
 
 LightImage buildLightImage(const Scene& scene, const RayTracer& tracer, const Vec3& lightPosition,

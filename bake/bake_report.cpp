@@ -12,6 +12,7 @@ nlohmann::json statsToJson(const BakeStats& s) {
   nlohmann::json j;
   j["program_version"] = CAUSTICS_VERSION;
   j["vertex_rays"] = s.vertexRays;
+  j["edge_rays"] = s.edgeRays;
   j["faces"] = s.faces;
   j["beams"] = s.beams;
   j["sections"] = s.sections;
@@ -24,10 +25,16 @@ nlohmann::json statsToJson(const BakeStats& s) {
   j["light_image_triangles"] = s.lightImageTriangles;
   j["leaves_per_level"] = s.leavesPerLevel;
   j["capped_leaves"] = s.cappedLeaves;
+  j["tolerance"] = s.tolerance;
+  j["tolerance_capped_leaves"] = s.toleranceCappedLeaves;
+  j["tolerance_met"] = s.tolerance > 0.0 ? nlohmann::json(s.toleranceCappedLeaves == 0) : nlohmann::json(nullptr);
   j["incoherent_power_per_light_w"] = s.incoherentPowerPerLightW;
   j["beam_power_w"] = s.specularPowerW;
   j["track_length_power_w_m"] = s.trackLengthPowerWm;
   j["incoherent_power_w"] = s.incoherentPowerW;
+  j["cut_beams"] = s.cutBeams;
+  j["cut_power_w"] = s.cutPowerW;
+  j["cutoff_flux_density_w_m2"] = s.cutoffFluxDensity;
   j["seconds"] = s.seconds;
   j["peak_rss_bytes"] = s.peakRssBytes;
   j["voxel_size"] = s.voxelSize;
@@ -49,6 +56,22 @@ std::string formatSummary(const BakeStats& s, uint64_t fileBytes) {
                 s.emittedPowerW, s.incoherentPowerW, s.seconds, s.peakRssBytes / 1048576.0,
                 fileBytes / 1048576.0);
   std::string out = buf;
+  if (s.tolerance > 0.0) {
+    if (s.toleranceCappedLeaves == 0)
+      std::snprintf(buf, sizeof buf, "tolerance %.4g: met (the flux models agree within it at every receiver)\n", s.tolerance);
+    else
+      std::snprintf(buf, sizeof buf,
+                    "tolerance %.4g: NOT met: the maximum level was reached with %llu light-image cells still beyond it "
+                    "(raise bake.light_image_max_level)\n",
+                    s.tolerance, (unsigned long long)s.toleranceCappedLeaves);
+    out += buf;
+  }
+  if (s.edgeRays) out += "edge refinement: " + std::to_string(s.edgeRays) + " extra rays\n";
+  if (s.cutoffFluxDensity > 0.0) {
+    std::snprintf(buf, sizeof buf, "flux cutoff %.4g W/m^2: %llu beams cut short, carrying %.4g W\n", s.cutoffFluxDensity,
+                  (unsigned long long)s.cutBeams, s.cutPowerW);
+    out += buf;
+  }
   if (s.degenerateSections || s.nonFiniteSamples)
     out += "skipped: " + std::to_string(s.degenerateSections) + " degenerate sections, " +
            std::to_string(s.nonFiniteSamples) + " non-finite samples\n";

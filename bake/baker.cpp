@@ -4,7 +4,8 @@
 // ray once and tiles the faces that see specular objects with triangles; every object path shared
 // by a triangle's three rays is one beam (paper section 2). Beams end on the
 // first diffuse surface, and the terminal section is extended past it (paper Fig. 8) so a lookup
-// at the surface is not biased by the voxels behind it. Light-image triangles whose rays disagree
+// at the surface is not biased by the voxels behind it: by receiver_extension_voxels measured
+// along the receiver's normal (extensionAlongRay), so grazing beams fill the band behind it too. Light-image triangles whose rays disagree
 // on the path are not rasterized (paper section 5.2); their power is reported.
 #include "baker.h"
 
@@ -49,14 +50,15 @@ Bounds beamBounds(const std::vector<LightImage>& images, double extension) {
           const Vec3& p = path.nodes[k].position;
           b.grow(p);
           if (last && path.terminal() == PathEvent::DiffuseReceiver) {
-            b.grow(p + path.nodes[k].direction * extension);
+            b.grow(p + path.nodes[k].direction * extensionAlongRay(extension, path.receiverCosine));
           }
         }
   return b;
 }
 
 struct BeamTally {
-  uint64_t beams = 0, sections = 0;
+  uint64_t beams = 0, sections = 0, edgeRays = 0, cutBeams = 0;
+  double cutPower = 0.0;  // power of beams cut by the flux density cutoff (W)
   double specularPower = 0.0, incoherentPower = 0.0;
   std::vector<double> incoherentPerLight;
   double trackLengthPower = 0.0;  // sum over sections of Phi * length inside the grid (W m)
@@ -80,26 +82,142 @@ double segmentLengthInBox(const Vec3& a, const Vec3& b, const Bounds& box) {
   return t1 > t0 ? (t1 - t0) * d.length() : 0.0;
 }
 
-// Rasterizes every beam of one light-image triangle: each object path its three rays share.
-void rasterizeTriangle(const std::array<const LightImageVertex*, 3>& v, int light, const Rgb& intensity,
-                       const RasterGrid& grid, double extension, GridAccumulator& acc, BeamTally& tally) {
-  const double solidAngle = sphericalTriangleSolidAngle(v[0]->direction, v[1]->direction, v[2]->direction);
-  const Rgb iOmega = intensity * solidAngle;
-  const double iOmegaMean = meanComponent(iOmega);
-  auto find = [](const std::vector<LightPath>& paths, const LightPath& p) -> const LightPath* {
-    for (const LightPath& q : paths)
-      if (q.sameObjectPath(p)) return &q;
-    return nullptr;
+// One corner of a light-image triangle: its direction from the light and its traced paths.
+struct BeamCorner {
+  Vec3 direction;
+  const std::vector<LightPath>* paths;
+};
+
+const LightPath* findPath(const std::vector<LightPath>& paths, const LightPath& p) {
+  for (const LightPath& q : paths)
+    if (q.sameObjectPath(p)) return &q;
+  return nullptr;
+}
+
+// The largest node flux density (W/m^2, as in lastSectionAboveCutoff) of the beams of one
+// light-image triangle: the scene's peak, for the relative flux density cutoff, is the largest
+// over all triangles.
+double peakNodeFluxDensity(const std::array<BeamCorner, 3>& v, const Rgb& intensity) {
+  const double iOmegaMean =
+      meanComponent(intensity) * sphericalTriangleSolidAngle(v[0].direction, v[1].direction, v[2].direction);
+  double peak = 0.0;
+  for (const LightPath& a : *v[0].paths) {
+    const LightPath* b = findPath(*v[1].paths, a);
+    const LightPath* c = b ? findPath(*v[2].paths, a) : nullptr;
+    if (!c) continue;
+    const size_t nodeCount = a.nodes.size() - (a.terminal() == PathEvent::Escape ? 1 : 0);
+    for (size_t k = 0; k < nodeCount; ++k) {
+      const Vec3& d = a.nodes[k].direction;
+      const double area = 0.5 * std::abs((b->nodes[k].position - a.nodes[k].position)
+                                             .cross(c->nodes[k].position - a.nodes[k].position).dot(d));
+      const double t = (meanComponent(a.nodes[k].throughput) + meanComponent(b->nodes[k].throughput) +
+                        meanComponent(c->nodes[k].throughput)) / 3.0;
+      // A degenerate node triangle (a focus exactly on a node) says nothing about the peak.
+      if (area > 0.0) peak = std::max(peak, iOmegaMean * t / area);
+    }
+  }
+  return peak;
+}
+
+// What rasterizeTriangle needs besides the triangle: the light, the tracer for edge refinement,
+// the grid and the receiver extension.
+struct TriangleContext {
+  const RayTracer& tracer;
+  const PathTraceSettings& trace;
+  Vec3 lightPosition;
+  int light = 0;
+  Rgb intensity;
+  const RasterGrid& grid;
+  double extension = 0.0;
+  int edgeLevels = 0;  // subdivisions for triangles whose rays disagree (edge refinement)
+  double cutoffFluxDensity = 0.0;  // W/m^2; sections past where the beam stays fainter are cut (0: off)
+};
+
+// Flux density cutoff (paper 5.2): the index of the last section of a beam worth rasterizing.
+// E_k = I dOmega T_k / A_k at node k, A_k the area of the rays' node triangle perpendicular to
+// the section leaving it (terminal node: arriving). Section k (node k -> k+1) is kept when E_k or
+// E_{k+1} reaches the cutoff or when the triangle's orientation flips inside it (a focus: the
+// beam reconverges between its ends); every section after the last kept one is cut. Returns
+// nodeCount - 2 (keep all) when nothing is cut.
+size_t lastSectionAboveCutoff(const std::array<const LightPath*, 3>& rays, double iOmegaMean, double cutoff,
+                              bool escapes) {
+  const size_t nodeCount = rays[0]->nodes.size();
+  if (nodeCount < 2) return size_t(-1);
+  if (cutoff <= 0.0) return nodeCount - 2;
+  auto signedArea = [&](size_t node, const Vec3& n) {
+    const Vec3& a = rays[0]->nodes[node].position;
+    return 0.5 * (rays[1]->nodes[node].position - a).cross(rays[2]->nodes[node].position - a).dot(n);
   };
+  auto density = [&](size_t node, double area) {
+    if (escapes && node + 1 == nodeCount) return 0.0;  // placed far outside the grid
+    const double t = (meanComponent(rays[0]->nodes[node].throughput) + meanComponent(rays[1]->nodes[node].throughput) +
+                      meanComponent(rays[2]->nodes[node].throughput)) / 3.0;
+    return area != 0.0 ? iOmegaMean * t / std::abs(area) : 1e300;
+  };
+  size_t last = 0;
+  bool any = false;
+  for (size_t k = 0; k + 1 < nodeCount; ++k) {
+    const Vec3 n = normalized(rays[0]->nodes[k].direction + rays[1]->nodes[k].direction + rays[2]->nodes[k].direction);
+    const double a0 = signedArea(k, n), a1 = signedArea(k + 1, n);
+    const bool focus = a0 * a1 < 0.0;
+    if (focus || density(k, a0) >= cutoff || density(k + 1, a1) >= cutoff) {
+      last = k;
+      any = true;
+    }
+  }
+  return any ? last : size_t(-1);  // -1: no section reaches the cutoff
+}
+
+// Edge refinement splits a triangle only when what it would drop is at least this fraction of the
+// power the light sends into it: the faint boundaries of weak inner-reflection branches (a few
+// per cent of Fresnel reflectance after several events) are not worth the rays.
+constexpr double kEdgeRefineMinThroughput = 0.03;
+
+// Rasterizes every beam of one light-image triangle: each object path its three rays share
+// (paper section 2).
+//
+// Edge refinement (beyond paper 5.2): a triangle whose rays disagree on the object path is split
+// into four (geodesic midpoints of its edges, so the children tile the parent's solid angle
+// exactly) with fresh supporting rays, up to ctx.edgeLevels times; only what is still incoherent
+// then is dropped and reported. A split triangle rasterizes nothing itself: its children carry
+// all its paths, so no region is counted twice even where a path coherent at the parent's corners
+// is missing inside it. Along a silhouette the dropped solid angle halves with each level, at
+// about 3 * 2^(k+1) extra rays per edge triangle after k levels.
+void rasterizeTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
+                       GridAccumulator& acc, BeamTally& tally) {
+  const RasterGrid& grid = ctx.grid;
+  const double extension = ctx.extension;
+  const double solidAngle = sphericalTriangleSolidAngle(v[0].direction, v[1].direction, v[2].direction);
+  const Rgb iOmega = ctx.intensity * solidAngle;
+  const double iOmegaMean = meanComponent(iOmega);
   auto power = [&](const LightPath& p) { return iOmegaMean * meanComponent(p.nodes.back().throughput); };
+
   // A vertex's path that another vertex lacks cannot form a beam (paper 5.2): its third of the
-  // triangle's power is lost, and reported.
+  // triangle's power is lost unless edge refinement recovers it.
+  double incoherentThroughput = 0.0;
   for (int r = 0; r < 3; ++r)
-    for (const LightPath& p : v[r]->paths)
-      if (!find(v[(r + 1) % 3]->paths, p) || !find(v[(r + 2) % 3]->paths, p)) {
-        tally.incoherentPower += power(p) / 3.0;
-        tally.incoherentPerLight[light] += power(p) / 3.0;
-      }
+    for (const LightPath& p : *v[r].paths)
+      if (!findPath(*v[(r + 1) % 3].paths, p) || !findPath(*v[(r + 2) % 3].paths, p))
+        incoherentThroughput += meanComponent(p.nodes.back().throughput);
+  if (edgeLevels > 0 && incoherentThroughput / 3.0 >= kEdgeRefineMinThroughput) {
+    std::array<std::vector<LightPath>, 3> midPaths;
+    std::array<BeamCorner, 3> mid;
+    for (int e = 0; e < 3; ++e) {
+      mid[e].direction = normalized(v[e].direction + v[(e + 1) % 3].direction);
+      traceSupportingRay(ctx.tracer, ctx.lightPosition, mid[e].direction, ctx.trace, midPaths[e]);
+      mid[e].paths = &midPaths[e];
+    }
+    tally.edgeRays += 3;
+    // mid[0] on edge 0-1, mid[1] on 1-2, mid[2] on 2-0; the children keep the parent's winding.
+    rasterizeTriangle({v[0], mid[0], mid[2]}, ctx, edgeLevels - 1, acc, tally);
+    rasterizeTriangle({mid[0], v[1], mid[1]}, ctx, edgeLevels - 1, acc, tally);
+    rasterizeTriangle({mid[2], mid[1], v[2]}, ctx, edgeLevels - 1, acc, tally);
+    rasterizeTriangle({mid[0], mid[1], mid[2]}, ctx, edgeLevels - 1, acc, tally);
+    return;
+  }
+  tally.incoherentPower += iOmegaMean * incoherentThroughput / 3.0;
+  tally.incoherentPerLight[ctx.light] += iOmegaMean * incoherentThroughput / 3.0;
+
   // The paths of one ray form a tree: paths that share an object-path prefix share its sections
   // (the chord inside a glass sphere is the prefix of both the refract-out and the reflect-inside
   // paths). Each section is rasterized once, by the first beam whose path has that prefix.
@@ -110,15 +228,21 @@ void rasterizeTriangle(const std::array<const LightImageVertex*, 3>& v, int ligh
     rasterizedPrefixes.emplace_back(p.objectPath.begin(), p.objectPath.begin() + k + 1);
     return true;
   };
-  for (const LightPath& a : v[0]->paths) {
-    const LightPath* b = find(v[1]->paths, a);
-    const LightPath* c = b ? find(v[2]->paths, a) : nullptr;
+  for (const LightPath& a : *v[0].paths) {
+    const LightPath* b = findPath(*v[1].paths, a);
+    const LightPath* c = b ? findPath(*v[2].paths, a) : nullptr;
     if (!c) continue;
     ++tally.beams;
     tally.specularPower += (power(a) + power(*b) + power(*c)) / 3.0;
     const std::array<const LightPath*, 3> rays = {&a, b, c};
     const size_t nodeCount = a.nodes.size();
+    const size_t lastKept = lastSectionAboveCutoff(rays, iOmegaMean, ctx.cutoffFluxDensity, a.terminal() == PathEvent::Escape);
+    if (lastKept + 2 < nodeCount || lastKept == size_t(-1)) {
+      ++tally.cutBeams;
+      tally.cutPower += (power(a) + power(*b) + power(*c)) / 3.0;
+    }
     for (size_t k = 0; k + 1 < nodeCount; ++k) {
+      if (lastKept == size_t(-1) || k > lastKept) break;
       if (!firstWithPrefix(a, k)) continue;
       SectionGeometry sec;
       const bool terminalDiffuse = k + 2 == nodeCount && a.terminal() == PathEvent::DiffuseReceiver;
@@ -126,9 +250,15 @@ void rasterizeTriangle(const std::array<const LightImageVertex*, 3>& v, int ligh
         const PathNode& from = rays[r]->nodes[k];
         const PathNode& to = rays[r]->nodes[k + 1];
         sec.start[r] = from.position;
-        sec.end[r] = terminalDiffuse ? to.position + from.direction * extension : to.position;
+        sec.end[r] = terminalDiffuse
+                         ? to.position + from.direction * extensionAlongRay(extension, rays[r]->receiverCosine)
+                         : to.position;
         sec.throughput[r] = from.throughput;
+        sec.fluxFactor[r] = from.fluxFactor;
+        sec.curvatureTrace[r] = from.curvatureTrace;
+        sec.curvatureDet[r] = from.curvatureDet;
       }
+      sec.intensity = ctx.intensity;
       rasterizeSection(sec, iOmega, grid, acc, tally.raster);
       ++tally.sections;
       for (int r = 0; r < 3; ++r)
@@ -145,19 +275,25 @@ struct RasterBody {
   const std::vector<LightImage>& images;
   const std::vector<std::array<uint32_t, 2>>& tasks;  // (light, triangle)
   const Scene& scene;
+  const RayTracer& tracer;
+  const PathTraceSettings& trace;
   const RasterGrid& grid;
   double extension;
+  double cutoffFluxDensity;
   Progress& progress;
   GridAccumulator acc;
   BeamTally tally;
 
   RasterBody(const std::vector<LightImage>& i, const std::vector<std::array<uint32_t, 2>>& t, const Scene& s,
-             const RasterGrid& g, double e, Progress& p)
-      : images(i), tasks(t), scene(s), grid(g), extension(e), progress(p), acc(g.band) {
+             const RayTracer& rt, const PathTraceSettings& ts, const RasterGrid& g, double e, double cutoff,
+             Progress& p)
+      : images(i), tasks(t), scene(s), tracer(rt), trace(ts), grid(g), extension(e), cutoffFluxDensity(cutoff),
+        progress(p), acc(g.band) {
     tally.incoherentPerLight.assign(s.lights.size(), 0.0);
   }
   RasterBody(RasterBody& o, tbb::split)
-      : images(o.images), tasks(o.tasks), scene(o.scene), grid(o.grid), extension(o.extension),
+      : images(o.images), tasks(o.tasks), scene(o.scene), tracer(o.tracer), trace(o.trace), grid(o.grid),
+        extension(o.extension), cutoffFluxDensity(o.cutoffFluxDensity),
         progress(o.progress), acc(o.grid.band) {
     tally.incoherentPerLight.assign(scene.lights.size(), 0.0);
   }
@@ -165,8 +301,15 @@ struct RasterBody {
     for (size_t t = r.begin(); t != r.end(); ++t) {
       const LightImage& image = images[tasks[t][0]];
       const LightImageTriangle& tri = image.triangles[tasks[t][1]];
-      rasterizeTriangle({&image.vertices[tri.vertex[0]], &image.vertices[tri.vertex[1]], &image.vertices[tri.vertex[2]]},
-                        int(tasks[t][0]), scene.lights[tasks[t][0]].intensityRgb(), grid, extension, acc, tally);
+      const int light = int(tasks[t][0]);
+      const TriangleContext ctx{tracer, trace, scene.lights[light].position, light, scene.lights[light].intensityRgb(),
+                                grid, extension, scene.bake.edgeRefineLevels, cutoffFluxDensity};
+      std::array<BeamCorner, 3> corners;
+      for (int r = 0; r < 3; ++r) {
+        const LightImageVertex& vertex = image.vertices[tri.vertex[r]];
+        corners[r] = {vertex.direction, &vertex.paths};
+      }
+      rasterizeTriangle(corners, ctx, ctx.edgeLevels, acc, tally);
     }
     progress.advance(r.size());
   }
@@ -174,8 +317,12 @@ struct RasterBody {
     openvdb::tools::compSum(*acc.fluence, *o.acc.fluence);
     openvdb::tools::compSum(*acc.fluenceRgb, *o.acc.fluenceRgb);
     openvdb::tools::compSum(*acc.flux, *o.acc.flux);
+    if (grid.modelErrorGrid) openvdb::tools::compSum(*acc.modelError, *o.acc.modelError);
     tally.beams += o.tally.beams;
     tally.sections += o.tally.sections;
+    tally.edgeRays += o.tally.edgeRays;
+    tally.cutBeams += o.tally.cutBeams;
+    tally.cutPower += o.tally.cutPower;
     tally.specularPower += o.tally.specularPower;
     tally.incoherentPower += o.tally.incoherentPower;
     tally.trackLengthPower += o.tally.trackLengthPower;
@@ -241,6 +388,8 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   refine.maxAngleRadians = settings.refineAngleDegrees * M_PI / 180.0;
   refine.maxFluxRatio = settings.refineFluxRatio;
   refine.maxBeamWidth = settings.maxBeamWidthVoxels * h;
+  refine.minBeamWidth = settings.minBeamWidthVoxels * h;
+  refine.tolerance = settings.tolerance;
   std::vector<LightImage> images;
   {
     Progress progress("caustic-bake: light image", uint64_t(scene.lights.size()) * 6, !options.quiet);
@@ -254,9 +403,12 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
     bounds = bounds.hasPoints() ? Bounds{bounds.min - Vec3(2.0 * h), bounds.max + Vec3(2.0 * h)} : Bounds{};
   BakeResult result;
   result.stats.voxelSize = h;
+  result.stats.tolerance = settings.tolerance;
   result.stats.gridBounds = bounds;
   RasterGrid grid;
   grid.voxelSize = h;
+  grid.model = settings.fluxModel;
+  grid.modelErrorGrid = options.modelErrorGrid;
   if (!bounds.empty()) {
     grid.indexBounds = indexBoundsThatFit(bounds, h, settings.memoryLimitGiB,
                                           scene.sourcePath + (settings.autoBounds ? ": /bake/bounds (auto)" : ": /bake/bounds"));
@@ -278,8 +430,28 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
     grid.band = band.get();
     result.stats.bandVoxels = band->activeVoxelCount();
   }
+  // Flux density cutoff (paper 5.2), relative to the scene's peak node flux density.
+  double cutoffFluxDensity = 0.0;
+  if (settings.fluxCutoff > 0.0) {
+    auto corners = [&](size_t t) {
+      const LightImage& image = images[tasks[t][0]];
+      const LightImageTriangle& tri = image.triangles[tasks[t][1]];
+      std::array<BeamCorner, 3> c;
+      for (int r = 0; r < 3; ++r) c[r] = {image.vertices[tri.vertex[r]].direction, &image.vertices[tri.vertex[r]].paths};
+      return c;
+    };
+    const double peak = tbb::parallel_reduce(
+        tbb::blocked_range<size_t>(0, tasks.size()), 0.0,
+        [&](const tbb::blocked_range<size_t>& r, double m) {
+          for (size_t t = r.begin(); t != r.end(); ++t)
+            m = std::max(m, peakNodeFluxDensity(corners(t), scene.lights[tasks[t][0]].intensityRgb()));
+          return m;
+        },
+        [](double a, double b) { return std::max(a, b); });
+    cutoffFluxDensity = settings.fluxCutoff * peak;
+  }
   Progress progress("caustic-bake: rasterizing", tasks.size(), !options.quiet && !grid.indexBounds.empty());
-  RasterBody body(images, tasks, scene, grid, extension, progress);
+  RasterBody body(images, tasks, scene, tracer, traceSettings, grid, extension, cutoffFluxDensity, progress);
   if (!grid.indexBounds.empty()) {
     // A fixed number of chunks (not per thread): each chunk's grids cost a tree allocation, and
     // the split tree must not depend on the thread count.
@@ -290,8 +462,13 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   result.fluence = body.acc.fluence;
   result.fluenceRgb = body.acc.fluenceRgb;
   result.flux = body.acc.flux;
+  if (options.modelErrorGrid) result.modelError = body.acc.modelError;
   result.stats.beams = body.tally.beams;
   result.stats.sections = body.tally.sections;
+  result.stats.edgeRays = body.tally.edgeRays;
+  result.stats.cutBeams = body.tally.cutBeams;
+  result.stats.cutPowerW = body.tally.cutPower;
+  result.stats.cutoffFluxDensity = cutoffFluxDensity;
   result.stats.voxelSamples = body.tally.raster.voxelSamples;
   result.stats.degenerateSections = body.tally.raster.degenerateSections;
   result.stats.nonFiniteSamples = body.tally.raster.nonFiniteSamples;
@@ -302,6 +479,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
     result.stats.vertexRays += image.vertices.size();
     result.stats.lightImageTriangles += image.triangles.size();
     result.stats.cappedLeaves += image.cappedLeaves;
+    result.stats.toleranceCappedLeaves += image.toleranceCappedLeaves;
     if (result.stats.leavesPerLevel.size() < image.leavesPerLevel.size())
       result.stats.leavesPerLevel.resize(image.leavesPerLevel.size(), 0);
     for (size_t k = 0; k < image.leavesPerLevel.size(); ++k) result.stats.leavesPerLevel[k] += image.leavesPerLevel[k];
@@ -321,6 +499,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   result.fluence->setTransform(transform);
   result.fluenceRgb->setTransform(transform);
   result.flux->setTransform(transform);
+  if (result.modelError) result.modelError->setTransform(transform);
   result.stats.activeVoxels = result.fluence->activeVoxelCount();
   result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   result.stats.peakRssBytes = peakResidentBytes();

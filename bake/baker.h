@@ -16,10 +16,12 @@ struct BakeOptions {
   bool quiet = false;   // no progress line on stderr
   int threads = 0;      // 0: all cores
   std::string lightImagePicture;  // if set, write the subdivided light image(s) here (PNG)
+  bool modelErrorGrid = false;    // also bake the flux-model error estimate (grids::kFluxModelError)
 };
 
 struct BakeStats {
   uint64_t vertexRays = 0;     // light-image vertex rays traced (each once, then shared)
+  uint64_t edgeRays = 0;       // extra rays of edge refinement (bake.edge_refine_levels)
   uint64_t beams = 0;          // beams rasterized (one per light-image triangle and object path)
   uint64_t sections = 0;       // beam sections rasterized
   uint64_t faces = 0;          // cube faces that see a specular object (others are skipped)
@@ -32,10 +34,15 @@ struct BakeStats {
   double specularPowerW = 0.0;        // power entering beams after their first specular event
   double trackLengthPowerWm = 0.0;    // sum over sections of Phi * (length inside the grid), W m
   double incoherentPowerW = 0.0;      // power of light-image triangles whose rays disagree on the path
+  uint64_t cutBeams = 0;              // beams cut short by the flux density cutoff (bake.flux_cutoff)
+  double cutPowerW = 0.0;             // their power
+  double cutoffFluxDensity = 0.0;     // the cutoff, W/m^2 (flux_cutoff times the peak node flux density)
   std::vector<double> incoherentPowerPerLightW;  // the same, per light
   uint64_t lightImageTriangles = 0;   // triangles of the adaptive light images
   std::vector<uint64_t> leavesPerLevel;  // quadtree leaves per refinement level
   uint64_t cappedLeaves = 0;          // leaves whose rays still disagreed at the maximum level
+  double tolerance = 0.0;             // bake.tolerance (0: off)
+  uint64_t toleranceCappedLeaves = 0; // of those, leaves where the flux models still disagreed beyond bake.tolerance
   double seconds = 0.0;
   uint64_t peakRssBytes = 0;
   Bounds gridBounds;
@@ -46,6 +53,7 @@ struct BakeResult {
   openvdb::FloatGrid::Ptr fluence;     // grids::kFluence
   openvdb::Vec3fGrid::Ptr fluenceRgb;  // grids::kFluenceRgb
   openvdb::Vec3fGrid::Ptr flux;        // grids::kFlux
+  openvdb::FloatGrid::Ptr modelError;  // grids::kFluxModelError; null unless BakeOptions::modelErrorGrid
   BakeStats stats;
 };
 

@@ -17,10 +17,20 @@ struct GridAccumulator {
   openvdb::Vec3fGrid::Accessor rgbAcc = fluenceRgb->getAccessor();
   openvdb::Vec3fGrid::Accessor fluxAcc = flux->getAccessor();
 
+  // The flux-model error estimate |E_wavefront - E_triangle-area| (W/m^2), summed over beams;
+  // only written when the bake asks for it (RasterGrid::modelErrorGrid).
+  openvdb::FloatGrid::Ptr modelError = openvdb::FloatGrid::create(0.0f);
+  openvdb::FloatGrid::Accessor modelErrorAcc = modelError->getAccessor();
+
   // Voxels outside this mask are not stored (the narrow band around receivers); none if unset.
   std::optional<openvdb::MaskGrid::ConstAccessor> bandAcc;
   explicit GridAccumulator(const openvdb::MaskGrid* band = nullptr) {
     if (band) bandAcc.emplace(band->getConstAccessor());
+  }
+
+  void addModelError(const openvdb::Coord& ijk, double difference) {
+    if (bandAcc && !bandAcc->isValueOn(ijk)) return;
+    modelErrorAcc.modifyValue(ijk, [&](float& v) { v += float(difference); });
   }
 
   // Adds flux density E (per RGB band, W/m^2) travelling along unit direction d at voxel ijk.

@@ -1,6 +1,8 @@
 // Tracing one supporting ray into its tree of specular paths (paper section 2).
 #include "light_paths.h"
 
+#include "wavefront.h"
+
 #include "scene/optics.h"
 
 namespace caustic::bake {
@@ -19,6 +21,10 @@ uint64_t hashObjectPath(const std::vector<uint32_t>& codes) {
 
 uint32_t code(int shape, PathEvent event) { return (uint32_t(shape + 1) << 3) | uint32_t(event); }
 
+PathNode makeNode(const Vec3& position, const Vec3& direction, const Rgb& throughput, const Wavefront& w) {
+  return {position, direction, throughput, w.fluxFactor, w.q11 + w.q22, w.q11 * w.q22 - w.q12 * w.q12};
+}
+
 struct Tracer {
   const RayTracer& rt;
   const PathTraceSettings& settings;
@@ -29,13 +35,16 @@ struct Tracer {
     out.push_back(path);
   }
 
-  // `path` holds the nodes so far; the ray leaves `origin` along `dir` carrying `throughput`.
-  void follow(LightPath& path, const Vec3& origin, const Vec3& dir, const Rgb& throughput, int events) {
+  // `path` holds the nodes so far; the ray leaves `origin` along `dir` carrying `throughput` and
+  // the wavefront `leaving` (unused for the segment from the light, a spherical wave).
+  void follow(LightPath& path, const Vec3& origin, const Vec3& dir, const Rgb& throughput, const Wavefront& leaving,
+              int events) {
     const double eps = rt.epsilonAt(origin);
     const auto hit = rt.intersect(origin, dir, eps);
     if (!hit) {
       if (path.nodes.empty()) return;
-      path.nodes.push_back({origin + dir * settings.escapeDistance, dir, throughput});
+      path.nodes.push_back(makeNode(origin + dir * settings.escapeDistance, dir, throughput,
+                                    propagate(leaving, settings.escapeDistance)));
       path.objectPath.push_back(code(-1, PathEvent::Escape));
       emit(path);
       path.nodes.pop_back();
@@ -43,34 +52,44 @@ struct Tracer {
       return;
     }
     const Material& material = rt.scene().materialOf(hit->shape);
+    const Wavefront arriving = path.nodes.empty() ? wavefrontFromPointLight(dir, hit->t) : propagate(leaving, hit->t);
     auto terminate = [&](PathEvent event) {
       if (path.nodes.empty()) return;
-      path.nodes.push_back({hit->position, dir, throughput});
+      path.nodes.push_back(makeNode(hit->position, dir, throughput, arriving));
       path.objectPath.push_back(code(hit->shape, event));
+      path.receiverCosine = event == PathEvent::DiffuseReceiver ? std::abs(dir.dot(hit->geometricNormal)) : 1.0;
       emit(path);
+      path.receiverCosine = 1.0;
       path.nodes.pop_back();
       path.objectPath.pop_back();
     };
     if (material.kind == MaterialKind::Diffuse) return terminate(PathEvent::DiffuseReceiver);
     if (events >= settings.maxSpecularEvents) return terminate(PathEvent::Absorbed);
 
-    auto branch = [&](PathEvent event, const Vec3& newDir, const Rgb& newThroughput) {
+    const SurfaceCurvature surface = surfaceCurvatureAt(rt.scene(), *hit);
+    auto branch = [&](PathEvent event, const Vec3& newDir, const Rgb& newThroughput, const Wavefront& w) {
       if (maxComponent(newThroughput) < settings.minThroughput) return;
-      path.nodes.push_back({hit->position, newDir, newThroughput});
+      path.nodes.push_back(makeNode(hit->position, newDir, newThroughput, w));
       path.objectPath.push_back(code(hit->shape, event));
-      follow(path, hit->position, newDir, newThroughput, events + 1);
+      follow(path, hit->position, newDir, newThroughput, w, events + 1);
       path.nodes.pop_back();
       path.objectPath.pop_back();
     };
     const Vec3& n = hit->shadingNormal;
     if (material.kind == MaterialKind::Mirror) {
-      branch(PathEvent::MirrorReflect, reflectShaded(dir, n, hit->geometricNormal), throughput * material.reflectance);
+      const Vec3 r = reflectShaded(dir, n, hit->geometricNormal);
+      branch(PathEvent::MirrorReflect, r, throughput * material.reflectance, reflectWavefront(arriving, surface, r));
       return;
     }
     const DielectricSplit split = splitAtDielectric(dir, hit->geometricNormal, n, material.ior);
-    branch(PathEvent::DielectricReflect, split.reflected, throughput * split.reflectance);
-    if (split.refracted)
-      branch(PathEvent::DielectricRefract, *split.refracted, throughput * (1.0 - split.reflectance));
+    branch(PathEvent::DielectricReflect, split.reflected, throughput * split.reflectance,
+           reflectWavefront(arriving, surface, split.reflected));
+    if (split.refracted) {
+      // The scene's indices are relative to the surrounding air (scene.h), as in splitAtDielectric.
+      const double etaI = split.entering ? 1.0 : material.ior, etaT = split.entering ? material.ior : 1.0;
+      branch(PathEvent::DielectricRefract, *split.refracted, throughput * (1.0 - split.reflectance),
+             refractWavefront(arriving, surface, *split.refracted, etaI, etaT));
+    }
   }
 };
 
@@ -80,7 +99,7 @@ void traceSupportingRay(const RayTracer& tracer, const Vec3& lightPosition, cons
                         const PathTraceSettings& settings, std::vector<LightPath>& paths) {
   LightPath path;
   Tracer t{tracer, settings, paths};
-  t.follow(path, lightPosition, direction, Rgb(1.0), 0);
+  t.follow(path, lightPosition, direction, Rgb(1.0), Wavefront{}, 0);
 }
 
 }  // namespace caustic::bake

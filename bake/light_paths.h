@@ -7,6 +7,8 @@
 #pragma once
 #include "scene/ray_tracer.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -26,11 +28,19 @@ struct PathNode {
   Vec3 position;    // world
   Vec3 direction;   // unit direction of the segment leaving the node (terminal: arriving)
   Rgb throughput;   // accumulated Fresnel/mirror factors of the segment leaving the node
+  // The wavefront of the segment leaving the node, at the node (terminal: arriving), for the
+  // paper's second flux model (section 3, wavefront.h): the signed flux factor E / I (1/m^2,
+  // Fresnel excluded) and the trace and determinant of the curvature matrix Q, which carry it
+  // along the segment: fluxFactor(t) = fluxFactor / (1 + t tr Q + t^2 det Q).
+  double fluxFactor = 0.0, curvatureTrace = 0.0, curvatureDet = 0.0;
 };
 
 struct LightPath {
   std::vector<uint32_t> objectPath;  // (shape << 3 | event) per node, terminal included
   uint64_t objectPathHash = 0;
+  // |cos| of the angle between the arriving direction and the receiver's geometric normal at a
+  // DiffuseReceiver terminal node (1 otherwise): how steeply the beam enters the receiver.
+  double receiverCosine = 1.0;
   // nodes[0] is the first specular interaction; nodes.back() the terminal node. The segment from
   // the light to nodes[0] is direct light and not part of the beam.
   std::vector<PathNode> nodes;
@@ -39,6 +49,14 @@ struct LightPath {
     return objectPathHash == o.objectPathHash && objectPath == o.objectPath;
   }
 };
+
+// Length along the ray of the terminal extension past a receiver (paper Fig. 8) that reaches
+// `depth` (world units) behind the surface measured along its normal: depth / |cos|, the cosine
+// clamped at kMinExtensionCosine (about 78 degrees) so grazing beams extend at most 5x.
+inline constexpr double kMinExtensionCosine = 0.2;
+inline double extensionAlongRay(double depth, double receiverCosine) {
+  return depth / std::max(kMinExtensionCosine, std::abs(receiverCosine));
+}
 
 struct PathTraceSettings {
   int maxSpecularEvents = 8;

@@ -25,6 +25,18 @@ int main(int argc, char** argv) {
   app.add_option("--light-image", options.lightImagePicture,
                  "also write the subdivided light image as a PNG (cube faces +x -x +y / -y +z -z; "
                  "brighter: finer cells; dark edges: cell borders)");
+  double tolerance = -1.0;
+  app.add_option("--tolerance", tolerance,
+                 "refine the light image until the triangle-area and wavefront flux densities agree to this "
+                 "fraction at every beam's receiver, or the maximum level is reached (overrides bake.tolerance; "
+                 "the summary says which)")
+      ->check(CLI::NonNegativeNumber);
+  std::string fluxModel;
+  app.add_option("--flux-model", fluxModel, "flux density of smooth beams (overrides bake.flux_model)")
+      ->check(CLI::IsMember({"triangle-area", "wavefront"}));
+  app.add_flag("--error-grid", options.modelErrorGrid,
+               "also write the grid flux_model_error: |wavefront - triangle-area| flux density per voxel, "
+               "the a-posteriori error estimate (W/m^2)");
   app.add_flag("-q,--quiet", options.quiet, "no progress line and no summary");
   app.add_option("--threads", options.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
@@ -33,7 +45,10 @@ int main(int argc, char** argv) {
     const std::filesystem::path outFolder = std::filesystem::path(outPath).parent_path();
     if (!outFolder.empty() && !std::filesystem::is_directory(outFolder))
       throw caustic::OutputError(outPath + ": cannot write: folder '" + outFolder.string() + "' does not exist");
-    const caustic::Scene scene = caustic::loadScene(scenePath);
+    caustic::Scene scene = caustic::loadScene(scenePath);
+    if (tolerance >= 0.0) scene.bake.tolerance = tolerance;
+    if (!fluxModel.empty())
+      scene.bake.fluxModel = fluxModel == "wavefront" ? caustic::FluxModel::Wavefront : caustic::FluxModel::TriangleArea;
     const caustic::RayTracer tracer(scene);
     const auto result = caustic::bake::bakeCaustics(scene, tracer, options);
     caustic::bake::writeCausticsVdb(result, scene, outPath);

@@ -41,14 +41,27 @@ constexpr int kMaxBeamletsPerEdge = 48;
 // Fixed direction deciding which of two triangles owns a voxel centre on their shared edge.
 const Vec3 kEdgeOwner = normalized(Vec3(0.5773502691896258, 0.5780, 0.5766));
 constexpr double kEdgeTolerance = 1e-12;
+// End caps closer than this cosine to parallel with the mean direction are not used.
+constexpr double kMinCapCosine = 0.2;
 
 struct SectionFrame {
   const SectionGeometry& sec;
   std::array<Vec3, 3> edge, dir;
+  std::array<double, 3> edgeLength;
   Vec3 n;
   std::array<double, 3> startDotN, edgeDotN;
   // The plane through P perpendicular to n meets ray i at parameter s_i(tau), tau = P.n.
+  // The section's end caps: the planes through its start points A_i and its end points B_i,
+  // normals along the beam. Used when both are well defined (see rasterizeSection).
+  bool planarCaps = false;
+  Vec3 startNormal, endNormal;
+  double startOffset = 0.0, endOffset = 0.0;
   double rayParameter(int i, double tau) const { return (tau - startDotN[i]) / edgeDotN[i]; }
+  // P lies between the caps: on or after the start plane, before the end plane (half-open, so
+  // consecutive sections sharing a cap never both take a point).
+  bool betweenCaps(const Vec3& p) const {
+    return p.dot(startNormal) >= startOffset && p.dot(endNormal) < endOffset;
+  }
   Vec3 rayPoint(int i, double tau) const { return sec.start[i] + edge[i] * rayParameter(i, tau); }
 };
 
@@ -116,11 +129,30 @@ void pointSampleSlab(const SectionFrame& f, double tau0, double tau1, const open
           else if (b[k] <= kEdgeTolerance) inside = ownsEdge(xi, k, n);
         }
         if (!inside) continue;
-        const double s = b[0] * si[0] + b[1] * si[1] + b[2] * si[2];
-        if (s < 0.0 || s >= 1.0) continue;
+        if (f.planarCaps) {
+          if (!f.betweenCaps(p)) continue;
+        } else {
+          const double s = b[0] * si[0] + b[1] * si[1] + b[2] * si[2];
+          if (s < 0.0 || s >= 1.0) continue;
+        }
         const double area = 0.5 * std::abs(area2);
         const Rgb t = f.sec.throughput[0] * b[0] + f.sec.throughput[1] * b[1] + f.sec.throughput[2] * b[2];
-        const Rgb e(iOmega.x() * t.x() / area, iOmega.y() * t.y() / area, iOmega.z() * t.z() / area);
+        Rgb e(iOmega.x() * t.x() / area, iOmega.y() * t.y() / area, iOmega.z() * t.z() / area);
+        if (grid.model == FluxModel::Wavefront || grid.modelErrorGrid) {
+          // Each ray's wavefront carried to the plane through P (distance t_i = s_i |B_i - A_i|).
+          Rgb tf(0.0);
+          for (int i = 0; i < 3; ++i) {
+            const double ti = si[i] * f.edgeLength[i];
+            const double spread = 1.0 + ti * f.sec.curvatureTrace[i] + ti * ti * f.sec.curvatureDet[i];
+            const double ff = std::abs(f.sec.fluxFactor[i] / spread);
+            tf += f.sec.throughput[i] * (b[i] * ff);
+          }
+          const Rgb eWave(f.sec.intensity.x() * tf.x(), f.sec.intensity.y() * tf.y(), f.sec.intensity.z() * tf.z());
+          if (isFinite(eWave)) {
+            if (grid.modelErrorGrid) out.addModelError(openvdb::Coord(x, y, z), std::abs(meanComponent(eWave) - meanComponent(e)));
+            if (grid.model == FluxModel::Wavefront) e = eWave;
+          }
+        }
         const Vec3 d = normalized(f.dir[0] * b[0] + f.dir[1] * b[1] + f.dir[2] * b[2]);
         if (!isFinite(e) || !isFinite(d)) {
           ++counters.nonFiniteSamples;
@@ -160,10 +192,11 @@ void beamletSlab(const SectionFrame& f, double tau0, double tau1, int k, const R
 void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolidAngle,
                       const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
   const double h = grid.voxelSize;
-  SectionFrame f{sec, {}, {}, Vec3(0.0), {}, {}};
+  SectionFrame f{sec, {}, {}, {}, Vec3(0.0), {}, {}, false, Vec3(0.0), Vec3(0.0), 0.0, 0.0};
   Vec3 meanDir(0.0);
   for (int i = 0; i < 3; ++i) {
     f.edge[i] = sec.end[i] - sec.start[i];
+    f.edgeLength[i] = f.edge[i].length();
     f.dir[i] = normalized(f.edge[i]);
     meanDir += f.dir[i];
   }
@@ -175,6 +208,28 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
     }
     f.edgeDotN[i] = f.edge[i].dot(f.n);
     f.startDotN[i] = sec.start[i].dot(f.n);
+  }
+
+  // End caps. The interpolated ray parameter s = sum b_i s_i ends the beam on a curved surface
+  // that, where the rays' lengths differ, falls short of the plane through the B_i (a harmonic
+  // instead of an arithmetic mean of the lengths): wide beams from a tilted mirror to a floor lost
+  // power. The planes through the A_i and through the B_i are exact for flat surfaces (and for
+  // the receiver extension, B_i lie at the same depth behind a flat receiver) and second order in
+  // the beam width on curved ones; a beamlet from sum b_i A_i to sum b_i B_i runs exactly between
+  // them. Caps nearly parallel to the beam (grazing, or collinear points) fall back to s.
+  {
+    auto cap = [&](const std::array<Vec3, 3>& q, Vec3& normal, double& offset) {
+      Vec3 m = (q[1] - q[0]).cross(q[2] - q[0]);
+      const double len = m.length();
+      if (!(len > 0.0) || !std::isfinite(len)) return false;
+      m /= len;
+      if (m.dot(f.n) < 0.0) m = -m;
+      if (m.dot(f.n) < kMinCapCosine) return false;
+      normal = m;
+      offset = (q[0].dot(m) + q[1].dot(m) + q[2].dot(m)) / 3.0;
+      return true;
+    };
+    f.planarCaps = cap(sec.start, f.startNormal, f.startOffset) && cap(sec.end, f.endNormal, f.endOffset);
   }
 
   // The plane through P meets the rays at parameters depending on tau = P.n only, so the section

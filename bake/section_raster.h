@@ -25,13 +25,28 @@ struct SectionGeometry {
   std::array<Vec3, 3> start;      // A_i, world
   std::array<Vec3, 3> end;        // B_i, world
   std::array<Rgb, 3> throughput;  // T_i carried along the section
+  // Wavefront flux model: each ray's signed flux factor E/I at A_i and the trace and determinant
+  // of its wavefront curvature there (PathNode), and the light's intensity I (W/sr per band).
+  std::array<double, 3> fluxFactor{}, curvatureTrace{}, curvatureDet{};
+  Rgb intensity{0.0};
 };
+
+// How a smooth slab's flux density is computed (paper section 3):
+//   TriangleArea: E = I dOmega T / dA, constant over each cross-section of the beam;
+//   Wavefront:    E = I sum_i b_i T_i |fluxFactor_i(t_i)|, the barycentric interpolation of the
+//                 wavefronts carried by the three rays, each propagated to the plane through P.
+// Focusing, inverting and thin slabs use track-length beamlets in both (exact power).
+// (caustic::FluxModel, scene.h.)
 
 struct RasterGrid {
   double voxelSize = 0.0;         // h; voxel (i,j,k) is centred at (i,j,k) * h
   openvdb::CoordBBox indexBounds; // voxels that may be written
   const openvdb::MaskGrid* band = nullptr;  // narrow band: slabs that miss it are skipped
   Bounds worldBox;                 // the world region the voxels of indexBounds cover
+  FluxModel model = FluxModel::TriangleArea;
+  // Also deposit |E_wavefront - E_triangle-area| per voxel (the a-posteriori error estimate) into
+  // GridAccumulator::modelError.
+  bool modelErrorGrid = false;
 };
 
 struct RasterCounters {

@@ -42,15 +42,26 @@ void writeCausticsVdb(const BakeResult& result, const Scene& scene, const std::s
   meta.insertMeta("caustic_bounds_max", openvdb::Vec3DMetadata(result.stats.gridBounds.max));
   meta.insertMeta("caustic_light_image_resolution", openvdb::Int32Metadata(b.lightImageResolution));
   meta.insertMeta("caustic_light_image_max_level", openvdb::Int32Metadata(b.lightImageMaxLevel));
+  meta.insertMeta("caustic_flux_cutoff", openvdb::DoubleMetadata(b.fluxCutoff));
+  meta.insertMeta("caustic_edge_refine_levels", openvdb::Int32Metadata(b.edgeRefineLevels));
   meta.insertMeta("caustic_max_specular_events", openvdb::Int32Metadata(b.maxSpecularEvents));
   meta.insertMeta("caustic_receiver_extension_voxels", openvdb::DoubleMetadata(b.receiverExtension));
   meta.insertMeta("caustic_narrow_band_voxels", openvdb::DoubleMetadata(b.narrowBandVoxels));
-  meta.insertMeta("caustic_flux_model", openvdb::StringMetadata("triangle-area"));
+  meta.insertMeta("caustic_flux_model", openvdb::StringMetadata(
+                                            b.fluxModel == FluxModel::Wavefront ? "wavefront" : "triangle-area"));
+  meta.insertMeta("caustic_tolerance", openvdb::DoubleMetadata(b.tolerance));
   meta.insertMeta("caustic_voxel_filter", openvdb::StringMetadata("box"));
 
   writeAtomically(path, "caustics grids", [&](const std::string& temp) {
     openvdb::io::File file(temp);
-    file.write(openvdb::GridPtrVec{fluence, rgb, flux}, meta);
+    openvdb::GridPtrVec grids{fluence, rgb, flux};
+    if (result.modelError) {
+      openvdb::FloatGrid::Ptr error = result.modelError->deepCopy();
+      describeGrid(*error, grids::kFluxModelError,
+                   "flux model error estimate: |wavefront - triangle-area| flux density, summed over beams");
+      grids.push_back(error);
+    }
+    file.write(grids, meta);
     file.close();
   });
 }

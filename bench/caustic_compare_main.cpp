@@ -54,7 +54,7 @@ int main(int argc, char** argv) {
   app.add_option("reference", referencePath, "reference grids (.vdb)");
   app.add_option("--analytic-mirror", mirrorScenePath,
                  "use the analytic image-source reference of this flat-mirror scene (JSON)");
-  app.add_option("--samples", samples, "sub-cells per voxel edge of the analytic reference (default 8)")
+  app.add_option("--samples", samples, "analytic reference: K^3 quasi-random points per voxel (default K = 8)")
       ->check(CLI::Range(1, 64));
   app.add_option("--write-reference", writeReferencePath, "write the analytic reference grid to this .vdb");
   app.add_option("--region-scene", regionScenePath,

@@ -1,6 +1,8 @@
 // Analytic flat-mirror reference by the image source (see mirror_reference.h).
 #include "mirror_reference.h"
 
+#include "bake/light_paths.h"
+
 #include "photon_tracer.h"
 
 #include "scene/errors.h"
@@ -144,7 +146,10 @@ openvdb::FloatGrid::Ptr flatMirrorFluence(const Scene& scene, const RayTracer& t
     const double xp = (p - x).length();
     const auto hit = tracer.intersect(x, u, tracer.epsilonAt(x));
     if (hit) {
-      const double reach = hit->t + (scene.materialOf(hit->shape).isSpecular() ? 0.0 : extension);
+      const double reach =
+          hit->t + (scene.materialOf(hit->shape).isSpecular()
+                        ? 0.0
+                        : bake::extensionAlongRay(extension, u.dot(hit->geometricNormal)));
       if (xp > reach) return 0.0;
     }
     return rhoI / (p - image).lengthSqr();

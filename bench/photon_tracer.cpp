@@ -3,6 +3,7 @@
 #include "photon_tracer.h"
 
 #include "bake/grid_accumulator.h"
+#include "bake/light_paths.h"
 #include "bake/process_memory.h"
 #include "bake/receiver_band.h"
 #include "bake/section_raster.h"
@@ -236,7 +237,6 @@ struct PhotonTracer {
   uint64_t seed;
   double extension;       // receiver extension, world units
   double escapeDistance;  // escaping photons run this far (then clipped by the grid)
-  const openvdb::MaskGrid* band;
 
   // Russian roulette variate for event `event` of photon `photon`.
   double roulette(uint64_t photon, int event) const {
@@ -278,7 +278,9 @@ struct PhotonTracer {
       }
       const Material& material = scene.materialOf(hit->shape);
       if (material.kind == MaterialKind::Diffuse) {
-        if (!direct) deposit(origin, hit->position + dir * extension, power * throughput, out);
+        if (!direct)
+          deposit(origin, hit->position + dir * bake::extensionAlongRay(extension, dir.dot(hit->geometricNormal)),
+                  power * throughput, out);
         return;
       }
       if (!direct) deposit(origin, hit->position, power * throughput, out);
@@ -318,10 +320,11 @@ GridLayout benchGridLayout(const Scene& scene) {
     if (!layout.bounds.empty()) layout.bounds = {layout.bounds.min - Vec3(pad), layout.bounds.max + Vec3(pad)};
   }
   layout.grid.voxelSize = h;
-  if (!layout.bounds.empty())
+  if (!layout.bounds.empty()) {
     layout.grid.indexBounds = indexBoundsThatFit(
         layout.bounds, h, settings.memoryLimitGiB,
         scene.sourcePath + (settings.autoBounds ? ": /bake/bounds (auto)" : ": /bake/bounds"));
+  }
   if (settings.narrowBandVoxels > 0.0 && !layout.grid.indexBounds.empty()) {
     layout.band = bake::receiverBandMask(scene, h, settings.narrowBandVoxels, layout.grid.indexBounds);
     layout.grid.band = layout.band.get();
@@ -330,6 +333,10 @@ GridLayout benchGridLayout(const Scene& scene) {
     openvdb::CoordBBox bandBox = layout.band->evalActiveVoxelBoundingBox();
     layout.grid.indexBounds.intersect(bandBox);
   }
+  const openvdb::CoordBBox& ib = layout.grid.indexBounds;
+  if (!ib.empty())
+    layout.grid.worldBox = {Vec3(ib.min().x() - 0.5, ib.min().y() - 0.5, ib.min().z() - 0.5) * h,
+                            Vec3(ib.max().x() + 0.5, ib.max().y() + 0.5, ib.max().z() + 0.5) * h};
   return layout;
 }
 
@@ -403,7 +410,7 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
   ps.photons = photons;
   ps.blocks = photons ? blocks : 0;
 
-  PhotonTracer pt{scene, tracer, grid, lights, options.seed, extension, escapeDistance, band.get()};
+  PhotonTracer pt{scene, tracer, grid, lights, options.seed, extension, escapeDistance};
   BlockRef merged;
   if (photons > 0 && !grid.indexBounds.empty()) {
     merged = tbb::parallel_deterministic_reduce(

@@ -6,28 +6,34 @@
 // beams). Same grid, same voxels, same narrow band; only the estimator differs.
 //
 // Emission (Jensen's projection maps): like the baker, which skips light-image cells that cannot
-// see a specular object, photons are emitted only into the bounding cones, seen from the light, of
-// the specular shapes' bounding spheres. The union of the cones of a light is sampled by solid
-// angle with a 2D Sobol sequence (Owen-scrambled, Burley 2020) in the cone's (cos theta, phi)
-// parametrization; the first coordinate also picks the cone, in proportion to its solid angle.
-// A photon carries I_rgb * Omega_total / (N * m) where Omega_total is the summed solid angle of the
-// light's cones and m the number of cones containing its direction (m = 1 without overlap), so the
-// estimator is unbiased over the union.
+// see a specular object, photons are emitted only into the cones, seen from the light, of the
+// specular shapes' bounding spheres (exact for analytic spheres and disks, box centre and farthest
+// vertex for meshes). The union of the cones of a light is sampled by solid angle with a 2D Sobol
+// sequence (Owen-scrambled, Burley 2020) in the cone's (cos theta, phi) parametrization; the first
+// coordinate also picks the cone, in proportion to its solid angle. A photon carries
+// I_rgb * Omega_total / (N * m) where Omega_total is the summed solid angle of the light's cones
+// and m the number of cones containing its direction (m = 1 without overlap), so the estimator is
+// unbiased over the union. Lights share the photons in proportion to I * Omega_total.
 //
 // Dielectrics: Russian roulette, reflect with the Fresnel probability R and refract otherwise, the
 // photon's weight unchanged (the expected power of each branch is R and 1 - R, as the baker's
-// split). Mirrors scale the weight by their reflectance. The number of specular events is capped at
+// split); the variate is a hash of (seed, photon, event). Mirrors scale the weight by their
+// reflectance. Directions and Fresnel use the baker's optics (scene/optics.h reflectShaded and
+// splitAtDielectric with geometric and shading normals). The number of specular events is capped at
 // scene.bake.maxSpecularEvents as in the baker (the photon stops at the specular hit).
 //
 // Deposition, as the baker's beams: nothing on the segment from the light to the first specular
 // hit (direct light is the renderer's job); every later segment is deposited; the terminal segment
 // ends at the first diffuse hit extended by receiverExtension voxels past it (paper Fig. 8);
-// escaping photons run to the edge of the grid.
+// escaping photons run to the edge of the grid. With a narrow band, segments are clipped to the
+// band's bounding box before their voxel walk (nothing outside it is stored).
 //
-// Determinism: photons are cut into fixed blocks that depend on the photon count only; each block
-// accumulates into its own grids in photon order, and the blocks are merged in a fixed tree
-// (tbb::parallel_deterministic_reduce, simple_partitioner) with openvdb::tools::compSum. The result
-// is bit-identical for a given seed whatever the thread count.
+// Determinism: photons are cut into a power-of-two number of blocks that depends on the photon
+// count only (block j takes the photons whose index is j modulo the block count: one stripe of the
+// cone's cos theta, so blocks cover separate rings of the caustic); each block accumulates into its
+// own grids in photon order, and the blocks are merged in a fixed tree
+// (tbb::parallel_deterministic_reduce, simple_partitioner) by moving or summing leaf nodes. The
+// result is bit-identical for a given seed whatever the thread count.
 #pragma once
 #include "bake/baker.h"
 #include "bake/section_raster.h"

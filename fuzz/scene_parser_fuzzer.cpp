@@ -56,7 +56,7 @@ bool meshPathsAreSandboxed(const std::string& text) {
   bool ok = true;
   bool afterFileKey = false;
   try {
-    nlohmann::json::parse(
+    (void)nlohmann::json::parse(
         text,
         [&](int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
           if (event == nlohmann::json::parse_event_t::key) {

@@ -16,6 +16,7 @@ inline constexpr const char* kFluenceRgb = "fluence_rgb";
 // direction (vector type: contravariant relative). Irradiance on a surface with normal n is
 // max(0, -F.n) when all beams arrive from the front side.
 inline constexpr const char* kFlux = "flux";
+inline constexpr const char* kFluxModelError = "flux_model_error";  // optional (caustic-bake --error-grid)
 
 // File-level metadata keys.
 inline constexpr const char* kMetaUnits = "caustic_units";

@@ -94,6 +94,8 @@ struct Bounds {
 // World-space bounds of one shape (spheres and disks: the transformed object-space box).
 Bounds worldBounds(const Shape& shape);
 
+enum class FluxModel { TriangleArea, Wavefront };
+
 struct BakeSettings {
   bool autoBounds = true;
   Bounds bounds;              // used when autoBounds is false
@@ -102,9 +104,24 @@ struct BakeSettings {
   int lightImageMaxLevel = 0;     // refinement levels beyond the base (paper 2.1); 0: uniform
   double refineAngleDegrees = 10.0;  // refine while directions after an event differ more
   double refineFluxRatio = 0.5;     // refine while a cell's two triangles' flux densities differ more
-  double maxBeamWidthVoxels = 64.0; // refine while a beam's node triangle is wider than this
+  double maxBeamWidthVoxels = 2.0;  // refine while a beam's node triangle is wider than this
+  double minBeamWidthVoxels = 1.0;  // refine by direction or flux only while a beam is wider than this
+  // Extra subdivisions, beyond the quadtree, of light-image triangles whose rays disagree on the
+  // object path (silhouettes, shadow edges); what is still incoherent after them is dropped.
+  int edgeRefineLevels = 3;
+  // Flux density cutoff (paper 5.2), relative to the scene's peak: a beam is not rasterized past
+  // the point where it stays fainter (unless it reconverges); 0 keeps everything.
+  double fluxCutoff = 0.0;
+  // Flux density of smooth beam slabs (paper section 3): the triangle area, or the barycentric
+  // interpolation of the rays' wavefronts.
+  FluxModel fluxModel = FluxModel::TriangleArea;
+  // Refine light-image cells while the two flux models disagree by more than this fraction at a
+  // beam's receiver (0: off); the a-posteriori error estimate of section 3 driving section 2.1.
+  double tolerance = 0.0;
   int maxSpecularEvents = 8;  // reflections + refractions along one path
-  double receiverExtension = 2.0;  // terminal sections extend this many voxels past the receiver (Fig. 8)
+  // Terminal sections extend this many voxels (along the receiver normal) past the receiver (Fig. 8):
+  // half a voxel beyond the default band, so that no band voxel centre lies on the end cap.
+  double receiverExtension = 2.5;
   // Without participating media only voxels within this distance (in voxels) of a diffuse
   // receiver are stored and rasterized; 0 stores the full volume.
   double narrowBandVoxels = 2.0;

@@ -683,7 +683,8 @@ Camera parseCamera(const Value& v) {
 
 BakeSettings parseBake(const Value& v) {
   v.object("the bake settings", {"bounds", "voxel_size", "light_image_resolution", "light_image_max_level",
-                                 "refine_angle_degrees", "refine_flux_ratio", "max_beam_width_voxels",
+                                 "refine_angle_degrees", "refine_flux_ratio", "max_beam_width_voxels", "min_beam_width_voxels",
+                                 "edge_refine_levels", "flux_cutoff", "flux_model", "tolerance",
                                  "max_specular_events", "receiver_extension_voxels", "narrow_band_voxels",
                                  "memory_limit_gib"});
   BakeSettings b;
@@ -720,6 +721,25 @@ BakeSettings parseBake(const Value& v) {
   }
   if (v["max_beam_width_voxels"].present()) {
     b.maxBeamWidthVoxels = v["max_beam_width_voxels"].number("a number > 0 (voxels)", positive);
+  }
+  if (v["min_beam_width_voxels"].present()) {
+    b.minBeamWidthVoxels = v["min_beam_width_voxels"].number("a number >= 0 (voxels)", nonNegative);
+  }
+  if (v["edge_refine_levels"].present()) b.edgeRefineLevels = v["edge_refine_levels"].integer(0, 12);
+  if (v["flux_cutoff"].present()) {
+    b.fluxCutoff = v["flux_cutoff"].number("a number in [0, 1) (fraction of the peak flux density)",
+                                           [](double x) { return x >= 0.0 && x < 1.0; });
+  }
+  if (const Value model = v["flux_model"]; model.present()) {
+    const std::string what = "\"triangle-area\" or \"wavefront\"";
+    if (!model.json().is_string()) model.expected(what);
+    const std::string name = model.json().get<std::string>();
+    if (name == "triangle-area") b.fluxModel = FluxModel::TriangleArea;
+    else if (name == "wavefront") b.fluxModel = FluxModel::Wavefront;
+    else model.expected(what);
+  }
+  if (v["tolerance"].present()) {
+    b.tolerance = v["tolerance"].number("a number >= 0 (relative flux density disagreement; 0: off)", nonNegative);
   }
   b.maxSpecularEvents = v["max_specular_events"].integer(0, kMaxSpecularEvents);
   if (v["receiver_extension_voxels"].present()) {

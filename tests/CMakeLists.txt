@@ -2,8 +2,9 @@
 include(GoogleTest)
 file(GLOB UNIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 add_executable(unit_tests ${UNIT_TEST_SOURCES})
-target_link_libraries(unit_tests PRIVATE caustic_bake caustic_render GTest::gtest GTest::gtest_main)
-target_compile_definitions(unit_tests PRIVATE CAUSTICS_DATA_DIR="${CMAKE_SOURCE_DIR}/data")
+target_link_libraries(unit_tests PRIVATE caustic_bake caustic_render caustic_benchlib GTest::gtest GTest::gtest_main)
+target_compile_definitions(unit_tests PRIVATE CAUSTICS_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
+                                              CAUSTICS_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data")
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60)
 
 file(GLOB CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)

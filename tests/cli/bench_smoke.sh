@@ -74,11 +74,34 @@ EOF
   fi
 fi
 
+# --- closed form: photons on the flat mirror against the image source ------------------------------
+# Measured 0.50% relative L1 at 1e6 photons (seed 1) against K = 8 (itself within ~0.2%); the
+# estimator is deterministic, so the 2% bound is not a statistical test.
+scene="$CAUSTICS_DATA_DIR/scenes/flat_mirror.json"
+rc=0
+"$photons" "$scene" -o "$tmp/fm.vdb" --photons 1000000 --seed 1 --quiet >"$tmp/stdout" 2>"$tmp/stderr" || rc=$?
+if [ "$rc" -ne 0 ]; then
+  fail "photons vs image source" "caustic-photons exit status $rc"
+elif ! "$compare" "$tmp/fm.vdb" --analytic-mirror "$scene" --samples 8 --json >"$tmp/cmp.json" 2>"$tmp/stderr"; then
+  fail "photons vs image source" "caustic-compare --analytic-mirror failed"
+elif msg=$("$PYTHON" - "$tmp/cmp.json" 2>&1 <<'EOF'
+import json, sys
+c = json.load(open(sys.argv[1]))
+line = "rel L1 %.4f, RMSE %.4f, bias %+.4f over %d voxels" % (c["rel_l1"], c["rel_rmse"], c["rel_bias"], c["voxels"])
+print(line)
+sys.exit(0 if c["voxels"] > 1000 and c["rel_l1"] < 0.02 and abs(c["rel_bias"]) < 0.01 else 1)
+EOF
+); then
+  pass "photons vs image source ($msg)"
+else
+  fail "photons vs image source" "$msg (expected rel L1 < 0.02, |bias| < 0.01)"
+fi
+
 # --- tools/bench --size smoke --------------------------------------------------------------------
 out="$tmp/bench"
 docs_before=$(stat -c %Y "$repo/docs/benchmarks.md" 2>/dev/null || echo none)
 rc=0
-"$PYTHON" "$repo/tools/bench" --size smoke --out "$out" --bin "$build_dir" >"$tmp/stdout" 2>"$tmp/stderr" || rc=$?
+"$PYTHON" "$repo/tools/bench" --size smoke --scenes glass_sphere,ring,flat_mirror --out "$out" --bin "$build_dir" >"$tmp/stdout" 2>"$tmp/stderr" || rc=$?
 if [ "$rc" -ne 0 ]; then
   fail "tools/bench --size smoke" "exit status $rc"
 else

@@ -51,8 +51,11 @@ bool segmentHitsTriangle(const Vec3& o, const Vec3& q, const Vec3& a, const Vec3
 // (a) Tolerance 2% (issue). Sources of error, all far below it: the planar light-image triangle
 // vs its spherical solid angle, O((cell angle)^2) ~ 1e-3 at resolution 64; trilinear
 // interpolation of a 1/d^2 field, O((h/d)^2) ~ 1e-4; float storage, 1e-7.
-TEST(BakeAccuracy, FlatMirrorMatchesImageSource) {
-  const Scene scene = loadScene(dataPath("scenes/flat_mirror.json"));
+namespace {
+
+void checkFlatMirrorAgainstImageSource(FluxModel model) {
+  Scene scene = loadScene(dataPath("scenes/flat_mirror.json"));
+  scene.bake.fluxModel = model;
   const auto result = bakeQuiet(scene);
   ASSERT_GT(result.stats.activeVoxels, 0u);
 
@@ -112,7 +115,17 @@ TEST(BakeAccuracy, FlatMirrorMatchesImageSource) {
     ++tested;
   }
   EXPECT_GE(tested, 20) << "too few interior sample points in the reflection";
-  RecordProperty("worst_relative_error", std::to_string(worst));
+  ::testing::Test::RecordProperty("worst_relative_error", std::to_string(worst));
+}
+
+}  // namespace
+
+TEST(BakeAccuracy, FlatMirrorMatchesImageSource) { checkFlatMirrorAgainstImageSource(FluxModel::TriangleArea); }
+
+// The wavefront model on a flat mirror: the reflected wave is the image source's spherical wave,
+// exactly (flat surface: zero curvature), so the same 2% bound holds.
+TEST(BakeAccuracy, FlatMirrorMatchesImageSourceWithWavefrontModel) {
+  checkFlatMirrorAgainstImageSource(FluxModel::Wavefront);
 }
 
 // (b) Power through the plane z = z0 (a voxel layer just above the floor), from the flux
@@ -125,11 +138,22 @@ TEST(BakeAccuracy, FlatMirrorMatchesImageSource) {
 // silhouette, whose rays disagree on the path and are dropped (reported as incoherent power).
 // Measured: 3.2% at resolution 256, 1.5% at 512, 0.7% at 1024 (first order in the cell size, as
 // a one-cell band predicts); the test runs at 512.
-TEST(BakeAccuracy, GlassSpherePowerThroughPlaneMatchesQuadrature) {
+namespace {
+
+struct PlanePower {
+  double grid = 0.0;      // W through z = h from the baked flux grid
+  double expected = 0.0;  // W from the closed-form quadrature
+  bake::BakeStats stats;
+};
+
+// Power through the voxel layer z = h of the glass-sphere scene (max 2 specular events) from the
+// baked flux, and from an independent quadrature of the R and TT paths.
+PlanePower glassSpherePlanePower(int resolution, int edgeRefineLevels) {
   Scene scene = loadScene(dataPath("scenes/glass_sphere.json"));
   scene.bake.maxSpecularEvents = 2;
-  scene.bake.lightImageResolution = 512;
+  scene.bake.lightImageResolution = resolution;
   scene.bake.lightImageMaxLevel = 0;  // uniform: the measured numbers below are for uniform images
+  scene.bake.edgeRefineLevels = edgeRefineLevels;
   const auto result = bakeQuiet(scene);
   const double h = scene.bake.voxelSize;
   const int layer = 1;  // z = h above the floor at z = 0, inside the default narrow band
@@ -146,7 +170,8 @@ TEST(BakeAccuracy, GlassSpherePowerThroughPlaneMatchesQuadrature) {
   int sphereShape = -1;
   for (size_t s = 0; s < scene.shapes.size(); ++s)
     if (scene.shapes[s].kind == ShapeKind::Sphere) sphereShape = int(s);
-  ASSERT_GE(sphereShape, 0);
+  EXPECT_GE(sphereShape, 0);
+  if (sphereShape < 0) return {};
   const Vec3 c = scene.shapes[sphereShape].objectToWorld.transform(scene.shapes[sphereShape].center);
   const double r = scene.shapes[sphereShape].radius;
   const double n = scene.materials[scene.shapes[sphereShape].material].ior;
@@ -163,10 +188,45 @@ TEST(BakeAccuracy, GlassSpherePowerThroughPlaneMatchesQuadrature) {
     if (crossesInside(s.entry, s.reflected)) expected += intensity * s.r1 * s.domega;
     if (s.out && crossesInside(s.exit, *s.out)) expected += intensity * (1 - s.r1) * (1 - s.r2) * s.domega;
   });
-  ASSERT_GT(expected, 0.0);
-  const double rel = std::abs(gridPower - expected) / expected;
-  EXPECT_LT(rel, 0.03) << "grid " << gridPower << " W, quadrature " << expected << " W";
+  return {gridPower, expected, result.stats};
+}
+
+}  // namespace
+
+// (b) Tolerance 3% (issue). Uniform 512 without edge refinement: measured 1.5%, first order in
+// the cell size (3.2% at 256, 0.7% at 1024), from the light-image triangles across the sphere's
+// silhouette whose rays disagree on the path and are dropped (paper 5.2).
+TEST(BakeAccuracy, GlassSpherePowerThroughPlaneMatchesQuadrature) {
+  const PlanePower p = glassSpherePlanePower(512, 0);
+  ASSERT_GT(p.expected, 0.0);
+  const double rel = std::abs(p.grid - p.expected) / p.expected;
+  EXPECT_LT(rel, 0.03) << "grid " << p.grid << " W, quadrature " << p.expected << " W";
   RecordProperty("relative_error", std::to_string(rel));
+}
+
+// Edge refinement (bake.edge_refine_levels) recovers the power of silhouette triangles: each level
+// halves the dropped solid angle along the silhouette. At uniform 128 the dropped (incoherent)
+// power must fall at least 8x with 4 levels (ideal 16x; the 3% throughput threshold leaves some
+// faint boundaries unrefined), and the plane power must then match the quadrature within 1%,
+// where without it the error is several per cent (measured: 6.5% without, 0.49% with, incoherent
+// power 16x lower).
+TEST(BakeAccuracy, EdgeRefinementRecoversSilhouettePower) {
+  const PlanePower plain = glassSpherePlanePower(128, 0);
+  const PlanePower refined = glassSpherePlanePower(128, 4);
+  ASSERT_GT(plain.expected, 0.0);
+  const double relPlain = std::abs(plain.grid - plain.expected) / plain.expected;
+  const double relRefined = std::abs(refined.grid - refined.expected) / refined.expected;
+  EXPECT_GT(plain.stats.incoherentPowerW, 0.0);
+  EXPECT_LE(refined.stats.incoherentPowerW * 8.0, plain.stats.incoherentPowerW)
+      << "incoherent power " << plain.stats.incoherentPowerW << " W without, " << refined.stats.incoherentPowerW
+      << " W with 4 edge levels";
+  EXPECT_GT(refined.stats.edgeRays, 0u);
+  EXPECT_LT(relRefined, 0.01) << "grid " << refined.grid << " W, quadrature " << refined.expected << " W (without: "
+                              << relPlain << ")";
+  EXPECT_LT(relRefined, relPlain);
+  RecordProperty("relative_error_plain", std::to_string(relPlain));
+  RecordProperty("relative_error_refined", std::to_string(relRefined));
+  RecordProperty("incoherent_ratio", std::to_string(plain.stats.incoherentPowerW / refined.stats.incoherentPowerW));
 }
 
 // (d) Ring with the light directly above its rim (x = +R): on the horizontal cross-section the

@@ -378,6 +378,33 @@ TEST(SceneJsonErrors, WrongTypesAndMissingKeys) {
   EXPECT_CONTAINS(errorOf(j), "test.json: /camera/width: expected an integer in 1..32768, got 12.5");
 }
 
+TEST(SceneJsonErrors, NewBakeSettings) {
+  Json j = baseScene();
+  j["bake"]["flux_model"] = "photons";
+  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/flux_model: expected \"triangle-area\" or \"wavefront\"");
+  j = baseScene();
+  j["bake"]["flux_cutoff"] = 1.0;
+  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/flux_cutoff: expected a number in [0, 1)");
+  j = baseScene();
+  j["bake"]["tolerance"] = -0.1;
+  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/tolerance: expected a number >= 0");
+  j = baseScene();
+  j["bake"]["edge_refine_levels"] = 13;
+  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/edge_refine_levels: expected an integer");
+  j = baseScene();
+  j["bake"]["flux_model"] = "wavefront";
+  j["bake"]["tolerance"] = 0.05;
+  j["bake"]["flux_cutoff"] = 1e-5;
+  j["bake"]["edge_refine_levels"] = 0;
+  j["bake"]["min_beam_width_voxels"] = 0;
+  const Scene s = parse(j, "test.json");
+  EXPECT_EQ(s.bake.fluxModel, FluxModel::Wavefront);
+  EXPECT_EQ(s.bake.tolerance, 0.05);
+  EXPECT_EQ(s.bake.fluxCutoff, 1e-5);
+  EXPECT_EQ(s.bake.edgeRefineLevels, 0);
+  EXPECT_EQ(s.bake.minBeamWidthVoxels, 0.0);
+}
+
 TEST(SceneJsonErrors, OutOfRangeNumbers) {
   Json j = baseScene();
   j["lights"][0]["intensity"] = -3;

@@ -18,7 +18,7 @@
 //    >= 0 (sums of E = I dOmega T / dA >= 0); fluence = mean of fluence_rgb and |flux| <= fluence
 //    (|sum E d| <= sum E), both within float rounding (kGridRelTol); no active voxel lies outside
 //    the grid bounds the bake reports;
-//  * power, three bounds (all are upper bounds on what the grids carry):
+//  * power, four bounds (all upper bounds on what the grids carry):
 //    (P1) stats.specularPowerW + stats.incoherentPowerW <= emittedPowerW (1 + 1e-9). The baker
 //         attributes each light-image triangle's power I dOmega times the terminal throughput of
 //         each of its vertices' paths to beams or to "incoherent"; the triangles tile at most the
@@ -31,16 +31,23 @@
 //         the grid) (DESIGN.md), every path has at most max_specular_events sections, each a
 //         straight segment inside the grid box (length <= its diagonal D), and the total power
 //         of the paths at one depth is <= emitted. So sum(fluence) h^3 <= emitted * events * D.
+//         Loose (observed ratios <= 0.22): it catches gross creation (runaway deposits) only.
 //    (P3) the same integral estimated independently: a fixed-seed stratified Monte Carlo over
-//         the sphere of directions follows the same specular paths with the project's RayTracer
-//         and optics (reflect, splitAtDielectric) and sums Phi * (segment length clipped to the
-//         grid box). Beams and their voxels can only lose power against it (incoherent
-//         triangles, the narrow band), so sum(fluence) h^3 <= kTrackLengthSlack * MC + 5 sigma_MC.
-//         This is tight enough to catch a double deposition (2x) that (P2) would miss; the slack
-//         covers the light-image discretisation and voxel-centre sampling of beam outlines.
+//         the sphere of directions (64^2 per light) follows the same specular paths with the
+//         project's RayTracer and optics (reflect, splitAtDielectric) and sums Phi * (segment
+//         length clipped to the grid box), each segment of a path tree once. Beams and their
+//         voxels can only lose power against it (incoherent triangles, the narrow band), so
+//         sum(fluence) h^3 <= kTrackLengthSlack * MC + 5 sigma_MC (used where >= 200 directions
+//         reach the grid specularly). Tight enough to catch a double deposition (2x) that P2
+//         misses - it found one (SharedSectionDepositedOnce below); the 1.3 slack covers the
+//         light-image discretisation and the voxel-centre sampling of beam outlines (observed
+//         ratios <= 0.97 on full-volume scenes).
+//    (P4) sum(fluence) h^3 <= kSectionSlack * stats.trackLengthPowerWm, the baker's own sum
+//         of Phi * length over the sections it rasterized: the rasterizer may not put more into
+//         the voxels than the sections carry (works for small objects too, where P3 is skipped).
 //  * determinism: the 1-thread and 2-thread bakes are compared voxel by voxel (same active
-//    voxels, same bits). Bit equality is required (kRequireBitIdentical); see the end of the file
-//    for the per-family summary line the tests print.
+//    voxels, same bits). Bit equality is required (kRequireBitIdentical). Each family prints a
+//    summary line (scenes, bit-identical count, largest ratio to each bound, seconds).
 #include "bake/baker.h"
 #include "scene/errors.h"
 #include "scene/optics.h"
@@ -103,15 +110,10 @@ constexpr double kTrackLengthSlack = 1.3;
 // are left to P1 and P2).
 constexpr int kStrata = 64;
 constexpr uint64_t kMinContributingSamples = 200;
-// KNOWN BAKER ISSUE (found by this suite, bake/baker.cpp rasterizeTriangle): every path of a
-// vertex's tree rasterizes all of its sections from the first one, so a section shared by several
-// paths (the segment inside glass before an internal reflect/refract split, or between two
-// dielectrics) is deposited once per path below it, each time at its full throughput: the fluence
-// integral exceeds the physical track length (2-3x inside glass spheres at 3+ events). While this
-// is true, (P3) compares with the Monte Carlo that counts shared sections the same way (still
-// catching any other power creation) and StressScenes.SharedSectionDepositedOnce is skipped with
-// the measured excess. Set to false once the baker deposits each section once.
-constexpr bool kBakerDepositsSharedPrefixPerPath = false;  // fixed: shared sections are deposited once
+// (P4) slack on the baker's section track length: it takes a section's length in the grid as the
+// mean of its three rays' lengths, exact for narrow beams but not for wide ones (light image 8)
+// cut by the grid boundary or converging; observed up to 1.31. A 2x double deposition fails.
+constexpr double kSectionSlack = 1.5;
 // Determinism across thread counts: bit equality is what the baker promises.
 constexpr bool kRequireBitIdentical = true;
 // Used only if kRequireBitIdentical is false: relative to the voxel's fluence.
@@ -144,7 +146,6 @@ class Rng {
       default: return uniform(kMinIor, kMaxIor);
     }
   }
-  std::mt19937_64& engine() { return engine_; }
 
  private:
   std::mt19937_64 engine_;
@@ -206,7 +207,7 @@ class Builder {
     }
     shapes_.push_back({{"type", "sphere"}, {"material", m}, {"center", vec(world(c))}, {"radius", r * s_}});
   }
-  // Box [lo, hi] (unit space) turned by `rotate` about `pivot`, or axis-aligned.
+  // Box [lo, hi] (unit space), axis-aligned or turned by a random rotation about its centre.
   void box(const Vec3& lo, const Vec3& hi, const std::string& m, bool rotated = false) {
     if (!rotated) {
       shapes_.push_back({{"type", "box"}, {"material", m}, {"min", vec(world(lo))}, {"max", vec(world(hi))}});
@@ -249,13 +250,16 @@ class Builder {
     }
     const Vec3 extent = hi - lo;
     const double longest = std::max({extent.x(), extent.y(), extent.z()});
-    const double voxel = longest / rng_.integer(16, 40);  // at most 40^3 = 64000 voxels
-    // Cost ~ light-image triangles x sections per path: keep res^2 4^level events under a budget.
+    // Cost: light-image cells x 4^level x max_specular_events (resolution, then the level, lowered
+    // to fit kCostBudget), and voxels per axis (fewer for long paths: thin and focused beams are
+    // split into beamlets about a quarter voxel apart, so their cost grows with the voxel count).
     const int events = rng_.chance(0.05) ? 0 : rng_.integer(1, 8);
-    const int level = adaptiveLightImage && rng_.chance(0.4) ? 1 : 0;
+    int level = adaptiveLightImage && rng_.chance(0.4) ? 1 : 0;
     int resolution = rng_.integer(8, 24);
-    while (resolution > 8 && double(resolution) * resolution * (1 << (2 * level)) * std::max(1, events) > kCostBudget)
-      --resolution;
+    const auto cost = [&] { return double(resolution) * resolution * (1 << (2 * level)) * std::max(1, events); };
+    while (resolution > 8 && cost() > kCostBudget) --resolution;
+    if (cost() > kCostBudget) level = 0;
+    const double voxel = longest / rng_.integer(16, events <= 3 ? 40 : 28);  // <= 40^3 = 64000 voxels
     Json bake = {{"bounds", {{"min", vec(world(lo))}, {"max", vec(world(hi))}}},
                  {"voxel_size", voxel * s_},
                  {"light_image_resolution", resolution},
@@ -775,11 +779,7 @@ double clippedLength(const Vec3& p0, const Vec3& p1, const Vec3& lo, const Vec3&
 // are dropped.
 struct TrackEstimate {
   double value = 0.0, sigma = 0.0;  // W m
-};
-struct TrackEstimates {
-  TrackEstimate physical;  // every segment once
-  TrackEstimate perPath;   // every segment once per path (leaf) through it
-  uint64_t contributingSamples = 0;
+  uint64_t contributingSamples = 0;  // directions whose paths reach the grid
 };
 
 class TrackLengthMonteCarlo {
@@ -788,71 +788,52 @@ class TrackLengthMonteCarlo {
                         double extension)
       : scene_(scene), tracer_(tracer), lo_(lo), hi_(hi), extension_(extension) {}
 
-  // m x m strata (z, phi) per light, each jittered once; both counts of the tree (Tree) at once.
-  TrackEstimates estimate(uint64_t seed, int m) const {
-    TrackEstimates out;
+  // m x m strata (z, phi) per light, each jittered once.
+  TrackEstimate estimate(uint64_t seed, int m) const {
+    TrackEstimate out;
     std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> u01(0.0, 1.0);
     const double weight = 4.0 * M_PI / (double(m) * m);
-    double var[2] = {0.0, 0.0};
+    double variance = 0.0;
     for (const PointLight& light : scene_.lights) {
       const Rgb intensity = light.intensityRgb();
-      double sum[2] = {0.0, 0.0}, sum2[2] = {0.0, 0.0};
+      double sum = 0.0, sum2 = 0.0;
       for (int i = 0; i < m; ++i)
         for (int j = 0; j < m; ++j) {
           const double z = 1.0 - 2.0 * (i + u01(rng)) / m, phi = 2.0 * M_PI * (j + u01(rng)) / m;
           const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
           const Vec3 dir(r * std::cos(phi), r * std::sin(phi), z);
-          const Tree t = follow(light.position, dir, intensity, Rgb(1.0), 0);
-          const double x[2] = {weight * t.once, weight * t.perLeaf};
-          if (x[1] > 0.0) ++out.contributingSamples;
-          for (int k = 0; k < 2; ++k) {
-            sum[k] += x[k];
-            sum2[k] += x[k] * x[k];
-          }
+          const double x = weight * follow(light.position, dir, intensity, Rgb(1.0), 0);
+          if (x > 0.0) ++out.contributingSamples;
+          sum += x;
+          sum2 += x * x;
         }
       const double n = double(m) * m;
-      for (int k = 0; k < 2; ++k) {
-        (k ? out.perPath : out.physical).value += sum[k];
-        var[k] += std::max(0.0, sum2[k] - sum[k] * sum[k] / n);  // n * variance of one sample (iid)
-      }
+      out.value += sum;
+      variance += std::max(0.0, sum2 - sum * sum / n);  // n * variance of one sample (iid bound)
     }
-    out.physical.sigma = std::sqrt(var[0]);
-    out.perPath.sigma = std::sqrt(var[1]);
+    out.sigma = std::sqrt(variance);
     return out;
   }
 
  private:
-  struct Tree {
-    double once = 0.0;     // every segment once: the physical track length
-    double perLeaf = 0.0;  // every segment once per path through it
-    double leaves = 0.0;   // paths (terminal nodes) below
-  };
-
-  // The tree of paths after `origin`, weighted by the band-averaged power I * T of each segment;
-  // `events` specular events so far (0: the direct segment, not counted).
-  Tree follow(const Vec3& origin, const Vec3& dir, const Rgb& intensity, const Rgb& throughput, int events) const {
+  // Track length of the tree of paths after `origin`, each segment once, weighted by the
+  // band-averaged power I * T it carries; `events` specular events so far (0: the direct
+  // segment, not counted).
+  double follow(const Vec3& origin, const Vec3& dir, const Rgb& intensity, const Rgb& throughput, int events) const {
     const double weight = events == 0 ? 0.0 : meanComponent(intensity * throughput);
-    const auto leaf = [&](double length) {
-      const double v = weight * length;
-      return Tree{v, v, events == 0 ? 0.0 : 1.0};
-    };
     const auto hit = tracer_.intersect(origin, dir, tracer_.epsilonAt(origin));
     if (!hit) {
       const double far = 4.0 * ((origin - (lo_ + hi_) * 0.5).length() + (hi_ - lo_).length());
-      return leaf(clippedLength(origin, origin + dir * far, lo_, hi_));
+      return weight * clippedLength(origin, origin + dir * far, lo_, hi_);
     }
     const Material& material = scene_.materialOf(hit->shape);
-    if (material.kind == MaterialKind::Diffuse) return leaf(clippedLength(origin, hit->position + dir * extension_, lo_, hi_));
-    const double segment = weight * clippedLength(origin, hit->position, lo_, hi_);
-    if (events >= scene_.bake.maxSpecularEvents) return leaf(clippedLength(origin, hit->position, lo_, hi_));
-    Tree below;
+    if (material.kind == MaterialKind::Diffuse)
+      return weight * clippedLength(origin, hit->position + dir * extension_, lo_, hi_);
+    double sum = weight * clippedLength(origin, hit->position, lo_, hi_);
+    if (events >= scene_.bake.maxSpecularEvents) return sum;
     const auto branch = [&](const Vec3& newDir, const Rgb& t) {
-      if (maxComponent(t) < 1e-6) return;  // dropped, as the tracer's minimum throughput
-      const Tree c = follow(hit->position, newDir, intensity, t, events + 1);
-      below.once += c.once;
-      below.perLeaf += c.perLeaf;
-      below.leaves += c.leaves;
+      if (maxComponent(t) >= 1e-6) sum += follow(hit->position, newDir, intensity, t, events + 1);  // as the tracer
     };
     if (material.kind == MaterialKind::Mirror) {
       Vec3 r = normalized(reflect(dir, hit->shadingNormal));
@@ -864,7 +845,7 @@ class TrackLengthMonteCarlo {
       branch(split.reflected, throughput * split.reflectance);
       if (split.refracted) branch(*split.refracted, throughput * (1.0 - split.reflectance));
     }
-    return Tree{segment + below.once, segment * below.leaves + below.perLeaf, below.leaves};
+    return sum;
   }
 
   const Scene& scene_;
@@ -914,9 +895,8 @@ GridDiff compareGrids(const GridT& a, const GridT& b, const openvdb::FloatGrid& 
 struct Summary {
   int scenes = 0, baked = 0, rejectedAsDocumented = 0, bitIdentical = 0, p3Checked = 0;
   double minP3Full = 1e300, maxP3Full = 0.0;  // bake / MC where the full volume is stored
-  int overPhysical = 0;          // scenes above the physical track length (beyond the slack)
-  double maxOverPhysical = 0.0;  // largest bake / physical track length
   double bakeSeconds = 0.0, monteCarloSeconds = 0.0;
+  double maxP4 = 0.0, minP4Full = 1e300;
   double maxThreadRelDiff = 0.0;
   double maxP1 = 0.0, maxP2 = 0.0, maxP3 = 0.0;  // largest ratio bake / bound seen
   double minEnclosed = 1.0;                    // smallest (specular + incoherent) / emitted, light inside glass
@@ -1008,7 +988,6 @@ void runCase(const FamilyInfo& family, int index, const fs::path& dir, Summary& 
     options.threads = 2;
     two = bake::bakeCaustics(scene, tracer, options);
     summary.bakeSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - tBake).count();
-    if (getenv("STRESS_SLOW")) { double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - tBake).count(); if (dt > 0.4) std::cout << "SLOW " << dt << " " << where << " " << gen.doc["bake"].dump() << " voxels " << one.stats.activeVoxels << " sections " << one.stats.sections << " tris " << one.stats.lightImageTriangles << "\n"; }
     ++summary.baked;
 
     // Grids.
@@ -1055,27 +1034,32 @@ void runCase(const FamilyInfo& family, int index, const fs::path& dir, Summary& 
     if (!gridIndex.empty() && emitted > 0.0) {
       const auto tMc = std::chrono::steady_clock::now();
       const TrackLengthMonteCarlo mc(scene, tracer, lo, hi, scene.bake.receiverExtension * h);
-      const TrackEstimates est = mc.estimate(seed ^ 0x5eed, kStrata);
+      const TrackEstimate est = mc.estimate(seed ^ 0x5eed, kStrata);
       summary.monteCarloSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - tMc).count();
       if (est.contributingSamples >= kMinContributingSamples) {
-        const TrackEstimate& ref = kBakerDepositsSharedPrefixPerPath ? est.perPath : est.physical;
-        const double p3 = kTrackLengthSlack * ref.value + 5.0 * ref.sigma + 1e-12 * emitted * diagonal;
+        const double p3 = kTrackLengthSlack * est.value + 5.0 * est.sigma + 1e-12 * emitted * diagonal;
         EXPECT_LE(integral, p3) << "sum(fluence) h^3 = " << integral << " W m exceeds the Monte Carlo track length "
-                                << ref.value << " +- " << ref.sigma << " W m (x" << kTrackLengthSlack << ")"
-                                << (kBakerDepositsSharedPrefixPerPath ? ", counting shared sections once per path" : "")
-                                << "; physical track length " << est.physical.value << " W m";
+                                << est.value << " +- " << est.sigma << " W m (x" << kTrackLengthSlack << ")";
         ++summary.p3Checked;
-        if (ref.value > 0.0) summary.maxP3 = std::max(summary.maxP3, integral / ref.value);
-        if (est.physical.value > 0.0) {
-          const double excess = integral / est.physical.value;
-          summary.maxOverPhysical = std::max(summary.maxOverPhysical, excess);
-          if (integral > kTrackLengthSlack * est.physical.value + 5.0 * est.physical.sigma) ++summary.overPhysical;
+        if (est.value > 0.0) {
+          summary.maxP3 = std::max(summary.maxP3, integral / est.value);
           if (scene.bake.narrowBandVoxels == 0.0) {
-            summary.minP3Full = std::min(summary.minP3Full, integral / ref.value);
-            summary.maxP3Full = std::max(summary.maxP3Full, integral / ref.value);
+            summary.minP3Full = std::min(summary.minP3Full, integral / est.value);
+            summary.maxP3Full = std::max(summary.maxP3Full, integral / est.value);
           }
         }
       }
+    }
+
+    // (P4) the baker's own track-length statistic (sum over rasterized sections of Phi times the
+    // mean length of its three rays inside the grid): the voxels may not hold more than it.
+    EXPECT_LE(integral, kSectionSlack * st.trackLengthPowerWm + 1e-12 * emitted * diagonal)
+        << "sum(fluence) h^3 = " << integral << " W m exceeds the baker's section track length "
+        << st.trackLengthPowerWm << " W m (x" << kSectionSlack << ")";
+    if (st.trackLengthPowerWm > 0.0) {
+      summary.maxP4 = std::max(summary.maxP4, integral / st.trackLengthPowerWm);
+      if (scene.bake.narrowBandVoxels == 0.0)
+        summary.minP4Full = std::min(summary.minP4Full, integral / st.trackLengthPowerWm);
     }
 
     // Determinism: 1 thread against 2 threads.
@@ -1118,9 +1102,7 @@ void runFamily(const FamilyInfo& family) {
        << summary.bitIdentical << "/" << summary.baked << " (max relative difference " << summary.maxThreadRelDiff
        << "); max ratios P1 " << summary.maxP1 << ", P2 " << summary.maxP2 << ", P3 " << summary.maxP3
        << " (checked in " << summary.p3Checked << "; full-volume bake/MC in [" << summary.minP3Full << ", "
-       << summary.maxP3Full << "])";
-  line << "; bake / physical track length up to " << summary.maxOverPhysical << ", above it in "
-       << summary.overPhysical << " scenes";
+       << summary.maxP3Full << "]), P4 " << summary.maxP4 << " (full-volume min " << summary.minP4Full << ")";
   if (summary.minEnclosed < 1.0) line << "; enclosed light min " << summary.minEnclosed;
   line << "; " << summary.seconds << " s (bakes " << summary.bakeSeconds << " s, Monte Carlo "
        << summary.monteCarloSeconds << " s)";
@@ -1152,12 +1134,14 @@ TEST(StressScenes, LightOnSurface) { runFamily(kLightOnSurface); }
 TEST(StressScenes, GrazingIncidence) { runFamily(kGrazing); }
 TEST(StressScenes, DegenerateAndNeedleTriangles) { runFamily(kDegenerate); }
 
-// The reproduction of kBakerDepositsSharedPrefixPerPath: the glass sphere of
-// data/scenes/glass_sphere.json (IOR 1.5) with three specular events and the full volume stored.
-// Most power crosses the sphere on refract-refract paths, but the refract-reflect-* paths share
-// their in-glass section, so a baker that deposits every section once per path puts it in
-// several times. Expected: the physical track length (Monte Carlo, 256^2 directions, sigma ~3%),
-// less the power of incoherent light-image triangles (~15% at resolution 64): within [0.75, 1.1].
+// Regression case of the first finding of this suite (fixed in the baker, commit 18610ec): every
+// path of a vertex ray's tree rasterized all its sections from the first, so a section shared by
+// several paths (the chord inside glass before an internal reflect/refract split) was deposited
+// once per path below it, at its full throughput; P3 caught it at up to 2.4x the physical track
+// length. The glass sphere of data/scenes/glass_sphere.json (IOR 1.5), three specular events,
+// the full volume stored: a baker that deposits per path gives ~2x the physical track length
+// (Monte Carlo, 256^2 directions, sigma ~3%); the correct one gives it less the power of
+// incoherent light-image triangles (~15% at resolution 64). Accepted: [0.75, 1.1] x physical.
 TEST(StressScenes, SharedSectionDepositedOnce) {
   const std::string text = R"({"version": 1,
     "lights": [{"position": [0, 0, 3], "intensity": 10}],
@@ -1180,21 +1164,15 @@ TEST(StressScenes, SharedSectionDepositedOnce) {
   const Vec3 lo = (Vec3(gi.min().x(), gi.min().y(), gi.min().z()) - Vec3(0.5)) * h;
   const Vec3 hi = (Vec3(gi.max().x(), gi.max().y(), gi.max().z()) + Vec3(0.5)) * h;
   const TrackLengthMonteCarlo mc(scene, tracer, lo, hi, scene.bake.receiverExtension * h);
-  const TrackEstimates est = mc.estimate(7, 256);
+  const TrackEstimate est = mc.estimate(7, 256);
   const double integral = sum * h * h * h;
   std::ostringstream msg;
-  msg << "sum(fluence) h^3 = " << integral << " W m; physical track length " << est.physical.value << " +- "
-      << est.physical.sigma << " W m; counting shared sections once per path " << est.perPath.value << " W m";
+  msg << "sum(fluence) h^3 = " << integral << " W m; physical track length " << est.value << " +- " << est.sigma
+      << " W m";
   std::cout << "shared section: " << msg.str() << std::endl;
-  RecordProperty("ratio_to_physical", std::to_string(integral / est.physical.value));
-  if (kBakerDepositsSharedPrefixPerPath) {
-    if (integral <= 1.1 * est.physical.value + 3.0 * est.physical.sigma)
-      std::cout << "shared section: the baker now deposits shared sections once; set "
-                   "kBakerDepositsSharedPrefixPerPath = false in tests/unit/test_stress.cpp" << std::endl;
-    GTEST_SKIP() << "known baker issue (kBakerDepositsSharedPrefixPerPath): " << msg.str();
-  }
-  EXPECT_LE(integral, 1.1 * est.physical.value + 3.0 * est.physical.sigma) << msg.str();
-  EXPECT_GE(integral, 0.75 * est.physical.value - 3.0 * est.physical.sigma) << msg.str();
+  RecordProperty("ratio_to_physical", std::to_string(integral / est.value));
+  EXPECT_LE(integral, 1.1 * est.value + 3.0 * est.sigma) << msg.str();
+  EXPECT_GE(integral, 0.75 * est.value - 3.0 * est.sigma) << msg.str();
 }
 
 // Fuzzer findings kept as regression cases (tools/fuzz): every file in fuzz/regressions/ must
