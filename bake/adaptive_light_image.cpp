@@ -141,10 +141,11 @@ class FaceBuilder {
     if (widest > settings_.maxBeamWidth) return Disagreement::Criteria;
     // The a-posteriori estimate (paper section 3): triangle-area against interpolated-wavefront
     // flux density (per unit intensity, Fresnel excluded) at the receiver, for both triangles.
+    // Solid angles of the cell's two triangles (0 1 2) and (0 2 3), for both flux criteria.
+    const double omega[2] = {
+        sphericalTriangleSolidAngle(v[corner[0]].direction, v[corner[1]].direction, v[corner[2]].direction),
+        sphericalTriangleSolidAngle(v[corner[0]].direction, v[corner[2]].direction, v[corner[3]].direction)};
     if (settings_.tolerance > 0.0) {
-      const double omega[2] = {
-          sphericalTriangleSolidAngle(v[corner[0]].direction, v[corner[1]].direction, v[corner[2]].direction),
-          sphericalTriangleSolidAngle(v[corner[0]].direction, v[corner[2]].direction, v[corner[3]].direction)};
       const int tri[2][3] = {{0, 1, 2}, {0, 2, 3}};
       for (const auto& q : corners) {
         if (q[0]->terminal() != PathEvent::DiffuseReceiver) continue;
@@ -163,8 +164,6 @@ class FaceBuilder {
     // shape (box-filtered voxels, section_raster.cpp deposits thin beams by track length).
     if (widest <= settings_.minBeamWidth) return Disagreement::None;
     const double cosMax = std::cos(settings_.maxAngleRadians);
-    const double omegaA = sphericalTriangleSolidAngle(v[corner[0]].direction, v[corner[1]].direction, v[corner[2]].direction);
-    const double omegaB = sphericalTriangleSolidAngle(v[corner[0]].direction, v[corner[2]].direction, v[corner[3]].direction);
     for (const auto& q : corners) {
       const LightPath& p = *q[0];
       const size_t nodes = p.nodes.size();
@@ -179,7 +178,7 @@ class FaceBuilder {
         const double area = 0.5 * std::abs((pb - pa).cross(pc - pa).dot(n));
         return area > 0.0 ? omega / area : 1e300;
       };
-      const double eA = flux(0, 1, 2, omegaA), eB = flux(0, 2, 3, omegaB);
+      const double eA = flux(0, 1, 2, omega[0]), eB = flux(0, 2, 3, omega[1]);
       if (std::max(eA, eB) > (1.0 + settings_.maxFluxRatio) * std::min(eA, eB)) return Disagreement::Criteria;
     }
     return Disagreement::None;

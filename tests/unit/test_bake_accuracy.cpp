@@ -4,6 +4,7 @@
 //      the same light paths (Fresnel transmission twice, and the outer reflection);
 //  (d) ring: the brightest caustic pixel lies at the paraxial cusp, R/3 from the centre.
 #include "bake/baker.h"
+#include "bake_quietly.h"
 #include "render/camera_rays.h"
 #include "render/caustic_lookup.h"
 #include "render/renderer.h"
@@ -21,13 +22,6 @@ using namespace caustic;
 namespace {
 
 std::string dataPath(const std::string& rel) { return std::string(CAUSTICS_DATA_DIR) + "/" + rel; }
-
-bake::BakeResult bakeQuiet(const Scene& scene) {
-  const RayTracer tracer(scene);
-  bake::BakeOptions options;
-  options.quiet = true;
-  return bake::bakeCaustics(scene, tracer, options);
-}
 
 // Independent ray-triangle test (not the tracer's), for the image-source footprint.
 bool segmentHitsTriangle(const Vec3& o, const Vec3& q, const Vec3& a, const Vec3& b, const Vec3& c,
@@ -56,7 +50,7 @@ namespace {
 void checkFlatMirrorAgainstImageSource(FluxModel model) {
   Scene scene = loadScene(dataPath("scenes/flat_mirror.json"));
   scene.bake.fluxModel = model;
-  const auto result = bakeQuiet(scene);
+  const auto result = test::bakeQuietly(scene);
   ASSERT_GT(result.stats.activeVoxels, 0u);
 
   int mirrorShape = -1, floorShape = -1;
@@ -154,7 +148,7 @@ PlanePower glassSpherePlanePower(int resolution, int edgeRefineLevels) {
   scene.bake.lightImageResolution = resolution;
   scene.bake.lightImageMaxLevel = 0;  // uniform: the measured numbers below are for uniform images
   scene.bake.edgeRefineLevels = edgeRefineLevels;
-  const auto result = bakeQuiet(scene);
+  const auto result = test::bakeQuietly(scene);
   const double h = scene.bake.voxelSize;
   const int layer = 1;  // z = h above the floor at z = 0, inside the default narrow band
   const double z0 = layer * h;
@@ -238,7 +232,7 @@ TEST(BakeAccuracy, RingCardioidCuspAtParaxialFocus) {
   const double R = 1.0;  // data/scenes/ring.json: inner wall radius 1, centred at the origin
   ASSERT_NEAR(scene.lights[0].position.x(), R, 1e-9);
   ASSERT_NEAR(scene.lights[0].position.y(), 0.0, 1e-9);
-  const auto result = bakeQuiet(scene);
+  const auto result = test::bakeQuietly(scene);
   const RayTracer tracer(scene);
   const render::CausticLookup lookup(result.fluence, result.fluenceRgb, result.flux, "ring bake");
   render::RenderOptions options;

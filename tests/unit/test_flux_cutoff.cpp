@@ -7,6 +7,7 @@
 // focus inside the glass, so the cutoff is steep: 1e-4 already cuts 11.6% of the power and moves
 // the grid by 2.9% (the sphere's faint outer reflection).
 #include "bake/baker.h"
+#include "bake_quietly.h"
 #include "bench/grid_error.h"
 #include "scene/scene_json.h"
 
@@ -21,10 +22,7 @@ bake::BakeResult bakeGlassSphere(double cutoff) {
   scene.bake.lightImageResolution = 64;
   scene.bake.lightImageMaxLevel = 0;
   scene.bake.fluxCutoff = cutoff;
-  const RayTracer tracer(scene);
-  bake::BakeOptions options;
-  options.quiet = true;
-  return bake::bakeCaustics(scene, tracer, options);
+  return test::bakeQuietly(scene);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 //  * Tolerance on the ring (wide beams allowed): a tolerance refines more cells than none, and a
 //    loose tolerance is met while a strict one reports the cells capped at the maximum level.
 #include "bake/baker.h"
+#include "bake_quietly.h"
 #include "scene/scene_json.h"
 
 #include <gtest/gtest.h>
@@ -19,13 +20,7 @@ using namespace caustic;
 
 namespace {
 
-bake::BakeResult bakeScene(const Scene& scene, bool errorGrid) {
-  const RayTracer tracer(scene);
-  bake::BakeOptions options;
-  options.quiet = true;
-  options.modelErrorGrid = errorGrid;
-  return bake::bakeCaustics(scene, tracer, options);
-}
+using test::bakeQuietly;
 
 Scene load(const std::string& name) { return loadScene(std::string(CAUSTICS_DATA_DIR) + "/scenes/" + name + ".json"); }
 
@@ -46,28 +41,28 @@ double relativeModelError(const bake::BakeResult& r) {
 }  // namespace
 
 TEST(FluxModels, ErrorEstimateIsSmallOnFlatMirrorAndLargerOnCurvedMirror) {
-  const bake::BakeResult mirror = bakeScene(load("flat_mirror"), true);
+  const bake::BakeResult mirror = bakeQuietly(load("flat_mirror"), true);
   Scene ring = load("ring");
   ring.bake.maxBeamWidthVoxels = 64.0;
-  const bake::BakeResult curved = bakeScene(ring, true);
+  const bake::BakeResult curved = bakeQuietly(ring, true);
   const double flat = relativeModelError(mirror), ringError = relativeModelError(curved);
   EXPECT_LT(flat, 0.005) << "flat mirror: both models are exact there";
   EXPECT_GT(ringError, flat) << "ring " << ringError << ", flat mirror " << flat;
   ::testing::Test::RecordProperty("flat_mirror_relative_estimate", std::to_string(flat));
   ::testing::Test::RecordProperty("ring_relative_estimate", std::to_string(ringError));
   // Without --error-grid no grid is made.
-  EXPECT_FALSE(bakeScene(load("flat_mirror"), false).modelError);
+  EXPECT_FALSE(bakeQuietly(load("flat_mirror"), false).modelError);
 }
 
 TEST(FluxModels, ToleranceDrivesRefinementAndReportsWhetherItWasMet) {
   Scene ring = load("ring");
   ring.bake.maxBeamWidthVoxels = 64.0;
   ring.bake.lightImageMaxLevel = 3;
-  const bake::BakeResult off = bakeScene(ring, false);
+  const bake::BakeResult off = bakeQuietly(ring, false);
   ring.bake.tolerance = 0.03;
-  const bake::BakeResult strict = bakeScene(ring, false);
+  const bake::BakeResult strict = bakeQuietly(ring, false);
   ring.bake.tolerance = 1e6;  // any two positive numbers agree within it
-  const bake::BakeResult loose = bakeScene(ring, false);
+  const bake::BakeResult loose = bakeQuietly(ring, false);
   EXPECT_EQ(off.stats.toleranceCappedLeaves, 0u);
   EXPECT_GT(strict.stats.lightImageTriangles, off.stats.lightImageTriangles);
   EXPECT_GT(strict.stats.toleranceCappedLeaves, 0u) << "3% cannot be met at level 3 on the ring";

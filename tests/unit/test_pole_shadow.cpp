@@ -12,6 +12,7 @@
 // still straddling it are split further by edge refinement (bake.edge_refine_levels); no shadow
 // ray is needed where no ray sees the bar. The test reports how many edge rays that took.
 #include "bake/baker.h"
+#include "bake_quietly.h"
 #include "scene/scene_json.h"
 #include "sphere_paths.h"
 
@@ -43,13 +44,6 @@ Scene glassSphere(bool withBar) {
   return parseScene(j.dump(), path);
 }
 
-bake::BakeResult bakeQuiet(const Scene& scene) {
-  const RayTracer tracer(scene);
-  bake::BakeOptions options;
-  options.quiet = true;
-  return bake::bakeCaustics(scene, tracer, options);
-}
-
 // [first, last] indices of the longest run of true values.
 std::pair<int, int> longestRun(const std::vector<bool>& mask) {
   std::pair<int, int> best{-1, -2};
@@ -68,7 +62,7 @@ std::pair<int, int> longestRun(const std::vector<bool>& mask) {
 TEST(PoleShadow, ThinBarShadowsTheCausticWithTheExpectedWidth) {
   const Scene plain = glassSphere(false), barred = glassSphere(true);
   const double h = plain.bake.voxelSize;
-  const bake::BakeResult without = bakeQuiet(plain), with = bakeQuiet(barred);
+  const bake::BakeResult without = test::bakeQuietly(plain), with = test::bakeQuietly(barred);
 
   // Floor voxels along y = 0, x in [-kHalf, kHalf] voxels: baked fluence with and without the bar.
   constexpr int kHalf = 30;

@@ -11,6 +11,7 @@
 // Measured when the references were made (2 cores): glass sphere 0.26% (bake ~20 s), ring 0.75%
 // (~1.5 s); see the closing note of the issue for the ladder of settings.
 #include "bake/baker.h"
+#include "bake_quietly.h"
 #include "bench/grid_error.h"
 #include "scene/scene_json.h"
 
@@ -29,10 +30,7 @@ std::string referencePath(const std::string& name) {
 
 void expectWithinOnePercent(const std::string& name) {
   const Scene scene = loadScene(dataPath("scenes/" + name + ".json"));
-  const RayTracer tracer(scene);
-  bake::BakeOptions options;
-  options.quiet = true;
-  const bake::BakeResult result = bake::bakeCaustics(scene, tracer, options);
+  const bake::BakeResult result = test::bakeQuietly(scene);
   ASSERT_TRUE(result.fluence);
   const openvdb::FloatGrid::Ptr reference = bench::readFluenceGrid(referencePath(name));
   const bench::GridError err = bench::compareFluence(*result.fluence, *reference);
