@@ -1,7 +1,9 @@
-// caustic-compare: error of a caustics grid against a reference (bench/grid_error.h), or against
-// the analytic flat-mirror reference (bench/mirror_reference.h). Used by tools/bench. Parses
+// caustic-compare: error of a caustics grid against a reference (bench/grid_error.h), against
+// the analytic flat-mirror reference (bench/mirror_reference.h), or of a rendered image against a
+// reference render (--images, bench/image_error.h). Used by tools/bench. Parses
 // options, calls the library, and is the only place that catches exceptions.
 #include "grid_error.h"
+#include "image_error.h"
 #include "mirror_reference.h"
 
 #include "bake/receiver_band.h"
@@ -36,6 +38,13 @@ nlohmann::json toJson(const caustic::bench::GridError& e) {
           {"reference_max", e.referenceMax}};
 }
 
+nlohmann::json toJson(const caustic::bench::ImageError& e) {
+  auto finite = [](double v) -> nlohmann::json { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  return {{"rel_l1", finite(e.relL1)},       {"rel_rmse", finite(e.relRmse)},   {"rel_max", finite(e.relMax)},
+          {"rel_bias", finite(e.relBias())}, {"pixels", e.pixels},              {"test_sum", e.testSum},
+          {"reference_sum", e.referenceSum}};
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -44,12 +53,14 @@ int main(int argc, char** argv) {
       "their active voxels: fluence-weighted relative L1 = sum|a-b|/sum|b|, relative RMSE =\n"
       "sqrt(sum (a-b)^2 / sum b^2), relative max = max|a-b| / max|b|. With --analytic-mirror the\n"
       "reference is the box-averaged image-source fluence of a flat-mirror scene; with\n"
-      "--write-reference it is also (or only, without TEST.vdb) written to a .vdb file."};
+      "--write-reference it is also (or only, without TEST.vdb) written to a .vdb file. With --images,\n"
+      "TEST and REFERENCE are rendered images (caustic-render's .exr) and the same metrics run over\n"
+      "their pixels and RGB channels."};
   std::string testPath, referencePath, mirrorScenePath, writeReferencePath, regionScenePath;
   int samples = caustic::bench::kMirrorReferenceSamplesPerAxis;
   int threads = 0;
   double withinVoxels = 1.0;
-  bool json = false;
+  bool json = false, images = false;
   app.add_option("test", testPath, "grids to evaluate (.vdb from caustic-bake or caustic-photons)");
   app.add_option("reference", referencePath, "reference grids (.vdb)");
   app.add_option("--analytic-mirror", mirrorScenePath,
@@ -64,12 +75,30 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--threads", threads, "worker threads for the analytic reference (0: all cores)")
       ->check(CLI::NonNegativeNumber);
+  app.add_flag("--images", images, "TEST and REFERENCE are rendered images of the same size (e.g. .exr), not grids");
   app.add_flag("--json", json, "print the metrics as JSON on stdout");
   CLI11_PARSE(app, argc, argv);
 
   try {
     openvdb::initialize();
     namespace bench = caustic::bench;
+    if (images) {
+      if (!mirrorScenePath.empty() || !writeReferencePath.empty() || !regionScenePath.empty())
+        throw caustic::InputError("--images compares two images: --analytic-mirror, --write-reference and "
+                                  "--region-scene are for grids");
+      if (testPath.empty() || referencePath.empty()) throw caustic::InputError("--images needs TEST and REFERENCE images");
+      const bench::ImageError e = bench::compareImages(testPath, referencePath);
+      if (json) {
+        nlohmann::json j = toJson(e);
+        j["test"] = testPath;
+        j["reference"] = referencePath;
+        std::cout << j.dump(2) << "\n";
+      } else {
+        std::printf("image: rel L1 %.5g  rel RMSE %.5g  rel max %.5g  bias %+.4g  over %llu pixels\n", e.relL1,
+                    e.relRmse, e.relMax, e.relBias(), (unsigned long long)e.pixels);
+      }
+      return 0;
+    }
     openvdb::FloatGrid::Ptr reference;
     if (!mirrorScenePath.empty()) {
       if (!referencePath.empty()) throw caustic::InputError("give either REFERENCE.vdb or --analytic-mirror, not both");

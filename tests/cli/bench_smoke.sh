@@ -129,7 +129,7 @@ for scene in ("glass_sphere", "ring", "flat_mirror"):
     if not any(e.startswith("baker") for e in ests) or "photons" not in ests:
         problems.append("%s: estimators %s, expected baker and photons rows" % (scene, sorted(ests)))
 for r in rows:
-    for k in ("time_s", "rel_l1", "rel_rmse", "rel_max"):
+    for k in ("time_s", "rel_l1", "rel_rmse", "rel_max", "image_rel_l1", "image_rel_rmse"):
         v = float(r[k])
         if not math.isfinite(v) or v < 0:
             problems.append("%s %s %s: %s = %s" % (r["scene"], r["estimator"], r["label"], k, r[k]))
@@ -139,7 +139,8 @@ fm = sorted((int(r["photons"]), float(r["rel_l1"])) for r in rows
 if len(fm) >= 2 and not fm[-1][1] < fm[0][1]:
     problems.append("flat_mirror photons: error does not fall with the photon count: %s" % fm)
 md = open(os.path.join(out, "benchmarks.md")).read()
-for needle in ("tools/bench --size smoke", "## Time to error", "| glass_sphere |", "photons / best baker"):
+for needle in ("tools/bench --size smoke", "## Time to error", "| glass_sphere |", "photons / best baker",
+               "| image rel. L1 |"):
     if needle not in md:
         problems.append("benchmarks.md lacks %r" % needle)
 for png in ("glass_sphere.png", "ring.png", "flat_mirror.png"):
