@@ -10,6 +10,7 @@
 #include "baker.h"
 
 #include "adaptive_light_image.h"
+#include "grid_bounds.h"
 #include "light_image.h"
 #include "light_paths.h"
 #include "process_memory.h"
@@ -27,13 +28,10 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
-#include <sstream>
 
 namespace caustic::bake {
 namespace {
 
-// Bytes per active voxel summed over the three grids (float + 2 x Vec3f) for the dense estimate.
-constexpr double kBytesPerVoxel = 4.0 + 12.0 + 12.0;
 // Light-image triangles are rasterized in this many fixed chunks, merged in a fixed order.
 constexpr size_t kRasterChunks = 64;
 
@@ -333,31 +331,6 @@ struct RasterBody {
   }
 };
 
-// Index bounds of world bounds `b` at voxel size h. Throws ResourceError, with the estimate,
-// when the grid could need more than `limitGiB` (dense upper bound) or leaves OpenVDB's range.
-// `where` names the scene file and place for the message.
-openvdb::CoordBBox indexBoundsThatFit(const Bounds& b, double h, double limitGiB, const std::string& where) {
-  const Vec3 lo = b.min / h, hi = b.max / h;
-  const double range = double(1 << 30);
-  for (int axis = 0; axis < 3; ++axis)
-    if (std::abs(lo[axis]) > range || std::abs(hi[axis]) > range)
-      throw ResourceError(where + ": grid bounds / voxel size exceed OpenVDB's index range (2^30 voxels per axis)");
-  const Vec3 extent = hi - lo;
-  const double voxels = std::max(1.0, extent.x()) * std::max(1.0, extent.y()) * std::max(1.0, extent.z());
-  const double bytes = voxels * kBytesPerVoxel;
-  if (bytes > limitGiB * 1073741824.0) {
-    std::ostringstream msg;
-    msg.precision(3);
-    msg << where << ": the grid is too large: " << voxels << " voxels (" << extent.x() << " x " << extent.y() << " x "
-        << extent.z() << ") need up to " << bytes / 1073741824.0 << " GiB when dense, over the limit of "
-        << limitGiB << " GiB (bake.memory_limit_gib); increase bake.voxel_size or shrink bake.bounds";
-    throw ResourceError(msg.str());
-  }
-  return openvdb::CoordBBox(
-      openvdb::Coord(int(std::ceil(lo.x())), int(std::ceil(lo.y())), int(std::ceil(lo.z()))),
-      openvdb::Coord(int(std::floor(hi.x())), int(std::floor(hi.y())), int(std::floor(hi.z()))));
-}
-
 }  // namespace
 
 BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeOptions& options) {
@@ -412,9 +385,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   if (!bounds.empty()) {
     grid.indexBounds = indexBoundsThatFit(bounds, h, settings.memoryLimitGiB,
                                           scene.sourcePath + (settings.autoBounds ? ": /bake/bounds (auto)" : ": /bake/bounds"));
-    // The region the voxels cover: voxel i spans [(i - 1/2) h, (i + 1/2) h].
-    grid.worldBox = {Vec3(grid.indexBounds.min().x() - 0.5, grid.indexBounds.min().y() - 0.5, grid.indexBounds.min().z() - 0.5) * h,
-                     Vec3(grid.indexBounds.max().x() + 0.5, grid.indexBounds.max().y() + 0.5, grid.indexBounds.max().z() + 0.5) * h};
+    grid.worldBox = voxelCoverage(grid.indexBounds, h);
   }
 
   // 3. Rasterize the beams of every light-image triangle, without locks (see RasterBody).

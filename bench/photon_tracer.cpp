@@ -3,6 +3,7 @@
 #include "photon_tracer.h"
 
 #include "bake/grid_accumulator.h"
+#include "bake/grid_bounds.h"
 #include "bake/light_paths.h"
 #include "bake/process_memory.h"
 #include "bake/receiver_band.h"
@@ -20,14 +21,11 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
-#include <sstream>
 #include <vector>
 
 namespace caustic::bench {
 namespace {
 
-// Bytes per active voxel summed over the three grids (float + 2 x Vec3f), as the baker's estimate.
-constexpr double kBytesPerVoxel = 4.0 + 12.0 + 12.0;
 // Work blocks: a power of two B of them, with at least kMinPhotonsPerBlock photons each and at most
 // kMaxBlocks, so the partition depends on the photon count only. Block j traces the photons whose
 // index within their light is j modulo B: under the (Owen-scrambled) van der Corput first
@@ -172,29 +170,6 @@ Bounds unionBounds(Bounds a, const Bounds& b) {
   return {minComponent(a.min, b.min), maxComponent(a.max, b.max)};
 }
 
-// Same rule as the baker's: voxel centres i*h within the world bounds, refused beyond the memory
-// limit or OpenVDB's index range.
-openvdb::CoordBBox indexBoundsThatFit(const Bounds& b, double h, double limitGiB, const std::string& where) {
-  const Vec3 lo = b.min / h, hi = b.max / h;
-  const double range = double(1 << 30);
-  for (int axis = 0; axis < 3; ++axis)
-    if (std::abs(lo[axis]) > range || std::abs(hi[axis]) > range)
-      throw ResourceError(where + ": grid bounds / voxel size exceed OpenVDB's index range (2^30 voxels per axis)");
-  const Vec3 extent = hi - lo;
-  const double voxels = std::max(1.0, extent.x()) * std::max(1.0, extent.y()) * std::max(1.0, extent.z());
-  if (voxels * kBytesPerVoxel > limitGiB * 1073741824.0) {
-    std::ostringstream msg;
-    msg.precision(3);
-    msg << where << ": the grid is too large: " << voxels << " voxels need up to "
-        << voxels * kBytesPerVoxel / 1073741824.0 << " GiB when dense, over the limit of " << limitGiB
-        << " GiB (bake.memory_limit_gib)";
-    throw ResourceError(msg.str());
-  }
-  return openvdb::CoordBBox(
-      openvdb::Coord(int(std::ceil(lo.x())), int(std::ceil(lo.y())), int(std::ceil(lo.z()))),
-      openvdb::Coord(int(std::floor(hi.x())), int(std::floor(hi.y())), int(std::floor(hi.z()))));
-}
-
 // ---- tracing -----------------------------------------------------------------------------------
 
 struct Block {
@@ -321,7 +296,7 @@ GridLayout benchGridLayout(const Scene& scene) {
   }
   layout.grid.voxelSize = h;
   if (!layout.bounds.empty()) {
-    layout.grid.indexBounds = indexBoundsThatFit(
+    layout.grid.indexBounds = bake::indexBoundsThatFit(
         layout.bounds, h, settings.memoryLimitGiB,
         scene.sourcePath + (settings.autoBounds ? ": /bake/bounds (auto)" : ": /bake/bounds"));
   }
@@ -334,9 +309,7 @@ GridLayout benchGridLayout(const Scene& scene) {
     layout.grid.indexBounds.intersect(bandBox);
   }
   const openvdb::CoordBBox& ib = layout.grid.indexBounds;
-  if (!ib.empty())
-    layout.grid.worldBox = {Vec3(ib.min().x() - 0.5, ib.min().y() - 0.5, ib.min().z() - 0.5) * h,
-                            Vec3(ib.max().x() + 0.5, ib.max().y() + 0.5, ib.max().z() + 0.5) * h};
+  if (!ib.empty()) layout.grid.worldBox = bake::voxelCoverage(ib, h);
   return layout;
 }
 

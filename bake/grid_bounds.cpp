@@ -1,0 +1,37 @@
+#include "grid_bounds.h"
+
+#include "scene/errors.h"
+
+#include <cmath>
+#include <sstream>
+
+namespace caustic::bake {
+
+openvdb::CoordBBox indexBoundsThatFit(const Bounds& b, double h, double limitGiB, const std::string& where) {
+  const Vec3 lo = b.min / h, hi = b.max / h;
+  const double range = double(1 << 30);
+  for (int axis = 0; axis < 3; ++axis)
+    if (std::abs(lo[axis]) > range || std::abs(hi[axis]) > range)
+      throw ResourceError(where + ": grid bounds / voxel size exceed OpenVDB's index range (2^30 voxels per axis)");
+  const Vec3 extent = hi - lo;
+  const double voxels = std::max(1.0, extent.x()) * std::max(1.0, extent.y()) * std::max(1.0, extent.z());
+  const double bytes = voxels * kBytesPerVoxel;
+  if (bytes > limitGiB * 1073741824.0) {
+    std::ostringstream msg;
+    msg.precision(3);
+    msg << where << ": the grid is too large: " << voxels << " voxels (" << extent.x() << " x " << extent.y() << " x "
+        << extent.z() << ") need up to " << bytes / 1073741824.0 << " GiB when dense, over the limit of "
+        << limitGiB << " GiB (bake.memory_limit_gib); increase bake.voxel_size or shrink bake.bounds";
+    throw ResourceError(msg.str());
+  }
+  return openvdb::CoordBBox(
+      openvdb::Coord(int(std::ceil(lo.x())), int(std::ceil(lo.y())), int(std::ceil(lo.z()))),
+      openvdb::Coord(int(std::floor(hi.x())), int(std::floor(hi.y())), int(std::floor(hi.z()))));
+}
+
+Bounds voxelCoverage(const openvdb::CoordBBox& ib, double h) {
+  return {Vec3(ib.min().x() - 0.5, ib.min().y() - 0.5, ib.min().z() - 0.5) * h,
+          Vec3(ib.max().x() + 0.5, ib.max().y() + 0.5, ib.max().z() + 0.5) * h};
+}
+
+}  // namespace caustic::bake
