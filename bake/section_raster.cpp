@@ -9,18 +9,22 @@
 //    kMaxAreaChangePerVoxel = 0.25 keeps it under 0.4%. Beams tile the light image, so each
 //    voxel centre lies in exactly one beam of a tiling however thin the beams are; only the
 //    outline of a coherent region is decided by voxel centres (error +-h/2 there).
-//  * focusing, inverting or very thin (< kMinAltitudeVoxels) slabs: the beam is split into k^2 beamlets (sub-triangles of its light-image
-//    triangle, uniform in barycentric coordinates, so their density reproduces E = Phi / dA), and
-//    each deposits Phi_b * (length inside the voxel) / V by exact ray-voxel traversal
-//    (Amanatides-Woo). This is exact track length: beams thinner than a voxel keep their power,
-//    and a focus gives a large but finite value. k is chosen so beamlets are at most
-//    kBeamletSpacingVoxels apart.
+//  * focusing, inverting or very thin (< kMinAltitudeVoxels) slabs: the beam is split into
+//    beamlets (sub-triangles of its light-image triangle in barycentric coordinates, so their
+//    density reproduces E = Phi / dA), and each deposits Phi_b * (length inside the voxel) / V by
+//    exact ray-voxel traversal (Amanatides-Woo). This is exact track length: beams thinner than a
+//    voxel keep their power, and a focus gives a large but finite value. The sub-triangles come
+//    from longest-edge bisection until no edge is longer than kBeamletSpacingVoxels in either
+//    slice bounding the slab: a needle-shaped beam L voxels long needs about 4L beamlets, where a
+//    uniform k x k split (k = 4L) needed 16 L^2 (96% of all beamlets on the glass sphere).
 #include "section_raster.h"
 
 #include "receiver_band.h"
 #include "track_length.h"
 
+#include <array>
 #include <cmath>
+#include <vector>
 
 namespace caustic::bake {
 namespace {
@@ -35,9 +39,10 @@ constexpr int kMaxSlabs = 1 << 14;
 // depth and the slice triangle's smallest altitude is at least kMinAltitudeVoxels.
 constexpr double kMaxAreaChangePerVoxel = 0.25;
 constexpr double kMinAltitudeVoxels = 0.5;
-// Beamlet spacing in voxels, and the cap on beamlets per triangle edge.
+// Beamlet spacing in voxels, and the cap on bisection depth (2^kMaxBeamletDepth beamlets at most,
+// about the 48 x 48 of the former uniform split's cap).
 constexpr double kBeamletSpacingVoxels = 0.25;
-constexpr int kMaxBeamletsPerEdge = 48;
+constexpr int kMaxBeamletDepth = 11;
 // Fixed direction deciding which of two triangles owns a voxel centre on their shared edge.
 const Vec3 kEdgeOwner = normalized(Vec3(0.5773502691896258, 0.5780, 0.5766));
 constexpr double kEdgeTolerance = 1e-12;
@@ -163,28 +168,66 @@ void pointSampleSlab(const SectionFrame& f, double tau0, double tau1, const open
       }
 }
 
-void beamletSlab(const SectionFrame& f, double tau0, double tau1, int k, const Rgb& iOmega,
+// One beamlet: the line through barycentric point b of the section, power weight w (its share of
+// the light-image triangle), restricted to the slab tau in [tau0, tau1).
+void depositBeamlet(const SectionFrame& f, double tau0, double tau1, const std::array<double, 3>& b, double w,
+                    const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
+  const Vec3 a = f.sec.start[0] * b[0] + f.sec.start[1] * b[1] + f.sec.start[2] * b[2];
+  const Vec3 e = f.edge[0] * b[0] + f.edge[1] * b[1] + f.edge[2] * b[2];
+  // Beamlet points a + sigma e, sigma in [0, 1), restricted to the slab.
+  const double an = a.dot(f.n), en = e.dot(f.n);
+  if (!(en > 0.0)) return;
+  const double sigma0 = std::max(0.0, (tau0 - an) / en), sigma1 = std::min(1.0, (tau1 - an) / en);
+  if (!(sigma0 < sigma1)) return;
+  const Rgb t = f.sec.throughput[0] * b[0] + f.sec.throughput[1] * b[1] + f.sec.throughput[2] * b[2];
+  const Rgb phi(iOmega.x() * t.x() * w, iOmega.y() * t.y() * w, iOmega.z() * t.z() * w);
+  depositTrackLength(a + e * sigma0, a + e * sigma1, phi, grid, out, counters);
+}
+
+void beamletSlab(const SectionFrame& f, double tau0, double tau1, double spacing, const Rgb& iOmega,
                  const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
-  // Sub-triangles of the barycentric triangle, k^2 of them, each with weight 1/k^2: "upright"
-  // (i, j) with centroid ((i + 1/3), (j + 1/3)) / k and "inverted" with ((i + 2/3), (j + 2/3)) / k.
-  const double w = 1.0 / (double(k) * k);
-  for (int i = 0; i < k; ++i)
-    for (int j = 0; i + j < k; ++j)
-      for (int flip = 0; flip < 2; ++flip) {
-        if (flip && i + j + 1 >= k) continue;
-        const double u = (i + (flip ? 2.0 : 1.0) / 3.0) / k, v = (j + (flip ? 2.0 : 1.0) / 3.0) / k;
-        const double b[3] = {1.0 - u - v, u, v};
-        const Vec3 a = f.sec.start[0] * b[0] + f.sec.start[1] * b[1] + f.sec.start[2] * b[2];
-        const Vec3 e = f.edge[0] * b[0] + f.edge[1] * b[1] + f.edge[2] * b[2];
-        // Beamlet points a + sigma e, sigma in [0, 1), restricted to the slab tau in [tau0, tau1).
-        const double an = a.dot(f.n), en = e.dot(f.n);
-        if (!(en > 0.0)) continue;
-        const double sigma0 = std::max(0.0, (tau0 - an) / en), sigma1 = std::min(1.0, (tau1 - an) / en);
-        if (!(sigma0 < sigma1)) continue;
-        const Rgb t = f.sec.throughput[0] * b[0] + f.sec.throughput[1] * b[1] + f.sec.throughput[2] * b[2];
-        const Rgb phi(iOmega.x() * t.x() * w, iOmega.y() * t.y() * w, iOmega.z() * t.z() * w);
-        depositTrackLength(a + e * sigma0, a + e * sigma1, phi, grid, out, counters);
-      }
+  // Corners of the section in the slices at tau0 and tau1; a sub-triangle with barycentric
+  // corners c_j has world corners sum_i c_j[i] x_i in each slice (the slices are planes).
+  std::array<Vec3, 3> x0, x1;
+  for (int i = 0; i < 3; ++i) {
+    x0[i] = f.rayPoint(i, tau0);
+    x1[i] = f.rayPoint(i, tau1);
+  }
+  using Bary = std::array<double, 3>;
+  auto world = [](const std::array<Vec3, 3>& x, const Bary& c) { return x[0] * c[0] + x[1] * c[1] + x[2] * c[2]; };
+  struct Piece {
+    std::array<Bary, 3> c;
+    int depth;
+  };
+  // Depth-first longest-edge bisection, in a fixed order (deterministic). Each split replaces the
+  // top piece by its two halves, so the stack never holds more than kMaxBeamletDepth + 1 pieces.
+  std::array<Piece, kMaxBeamletDepth + 2> stack;
+  size_t top = 0;
+  stack[top++] = {{Bary{1.0, 0.0, 0.0}, Bary{0.0, 1.0, 0.0}, Bary{0.0, 0.0, 1.0}}, 0};
+  const double spacing2 = spacing * spacing;
+  while (top > 0) {
+    const Piece p = stack[--top];
+    int longest = 0;
+    double longest2 = -1.0;
+    for (int k = 0; k < 3; ++k) {  // edge k joins corners k and k + 1
+      const Bary& u = p.c[k];
+      const Bary& v = p.c[(k + 1) % 3];
+      const double l2 = std::max((world(x0, u) - world(x0, v)).lengthSqr(), (world(x1, u) - world(x1, v)).lengthSqr());
+      if (l2 > longest2) longest2 = l2, longest = k;
+    }
+    if (longest2 <= spacing2 || p.depth >= kMaxBeamletDepth) {
+      Bary centroid;
+      for (int i = 0; i < 3; ++i) centroid[i] = (p.c[0][i] + p.c[1][i] + p.c[2][i]) / 3.0;
+      depositBeamlet(f, tau0, tau1, centroid, std::ldexp(1.0, -p.depth), iOmega, grid, out, counters);
+      continue;
+    }
+    const Bary& u = p.c[longest];
+    const Bary& v = p.c[(longest + 1) % 3];
+    const Bary& w = p.c[(longest + 2) % 3];
+    const Bary m{(u[0] + v[0]) / 2.0, (u[1] + v[1]) / 2.0, (u[2] + v[2]) / 2.0};
+    stack[top++] = {{u, m, w}, p.depth + 1};
+    stack[top++] = {{m, v, w}, p.depth + 1};
+  }
 }
 
 }  // namespace
@@ -278,9 +321,7 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
     if (smooth) {
       if (!box.empty()) pointSampleSlab(f, tau0, tau1, box, iOmega, grid, out, counters);
     } else {
-      const int k = std::clamp(int(std::ceil(std::max(edge0, edge1) / (kBeamletSpacingVoxels * h))), 1,
-                               kMaxBeamletsPerEdge);
-      beamletSlab(f, tau0, tau1, k, iOmega, grid, out, counters);
+      beamletSlab(f, tau0, tau1, kBeamletSpacingVoxels * h, iOmega, grid, out, counters);
     }
   }
 }
