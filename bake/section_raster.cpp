@@ -70,10 +70,10 @@ struct SectionFrame {
 };
 
 // Signed area (along n) and smallest altitude of the slice triangle at tau.
-void sliceShape(const SectionFrame& f, double tau, double& signedArea, double& minAltitude, double& maxEdge) {
+void sliceShape(const SectionFrame& f, double tau, double& signedArea, double& minAltitude) {
   const Vec3 x0 = f.rayPoint(0, tau), x1 = f.rayPoint(1, tau), x2 = f.rayPoint(2, tau);
   signedArea = 0.5 * (x1 - x0).cross(x2 - x0).dot(f.n);
-  maxEdge = std::max({(x1 - x0).length(), (x2 - x1).length(), (x0 - x2).length()});
+  const double maxEdge = std::max({(x1 - x0).length(), (x2 - x1).length(), (x0 - x2).length()});
   minAltitude = maxEdge > 0.0 ? 2.0 * std::abs(signedArea) / maxEdge : 0.0;
 }
 
@@ -185,45 +185,54 @@ void depositBeamlet(const SectionFrame& f, double tau0, double tau1, const std::
 
 void beamletSlab(const SectionFrame& f, double tau0, double tau1, double spacing, const Rgb& iOmega,
                  const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
-  // Corners of the section in the slices at tau0 and tau1; a sub-triangle with barycentric
-  // corners c_j has world corners sum_i c_j[i] x_i in each slice (the slices are planes).
-  std::array<Vec3, 3> x0, x1;
-  for (int i = 0; i < 3; ++i) {
-    x0[i] = f.rayPoint(i, tau0);
-    x1[i] = f.rayPoint(i, tau1);
-  }
+  // A sub-triangle: its corners in barycentric coordinates and where they lie in the slices at
+  // tau0 and tau1 (the slices are planes, so a midpoint there is the midpoint of the corners).
   using Bary = std::array<double, 3>;
-  auto world = [](const std::array<Vec3, 3>& x, const Bary& c) { return x[0] * c[0] + x[1] * c[1] + x[2] * c[2]; };
+  struct Corner {
+    Bary b;
+    Vec3 at0, at1;
+  };
   struct Piece {
-    std::array<Bary, 3> c;
+    std::array<Corner, 3> c;
     int depth;
+  };
+  auto midpoint = [](const Corner& u, const Corner& v) {
+    return Corner{{(u.b[0] + v.b[0]) / 2.0, (u.b[1] + v.b[1]) / 2.0, (u.b[2] + v.b[2]) / 2.0},
+                  (u.at0 + v.at0) * 0.5, (u.at1 + v.at1) * 0.5};
   };
   // Depth-first longest-edge bisection, in a fixed order (deterministic). Each split replaces the
   // top piece by its two halves, so the stack never holds more than kMaxBeamletDepth + 1 pieces.
   std::array<Piece, kMaxBeamletDepth + 2> stack;
   size_t top = 0;
-  stack[top++] = {{Bary{1.0, 0.0, 0.0}, Bary{0.0, 1.0, 0.0}, Bary{0.0, 0.0, 1.0}}, 0};
+  Piece& whole = stack[top++];
+  whole.depth = 0;
+  for (int i = 0; i < 3; ++i) {
+    whole.c[i].b = {0.0, 0.0, 0.0};
+    whole.c[i].b[i] = 1.0;
+    whole.c[i].at0 = f.rayPoint(i, tau0);
+    whole.c[i].at1 = f.rayPoint(i, tau1);
+  }
   const double spacing2 = spacing * spacing;
   while (top > 0) {
     const Piece p = stack[--top];
     int longest = 0;
     double longest2 = -1.0;
     for (int k = 0; k < 3; ++k) {  // edge k joins corners k and k + 1
-      const Bary& u = p.c[k];
-      const Bary& v = p.c[(k + 1) % 3];
-      const double l2 = std::max((world(x0, u) - world(x0, v)).lengthSqr(), (world(x1, u) - world(x1, v)).lengthSqr());
+      const Corner& u = p.c[k];
+      const Corner& v = p.c[(k + 1) % 3];
+      const double l2 = std::max((u.at0 - v.at0).lengthSqr(), (u.at1 - v.at1).lengthSqr());
       if (l2 > longest2) longest2 = l2, longest = k;
     }
     if (longest2 <= spacing2 || p.depth >= kMaxBeamletDepth) {
       Bary centroid;
-      for (int i = 0; i < 3; ++i) centroid[i] = (p.c[0][i] + p.c[1][i] + p.c[2][i]) / 3.0;
+      for (int i = 0; i < 3; ++i) centroid[i] = (p.c[0].b[i] + p.c[1].b[i] + p.c[2].b[i]) / 3.0;
       depositBeamlet(f, tau0, tau1, centroid, std::ldexp(1.0, -p.depth), iOmega, grid, out, counters);
       continue;
     }
-    const Bary& u = p.c[longest];
-    const Bary& v = p.c[(longest + 1) % 3];
-    const Bary& w = p.c[(longest + 2) % 3];
-    const Bary m{(u[0] + v[0]) / 2.0, (u[1] + v[1]) / 2.0, (u[2] + v[2]) / 2.0};
+    const Corner& u = p.c[longest];
+    const Corner& v = p.c[(longest + 1) % 3];
+    const Corner& w = p.c[(longest + 2) % 3];
+    const Corner m = midpoint(u, v);
     stack[top++] = {{u, m, w}, p.depth + 1};
     stack[top++] = {{m, v, w}, p.depth + 1};
   }
@@ -309,9 +318,9 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
     if (grid.band && !bandTouches(*grid.band, touched)) continue;
     openvdb::CoordBBox box = centres;
     box.intersect(grid.indexBounds);
-    double area0, alt0, edge0, area1, alt1, edge1;
-    sliceShape(f, tau0, area0, alt0, edge0);
-    sliceShape(f, tau1, area1, alt1, edge1);
+    double area0, alt0, area1, alt1;
+    sliceShape(f, tau0, area0, alt0);
+    sliceShape(f, tau1, area1, alt1);
     const double areaLo = std::min(std::abs(area0), std::abs(area1));
     const double areaHi = std::max(std::abs(area0), std::abs(area1));
     const bool smooth = area0 * area1 > 0.0 &&
