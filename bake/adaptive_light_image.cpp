@@ -59,6 +59,7 @@ class FaceBuilder {
     }
     balance();
     triangulate();
+    coarsenWeakBranches();
   }
 
  private:
@@ -230,6 +231,7 @@ class FaceBuilder {
     for (const auto& cell : leaves) {
       const int level = cell[0], i = cell[1], j = cell[2], s = step(level), I = i * s, J = j * s;
       const uint64_t key = cellKey(level, i, j);
+      const size_t firstTriangle = out_.triangles.size();
       out_.leaves.push_back({faceIndex_, level, i, j, std::binary_search(cappedCells_.begin(), cappedCells_.end(), key)});
       if (out_.leavesPerLevel.size() <= size_t(level)) out_.leavesPerLevel.resize(level + 1, 0);
       ++out_.leavesPerLevel[level];
@@ -254,9 +256,174 @@ class FaceBuilder {
         for (size_t k = 0; k < loop.size(); ++k)
           out_.triangles.push_back({{centre, loop[k], loop[(k + 1) % loop.size()]}, faceIndex_, level});
       }
+      leafTriangles_[key] = {firstTriangle, out_.triangles.size()};
     }
     out_.cappedLeaves += cappedCells_.size();
     traceNewVertices();
+  }
+
+  static std::array<int, 3> decodeCell(uint64_t key) {
+    return {int(key >> 56), int((key >> 28) & 0xfffffff), int(key & 0xfffffff)};
+  }
+  const uint32_t* findVertex(int I, int J) const {
+    auto it = vertexIndex_.find((uint64_t(I) << 32) | uint64_t(J));
+    return it == vertexIndex_.end() ? nullptr : &it->second;
+  }
+
+  // Weak-branch coarsening (adaptive_light_image.h, PrefixSet), top-down from the base cells so
+  // that each branch is claimed by the largest cell over which it is weak and coherent.
+  void coarsenWeakBranches() {
+    if (settings_.weakBranchThroughput <= 0.0 || settings_.maxLevel == 0) return;
+    std::vector<std::array<int, 3>> roots;
+    for (const auto& entry : nodes_)
+      if ((entry.first >> 56) == 0) roots.push_back(decodeCell(entry.first));
+    std::sort(roots.begin(), roots.end());
+    std::vector<size_t> leafTriangles;
+    for (const auto& root : roots) visitForBranches(root, -1, leafTriangles);
+  }
+
+  // `inherited`: the branch set (index into out_.branchSets) claimed by the cell's ancestors.
+  // Appends the cell's leaf triangles to `leafTriangles`.
+  void visitForBranches(const std::array<int, 3>& cell, int32_t inherited, std::vector<size_t>& leafTriangles) {
+    const uint64_t key = cellKey(cell[0], cell[1], cell[2]);
+    if (isLeaf(cell[0], cell[1], cell[2])) {
+      const auto range = leafTriangles_.at(key);
+      for (size_t t = range.first; t < range.second; ++t) {
+        if (inherited >= 0) out_.triangles[t].branches = inherited;
+        leafTriangles.push_back(t);
+      }
+      return;
+    }
+    int32_t below = inherited;
+    PrefixSet claims = weakBranchesOf(cell, inherited);
+    int32_t own = -1;
+    if (!claims.empty()) {
+      PrefixSet all = inherited >= 0 ? out_.branchSets[size_t(inherited)] : PrefixSet{};
+      all.insert(all.end(), claims.begin(), claims.end());
+      out_.branchSets.push_back(std::move(claims));
+      own = int32_t(out_.branchSets.size() - 1);
+      out_.branchSets.push_back(std::move(all));
+      out_.branchScales.resize(out_.branchSets.size());
+      below = own + 1;
+    }
+    const size_t first = leafTriangles.size();
+    for (int c = 0; c < 4; ++c)
+      visitForBranches({cell[0] + 1, 2 * cell[1] + (c & 1), 2 * cell[2] + (c >> 1)}, below, leafTriangles);
+    if (own >= 0) {
+      const size_t fan = out_.triangles.size();
+      addCoarseFan(cell, own);
+      setBranchScales(own, std::vector<size_t>(leafTriangles.begin() + first, leafTriangles.end()), fan);
+    }
+  }
+
+  // The power of each section of a branch set over some triangles: sum of omega * mean corner
+  // throughput, per section prefix.
+  void addBranchPower(const PrefixSet& set, size_t t, std::vector<std::pair<std::vector<uint32_t>, Rgb>>& sums) const {
+    const auto& tri = out_.triangles[t];
+    const auto& v = out_.vertices;
+    const double omega = sphericalTriangleSolidAngle(v[tri.vertex[0]].direction, v[tri.vertex[1]].direction,
+                                                     v[tri.vertex[2]].direction);
+    for (const LightPath& a : v[tri.vertex[0]].paths) {
+      const LightPath* b = find(v[tri.vertex[1]].paths, a);
+      const LightPath* c = b ? find(v[tri.vertex[2]].paths, a) : nullptr;
+      if (!c) continue;
+      for (size_t k = 0; k + 1 < a.nodes.size(); ++k) {
+        if (!inBranches(set, a.objectPath, k)) continue;
+        std::vector<uint32_t> prefix(a.objectPath.begin(), a.objectPath.begin() + k + 1);
+        auto it = std::find_if(sums.begin(), sums.end(), [&](const auto& e) { return e.first == prefix; });
+        if (it == sums.end()) it = sums.insert(sums.end(), {std::move(prefix), Rgb(0.0)});
+        bool counted = false;  // once per triangle and prefix (paths share their prefixes)
+        for (const LightPath* q : seen_)
+          if (q->objectPath.size() > k && std::equal(q->objectPath.begin(), q->objectPath.begin() + k + 1, a.objectPath.begin()))
+            counted = true;
+        if (!counted) it->second += (a.nodes[k].throughput + b->nodes[k].throughput + c->nodes[k].throughput) * (omega / 3.0);
+      }
+      seen_.push_back(&a);
+    }
+    seen_.clear();
+  }
+
+  void setBranchScales(int32_t own, const std::vector<size_t>& leaves, size_t fanBegin) {
+    const PrefixSet& set = out_.branchSets[size_t(own)];
+    std::vector<std::pair<std::vector<uint32_t>, Rgb>> leafSums, fanSums;
+    for (size_t t : leaves) addBranchPower(set, t, leafSums);
+    for (size_t t = fanBegin; t < out_.triangles.size(); ++t) addBranchPower(set, t, fanSums);
+    auto& scales = out_.branchScales[size_t(own)];
+    for (const auto& [prefix, fanPower] : fanSums) {
+      Rgb leafPower(0.0), scale(0.0);
+      for (const auto& e : leafSums)
+        if (e.first == prefix) leafPower = e.second;
+      for (int c = 0; c < 3; ++c) scale[c] = fanPower[c] > 0.0 ? leafPower[c] / fanPower[c] : 0.0;
+      scales.push_back({prefix, scale});
+    }
+  }
+
+  // The branches a refined cell claims: prefixes (not inside an ancestor's claim) whose
+  // throughput is below the threshold at every vertex in the closed cell, with the same paths in
+  // the branch at every one of them.
+  PrefixSet weakBranchesOf(const std::array<int, 3>& cell, int32_t inherited) const {
+    const int s = step(cell[0]), I0 = cell[1] * s, J0 = cell[2] * s;
+    if (!findVertex(I0 + s / 2, J0 + s / 2)) return {};
+    std::vector<uint32_t> inside;
+    for (int J = J0; J <= J0 + s; ++J)
+      for (int I = I0; I <= I0 + s; ++I)
+        if (const uint32_t* k = findVertex(I, J)) inside.push_back(*k);
+    const double tau = settings_.weakBranchThroughput;
+    const auto& v = out_.vertices;
+    PrefixSet candidates;
+    for (const LightPath& p : v[inside[0]].paths)
+      for (size_t m = 0; m + 1 < p.nodes.size(); ++m)
+        if (maxComponent(p.nodes[m].throughput) < tau)
+          candidates.emplace_back(p.objectPath.begin(), p.objectPath.begin() + m + 1);
+    std::sort(candidates.begin(), candidates.end(),
+              [](const auto& a, const auto& b) { return a.size() != b.size() ? a.size() < b.size() : a < b; });
+    candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
+    // The paths of a vertex in branch q, sorted by object path.
+    auto branch = [&](uint32_t vertex, const std::vector<uint32_t>& q, std::vector<const LightPath*>& out) {
+      out.clear();
+      for (const LightPath& p : v[vertex].paths)
+        if (p.objectPath.size() > q.size() && std::equal(q.begin(), q.end(), p.objectPath.begin())) out.push_back(&p);
+      std::sort(out.begin(), out.end(), [](const LightPath* a, const LightPath* b) { return a->objectPath < b->objectPath; });
+    };
+    PrefixSet claims;
+    std::vector<const LightPath*> reference, other;
+    for (const auto& q : candidates) {
+      const size_t m = q.size() - 1;
+      // Not inside a branch claimed above or here, and not holding one claimed above (its
+      // sections would be rasterized twice).
+      if (inherited >= 0) {
+        const PrefixSet& above = out_.branchSets[size_t(inherited)];
+        if (inBranches(above, q, m)) continue;
+        if (std::any_of(above.begin(), above.end(), [&](const auto& a) { return inBranches({q}, a, a.size() - 1); })) continue;
+      }
+      if (inBranches(claims, q, m)) continue;
+      branch(inside[0], q, reference);
+      bool ok = !reference.empty();
+      for (size_t k = 0; ok && k < inside.size(); ++k) {
+        branch(inside[k], q, other);
+        ok = other.size() == reference.size() && maxComponent(other[0]->nodes[m].throughput) < tau;
+        for (size_t n = 0; ok && n < other.size(); ++n) ok = other[n]->objectPath == reference[n]->objectPath;
+      }
+      if (ok) claims.push_back(q);
+    }
+    return claims;
+  }
+
+  // The coarse fan of a cell: its centre to every vertex on its boundary, counter-clockwise.
+  void addCoarseFan(const std::array<int, 3>& cell, int32_t branches) {
+    const int s = step(cell[0]), I0 = cell[1] * s, J0 = cell[2] * s;
+    std::vector<uint32_t> loop;
+    auto add = [&](int I, int J) {
+      if (const uint32_t* k = findVertex(I, J)) loop.push_back(*k);
+    };
+    for (int I = I0; I < I0 + s; ++I) add(I, J0);
+    for (int J = J0; J < J0 + s; ++J) add(I0 + s, J);
+    for (int I = I0 + s; I > I0; --I) add(I, J0 + s);
+    for (int J = J0 + s; J > J0; --J) add(I0, J);
+    const uint32_t centre = *findVertex(I0 + s / 2, J0 + s / 2);
+    for (size_t k = 0; k < loop.size(); ++k)
+      out_.triangles.push_back({{centre, loop[k], loop[(k + 1) % loop.size()]}, faceIndex_, cell[0], branches, true});
+    out_.coarseTriangles += loop.size();
   }
 
   const Scene& scene_;
@@ -273,6 +440,8 @@ class FaceBuilder {
   std::unordered_map<uint64_t, uint32_t> vertexIndex_;
   std::vector<uint32_t> pending_;                   // vertices not traced yet
   std::vector<uint64_t> cappedCells_;
+  std::unordered_map<uint64_t, std::pair<size_t, size_t>> leafTriangles_;  // leaf key -> its triangles
+  mutable std::vector<const LightPath*> seen_;  // scratch of addBranchPower
 };
 
 }  // namespace

@@ -20,6 +20,7 @@
 
 #include "scene/ray_tracer.h"
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <vector>
@@ -36,7 +37,32 @@ struct RefinementSettings {
   // Refine while the triangle-area and wavefront flux densities at a beam's receiver differ by
   // more than this fraction (paper section 3's a-posteriori estimate); 0: off.
   double tolerance = 0.0;
+  // Weak branches (see PrefixSet): sections whose throughput is below this at every vertex of a
+  // refined cell are rasterized once over that cell, not over each of its leaves; 0: off.
+  double weakBranchThroughput = 0.0;
 };
+
+// Object-path prefixes: the codes of nodes 0..m of a path (LightPath::objectPath). A prefix names
+// the branch of a ray's path tree that leaves node m, and every section of it: section k of a
+// path (node k -> k+1) lies in the branch of prefix q when the path's codes 0..k start with q.
+//
+// Weak-branch coarsening (beyond paper 2.1, which refines one quadtree for all paths): a cell is
+// refined until its strongest path is resolved, but an inner-reflection branch carrying a few per
+// mille of the power does not need those leaves. Where a branch's throughput stays below
+// RefinementSettings::weakBranchThroughput at every vertex of a refined (non-leaf) cell, and
+// every vertex there has the same paths in it (so it is coherent over the whole cell), the cell
+// claims the branch: its sections are rasterized over coarse triangles fanned from the cell's
+// centre to every leaf vertex on its boundary, and the leaves inside skip them. The fans use the
+// same boundary vertices as the leaves beside them, so each branch still tiles the light image
+// with no cracks and no overlaps; only its interpolation is coarser.
+using PrefixSet = std::vector<std::vector<uint32_t>>;
+
+// True if section k of a path with these codes lies in a branch of the set.
+inline bool inBranches(const PrefixSet& set, const std::vector<uint32_t>& codes, size_t k) {
+  for (const auto& q : set)
+    if (q.size() <= k + 1 && q.size() <= codes.size() && std::equal(q.begin(), q.end(), codes.begin())) return true;
+  return false;
+}
 
 struct LightImageVertex {
   Vec3 direction;                 // unit, from the light
@@ -47,6 +73,11 @@ struct LightImageTriangle {
   std::array<uint32_t, 3> vertex;  // indices into LightImage::vertices
   int face = 0;
   int level = 0;
+  // Weak branches (PrefixSet): with coarse false, the branches of LightImage::branchSets[branches]
+  // are rasterized elsewhere and skipped here; with coarse true, the triangle belongs to a cell's
+  // coarse fan and rasterizes only them. -1: no set (a plain leaf triangle).
+  int32_t branches = -1;
+  bool coarse = false;
 };
 
 struct LightImageCell {
@@ -58,6 +89,13 @@ struct LightImage {
   RefinementSettings settings;
   std::vector<LightImageVertex> vertices;
   std::vector<LightImageTriangle> triangles;  // in a fixed order (deterministic)
+  std::vector<PrefixSet> branchSets;          // see LightImageTriangle::branches
+  // Per branch set of a coarse fan: for each section (prefix) of its branches, the power of that
+  // section summed over the leaf triangles of the cell divided by the same sum over the fan, per
+  // channel. The fan's sections are scaled by it, so a branch carries the power its leaves give it
+  // and every leaf's power budget holds (see baker.cpp).
+  std::vector<std::vector<std::pair<std::vector<uint32_t>, Rgb>>> branchScales;
+  uint64_t coarseTriangles = 0;               // triangles of weak-branch fans
   std::vector<LightImageCell> leaves;
   std::vector<uint64_t> leavesPerLevel;
   uint64_t cappedLeaves = 0;  // leaves that still disagreed at the maximum level

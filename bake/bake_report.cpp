@@ -15,6 +15,7 @@ nlohmann::json statsToJson(const BakeStats& s) {
   j["edge_rays"] = s.edgeRays;
   j["faces"] = s.faces;
   j["beams"] = s.beams;
+  j["coarse_beams"] = s.coarseBeams;
   j["sections"] = s.sections;
   j["voxel_samples"] = s.voxelSamples;
   j["degenerate_sections"] = s.degenerateSections;
@@ -23,6 +24,7 @@ nlohmann::json statsToJson(const BakeStats& s) {
   j["narrow_band_voxels"] = s.bandVoxels;
   j["emitted_power_w"] = s.emittedPowerW;
   j["light_image_triangles"] = s.lightImageTriangles;
+  j["coarse_triangles"] = s.coarseTriangles;
   j["leaves_per_level"] = s.leavesPerLevel;
   j["capped_leaves"] = s.cappedLeaves;
   j["tolerance"] = s.tolerance;
@@ -67,6 +69,9 @@ std::string formatSummary(const BakeStats& s, uint64_t fileBytes) {
     out += buf;
   }
   if (s.edgeRays) out += "edge refinement: " + std::to_string(s.edgeRays) + " extra rays\n";
+  if (s.coarseBeams)
+    out += "weak branches: " + std::to_string(s.coarseBeams) + " of the beams over " +
+           std::to_string(s.coarseTriangles) + " coarse light-image triangles\n";
   if (s.cutoffFluxDensity > 0.0) {
     std::snprintf(buf, sizeof buf, "flux cutoff %.4g W/m^2: %llu beams cut short, carrying %.4g W\n", s.cutoffFluxDensity,
                   (unsigned long long)s.cutBeams, s.cutPowerW);

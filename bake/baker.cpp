@@ -55,7 +55,7 @@ Bounds beamBounds(const std::vector<LightImage>& images, double extension) {
 }
 
 struct BeamTally {
-  uint64_t beams = 0, sections = 0, edgeRays = 0, cutBeams = 0;
+  uint64_t beams = 0, coarseBeams = 0, sections = 0, edgeRays = 0, cutBeams = 0;
   double cutPower = 0.0;  // power of beams cut by the flux density cutoff (W)
   double specularPower = 0.0, incoherentPower = 0.0;
   std::vector<double> incoherentPerLight;
@@ -84,6 +84,27 @@ double segmentLengthInBox(const Vec3& a, const Vec3& b, const Bounds& box) {
 struct BeamCorner {
   Vec3 direction;
   const std::vector<LightPath>* paths;
+};
+
+// Which sections a light-image triangle rasterizes (weak-branch coarsening, PrefixSet in
+// adaptive_light_image.h): a leaf triangle skips the branches its cell's ancestors claimed; a
+// coarse-fan triangle rasterizes only the branches its cell claimed.
+struct BranchFilter {
+  const PrefixSet* branches = nullptr;
+  bool coarse = false;
+  // Coarse fans: the leaves' power over the fan's, per section (LightImage::branchScales).
+  const std::vector<std::pair<std::vector<uint32_t>, Rgb>>* scales = nullptr;
+  Rgb scale(const std::vector<uint32_t>& prefix) const {
+    if (scales)
+      for (const auto& e : *scales)
+        if (e.first == prefix) return e.second;
+    return Rgb(1.0);
+  }
+  bool rasterizes(const LightPath& p, size_t section) const {
+    return !branches || inBranches(*branches, p.objectPath, section) == coarse;
+  }
+  // The triangle owns a path's beam where it rasterizes the path's last section.
+  bool owns(const LightPath& p) const { return p.nodes.size() < 2 ? !coarse : rasterizes(p, p.nodes.size() - 2); }
 };
 
 const LightPath* findPath(const std::vector<LightPath>& paths, const LightPath& p) {
@@ -171,32 +192,108 @@ size_t lastSectionAboveCutoff(const std::array<const LightPath*, 3>& rays, doubl
 // per cent of Fresnel reflectance after several events) are not worth the rays.
 constexpr double kEdgeRefineMinThroughput = 0.03;
 
-// Rasterizes every beam of one light-image triangle: each object path its three rays share
-// (paper section 2).
+// A beam section (paper section 2: node k -> k + 1 of a beam's three rays, named by the codes
+// of nodes 0..k) that is coherent at every leaf of an edge-refinement subtree, with its power
+// summed over those leaves: the sum of omega * mean corner throughput at node k, per channel.
+struct MergedSection {
+  std::vector<uint32_t> prefix;
+  Rgb power{0.0};
+};
+using MergedSections = std::vector<MergedSection>;
+
+// What a subtree hands up: its coherent sections, and its beams (the terminal-section prefixes
+// of the paths coherent at every leaf, cut short or not), merged the same way and counted where
+// they stop merging.
+struct MergedBeams {
+  MergedSections sections;
+  std::vector<std::vector<uint32_t>> beams;
+};
+
+const MergedSection* findSection(const MergedSections& list, const std::vector<uint32_t>& prefix) {
+  for (const MergedSection& m : list)
+    if (m.prefix == prefix) return &m;
+  return nullptr;
+}
+
+// A path of a corner's tree that has the section named by `prefix`.
+const LightPath* pathWithSection(const std::vector<LightPath>& paths, const std::vector<uint32_t>& prefix) {
+  for (const LightPath& p : paths)
+    if (p.nodes.size() > prefix.size() && std::equal(prefix.begin(), prefix.end(), p.objectPath.begin())) return &p;
+  return nullptr;
+}
+
+// Rasterizes one merged section over triangle v (section_raster.cpp). Its throughput is scaled
+// so that the section carries exactly the power summed over the leaves, which keeps the power
+// budget of every leaf (the sum over its paths never exceeds what the light sends into it).
+void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const MergedSection& m, const TriangleContext& ctx,
+                            GridAccumulator& acc, BeamTally& tally) {
+  std::array<const LightPath*, 3> rays;
+  for (int r = 0; r < 3; ++r)
+    if (!(rays[r] = pathWithSection(*v[r].paths, m.prefix))) return;  // present at every leaf corner
+  const size_t k = m.prefix.size() - 1;
+  const double omega = sphericalTriangleSolidAngle(v[0].direction, v[1].direction, v[2].direction);
+  const Rgb mean = (rays[0]->nodes[k].throughput + rays[1]->nodes[k].throughput + rays[2]->nodes[k].throughput) / 3.0;
+  Rgb scale(0.0);
+  for (int c = 0; c < 3; ++c) scale[c] = omega * mean[c] > 0.0 ? m.power[c] / (omega * mean[c]) : 0.0;
+  const RasterGrid& grid = ctx.grid;
+  const LightPath& a = *rays[0];
+  SectionGeometry sec;
+  const bool terminalDiffuse = k + 2 == a.nodes.size() && a.terminal() == PathEvent::DiffuseReceiver;
+  for (int r = 0; r < 3; ++r) {
+    const PathNode& from = rays[r]->nodes[k];
+    const PathNode& to = rays[r]->nodes[k + 1];
+    sec.start[r] = from.position;
+    sec.end[r] = terminalDiffuse ? to.position + from.direction * extensionAlongRay(ctx.extension, rays[r]->receiverCosine)
+                                 : to.position;
+    sec.throughput[r] = from.throughput * scale;
+    sec.fluxFactor[r] = from.fluxFactor;
+    sec.curvatureTrace[r] = from.curvatureTrace;
+    sec.curvatureDet[r] = from.curvatureDet;
+  }
+  sec.intensity = ctx.intensity;
+  const Rgb iOmega = ctx.intensity * omega;
+  rasterizeSection(sec, iOmega, grid, acc, tally.raster);
+  ++tally.sections;
+  for (int r = 0; r < 3; ++r)
+    tally.trackLengthPower += meanComponent(iOmega) / 3.0 * meanComponent(sec.throughput[r]) *
+                              segmentLengthInBox(sec.start[r], sec.end[r], grid.worldBox);
+}
+
+// The beams of one light-image triangle: each object path its three rays share (paper
+// section 2), as far as `filter` gives it to this triangle.
 //
 // Edge refinement (beyond paper 5.2): a triangle whose rays disagree on the object path is split
 // into four (geodesic midpoints of its edges, so the children tile the parent's solid angle
-// exactly) with fresh supporting rays, up to ctx.edgeLevels times; only what is still incoherent
-// then is dropped and reported. A split triangle rasterizes nothing itself: its children carry
-// all its paths, so no region is counted twice even where a path coherent at the parent's corners
-// is missing inside it. Along a silhouette the dropped solid angle halves with each level, at
+// exactly) with fresh supporting rays, up to `edgeLevels` times; what is still incoherent then is
+// dropped and reported. Along a silhouette the dropped solid angle halves with each level, at
 // about 3 * 2^(k+1) extra rays per edge triangle after k levels.
-void rasterizeTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
-                       GridAccumulator& acc, BeamTally& tally) {
-  const RasterGrid& grid = ctx.grid;
-  const double extension = ctx.extension;
+//
+// Every power figure (beam power, incoherent and cut power) is taken at the leaves of that
+// subtree, as if each leaf were rasterized alone. The sections are merged upward instead: a
+// section coherent at every leaf under a node is rasterized once over that node's triangle with
+// the leaves' summed power, so only the paths that change along the silhouette are cut into the
+// small triangles (a glass sphere's refracted beams beside its reflected ones' boundary keep one
+// beam, not one per leaf). Returns the sections coherent over the whole triangle; the caller
+// rasterizes them.
+MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
+                              const BranchFilter& filter, GridAccumulator& acc, BeamTally& tally) {
   const double solidAngle = sphericalTriangleSolidAngle(v[0].direction, v[1].direction, v[2].direction);
-  const Rgb iOmega = ctx.intensity * solidAngle;
-  const double iOmegaMean = meanComponent(iOmega);
+  const double iOmegaMean = meanComponent(ctx.intensity * solidAngle);
   auto power = [&](const LightPath& p) { return iOmegaMean * meanComponent(p.nodes.back().throughput); };
 
   // A vertex's path that another vertex lacks cannot form a beam (paper 5.2): its third of the
-  // triangle's power is lost unless edge refinement recovers it.
+  // triangle's power is lost unless edge refinement recovers it. Only the paths this triangle
+  // owns count (a claimed weak branch belongs to its cell's coarse fan, and is coherent there).
   double incoherentThroughput = 0.0;
   for (int r = 0; r < 3; ++r)
     for (const LightPath& p : *v[r].paths)
-      if (!findPath(*v[(r + 1) % 3].paths, p) || !findPath(*v[(r + 2) % 3].paths, p))
+      if (filter.owns(p) && (!findPath(*v[(r + 1) % 3].paths, p) || !findPath(*v[(r + 2) % 3].paths, p)))
         incoherentThroughput += meanComponent(p.nodes.back().throughput);
+  MergedBeams merged;
+  auto countBeam = [&](size_t) {
+    ++tally.beams;
+    if (filter.coarse) ++tally.coarseBeams;
+  };
   if (edgeLevels > 0 && incoherentThroughput / 3.0 >= kEdgeRefineMinThroughput) {
     std::array<std::vector<LightPath>, 3> midPaths;
     std::array<BeamCorner, 3> mid;
@@ -207,63 +304,74 @@ void rasterizeTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext
     }
     tally.edgeRays += 3;
     // mid[0] on edge 0-1, mid[1] on 1-2, mid[2] on 2-0; the children keep the parent's winding.
-    rasterizeTriangle({v[0], mid[0], mid[2]}, ctx, edgeLevels - 1, acc, tally);
-    rasterizeTriangle({mid[0], v[1], mid[1]}, ctx, edgeLevels - 1, acc, tally);
-    rasterizeTriangle({mid[2], mid[1], v[2]}, ctx, edgeLevels - 1, acc, tally);
-    rasterizeTriangle({mid[0], mid[1], mid[2]}, ctx, edgeLevels - 1, acc, tally);
-    return;
+    const std::array<std::array<BeamCorner, 3>, 4> children = {{{v[0], mid[0], mid[2]}, {mid[0], v[1], mid[1]},
+                                                                 {mid[2], mid[1], v[2]}, {mid[0], mid[1], mid[2]}}};
+    std::array<MergedBeams, 4> below;
+    for (int c = 0; c < 4; ++c) below[c] = refineTriangle(children[c], ctx, edgeLevels - 1, filter, acc, tally);
+    for (const MergedSection& m : below[0].sections) {
+      const MergedSection *m1 = findSection(below[1].sections, m.prefix), *m2 = findSection(below[2].sections, m.prefix),
+                          *m3 = findSection(below[3].sections, m.prefix);
+      if (m1 && m2 && m3) merged.sections.push_back({m.prefix, m.power + m1->power + m2->power + m3->power});
+    }
+    auto has = [](const std::vector<std::vector<uint32_t>>& list, const std::vector<uint32_t>& q) {
+      return std::find(list.begin(), list.end(), q) != list.end();
+    };
+    for (const auto& q : below[0].beams)
+      if (has(below[1].beams, q) && has(below[2].beams, q) && has(below[3].beams, q)) merged.beams.push_back(q);
+    for (int c = 0; c < 4; ++c) {
+      for (const MergedSection& m : below[c].sections)
+        if (!findSection(merged.sections, m.prefix)) rasterizeMergedSection(children[c], m, ctx, acc, tally);
+      for (const auto& q : below[c].beams)
+        if (!has(merged.beams, q)) countBeam(c);
+    }
+    return merged;
   }
   tally.incoherentPower += iOmegaMean * incoherentThroughput / 3.0;
   tally.incoherentPerLight[ctx.light] += iOmegaMean * incoherentThroughput / 3.0;
 
-  // The paths of one ray form a tree: paths that share an object-path prefix share its sections
-  // (the chord inside a glass sphere is the prefix of both the refract-out and the reflect-inside
-  // paths). Each section is rasterized once, by the first beam whose path has that prefix.
-  std::vector<std::vector<uint32_t>> rasterizedPrefixes;
-  auto firstWithPrefix = [&](const LightPath& p, size_t k) {  // prefix: codes of nodes 0..k
-    for (const auto& q : rasterizedPrefixes)
-      if (q.size() == k + 1 && std::equal(q.begin(), q.end(), p.objectPath.begin())) return false;
-    rasterizedPrefixes.emplace_back(p.objectPath.begin(), p.objectPath.begin() + k + 1);
-    return true;
-  };
+  // A leaf. The paths of one ray form a tree: paths that share an object-path prefix share its
+  // sections (the chord inside a glass sphere is the prefix of both the refract-out and the
+  // reflect-inside paths); each section is listed once.
   for (const LightPath& a : *v[0].paths) {
     const LightPath* b = findPath(*v[1].paths, a);
     const LightPath* c = b ? findPath(*v[2].paths, a) : nullptr;
     if (!c) continue;
-    ++tally.beams;
-    tally.specularPower += (power(a) + power(*b) + power(*c)) / 3.0;
+    // A path of a claimed weak branch still has its sections before the branch rasterized by the
+    // leaf triangles. Its power is counted here too, on the leaves, where every other path of the
+    // same rays is counted (the coarse fan counts none, and carries the leaves' power).
+    const bool owned = filter.owns(a);
+    if (filter.coarse && !owned) continue;
     const std::array<const LightPath*, 3> rays = {&a, b, c};
     const size_t nodeCount = a.nodes.size();
     const size_t lastKept = lastSectionAboveCutoff(rays, iOmegaMean, ctx.cutoffFluxDensity, a.terminal() == PathEvent::Escape);
-    if (lastKept + 2 < nodeCount || lastKept == size_t(-1)) {
-      ++tally.cutBeams;
-      tally.cutPower += (power(a) + power(*b) + power(*c)) / 3.0;
+    if (!filter.coarse) tally.specularPower += (power(a) + power(*b) + power(*c)) / 3.0;
+    if (owned) {
+      merged.beams.emplace_back(a.objectPath.begin(), a.objectPath.end() - 1);
+      if (lastKept + 2 < nodeCount || lastKept == size_t(-1)) {
+        ++tally.cutBeams;
+        tally.cutPower += (power(a) + power(*b) + power(*c)) / 3.0;
+      }
     }
     for (size_t k = 0; k + 1 < nodeCount; ++k) {
       if (lastKept == size_t(-1) || k > lastKept) break;
-      if (!firstWithPrefix(a, k)) continue;
-      SectionGeometry sec;
-      const bool terminalDiffuse = k + 2 == nodeCount && a.terminal() == PathEvent::DiffuseReceiver;
-      for (int r = 0; r < 3; ++r) {
-        const PathNode& from = rays[r]->nodes[k];
-        const PathNode& to = rays[r]->nodes[k + 1];
-        sec.start[r] = from.position;
-        sec.end[r] = terminalDiffuse
-                         ? to.position + from.direction * extensionAlongRay(extension, rays[r]->receiverCosine)
-                         : to.position;
-        sec.throughput[r] = from.throughput;
-        sec.fluxFactor[r] = from.fluxFactor;
-        sec.curvatureTrace[r] = from.curvatureTrace;
-        sec.curvatureDet[r] = from.curvatureDet;
-      }
-      sec.intensity = ctx.intensity;
-      rasterizeSection(sec, iOmega, grid, acc, tally.raster);
-      ++tally.sections;
-      for (int r = 0; r < 3; ++r)
-        tally.trackLengthPower += iOmegaMean / 3.0 * meanComponent(sec.throughput[r]) *
-                                  segmentLengthInBox(sec.start[r], sec.end[r], grid.worldBox);
+      if (!filter.rasterizes(a, k)) continue;
+      std::vector<uint32_t> prefix(a.objectPath.begin(), a.objectPath.begin() + k + 1);
+      if (findSection(merged.sections, prefix)) continue;
+      const Rgb scale = filter.coarse ? filter.scale(prefix) : Rgb(1.0);
+      merged.sections.push_back({std::move(prefix), (a.nodes[k].throughput + b->nodes[k].throughput + c->nodes[k].throughput) *
+                                               (solidAngle / 3.0) * scale});
     }
   }
+  return merged;
+}
+
+// Rasterizes every beam of one light-image triangle (refineTriangle).
+void rasterizeTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
+                       const BranchFilter& filter, GridAccumulator& acc, BeamTally& tally) {
+  const MergedBeams merged = refineTriangle(v, ctx, edgeLevels, filter, acc, tally);
+  for (const MergedSection& m : merged.sections) rasterizeMergedSection(v, m, ctx, acc, tally);
+  tally.beams += merged.beams.size();
+  if (filter.coarse) tally.coarseBeams += merged.beams.size();
 }
 
 // Deterministic parallel rasterization: tbb::parallel_deterministic_reduce with a fixed grain
@@ -307,7 +415,10 @@ struct RasterBody {
         const LightImageVertex& vertex = image.vertices[tri.vertex[r]];
         corners[r] = {vertex.direction, &vertex.paths};
       }
-      rasterizeTriangle(corners, ctx, ctx.edgeLevels, acc, tally);
+      const BranchFilter filter{tri.branches >= 0 ? &image.branchSets[size_t(tri.branches)] : nullptr, tri.coarse,
+                                tri.coarse ? &image.branchScales[size_t(tri.branches)] : nullptr};
+      // A coarse fan's branches are coherent over its cell: nothing to edge-refine.
+      rasterizeTriangle(corners, ctx, tri.coarse ? 0 : ctx.edgeLevels, filter, acc, tally);
     }
     progress.advance(r.size());
   }
@@ -317,6 +428,7 @@ struct RasterBody {
     openvdb::tools::compSum(*acc.flux, *o.acc.flux);
     if (grid.modelErrorGrid) openvdb::tools::compSum(*acc.modelError, *o.acc.modelError);
     tally.beams += o.tally.beams;
+    tally.coarseBeams += o.tally.coarseBeams;
     tally.sections += o.tally.sections;
     tally.edgeRays += o.tally.edgeRays;
     tally.cutBeams += o.tally.cutBeams;
@@ -363,6 +475,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   refine.maxBeamWidth = settings.maxBeamWidthVoxels * h;
   refine.minBeamWidth = settings.minBeamWidthVoxels * h;
   refine.tolerance = settings.tolerance;
+  refine.weakBranchThroughput = settings.weakBranchThroughput;
   std::vector<LightImage> images;
   {
     Progress progress("caustic-bake: light image", uint64_t(scene.lights.size()) * 6, !options.quiet);
@@ -414,8 +527,9 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
     const double peak = tbb::parallel_reduce(
         tbb::blocked_range<size_t>(0, tasks.size()), 0.0,
         [&](const tbb::blocked_range<size_t>& r, double m) {
-          for (size_t t = r.begin(); t != r.end(); ++t)
-            m = std::max(m, peakNodeFluxDensity(corners(t), scene.lights[tasks[t][0]].intensityRgb()));
+          for (size_t t = r.begin(); t != r.end(); ++t)  // coarse fans hold weak branches only
+            if (!images[tasks[t][0]].triangles[tasks[t][1]].coarse)
+              m = std::max(m, peakNodeFluxDensity(corners(t), scene.lights[tasks[t][0]].intensityRgb()));
           return m;
         },
         [](double a, double b) { return std::max(a, b); });
@@ -435,6 +549,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   result.flux = body.acc.flux;
   if (options.modelErrorGrid) result.modelError = body.acc.modelError;
   result.stats.beams = body.tally.beams;
+  result.stats.coarseBeams = body.tally.coarseBeams;
   result.stats.sections = body.tally.sections;
   result.stats.edgeRays = body.tally.edgeRays;
   result.stats.cutBeams = body.tally.cutBeams;
@@ -448,7 +563,8 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   result.stats.trackLengthPowerWm = body.tally.trackLengthPower;
   for (const LightImage& image : images) {
     result.stats.vertexRays += image.vertices.size();
-    result.stats.lightImageTriangles += image.triangles.size();
+    result.stats.lightImageTriangles += image.triangles.size() - image.coarseTriangles;
+    result.stats.coarseTriangles += image.coarseTriangles;
     result.stats.cappedLeaves += image.cappedLeaves;
     result.stats.toleranceCappedLeaves += image.toleranceCappedLeaves;
     if (result.stats.leavesPerLevel.size() < image.leavesPerLevel.size())

@@ -23,6 +23,7 @@ struct BakeStats {
   uint64_t vertexRays = 0;     // light-image vertex rays traced (each once, then shared)
   uint64_t edgeRays = 0;       // extra rays of edge refinement (bake.edge_refine_levels)
   uint64_t beams = 0;          // beams rasterized (one per light-image triangle and object path)
+  uint64_t coarseBeams = 0;    // of those, weak-branch beams over coarse fans (bake.weak_branch_throughput)
   uint64_t sections = 0;       // beam sections rasterized
   uint64_t faces = 0;          // cube faces that see a specular object (others are skipped)
   uint64_t voxelSamples = 0;   // voxel-centre evaluations inside sections
@@ -38,7 +39,8 @@ struct BakeStats {
   double cutPowerW = 0.0;             // their power
   double cutoffFluxDensity = 0.0;     // the cutoff, W/m^2 (flux_cutoff times the peak node flux density)
   std::vector<double> incoherentPowerPerLightW;  // the same, per light
-  uint64_t lightImageTriangles = 0;   // triangles of the adaptive light images
+  uint64_t lightImageTriangles = 0;   // triangles of the adaptive light images (leaf triangles)
+  uint64_t coarseTriangles = 0;       // triangles of weak-branch coarse fans
   std::vector<uint64_t> leavesPerLevel;  // quadtree leaves per refinement level
   uint64_t cappedLeaves = 0;          // leaves whose rays still disagreed at the maximum level
   double tolerance = 0.0;             // bake.tolerance (0: off)

@@ -44,6 +44,7 @@ void writeCausticsVdb(const BakeResult& result, const Scene& scene, const std::s
   meta.insertMeta("caustic_light_image_max_level", openvdb::Int32Metadata(b.lightImageMaxLevel));
   meta.insertMeta("caustic_flux_cutoff", openvdb::DoubleMetadata(b.fluxCutoff));
   meta.insertMeta("caustic_edge_refine_levels", openvdb::Int32Metadata(b.edgeRefineLevels));
+  meta.insertMeta("caustic_weak_branch_throughput", openvdb::DoubleMetadata(b.weakBranchThroughput));
   meta.insertMeta("caustic_max_specular_events", openvdb::Int32Metadata(b.maxSpecularEvents));
   meta.insertMeta("caustic_receiver_extension_voxels", openvdb::DoubleMetadata(b.receiverExtension));
   meta.insertMeta("caustic_narrow_band_voxels", openvdb::DoubleMetadata(b.narrowBandVoxels));

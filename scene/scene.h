@@ -118,6 +118,9 @@ struct BakeSettings {
   // Refine light-image cells while the two flux models disagree by more than this fraction at a
   // beam's receiver (0: off); the a-posteriori error estimate of section 3 driving section 2.1.
   double tolerance = 0.0;
+  // Weak-branch coarsening (bake/adaptive_light_image.h): path-tree branches whose throughput
+  // stays below this over a refined light-image cell are rasterized once over the cell (0: off).
+  double weakBranchThroughput = 0.2;
   int maxSpecularEvents = 8;  // reflections + refractions along one path
   // Terminal sections extend this many voxels (along the receiver normal) past the receiver (Fig. 8):
   // half a voxel beyond the default band, so that no band voxel centre lies on the end cap.

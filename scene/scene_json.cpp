@@ -684,7 +684,7 @@ Camera parseCamera(const Value& v) {
 BakeSettings parseBake(const Value& v) {
   v.object("the bake settings", {"bounds", "voxel_size", "light_image_resolution", "light_image_max_level",
                                  "refine_angle_degrees", "refine_flux_ratio", "max_beam_width_voxels", "min_beam_width_voxels",
-                                 "edge_refine_levels", "flux_cutoff", "flux_model", "tolerance",
+                                 "edge_refine_levels", "flux_cutoff", "flux_model", "tolerance", "weak_branch_throughput",
                                  "max_specular_events", "receiver_extension_voxels", "narrow_band_voxels",
                                  "memory_limit_gib"});
   BakeSettings b;
@@ -740,6 +740,11 @@ BakeSettings parseBake(const Value& v) {
   }
   if (v["tolerance"].present()) {
     b.tolerance = v["tolerance"].number("a number >= 0 (relative flux density disagreement; 0: off)", nonNegative);
+  }
+  if (v["weak_branch_throughput"].present()) {
+    b.weakBranchThroughput = v["weak_branch_throughput"].number(
+        "a number in [0, 1) (branch throughput below which a refined cell rasterizes it once; 0: off)",
+        [](double x) { return x >= 0.0 && x < 1.0; });
   }
   b.maxSpecularEvents = v["max_specular_events"].integer(0, kMaxSpecularEvents);
   if (v["receiver_extension_voxels"].present()) {
