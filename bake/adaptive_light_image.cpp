@@ -323,6 +323,7 @@ class FaceBuilder {
     const auto& v = out_.vertices;
     const double omega = sphericalTriangleSolidAngle(v[tri.vertex[0]].direction, v[tri.vertex[1]].direction,
                                                      v[tri.vertex[2]].direction);
+    std::vector<const LightPath*> seen;  // coherent paths of this triangle so far
     for (const LightPath& a : v[tri.vertex[0]].paths) {
       const LightPath* b = find(v[tri.vertex[1]].paths, a);
       const LightPath* c = b ? find(v[tri.vertex[2]].paths, a) : nullptr;
@@ -333,14 +334,13 @@ class FaceBuilder {
         auto it = std::find_if(sums.begin(), sums.end(), [&](const auto& e) { return e.first == prefix; });
         if (it == sums.end()) it = sums.insert(sums.end(), {std::move(prefix), Rgb(0.0)});
         bool counted = false;  // once per triangle and prefix (paths share their prefixes)
-        for (const LightPath* q : seen_)
+        for (const LightPath* q : seen)
           if (q->objectPath.size() > k && std::equal(q->objectPath.begin(), q->objectPath.begin() + k + 1, a.objectPath.begin()))
             counted = true;
         if (!counted) it->second += (a.nodes[k].throughput + b->nodes[k].throughput + c->nodes[k].throughput) * (omega / 3.0);
       }
-      seen_.push_back(&a);
+      seen.push_back(&a);
     }
-    seen_.clear();
   }
 
   void setBranchScales(int32_t own, const std::vector<size_t>& leaves, size_t fanBegin) {
@@ -441,7 +441,6 @@ class FaceBuilder {
   std::vector<uint32_t> pending_;                   // vertices not traced yet
   std::vector<uint64_t> cappedCells_;
   std::unordered_map<uint64_t, std::pair<size_t, size_t>> leafTriangles_;  // leaf key -> its triangles
-  mutable std::vector<const LightPath*> seen_;  // scratch of addBranchPower
 };
 
 }  // namespace

@@ -12,7 +12,8 @@
 // objects are not missed). The quadtree is kept balanced (neighbours differ by at most one level)
 // and each leaf is triangulated with its T-vertices as in Fig. 4, so the light-image triangles
 // tile every face with no cracks and no overlaps. Each vertex ray is traced once and shared by
-// every triangle that meets at it.
+// every triangle that meets at it. Branches of the path trees too weak to need the leaves are
+// rasterized over coarser cells (PrefixSet below).
 #pragma once
 #include "light_image.h"
 #include "light_paths.h"

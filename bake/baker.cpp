@@ -290,10 +290,6 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
       if (filter.owns(p) && (!findPath(*v[(r + 1) % 3].paths, p) || !findPath(*v[(r + 2) % 3].paths, p)))
         incoherentThroughput += meanComponent(p.nodes.back().throughput);
   MergedBeams merged;
-  auto countBeam = [&](size_t) {
-    ++tally.beams;
-    if (filter.coarse) ++tally.coarseBeams;
-  };
   if (edgeLevels > 0 && incoherentThroughput / 3.0 >= kEdgeRefineMinThroughput) {
     std::array<std::vector<LightPath>, 3> midPaths;
     std::array<BeamCorner, 3> mid;
@@ -322,7 +318,10 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
       for (const MergedSection& m : below[c].sections)
         if (!findSection(merged.sections, m.prefix)) rasterizeMergedSection(children[c], m, ctx, acc, tally);
       for (const auto& q : below[c].beams)
-        if (!has(merged.beams, q)) countBeam(c);
+        if (!has(merged.beams, q)) {
+          ++tally.beams;
+          if (filter.coarse) ++tally.coarseBeams;
+        }
     }
     return merged;
   }

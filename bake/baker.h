@@ -22,7 +22,8 @@ struct BakeOptions {
 struct BakeStats {
   uint64_t vertexRays = 0;     // light-image vertex rays traced (each once, then shared)
   uint64_t edgeRays = 0;       // extra rays of edge refinement (bake.edge_refine_levels)
-  uint64_t beams = 0;          // beams rasterized (one per light-image triangle and object path)
+  uint64_t beams = 0;          // beams rasterized: one per object path and light-image triangle, where
+                               // merged edge refinement and weak-branch fans count one for the triangle they cover
   uint64_t coarseBeams = 0;    // of those, weak-branch beams over coarse fans (bake.weak_branch_throughput)
   uint64_t sections = 0;       // beam sections rasterized
   uint64_t faces = 0;          // cube faces that see a specular object (others are skipped)
