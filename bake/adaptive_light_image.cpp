@@ -323,7 +323,7 @@ class FaceBuilder {
     const auto& v = out_.vertices;
     const double omega = sphericalTriangleSolidAngle(v[tri.vertex[0]].direction, v[tri.vertex[1]].direction,
                                                      v[tri.vertex[2]].direction);
-    std::vector<const LightPath*> seen;  // coherent paths of this triangle so far
+    PrefixSet counted;  // this triangle's sections so far: paths share their prefixes
     for (const LightPath& a : v[tri.vertex[0]].paths) {
       const LightPath* b = find(v[tri.vertex[1]].paths, a);
       const LightPath* c = b ? find(v[tri.vertex[2]].paths, a) : nullptr;
@@ -331,15 +331,12 @@ class FaceBuilder {
       for (size_t k = 0; k + 1 < a.nodes.size(); ++k) {
         if (!inBranches(set, a.objectPath, k)) continue;
         std::vector<uint32_t> prefix(a.objectPath.begin(), a.objectPath.begin() + k + 1);
+        if (std::find(counted.begin(), counted.end(), prefix) != counted.end()) continue;
+        counted.push_back(prefix);
         auto it = std::find_if(sums.begin(), sums.end(), [&](const auto& e) { return e.first == prefix; });
         if (it == sums.end()) it = sums.insert(sums.end(), {std::move(prefix), Rgb(0.0)});
-        bool counted = false;  // once per triangle and prefix (paths share their prefixes)
-        for (const LightPath* q : seen)
-          if (q->objectPath.size() > k && std::equal(q->objectPath.begin(), q->objectPath.begin() + k + 1, a.objectPath.begin()))
-            counted = true;
-        if (!counted) it->second += (a.nodes[k].throughput + b->nodes[k].throughput + c->nodes[k].throughput) * (omega / 3.0);
+        it->second += (a.nodes[k].throughput + b->nodes[k].throughput + c->nodes[k].throughput) * (omega / 3.0);
       }
-      seen.push_back(&a);
     }
   }
 
