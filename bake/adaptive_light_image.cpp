@@ -280,6 +280,14 @@ class FaceBuilder {
     std::sort(roots.begin(), roots.end());
     std::vector<size_t> leafTriangles;
     for (const auto& root : roots) visitForBranches(root, -1, leafTriangles);
+    // The fans go in once every claim is known: a fan's edge with a same-size neighbour that
+    // claims the same branches needs no vertex between the corners (addCoarseFan).
+    for (const PendingFan& f : pendingFans_) {
+      const size_t fan = out_.triangles.size();
+      addCoarseFan(f.cell, f.own);
+      setBranchScales(f.own, f.leaves, fan);
+    }
+    pendingFans_.clear();
   }
 
   // `inherited`: the branch set (index into out_.branchSets) claimed by the cell's ancestors.
@@ -310,9 +318,8 @@ class FaceBuilder {
     for (int c = 0; c < 4; ++c)
       visitForBranches({cell[0] + 1, 2 * cell[1] + (c & 1), 2 * cell[2] + (c >> 1)}, below, leafTriangles);
     if (own >= 0) {
-      const size_t fan = out_.triangles.size();
-      addCoarseFan(cell, own);
-      setBranchScales(own, std::vector<size_t>(leafTriangles.begin() + first, leafTriangles.end()), fan);
+      claims_[key] = own;
+      pendingFans_.push_back({cell, own, std::vector<size_t>(leafTriangles.begin() + first, leafTriangles.end())});
     }
   }
 
@@ -406,17 +413,37 @@ class FaceBuilder {
     return claims;
   }
 
-  // The coarse fan of a cell: its centre to every vertex on its boundary, counter-clockwise.
+  // Whether the same-size cell (level, i, j) is a coarse fan of exactly the branches of `own`.
+  bool claimsSame(int level, int i, int j, int32_t own) const {
+    const int cells = settings_.baseResolution << level;
+    if (i < 0 || j < 0 || i >= cells || j >= cells) return false;
+    const auto it = claims_.find(cellKey(level, i, j));
+    if (it == claims_.end()) return false;
+    const PrefixSet& a = out_.branchSets[size_t(own)];
+    const PrefixSet& b = out_.branchSets[size_t(it->second)];
+    return a.size() == b.size() && std::is_permutation(a.begin(), a.end(), b.begin());
+  }
+
+  // The coarse fan of a cell: its centre to the vertices on its boundary, counter-clockwise.
+  // Along an edge whose neighbour rasterizes these branches at leaf triangles (or a fan of other
+  // branches) every lattice vertex on it is kept, so the fan meets the leaf triangles there
+  // without T-junctions (paper Fig. 4). Along an edge shared with a same-size fan of the same
+  // branches both fans keep only the corners, by the same symmetric test: the branch is
+  // crack-free there too, at half the fan triangles for a cell refined once.
   void addCoarseFan(const std::array<int, 3>& cell, int32_t branches) {
     const int s = step(cell[0]), I0 = cell[1] * s, J0 = cell[2] * s;
+    const int level = cell[0], i = cell[1], j = cell[2];
+    const bool bare[4] = {claimsSame(level, i, j - 1, branches), claimsSame(level, i + 1, j, branches),
+                          claimsSame(level, i, j + 1, branches), claimsSame(level, i - 1, j, branches)};
     std::vector<uint32_t> loop;
-    auto add = [&](int I, int J) {
+    auto add = [&](int I, int J, bool corner, int edge) {
+      if (!corner && bare[edge]) return;
       if (const uint32_t* k = findVertex(I, J)) loop.push_back(*k);
     };
-    for (int I = I0; I < I0 + s; ++I) add(I, J0);
-    for (int J = J0; J < J0 + s; ++J) add(I0 + s, J);
-    for (int I = I0 + s; I > I0; --I) add(I, J0 + s);
-    for (int J = J0 + s; J > J0; --J) add(I0, J);
+    for (int I = I0; I < I0 + s; ++I) add(I, J0, I == I0, 0);
+    for (int J = J0; J < J0 + s; ++J) add(I0 + s, J, J == J0, 1);
+    for (int I = I0 + s; I > I0; --I) add(I, J0 + s, I == I0 + s, 2);
+    for (int J = J0 + s; J > J0; --J) add(I0, J, J == J0 + s, 3);
     const uint32_t centre = *findVertex(I0 + s / 2, J0 + s / 2);
     for (size_t k = 0; k < loop.size(); ++k)
       out_.triangles.push_back({{centre, loop[k], loop[(k + 1) % loop.size()]}, faceIndex_, cell[0], branches, true});
@@ -438,6 +465,15 @@ class FaceBuilder {
   std::vector<uint32_t> pending_;                   // vertices not traced yet
   std::vector<uint64_t> cappedCells_;
   std::unordered_map<uint64_t, std::pair<size_t, size_t>> leafTriangles_;  // leaf key -> its triangles
+  // Weak-branch coarsening: the claimed cells (key -> their branchSets index), and their fans
+  // waiting for every claim to be known.
+  std::unordered_map<uint64_t, int32_t> claims_;
+  struct PendingFan {
+    std::array<int, 3> cell;
+    int32_t own;
+    std::vector<size_t> leaves;
+  };
+  std::vector<PendingFan> pendingFans_;
 };
 
 }  // namespace

@@ -259,14 +259,110 @@ void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const MergedSect
                               segmentLengthInBox(sec.start[r], sec.end[r], grid.worldBox);
 }
 
+// Whether two rays' trees hold the same owned object paths (the paths `filter` gives the
+// triangle): rays on the same side of every path boundary.
+bool samePathSet(const std::vector<LightPath>& x, const std::vector<LightPath>& y, const BranchFilter& filter) {
+  for (const LightPath& p : x)
+    if (filter.owns(p) && !findPath(y, p)) return false;
+  for (const LightPath& p : y)
+    if (filter.owns(p) && !findPath(x, p)) return false;
+  return true;
+}
+
+// The corner whose path set differs from the other two, which agree (one boundary crosses the
+// triangle, cutting that corner off: a silhouette, a total-internal-reflection edge); -1 when
+// all three differ.
+int oddCorner(const std::array<BeamCorner, 3>& v, const BranchFilter& filter) {
+  for (int i = 0; i < 3; ++i)
+    if (samePathSet(*v[(i + 1) % 3].paths, *v[(i + 2) % 3].paths, filter)) return i;
+  return -1;
+}
+
+// The children of an edge-refined triangle, each with its remaining edge-refinement levels, and
+// the paths of the rays traced for them (stable storage: the children point into it).
+struct SplitChildren {
+  std::vector<std::array<BeamCorner, 3>> children;
+  std::vector<int> levels;
+  std::vector<std::unique_ptr<std::vector<LightPath>>> traced;
+  BeamCorner trace(const Vec3& direction, const TriangleContext& ctx, BeamTally& tally) {
+    traced.push_back(std::make_unique<std::vector<LightPath>>());
+    traceSupportingRay(ctx.tracer, ctx.lightPosition, direction, ctx.trace, *traced.back());
+    ++tally.edgeRays;
+    return {direction, traced.back().get()};
+  }
+  // A child with two corners on one ray (a bisection that never left an end) has no solid
+  // angle: it is left out.
+  void add(const BeamCorner& a, const BeamCorner& b, const BeamCorner& c, int level) {
+    if (a.paths == b.paths || b.paths == c.paths || c.paths == a.paths) return;
+    children.push_back({a, b, c});
+    levels.push_back(level);
+  }
+};
+
+// Splits at the geodesic midpoints of the three edges into four children that tile the parent's
+// solid angle exactly; they keep the parent's winding.
+void splitInFour(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int childLevels, SplitChildren& out,
+                 BeamTally& tally) {
+  std::array<BeamCorner, 3> mid;  // mid[0] on edge 0-1, mid[1] on 1-2, mid[2] on 2-0
+  for (int e = 0; e < 3; ++e) mid[e] = out.trace(normalized(v[e].direction + v[(e + 1) % 3].direction), ctx, tally);
+  out.add(v[0], mid[0], mid[2], childLevels);
+  out.add(mid[0], v[1], mid[1], childLevels);
+  out.add(mid[2], mid[1], v[2], childLevels);
+  out.add(mid[0], mid[1], mid[2], childLevels);
+}
+
+// Bisects the great-circle arc from -> to `steps` times for where the path set changes: `inside`
+// is the last point found with from's path set, `outside` the first without, 2^-steps of the arc
+// apart.
+void bisectArc(const BeamCorner& from, const BeamCorner& to, int steps, const TriangleContext& ctx,
+               const BranchFilter& filter, SplitChildren& out, BeamTally& tally, BeamCorner& inside,
+               BeamCorner& outside) {
+  inside = from;
+  outside = to;
+  for (int s = 0; s < steps; ++s) {
+    const BeamCorner mid = out.trace(normalized(inside.direction + outside.direction), ctx, tally);
+    (samePathSet(*mid.paths, *from.paths, filter) ? inside : outside) = mid;
+  }
+}
+
+// Boundary clipping: one path boundary crosses the triangle and cuts off corner `odd` (a). Both
+// edges from a are bisected for the crossing, and the triangle is split along the chords into
+// a's side (a, p_in, q_in), the far side (p_out, b, c), (p_out, c, q_out), and the gap between
+// them, two slivers 2^-steps of an edge wide that stay unrefined leaves (their incoherent power
+// is counted as lost there). The five tile the parent exactly (every new vertex is on a
+// great-circle edge), keep its winding, and follow the boundary to second order (the sagitta
+// of a chord), where splitting in four halves the lost strip per level: about 2 * steps rays
+// and 3 children with beams instead of 3 * (2^(k+1) - 1) rays and about 2k + 2 for k levels.
+void clipAtBoundary(const std::array<BeamCorner, 3>& v, int odd, int steps, const TriangleContext& ctx,
+                    const BranchFilter& filter, int childLevels, SplitChildren& out, BeamTally& tally) {
+  const BeamCorner& a = v[odd];
+  const BeamCorner& b = v[(odd + 1) % 3];
+  const BeamCorner& c = v[(odd + 2) % 3];
+  BeamCorner pIn, pOut, qIn, qOut;
+  bisectArc(a, b, steps, ctx, filter, out, tally, pIn, pOut);
+  bisectArc(a, c, steps, ctx, filter, out, tally, qIn, qOut);
+  out.add(a, pIn, qIn, childLevels);
+  out.add(pOut, b, c, childLevels);
+  out.add(pOut, c, qOut, childLevels);
+  out.add(pIn, pOut, qOut, 0);
+  out.add(pIn, qOut, qIn, 0);
+}
+
 // The beams of one light-image triangle: each object path its three rays share (paper
 // section 2), as far as `filter` gives it to this triangle.
 //
-// Edge refinement (beyond paper 5.2): a triangle whose rays disagree on the object path is split
-// into four (geodesic midpoints of its edges, so the children tile the parent's solid angle
-// exactly) with fresh supporting rays, up to `edgeLevels` times; what is still incoherent then is
-// dropped and reported. Along a silhouette the dropped solid angle halves with each level, at
-// about 3 * 2^(k+1) extra rays per edge triangle after k levels.
+// Edge refinement (beyond paper 5.2): a triangle whose rays disagree on the object path is cut
+// with fresh supporting rays into children that tile its solid angle exactly, and they are
+// refined again, up to `edgeLevels` times; what is still incoherent then is dropped and reported.
+// Where one boundary cuts off one corner (a silhouette, the common case) it is clipped along the
+// boundary (clipAtBoundary): the chord follows the boundary to second order, and only a sliver
+// 2^-edgeLevels of an edge wide is dropped. Elsewhere it is split into four (splitInFour), which
+// halves the dropped solid angle per level. Measured with 3 edge levels, splitting in four
+// everywhere -> clipping (and the bare shared edges of coarse fans, addCoarseFan): glass sphere
+// 32 + 4 levels 142,366 -> 82,540 beams at 1.56% -> 1.70% relative L1 (more of the
+// grazing-reflection sliver is kept, not all of it placed right; bisecting 6 times instead of 3
+// keeps more of it and is no better), 32 + 5 levels 368,078 -> 243,536 beams at 0.57% -> 0.63%;
+// ring (defaults, no fans) 204,473 -> 132,640 beams at 0.77% -> 0.73% (0.55% at 6 bisections).
 //
 // Every power figure (beam power, incoherent and cut power) is taken at the leaves of that
 // subtree, as if each leaf were rasterized alone. The sections are merged upward instead: a
@@ -291,32 +387,37 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
         incoherentThroughput += meanComponent(p.nodes.back().throughput);
   MergedBeams merged;
   if (edgeLevels > 0 && incoherentThroughput / 3.0 >= kEdgeRefineMinThroughput) {
-    std::array<std::vector<LightPath>, 3> midPaths;
-    std::array<BeamCorner, 3> mid;
-    for (int e = 0; e < 3; ++e) {
-      mid[e].direction = normalized(v[e].direction + v[(e + 1) % 3].direction);
-      traceSupportingRay(ctx.tracer, ctx.lightPosition, mid[e].direction, ctx.trace, midPaths[e]);
-      mid[e].paths = &midPaths[e];
-    }
-    tally.edgeRays += 3;
-    // mid[0] on edge 0-1, mid[1] on 1-2, mid[2] on 2-0; the children keep the parent's winding.
-    const std::array<std::array<BeamCorner, 3>, 4> children = {{{v[0], mid[0], mid[2]}, {mid[0], v[1], mid[1]},
-                                                                 {mid[2], mid[1], v[2]}, {mid[0], mid[1], mid[2]}}};
-    std::array<MergedBeams, 4> below;
-    for (int c = 0; c < 4; ++c) below[c] = refineTriangle(children[c], ctx, edgeLevels - 1, filter, acc, tally);
-    for (const MergedSection& m : below[0].sections) {
-      const MergedSection *m1 = findSection(below[1].sections, m.prefix), *m2 = findSection(below[2].sections, m.prefix),
-                          *m3 = findSection(below[3].sections, m.prefix);
-      if (m1 && m2 && m3) merged.sections.push_back({m.prefix, m.power + m1->power + m2->power + m3->power});
-    }
+    SplitChildren split;
+    const int odd = oddCorner(v, filter);
+    if (odd >= 0)
+      clipAtBoundary(v, odd, edgeLevels, ctx, filter, edgeLevels - 1, split, tally);
+    else
+      splitInFour(v, ctx, edgeLevels - 1, split, tally);
+    const size_t n = split.children.size();
+    std::vector<MergedBeams> below(n);
+    for (size_t c = 0; c < n; ++c)
+      below[c] = refineTriangle(split.children[c], ctx, split.levels[c], filter, acc, tally);
     auto has = [](const std::vector<std::vector<uint32_t>>& list, const std::vector<uint32_t>& q) {
       return std::find(list.begin(), list.end(), q) != list.end();
     };
-    for (const auto& q : below[0].beams)
-      if (has(below[1].beams, q) && has(below[2].beams, q) && has(below[3].beams, q)) merged.beams.push_back(q);
-    for (int c = 0; c < 4; ++c) {
+    for (const MergedSection& m : below[0].sections) {
+      Rgb sum = m.power;
+      bool everywhere = true;
+      for (size_t c = 1; c < n && everywhere; ++c) {
+        const MergedSection* mc = findSection(below[c].sections, m.prefix);
+        if (mc) sum += mc->power;
+        else everywhere = false;
+      }
+      if (everywhere) merged.sections.push_back({m.prefix, sum});
+    }
+    for (const auto& q : below[0].beams) {
+      bool everywhere = true;
+      for (size_t c = 1; c < n && everywhere; ++c) everywhere = has(below[c].beams, q);
+      if (everywhere) merged.beams.push_back(q);
+    }
+    for (size_t c = 0; c < n; ++c) {
       for (const MergedSection& m : below[c].sections)
-        if (!findSection(merged.sections, m.prefix)) rasterizeMergedSection(children[c], m, ctx, acc, tally);
+        if (!findSection(merged.sections, m.prefix)) rasterizeMergedSection(split.children[c], m, ctx, acc, tally);
       for (const auto& q : below[c].beams)
         if (!has(merged.beams, q)) {
           ++tally.beams;

@@ -732,7 +732,9 @@ GridSums checkGrids(const bake::BakeResult& r, const std::string& where) {
     const double tol = kGridRelTol * std::abs(phi) + 1e-30;
     if (phi < 0.0 || c.x() < 0.0f || c.y() < 0.0f || c.z() < 0.0f) ++negative;
     if (std::abs(mean - phi) > tol) ++rgbMismatch;
-    if (double(f.length()) > phi + tol) ++fluxTooLong;
+    // In double: a float length squares the components, which underflows below about 1e-19 (a
+    // tiny beam in a scene hundreds of units across) and turns the test into rounding noise.
+    if (openvdb::Vec3d(f.x(), f.y(), f.z()).length() > phi + tol) ++fluxTooLong;
     if ((negative || rgbMismatch || fluxTooLong) && firstProblem.empty()) {
       std::ostringstream o;
       o << "voxel " << ijk << ": fluence " << phi << ", fluence_rgb " << c << ", flux " << f;
