@@ -11,8 +11,9 @@
 //  * Accuracy: on the glass sphere at 32 + 4 levels, the relative L1 error against the stored
 //    reference is at most 2% above the uncoarsened bake's (the weak branches carry a few per cent
 //    of the power, so interpolating them on coarser cells barely shows), with at least 30% fewer
-//    beams. Measured: 229,022 -> 142,366 beams (38% fewer), 1.5551% -> 1.5572% L1 (0.1% above;
-//    at 32 + 5 levels 789,134 -> 368,078 beams, 0.589% -> 0.605%).
+//    beams. Measured (with boundary clipping, 367c2da): 176,652 -> 82,540 beams (53% fewer),
+//    1.7008% -> 1.7029% L1 (0.1% above; at 32 + 5 levels 686,624 -> 243,536 beams, 0.605% ->
+//    0.626%).
 #include "bake/adaptive_light_image.h"
 #include "bake/baker.h"
 #include "bake_quietly.h"
