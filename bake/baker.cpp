@@ -330,9 +330,10 @@ void bisectArc(const BeamCorner& from, const BeamCorner& to, int steps, const Tr
 // a's side (a, p_in, q_in), the far side (p_out, b, c), (p_out, c, q_out), and the gap between
 // them, two slivers 2^-steps of an edge wide that stay unrefined leaves (their incoherent power
 // is counted as lost there). The five tile the parent exactly (every new vertex is on a
-// great-circle edge), keep its winding, and follow the boundary to second order (the sagitta
-// of a chord), where splitting in four halves the lost strip per level: about 2 * steps rays
-// and 3 children with beams instead of 3 * (2^(k+1) - 1) rays and about 2k + 2 for k levels.
+// great-circle edge), keep its winding, and follow the boundary to second order (what the chord
+// misses is its sagitta), where splitting in four only halves the lost strip per level. Cost:
+// 2 * steps rays and 3 children with beams, against about 3 * (2^(k+1) - 1) rays and 2k + 2
+// children with beams for k levels of splitting in four.
 void clipAtBoundary(const std::array<BeamCorner, 3>& v, int odd, int steps, const TriangleContext& ctx,
                     const BranchFilter& filter, int childLevels, SplitChildren& out, BeamTally& tally) {
   const BeamCorner& a = v[odd];
