@@ -109,12 +109,15 @@ class FaceBuilder {
   // The refinement criteria of paper section 2.1 on a cell's four corner rays.
   Disagreement disagrees(const std::array<int, 3>& cell, const std::array<uint32_t, 4>& corner) const {
     const auto& v = out_.vertices;
-    // Object paths: the same set at every corner.
-    for (int c = 1; c < 4; ++c) {
-      if (v[corner[c]].paths.size() != v[corner[0]].paths.size()) return Disagreement::Criteria;
-      for (const LightPath& p : v[corner[0]].paths)
-        if (!find(v[corner[c]].paths, p)) return Disagreement::Criteria;
-    }
+    // Object paths: every path carrying at least settings_.pathThroughput at some corner is at
+    // every corner (weaker paths that change inside the cell do not refine it: their beams are
+    // cut along the boundary by edge refinement, or their rays carry their power, baker.cpp).
+    for (int c = 0; c < 4; ++c)
+      for (const LightPath& p : v[corner[c]].paths) {
+        if (meanComponent(p.nodes.back().throughput) < settings_.pathThroughput) continue;
+        for (int o = 0; o < 4; ++o)
+          if (o != c && !find(v[corner[o]].paths, p)) return Disagreement::Criteria;
+      }
     if (v[corner[0]].paths.empty()) {
       // Small objects: a specular shape smaller than the cell that its rays all missed.
       const DirectionCone cone = cellCone(face_, settings_.baseResolution << cell[0], cell[1], cell[2]);
@@ -130,6 +133,11 @@ class FaceBuilder {
     for (const LightPath& p : v[corner[0]].paths) {
       std::array<const LightPath*, 4> q = {&p, find(v[corner[1]].paths, p), find(v[corner[2]].paths, p),
                                            find(v[corner[3]].paths, p)};
+      if (!q[1] || !q[2] || !q[3]) continue;  // a weak path that changes inside the cell
+      // Weak paths (below pathThroughput at every corner) drive no criterion.
+      double strongest = 0.0;
+      for (int c = 0; c < 4; ++c) strongest = std::max(strongest, meanComponent(q[c]->nodes.back().throughput));
+      if (strongest < settings_.pathThroughput) continue;
       corners.push_back(q);
       const size_t nodes = p.nodes.size();
       for (size_t k = 0; k < nodes; ++k) {

@@ -41,6 +41,9 @@ struct RefinementSettings {
   // Weak branches (see PrefixSet): sections whose throughput is below this at every vertex of a
   // refined cell are rasterized once over that cell, not over each of its leaves; 0: off.
   double weakBranchThroughput = 0.0;
+  // The object-path criterion refines a cell only for paths whose throughput at the receiver
+  // reaches this at some corner (0: every path).
+  double pathThroughput = 0.0;
 };
 
 // Object-path prefixes: the codes of nodes 0..m of a path (LightPath::objectPath). A prefix names

@@ -4,7 +4,6 @@
 #include "scene/errors.h"
 
 #include <cstdio>
-#include <fstream>
 
 namespace caustic::bake {
 
@@ -83,13 +82,15 @@ std::string formatSummary(const BakeStats& s, uint64_t fileBytes) {
   return out;
 }
 
+void writeJsonFile(const nlohmann::json& json, StagedOutput& out) {
+  const std::string text = json.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+  out.writeStream([&](std::ostream& os) { os.write(text.data(), std::streamsize(text.size())); });
+}
+
 void writeJsonFile(const nlohmann::json& json, const std::string& path) {
-  writeAtomically(path, "statistics", [&](const std::string& temp) {
-    std::ofstream out(temp);
-    out << json.dump(2) << "\n";
-    out.close();
-    if (!out) throw OutputError("write failed");
-  });
+  StagedOutput out(path, "statistics");
+  writeJsonFile(json, out);
+  out.commit();
 }
 
 }  // namespace caustic::bake

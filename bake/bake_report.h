@@ -2,6 +2,8 @@
 #pragma once
 #include "baker.h"
 
+#include "scene/atomic_write.h"
+
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -9,7 +11,9 @@ namespace caustic::bake {
 
 nlohmann::json statsToJson(const BakeStats& stats);
 std::string formatSummary(const BakeStats& stats, uint64_t fileBytes);
-// Writes `json` to `path` through a temporary file; throws OutputError.
+// Writes `json` to `path` through a checked temporary file renamed into place; throws OutputError.
 void writeJsonFile(const nlohmann::json& json, const std::string& path);
+// Writes `json` into the temporary file of `out` (not committed); throws OutputError.
+void writeJsonFile(const nlohmann::json& json, StagedOutput& out);
 
 }  // namespace caustic::bake

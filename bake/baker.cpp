@@ -6,7 +6,9 @@
 // first diffuse surface, and the terminal section is extended past it (paper Fig. 8) so a lookup
 // at the surface is not biased by the voxels behind it: by receiver_extension_voxels measured
 // along the receiver's normal (extensionAlongRay), so grazing beams fill the band behind it too. Light-image triangles whose rays disagree
-// on the path are not rasterized (paper section 5.2); their power is reported.
+// on the path (paper section 5.2) are refined along the boundary (refineTriangle); what stays
+// incoherent goes along the corner rays by track length (depositIncoherentRays), and its power is
+// reported as incoherent.
 #include "baker.h"
 
 #include "adaptive_light_image.h"
@@ -17,6 +19,7 @@
 #include "receiver_band.h"
 #include "progress.h"
 #include "section_raster.h"
+#include "track_length.h"
 
 #include "scene/errors.h"
 
@@ -149,6 +152,7 @@ struct TriangleContext {
   const RasterGrid& grid;
   double extension = 0.0;
   int edgeLevels = 0;  // subdivisions for triangles whose rays disagree (edge refinement)
+  int boundaryBisections = 0;  // bisections of each edge for a boundary's crossing (clipAtBoundary)
   double cutoffFluxDensity = 0.0;  // W/m^2; sections past where the beam stays fainter are cut (0: off)
 };
 
@@ -349,6 +353,40 @@ void clipAtBoundary(const std::array<BeamCorner, 3>& v, int odd, int steps, cons
   out.add(pIn, qOut, qIn, 0);
 }
 
+// The incoherent remainder of a leaf triangle: each corner's sections that no beam of the triangle
+// carries (its paths that another corner lacks, past the prefix they share with a beam) go along
+// that corner's own ray with a third of the triangle's power, by exact track length
+// (track_length.h), like three photons. Nothing is dropped; only the shape inside the triangle is
+// lost, which matters little for the slivers and weak branches left incoherent.
+void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSections& coherent, const TriangleContext& ctx,
+                           const BranchFilter& filter, double solidAngle, GridAccumulator& acc, BeamTally& tally) {
+  if (filter.coarse) return;
+  const Rgb iOmegaThird = ctx.intensity * (solidAngle / 3.0);
+  std::vector<std::vector<uint32_t>> done;
+  for (int r = 0; r < 3; ++r) {
+    done.clear();
+    for (const LightPath& p : *v[r].paths) {
+      if (findPath(*v[(r + 1) % 3].paths, p) && findPath(*v[(r + 2) % 3].paths, p)) continue;
+      const bool terminalDiffuse = p.terminal() == PathEvent::DiffuseReceiver;
+      for (size_t k = 0; k + 1 < p.nodes.size(); ++k) {
+        if (!filter.rasterizes(p, k)) continue;
+        std::vector<uint32_t> prefix(p.objectPath.begin(), p.objectPath.begin() + k + 1);
+        if (findSection(coherent, prefix) || std::find(done.begin(), done.end(), prefix) != done.end()) continue;
+        const PathNode& from = p.nodes[k];
+        const PathNode& to = p.nodes[k + 1];
+        const Vec3 end = terminalDiffuse && k + 2 == p.nodes.size()
+                             ? to.position + from.direction * extensionAlongRay(ctx.extension, p.receiverCosine)
+                             : to.position;
+        const Rgb phi(iOmegaThird.x() * from.throughput.x(), iOmegaThird.y() * from.throughput.y(),
+                      iOmegaThird.z() * from.throughput.z());
+        depositTrackLength(from.position, end, phi, ctx.grid, acc, tally.raster);
+        tally.trackLengthPower += meanComponent(phi) * segmentLengthInBox(from.position, end, ctx.grid.worldBox);
+        done.push_back(std::move(prefix));
+      }
+    }
+  }
+}
+
 // The beams of one light-image triangle: each object path its three rays share (paper
 // section 2), as far as `filter` gives it to this triangle.
 //
@@ -391,7 +429,7 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
     SplitChildren split;
     const int odd = oddCorner(v, filter);
     if (odd >= 0)
-      clipAtBoundary(v, odd, edgeLevels, ctx, filter, edgeLevels - 1, split, tally);
+      clipAtBoundary(v, odd, std::max(edgeLevels, ctx.boundaryBisections), ctx, filter, edgeLevels - 1, split, tally);
     else
       splitInFour(v, ctx, edgeLevels - 1, split, tally);
     const size_t n = split.children.size();
@@ -463,6 +501,7 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
                                                (solidAngle / 3.0) * scale});
     }
   }
+  if (incoherentThroughput > 0.0) depositIncoherentRays(v, merged.sections, ctx, filter, solidAngle, acc, tally);
   return merged;
 }
 
@@ -510,7 +549,8 @@ struct RasterBody {
       const LightImageTriangle& tri = image.triangles[tasks[t][1]];
       const int light = int(tasks[t][0]);
       const TriangleContext ctx{tracer, trace, scene.lights[light].position, light, scene.lights[light].intensityRgb(),
-                                grid, extension, scene.bake.edgeRefineLevels, cutoffFluxDensity};
+                                grid, extension, scene.bake.edgeRefineLevels, scene.bake.boundaryBisections,
+                                cutoffFluxDensity};
       std::array<BeamCorner, 3> corners;
       for (int r = 0; r < 3; ++r) {
         const LightImageVertex& vertex = image.vertices[tri.vertex[r]];
@@ -577,6 +617,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   refine.minBeamWidth = settings.minBeamWidthVoxels * h;
   refine.tolerance = settings.tolerance;
   refine.weakBranchThroughput = settings.weakBranchThroughput;
+  refine.pathThroughput = settings.refinePathThroughput;
   std::vector<LightImage> images;
   {
     Progress progress("caustic-bake: light image", uint64_t(scene.lights.size()) * 6, !options.quiet);
@@ -613,6 +654,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   if (settings.narrowBandVoxels > 0.0 && !grid.indexBounds.empty()) {
     band = receiverBandMask(scene, h, settings.narrowBandVoxels, grid.indexBounds);
     grid.band = band.get();
+    grid.bandBounds = band->evalActiveVoxelBoundingBox();
     result.stats.bandVoxels = band->activeVoxelCount();
   }
   // Flux density cutoff (paper 5.2), relative to the scene's peak node flux density.

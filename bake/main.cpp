@@ -2,15 +2,46 @@
 // file. Parses options, calls the library, and is the only place that catches exceptions.
 #include "bake_report.h"
 #include "baker.h"
+#include "vdb_io.h"
 
+#include "scene/atomic_write.h"
 #include "scene/errors.h"
+#include "scene/image_check.h"
 #include "scene/scene_json.h"
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
+#include <vector>
+
+namespace {
+
+bool endsWithPng(const std::string& path) {
+  if (path.size() < 4) return false;
+  std::string ext = path.substr(path.size() - 4);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return ext == ".png";
+}
+
+// The picture of light `l` when a scene has several lights (as the baker names it: "_light<l>"
+// before the extension).
+std::string lightPicturePath(const std::string& path, size_t l) {
+  const auto dot = path.rfind('.');
+  return path.substr(0, dot) + "_light" + std::to_string(l) + (dot == std::string::npos ? "" : path.substr(dot));
+}
+
+std::string replaceAll(std::string s, const std::string& from, const std::string& to) {
+  if (from.empty()) return s;
+  for (size_t at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size())) s.replace(at, from.size(), to);
+  return s;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -42,25 +73,69 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   try {
-    const std::filesystem::path outFolder = std::filesystem::path(outPath).parent_path();
-    if (!outFolder.empty() && !std::filesystem::is_directory(outFolder))
-      throw caustic::OutputError(outPath + ": cannot write: folder '" + outFolder.string() + "' does not exist");
+    // Every output path is checked before any work: a bake never fails late on one of them.
+    std::vector<caustic::PlannedOutput> outputs{{"-o", outPath}};
+    if (!statsPath.empty()) outputs.push_back({"--stats", statsPath});
+    const std::string picturePath = options.lightImagePicture;
+    if (!picturePath.empty()) {
+      if (!endsWithPng(picturePath))
+        throw caustic::InputError("--light-image: the picture must be a .png file, got '" + picturePath + "'");
+      outputs.push_back({"--light-image", picturePath});
+    }
+    caustic::checkOutputPaths(outputs, {scenePath});
     caustic::Scene scene = caustic::loadScene(scenePath);
     if (tolerance >= 0.0) scene.bake.tolerance = tolerance;
     if (!fluxModel.empty())
       scene.bake.fluxModel = fluxModel == "wavefront" ? caustic::FluxModel::Wavefront : caustic::FluxModel::TriangleArea;
-    const caustic::RayTracer tracer(scene);
-    const auto result = caustic::bake::bakeCaustics(scene, tracer, options);
-    caustic::bake::writeCausticsVdb(result, scene, outPath);
-    if (!statsPath.empty()) {
-      try {
-        caustic::bake::writeJsonFile(caustic::bake::statsToJson(result.stats), statsPath);
-      } catch (...) {
-        std::error_code ec;
-        std::filesystem::remove(outPath, ec);  // nothing half-written: no .vdb without its stats
-        throw;
+
+    // Every output goes to a temporary file beside it; all are renamed into place together at the
+    // end, so a failure (a full disk, a signal) leaves every existing file as it was.
+    caustic::StagedOutput vdb(outPath, "caustics grids");
+    std::unique_ptr<caustic::StagedOutput> stats;
+    if (!statsPath.empty()) stats = std::make_unique<caustic::StagedOutput>(statsPath, "statistics");
+    std::vector<std::unique_ptr<caustic::StagedOutput>> pictures;
+    if (!picturePath.empty()) {
+      // The baker writes one picture per light, "NAME_light<i>.png" when there are several: it is
+      // given a temporary name, and the pictures are checked and renamed with the other outputs.
+      const size_t lights = scene.lights.size();
+      if (lights == 1) {
+        pictures.push_back(std::make_unique<caustic::StagedOutput>(picturePath, "light-image picture"));
+        options.lightImagePicture = pictures.back()->temporaryPath();
+      } else {
+        const std::string stagedBase = caustic::temporaryPathFor(picturePath);
+        for (size_t l = 0; l < lights; ++l) {
+          const std::string finalPath = lightPicturePath(picturePath, l);
+          outputs.push_back({"--light-image (light " + std::to_string(l) + ")", finalPath});
+          pictures.push_back(std::make_unique<caustic::StagedOutput>(finalPath, "light-image picture",
+                                                                     lightPicturePath(stagedBase, l)));
+        }
+        caustic::checkOutputPaths(outputs, {scenePath});
+        options.lightImagePicture = stagedBase;
       }
     }
+
+    const caustic::RayTracer tracer(scene);
+    caustic::bake::BakeResult result;
+    try {
+      result = caustic::bake::bakeCaustics(scene, tracer, options);
+    } catch (const caustic::OutputError& e) {  // a picture: name the user's path, not the temporary one
+      std::string message = e.what();
+      for (const auto& picture : pictures) message = replaceAll(message, picture->temporaryPath(), picture->path());
+      throw caustic::OutputError(message);
+    }
+    for (auto& picture : pictures) {
+      picture->adoptWritten();
+      try {
+        caustic::verifyImageFile(picture->temporaryPath());
+      } catch (const caustic::OutputError& e) {
+        picture->fail(e.what());
+      }
+    }
+    caustic::bake::writeCausticsVdb(result, scene, vdb);
+    if (stats) caustic::bake::writeJsonFile(caustic::bake::statsToJson(result.stats), *stats);
+    std::vector<caustic::StagedOutput*> staged{&vdb, stats.get()};
+    for (auto& picture : pictures) staged.push_back(picture.get());
+    caustic::commitAll(staged);
     if (!options.quiet) {
       std::error_code ec;
       const auto bytes = std::filesystem::file_size(outPath, ec);

@@ -1,241 +1,166 @@
-// Section rasterization, paper section 3 (Fig. 5): plane through P along the mean direction,
-// triangle-area flux density E = I dOmega T / dA, box-filtered per voxel.
+// Section rasterization: the exact box filter (issue 11), built on the paper's flux density of a
+// light-beam section (Brière and Poulin, "Adaptive Representation of Specular Light Flux",
+// Graphics Interface 2000; section 3, Fig. 5: E = I dOmega / dA, or the barycentric interpolation
+// of the supporting rays' wavefronts).
 //
-// Voxel values are box averages (1/V) int_voxel E dV (DESIGN.md track-length identity). Two
-// schemes compute them, chosen per slab of the section (slabs are cut along the mean direction):
-//  * smooth slabs: the paper's construction evaluated at the voxel centre. The centre value is
-//    the box average up to (h^2/24) E''/E. Near a focus at distance D, E ~ 1/A with A ~ D^2, so
-//    with rho = relative area change per voxel (~ 2h/D) that error is ~ rho^2/16: rho <=
-//    kMaxAreaChangePerVoxel = 0.25 keeps it under 0.4%. Beams tile the light image, so each
-//    voxel centre lies in exactly one beam of a tiling however thin the beams are; only the
-//    outline of a coherent region is decided by voxel centres (error +-h/2 there).
-//  * focusing, inverting or very thin (< kMinAltitudeVoxels) slabs: the beam is split into
-//    beamlets (sub-triangles of its light-image triangle in barycentric coordinates, so their
-//    density reproduces E = Phi / dA), and each deposits Phi_b * (length inside the voxel) / V by
-//    exact ray-voxel traversal (Amanatides-Woo). This is exact track length: beams thinner than a
-//    voxel keep their power, and a focus gives a large but finite value. The sub-triangles come
-//    from longest-edge bisection until no edge is longer than kBeamletSpacingVoxels in either
-//    slice bounding the slab: a needle-shaped beam L voxels long needs about 4L beamlets, where a
-//    uniform k x k split (k = 4L) needed 16 L^2 (96% of all beamlets on the glass sphere).
+// Every voxel receives (1/V) int_voxel E dV of the section, with E the perpendicular flux density.
+//
+// The slicing model. The section is cut by the planes w = const perpendicular to the dominant axis
+// of its mean direction (w: that world coordinate). Each plane meets the three supporting rays at
+// X_i(w), linear in w, so the slice is the triangle X_0 X_1 X_2 (clipped by the section's end
+// caps, the planes through the A_i and through the B_i), and the beam is the family of straight
+// beamlets sum_i b_i X_i(w) with the light's flux spread uniformly in b. The power through the
+// slice is Phi = I dOmega T and the track length per unit w of the beamlets is |u| = |dX/dw|, so
+//     (1/V) int_voxel E dV = (1/h^3) int dw int_{slice(w) ∩ pixel} E_perp dA,
+// E_perp = Phi |u| / A(w) for the triangle-area model (A the slice triangle's area; constant over
+// the slice) and E_perp = I sum_i b_i T_i |fluxFactor_i(t_i)| for the wavefront model (linear in
+// b over the slice). Summed over voxels this is Phi |u| (w1 - w0) = Phi times the beam length: the
+// track-length identity holds exactly, for any beam width, thin or focusing.
+//
+// The inner integral is exact: polygon_coverage.h clips each slice polygon against the pixel
+// footprints of the voxels and returns each piece's area and centroid (a linear density is
+// integrated exactly by its value at the centroid). The outer integral over w uses the midpoint
+// rule on pieces between breakpoints: voxel layer boundaries, the w of every A_i and B_i (where a
+// cap starts or stops sweeping the slice) and the roots of A(w) (a focus). Between breakpoints the
+// integrand f(w) = area(slice ∩ pixel) / A(w) lies in [0, 1] (so a focus stays finite) and is
+// continuous; its derivative jumps where a slice vertex crosses a pixel line. For slice vertices
+// moving at most s pixels per voxel of w, n sub-slices per voxel of depth err by at most s/(8 n^2)
+// of a fully lit voxel per kink crossed, and by (rho^2 / 12 n^2) relative on a smooth interior
+// where the slice area changes by the fraction rho per voxel; n = kSubslicesBase + kSubslicesPerSlope*s
+// keeps both below kQuadratureError (see kSubslicesPerSlope). Σ over pixels of f is exactly 1 at every
+// sub-slice, so the rule never changes the power, only where inside a voxel layer it is put.
 #include "section_raster.h"
 
+#include "polygon_coverage.h"
 #include "receiver_band.h"
 #include "track_length.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <vector>
 
 namespace caustic::bake {
 namespace {
 
 // Rays within this cosine of the mean direction only (about 87 degrees); wider beams have no
-// meaningful perpendicular plane and are skipped (counted as degenerate).
+// meaningful slicing and go to the fallback (counted as degenerate).
 constexpr double kMinCosToMean = 0.05;
-// Slab thickness along the mean direction, in voxels.
-constexpr double kSlabVoxels = 4.0;
-constexpr int kMaxSlabs = 1 << 14;
-// Point sampling is used where the slice area changes by at most this fraction per voxel of
-// depth and the slice triangle's smallest altitude is at least kMinAltitudeVoxels.
-constexpr double kMaxAreaChangePerVoxel = 0.25;
-constexpr double kMinAltitudeVoxels = 0.5;
-// Beamlet spacing in voxels, and the cap on bisection depth (2^kMaxBeamletDepth beamlets at most,
-// about the 48 x 48 of the former uniform split's cap).
-constexpr double kBeamletSpacingVoxels = 0.25;
-constexpr int kMaxBeamletDepth = 11;
-// Fixed direction deciding which of two triangles owns a voxel centre on their shared edge.
-const Vec3 kEdgeOwner = normalized(Vec3(0.5773502691896258, 0.5780, 0.5766));
-constexpr double kEdgeTolerance = 1e-12;
-// End caps closer than this cosine to parallel with the mean direction are not used.
-constexpr double kMinCapCosine = 0.2;
+// Every ray must advance along the slicing axis by at least this fraction of its length.
+constexpr double kMinAxisCosine = 0.02;
+// A cap plane (through the A_i or the B_i) is used when every ray crosses it forwards at least at
+// this cosine; otherwise the cap is the plane w = mean w of its points.
+constexpr double kMinCapCosine = 1e-3;
+// Sub-slices per voxel of depth: n = kSubslicesBase + kSubslicesPerSlope * s, s the largest slice
+// vertex speed (pixels per voxel of w), capped at kMaxSubslices. Per kink the midpoint rule errs by
+// at most s / (8 n^2) of a fully lit voxel; with n >= 11 s that is below 1e-3 s^-1 / 8 ~ 1e-4 for
+// s ~ 1, and at s -> 0 (a beam along the axis, no vertex moves) two sub-slices are exact.
+constexpr double kSubslicesBase = 2.0;
+constexpr double kSubslicesPerSlope = 11.0;
+constexpr int kMaxSubslices = 48;
+// Slice triangles smaller than this (pixels^2) are a focus point: their power goes to the pixel
+// of their centroid.
+constexpr double kPointSliceArea = 1e-18;
+// Floor of A_perp relative to the slice's mean perpendicular area, for pieces on a focus plane.
+constexpr double kMinPerpAreaRatio = 1e-4;
+// Where 1 / A_perp varies by more than this factor over a slice (a focal plane crosses it), the
+// slice's normalization is the sum over its pieces instead of the quadrature over the triangle.
+constexpr double kMaxInversePerpSpread = 4.0;
+// Dunavant's 7-point rule, exact for polynomials of degree 5 on a triangle: barycentric
+// coordinates and weight (summing to 1).
+constexpr double kTriangleRule[7][4] = {
+    {1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0, 0.225},
+    {0.0597158717, 0.4701420641, 0.4701420641, 0.1323941527},
+    {0.4701420641, 0.0597158717, 0.4701420641, 0.1323941527},
+    {0.4701420641, 0.4701420641, 0.0597158717, 0.1323941527},
+    {0.7974269853, 0.1012865073, 0.1012865073, 0.1259391805},
+    {0.1012865073, 0.7974269853, 0.1012865073, 0.1259391805},
+    {0.1012865073, 0.1012865073, 0.7974269853, 0.1259391805}};
 
-struct SectionFrame {
-  const SectionGeometry& sec;
-  std::array<Vec3, 3> edge, dir;
-  std::array<double, 3> edgeLength;
-  Vec3 n;
-  std::array<double, 3> startDotN, edgeDotN;
-  // The plane through P perpendicular to n meets ray i at parameter s_i(tau), tau = P.n.
-  // The section's end caps: the planes through its start points A_i and its end points B_i,
-  // normals along the beam. Used when both are well defined (see rasterizeSection).
-  bool planarCaps = false;
-  Vec3 startNormal, endNormal;
-  double startOffset = 0.0, endOffset = 0.0;
-  double rayParameter(int i, double tau) const { return (tau - startDotN[i]) / edgeDotN[i]; }
-  // P lies between the caps: on or after the start plane, before the end plane (half-open, so
-  // consecutive sections sharing a cap never both take a point).
-  bool betweenCaps(const Vec3& p) const {
-    return p.dot(startNormal) >= startOffset && p.dot(endNormal) < endOffset;
-  }
-  Vec3 rayPoint(int i, double tau) const { return sec.start[i] + edge[i] * rayParameter(i, tau); }
+// One cap as a half-plane of the slice at w, in pixel coordinates: a x + b y <= c0 + c1 w.
+struct CapLine {
+  double a = 0.0, b = 0.0, c0 = 0.0, c1 = 0.0;
 };
 
-// Signed area (along n) and smallest altitude of the slice triangle at tau.
-void sliceShape(const SectionFrame& f, double tau, double& signedArea, double& minAltitude) {
-  const Vec3 x0 = f.rayPoint(0, tau), x1 = f.rayPoint(1, tau), x2 = f.rayPoint(2, tau);
-  signedArea = 0.5 * (x1 - x0).cross(x2 - x0).dot(f.n);
-  const double maxEdge = std::max({(x1 - x0).length(), (x2 - x1).length(), (x0 - x2).length()});
-  minAltitude = maxEdge > 0.0 ? 2.0 * std::abs(signedArea) / maxEdge : 0.0;
-}
+struct SliceFrame {
+  int axis = 2, uAxis = 0, vAxis = 1;
+  double sign = 1.0;  // the section advances along +axis (1) or -axis (-1)
+  // Ray i in pixel coordinates of the slice at world coordinate w: (pu + qu w, pv + qv w).
+  std::array<double, 3> pu{}, qu{}, pv{}, qv{};
+  std::array<double, 3> startW{}, lengthPerW{};  // A_i's w; distance along ray i per unit of w
+  CapLine start, end;
+  Point2 ray(int i, double w) const { return {pu[i] + qu[i] * w, pv[i] + qv[i] * w}; }
+};
 
-// True if a voxel centre on the edge opposite vertex k (b_k == 0) belongs to this triangle:
-// exactly one of two triangles sharing the edge has its outward edge normal along kEdgeOwner.
-bool ownsEdge(const std::array<Vec3, 3>& x, int k, const Vec3& n) {
-  const Vec3& a = x[(k + 1) % 3];
-  const Vec3& b = x[(k + 2) % 3];
-  Vec3 outward = n.cross(b - a);
-  if (outward.dot(x[k] - a) > 0.0) outward = -outward;
-  return outward.dot(kEdgeOwner) > 0.0;
-}
-
-// Voxel centres inside the bounding box of the slice triangles at tau0 and tau1, which bound the
-// slab's part of the beam; not clipped to the grid.
-openvdb::CoordBBox slabVoxels(const SectionFrame& f, double tau0, double tau1, const RasterGrid& grid) {
-  const double h = grid.voxelSize;
-  Vec3 lo(1e300), hi(-1e300);
-  for (int i = 0; i < 3; ++i)
-    for (double tau : {tau0, tau1}) {
-      const Vec3 p = f.rayPoint(i, tau);
-      lo = minComponent(lo, p);
-      hi = maxComponent(hi, p);
-    }
-  openvdb::CoordBBox box(
-      openvdb::Coord(int(std::ceil(lo.x() / h)), int(std::ceil(lo.y() / h)), int(std::ceil(lo.z() / h))),
-      openvdb::Coord(int(std::floor(hi.x() / h)), int(std::floor(hi.y() / h)), int(std::floor(hi.z() / h))));
-  return box;  // may be empty (min > max) for a beam thinner than a voxel
-}
-
-void pointSampleSlab(const SectionFrame& f, double tau0, double tau1, const openvdb::CoordBBox& box,
-                     const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
-  const double h = grid.voxelSize;
-  const Vec3& n = f.n;
-  for (int x = box.min().x(); x <= box.max().x(); ++x)
-    for (int y = box.min().y(); y <= box.max().y(); ++y)
-      for (int z = box.min().z(); z <= box.max().z(); ++z) {
-        const Vec3 p(x * h, y * h, z * h);
-        const double tau = p.dot(n);
-        if (tau < tau0 || tau >= tau1) continue;
-        std::array<Vec3, 3> xi;
-        std::array<double, 3> si;
-        for (int i = 0; i < 3; ++i) {
-          si[i] = f.rayParameter(i, tau);
-          xi[i] = f.sec.start[i] + f.edge[i] * si[i];
-        }
-        // Barycentric coordinates of p in X0 X1 X2 within the plane (signed areas along n).
-        const double area2 = (xi[1] - xi[0]).cross(xi[2] - xi[0]).dot(n);
-        if (area2 == 0.0) continue;
-        std::array<double, 3> b;
-        b[0] = (xi[1] - p).cross(xi[2] - p).dot(n) / area2;
-        b[1] = (xi[2] - p).cross(xi[0] - p).dot(n) / area2;
-        b[2] = 1.0 - b[0] - b[1];
-        bool inside = true;
-        for (int k = 0; k < 3 && inside; ++k) {
-          if (b[k] < -kEdgeTolerance) inside = false;
-          else if (b[k] <= kEdgeTolerance) inside = ownsEdge(xi, k, n);
-        }
-        if (!inside) continue;
-        if (f.planarCaps) {
-          if (!f.betweenCaps(p)) continue;
-        } else {
-          const double s = b[0] * si[0] + b[1] * si[1] + b[2] * si[2];
-          if (s < 0.0 || s >= 1.0) continue;
-        }
-        const double area = 0.5 * std::abs(area2);
-        const Rgb t = f.sec.throughput[0] * b[0] + f.sec.throughput[1] * b[1] + f.sec.throughput[2] * b[2];
-        Rgb e(iOmega.x() * t.x() / area, iOmega.y() * t.y() / area, iOmega.z() * t.z() / area);
-        if (grid.model == FluxModel::Wavefront || grid.modelErrorGrid) {
-          // Each ray's wavefront carried to the plane through P (distance t_i = s_i |B_i - A_i|).
-          Rgb tf(0.0);
-          for (int i = 0; i < 3; ++i) {
-            const double ti = si[i] * f.edgeLength[i];
-            const double spread = 1.0 + ti * f.sec.curvatureTrace[i] + ti * ti * f.sec.curvatureDet[i];
-            const double ff = std::abs(f.sec.fluxFactor[i] / spread);
-            tf += f.sec.throughput[i] * (b[i] * ff);
-          }
-          const Rgb eWave(f.sec.intensity.x() * tf.x(), f.sec.intensity.y() * tf.y(), f.sec.intensity.z() * tf.z());
-          if (isFinite(eWave)) {
-            if (grid.modelErrorGrid) out.addModelError(openvdb::Coord(x, y, z), std::abs(meanComponent(eWave) - meanComponent(e)));
-            if (grid.model == FluxModel::Wavefront) e = eWave;
-          }
-        }
-        const Vec3 d = normalized(f.dir[0] * b[0] + f.dir[1] * b[1] + f.dir[2] * b[2]);
-        if (!isFinite(e) || !isFinite(d)) {
-          ++counters.nonFiniteSamples;
-          continue;
-        }
-        out.add(openvdb::Coord(x, y, z), e, d);
-        ++counters.voxelSamples;
-      }
-}
-
-// One beamlet: the line through barycentric point b of the section, power weight w (its share of
-// the light-image triangle), restricted to the slab tau in [tau0, tau1).
-void depositBeamlet(const SectionFrame& f, double tau0, double tau1, const std::array<double, 3>& b, double w,
-                    const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
-  const Vec3 a = f.sec.start[0] * b[0] + f.sec.start[1] * b[1] + f.sec.start[2] * b[2];
-  const Vec3 e = f.edge[0] * b[0] + f.edge[1] * b[1] + f.edge[2] * b[2];
-  // Beamlet points a + sigma e, sigma in [0, 1), restricted to the slab.
-  const double an = a.dot(f.n), en = e.dot(f.n);
-  if (!(en > 0.0)) return;
-  const double sigma0 = std::max(0.0, (tau0 - an) / en), sigma1 = std::min(1.0, (tau1 - an) / en);
-  if (!(sigma0 < sigma1)) return;
-  const Rgb t = f.sec.throughput[0] * b[0] + f.sec.throughput[1] * b[1] + f.sec.throughput[2] * b[2];
-  const Rgb phi(iOmega.x() * t.x() * w, iOmega.y() * t.y() * w, iOmega.z() * t.z() * w);
-  depositTrackLength(a + e * sigma0, a + e * sigma1, phi, grid, out, counters);
-}
-
-void beamletSlab(const SectionFrame& f, double tau0, double tau1, double spacing, const Rgb& iOmega,
-                 const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
-  // A sub-triangle: its corners in barycentric coordinates and where they lie in the slices at
-  // tau0 and tau1 (the slices are planes, so a midpoint there is the midpoint of the corners).
-  using Bary = std::array<double, 3>;
-  struct Corner {
-    Bary b;
-    Vec3 at0, at1;
-  };
-  struct Piece {
-    std::array<Corner, 3> c;
-    int depth;
-  };
-  auto midpoint = [](const Corner& u, const Corner& v) {
-    return Corner{{(u.b[0] + v.b[0]) / 2.0, (u.b[1] + v.b[1]) / 2.0, (u.b[2] + v.b[2]) / 2.0},
-                  (u.at0 + v.at0) * 0.5, (u.at1 + v.at1) * 0.5};
-  };
-  // Depth-first longest-edge bisection, in a fixed order (deterministic). Each split replaces the
-  // top piece by its two halves, so the stack never holds more than kMaxBeamletDepth + 1 pieces.
-  std::array<Piece, kMaxBeamletDepth + 2> stack;
-  size_t top = 0;
-  Piece& whole = stack[top++];
-  whole.depth = 0;
-  for (int i = 0; i < 3; ++i) {
-    whole.c[i].b = {0.0, 0.0, 0.0};
-    whole.c[i].b[i] = 1.0;
-    whole.c[i].at0 = f.rayPoint(i, tau0);
-    whole.c[i].at1 = f.rayPoint(i, tau1);
+// Half-plane of points on the forward side of the plane through q (start) or on its near side
+// (end), or the axis plane through their mean when the plane is not crossed forwards by every ray.
+CapLine capLine(const std::array<Vec3, 3>& q, const std::array<Vec3, 3>& dir, bool isStart, const SliceFrame& f,
+                double h, std::vector<double>& breaks) {
+  Vec3 m = (q[1] - q[0]).cross(q[2] - q[0]);
+  const double len = m.length();
+  bool planar = len > 0.0 && std::isfinite(len);
+  if (planar) {
+    m /= len;
+    if (m.dot(dir[0] + dir[1] + dir[2]) < 0.0) m = -m;
+    for (int i = 0; i < 3 && planar; ++i) planar = m.dot(dir[i]) >= kMinCapCosine;
   }
-  const double spacing2 = spacing * spacing;
-  while (top > 0) {
-    const Piece p = stack[--top];
-    int longest = 0;
-    double longest2 = -1.0;
-    for (int k = 0; k < 3; ++k) {  // edge k joins corners k and k + 1
-      const Corner& u = p.c[k];
-      const Corner& v = p.c[(k + 1) % 3];
-      const double l2 = std::max((u.at0 - v.at0).lengthSqr(), (u.at1 - v.at1).lengthSqr());
-      if (l2 > longest2) longest2 = l2, longest = k;
-    }
-    if (longest2 <= spacing2 || p.depth >= kMaxBeamletDepth) {
-      Bary centroid;
-      for (int i = 0; i < 3; ++i) centroid[i] = (p.c[0].b[i] + p.c[1].b[i] + p.c[2].b[i]) / 3.0;
-      depositBeamlet(f, tau0, tau1, centroid, std::ldexp(1.0, -p.depth), iOmega, grid, out, counters);
-      continue;
-    }
-    const Corner& u = p.c[longest];
-    const Corner& v = p.c[(longest + 1) % 3];
-    const Corner& w = p.c[(longest + 2) % 3];
-    const Corner m = midpoint(u, v);
-    stack[top++] = {{u, m, w}, p.depth + 1};
-    stack[top++] = {{m, v, w}, p.depth + 1};
+  CapLine c;
+  if (!planar) {  // w on the forward side of the mean w (start) or before it (end)
+    const double wMean = (q[0][f.axis] + q[1][f.axis] + q[2][f.axis]) / 3.0;
+    breaks.push_back(wMean);
+    const double s = isStart ? f.sign : -f.sign;  // inside: s (w - wMean) >= 0, i.e. 0 <= s w - s wMean
+    c.c0 = -s * wMean;
+    c.c1 = s;
+    return c;
   }
+  const double offset = (q[0].dot(m) + q[1].dot(m) + q[2].dot(m)) / 3.0;
+  // World point (h (x - 1/2), h (y - 1/2), w) on the slice: m.X = h mu x + h mv y + ma w - h (mu + mv) / 2.
+  const double mu = m[f.uAxis], mv = m[f.vAxis], ma = m[f.axis];
+  const double s = isStart ? -1.0 : 1.0;  // start: m.X >= offset; end: m.X <= offset
+  c.a = s * mu * h;
+  c.b = s * mv * h;
+  c.c0 = s * (offset + 0.5 * h * (mu + mv));
+  c.c1 = -s * ma;
+  return c;
+}
+
+// The section's slice polygon at w: the ray triangle, counter-clockwise, clipped by both caps.
+// Returns the triangle's signed area (pixels^2).
+double slicePolygon(const SliceFrame& f, double w, Polygon2& out, Polygon2& scratch) {
+  Polygon2 tri;
+  for (int i = 0; i < 3; ++i) tri.add(f.ray(i, w));
+  const double a2 = doubleSignedArea(tri);
+  if (a2 < 0.0) std::swap(tri.v[1], tri.v[2]);
+  clipHalfPlane(tri, f.start.a, f.start.b, f.start.c0 + f.start.c1 * w, scratch);
+  clipHalfPlane(scratch, f.end.a, f.end.b, f.end.c0 + f.end.c1 * w, out);
+  return 0.5 * a2;
+}
+
+// Scratch buffers of one layer, reused across sections by each thread.
+struct Piece {
+  size_t index;     // pixel in the layer buffer
+  double weight;    // covered / A_perp at the centroid
+  double covered;   // area of slice ∩ pixel, pixels
+  Point2 centroid;  // of that piece, pixel coordinates
+  Rgb wave{0.0};    // covered * E_wavefront at the centroid (wavefront model only)
+};
+struct LayerBuffers {
+  std::vector<Piece> pieces;     // of the current sub-slice
+  std::vector<double> fraction;  // int dw of area(slice ∩ pixel) / A(w), world length
+  std::vector<Rgb> wave;         // the same with the wavefront model's weights, per channel
+};
+thread_local LayerBuffers tlsBuffers;
+
+// Fallback for a section that cannot be sliced (rays too far apart in direction): its whole power
+// along the beamlet through the centroids of its ends, by exact track length.
+void depositFallback(const SectionGeometry& sec, const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out,
+                     RasterCounters& counters) {
+  ++counters.degenerateSections;
+  const Vec3 a = (sec.start[0] + sec.start[1] + sec.start[2]) / 3.0;
+  const Vec3 b = (sec.end[0] + sec.end[1] + sec.end[2]) / 3.0;
+  const Rgb t = (sec.throughput[0] + sec.throughput[1] + sec.throughput[2]) / 3.0;
+  const Rgb phi(iOmega.x() * t.x(), iOmega.y() * t.y(), iOmega.z() * t.z());
+  if (isFinite(a) && isFinite(b) && isFinite(phi)) depositTrackLength(a, b, phi, grid, out, counters);
 }
 
 }  // namespace
@@ -243,94 +168,265 @@ void beamletSlab(const SectionFrame& f, double tau0, double tau1, double spacing
 void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolidAngle,
                       const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
   const double h = grid.voxelSize;
-  SectionFrame f{sec, {}, {}, {}, Vec3(0.0), {}, {}, false, Vec3(0.0), Vec3(0.0), 0.0, 0.0};
+  std::array<Vec3, 3> edge, dir;
   Vec3 meanDir(0.0);
   for (int i = 0; i < 3; ++i) {
-    f.edge[i] = sec.end[i] - sec.start[i];
-    f.edgeLength[i] = f.edge[i].length();
-    f.dir[i] = normalized(f.edge[i]);
-    meanDir += f.dir[i];
-  }
-  f.n = normalized(meanDir);
-  for (int i = 0; i < 3; ++i) {
-    if (f.dir[i].dot(f.n) < kMinCosToMean || !isFinite(f.edge[i])) {
+    edge[i] = sec.end[i] - sec.start[i];
+    if (!isFinite(edge[i]) || !isFinite(sec.start[i])) {
       ++counters.degenerateSections;
       return;
     }
-    f.edgeDotN[i] = f.edge[i].dot(f.n);
-    f.startDotN[i] = sec.start[i].dot(f.n);
+    dir[i] = normalized(edge[i]);
+    meanDir += dir[i];
   }
+  const Vec3 n = normalized(meanDir);
+  SliceFrame f;
+  f.axis = 0;
+  for (int a = 1; a < 3; ++a)
+    if (std::abs(n[a]) > std::abs(n[f.axis])) f.axis = a;
+  f.uAxis = (f.axis + 1) % 3;
+  f.vAxis = (f.axis + 2) % 3;
+  f.sign = n[f.axis] >= 0.0 ? 1.0 : -1.0;
+  for (int i = 0; i < 3; ++i)
+    if (dir[i].dot(n) < kMinCosToMean || f.sign * dir[i][f.axis] < kMinAxisCosine) {
+      depositFallback(sec, intensityTimesSolidAngle, grid, out, counters);
+      return;
+    }
 
-  // End caps. The interpolated ray parameter s = sum b_i s_i ends the beam on a curved surface
-  // that, where the rays' lengths differ, falls short of the plane through the B_i (a harmonic
-  // instead of an arithmetic mean of the lengths): wide beams from a tilted mirror to a floor lost
-  // power. The planes through the A_i and through the B_i are exact for flat surfaces (and for
-  // the receiver extension, B_i lie at the same depth behind a flat receiver) and second order in
-  // the beam width on curved ones; a beamlet from sum b_i A_i to sum b_i B_i runs exactly between
-  // them. Caps nearly parallel to the beam (grazing, or collinear points) fall back to s.
-  {
-    auto cap = [&](const std::array<Vec3, 3>& q, Vec3& normal, double& offset) {
-      Vec3 m = (q[1] - q[0]).cross(q[2] - q[0]);
-      const double len = m.length();
-      if (!(len > 0.0) || !std::isfinite(len)) return false;
-      m /= len;
-      if (m.dot(f.n) < 0.0) m = -m;
-      if (m.dot(f.n) < kMinCapCosine) return false;
-      normal = m;
-      offset = (q[0].dot(m) + q[1].dot(m) + q[2].dot(m)) / 3.0;
-      return true;
-    };
-    f.planarCaps = cap(sec.start, f.startNormal, f.startOffset) && cap(sec.end, f.endNormal, f.endOffset);
-  }
-
-  // The plane through P meets the rays at parameters depending on tau = P.n only, so the section
-  // is scanned in slabs of tau; a point can be inside only if some s_i(tau) reaches [0, 1].
-  double tauMin = 1e300, tauMax = -1e300;
+  // Rays in pixel coordinates (x = world / h + 1/2: pixel i is voxel i's footprint).
+  Vec3 u(0.0);  // d(beamlet)/dw of the centroid beamlet, world units per unit w (u[axis] = sign)
+  double speed = 0.0;  // largest slice vertex speed, pixels per voxel of w
   for (int i = 0; i < 3; ++i) {
-    tauMin = std::min(tauMin, f.startDotN[i]);
-    tauMax = std::max(tauMax, sec.end[i].dot(f.n));
+    const double ea = edge[i][f.axis];
+    const Vec3 perW = edge[i] / ea;  // the ray's displacement per unit w
+    f.qu[i] = perW[f.uAxis] / h;
+    f.qv[i] = perW[f.vAxis] / h;
+    f.startW[i] = sec.start[i][f.axis];
+    f.pu[i] = sec.start[i][f.uAxis] / h + 0.5 - f.qu[i] * f.startW[i];
+    f.pv[i] = sec.start[i][f.vAxis] / h + 0.5 - f.qv[i] * f.startW[i];
+    f.lengthPerW[i] = perW.length();
+    u += perW * (f.sign / 3.0);
+    speed = std::max(speed, h * std::hypot(f.qu[i], f.qv[i]));
   }
-  {  // clip to the grid (escaping sections end far outside it)
-    const openvdb::Coord& a = grid.indexBounds.min();
-    const openvdb::Coord& b = grid.indexBounds.max();
-    double gridLo = 1e300, gridHi = -1e300;
-    for (int c = 0; c < 8; ++c) {
-      const Vec3 corner((c & 1 ? b.x() : a.x()) * h, (c & 2 ? b.y() : a.y()) * h, (c & 4 ? b.z() : a.z()) * h);
-      gridLo = std::min(gridLo, corner.dot(f.n));
-      gridHi = std::max(gridHi, corner.dot(f.n));
+  const double lengthPerW = u.length();
+  const Vec3 d = u / lengthPerW;
+
+  std::vector<double> breaks;
+  breaks.reserve(16);
+  for (int i = 0; i < 3; ++i) {
+    breaks.push_back(sec.start[i][f.axis]);
+    breaks.push_back(sec.end[i][f.axis]);
+  }
+  f.start = capLine(sec.start, dir, true, f, h, breaks);
+  f.end = capLine(sec.end, dir, false, f, h, breaks);
+  {  // roots of the slice triangle's signed area, a quadratic in w: a focus or an inversion
+    const double d1u = f.pu[1] - f.pu[0], d1v = f.pv[1] - f.pv[0], e1u = f.qu[1] - f.qu[0], e1v = f.qv[1] - f.qv[0];
+    const double d2u = f.pu[2] - f.pu[0], d2v = f.pv[2] - f.pv[0], e2u = f.qu[2] - f.qu[0], e2v = f.qv[2] - f.qv[0];
+    const double c = d1u * d2v - d1v * d2u;
+    const double b = d1u * e2v - d1v * e2u + e1u * d2v - e1v * d2u;
+    const double a = e1u * e2v - e1v * e2u;
+    if (a != 0.0) {
+      const double disc = b * b - 4.0 * a * c;
+      if (disc >= 0.0) {
+        const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
+        breaks.push_back(q / a);
+        if (q != 0.0) breaks.push_back(c / q);
+      }
+    } else if (b != 0.0) {
+      breaks.push_back(-c / b);
     }
-    tauMin = std::max(tauMin, gridLo - h);
-    tauMax = std::min(tauMax, gridHi + h);
   }
-  if (!(tauMin < tauMax)) return;
-  const int slabs = std::clamp(int(std::ceil((tauMax - tauMin) / (kSlabVoxels * h))), 1, kMaxSlabs);
-  const double slabLength = (tauMax - tauMin) / slabs;
+
+  // Area of the cross-section perpendicular to n at tau = P.n, a quadratic in tau: the rays meet
+  // that plane at A_i + e_i (tau - A_i.n) / (e_i.n).
+  std::array<double, 3> perpArea{};
+  {
+    std::array<Vec3, 3> p0, p1;  // P_i(tau) = p0_i + tau p1_i
+    for (int i = 0; i < 3; ++i) {
+      const double en = edge[i].dot(n);
+      p1[i] = edge[i] / en;
+      p0[i] = sec.start[i] - p1[i] * sec.start[i].dot(n);
+    }
+    const Vec3 d1 = p0[1] - p0[0], g1 = p1[1] - p1[0], d2 = p0[2] - p0[0], g2 = p1[2] - p1[0];
+    perpArea[0] = 0.5 * d1.cross(d2).dot(n);
+    perpArea[1] = 0.5 * (d1.cross(g2) + g1.cross(d2)).dot(n);
+    perpArea[2] = 0.5 * g1.cross(g2).dot(n);
+  }
+
+  // The w range of the section (every beamlet runs between the planes through the A_i and the
+  // B_i, which each ray crosses forwards), clipped to the grid.
+  double wLo = 1e300, wHi = -1e300;
+  for (int i = 0; i < 3; ++i)
+    for (double w : {sec.start[i][f.axis], sec.end[i][f.axis]}) wLo = std::min(wLo, w), wHi = std::max(wHi, w);
+  const openvdb::Coord& gMin = grid.indexBounds.min();
+  const openvdb::Coord& gMax = grid.indexBounds.max();
+  wLo = std::max(wLo, (gMin[f.axis] - 0.5) * h);
+  wHi = std::min(wHi, (gMax[f.axis] + 0.5) * h);
+  if (!(wLo < wHi)) return;
+  std::sort(breaks.begin(), breaks.end());
+
+  const Rgb tMean = (sec.throughput[0] + sec.throughput[1] + sec.throughput[2]) / 3.0;
   const Rgb& iOmega = intensityTimesSolidAngle;
-  for (int slab = 0; slab < slabs; ++slab) {
-    const double tau0 = tauMin + slab * slabLength;
-    const double tau1 = slab + 1 == slabs ? tauMax : tau0 + slabLength;
-    // Voxels whose centre lies in the slab's bounds (point sampling), and those whose cube can
-    // meet it (one voxel more: beamlet traversal, and the narrow-band test).
-    const openvdb::CoordBBox centres = slabVoxels(f, tau0, tau1, grid);
-    openvdb::CoordBBox touched(centres.min() - openvdb::Coord(1), centres.max() + openvdb::Coord(1));
-    touched.intersect(grid.indexBounds);
-    if (touched.empty()) continue;
-    if (grid.band && !bandTouches(*grid.band, touched)) continue;
-    openvdb::CoordBBox box = centres;
-    box.intersect(grid.indexBounds);
-    double area0, alt0, area1, alt1;
-    sliceShape(f, tau0, area0, alt0);
-    sliceShape(f, tau1, area1, alt1);
-    const double areaLo = std::min(std::abs(area0), std::abs(area1));
-    const double areaHi = std::max(std::abs(area0), std::abs(area1));
-    const bool smooth = area0 * area1 > 0.0 &&
-                        areaHi - areaLo <= kMaxAreaChangePerVoxel * areaLo * (tau1 - tau0) / h &&
-                        std::min(alt0, alt1) >= kMinAltitudeVoxels * h;
-    if (smooth) {
-      if (!box.empty()) pointSampleSlab(f, tau0, tau1, box, iOmega, grid, out, counters);
-    } else {
-      beamletSlab(f, tau0, tau1, kBeamletSpacingVoxels * h, iOmega, grid, out, counters);
+  const Rgb phiArea(iOmega.x() * tMean.x(), iOmega.y() * tMean.y(), iOmega.z() * tMean.z());
+  const bool needWave = grid.model == FluxModel::Wavefront || grid.modelErrorGrid;
+  const double perVoxel = std::min(double(kMaxSubslices), std::ceil(kSubslicesBase + kSubslicesPerSlope * speed));
+
+  LayerBuffers& buf = tlsBuffers;
+  Polygon2 poly, scratch;
+  // Only the voxels of the narrow band's bounding box can be stored.
+  openvdb::Coord vMin = gMin, vMax = gMax;
+  if (grid.band) {
+    if (grid.bandBounds.empty()) return;
+    vMin = openvdb::Coord::maxComponent(vMin, grid.bandBounds.min());
+    vMax = openvdb::Coord::minComponent(vMax, grid.bandBounds.max());
+  }
+  const int kLo = std::max(vMin[f.axis], int(std::floor(wLo / h + 0.5)));
+  const int kHi = std::min(vMax[f.axis], int(std::floor(wHi / h + 0.5)));
+  for (int k = kLo; k <= kHi; ++k) {
+    const double w0 = std::max(wLo, (k - 0.5) * h), w1 = std::min(wHi, (k + 0.5) * h);  // within the band box
+    if (!(w0 < w1)) continue;
+    // The layer's pixel footprint: the ray triangles at both ends bound the slices between (each
+    // vertex moves linearly), clipped to the grid.
+    double xMin = 1e300, xMax = -1e300, yMin = 1e300, yMax = -1e300;
+    for (int i = 0; i < 3; ++i)
+      for (double w : {w0, w1}) {
+        const Point2 p = f.ray(i, w);
+        xMin = std::min(xMin, p.x), xMax = std::max(xMax, p.x), yMin = std::min(yMin, p.y), yMax = std::max(yMax, p.y);
+      }
+    const int i0 = std::max(vMin[f.uAxis], int(std::floor(xMin))), i1 = std::min(vMax[f.uAxis], int(std::floor(xMax)));
+    const int j0 = std::max(vMin[f.vAxis], int(std::floor(yMin))), j1 = std::min(vMax[f.vAxis], int(std::floor(yMax)));
+    if (i0 > i1 || j0 > j1) continue;
+    openvdb::Coord cMin, cMax;
+    cMin[f.axis] = cMax[f.axis] = k;
+    cMin[f.uAxis] = i0, cMax[f.uAxis] = i1, cMin[f.vAxis] = j0, cMax[f.vAxis] = j1;
+    if (grid.band && !bandTouches(*grid.band, openvdb::CoordBBox(cMin, cMax))) continue;
+
+    const int nu = i1 - i0 + 1, nv = j1 - j0 + 1;
+    buf.fraction.assign(size_t(nu) * size_t(nv), 0.0);
+    if (needWave) buf.wave.assign(size_t(nu) * size_t(nv), Rgb(0.0));
+
+    // Midpoint rule on the pieces between breakpoints inside [w0, w1].
+    double a = w0;
+    auto next = std::upper_bound(breaks.begin(), breaks.end(), a);
+    while (a < w1) {
+      const double b = (next != breaks.end() && *next < w1) ? *next : w1;
+      if (next != breaks.end() && *next < w1) ++next;
+      if (!(b > a)) continue;
+      const int m = std::max(1, int(std::ceil(perVoxel * (b - a) / h)));
+      const double dw = (b - a) / m;
+      for (int q = 0; q < m; ++q) {
+        const double w = a + (q + 0.5) * dw;
+        const double area = std::abs(slicePolygon(f, w, poly, scratch));
+        if (poly.n < 3) continue;
+        if (!(area > kPointSliceArea)) {  // a focus point: the slice's whole flux in one pixel
+          Point2 c;
+          areaAndCentroid(poly, c);
+          const int i = int(std::floor(c.x)), j = int(std::floor(c.y));
+          if (i >= i0 && i <= i1 && j >= j0 && j <= j1) {
+            buf.fraction[size_t(j - j0) * nu + (i - i0)] += dw;
+            if (needWave) buf.wave[size_t(j - j0) * nu + (i - i0)] += Rgb(dw);
+          }
+          continue;
+        }
+        // Triangle-area model: E = Phi / A_perp(tau) at each piece's centroid, tau its position
+        // along the mean direction n (the paper's plane through P along the beam, Fig. 5),
+        // normalized so the slice carries exactly Phi |u| dw (the pieces' share of the uniform
+        // b-weights): the track length is exact and the 1/A_perp variation across an oblique
+        // slice, first order in the beam width, is kept. A piece on a focus plane (A_perp -> 0)
+        // is floored at kMinPerpAreaRatio of the slice's mean, so the rule stays finite.
+        buf.pieces.clear();
+        const double perpFloor = kMinPerpAreaRatio * area * h * h / lengthPerW;
+        auto inversePerp = [&](const Point2& c) {
+          Vec3 x;
+          x[f.axis] = w;
+          x[f.uAxis] = h * (c.x - 0.5);
+          x[f.vAxis] = h * (c.y - 0.5);
+          const double tau = x.dot(n);
+          return 1.0 / std::max(perpFloor, std::abs(perpArea[0] + tau * (perpArea[1] + tau * perpArea[2])));
+        };
+        double uniform = 0.0, weighted = 0.0;
+        forEachPixelCoverage(poly, i0, i1, j0, j1, [&](int i, int j, double covered, const Point2& c) {
+          const double wgt = covered * inversePerp(c);
+          buf.pieces.push_back({size_t(j - j0) * nu + (i - i0), wgt, covered, c});
+          uniform += covered;
+          weighted += wgt;
+        });
+        // The mean of 1 / A_perp over the whole slice triangle (the caps and the grid only cut
+        // it), by the 7-point degree-5 rule: 1 / A_perp is smooth there unless a focal plane
+        // crosses the slice, where the pieces' own sum stands in.
+        double meanInverse = 0.0, lo = 1e300, hi = 0.0;
+        {
+          const Point2 t0 = f.ray(0, w), t1 = f.ray(1, w), t2 = f.ray(2, w);
+          for (const auto& r : kTriangleRule) {
+            const double g = inversePerp({r[0] * t0.x + r[1] * t1.x + r[2] * t2.x, r[0] * t0.y + r[1] * t1.y + r[2] * t2.y});
+            meanInverse += r[3] * g;
+            lo = std::min(lo, g), hi = std::max(hi, g);
+          }
+        }
+        if (!(hi <= kMaxInversePerpSpread * lo) && weighted > 0.0) meanInverse = weighted / uniform;
+        const double norm = meanInverse > 0.0 && std::isfinite(meanInverse) ? dw / (area * meanInverse) : 0.0;
+        for (const Piece& pc : buf.pieces) buf.fraction[pc.index] += norm > 0.0 ? norm * pc.weight : dw * pc.covered / area;
+        if (!needWave) continue;
+        // Wavefront: each ray's flux factor carried to its point on this slice, interpolated
+        // barycentrically at the centroid of each pixel's piece (exact for the linear density).
+        std::array<Rgb, 3> g;
+        for (int r = 0; r < 3; ++r) {
+          const double t = (w - f.startW[r]) * f.sign * f.lengthPerW[r];  // distance from A_r
+          const double spread = 1.0 + t * sec.curvatureTrace[r] + t * t * sec.curvatureDet[r];
+          const double ff = std::abs(sec.fluxFactor[r] / spread);
+          g[r] = Rgb(sec.intensity.x() * sec.throughput[r].x() * ff, sec.intensity.y() * sec.throughput[r].y() * ff,
+                     sec.intensity.z() * sec.throughput[r].z() * ff);
+        }
+        const Point2 x0 = f.ray(0, w), x1 = f.ray(1, w), x2 = f.ray(2, w);
+        const double a2 = (x1.x - x0.x) * (x2.y - x0.y) - (x2.x - x0.x) * (x1.y - x0.y);
+        Rgb waveSum(0.0);
+        for (Piece& pc : buf.pieces) {
+          const Point2& c = pc.centroid;
+          const double b1 = ((c.x - x0.x) * (x2.y - x0.y) - (x2.x - x0.x) * (c.y - x0.y)) / a2;
+          const double b2 = ((x1.x - x0.x) * (c.y - x0.y) - (c.x - x0.x) * (x1.y - x0.y)) / a2;
+          const Rgb e = (g[0] * (1.0 - b1 - b2) + g[1] * b1 + g[2] * b2) * pc.covered;
+          pc.wave = isFinite(e) ? e : Rgb(0.0);
+          waveSum += pc.wave;
+        }
+        // Normalized like the triangle-area weights: the slice carries exactly its power, the
+        // wavefronts give only its distribution. The integral of the linear density over the
+        // whole triangle is its area times the mean of the corner values (a channel without a
+        // finite one falls back to the triangle-area weights).
+        const Rgb waveMean = (g[0] + g[1] + g[2]) / 3.0;
+        for (const Piece& pc : buf.pieces)
+          for (int ch = 0; ch < 3; ++ch)
+            buf.wave[pc.index][ch] += waveMean[ch] > 0.0 && std::isfinite(waveMean[ch])
+                                          ? dw / area * pc.wave[ch] / waveMean[ch]
+                                          : (norm > 0.0 ? norm * pc.weight : dw * pc.covered / area);
+      }
+      a = b;
     }
+
+    // Deposit: (1/h^3) Phi |u| int dw (the pixel's normalized share of the slice), per model.
+    const double areaScale = lengthPerW / (h * h * h);
+    openvdb::Coord ijk;
+    ijk[f.axis] = k;
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i) {
+        const size_t idx = size_t(j - j0) * nu + (i - i0);
+        const double fr = buf.fraction[idx];
+        if (!(fr > 0.0)) continue;
+        ijk[f.uAxis] = i;
+        ijk[f.vAxis] = j;
+        Rgb e = phiArea * (areaScale * fr);
+        if (needWave) {
+          const Rgb& wf = buf.wave[idx];
+          const Rgb eWave(phiArea.x() * areaScale * wf.x(), phiArea.y() * areaScale * wf.y(), phiArea.z() * areaScale * wf.z());
+          if (grid.modelErrorGrid) out.addModelError(ijk, std::abs(meanComponent(eWave) - meanComponent(e)));
+          if (grid.model == FluxModel::Wavefront) e = eWave;
+        }
+        if (!isFinite(e)) {
+          ++counters.nonFiniteSamples;
+          continue;
+        }
+        out.add(ijk, e, d);
+        ++counters.voxelSamples;
+      }
   }
 }
 

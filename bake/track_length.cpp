@@ -15,8 +15,12 @@ void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& phi, const Ra
   if (!(lengthWorld > 0.0)) return;
   // Clip to the grid's index box.
   double t0 = 0.0, t1 = 1.0;
-  const openvdb::Coord& bmin = grid.indexBounds.min();
-  const openvdb::Coord& bmax = grid.indexBounds.max();
+  openvdb::Coord bmin = grid.indexBounds.min(), bmax = grid.indexBounds.max();
+  if (grid.band) {  // only the band's bounding box can be stored
+    if (grid.bandBounds.empty()) return;
+    bmin = openvdb::Coord::maxComponent(bmin, grid.bandBounds.min());
+    bmax = openvdb::Coord::minComponent(bmax, grid.bandBounds.max());
+  }
   for (int axis = 0; axis < 3; ++axis) {
     const double lo = bmin[axis], hi = bmax[axis] + 1.0;
     if (d[axis] == 0.0) {

@@ -1,11 +1,15 @@
 // Writing and reading the caustics .vdb (docs/grid-format.md): grid names and classes, metadata,
-// and the temporary-file-then-rename write so that a failed bake leaves no partial file.
-#include "baker.h"
+// and the checked temporary-file-then-rename write (vdb_io.h) so that a failed bake leaves no
+// partial file and never replaces a good one.
+#include "vdb_io.h"
 
-#include "scene/atomic_write.h"
 #include "scene/caustic_grids.h"
 #include "scene/errors.h"
 
+#include <openvdb/io/Archive.h>
+
+#include <cmath>
+#include <sstream>
 
 namespace caustic::bake {
 namespace {
@@ -17,9 +21,91 @@ void describeGrid(openvdb::GridBase& grid, const char* name, const char* descrip
   grid.insertMeta("description", openvdb::StringMetadata(description));
 }
 
+// openvdb::io::File::write opens its own std::ofstream and never looks at its state after
+// writing, so a full disk gives a truncated file and no error. Archive::write, which it calls with
+// that stream, is protected: this gives it our checked stream instead, with the same arguments
+// (seekable: grid offsets written, as File does), so the bytes are those of File::write.
+class CheckedVdbWriter : public openvdb::io::Archive {
+ public:
+  void writeTo(std::ostream& os, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta) const {
+    Archive::write(os, grids, /*seekable=*/true, meta);
+  }
+};
+
+// The first voxel (active or not, tile or leaf) of `grid` whose value is not finite, and how many.
+template <typename GridT, typename IsFinite>
+uint64_t countNonFinite(const GridT& grid, IsFinite isFinite, openvdb::Coord* first) {
+  uint64_t count = 0;
+  if (!isFinite(grid.background())) {
+    ++count;
+    *first = openvdb::Coord();
+  }
+  for (auto it = grid.cbeginValueAll(); it; ++it) {
+    if (isFinite(*it)) continue;
+    if (count == 0) *first = it.getCoord();
+    count += it.isVoxelValue() ? 1 : it.getVoxelCount();
+  }
+  return count;
+}
+
 }  // namespace
 
+void writeVdb(StagedOutput& out, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta) {
+  openvdb::initialize();
+  out.writeStream([&](std::ostream& os) { CheckedVdbWriter().writeTo(os, grids, meta); });
+}
+
+void writeVdbFile(const std::string& path, const std::string& what, const openvdb::GridCPtrVec& grids,
+                  const openvdb::MetaMap& meta) {
+  StagedOutput out(path, what);
+  writeVdb(out, grids, meta);
+  out.commit();
+}
+
+void checkFiniteGrids(const BakeResult& result, const std::string& where) {
+  const auto finiteFloat = [](float v) { return std::isfinite(v); };
+  const auto finiteVec = [](const openvdb::Vec3f& v) {
+    return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
+  };
+  struct Report {
+    const char* name;
+    uint64_t count;
+    openvdb::Coord first;
+    double voxelSize;
+  };
+  std::vector<Report> bad;
+  auto check = [&](const auto& grid, const char* name, const auto& isFinite) {
+    if (!grid) return;
+    openvdb::Coord first;
+    const uint64_t n = countNonFinite(*grid, isFinite, &first);
+    if (n) bad.push_back({name, n, first, grid->voxelSize()[0]});
+  };
+  check(result.fluence, grids::kFluence, finiteFloat);
+  check(result.fluenceRgb, grids::kFluenceRgb, finiteVec);
+  check(result.flux, grids::kFlux, finiteVec);
+  check(result.modelError, grids::kFluxModelError, finiteFloat);
+  if (bad.empty()) return;
+  std::ostringstream msg;
+  msg.precision(6);
+  const Report& r = bad.front();
+  msg << where << ": the bake produced " << r.count << " non-finite (infinite or NaN) voxel value" << (r.count == 1 ? "" : "s")
+      << " in the grid '" << r.name << "'";
+  for (size_t i = 1; i < bad.size(); ++i) msg << (i + 1 == bad.size() ? " and " : ", ") << bad[i].count << " in '" << bad[i].name << "'";
+  msg << ", the first at voxel (" << r.first.x() << ", " << r.first.y() << ", " << r.first.z() << "), world position ("
+      << r.first.x() * r.voxelSize << ", " << r.first.y() * r.voxelSize << ", " << r.first.z() * r.voxelSize
+      << "): the fluence there exceeds the range of a 32-bit float (about 3.4e38 W/m^2); lower the light intensities "
+         "(/lights/*/intensity); nothing was written";
+  throw InputError(msg.str());
+}
+
 void writeCausticsVdb(const BakeResult& result, const Scene& scene, const std::string& path) {
+  StagedOutput out(path, "caustics grids");
+  writeCausticsVdb(result, scene, out);
+  out.commit();
+}
+
+void writeCausticsVdb(const BakeResult& result, const Scene& scene, StagedOutput& out) {
+  checkFiniteGrids(result, scene.sourcePath.empty() ? std::string("the scene") : scene.sourcePath);
   openvdb::initialize();
   auto fluence = result.fluence->deepCopy();
   auto rgb = result.fluenceRgb->deepCopy();
@@ -44,6 +130,8 @@ void writeCausticsVdb(const BakeResult& result, const Scene& scene, const std::s
   meta.insertMeta("caustic_light_image_max_level", openvdb::Int32Metadata(b.lightImageMaxLevel));
   meta.insertMeta("caustic_flux_cutoff", openvdb::DoubleMetadata(b.fluxCutoff));
   meta.insertMeta("caustic_edge_refine_levels", openvdb::Int32Metadata(b.edgeRefineLevels));
+  meta.insertMeta("caustic_boundary_bisections", openvdb::Int32Metadata(b.boundaryBisections));
+  meta.insertMeta("caustic_refine_path_throughput", openvdb::DoubleMetadata(b.refinePathThroughput));
   meta.insertMeta("caustic_weak_branch_throughput", openvdb::DoubleMetadata(b.weakBranchThroughput));
   meta.insertMeta("caustic_max_specular_events", openvdb::Int32Metadata(b.maxSpecularEvents));
   meta.insertMeta("caustic_receiver_extension_voxels", openvdb::DoubleMetadata(b.receiverExtension));
@@ -53,18 +141,14 @@ void writeCausticsVdb(const BakeResult& result, const Scene& scene, const std::s
   meta.insertMeta("caustic_tolerance", openvdb::DoubleMetadata(b.tolerance));
   meta.insertMeta("caustic_voxel_filter", openvdb::StringMetadata("box"));
 
-  writeAtomically(path, "caustics grids", [&](const std::string& temp) {
-    openvdb::io::File file(temp);
-    openvdb::GridPtrVec grids{fluence, rgb, flux};
-    if (result.modelError) {
-      openvdb::FloatGrid::Ptr error = result.modelError->deepCopy();
-      describeGrid(*error, grids::kFluxModelError,
-                   "flux model error estimate: |wavefront - triangle-area| flux density, summed over beams");
-      grids.push_back(error);
-    }
-    file.write(grids, meta);
-    file.close();
-  });
+  openvdb::GridCPtrVec grids{fluence, rgb, flux};
+  if (result.modelError) {
+    openvdb::FloatGrid::Ptr error = result.modelError->deepCopy();
+    describeGrid(*error, grids::kFluxModelError,
+                 "flux model error estimate: |wavefront - triangle-area| flux density, summed over beams");
+    grids.push_back(error);
+  }
+  writeVdb(out, grids, meta);
 }
 
 BakeResult readCausticsVdb(const std::string& path) {

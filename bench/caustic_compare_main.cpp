@@ -7,6 +7,7 @@
 #include "mirror_reference.h"
 
 #include "bake/receiver_band.h"
+#include "bake/vdb_io.h"
 
 #include "scene/errors.h"
 #include "scene/ray_tracer.h"
@@ -43,6 +44,14 @@ nlohmann::json toJson(const caustic::bench::ImageError& e) {
   return {{"rel_l1", finite(e.relL1)},       {"rel_rmse", finite(e.relRmse)},   {"rel_max", finite(e.relMax)},
           {"rel_bias", finite(e.relBias())}, {"pixels", e.pixels},              {"test_sum", e.testSum},
           {"reference_sum", e.referenceSum}};
+}
+
+// Metrics go to stdout for tools/bench: a failed write there (a full disk, a closed pipe) is an
+// error, not a success with missing numbers.
+int finishOutput() {
+  std::cout.flush();
+  if (!std::cout || std::fflush(stdout) != 0 || std::ferror(stdout)) throw caustic::OutputError("standard output: cannot write the metrics");
+  return 0;
 }
 
 }  // namespace
@@ -97,27 +106,22 @@ int main(int argc, char** argv) {
         std::printf("image: rel L1 %.5g  rel RMSE %.5g  rel max %.5g  bias %+.4g  over %llu pixels\n", e.relL1,
                     e.relRmse, e.relMax, e.relBias(), (unsigned long long)e.pixels);
       }
-      return 0;
+      return finishOutput();
     }
+    if (!writeReferencePath.empty())
+      caustic::checkOutputPaths({{"--write-reference", writeReferencePath}}, {testPath, mirrorScenePath, regionScenePath});
     openvdb::FloatGrid::Ptr reference;
     if (!mirrorScenePath.empty()) {
       if (!referencePath.empty()) throw caustic::InputError("give either REFERENCE.vdb or --analytic-mirror, not both");
       const caustic::Scene scene = caustic::loadScene(mirrorScenePath);
       const caustic::RayTracer tracer(scene);
       reference = bench::flatMirrorFluence(scene, tracer, samples, threads);
-      if (!writeReferencePath.empty()) {
-        const std::filesystem::path tmp = writeReferencePath + ".tmp";
-        {
-          openvdb::io::File file(tmp.string());
-          file.write(openvdb::GridPtrVec{reference});
-          file.close();
-        }
-        std::filesystem::rename(tmp, writeReferencePath);
-      }
+      if (!writeReferencePath.empty())
+        caustic::bake::writeVdbFile(writeReferencePath, "reference grid", openvdb::GridCPtrVec{reference});
       if (testPath.empty()) {
         if (writeReferencePath.empty()) throw caustic::InputError("nothing to do: give TEST.vdb or --write-reference");
         if (json) std::cout << nlohmann::json{{"reference", writeReferencePath}, {"active_voxels", reference->activeVoxelCount()}}.dump() << "\n";
-        return 0;
+        return finishOutput();
       }
     } else {
       if (testPath.empty() || referencePath.empty())
@@ -157,7 +161,7 @@ int main(int argc, char** argv) {
       line("all active voxels", e);
       if (near) line("near receivers", *near);
     }
-    return 0;
+    return finishOutput();
   } catch (const caustic::InputError& e) {
     std::cerr << "caustic-compare: error: " << e.what() << "\n";
     return 1;

@@ -6,7 +6,9 @@
 
 #include "bake/bake_report.h"
 #include "bake/baker.h"
+#include "bake/vdb_io.h"
 
+#include "scene/atomic_write.h"
 #include "scene/errors.h"
 #include "scene/scene_json.h"
 
@@ -15,6 +17,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -39,9 +42,10 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   try {
-    const std::filesystem::path outFolder = std::filesystem::path(outPath).parent_path();
-    if (!outFolder.empty() && !std::filesystem::is_directory(outFolder))
-      throw caustic::OutputError(outPath + ": cannot write: folder '" + outFolder.string() + "' does not exist");
+    // Every output path is checked before any work; both outputs are staged and renamed together.
+    std::vector<caustic::PlannedOutput> outputs{{"-o", outPath}};
+    if (!statsPath.empty()) outputs.push_back({"--stats", statsPath});
+    caustic::checkOutputPaths(outputs, {scenePath});
     const caustic::Scene scene = caustic::loadScene(scenePath);
     const caustic::RayTracer tracer(scene);
     caustic::bench::PhotonStats ps;
@@ -53,7 +57,9 @@ int main(int argc, char** argv) {
       g->insertMeta("caustic_photons", openvdb::Int64Metadata(int64_t(ps.photons)));
       g->insertMeta("caustic_photon_seed", openvdb::Int64Metadata(int64_t(options.seed)));
     }
-    caustic::bake::writeCausticsVdb(result, scene, outPath);
+    caustic::StagedOutput vdb(outPath, "caustics grids");
+    std::unique_ptr<caustic::StagedOutput> stats;
+    caustic::bake::writeCausticsVdb(result, scene, vdb);
     const auto& s = result.stats;
     if (!statsPath.empty()) {
       nlohmann::json j;
@@ -76,14 +82,10 @@ int main(int argc, char** argv) {
       j["grid_bounds"] = {{"min", {s.gridBounds.min.x(), s.gridBounds.min.y(), s.gridBounds.min.z()}},
                           {"max", {s.gridBounds.max.x(), s.gridBounds.max.y(), s.gridBounds.max.z()}}};
       j["photons_per_second"] = s.seconds > 0 ? double(ps.photons) / s.seconds : 0.0;
-      try {
-        caustic::bake::writeJsonFile(j, statsPath);
-      } catch (...) {
-        std::error_code ec;
-        std::filesystem::remove(outPath, ec);  // no .vdb without its stats
-        throw;
-      }
+      stats = std::make_unique<caustic::StagedOutput>(statsPath, "statistics");
+      caustic::bake::writeJsonFile(j, *stats);
     }
+    caustic::commitAll({&vdb, stats.get()});  // both or neither; an existing file is never removed
     if (!quiet) {
       std::fprintf(stderr,
                    "photons %llu (%llu with a specular first hit), segments %llu, active voxels %llu\n"

@@ -307,6 +307,7 @@ GridLayout benchGridLayout(const Scene& scene) {
     // their voxel walk (exact, and what spares the baker its slabs that miss the band).
     openvdb::CoordBBox bandBox = layout.band->evalActiveVoxelBoundingBox();
     layout.grid.indexBounds.intersect(bandBox);
+    layout.grid.bandBounds = bandBox;
   }
   const openvdb::CoordBBox& ib = layout.grid.indexBounds;
   if (!ib.empty()) layout.grid.worldBox = bake::voxelCoverage(ib, h);

@@ -1,26 +1,20 @@
 // Image files through OpenImageIO: linear float EXR and 8-bit sRGB PNG, each written to a
-// temporary file in the destination folder and renamed into place. Every OIIO call is checked
-// and its error message is passed on with the file name.
+// temporary file in the destination folder, read back (an image library may miss a failed last
+// write on a full disk), fsync'ed and renamed into place. Every OIIO call is checked and its error
+// message is passed on with the file name.
 #include "render/image_output.h"
 
-#include "scene/atomic_write.h"
-
 #include "scene/errors.h"
+#include "scene/image_check.h"
 
 #include <OpenImageIO/imageio.h>
 
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdint>
-#include <filesystem>
 #include <string>
-#include <system_error>
 
 namespace caustic::render {
-namespace fs = std::filesystem;
 namespace {
 
 void checkImage(const Image& image, const std::string& path) {
@@ -32,10 +26,10 @@ void checkImage(const Image& image, const std::string& path) {
   }
 }
 
-// Writes `pixels` (format `type`, spec.nchannels per pixel) to `path` via a temporary file.
-void writeThroughTemporary(const std::string& path, const OIIO::ImageSpec& spec, OIIO::TypeDesc type,
+// Writes `pixels` (format `type`, spec.nchannels per pixel) into the temporary file of `staged`.
+void writeThroughTemporary(StagedOutput& staged, const OIIO::ImageSpec& spec, OIIO::TypeDesc type,
                            const void* pixels) {
-  writeAtomically(path, "image", [&](const std::string& tmp) {
+  staged.writeFile([&](const std::string& tmp) {
     auto out = OIIO::ImageOutput::create(tmp);
     if (!out) throw OutputError("no OpenImageIO writer for this format: " + OIIO::geterror());
     if (!out->open(tmp, spec)) throw OutputError(out->geterror());
@@ -45,6 +39,7 @@ void writeThroughTemporary(const std::string& path, const OIIO::ImageSpec& spec,
       throw OutputError(message);
     }
     if (!out->close()) throw OutputError(out->geterror());
+    verifyImageFile(tmp, spec.width, spec.height);
   });
 }
 
@@ -55,15 +50,29 @@ double linearToSrgb(double linear) {
 }
 
 void writeExr(const Image& image, const std::string& path) {
+  StagedOutput staged(path, "image");
+  writeExr(image, staged);
+  staged.commit();
+}
+
+void writePng(const Image& image, const std::string& path, double exposureStops) {
+  StagedOutput staged(path, "image");
+  writePng(image, staged, exposureStops);
+  staged.commit();
+}
+
+void writeExr(const Image& image, StagedOutput& staged) {
+  const std::string& path = staged.path();
   checkImage(image, path);
   OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::FLOAT);
   spec.attribute("compression", "zip");
   spec.attribute("oiio:ColorSpace", "Linear");
   spec.attribute("Software", "caustic-render");
-  writeThroughTemporary(path, spec, OIIO::TypeDesc::FLOAT, image.rgb.data());
+  writeThroughTemporary(staged, spec, OIIO::TypeDesc::FLOAT, image.rgb.data());
 }
 
-void writePng(const Image& image, const std::string& path, double exposureStops) {
+void writePng(const Image& image, StagedOutput& staged, double exposureStops) {
+  const std::string& path = staged.path();
   checkImage(image, path);
   if (!std::isfinite(exposureStops)) {
     throw OutputError(path + ": exposure must be a finite number of stops");
@@ -78,7 +87,7 @@ void writePng(const Image& image, const std::string& path, double exposureStops)
   OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
   spec.attribute("oiio:ColorSpace", "sRGB");
   spec.attribute("Software", "caustic-render");
-  writeThroughTemporary(path, spec, OIIO::TypeDesc::UINT8, bytes.data());
+  writeThroughTemporary(staged, spec, OIIO::TypeDesc::UINT8, bytes.data());
 }
 
 }  // namespace caustic::render

@@ -1,8 +1,11 @@
 // The rendered image and its files: linear float RGB OpenEXR (the product, radiance in
 // W/(sr m^2) per band) and an optional 8-bit sRGB PNG preview with exposure applied.
 // Linear data stays linear until the file boundary. Both writers go through a temporary file in
-// the destination folder that is renamed into place, so a failure leaves no partial file.
+// the destination folder that is read back, fsync'ed and renamed into place, so a failure leaves
+// no partial file and the old file untouched (scene/atomic_write.h).
 #pragma once
+#include "scene/atomic_write.h"
+
 #include <string>
 #include <vector>
 
@@ -28,6 +31,11 @@ void writeExr(const Image& image, const std::string& path);
 // Writes an 8-bit sRGB PNG: each linear value is scaled by 2^exposureStops, clipped to [0, 1]
 // (NaN reads as 0) and sRGB-encoded. Throws OutputError naming the file.
 void writePng(const Image& image, const std::string& path, double exposureStops);
+
+// The same, into the temporary file of `staged` (not committed), so that several outputs of one
+// run are renamed into place together.
+void writeExr(const Image& image, StagedOutput& staged);
+void writePng(const Image& image, StagedOutput& staged, double exposureStops);
 
 // The sRGB transfer function on a linear value already clipped to [0, 1].
 double linearToSrgb(double linear);

@@ -5,13 +5,12 @@
 #include "render/caustic_lookup.h"
 #include "render/image_output.h"
 #include "render/renderer.h"
+#include "scene/atomic_write.h"
 #include "scene/errors.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene_json.h"
 
 #include <CLI/CLI.hpp>
-
-#include <filesystem>
 
 #include <algorithm>
 #include <cctype>
@@ -21,6 +20,7 @@
 #include <iostream>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -33,8 +33,9 @@ constexpr const char* kDescription =
     "come from the same scene; --no-direct and --no-caustics show each part alone.";
 
 constexpr const char* kFooter =
-    "Exit status: 0 on success, 1 for bad input (options, scene or caustics file), 2 for other "
-    "failures (e.g. an image that cannot be written).";
+    "Exit status: 0 on success, 1 for bad input (options, scene or caustics file, two outputs on "
+    "one path), 2 for other failures (e.g. an image that cannot be written: the existing file is "
+    "then left untouched), 128 + N when killed by signal N (no temporary file is left).";
 
 struct Args {
   std::string scenePath;
@@ -93,6 +94,10 @@ int run(const Args& a) {
   using namespace caustic;
   const auto start = std::chrono::steady_clock::now();
   validate(a);
+  // Every output path is checked before any work, so that no run fails late on one of them.
+  std::vector<PlannedOutput> outputs{{"-o", a.exrPath}};
+  if (!a.pngPath.empty()) outputs.push_back({"--png", a.pngPath});
+  checkOutputPaths(outputs, {a.scenePath, a.noCaustics ? std::string() : a.causticsPath});
   Scene scene = loadScene(a.scenePath);
   applyImageSize(a, scene.camera);
   if (a.exposureGiven) scene.render.exposure = a.exposure;
@@ -110,16 +115,16 @@ int run(const Args& a) {
   render::RenderStats stats;
   const render::Image image = render::renderImage(scene, tracer, lookup.get(), options, &stats);
 
-  render::writeExr(image, a.exrPath);
+  // Both images are written to temporary files first and renamed into place together: both or
+  // neither, and a failure never touches (or removes) an existing file.
+  StagedOutput exr(a.exrPath, "image");
+  std::unique_ptr<StagedOutput> png;
+  render::writeExr(image, exr);
   if (!a.pngPath.empty()) {
-    try {
-      render::writePng(image, a.pngPath, scene.render.exposure);
-    } catch (...) {
-      std::error_code ignored;
-      std::filesystem::remove(a.exrPath, ignored);  // nothing half-written: both images or neither
-      throw;
-    }
+    png = std::make_unique<StagedOutput>(a.pngPath, "image");
+    render::writePng(image, *png, scene.render.exposure);
   }
+  commitAll({&exr, png.get()});
 
   if (!a.quiet) {
     const double total =

@@ -4,11 +4,14 @@
 #include <tiny_obj_loader.h>
 
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
+#include <sstream>
 #include <utility>
 
 namespace caustic {
@@ -26,6 +29,96 @@ std::string firstLine(std::string text) {
   return newline == std::string::npos ? text : text.substr(0, newline) + " ...";
 }
 
+// A whole token in the number syntax tinyobjloader reads, [+-]?(digits[.digits]|.digits)([eE][+-]?digits)?,
+// with its value.
+bool objNumber(const char* begin, const char* end, double* value) {
+  const char* p = begin;
+  auto digits = [&] {
+    const char* start = p;
+    while (p < end && *p >= '0' && *p <= '9') ++p;
+    return p > start;
+  };
+  if (p < end && (*p == '+' || *p == '-')) ++p;
+  bool any = digits();
+  if (p < end && *p == '.') {
+    ++p;
+    any = digits() || any;
+  }
+  if (!any) return false;
+  if (p < end && (*p == 'e' || *p == 'E')) {
+    ++p;
+    if (p < end && (*p == '+' || *p == '-')) ++p;
+    if (!digits()) return false;
+  }
+  if (p != end) return false;
+  // from_chars takes no '+' and is independent of the locale.
+  const auto [ptr, ec] = std::from_chars(*begin == '+' ? begin + 1 : begin, end, *value);
+  if (ec == std::errc::result_out_of_range) {  // |x| beyond a double: report it as too large
+    *value = std::numeric_limits<double>::infinity();
+    return true;
+  }
+  return ec == std::errc() && ptr == end;
+}
+
+// tinyobjloader reads a coordinate it cannot parse ("nan", "inf", "0x1p3", "1,5") as 0, one with
+// trailing garbage ("1.5abc") as its prefix and a missing coordinate as 0, without a warning; so
+// the "v", "vn" and "vt" lines are checked first: every value a finite decimal number within the
+// single precision tinyobjloader stores, and the right count of them. Throws MeshError "line N: ...".
+void checkCoordinateLines(const std::string& text) {
+  std::size_t lineNumber = 0;
+  std::size_t at = 0;
+  while (at <= text.size()) {
+    std::size_t stop = text.find_first_of("\r\n", at);
+    if (stop == std::string::npos) stop = text.size();
+    ++lineNumber;
+    // "\r\n" is one line end (as tinyobjloader's safeGetline reads it).
+    const std::size_t next = (stop < text.size() && text[stop] == '\r' && stop + 1 < text.size() && text[stop + 1] == '\n') ? stop + 2 : stop + 1;
+    const char* p = text.data() + at;
+    const char* end = text.data() + stop;
+    at = next;
+    while (p < end && (*p == ' ' || *p == '\t')) ++p;
+    if (end - p < 2 || p[0] != 'v') continue;
+    const char* what = nullptr;
+    int minCount = 0, maxCount = 0;
+    if (p[1] == ' ' || p[1] == '\t') {
+      what = "vertex position", minCount = 3, maxCount = 7, p += 1;  // x y z [w] or x y z r g b
+    } else if (p[1] == 'n' && end - p > 2 && (p[2] == ' ' || p[2] == '\t')) {
+      what = "vertex normal", minCount = 3, maxCount = 3, p += 2;
+    } else if (p[1] == 't' && end - p > 2 && (p[2] == ' ' || p[2] == '\t')) {
+      what = "texture coordinate", minCount = 1, maxCount = 3, p += 2;
+    } else {
+      continue;
+    }
+    const std::string place = "line " + std::to_string(lineNumber) + ": ";
+    int count = 0;
+    while (true) {
+      while (p < end && (*p == ' ' || *p == '\t')) ++p;
+      if (p == end || *p == '#') break;
+      const char* tokenEnd = p;
+      while (tokenEnd < end && *tokenEnd != ' ' && *tokenEnd != '\t') ++tokenEnd;
+      std::string token(p, tokenEnd);
+      if (token.size() > 40) token = token.substr(0, 37) + "...";
+      double value = 0.0;
+      if (!objNumber(p, tokenEnd, &value))
+        throw MeshError(MeshError::Kind::Invalid, place + std::string(what) + " coordinate '" + token +
+                                                      "' is not a finite decimal number (such as 0.5 or -1.2e3)");
+      if (!(std::abs(value) <= double(std::numeric_limits<float>::max())))
+        throw MeshError(MeshError::Kind::Invalid, place + std::string(what) + " coordinate '" + token +
+                                                      "' is outside the single-precision range the OBJ reader "
+                                                      "stores (|x| <= 3.4e38)");
+      ++count;
+      p = tokenEnd;
+    }
+    if (count < minCount || count > maxCount) {
+      std::ostringstream msg;
+      msg << place << "a " << what << " needs " << minCount;
+      if (maxCount > minCount) msg << " to " << maxCount;
+      msg << " numbers, got " << count;
+      throw MeshError(MeshError::Kind::Invalid, msg.str());
+    }
+  }
+}
+
 }  // namespace
 
 TriangleMesh loadObjMesh(const std::string& path) {
@@ -34,8 +127,12 @@ TriangleMesh loadObjMesh(const std::string& path) {
     throw MeshError(MeshError::Kind::CannotOpen, "is a directory");
   }
   {
-    std::ifstream probe(path);
-    if (!probe) throw MeshError(MeshError::Kind::CannotOpen, std::strerror(errno));
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw MeshError(MeshError::Kind::CannotOpen, std::strerror(errno));
+    std::ostringstream text;
+    text << in.rdbuf();
+    if (in.bad()) throw MeshError(MeshError::Kind::CannotOpen, "read error");
+    checkCoordinateLines(text.str());
   }
 
   tinyobj::ObjReaderConfig config;

@@ -109,6 +109,10 @@ struct BakeSettings {
   // Extra subdivisions, beyond the quadtree, of light-image triangles whose rays disagree on the
   // object path (silhouettes, shadow edges); what is still incoherent after them is dropped.
   int edgeRefineLevels = 3;
+  // Where one boundary cuts off one corner of such a triangle, both edges from that corner are
+  // bisected this many times for the crossing; the sliver left between the two sides, 2^-n of an
+  // edge wide, is what is dropped.
+  int boundaryBisections = 12;
   // Flux density cutoff (paper 5.2), relative to the scene's peak: a beam is not rasterized past
   // the point where it stays fainter (unless it reconverges); 0 keeps everything.
   double fluxCutoff = 0.0;
@@ -121,6 +125,9 @@ struct BakeSettings {
   // Weak-branch coarsening (bake/adaptive_light_image.h): path-tree branches whose throughput
   // stays below this over a refined light-image cell are rasterized once over the cell (0: off).
   double weakBranchThroughput = 0.2;
+  // The object-path criterion of the light image refines a cell only for paths that carry at
+  // least this throughput at one of its corners (0: every path).
+  double refinePathThroughput = 0.0;
   int maxSpecularEvents = 8;  // reflections + refractions along one path
   // Terminal sections extend this many voxels (along the receiver normal) past the receiver (Fig. 8):
   // half a voxel beyond the default band, so that no band voxel centre lies on the end cap.

@@ -43,6 +43,25 @@ constexpr int kMaxSpecularEvents = 64;
 constexpr int kMaxEyeDepth = 64;
 constexpr int kMaxSamplesPerPixel = 65536;
 constexpr std::size_t kMaxDescribedChars = 60;  // "got ..." is cut after this many bytes
+constexpr std::size_t kMaxNamedChars = 80;      // a key, name or token quoted in a message
+constexpr std::size_t kMaxPointerChars = 200;   // a JSON pointer in a message
+// Arrays and objects nested deeper than this are refused while parsing (a scene needs 6: the
+// scene, shapes, a shape, its transform, rotate, axis), so that no recursive walk of the document
+// (a message describing a value, a destructor) can exhaust the stack.
+constexpr std::size_t kMaxNestingDepth = 64;
+// Radiometric inputs (W/sr, colour weights, background radiance) are refused above this: the
+// grids and images store 32-bit floats (at most about 3.4e38), and the light's intensity times
+// its colour is bounded by this so that the inverse-square law and focusing have 8 orders of
+// magnitude of room before a stored value overflows to infinity.
+constexpr double kMaxRadiometric = 1e30;
+// OpenVDB's transform refuses scales whose cube is below 3e-15 ("Non-zero scale values
+// required"); 1.5e-5^3 = 3.4e-15.
+constexpr double kMinVoxelSize = 1.5e-5;
+// Voxel indices must stay within OpenVDB's index range (also bake/grid_bounds.cpp).
+constexpr double kMaxVoxelIndex = double(1 << 30);
+// Distances given in voxels (narrow band, receiver extension): beyond this they only overflow
+// the voxel index arithmetic.
+constexpr double kMaxVoxelsSetting = 1e6;
 
 bool anyNumber(double) { return true; }
 bool nonNegative(double x) { return x >= 0.0; }
@@ -50,19 +69,59 @@ bool positive(double x) { return x > 0.0; }
 bool unitInterval(double x) { return x >= 0.0 && x <= 1.0; }
 bool nonZero(double x) { return x != 0.0; }
 
+// `s` cut to at most `limit` bytes at a UTF-8 boundary, "..." marking the cut.
+std::string cutText(const std::string& s, std::size_t limit) {
+  if (s.size() <= limit) return s;
+  std::size_t cut = limit > 3 ? limit - 3 : 0;
+  while (cut > 0 && (static_cast<unsigned char>(s[cut]) & 0xC0) == 0x80) --cut;  // UTF-8 boundary
+  return s.substr(0, cut) + "...";
+}
+
 std::string pointerText(const Pointer& p) {
   const std::string s = p.to_string();
-  return s.empty() ? "/" : s;
+  return s.empty() ? "/" : cutText(s, kMaxPointerChars);
+}
+
+// Appends the compact JSON text of `v` to `out`, stopping soon after `out` passes `limit` bytes:
+// a value of any size costs O(limit) (a plain dump() would serialize all of it first).
+void describeInto(const Json& v, std::string& out, std::size_t limit) {
+  if (out.size() > limit) return;
+  auto quoted = [&](const std::string& text) {
+    out += Json(text.substr(0, limit + 1)).dump(-1, ' ', false, Json::error_handler_t::replace);
+  };
+  if (v.is_array()) {
+    out += '[';
+    bool first = true;
+    for (const Json& element : v) {
+      if (out.size() > limit) return;
+      if (!first) out += ',';
+      first = false;
+      describeInto(element, out, limit);
+    }
+    out += ']';
+  } else if (v.is_object()) {
+    out += '{';
+    bool first = true;
+    for (auto it = v.begin(); it != v.end(); ++it) {
+      if (out.size() > limit) return;
+      if (!first) out += ',';
+      first = false;
+      quoted(it.key());
+      out += ':';
+      describeInto(it.value(), out, limit);
+    }
+    out += '}';
+  } else if (v.is_string()) {
+    quoted(v.get_ref<const std::string&>());
+  } else {
+    out += v.dump(-1, ' ', false, Json::error_handler_t::replace);
+  }
 }
 
 std::string describe(const Json& v) {
-  std::string s = v.dump(-1, ' ', false, Json::error_handler_t::replace);
-  if (s.size() > kMaxDescribedChars) {
-    std::size_t cut = kMaxDescribedChars - 3;
-    while (cut > 0 && (static_cast<unsigned char>(s[cut]) & 0xC0) == 0x80) --cut;  // UTF-8 boundary
-    s = s.substr(0, cut) + "...";
-  }
-  return s;
+  std::string s;
+  describeInto(v, s, kMaxDescribedChars);
+  return cutText(s, kMaxDescribedChars);
 }
 
 std::string describe(const Vec3& v) {
@@ -99,7 +158,7 @@ class JsonReader {
   const std::string& file() const { return file_; }
 
   [[noreturn]] void fail(const Pointer& at, const std::string& message) const {
-    throw InputError(file_ + ": " + pointerText(at) + ": " + message);
+    throw InputError(file_ + ": " + pointerText(at) + ": " + cutText(message, 2000));
   }
   [[noreturn]] void expected(const Pointer& at, const std::string& what, const std::string& got) const {
     fail(at, "expected " + what + ", got " + got);
@@ -143,12 +202,14 @@ class Value {
       if (std::find(allowed.begin(), allowed.end(), key) != allowed.end()) continue;
       std::string hint;
       for (const std::string& candidate : allowed) {
-        if (editDistance(key, candidate) <= std::max<std::size_t>(1, candidate.size() / 4)) {
+        const std::size_t maxEdits = std::max<std::size_t>(1, candidate.size() / 4);
+        if (key.size() > candidate.size() + maxEdits) continue;  // too long to be a typo (and to compare)
+        if (editDistance(key, candidate) <= maxEdits) {
           hint = " (did you mean \"" + candidate + "\"?)";
           break;
         }
       }
-      reader_->fail(pointer_ / key, "unknown key \"" + key + "\" in " + what + hint +
+      reader_->fail(pointer_ / key, "unknown key \"" + cutText(key, kMaxNamedChars) + "\" in " + what + hint +
                                         "; allowed keys: " + joinKeys(allowed));
     }
   }
@@ -222,11 +283,17 @@ class ParseTracker {
     Pointer at;
     std::string key;
   };
+  struct TooDeep {
+    Pointer at;
+  };
 
   bool onEvent(Json::parse_event_t event, const Json& parsed) {
     switch (event) {
-      case Json::parse_event_t::object_start: frames_.push_back({false, 0, {}, {}}); break;
-      case Json::parse_event_t::array_start: frames_.push_back({true, 0, {}, {}}); break;
+      case Json::parse_event_t::object_start:
+      case Json::parse_event_t::array_start:
+        if (frames_.size() >= kMaxNestingDepth) throw TooDeep{current()};
+        frames_.push_back({event == Json::parse_event_t::array_start, 0, {}, {}});
+        break;
       case Json::parse_event_t::key: {
         Frame& frame = frames_.back();
         frame.key = parsed.get<std::string>();
@@ -279,13 +346,23 @@ std::pair<std::size_t, std::size_t> lineAndColumn(const std::string& text, std::
   return {line, column};
 }
 
-// "[json.exception.parse_error.101] parse error at line 1, column 9: syntax error ..." -> "syntax error ..."
+// "[json.exception.parse_error.101] parse error at line 1, column 9: syntax error ..." -> "syntax error ...",
+// with the text the lexer last read ("last read: '...'", which can be a whole long string) cut.
 std::string parseErrorDetail(std::string what) {
   const std::size_t bracket = what.find("] ");
   if (what.rfind("[json.exception.", 0) == 0 && bracket != std::string::npos) what = what.substr(bracket + 2);
   const std::size_t colon = what.find(": ");
   if (what.rfind("parse error", 0) == 0 && colon != std::string::npos) what = what.substr(colon + 2);
-  return what;
+  const std::string lastRead = "last read: '";
+  const std::size_t open = what.find(lastRead);
+  if (open != std::string::npos) {
+    const std::size_t begin = open + lastRead.size();
+    std::size_t end = what.rfind("'; expected");
+    if (end == std::string::npos || end < begin) end = what.rfind('\'');
+    if (end != std::string::npos && end >= begin)
+      what = what.substr(0, begin) + cutText(what.substr(begin, end - begin), kMaxNamedChars) + what.substr(end);
+  }
+  return cutText(what, 1000);
 }
 
 Json parseJson(const std::string& text, const JsonReader& reader) {
@@ -299,11 +376,14 @@ Json parseJson(const std::string& text, const JsonReader& reader) {
     throw InputError(reader.file() + ":" + std::to_string(line) + ":" + std::to_string(column) +
                      ": malformed JSON: " + parseErrorDetail(e.what()));
   } catch (const ParseTracker::DuplicateKey& d) {
-    reader.fail(d.at, "duplicate key \"" + d.key + "\" (each key may appear once per object)");
+    reader.fail(d.at, "duplicate key \"" + cutText(d.key, kMaxNamedChars) + "\" (each key may appear once per object)");
+  } catch (const ParseTracker::TooDeep& d) {
+    reader.fail(d.at, "arrays and objects nested deeper than " + std::to_string(kMaxNestingDepth) +
+                          " levels (a scene needs at most 6)");
   } catch (const Json::out_of_range& e) {  // 406: "number overflow parsing '1e999'"
     const std::string what = e.what();
     const std::size_t open = what.find('\''), close = what.rfind('\'');
-    const std::string token = open < close ? what.substr(open + 1, close - open - 1) : "a number";
+    const std::string token = open < close ? cutText(what.substr(open + 1, close - open - 1), kMaxNamedChars) : "a number";
     reader.expected(tracker.current(), "a finite number", token + " (too large for a double)");
   } catch (const Json::exception& e) {
     throw InputError(reader.file() + ": malformed JSON: " + parseErrorDetail(e.what()));
@@ -622,16 +702,29 @@ Shape parseShape(const Value& v, std::size_t index, const ShapeContext& context)
 // ---------------------------------------------------------------------------------------------
 // Lights, materials, camera, settings
 
+// "a number in [0, 1e30] (UNITS; ...)": the representable range of radiometric inputs.
+std::string radiometricRange(const std::string& units) {
+  return "a number in [0, 1e+30] (" + units +
+         "; the grids and images store 32-bit floats, at most about 3.4e38, and larger inputs overflow to infinity)";
+}
+
 PointLight parseLight(const Value& v, std::size_t index) {
   v.object("a point light", {"name", "position", "intensity", "colour", "color"});
   PointLight light;
   light.name = v["name"].present() ? v["name"].string("a string") : "light" + std::to_string(index);
   light.position = v["position"].point();
   light.intensity = v["intensity"].number("a number >= 0 (W/sr)", nonNegative);
+  if (light.intensity > kMaxRadiometric) v["intensity"].expected(radiometricRange("W/sr"));
   const Value colour = v["colour"], color = v["color"];
   if (colour.present() && color.present()) color.fail("give \"colour\" or its synonym \"color\", not both");
   const Value& given = colour.present() ? colour : color;
-  if (given.present()) light.colour = given.colour(nonNegative, ">= 0");
+  if (given.present()) {
+    light.colour = given.colour(nonNegative, ">= 0");
+    for (int c = 0; c < 3; ++c)
+      if (light.colour[c] * light.intensity > kMaxRadiometric || light.colour[c] > kMaxRadiometric)
+        given[std::size_t(c)].expected(radiometricRange("W/sr, intensity times colour"),
+                                       describe(given.json()[c]) + " with intensity " + describe(v["intensity"].json()));
+  }
   return light;
 }
 
@@ -684,7 +777,7 @@ Camera parseCamera(const Value& v) {
 BakeSettings parseBake(const Value& v) {
   v.object("the bake settings", {"bounds", "voxel_size", "light_image_resolution", "light_image_max_level",
                                  "refine_angle_degrees", "refine_flux_ratio", "max_beam_width_voxels", "min_beam_width_voxels",
-                                 "edge_refine_levels", "flux_cutoff", "flux_model", "tolerance", "weak_branch_throughput",
+                                 "edge_refine_levels", "boundary_bisections", "refine_path_throughput", "flux_cutoff", "flux_model", "tolerance", "weak_branch_throughput",
                                  "max_specular_events", "receiver_extension_voxels", "narrow_band_voxels",
                                  "memory_limit_gib"});
   BakeSettings b;
@@ -706,6 +799,8 @@ BakeSettings parseBake(const Value& v) {
     }
   }
   b.voxelSize = v["voxel_size"].number("a number > 0 (world units)", positive);
+  if (b.voxelSize < kMinVoxelSize)
+    v["voxel_size"].expected("a number >= 1.5e-05 (world units; OpenVDB's grid transform needs voxel_size^3 >= 3e-15)");
   b.lightImageResolution = v["light_image_resolution"].integer(1, kMaxLightImageResolution);
   if (v["light_image_max_level"].present()) {
     b.lightImageMaxLevel = v["light_image_max_level"].integer(0, 20);
@@ -726,6 +821,11 @@ BakeSettings parseBake(const Value& v) {
     b.minBeamWidthVoxels = v["min_beam_width_voxels"].number("a number >= 0 (voxels)", nonNegative);
   }
   if (v["edge_refine_levels"].present()) b.edgeRefineLevels = v["edge_refine_levels"].integer(0, 12);
+  if (v["boundary_bisections"].present()) b.boundaryBisections = v["boundary_bisections"].integer(0, 40);
+  if (v["refine_path_throughput"].present()) {
+    b.refinePathThroughput = v["refine_path_throughput"].number("a number in [0, 1] (throughput)",
+                                                                [](double x) { return x >= 0.0 && x <= 1.0; });
+  }
   if (v["flux_cutoff"].present()) {
     b.fluxCutoff = v["flux_cutoff"].number("a number in [0, 1) (fraction of the peak flux density)",
                                            [](double x) { return x >= 0.0 && x < 1.0; });
@@ -749,9 +849,12 @@ BakeSettings parseBake(const Value& v) {
   b.maxSpecularEvents = v["max_specular_events"].integer(0, kMaxSpecularEvents);
   if (v["receiver_extension_voxels"].present()) {
     b.receiverExtension = v["receiver_extension_voxels"].number("a number >= 0 (voxels)", nonNegative);
+    if (b.receiverExtension > kMaxVoxelsSetting) v["receiver_extension_voxels"].expected("a number in [0, 1e6] (voxels)");
   }
   if (v["narrow_band_voxels"].present()) {
     b.narrowBandVoxels = v["narrow_band_voxels"].number("a number >= 0 (voxels; 0 stores the full volume)", nonNegative);
+    if (b.narrowBandVoxels > kMaxVoxelsSetting)
+      v["narrow_band_voxels"].expected("a number in [0, 1e6] (voxels; 0 stores the full volume)");
   }
   if (v["memory_limit_gib"].present()) {
     b.memoryLimitGiB = v["memory_limit_gib"].number("a number > 0 (GiB)", positive);
@@ -765,8 +868,32 @@ RenderSettings parseRender(const Value& v) {
   if (v["max_eye_depth"].present()) r.maxEyeDepth = v["max_eye_depth"].integer(0, kMaxEyeDepth);
   if (v["samples_per_pixel"].present()) r.samplesPerPixel = v["samples_per_pixel"].integer(1, kMaxSamplesPerPixel);
   if (v["exposure"].present()) r.exposure = v["exposure"].number("a finite number (stops)");
-  if (v["background"].present()) r.background = v["background"].colour(nonNegative, ">= 0");
+  if (v["background"].present()) {
+    r.background = v["background"].colour(nonNegative, ">= 0");
+    for (int c = 0; c < 3; ++c)
+      if (r.background[c] > kMaxRadiometric) v["background"][std::size_t(c)].expected(radiometricRange("W/(sr m^2)"));
+  }
   return r;
+}
+
+// The grid's voxel indices (world coordinate / voxel size) must fit OpenVDB's index range: over the
+// explicit bounds, or over the geometry (where automatic bounds come from). Checked at load so
+// that a bake never fails there after its light image is traced.
+void checkIndexRange(const Scene& scene, const Value& bake) {
+  const BakeSettings& b = scene.bake;
+  const Bounds region = b.autoBounds ? scene.geometryBounds() : b.bounds;
+  if (!region.hasPoints()) return;
+  double reach = 0.0;
+  for (int axis = 0; axis < 3; ++axis) reach = std::max({reach, std::abs(region.min[axis]), std::abs(region.max[axis])});
+  if (!(reach / b.voxelSize <= kMaxVoxelIndex)) {
+    std::ostringstream got;
+    got.precision(6);
+    got << b.voxelSize << ", with the " << (b.autoBounds ? "geometry (automatic bounds)" : "bounds") << " reaching "
+        << reach << " from the origin (" << reach / b.voxelSize << " voxels)";
+    bake["voxel_size"].expected("a voxel size that keeps voxel indices within OpenVDB's range "
+                                "(|coordinate| / voxel_size <= 2^30 along every axis)",
+                                got.str());
+  }
 }
 
 Scene buildScene(const Json& doc, const JsonReader& reader, const fs::path& baseDir) {
@@ -810,6 +937,7 @@ Scene buildScene(const Json& doc, const JsonReader& reader, const fs::path& base
 
   scene.camera = parseCamera(root["camera"]);
   scene.bake = parseBake(root["bake"]);
+  checkIndexRange(scene, root["bake"]);
   if (root["render"].present()) scene.render = parseRender(root["render"]);
   return scene;
 }

@@ -1,11 +1,28 @@
 # Unit and accuracy tests (GoogleTest) in tests/unit, command-line tests (bash) in tests/cli.
+#
+# Tests labelled `slow` (the long accuracy runs: SLOW_UNIT_TESTS below, cli.bench_smoke) run in
+# the Release suite; the sanitizer stage skips them (tools/check --sanitize: ctest -LE slow), since
+# ASan multiplies their minutes by 3-5 and they exercise no code the rest of the suite does not.
 include(GoogleTest)
+set(SLOW_UNIT_TESTS
+    ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_adaptive_vs_uniform.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_reference_accuracy.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_planar_mirrors.cpp)
 file(GLOB UNIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
-add_executable(unit_tests ${UNIT_TEST_SOURCES})
-target_link_libraries(unit_tests PRIVATE caustic_bake caustic_render caustic_benchlib GTest::gtest GTest::gtest_main)
-target_compile_definitions(unit_tests PRIVATE CAUSTICS_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
-                                              CAUSTICS_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data")
+list(REMOVE_ITEM UNIT_TEST_SOURCES ${SLOW_UNIT_TESTS})
+
+foreach(target unit_tests slow_unit_tests)
+  if(target STREQUAL unit_tests)
+    add_executable(${target} ${UNIT_TEST_SOURCES})
+  else()
+    add_executable(${target} ${SLOW_UNIT_TESTS})
+  endif()
+  target_link_libraries(${target} PRIVATE caustic_bake caustic_render caustic_benchlib GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${target} PRIVATE CAUSTICS_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
+                                               CAUSTICS_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data")
+endforeach()
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(slow_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS slow)
 
 file(GLOB CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)
 foreach(script ${CLI_TESTS})
@@ -14,3 +31,4 @@ foreach(script ${CLI_TESTS})
   set_tests_properties(cli.${name} PROPERTIES ENVIRONMENT
     "CAUSTIC_BAKE=$<TARGET_FILE:caustic-bake>;CAUSTIC_RENDER=$<TARGET_FILE:caustic-render>;CAUSTICS_DATA_DIR=${CMAKE_SOURCE_DIR}/data")
 endforeach()
+set_tests_properties(cli.bench_smoke PROPERTIES LABELS slow)

@@ -2,7 +2,10 @@
 # Bad input (issue section 2 / acceptance (c)): every broken scene, a missing scene file, a missing
 # output folder and a missing or corrupt caustics file must stop caustic-bake / caustic-render with
 # a message on stderr that names the file, the place (line or JSON pointer) and what was expected,
-# exit non-zero, and leave no output file (and no temporary file) behind.
+# exit non-zero, and leave no output file (and no temporary file) behind. Issue 12 added the
+# hostile cases: 10^5 nested arrays (a stack overflow before), intensities whose grids overflow
+# 32-bit floats, voxel sizes OpenVDB refuses (after the whole bake before), and OBJ coordinates
+# that tinyobjloader reads as 0 (nan, inf, hex floats). Output safety is tests/cli/output_safety.sh.
 #
 # Environment: CAUSTIC_BAKE, CAUSTIC_RENDER (binaries), CAUSTICS_DATA_DIR (unused here: the scene
 # is written inline so that the line numbers asserted below are known).
@@ -164,6 +167,20 @@ variant missing_mesh  's|"material": "mirror"}$|"material": "mirror"},\n    {"na
 variant voxel_zero    's/"voxel_size": 0.02/"voxel_size": 0/'
 variant voxel_negative 's/"voxel_size": 0.02/"voxel_size": -0.01/'
 variant grid_too_large 's/"bounds": {[^}]*}/"bounds": {"min": [-1000, -1000, -1000], "max": [1000, 1000, 1000]}/; s/"voxel_size": 0.02/"voxel_size": 0.001/'
+# Issue 12: hostile inputs that used to crash, bake infinities, read NaN as 0 or fail after the bake.
+variant huge_intensity 's/"intensity": 10.0/"intensity": 1e300/'
+variant huge_colour   's/"intensity": 10.0, "colour": \[1.0, 1.0, 1.0\]/"intensity": 1e29, "colour": [1.0, 20.0, 1.0]/'
+variant voxel_tiny    's/"voxel_size": 0.02/"voxel_size": 1e-7/'
+variant voxel_index   's/"bounds": {[^}]*}/"bounds": {"min": [-100000, -1, -1], "max": [1, 1, 1]}/; s/"voxel_size": 0.02/"voxel_size": 2e-5/'
+variant band_huge     's/"receiver_extension_voxels": 2/"receiver_extension_voxels": 2, "narrow_band_voxels": 1e300/'
+printf 'v 0 0 0\nv 1 0 0\nv nan 0.5 0.5\nf 1 2 3\n' >"$scenes/nan.obj"
+printf 'v 0 0 0\nv 1 0 0\nv 0x1p3 0.5 0.5\nf 1 2 3\n' >"$scenes/hex.obj"
+printf 'v 0 0 0\nv 1 0 0\nv 0 inf 0\nf 1 2 3\n' >"$scenes/inf.obj"
+for m in nan hex inf; do
+  variant "mesh_$m" "s|\"material\": \"mirror\"}\$|\"material\": \"mirror\"},\\n    {\"name\": \"blob\", \"type\": \"mesh\", \"file\": \"$m.obj\", \"material\": \"floor\"}|"
+done
+# 10^5 nested arrays (used to overflow the stack while the message printed the value).
+{ printf '{"version": 1, "lights": '; head -c 100000 /dev/zero | tr '\0' '['; head -c 100000 /dev/zero | tr '\0' ']'; printf '}\n'; } >"$scenes/deep.json"
 (cd "$scenes" && ls -A) >"$tmp/scene-list"
 if [ "$generator_ok" -eq 1 ]; then pass "scene generator"; else fail "scene generator" "see above"; fi
 
@@ -210,6 +227,40 @@ expect_failure "bake: voxel_size -0.01" \
 expect_failure "bake: grid too large" \
   "$s/grid_too_large.json" "too large" "GiB" "bake.voxel_size" "bake.memory_limit_gib" \
   -- "$CAUSTIC_BAKE" "$s/grid_too_large.json" "${bake_args[@]}"
+expect_failure "bake: intensity 1e300 (would bake infinite grids)" \
+  "$s/huge_intensity.json: /lights/0/intensity: expected a number in [0, 1e+30] (W/sr;" "32-bit floats" "got 1e+300" \
+  -- "$CAUSTIC_BAKE" "$s/huge_intensity.json" "${bake_args[@]}"
+expect_failure "bake: intensity times colour above 1e30" \
+  "$s/huge_colour.json: /lights/0/colour/1: expected a number in [0, 1e+30]" "with intensity 1e+29" \
+  -- "$CAUSTIC_BAKE" "$s/huge_colour.json" "${bake_args[@]}"
+expect_failure "bake: voxel_size 1e-7 (OpenVDB's transform refuses it)" \
+  "$s/voxel_tiny.json: /bake/voxel_size: expected a number >= 1.5e-05" "got 1e-07" \
+  -- "$CAUSTIC_BAKE" "$s/voxel_tiny.json" "${bake_args[@]}"
+expect_failure "bake: voxel indices beyond 2^30" \
+  "$s/voxel_index.json: /bake/voxel_size: expected a voxel size that keeps voxel indices within OpenVDB's range" \
+  "with the bounds reaching 100000" \
+  -- "$CAUSTIC_BAKE" "$s/voxel_index.json" "${bake_args[@]}"
+expect_failure "bake: narrow_band_voxels 1e300" \
+  "$s/band_huge.json: /bake/narrow_band_voxels: expected a number in [0, 1e6]" \
+  -- "$CAUSTIC_BAKE" "$s/band_huge.json" "${bake_args[@]}"
+expect_failure "bake: OBJ vertex 'nan'" \
+  "$s/mesh_nan.json: /shapes/2/file: cannot read mesh 'nan.obj' (resolved to $s/nan.obj)" \
+  "line 3: vertex position coordinate 'nan' is not a finite decimal number" \
+  -- "$CAUSTIC_BAKE" "$s/mesh_nan.json" "${bake_args[@]}"
+expect_failure "bake: OBJ vertex hex float" \
+  "$s/mesh_hex.json: /shapes/2/file: cannot read mesh 'hex.obj'" "line 3: vertex position coordinate '0x1p3'" \
+  -- "$CAUSTIC_BAKE" "$s/mesh_hex.json" "${bake_args[@]}"
+expect_failure "bake: OBJ vertex 'inf'" \
+  "$s/mesh_inf.json: /shapes/2/file: cannot read mesh 'inf.obj'" "line 3: vertex position coordinate 'inf'" \
+  -- "$CAUSTIC_BAKE" "$s/mesh_inf.json" "${bake_args[@]}"
+expect_failure "bake: 10^5 nested arrays (no stack overflow)" \
+  "$s/deep.json: /lights/0/0/0/0" "nested deeper than 64 levels" \
+  -- "$CAUSTIC_BAKE" "$s/deep.json" "${bake_args[@]}"
+if [ "$(wc -c <"$logs/stderr")" -gt 1000 ]; then
+  fail "bake: 10^5 nested arrays: short message" "stderr has $(wc -c <"$logs/stderr") bytes"
+else
+  pass "bake: 10^5 nested arrays: short message"
+fi
 expect_failure "bake: missing scene file" \
   "$s/no_such_scene.json: cannot open scene file" \
   -- "$CAUSTIC_BAKE" "$s/no_such_scene.json" "${bake_args[@]}"
@@ -235,6 +286,12 @@ expect_failure "render: unknown key" \
 expect_failure "render: missing mesh file" \
   "$s/missing_mesh.json: /shapes/2/file: cannot open mesh 'no_such.obj'" \
   -- "$CAUSTIC_RENDER" "$s/missing_mesh.json" "${render_args[@]}"
+expect_failure "render: 10^5 nested arrays (no stack overflow)" \
+  "$s/deep.json: /lights/0/0/0/0" "nested deeper than 64 levels" \
+  -- "$CAUSTIC_RENDER" "$s/deep.json" "${render_args[@]}"
+expect_failure "render: OBJ vertex 'nan'" \
+  "$s/mesh_nan.json: /shapes/2/file: cannot read mesh 'nan.obj'" "line 3:" \
+  -- "$CAUSTIC_RENDER" "$s/mesh_nan.json" "${render_args[@]}"
 expect_failure "render: missing scene file" \
   "$s/no_such_scene.json: cannot open scene file" \
   -- "$CAUSTIC_RENDER" "$s/no_such_scene.json" "${render_args[@]}"

@@ -10,7 +10,9 @@
 // The adaptive settings are the bench's ladder points nearest 1%: glass sphere 32 + 5 levels,
 // ring 32 + 4 (both with their default edge refinement); the uniform resolution is the one at
 // about 5 times those beams (beams grow as its square), without edge refinement (the bench's
-// uniform series). Measured on 2 cores (Release):
+// uniform series). The exact box filter (issue 11) with 12 boundary bisections gives the adaptive
+// bakes more beams (glass 327,440, ring 144,388), so the uniform resolutions went 1400 -> 1700 and
+// 1200 -> 1300 to keep the 5x premise. Measured before that change on 2 cores (Release):
 //   glass sphere: adaptive 243,536 beams, 0.626% rel. L1 (7.6 s);
 //                 uniform 1400: 1,227,546 beams (5.04x), 0.751% (9.0 s);
 //   ring:         adaptive 132,640 beams, 0.730% (1.3 s);
@@ -61,5 +63,5 @@ void expectFiveTimesFewerBeams(const std::string& name, int adaptiveLevels, int 
 
 }  // namespace
 
-TEST(AdaptiveVsUniform, GlassSphereFiveTimesFewerBeamsAtEqualError) { expectFiveTimesFewerBeams("glass_sphere", 5, 1400); }
-TEST(AdaptiveVsUniform, RingFiveTimesFewerBeamsAtEqualError) { expectFiveTimesFewerBeams("ring", 4, 1200); }
+TEST(AdaptiveVsUniform, GlassSphereFiveTimesFewerBeamsAtEqualError) { expectFiveTimesFewerBeams("glass_sphere", 5, 1700); }
+TEST(AdaptiveVsUniform, RingFiveTimesFewerBeamsAtEqualError) { expectFiveTimesFewerBeams("ring", 4, 1300); }

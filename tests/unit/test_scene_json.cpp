@@ -569,5 +569,150 @@ TEST_F(SceneFiles, BadMeshFiles) {
   EXPECT_CONTAINS(messageFor("flat.obj"), "/shapes/0: expected a mesh with at least one triangle of non-zero area, got 1 triangles, all of zero area");
 }
 
+// Issue 12: non-finite, hexadecimal, garbled or missing OBJ coordinates are refused with the line
+// (tinyobjloader reads them as 0 without a warning); well-formed decimal variants still load.
+TEST_F(SceneFiles, ObjCoordinatesMustBeFiniteDecimalNumbers) {
+  const std::string faces = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  const auto messageFor = [&](const std::string& name, const std::string& text) {
+    write(name, text);
+    Json mesh = R"({"type": "mesh", "material": "floor"})"_json;
+    mesh["file"] = name;
+    const fs::path scenePath = write("scene.json", withShape(mesh).dump());
+    try {
+      loadScene(scenePath.string());
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    ADD_FAILURE() << "no InputError for " << name << ":\n" << text;
+    return std::string();
+  };
+  const struct {
+    const char* name;
+    std::string text;
+    const char* expected;
+  } cases[] = {
+      {"nan.obj", "v 0 0 0\nv 1 0 0\nv nan 0.5 0.5\nf 1 2 3\n", "line 3: vertex position coordinate 'nan' is not a finite decimal number"},
+      {"inf.obj", "v 0 0 0\nv 1 0 0\nv 0 -inf 0\nf 1 2 3\n", "line 3: vertex position coordinate '-inf' is not a finite"},
+      {"hex.obj", "# hex\nv 0x1p3 0 0\n" + faces, "line 2: vertex position coordinate '0x1p3' is not a finite"},
+      {"garbage.obj", "v 1.5abc 0 0\n" + faces, "line 1: vertex position coordinate '1.5abc' is not a finite"},
+      {"comma.obj", "v 1,5 0 0\n" + faces, "line 1: vertex position coordinate '1,5'"},
+      {"huge.obj", "v 1e39 0 0\n" + faces, "line 1: vertex position coordinate '1e39' is outside the single-precision range"},
+      {"overflow.obj", "v 1e999 0 0\n" + faces, "line 1: vertex position coordinate '1e999' is outside"},
+      {"short.obj", "v 1 2\n" + faces, "line 1: a vertex position needs 3 to 7 numbers, got 2"},
+      {"normal.obj", faces + "vn 0 nan 1\n", "line 5: vertex normal coordinate 'nan'"},
+      {"normal2.obj", faces + "vn 0 1\n", "line 5: a vertex normal needs 3 numbers, got 2"},
+      {"uv.obj", faces + "vt inf 0\n", "line 5: texture coordinate coordinate 'inf'"},
+      {"crlf.obj", "v 0 0 0\r\nv 1 0 0\r\nv 0 NaN 0\r\nf 1 2 3\r\n", "line 3: vertex position coordinate 'NaN'"},
+  };
+  for (const auto& c : cases) {
+    const std::string message = messageFor(c.name, c.text);
+    EXPECT_CONTAINS(message, std::string("/shapes/0/file: cannot read mesh '") + c.name + "' (resolved to ");
+    EXPECT_CONTAINS(message, c.expected);
+  }
+
+  // Valid spellings: signs, leading or trailing dots, exponents, a vertex colour, a comment, CRLF.
+  write("good.obj", "v -.5 +0. 2e-1 # first\r\nv 1.0E+0 0 0 0.1 0.2 0.3\r\nv\t0\t1\t0\r\nvn 0 0 1\nvt 0.5 0.5\nf 1 2 3\n");
+  Json mesh = R"({"type": "mesh", "material": "floor", "file": "good.obj"})"_json;
+  const Scene s = loadScene(write("scene.json", withShape(mesh).dump()).string());
+  ASSERT_EQ(s.shapes[0].mesh.positions.size(), 3u);
+  expectNear(s.shapes[0].mesh.positions[0], Vec3(-0.5, 0.0, 0.2), 1e-7);
+  expectNear(s.shapes[0].mesh.positions[1], Vec3(1.0, 0.0, 0.0), 1e-7);
+}
+
+// Issue 12: deeply nested JSON (10^5 arrays) is refused while parsing, without a stack overflow,
+// and no message prints an unbounded value.
+TEST(SceneJsonErrors, NestingDepthAndMessageSizeAreBounded) {
+  const std::size_t depth = 100000;
+  std::string deep = R"({"version": 1, "lights": )" + std::string(depth, '[') + std::string(depth, ']') + "}";
+  std::string message = errorOfText(deep);
+  EXPECT_CONTAINS(message, "test.json: /lights/0/0/0/0/0/0/0/0/0");
+  EXPECT_CONTAINS(message, "arrays and objects nested deeper than 64 levels (a scene needs at most 6)");
+  EXPECT_LT(message.size(), 400u) << message;
+  // The same depth of objects.
+  std::string objects = R"({"version": 1, "lights": )";
+  for (std::size_t i = 0; i < depth; ++i) objects += R"({"a": )";
+  objects += "1" + std::string(depth, '}') + "}";
+  message = errorOfText(objects);
+  EXPECT_CONTAINS(message, "test.json: /lights/a/a/a/a");
+  EXPECT_CONTAINS(message, "nested deeper than 64 levels");
+
+  // Within the limit, a wrong value deep down is described, cut after 60 characters.
+  const std::size_t within = 60;
+  message = errorOfText(R"({"version": 1, "lights": [)" + std::string(within, '[') + "1" + std::string(within, ']') + "]}");
+  EXPECT_CONTAINS(message, "test.json: /lights/0: expected a point light (a JSON object), got [[[[");
+  EXPECT_LT(message.size(), 300u) << message;
+
+  // A huge string, a huge array and a huge unknown key give short messages (and quickly).
+  Json j = baseScene();
+  j["lights"][0]["intensity"] = std::string(1 << 20, 'x');
+  message = errorOf(j);
+  EXPECT_CONTAINS(message, "test.json: /lights/0/intensity: expected a number >= 0 (W/sr), got \"xxxx");
+  EXPECT_LT(message.size(), 300u);
+  j = baseScene();
+  j["lights"][0]["position"] = Json::array();
+  for (int i = 0; i < 200000; ++i) j["lights"][0]["position"].push_back(i);
+  message = errorOf(j);
+  EXPECT_CONTAINS(message, "/lights/0/position: expected an [x, y, z] array of 3 numbers, got [0,1,2,3,");
+  EXPECT_LT(message.size(), 300u);
+  j = baseScene();
+  j["lights"][0][std::string(1 << 20, 'k')] = 1;
+  message = errorOf(j);
+  EXPECT_CONTAINS(message, "unknown key \"kkkk");
+  EXPECT_LT(message.size(), 1000u);
+  // A lexer error quotes what it last read: a long string literal is cut.
+  message = errorOfText(R"({"version": 1, "lights": [{"name": ")" + std::string(100000, 'n') + "\x01\"}]}");
+  EXPECT_CONTAINS(message, "malformed JSON");
+  EXPECT_LT(message.size(), 600u) << message;
+}
+
+// Issue 12: radiometric inputs whose products overflow 32-bit floats are refused with the range.
+TEST(SceneJsonErrors, RadiometricValuesMustFitFloats) {
+  Json j = baseScene();
+  j["lights"][0]["intensity"] = 1e300;
+  EXPECT_CONTAINS(errorOf(j), "test.json: /lights/0/intensity: expected a number in [0, 1e+30] (W/sr; the grids and images "
+                              "store 32-bit floats, at most about 3.4e38, and larger inputs overflow to infinity), got 1e+300");
+  j["lights"][0]["intensity"] = 1e30;
+  EXPECT_NO_THROW(parse(j));
+  j["lights"][0]["colour"] = {1, 2, 1};
+  EXPECT_CONTAINS(errorOf(j), "test.json: /lights/0/colour/1: expected a number in [0, 1e+30] (W/sr, intensity times colour");
+  EXPECT_CONTAINS(errorOf(j), "got 2 with intensity 1e+30");
+  j["lights"][0]["intensity"] = 1;
+  j["lights"][0]["colour"] = {1, 1e31, 1};
+  EXPECT_CONTAINS(errorOf(j), "test.json: /lights/0/colour/1: expected a number in [0, 1e+30]");
+  j = baseScene();
+  j["render"] = {{"background", {0, 0, 1e35}}};
+  EXPECT_CONTAINS(errorOf(j), "test.json: /render/background/2: expected a number in [0, 1e+30] (W/(sr m^2)");
+}
+
+// Issue 12: voxel sizes that OpenVDB refuses, or whose indices leave its range, fail at load with
+// the JSON path (they used to fail after the whole light image with "Non-zero scale values required").
+TEST(SceneJsonErrors, VoxelSizeIsCheckedAtLoad) {
+  Json j = baseScene();
+  j["bake"]["voxel_size"] = 1e-6;
+  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/voxel_size: expected a number >= 1.5e-05 (world units; OpenVDB's grid "
+                              "transform needs voxel_size^3 >= 3e-15), got 1e-06");
+  j["bake"]["voxel_size"] = 1.5e-5;
+  EXPECT_NO_THROW(parse(j));
+
+  j["bake"]["voxel_size"] = 2e-5;
+  j["bake"]["bounds"] = {{"min", {-1e5, 0, 0}}, {"max", {1, 1, 1}}};
+  std::string message = errorOf(j);
+  EXPECT_CONTAINS(message, "test.json: /bake/voxel_size: expected a voxel size that keeps voxel indices within OpenVDB's range "
+                           "(|coordinate| / voxel_size <= 2^30 along every axis), got 2e-05, with the bounds reaching 100000");
+  // Automatic bounds: the geometry is where the grid can reach.
+  j = withShape(R"({"type": "quad", "material": "floor", "corner": [30000, 0, 0], "edge1": [1, 0, 0], "edge2": [0, 1, 0]})"_json);
+  j["bake"]["voxel_size"] = 2e-5;
+  EXPECT_CONTAINS(errorOf(j), "with the geometry (automatic bounds) reaching 30001");
+  j["bake"]["voxel_size"] = 1e-4;
+  EXPECT_NO_THROW(parse(j));
+
+  j = baseScene();
+  j["bake"]["narrow_band_voxels"] = 1e300;
+  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/narrow_band_voxels: expected a number in [0, 1e6]");
+  j = baseScene();
+  j["bake"]["receiver_extension_voxels"] = 1e7;
+  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/receiver_extension_voxels: expected a number in [0, 1e6]");
+}
+
 }  // namespace
 }  // namespace caustic
