@@ -104,9 +104,21 @@ inline void clipAxis(const Polygon2& in, int axis, double bound, bool keepAbove,
 template <class Visit>
 void forEachPixelCoverage(const Polygon2& poly, int iLo, int iHi, int jLo, int jHi, Visit&& visit) {
   if (poly.n < 3) return;
-  double yMin = poly.v[0].y, yMax = yMin;
-  for (int k = 1; k < poly.n; ++k) yMin = std::min(yMin, poly.v[k].y), yMax = std::max(yMax, poly.v[k].y);
+  double yMin = poly.v[0].y, yMax = yMin, xMin0 = poly.v[0].x, xMax0 = xMin0;
+  for (int k = 1; k < poly.n; ++k) {
+    yMin = std::min(yMin, poly.v[k].y), yMax = std::max(yMax, poly.v[k].y);
+    xMin0 = std::min(xMin0, poly.v[k].x), xMax0 = std::max(xMax0, poly.v[k].x);
+  }
   const int j0 = std::max(jLo, int(std::floor(yMin))), j1 = std::min(jHi, int(std::floor(yMax)));
+  // A polygon inside one pixel (a thin beam's slice): its own area and centroid.
+  if (int(std::floor(yMin)) == int(std::floor(yMax)) && int(std::floor(xMin0)) == int(std::floor(xMax0))) {
+    const int i = int(std::floor(xMin0)), j = int(std::floor(yMin));
+    if (i < iLo || i > iHi || j < jLo || j > jHi) return;
+    Point2 c;
+    const double area = areaAndCentroid(poly, c);
+    if (area > 0.0) visit(i, j, area, c);
+    return;
+  }
   Polygon2 tmp, row, cell, cell2;
   for (int j = j0; j <= j1; ++j) {
     clipAxis(poly, 1, double(j), true, tmp);

@@ -77,6 +77,18 @@ constexpr double kTriangleRule[7][4] = {
     {0.1012865073, 0.7974269853, 0.1012865073, 0.1259391805},
     {0.1012865073, 0.1012865073, 0.7974269853, 0.1259391805}};
 
+// Depths where the integrand of the depth rule has a kink or a jump: 6 ray ends, 2 fallback caps,
+// 2 roots of the slice area (fixed capacity: no allocation per section).
+struct Breaks {
+  std::array<double, 12> v{};
+  int n = 0;
+  void push_back(double w) {
+    if (n < int(v.size()) && std::isfinite(w)) v[size_t(n++)] = w;
+  }
+  double* begin() { return v.data(); }
+  double* end() { return v.data() + n; }
+};
+
 // One cap as a half-plane of the slice at w, in pixel coordinates: a x + b y <= c0 + c1 w.
 struct CapLine {
   double a = 0.0, b = 0.0, c0 = 0.0, c1 = 0.0;
@@ -95,7 +107,7 @@ struct SliceFrame {
 // Half-plane of points on the forward side of the plane through q (start) or on its near side
 // (end), or the axis plane through their mean when the plane is not crossed forwards by every ray.
 CapLine capLine(const std::array<Vec3, 3>& q, const std::array<Vec3, 3>& dir, bool isStart, const SliceFrame& f,
-                double h, std::vector<double>& breaks) {
+                double h, Breaks& breaks) {
   Vec3 m = (q[1] - q[0]).cross(q[2] - q[0]);
   const double len = m.length();
   bool planar = len > 0.0 && std::isfinite(len);
@@ -211,8 +223,7 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
   const double lengthPerW = u.length();
   const Vec3 d = u / lengthPerW;
 
-  std::vector<double> breaks;
-  breaks.reserve(16);
+  Breaks breaks;
   for (int i = 0; i < 3; ++i) {
     breaks.push_back(sec.start[i][f.axis]);
     breaks.push_back(sec.end[i][f.axis]);
