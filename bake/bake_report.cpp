@@ -33,6 +33,7 @@ nlohmann::json statsToJson(const BakeStats& s) {
   j["beam_power_w"] = s.specularPowerW;
   j["track_length_power_w_m"] = s.trackLengthPowerWm;
   j["incoherent_power_w"] = s.incoherentPowerW;
+  j["lost_power_w"] = s.lostPowerW;
   j["cut_beams"] = s.cutBeams;
   j["cut_power_w"] = s.cutPowerW;
   j["cutoff_flux_density_w_m2"] = s.cutoffFluxDensity;
@@ -50,11 +51,11 @@ std::string formatSummary(const BakeStats& s, uint64_t fileBytes) {
   char buf[1024];
   std::snprintf(buf, sizeof buf,
                 "beams %llu, sections %llu, vertex rays %llu, active voxels %llu\n"
-                "beam power %.4g W of %.4g W emitted; lost on incoherent light-image triangles %.4g W\n"
+                "beam power %.4g W of %.4g W emitted; on incoherent light-image triangles %.4g W, of it lost %.4g W\n"
                 "time %.2f s, peak memory %.1f MiB, file %.1f MiB\n",
                 (unsigned long long)s.beams, (unsigned long long)s.sections,
                 (unsigned long long)s.vertexRays, (unsigned long long)s.activeVoxels, s.specularPowerW,
-                s.emittedPowerW, s.incoherentPowerW, s.seconds, s.peakRssBytes / 1048576.0,
+                s.emittedPowerW, s.incoherentPowerW, s.lostPowerW, s.seconds, s.peakRssBytes / 1048576.0,
                 fileBytes / 1048576.0);
   std::string out = buf;
   if (s.tolerance > 0.0) {

@@ -61,6 +61,7 @@ struct BeamTally {
   uint64_t beams = 0, coarseBeams = 0, sections = 0, edgeRays = 0, cutBeams = 0;
   double cutPower = 0.0;  // power of beams cut by the flux density cutoff (W)
   double specularPower = 0.0, incoherentPower = 0.0;
+  double lostPower = 0.0;  // of the incoherent power, the slivers' (not deposited, kSliver)
   std::vector<double> incoherentPerLight;
   double trackLengthPower = 0.0;  // sum over sections of Phi * length inside the grid (W m)
   RasterCounters raster;
@@ -329,6 +330,13 @@ void bisectArc(const BeamCorner& from, const BeamCorner& to, int steps, const Tr
   }
 }
 
+// The edge-refinement level given to the two slivers of clipAtBoundary: leaves whose incoherent
+// power is reported as lost instead of going along their corner rays (depositIncoherentRays). A
+// sliver is 2^-boundary_bisections of an edge wide, so its power is negligible, but a ray would
+// put all of it in the voxels along one line at the outline (measured on the planar-mirror
+// property test at level 0: outline voxels 1.05e-3 -> 3.3e-3 of the local irradiance).
+constexpr int kSliver = -1;
+
 // Boundary clipping: one path boundary crosses the triangle and cuts off corner `odd` (a). Both
 // edges from a are bisected for the crossing, and the triangle is split along the chords into
 // a's side (a, p_in, q_in), the far side (p_out, b, c), (p_out, c, q_out), and the gap between
@@ -349,8 +357,8 @@ void clipAtBoundary(const std::array<BeamCorner, 3>& v, int odd, int steps, cons
   out.add(a, pIn, qIn, childLevels);
   out.add(pOut, b, c, childLevels);
   out.add(pOut, c, qOut, childLevels);
-  out.add(pIn, pOut, qOut, 0);
-  out.add(pIn, qOut, qIn, 0);
+  out.add(pIn, pOut, qOut, kSliver);
+  out.add(pIn, qOut, qIn, kSliver);
 }
 
 // The incoherent remainder of a leaf triangle: each corner's sections that no beam of the triangle
@@ -501,7 +509,11 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
                                                (solidAngle / 3.0) * scale});
     }
   }
-  if (incoherentThroughput > 0.0) depositIncoherentRays(v, merged.sections, ctx, filter, solidAngle, acc, tally);
+  if (incoherentThroughput > 0.0 && edgeLevels != kSliver)
+    depositIncoherentRays(v, merged.sections, ctx, filter, solidAngle, acc, tally);
+  else if (incoherentThroughput > 0.0) {
+    tally.lostPower += iOmegaMean * incoherentThroughput / 3.0;
+  }
   return merged;
 }
 
@@ -576,6 +588,7 @@ struct RasterBody {
     tally.cutPower += o.tally.cutPower;
     tally.specularPower += o.tally.specularPower;
     tally.incoherentPower += o.tally.incoherentPower;
+    tally.lostPower += o.tally.lostPower;
     tally.trackLengthPower += o.tally.trackLengthPower;
     for (size_t l = 0; l < tally.incoherentPerLight.size(); ++l) tally.incoherentPerLight[l] += o.tally.incoherentPerLight[l];
     tally.raster.voxelSamples += o.tally.raster.voxelSamples;
@@ -703,6 +716,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   result.stats.nonFiniteSamples = body.tally.raster.nonFiniteSamples;
   result.stats.specularPowerW = body.tally.specularPower;
   result.stats.incoherentPowerW = body.tally.incoherentPower;
+  result.stats.lostPowerW = body.tally.lostPower;
   result.stats.trackLengthPowerWm = body.tally.trackLengthPower;
   for (const LightImage& image : images) {
     result.stats.vertexRays += image.vertices.size();

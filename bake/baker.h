@@ -36,6 +36,7 @@ struct BakeStats {
   double specularPowerW = 0.0;        // power entering beams after their first specular event
   double trackLengthPowerWm = 0.0;    // sum over sections of Phi * (length inside the grid), W m
   double incoherentPowerW = 0.0;      // power of light-image triangles whose rays disagree on the path
+  double lostPowerW = 0.0;            // of it, what is not deposited (boundary slivers); the rest goes along rays
   uint64_t cutBeams = 0;              // beams cut short by the flux density cutoff (bake.flux_cutoff)
   double cutPowerW = 0.0;             // their power
   double cutoffFluxDensity = 0.0;     // the cutoff, W/m^2 (flux_cutoff times the peak node flux density)

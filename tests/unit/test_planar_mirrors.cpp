@@ -70,7 +70,9 @@
 //     sliver 2^-edge_refine_levels of a cell edge wide is dropped along it: with the default 3 that
 //     is ~1/8 of a cell, an error of several per cent in every outline voxel and 0.1-15% of the
 //     power (levels 5 to 0 at resolution 16); with 12, 6e-5 of the power at 64 + 0 (an average
-//     sliver of 7e-4 voxel), halving per level.
+//     sliver of 7e-4 voxel), halving per level. (Measured before bake.boundary_bisections, which
+//     now sets that bisection depth on its own; the test uses 16: with the default 12 the
+//     baker's incoherent-remainder rays were off, and level 0 left outline voxels at 1.05e-3.)
 //   * corner zones. Around a mirror corner the light image cannot follow the outline: a cell with
 //     the corner inside but none of its rays on the mirror is not refined, and chords of edge
 //     refinement cut across the corner. What a finest cell misplaces stays inside the cells that
@@ -122,14 +124,12 @@ constexpr int kScenes = 6;
 constexpr int kMaxLevel = 5;
 constexpr int kBaseResolution = 64;       // light_image_resolution (see the header for why 64)
 constexpr int kEdgeRefineLevels = 12;     // edge_refine_levels, the maximum (see the header)
+// boundary_bisections: the sliver dropped along the outline is 2^-16 of a cell edge (with the
+// default 12, level 0 left 4 outline voxels of 6 scenes at 1.03e-3 to 1.05e-3 of E_local).
+constexpr int kBoundaryBisections = 16;
 constexpr double kCornerZoneCells = 3.0;  // corner zones: radius in finest light-image cells
 constexpr uint64_t kSeedBase = 0x9e3779b97f4a7c15ull;  // scene s uses kSeedBase + s
 constexpr double kVoxelTolerance = 1e-3;  // of E_local, per voxel
-// Level 0 only: outline voxels of scenes 0 and 2 reach 3.3e-3 and 2.4e-3 (41 and 29 voxels over
-// 1e-3; interior voxels stay below 2.9e-4). Not the depth quadrature (4x the sub-slices changes
-// the figures by < 1%); the worst voxels lie on the outline in the bottom band layers. Not yet
-// isolated: held here at the measured level so that it cannot grow, and reported on issue 11.
-constexpr double kLevelZeroOutlineTolerance = 4e-3;
 constexpr double kPowerTolerance = 1e-4;  // relative, sum over the compared voxels
 constexpr int kSlices = 128;              // reference: midpoint slices in z per partial voxel
 constexpr double kFloorHalfSize = 5.0;    // the floor: a 10 m square centred under the patch
@@ -268,6 +268,7 @@ std::string sceneJson(const MirrorCase& c, int level) {
     << " \"bake\": {\"bounds\": {\"min\": " << vec(c.bounds.min) << ", \"max\": " << vec(c.bounds.max) << "},\n"
     << "          \"voxel_size\": " << c.h << ", \"light_image_resolution\": " << kBaseResolution
     << ", \"light_image_max_level\": " << level << ", \"edge_refine_levels\": " << kEdgeRefineLevels
+    << ", \"boundary_bisections\": " << kBoundaryBisections
     << ", \"max_specular_events\": 4}}\n";
   return s.str();
 }
@@ -537,7 +538,6 @@ TEST_P(PlanarMirrors, BoxAverageMatchesImageSource) {
   Worst worst, worstZone;
   double maxInterior = 0.0, maxOutline = 0.0, sumBaked = 0.0, sumRef = 0.0;
   int compared = 0, interior = 0, over = 0, missing = 0, zone = 0, zoneOver = 0;
-  int overLevelZero = 0;  // of the voxels over kVoxelTolerance, those within kLevelZeroOutlineTolerance
   for (const auto& [xyz, bv] : voxels) {
     const double baked = bv.first;
     const RefVoxel& v = bv.second;
@@ -556,7 +556,6 @@ TEST_P(PlanarMirrors, BoxAverageMatchesImageSource) {
     if (v.interior) ++interior, maxInterior = std::max(maxInterior, rel);
     else maxOutline = std::max(maxOutline, rel);
     if (rel > worst.rel) worst = {rel, baked, v.value, xyz};
-    if (rel > kVoxelTolerance && !v.interior && rel <= kLevelZeroOutlineTolerance) ++overLevelZero;
   }
   const double powerRatio = sumRef > 0.0 ? sumBaked / sumRef : 0.0;
 
@@ -575,8 +574,7 @@ TEST_P(PlanarMirrors, BoxAverageMatchesImageSource) {
   RecordProperty("bake_seconds", std::to_string(bakeSeconds));
 
   EXPECT_GT(compared, 1000);
-  const int overAllowed = level == 0 ? overLevelZero : 0;
-  EXPECT_EQ(over, overAllowed) << over << " of " << compared << " voxels differ from the box-averaged image source by more than "
+  EXPECT_EQ(over, 0) << over << " of " << compared << " voxels differ from the box-averaged image source by more than "
                      << kVoxelTolerance << " E_local; worst at (" << worst.at.x() << ", " << worst.at.y() << ", "
                      << worst.at.z() << "): baked " << worst.baked << ", reference " << worst.ref << ", E_local "
                      << ref.localScale(worst.at) << " W/m^2 (scene seed " << c.seed << ", level " << level << ")";
