@@ -12,23 +12,28 @@
 // beamlets sum_i b_i X_i(w) with the light's flux spread uniformly in b. The power through the
 // slice is Phi = I dOmega T and the track length per unit w of the beamlets is |u| = |dX/dw|, so
 //     (1/V) int_voxel E dV = (1/h^3) int dw int_{slice(w) ∩ pixel} E_perp dA,
-// E_perp = Phi |u| / A(w) for the triangle-area model (A the slice triangle's area; constant over
-// the slice) and E_perp = I sum_i b_i T_i |fluxFactor_i(t_i)| for the wavefront model (linear in
-// b over the slice). Summed over voxels this is Phi |u| (w1 - w0) = Phi times the beam length: the
-// track-length identity holds exactly, for any beam width, thin or focusing.
+// with E_perp distributed over each slice by the paper's models and normalized so that every
+// slice carries exactly Phi |u| dw: for the triangle-area model E_perp ~ 1 / A_perp(tau), A_perp
+// the area of the beam's cross-section perpendicular to its mean direction n at tau = P.n (the
+// plane through P along the beam, Fig. 5; a constant density per oblique w-slice would be off to
+// first order in the beam width), normalized by the mean of 1 / A_perp over the slice triangle
+// (7-point rule); for the wavefront model E_perp = I sum_i b_i T_i |fluxFactor_i(t_i)|, linear
+// in b, normalized exactly. Summed over voxels this is Phi |u| (w1 - w0) = Phi times the beam
+// length: the track-length identity holds exactly, for any beam width, thin or focusing.
 //
 // The inner integral is exact: polygon_coverage.h clips each slice polygon against the pixel
 // footprints of the voxels and returns each piece's area and centroid (a linear density is
 // integrated exactly by its value at the centroid). The outer integral over w uses the midpoint
 // rule on pieces between breakpoints: voxel layer boundaries, the w of every A_i and B_i (where a
-// cap starts or stops sweeping the slice) and the roots of A(w) (a focus). Between breakpoints the
-// integrand f(w) = area(slice ∩ pixel) / A(w) lies in [0, 1] (so a focus stays finite) and is
-// continuous; its derivative jumps where a slice vertex crosses a pixel line. For slice vertices
+// cap starts or stops sweeping the slice) and the roots of the slice area A(w) (a focus). Between
+// breakpoints each pixel's share of the slice is continuous and bounded by the slice's power (a
+// focus stays finite; pieces on a focal plane are floored at kMinPerpAreaRatio); its derivative
+// jumps where a slice edge parallel to a pixel side crosses it (elsewhere it is C1). For slice vertices
 // moving at most s pixels per voxel of w, n sub-slices per voxel of depth err by at most s/(8 n^2)
 // of a fully lit voxel per kink crossed, and by (rho^2 / 12 n^2) relative on a smooth interior
 // where the slice area changes by the fraction rho per voxel; n = kSubslicesBase + kSubslicesPerSlope*s
-// keeps both below kQuadratureError (see kSubslicesPerSlope). Σ over pixels of f is exactly 1 at every
-// sub-slice, so the rule never changes the power, only where inside a voxel layer it is put.
+// keeps the kink term near 1e-4 at s ~ 1 (see kSubslicesPerSlope). The shares of one sub-slice sum to
+// its power, so the rule never changes the power, only where inside a voxel layer it is put.
 #include "section_raster.h"
 
 #include "polygon_coverage.h"
