@@ -364,8 +364,9 @@ void clipAtBoundary(const std::array<BeamCorner, 3>& v, int odd, int steps, cons
 // The incoherent remainder of a leaf triangle: each corner's sections that no beam of the triangle
 // carries (its paths that another corner lacks, past the prefix they share with a beam) go along
 // that corner's own ray with a third of the triangle's power, by exact track length
-// (track_length.h), like three photons. Nothing is dropped; only the shape inside the triangle is
-// lost, which matters little for the slivers and weak branches left incoherent.
+// (track_length.h), like three photons: the power is kept, only its shape inside the triangle is
+// lost, which matters little for the weak branches left incoherent. (Not used for the slivers of
+// clipAtBoundary, kSliver, whose power is reported as lost.)
 void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSections& coherent, const TriangleContext& ctx,
                            const BranchFilter& filter, double solidAngle, GridAccumulator& acc, BeamTally& tally) {
   if (filter.coarse) return;
