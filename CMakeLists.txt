@@ -12,6 +12,10 @@ option(CAUSTICS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 if(CAUSTICS_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  # -O1 -g1 (line tables: symbolized stacks with file:line) instead of RelWithDebInfo's -O2 -g:
+  # measured on bake/baker.cpp (2 cores), 5 min 12 s with -O2 -g, 3 min 8 s with -O2 -g1, 2 min 28 s
+  # with -O1 -g1; full debug info of the OpenVDB templates is most of the sanitizer build's time.
+  set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O1 -g1 -DNDEBUG")
 endif()
 
 # OpenVDB ships its Find module in this folder on Debian 12 (it needs libboost-iostreams-dev).

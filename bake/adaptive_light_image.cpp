@@ -189,6 +189,18 @@ class FaceBuilder {
       };
       const double eA = flux(0, 1, 2, omega[0]), eB = flux(0, 2, 3, omega[1]);
       if (std::max(eA, eB) > (1.0 + settings_.maxFluxRatio) * std::min(eA, eB)) return Disagreement::Criteria;
+      // Flux density variation over the corners, weighted by the path's throughput.
+      if (settings_.maxFluxVariation > 0.0 && p.terminal() == PathEvent::DiffuseReceiver) {
+        double lo = 1e300, hi = 0.0, t = 0.0;
+        for (int c = 0; c < 4; ++c) {
+          const PathNode& node = q[c]->nodes.back();
+          const double tc = meanComponent(node.throughput);
+          const double e = tc * std::abs(node.fluxFactor);
+          lo = std::min(lo, e), hi = std::max(hi, e), t += 0.25 * tc;
+        }
+        if (!std::isfinite(hi)) return Disagreement::Criteria;  // a focus on a corner ray
+        if (hi > 0.0 && t * (hi - lo) > settings_.maxFluxVariation * (hi + lo)) return Disagreement::Criteria;
+      }
     }
     return Disagreement::None;
   }

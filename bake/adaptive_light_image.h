@@ -33,6 +33,14 @@ struct RefinementSettings {
   int maxLevel = 0;                // levels of refinement beyond the base (0: uniform)
   double maxAngleRadians = 0.035;  // direction disagreement after any event
   double maxFluxRatio = 0.1;       // flux density disagreement between a cell's two triangles
+  // Error-driven refinement (issue 11): a cell is refined while, for a path reaching a diffuse
+  // receiver, T (its mean throughput at the corners) times the relative variation
+  // (max - min) / (max + min) of the corners' flux densities there (the wavefront model's,
+  // T_c |fluxFactor_c|) exceeds this. The triangle-area model puts one density across each
+  // cross-section, so a beam over which the true density varies by +-v misplaces about v/2 of its
+  // power: T v bounds the beam's share of the relative L1 error, weak paths may vary more.
+  // Only while the beam is wider than minBeamWidth. 0: off.
+  double maxFluxVariation = 0.0;
   double maxBeamWidth = 1e300;     // world units; node triangles wider than this are refined
   double minBeamWidth = 0.0;       // world units; beams no wider are not refined by direction or flux
   // Refine while the triangle-area and wavefront flux densities at a beam's receiver differ by

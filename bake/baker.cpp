@@ -627,6 +627,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   refine.maxLevel = settings.lightImageMaxLevel;
   refine.maxAngleRadians = settings.refineAngleDegrees * M_PI / 180.0;
   refine.maxFluxRatio = settings.refineFluxRatio;
+  refine.maxFluxVariation = settings.refineFluxVariation;
   refine.maxBeamWidth = settings.maxBeamWidthVoxels * h;
   refine.minBeamWidth = settings.minBeamWidthVoxels * h;
   refine.tolerance = settings.tolerance;

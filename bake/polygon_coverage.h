@@ -16,8 +16,11 @@
 
 namespace caustic::bake {
 
+// Trivially default-constructible (no member initializers): the polygons' vertex arrays are
+// built per sub-slice and per pixel, and zeroing them cost about a tenth of the rasterizer's time
+// (perf, glass_sphere). Point2{} is still zero; a plain `Point2 p;` is uninitialized.
 struct Point2 {
-  double x = 0.0, y = 0.0;
+  double x, y;
 };
 
 // A convex polygon, counter-clockwise. A triangle clipped by a few half-planes and by a pixel's

@@ -185,6 +185,24 @@ void depositFallback(const SectionGeometry& sec, const Rgb& iOmega, const Raster
 void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolidAngle,
                       const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
   const double h = grid.voxelSize;
+  // A section whose six points' box misses the voxels that can be stored (the narrow band's box,
+  // or the grid) deposits nothing: return before any set-up (a glass sphere's inner chords).
+  {
+    openvdb::CoordBBox box = grid.indexBounds;
+    if (grid.band) {
+      if (grid.bandBounds.empty()) return;
+      box.intersect(grid.bandBounds);
+    }
+    for (int a = 0; a < 3; ++a) {
+      double lo = 1e300, hi = -1e300;
+      for (int i = 0; i < 3; ++i) {
+        lo = std::min({lo, sec.start[i][a], sec.end[i][a]});
+        hi = std::max({hi, sec.start[i][a], sec.end[i][a]});
+      }
+      // Voxel k covers [(k - 1/2) h, (k + 1/2) h]; NaN bounds fall through to the checks below.
+      if (hi < (box.min()[a] - 0.5) * h || lo > (box.max()[a] + 0.5) * h) return;
+    }
+  }
   std::array<Vec3, 3> edge, dir;
   Vec3 meanDir(0.0);
   for (int i = 0; i < 3; ++i) {
@@ -235,6 +253,15 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
   }
   f.start = capLine(sec.start, dir, true, f, h, breaks);
   f.end = capLine(sec.end, dir, false, f, h, breaks);
+  // Depths (times sign, so increasing along the beam) between which no cap cuts a slice: past
+  // every A_i and before every B_i (a planar cap is crossed forwards by every ray, so a slice past
+  // all its points lies wholly on the inner side; the fallback cap is the plane w = mean, between
+  // the points' extremes).
+  double uncutLo = -1e300, uncutHi = 1e300;
+  for (int i = 0; i < 3; ++i) {
+    uncutLo = std::max(uncutLo, f.sign * sec.start[i][f.axis]);
+    uncutHi = std::min(uncutHi, f.sign * sec.end[i][f.axis]);
+  }
   {  // roots of the slice triangle's signed area, a quadratic in w: a focus or an inversion
     const double d1u = f.pu[1] - f.pu[0], d1v = f.pv[1] - f.pv[0], e1u = f.qu[1] - f.qu[0], e1v = f.qv[1] - f.qv[0];
     const double d2u = f.pu[2] - f.pu[0], d2v = f.pv[2] - f.pv[0], e2u = f.qu[2] - f.qu[0], e2v = f.qv[2] - f.qv[0];
@@ -321,101 +348,115 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
     buf.fraction.assign(size_t(nu) * size_t(nv), 0.0);
     if (needWave) buf.wave.assign(size_t(nu) * size_t(nv), Rgb(0.0));
 
-    // Midpoint rule on the pieces between breakpoints inside [w0, w1].
-    double a = w0;
-    auto next = std::upper_bound(breaks.begin(), breaks.end(), a);
-    while (a < w1) {
-      const double b = (next != breaks.end() && *next < w1) ? *next : w1;
-      if (next != breaks.end() && *next < w1) ++next;
-      if (!(b > a)) continue;
-      const int m = std::max(1, int(std::ceil(perVoxel * (b - a) / h)));
-      const double dw = (b - a) / m;
-      for (int q = 0; q < m; ++q) {
-        const double w = a + (q + 0.5) * dw;
-        const double area = std::abs(slicePolygon(f, w, poly, scratch));
-        if (poly.n < 3) continue;
-        if (!(area > kPointSliceArea)) {  // a focus point: the slice's whole flux in one pixel
-          Point2 c;
-          areaAndCentroid(poly, c);
-          const int i = int(std::floor(c.x)), j = int(std::floor(c.y));
-          if (i >= i0 && i <= i1 && j >= j0 && j <= j1) {
-            buf.fraction[size_t(j - j0) * nu + (i - i0)] += dw;
-            if (needWave) buf.wave[size_t(j - j0) * nu + (i - i0)] += Rgb(dw);
+    // A layer the caps do not cut, whose footprint lies in one pixel (a beam thinner than a voxel):
+    // every sub-slice puts its whole normalized share, dw, into that pixel under either model, so
+    // the integral is w1 - w0 exactly, without slicing.
+    const bool onePixel = nu == 1 && nv == 1 && int(std::floor(xMin)) == int(std::floor(xMax)) &&
+                          int(std::floor(yMin)) == int(std::floor(yMax));
+    if (onePixel && std::min(f.sign * w0, f.sign * w1) >= uncutLo && std::max(f.sign * w0, f.sign * w1) <= uncutHi) {
+      buf.fraction[0] = w1 - w0;
+      if (needWave) buf.wave[0] = Rgb(w1 - w0);
+    } else {
+
+      // Midpoint rule on the pieces between breakpoints inside [w0, w1].
+      double a = w0;
+      auto next = std::upper_bound(breaks.begin(), breaks.end(), a);
+      while (a < w1) {
+        const double b = (next != breaks.end() && *next < w1) ? *next : w1;
+        if (next != breaks.end() && *next < w1) ++next;
+        if (!(b > a)) continue;
+        const int m = std::max(1, int(std::ceil(perVoxel * (b - a) / h)));
+        const double dw = (b - a) / m;
+        for (int q = 0; q < m; ++q) {
+          const double w = a + (q + 0.5) * dw;
+          const double area = std::abs(slicePolygon(f, w, poly, scratch));
+          if (poly.n < 3) continue;
+          if (!(area > kPointSliceArea)) {  // a focus point: the slice's whole flux in one pixel
+            Point2 c;
+            areaAndCentroid(poly, c);
+            const int i = int(std::floor(c.x)), j = int(std::floor(c.y));
+            if (i >= i0 && i <= i1 && j >= j0 && j <= j1) {
+              buf.fraction[size_t(j - j0) * nu + (i - i0)] += dw;
+              if (needWave) buf.wave[size_t(j - j0) * nu + (i - i0)] += Rgb(dw);
+            }
+            continue;
           }
-          continue;
-        }
-        // Triangle-area model: E = Phi / A_perp(tau) at each piece's centroid, tau its position
-        // along the mean direction n (the paper's plane through P along the beam, Fig. 5),
-        // normalized so the slice carries exactly Phi |u| dw (the pieces' share of the uniform
-        // b-weights): the track length is exact and the 1/A_perp variation across an oblique
-        // slice, first order in the beam width, is kept. A piece on a focus plane (A_perp -> 0)
-        // is floored at kMinPerpAreaRatio of the slice's mean, so the rule stays finite.
-        buf.pieces.clear();
-        const double perpFloor = kMinPerpAreaRatio * area * h * h / lengthPerW;
-        auto inversePerp = [&](const Point2& c) {
-          Vec3 x;
-          x[f.axis] = w;
-          x[f.uAxis] = h * (c.x - 0.5);
-          x[f.vAxis] = h * (c.y - 0.5);
-          const double tau = x.dot(n);
-          return 1.0 / std::max(perpFloor, std::abs(perpArea[0] + tau * (perpArea[1] + tau * perpArea[2])));
-        };
-        double uniform = 0.0, weighted = 0.0;
-        forEachPixelCoverage(poly, i0, i1, j0, j1, [&](int i, int j, double covered, const Point2& c) {
-          const double wgt = covered * inversePerp(c);
-          buf.pieces.push_back({size_t(j - j0) * nu + (i - i0), wgt, covered, c});
-          uniform += covered;
-          weighted += wgt;
-        });
-        // The mean of 1 / A_perp over the whole slice triangle (the caps and the grid only cut
-        // it), by the 7-point degree-5 rule: 1 / A_perp is smooth there unless a focal plane
-        // crosses the slice, where the pieces' own sum stands in.
-        double meanInverse = 0.0, lo = 1e300, hi = 0.0;
-        {
-          const Point2 t0 = f.ray(0, w), t1 = f.ray(1, w), t2 = f.ray(2, w);
-          for (const auto& r : kTriangleRule) {
-            const double g = inversePerp({r[0] * t0.x + r[1] * t1.x + r[2] * t2.x, r[0] * t0.y + r[1] * t1.y + r[2] * t2.y});
-            meanInverse += r[3] * g;
-            lo = std::min(lo, g), hi = std::max(hi, g);
+          // Triangle-area model: E = Phi / A_perp(tau) at each piece's centroid, tau its position
+          // along the mean direction n (the paper's plane through P along the beam, Fig. 5),
+          // normalized so the slice carries exactly Phi |u| dw (the pieces' share of the uniform
+          // b-weights): the track length is exact and the 1/A_perp variation across an oblique
+          // slice, first order in the beam width, is kept. A piece on a focus plane (A_perp -> 0)
+          // is floored at kMinPerpAreaRatio of the slice's mean, so the rule stays finite.
+          buf.pieces.clear();
+          const double perpFloor = kMinPerpAreaRatio * area * h * h / lengthPerW;
+          auto inversePerp = [&](const Point2& c) {
+            Vec3 x;
+            x[f.axis] = w;
+            x[f.uAxis] = h * (c.x - 0.5);
+            x[f.vAxis] = h * (c.y - 0.5);
+            const double tau = x.dot(n);
+            return 1.0 / std::max(perpFloor, std::abs(perpArea[0] + tau * (perpArea[1] + tau * perpArea[2])));
+          };
+          double uniform = 0.0, weighted = 0.0;
+          forEachPixelCoverage(poly, i0, i1, j0, j1, [&](int i, int j, double covered, const Point2& c) {
+            const double wgt = covered * inversePerp(c);
+            buf.pieces.push_back({size_t(j - j0) * nu + (i - i0), wgt, covered, c});
+            uniform += covered;
+            weighted += wgt;
+          });
+          // The mean of 1 / A_perp over the whole slice triangle. Where the pieces are the whole
+          // triangle (no cap or grid edge cuts it), their own sum: the slice then carries exactly
+          // its power, whatever 1 / A_perp does inside a piece. Where it is cut, the 7-point
+          // degree-5 rule over the uncut triangle (1 / A_perp is smooth there unless a focal
+          // plane crosses the slice, where the pieces' own sum stands in again).
+          double meanInverse = weighted > 0.0 ? weighted / uniform : 0.0;
+          if (!(std::abs(uniform - area) <= 1e-9 * area)) {
+            double quadrature = 0.0, lo = 1e300, hi = 0.0;
+            const Point2 t0 = f.ray(0, w), t1 = f.ray(1, w), t2 = f.ray(2, w);
+            for (const auto& r : kTriangleRule) {
+              const double g = inversePerp({r[0] * t0.x + r[1] * t1.x + r[2] * t2.x, r[0] * t0.y + r[1] * t1.y + r[2] * t2.y});
+              quadrature += r[3] * g;
+              lo = std::min(lo, g), hi = std::max(hi, g);
+            }
+            if (hi <= kMaxInversePerpSpread * lo || !(weighted > 0.0)) meanInverse = quadrature;
           }
+          const double norm = meanInverse > 0.0 && std::isfinite(meanInverse) ? dw / (area * meanInverse) : 0.0;
+          for (const Piece& pc : buf.pieces) buf.fraction[pc.index] += norm > 0.0 ? norm * pc.weight : dw * pc.covered / area;
+          if (!needWave) continue;
+          // Wavefront: each ray's flux factor carried to its point on this slice, interpolated
+          // barycentrically at the centroid of each pixel's piece (exact for the linear density).
+          std::array<Rgb, 3> g;
+          for (int r = 0; r < 3; ++r) {
+            const double t = (w - f.startW[r]) * f.sign * f.lengthPerW[r];  // distance from A_r
+            const double spread = 1.0 + t * sec.curvatureTrace[r] + t * t * sec.curvatureDet[r];
+            const double ff = std::abs(sec.fluxFactor[r] / spread);
+            g[r] = Rgb(sec.intensity.x() * sec.throughput[r].x() * ff, sec.intensity.y() * sec.throughput[r].y() * ff,
+                       sec.intensity.z() * sec.throughput[r].z() * ff);
+          }
+          const Point2 x0 = f.ray(0, w), x1 = f.ray(1, w), x2 = f.ray(2, w);
+          const double a2 = (x1.x - x0.x) * (x2.y - x0.y) - (x2.x - x0.x) * (x1.y - x0.y);
+          Rgb waveSum(0.0);
+          for (Piece& pc : buf.pieces) {
+            const Point2& c = pc.centroid;
+            const double b1 = ((c.x - x0.x) * (x2.y - x0.y) - (x2.x - x0.x) * (c.y - x0.y)) / a2;
+            const double b2 = ((x1.x - x0.x) * (c.y - x0.y) - (c.x - x0.x) * (x1.y - x0.y)) / a2;
+            const Rgb e = (g[0] * (1.0 - b1 - b2) + g[1] * b1 + g[2] * b2) * pc.covered;
+            pc.wave = isFinite(e) ? e : Rgb(0.0);
+            waveSum += pc.wave;
+          }
+          // Normalized like the triangle-area weights: the slice carries exactly its power, the
+          // wavefronts give only its distribution. The integral of the linear density over the
+          // whole triangle is its area times the mean of the corner values (a channel without a
+          // finite one falls back to the triangle-area weights).
+          const Rgb waveMean = (g[0] + g[1] + g[2]) / 3.0;
+          for (const Piece& pc : buf.pieces)
+            for (int ch = 0; ch < 3; ++ch)
+              buf.wave[pc.index][ch] += waveMean[ch] > 0.0 && std::isfinite(waveMean[ch])
+                                            ? dw / area * pc.wave[ch] / waveMean[ch]
+                                            : (norm > 0.0 ? norm * pc.weight : dw * pc.covered / area);
         }
-        if (!(hi <= kMaxInversePerpSpread * lo) && weighted > 0.0) meanInverse = weighted / uniform;
-        const double norm = meanInverse > 0.0 && std::isfinite(meanInverse) ? dw / (area * meanInverse) : 0.0;
-        for (const Piece& pc : buf.pieces) buf.fraction[pc.index] += norm > 0.0 ? norm * pc.weight : dw * pc.covered / area;
-        if (!needWave) continue;
-        // Wavefront: each ray's flux factor carried to its point on this slice, interpolated
-        // barycentrically at the centroid of each pixel's piece (exact for the linear density).
-        std::array<Rgb, 3> g;
-        for (int r = 0; r < 3; ++r) {
-          const double t = (w - f.startW[r]) * f.sign * f.lengthPerW[r];  // distance from A_r
-          const double spread = 1.0 + t * sec.curvatureTrace[r] + t * t * sec.curvatureDet[r];
-          const double ff = std::abs(sec.fluxFactor[r] / spread);
-          g[r] = Rgb(sec.intensity.x() * sec.throughput[r].x() * ff, sec.intensity.y() * sec.throughput[r].y() * ff,
-                     sec.intensity.z() * sec.throughput[r].z() * ff);
-        }
-        const Point2 x0 = f.ray(0, w), x1 = f.ray(1, w), x2 = f.ray(2, w);
-        const double a2 = (x1.x - x0.x) * (x2.y - x0.y) - (x2.x - x0.x) * (x1.y - x0.y);
-        Rgb waveSum(0.0);
-        for (Piece& pc : buf.pieces) {
-          const Point2& c = pc.centroid;
-          const double b1 = ((c.x - x0.x) * (x2.y - x0.y) - (x2.x - x0.x) * (c.y - x0.y)) / a2;
-          const double b2 = ((x1.x - x0.x) * (c.y - x0.y) - (c.x - x0.x) * (x1.y - x0.y)) / a2;
-          const Rgb e = (g[0] * (1.0 - b1 - b2) + g[1] * b1 + g[2] * b2) * pc.covered;
-          pc.wave = isFinite(e) ? e : Rgb(0.0);
-          waveSum += pc.wave;
-        }
-        // Normalized like the triangle-area weights: the slice carries exactly its power, the
-        // wavefronts give only its distribution. The integral of the linear density over the
-        // whole triangle is its area times the mean of the corner values (a channel without a
-        // finite one falls back to the triangle-area weights).
-        const Rgb waveMean = (g[0] + g[1] + g[2]) / 3.0;
-        for (const Piece& pc : buf.pieces)
-          for (int ch = 0; ch < 3; ++ch)
-            buf.wave[pc.index][ch] += waveMean[ch] > 0.0 && std::isfinite(waveMean[ch])
-                                          ? dw / area * pc.wave[ch] / waveMean[ch]
-                                          : (norm > 0.0 ? norm * pc.weight : dw * pc.covered / area);
+        a = b;
       }
-      a = b;
     }
 
     // Deposit: (1/h^3) Phi |u| int dw (the pixel's normalized share of the slice), per model.

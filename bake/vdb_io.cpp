@@ -132,6 +132,7 @@ void writeCausticsVdb(const BakeResult& result, const Scene& scene, StagedOutput
   meta.insertMeta("caustic_edge_refine_levels", openvdb::Int32Metadata(b.edgeRefineLevels));
   meta.insertMeta("caustic_boundary_bisections", openvdb::Int32Metadata(b.boundaryBisections));
   meta.insertMeta("caustic_refine_path_throughput", openvdb::DoubleMetadata(b.refinePathThroughput));
+  meta.insertMeta("caustic_refine_flux_variation", openvdb::DoubleMetadata(b.refineFluxVariation));
   meta.insertMeta("caustic_weak_branch_throughput", openvdb::DoubleMetadata(b.weakBranchThroughput));
   meta.insertMeta("caustic_max_specular_events", openvdb::Int32Metadata(b.maxSpecularEvents));
   meta.insertMeta("caustic_receiver_extension_voxels", openvdb::DoubleMetadata(b.receiverExtension));

@@ -104,7 +104,10 @@ struct BakeSettings {
   int lightImageMaxLevel = 0;     // refinement levels beyond the base (paper 2.1); 0: uniform
   double refineAngleDegrees = 10.0;  // refine while directions after an event differ more
   double refineFluxRatio = 0.5;     // refine while a cell's two triangles' flux densities differ more
-  double maxBeamWidthVoxels = 2.0;  // refine while a beam's node triangle is wider than this
+  // Refine while a path's throughput times the relative variation of its flux density over a
+  // cell's four corners at the receiver exceeds this (0: off); see RefinementSettings.
+  double refineFluxVariation = 0.02;
+  double maxBeamWidthVoxels = 16.0; // refine while a beam's node triangle is wider than this (a bound, not the criterion)
   double minBeamWidthVoxels = 1.0;  // refine by direction or flux only while a beam is wider than this
   // Extra subdivisions, beyond the quadtree, of light-image triangles whose rays disagree on the
   // object path (silhouettes, shadow edges); what is still incoherent after them is dropped.

@@ -776,7 +776,7 @@ Camera parseCamera(const Value& v) {
 
 BakeSettings parseBake(const Value& v) {
   v.object("the bake settings", {"bounds", "voxel_size", "light_image_resolution", "light_image_max_level",
-                                 "refine_angle_degrees", "refine_flux_ratio", "max_beam_width_voxels", "min_beam_width_voxels",
+                                 "refine_angle_degrees", "refine_flux_ratio", "refine_flux_variation", "max_beam_width_voxels", "min_beam_width_voxels",
                                  "edge_refine_levels", "boundary_bisections", "refine_path_throughput", "flux_cutoff", "flux_model", "tolerance", "weak_branch_throughput",
                                  "max_specular_events", "receiver_extension_voxels", "narrow_band_voxels",
                                  "memory_limit_gib"});
@@ -813,6 +813,9 @@ BakeSettings parseBake(const Value& v) {
   }
   if (v["refine_flux_ratio"].present()) {
     b.refineFluxRatio = v["refine_flux_ratio"].number("a number > 0 (relative flux density difference)", positive);
+  }
+  if (v["refine_flux_variation"].present()) {
+    b.refineFluxVariation = v["refine_flux_variation"].number("a number >= 0 (throughput times relative flux density variation; 0: off)", nonNegative);
   }
   if (v["max_beam_width_voxels"].present()) {
     b.maxBeamWidthVoxels = v["max_beam_width_voxels"].number("a number > 0 (voxels)", positive);

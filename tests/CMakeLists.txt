@@ -7,11 +7,18 @@ include(GoogleTest)
 set(SLOW_UNIT_TESTS
     ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_adaptive_vs_uniform.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_reference_accuracy.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_planar_mirrors.cpp)
+    ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_planar_mirrors.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_bead.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_narrow_band.cpp)
 file(GLOB UNIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 list(REMOVE_ITEM UNIT_TEST_SOURCES ${SLOW_UNIT_TESTS})
 
-foreach(target unit_tests slow_unit_tests)
+# The sanitizer build does not build what it does not run.
+set(UNIT_TEST_TARGETS unit_tests)
+if(NOT CAUSTICS_SANITIZE)
+  list(APPEND UNIT_TEST_TARGETS slow_unit_tests)
+endif()
+foreach(target ${UNIT_TEST_TARGETS})
   if(target STREQUAL unit_tests)
     add_executable(${target} ${UNIT_TEST_SOURCES})
   else()
@@ -22,7 +29,9 @@ foreach(target unit_tests slow_unit_tests)
                                                CAUSTICS_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data")
 endforeach()
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60)
-gtest_discover_tests(slow_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS slow)
+if(NOT CAUSTICS_SANITIZE)
+  gtest_discover_tests(slow_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS slow)
+endif()
 
 file(GLOB CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)
 foreach(script ${CLI_TESTS})
