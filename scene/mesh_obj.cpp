@@ -1,6 +1,8 @@
 // Wavefront OBJ loading through tinyobjloader (v2 ObjReader API); see mesh_obj.h.
 #include "mesh_obj.h"
 
+#include "input_file.h"
+
 #include <tiny_obj_loader.h>
 
 #include <cerrno>
@@ -122,17 +124,14 @@ void checkCoordinateLines(const std::string& text) {
 }  // namespace
 
 TriangleMesh loadObjMesh(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    throw MeshError(MeshError::Kind::CannotOpen, "is a directory");
-  }
   {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw MeshError(MeshError::Kind::CannotOpen, std::strerror(errno));
-    std::ostringstream text;
-    text << in.rdbuf();
-    if (in.bad()) throw MeshError(MeshError::Kind::CannotOpen, "read error");
-    checkCoordinateLines(text.str());
+    std::string text;
+    try {
+      text = readInputFile(path, kMaxObjFileBytes, "OBJ files");
+    } catch (const InputFileError& e) {
+      throw MeshError(e.cannotOpen() ? MeshError::Kind::CannotOpen : MeshError::Kind::Invalid, e.what());
+    }
+    checkCoordinateLines(text);
   }
 
   tinyobj::ObjReaderConfig config;

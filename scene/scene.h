@@ -16,6 +16,11 @@ namespace caustic {
 
 inline constexpr int kSceneFormatVersion = 1;
 
+// The smallest voxel size: OpenVDB's transform refuses scales whose cube is below 3e-15 ("Non-zero
+// scale values required"); 1.5e-5^3 = 3.4e-15. The scene loader refuses smaller bake.voxel_size,
+// and caustic-render caustics files with smaller voxels.
+inline constexpr double kMinVoxelSize = 1.5e-5;
+
 // An isotropic point light. Per-channel intensity is intensity * colour, in W/sr per RGB band.
 struct PointLight {
   std::string name;

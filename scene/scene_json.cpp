@@ -9,6 +9,8 @@
 // their transform, quads, boxes and OBJ meshes as world-space triangle meshes.
 #include "scene_json.h"
 
+#include "input_file.h"
+
 #include "errors.h"
 #include "mesh_obj.h"
 
@@ -54,9 +56,7 @@ constexpr std::size_t kMaxNestingDepth = 64;
 // its colour is bounded by this so that the inverse-square law and focusing have 8 orders of
 // magnitude of room before a stored value overflows to infinity.
 constexpr double kMaxRadiometric = 1e30;
-// OpenVDB's transform refuses scales whose cube is below 3e-15 ("Non-zero scale values
-// required"); 1.5e-5^3 = 3.4e-15.
-constexpr double kMinVoxelSize = 1.5e-5;
+// kMinVoxelSize (scene.h): OpenVDB's transform refuses smaller voxels.
 // Voxel indices must stay within OpenVDB's index range (also bake/grid_bounds.cpp).
 constexpr double kMaxVoxelIndex = double(1 << 30);
 // Distances given in voxels (narrow band, receiver extension): beyond this they only overflow
@@ -366,6 +366,13 @@ std::string parseErrorDetail(std::string what) {
 }
 
 Json parseJson(const std::string& text, const JsonReader& reader) {
+  // nlohmann's lexer takes a NUL byte for the end of the input ("unexpected end of input"): name it.
+  if (const std::size_t nul = text.find('\0'); nul != std::string::npos) {
+    const auto [line, column] = lineAndColumn(text, nul + 1);  // as the parser counts: bytes read
+    throw InputError(reader.file() + ":" + std::to_string(line) + ":" + std::to_string(column) +
+                     ": malformed JSON: a NUL byte (\\0) at byte offset " + std::to_string(nul) +
+                     "; a scene file is UTF-8 text");
+  }
   ParseTracker tracker;
   try {
     return Json::parse(text, [&tracker](int, Json::parse_event_t event, Json& parsed) {
@@ -954,14 +961,13 @@ Scene parseScene(const std::string& text, const std::string& sourceName) {
 }
 
 Scene loadScene(const std::string& path) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) throw InputError(path + ": cannot open scene file: is a directory");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open scene file: " + std::strerror(errno));
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) throw InputError(path + ": cannot read scene file");
-  return parseScene(text.str(), path);
+  std::string text;
+  try {
+    text = readInputFile(path, kMaxSceneFileBytes, "scene files");
+  } catch (const InputFileError& e) {
+    throw InputError(path + (e.cannotOpen() ? ": cannot open scene file: " : ": scene file refused: ") + e.what());
+  }
+  return parseScene(text, path);
 }
 
 }  // namespace caustic
