@@ -1,6 +1,7 @@
 // Adaptive light image: refinement criteria, balancing and T-vertex triangulation (paper
 // section 2.1, Fig. 4). See adaptive_light_image.h.
 #include "adaptive_light_image.h"
+#include "process_memory.h"
 
 #include "scene/atomic_write.h"
 #include "scene/errors.h"
@@ -38,6 +39,7 @@ class FaceBuilder {
         }
     // Refine level by level while the corner rays disagree.
     while (!evaluate.empty()) {
+      checkWorkingSet(settings_.memoryLimitGiB, "building the light image");
       std::vector<std::array<uint32_t, 4>> corners(evaluate.size());
       for (size_t c = 0; c < evaluate.size(); ++c) corners[c] = cornerVertices(evaluate[c]);
       traceNewVertices();

@@ -44,6 +44,9 @@ struct RefinementSettings {
   // The object-path criterion refines a cell only for paths whose throughput at the receiver
   // reaches this at some corner (0: every path).
   double pathThroughput = 0.0;
+  // bake.memory_limit_gib: the build stops (WorkingSetError, process_memory.h) when the resident
+  // memory passes it, checked once per refinement level; 0: unchecked.
+  double memoryLimitGiB = 0.0;
 };
 
 // Object-path prefixes: the codes of nodes 0..m of a path (LightPath::objectPath). A prefix names

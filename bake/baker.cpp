@@ -13,6 +13,7 @@
 
 #include "adaptive_light_image.h"
 #include "grid_bounds.h"
+#include "light_image_budget.h"
 #include "light_image.h"
 #include "light_paths.h"
 #include "process_memory.h"
@@ -557,6 +558,7 @@ struct RasterBody {
     tally.incoherentPerLight.assign(scene.lights.size(), 0.0);
   }
   void operator()(const tbb::blocked_range<size_t>& r) {
+    checkWorkingSet(scene.bake.memoryLimitGiB, "rasterizing");
     for (size_t t = r.begin(); t != r.end(); ++t) {
       const LightImage& image = images[tasks[t][0]];
       const LightImageTriangle& tri = image.triangles[tasks[t][1]];
@@ -632,6 +634,8 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   refine.tolerance = settings.tolerance;
   refine.weakBranchThroughput = settings.weakBranchThroughput;
   refine.pathThroughput = settings.refinePathThroughput;
+  refine.memoryLimitGiB = settings.memoryLimitGiB;
+  checkLightImagesFit(scene, tracer, refine, traceSettings, settings.memoryLimitGiB);  // before any tracing
   std::vector<LightImage> images;
   {
     Progress progress("caustic-bake: light image", uint64_t(scene.lights.size()) * 6, !options.quiet);
