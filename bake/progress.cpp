@@ -4,11 +4,34 @@
 
 namespace caustic::bake {
 
+std::string progressLine(const std::string& label, uint64_t done, uint64_t total, double seconds) {
+  char text[256];
+  const bool fair = done >= kMinItemsForEstimate && total > 0 &&
+                    double(done) >= kMinFractionForEstimate * double(total) && seconds >= kMinSecondsForEstimate;
+  if (total < kMinItemsForEstimate) {
+    // A few large items (the six faces of a light image): their costs differ by orders of
+    // magnitude, so no estimate, only what is done and the time so far.
+    std::snprintf(text, sizeof text, "%s: %llu of %llu done, %.1f s elapsed", label.c_str(),
+                  static_cast<unsigned long long>(done), static_cast<unsigned long long>(total), seconds);
+  } else if (!fair || done >= total) {
+    std::snprintf(text, sizeof text, "%s: %5.1f%%  %.1f s elapsed", label.c_str(),
+                  total ? 100.0 * double(done) / double(total) : 100.0, seconds);
+  } else {
+    const double fraction = double(done) / double(total);
+    std::snprintf(text, sizeof text, "%s: %5.1f%%  %.1f s elapsed, ~%.0f s left at the rate so far", label.c_str(),
+                  100.0 * fraction, seconds, seconds * (1.0 - fraction) / fraction);
+  }
+  return text;
+}
+
 Progress::Progress(std::string label, uint64_t total, bool enabled)
     : label_(std::move(label)), total_(total), enabled_(enabled), start_(Clock::now()) {}
 
 Progress::~Progress() {
-  if (printedAny_) std::fprintf(stderr, "\r%s: 100%%                    \n", label_.c_str());
+  if (!printedAny_) return;
+  // "done" only when every item was reported (not when the work stopped early on an error).
+  if (done_.load() >= total_) std::fprintf(stderr, "\r%s: done                                        \n", label_.c_str());
+  else std::fprintf(stderr, "\n");
 }
 
 void Progress::advance(uint64_t n) {
@@ -19,10 +42,7 @@ void Progress::advance(uint64_t n) {
   bool expected = false;
   if (!printing_.compare_exchange_strong(expected, true)) return;
   lastPrintMs_ = ms;
-  const double fraction = total_ ? double(done) / double(total_) : 1.0;
-  const double eta = fraction > 0.0 ? ms * (1.0 - fraction) / fraction / 1000.0 : 0.0;
-  std::fprintf(stderr, "\r%s: %5.1f%%  %.1fs elapsed, ~%.0fs left   ", label_.c_str(), 100.0 * fraction,
-               ms / 1000.0, eta);
+  std::fprintf(stderr, "\r%s   ", progressLine(label_, done, total_, ms / 1000.0).c_str());
   std::fflush(stderr);
   printedAny_ = true;
   printing_ = false;

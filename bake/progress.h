@@ -1,5 +1,7 @@
 // A progress line on stderr for long work: silent during the first second, then updated at most
-// four times a second from whichever worker thread reports; thread-safe, lock-free.
+// four times a second from whichever worker thread reports; thread-safe, lock-free. The line
+// shows the time elapsed, and a remaining time only where the work done so far is a fair sample
+// of what is left (progressLine).
 #pragma once
 #include <atomic>
 #include <chrono>
@@ -8,10 +10,20 @@
 
 namespace caustic::bake {
 
+// A remaining time is shown only after this many items and this fraction of them are done, and
+// this many seconds have passed; with fewer items in all (the six faces of a light image, whose
+// costs differ by orders of magnitude) only the count done and the elapsed time are shown.
+inline constexpr uint64_t kMinItemsForEstimate = 32;
+inline constexpr double kMinFractionForEstimate = 0.1;
+inline constexpr double kMinSecondsForEstimate = 2.0;
+
+// The text of the progress line after `done` of `total` items and `seconds`.
+std::string progressLine(const std::string& label, uint64_t done, uint64_t total, double seconds);
+
 class Progress {
  public:
   Progress(std::string label, uint64_t total, bool enabled);
-  ~Progress();  // ends the line if one was printed
+  ~Progress();  // ends the line if one was printed ("done" only when every item was reported)
   void advance(uint64_t n = 1);
 
  private:
