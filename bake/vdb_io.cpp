@@ -5,9 +5,16 @@
 
 #include "scene/caustic_grids.h"
 #include "scene/errors.h"
+#include "scene/scene_hash.h"
 
 #include <openvdb/io/Archive.h>
 
+#include <boost/uuid/name_generator_sha1.hpp>
+#include <boost/uuid/string_generator.hpp>
+#include <boost/uuid/uuid_io.hpp>
+
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <sstream>
 
@@ -48,11 +55,44 @@ uint64_t countNonFinite(const GridT& grid, IsFinite isFinite, openvdb::Coord* fi
   return count;
 }
 
+// The file header as OpenVDB 10's Archive::writeHeader writes it: magic number (8 bytes), file
+// format version and library major and minor versions (4 each), the grid-offsets flag (1), then
+// the file UUID as 36 characters, random on every write.
+constexpr size_t kUuidOffset = 8 + 4 + 4 + 4 + 1;
+constexpr size_t kUuidChars = 36;
+
+bool looksLikeUuid(const std::string& bytes, size_t at) {
+  if (bytes.size() < at + kUuidChars) return false;
+  for (size_t i = 0; i < kUuidChars; ++i) {
+    const char c = bytes[at + i];
+    const bool dash = i == 8 || i == 13 || i == 18 || i == 23;
+    if (dash ? c != '-' : !std::isxdigit(static_cast<unsigned char>(c))) return false;
+  }
+  return true;
+}
+
 }  // namespace
+
+std::string contentUuid(const std::string& fileBytes) {
+  // A fixed namespace for name-based (version 5, SHA-1) UUIDs of caustics files.
+  static const boost::uuids::uuid kNamespace = boost::uuids::string_generator()("5b0f1c3e-8d2a-4c67-9e41-7a3d2f6b8c90");
+  boost::uuids::name_generator_sha1 generate(kNamespace);
+  std::string content = fileBytes.substr(0, std::min(kUuidOffset, fileBytes.size()));
+  if (fileBytes.size() > kUuidOffset + kUuidChars) content.append(fileBytes, kUuidOffset + kUuidChars, std::string::npos);
+  return boost::uuids::to_string(generate(content.data(), content.size()));
+}
 
 void writeVdb(StagedOutput& out, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta) {
   openvdb::initialize();
-  out.writeStream([&](std::ostream& os) { CheckedVdbWriter().writeTo(os, grids, meta); });
+  // Serialized in memory first (the compressed file, smaller than the grids it comes from), so
+  // that OpenVDB's random UUID can be replaced by one derived from everything else in the file:
+  // the same scene and settings give the same bytes, on any run and thread count.
+  std::ostringstream buffer(std::ios::binary);
+  CheckedVdbWriter().writeTo(buffer, grids, meta);
+  if (!buffer) throw OutputError(out.path() + ": cannot serialize the grids in memory");
+  std::string bytes = buffer.str();
+  if (looksLikeUuid(bytes, kUuidOffset)) bytes.replace(kUuidOffset, kUuidChars, contentUuid(bytes));
+  out.writeStream([&](std::ostream& os) { os.write(bytes.data(), std::streamsize(bytes.size())); });
 }
 
 void writeVdbFile(const std::string& path, const std::string& what, const openvdb::GridCPtrVec& grids,
@@ -122,6 +162,7 @@ void writeCausticsVdb(const BakeResult& result, const Scene& scene, StagedOutput
   meta.insertMeta(grids::kMetaVersion, openvdb::StringMetadata(CAUSTICS_VERSION));
   meta.insertMeta(grids::kMetaFormatVersion, openvdb::Int32Metadata(grids::kGridFormatVersion));
   meta.insertMeta("caustic_scene", openvdb::StringMetadata(scene.sourcePath));
+  meta.insertMeta("caustic_scene_hash", openvdb::StringMetadata(sceneContentHash(scene)));
   meta.insertMeta("caustic_voxel_size", openvdb::DoubleMetadata(b.voxelSize));
   meta.insertMeta("caustic_bounds_auto", openvdb::BoolMetadata(b.autoBounds));
   meta.insertMeta("caustic_bounds_min", openvdb::Vec3DMetadata(result.stats.gridBounds.min));

@@ -14,9 +14,14 @@
 namespace caustic::bake {
 
 // Writes `grids` and `meta` into the temporary file of `out` (not committed): the same file
-// openvdb::io::File::write makes, but through a stream whose every write is checked. Throws
+// openvdb::io::File::write makes but for the UUID (contentUuid), through a stream whose every
+// write is checked. Throws
 // OutputError naming the path and the system's reason.
 void writeVdb(StagedOutput& out, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta = openvdb::MetaMap());
+// OpenVDB writes a random file UUID; writeVdb replaces it by this one, a name-based (version 5,
+// SHA-1) UUID of every other byte of the file, so that the same grids and metadata give the same
+// file (docs/grid-format.md, "Determinism").
+std::string contentUuid(const std::string& fileBytes);
 // The same, renamed into place at once.
 void writeVdbFile(const std::string& path, const std::string& what, const openvdb::GridCPtrVec& grids,
                   const openvdb::MetaMap& meta = openvdb::MetaMap());

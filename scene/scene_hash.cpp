@@ -1,0 +1,65 @@
+#include "scene_hash.h"
+
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+
+namespace caustic {
+namespace {
+
+class Fnv1a64 {
+ public:
+  void bytes(const void* data, size_t n) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (size_t i = 0; i < n; ++i) h_ = (h_ ^ p[i]) * 0x100000001b3ull;
+  }
+  void u64(uint64_t v) { bytes(&v, sizeof v); }
+  void f64(double v) {
+    if (v == 0.0) v = 0.0;  // -0 and +0 are the same value
+    bytes(&v, sizeof v);
+  }
+  void vec(const Vec3& v) { f64(v.x()), f64(v.y()), f64(v.z()); }
+  uint64_t value() const { return h_; }
+
+ private:
+  uint64_t h_ = 0xcbf29ce484222325ull;
+};
+
+}  // namespace
+
+std::string sceneContentHash(const Scene& scene) {
+  Fnv1a64 h;
+  h.u64(scene.lights.size());
+  for (const PointLight& l : scene.lights) {
+    h.vec(l.position);
+    h.vec(l.intensityRgb());
+  }
+  h.u64(scene.materials.size());
+  for (const Material& m : scene.materials) {
+    h.u64(uint64_t(m.kind));
+    h.vec(m.albedo);
+    h.vec(m.reflectance);
+    h.f64(m.ior);
+  }
+  h.u64(scene.shapes.size());
+  for (const Shape& s : scene.shapes) {
+    h.u64(uint64_t(s.kind));
+    h.u64(uint64_t(s.material));
+    h.vec(s.center);
+    h.f64(s.radius);
+    h.vec(s.normal);
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) h.f64(s.objectToWorld(r, c));
+    h.u64(s.mesh.positions.size());
+    for (const Vec3& p : s.mesh.positions) h.vec(p);
+    h.u64(s.mesh.normals.size());
+    for (const Vec3& n : s.mesh.normals) h.vec(n);
+    h.u64(s.mesh.triangles.size());
+    for (const auto& t : s.mesh.triangles) h.bytes(t.data(), sizeof(uint32_t) * 3);
+  }
+  char text[32];
+  std::snprintf(text, sizeof text, "fnv1a64:%016llx", static_cast<unsigned long long>(h.value()));
+  return text;
+}
+
+}  // namespace caustic
