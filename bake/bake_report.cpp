@@ -4,6 +4,7 @@
 #include "scene/errors.h"
 
 #include <cstdio>
+#include <sstream>
 
 namespace caustic::bake {
 
@@ -92,6 +93,54 @@ void writeJsonFile(const nlohmann::json& json, const std::string& path) {
   StagedOutput out(path, "statistics");
   writeJsonFile(json, out);
   out.commit();
+}
+
+}  // namespace caustic::bake
+
+namespace caustic::bake {
+namespace {
+
+std::string showBounds(const Bounds& b) {
+  std::ostringstream s;
+  s.precision(4);
+  s << "(" << b.min.x() << ", " << b.min.y() << ", " << b.min.z() << ") - (" << b.max.x() << ", " << b.max.y() << ", "
+    << b.max.z() << ")";
+  return s.str();
+}
+
+bool overlap(const Bounds& a, const Bounds& b) {
+  for (int k = 0; k < 3; ++k)
+    if (a.max[k] < b.min[k] || b.max[k] < a.min[k]) return false;
+  return true;
+}
+
+}  // namespace
+
+std::string emptyGridReason(const Scene& scene, const BakeStats& stats) {
+  if (stats.activeVoxels > 0) return "";
+  bool specular = false, diffuse = false;
+  for (size_t s = 0; s < scene.shapes.size(); ++s) {
+    if (scene.materialOf(int(s)).isSpecular()) specular = true;
+    else diffuse = true;
+  }
+  const BakeSettings& b = scene.bake;
+  if (scene.lights.empty()) return "the scene has no light (/lights)";
+  if (!specular)
+    return "the scene has no mirror or dielectric shape: caustics are the light such a shape reflects or refracts "
+           "(direct light is the renderer's job)";
+  if (!b.autoBounds && !overlap(b.bounds, scene.geometryBounds()))
+    return "bake.bounds " + showBounds(b.bounds) + " do not meet the scene's shapes, which lie in " +
+           showBounds(scene.geometryBounds());
+  if (b.narrowBandVoxels > 0.0 && stats.bandVoxels == 0)
+    return std::string(diffuse ? "no diffuse surface lies inside the grid bounds"
+                               : "the scene has no diffuse surface to receive the caustics") +
+           ": with bake.narrow_band_voxels " + std::to_string(b.narrowBandVoxels) +
+           " only voxels near a diffuse receiver are stored (set it to 0 to store the whole volume)";
+  if (stats.beams == 0)
+    return "no light beam reached a specular shape inside the grid bounds (the lights may not see the mirrors and "
+           "glass, or bake.bounds lie away from where the beams go)";
+  return "the " + std::to_string(stats.beams) + " beams deposited nothing inside the grid bounds " +
+         showBounds(stats.gridBounds);
 }
 
 }  // namespace caustic::bake

@@ -2,9 +2,11 @@
 // file. Parses options, calls the library, and is the only place that catches exceptions.
 #include "bake_report.h"
 #include "baker.h"
+#include "process_memory.h"
 #include "vdb_io.h"
 
 #include "scene/atomic_write.h"
+#include "scene/cli_main.h"
 #include "scene/errors.h"
 #include "scene/image_check.h"
 #include "scene/scene_json.h"
@@ -70,9 +72,12 @@ int main(int argc, char** argv) {
                "the a-posteriori error estimate (W/m^2)");
   app.add_flag("-q,--quiet", options.quiet, "no progress line and no summary");
   app.add_option("--threads", options.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
-  CLI11_PARSE(app, argc, argv);
+  app.footer("Exit status: 0 on success, 1 for bad input (options, scene, meshes, output paths), 2 when the bake "
+             "cannot finish (a memory estimate or the working set over bake.memory_limit_gib, an output that cannot "
+             "be written: existing files are left untouched), 128 + N when killed by signal N.");
+  if (const int status = caustic::parseCommandLine(app, argc, argv, "caustic-bake"); status >= 0) return status;
 
-  try {
+  return caustic::runReportingErrors("caustic-bake", [&]() -> int {
     // Every output path is checked before any work: a bake never fails late on one of them.
     std::vector<caustic::PlannedOutput> outputs{{"-o", outPath}};
     if (!statsPath.empty()) outputs.push_back({"--stats", statsPath});
@@ -122,6 +127,8 @@ int main(int argc, char** argv) {
       std::string message = e.what();
       for (const auto& picture : pictures) message = replaceAll(message, picture->temporaryPath(), picture->path());
       throw caustic::OutputError(message);
+    } catch (const caustic::bake::WorkingSetError& e) {
+      throw caustic::ResourceError(scenePath + ": " + e.what());
     }
     for (auto& picture : pictures) {
       picture->adoptWritten();
@@ -136,21 +143,15 @@ int main(int argc, char** argv) {
     std::vector<caustic::StagedOutput*> staged{&vdb, stats.get()};
     for (auto& picture : pictures) staged.push_back(picture.get());
     caustic::commitAll(staged);
+    // An empty bake is not an error (a scene can be lit only directly), but it is never silent.
+    if (const std::string why = caustic::bake::emptyGridReason(scene, result.stats); !why.empty())
+      std::cerr << "caustic-bake: warning: " << scenePath << ": the grids are empty: " << why << "\n";
     if (!options.quiet) {
       std::error_code ec;
       const auto bytes = std::filesystem::file_size(outPath, ec);
       std::cerr << caustic::bake::formatSummary(result.stats, ec ? 0 : bytes);
       std::cerr << "wrote " << outPath << "\n";
     }
-    return 0;
-  } catch (const caustic::InputError& e) {  // bad scene or options
-    std::cerr << "caustic-bake: error: " << e.what() << "\n";
-    return 1;
-  } catch (const caustic::ResourceError& e) {  // settings the machine cannot satisfy
-    std::cerr << "caustic-bake: error: " << e.what() << "\n";
-    return 1;
-  } catch (const std::exception& e) {
-    std::cerr << "caustic-bake: error: " << e.what() << "\n";
-    return 2;
-  }
+    return caustic::kExitOk;
+  });
 }

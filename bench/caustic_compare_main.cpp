@@ -9,6 +9,7 @@
 #include "bake/receiver_band.h"
 #include "bake/vdb_io.h"
 
+#include "scene/cli_main.h"
 #include "scene/errors.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene_json.h"
@@ -86,9 +87,9 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--images", images, "TEST and REFERENCE are rendered images of the same size (e.g. .exr), not grids");
   app.add_flag("--json", json, "print the metrics as JSON on stdout");
-  CLI11_PARSE(app, argc, argv);
+  if (const int status = caustic::parseCommandLine(app, argc, argv, "caustic-compare"); status >= 0) return status;
 
-  try {
+  return caustic::runReportingErrors("caustic-compare", [&]() -> int {
     openvdb::initialize();
     namespace bench = caustic::bench;
     if (images) {
@@ -162,14 +163,5 @@ int main(int argc, char** argv) {
       if (near) line("near receivers", *near);
     }
     return finishOutput();
-  } catch (const caustic::InputError& e) {
-    std::cerr << "caustic-compare: error: " << e.what() << "\n";
-    return 1;
-  } catch (const caustic::ResourceError& e) {
-    std::cerr << "caustic-compare: error: " << e.what() << "\n";
-    return 1;
-  } catch (const std::exception& e) {
-    std::cerr << "caustic-compare: error: " << e.what() << "\n";
-    return 2;
-  }
+  });
 }

@@ -9,6 +9,7 @@
 #include "bake/vdb_io.h"
 
 #include "scene/atomic_write.h"
+#include "scene/cli_main.h"
 #include "scene/errors.h"
 #include "scene/scene_json.h"
 
@@ -39,9 +40,9 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--stats", statsPath, "also write statistics (photons, seconds, peak memory) as JSON to this file");
   app.add_flag("-q,--quiet", quiet, "no summary on stderr");
-  CLI11_PARSE(app, argc, argv);
+  if (const int status = caustic::parseCommandLine(app, argc, argv, "caustic-photons"); status >= 0) return status;
 
-  try {
+  return caustic::runReportingErrors("caustic-photons", [&]() -> int {
     // Every output path is checked before any work; both outputs are staged and renamed together.
     std::vector<caustic::PlannedOutput> outputs{{"-o", outPath}};
     if (!statsPath.empty()) outputs.push_back({"--stats", statsPath});
@@ -95,14 +96,5 @@ int main(int argc, char** argv) {
                    s.emittedPowerW, s.seconds, double(s.peakRssBytes) / 1048576.0, outPath.c_str());
     }
     return 0;
-  } catch (const caustic::InputError& e) {
-    std::cerr << "caustic-photons: error: " << e.what() << "\n";
-    return 1;
-  } catch (const caustic::ResourceError& e) {
-    std::cerr << "caustic-photons: error: " << e.what() << "\n";
-    return 1;
-  } catch (const std::exception& e) {
-    std::cerr << "caustic-photons: error: " << e.what() << "\n";
-    return 2;
-  }
+  });
 }
