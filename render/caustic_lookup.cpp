@@ -3,12 +3,14 @@
 #include "render/caustic_lookup.h"
 
 #include "scene/caustic_grids.h"
+#include "scene/scene.h"
 #include "scene/errors.h"
 
 #include <openvdb/io/File.h>
 #include <openvdb/tools/Interpolation.h>
 
 #include <cmath>
+#include <sstream>
 #include <mutex>
 #include <utility>
 
@@ -57,6 +59,31 @@ void checkFormatVersion(const openvdb::MetaMap& meta, const std::string& path) {
   }
 }
 
+// A grid's voxel size must be what caustic-bake can write: finite, uniform, at least
+// kMinVoxelSize (docs/scene-format.md, bake.voxel_size). Anything else is a damaged file or a grid
+// from elsewhere, and would make every lookup meaningless.
+void checkVoxelSize(const openvdb::GridBase& grid, const std::string& path, double* common) {
+  const openvdb::Vec3d h = grid.voxelSize();
+  std::ostringstream got;
+  got.precision(6);
+  got << "(" << h.x() << ", " << h.y() << ", " << h.z() << ")";
+  const bool finite = std::isfinite(h.x()) && std::isfinite(h.y()) && std::isfinite(h.z());
+  const bool uniform = finite && std::abs(h.x() - h.y()) <= 1e-9 * h.x() && std::abs(h.x() - h.z()) <= 1e-9 * h.x();
+  if (!grid.transform().isLinear() || !finite || !uniform || !(h.x() >= kMinVoxelSize)) {
+    throw InputError(path + ": grid '" + grid.getName() + "' has voxel size " + got.str() +
+                     ": expected a linear transform with a finite, uniform voxel size >= 1.5e-05 (what caustic-bake "
+                     "writes); the file is damaged or does not hold caustics grids");
+  }
+  if (*common > 0.0 && std::abs(h.x() - *common) > 1e-9 * *common) {
+    std::ostringstream msg;
+    msg.precision(10);
+    msg << path << ": grid '" << grid.getName() << "' has voxel size " << h.x() << ", the other grids " << *common
+        << ": the grids of a caustics file share one transform";
+    throw InputError(msg.str());
+  }
+  *common = h.x();
+}
+
 bool finite3(const openvdb::Vec3f& v) {
   return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
 }
@@ -72,10 +99,27 @@ CausticLookup::CausticLookup(const std::string& path) : sourceName_(path) {
     throw InputError(path + ": cannot open caustics file: " + e.what());
   }
   try {
-    if (auto meta = file.getMetadata()) checkFormatVersion(*meta, path);
+    if (auto meta = file.getMetadata()) {
+      checkFormatVersion(*meta, path);
+      fileMeta_ = *meta;
+    }
     fluence_ = readTypedGrid<openvdb::FloatGrid>(file, path, grids::kFluence, "float");
     fluenceRgb_ = readTypedGrid<openvdb::Vec3fGrid>(file, path, grids::kFluenceRgb, "vec3s");
     flux_ = readTypedGrid<openvdb::Vec3fGrid>(file, path, grids::kFlux, "vec3s");
+    double h = 0.0;
+    for (const openvdb::GridBase* g : {static_cast<const openvdb::GridBase*>(fluence_.get()),
+                                       static_cast<const openvdb::GridBase*>(fluenceRgb_.get()),
+                                       static_cast<const openvdb::GridBase*>(flux_.get())})
+      checkVoxelSize(*g, path, &h);
+    if (auto m = fileMeta_.getMetadata<openvdb::DoubleMetadata>("caustic_voxel_size")) {
+      if (!(std::abs(m->value() - h) <= 1e-9 * h)) {
+        std::ostringstream msg;
+        msg.precision(10);
+        msg << path << ": the metadata caustic_voxel_size is " << m->value() << " but the grids' voxel size is " << h
+            << ": the file is damaged";
+        throw InputError(msg.str());
+      }
+    }
   } catch (...) {
     file.close();
     throw;

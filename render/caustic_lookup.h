@@ -37,7 +37,9 @@ class CausticLookup {
 
   // Opens `path` and reads the grids kFluence (float), kFluenceRgb (Vec3f) and kFlux (Vec3f).
   // Throws InputError naming the file when it cannot be opened, is not a VDB file, has a newer
-  // grid format version, or a grid is missing or of the wrong type.
+  // grid format version, a grid is missing or of the wrong type, or a grid's voxel size is not one
+  // caustic-bake can write (non-finite, not uniform, below kMinVoxelSize) or disagrees with the
+  // other grids or the metadata.
   explicit CausticLookup(const std::string& path);
   // Uses grids already in memory (e.g. straight from the baker). `sourceName` names them in
   // messages. Throws InputError when a grid is null.
@@ -45,6 +47,9 @@ class CausticLookup {
                 openvdb::Vec3fGrid::ConstPtr flux, std::string sourceName);
 
   const std::string& sourceName() const { return sourceName_; }
+  // The file's metadata (caustic_voxel_size, caustic_scene_hash, ...; docs/grid-format.md); empty
+  // for grids given in memory.
+  const openvdb::MetaMap& fileMetadata() const { return fileMeta_; }
   const openvdb::FloatGrid& fluence() const { return *fluence_; }
   const openvdb::Vec3fGrid& fluenceRgb() const { return *fluenceRgb_; }
   const openvdb::Vec3fGrid& flux() const { return *flux_; }
@@ -82,6 +87,7 @@ class CausticLookup {
   openvdb::Vec3fGrid::ConstPtr fluenceRgb_;
   openvdb::Vec3fGrid::ConstPtr flux_;
   std::string sourceName_;
+  openvdb::MetaMap fileMeta_;
 };
 
 }  // namespace caustic::render

@@ -1,11 +1,13 @@
 // caustic-render: renders a scene with direct light and the caustics baked by caustic-bake into
 // a linear EXR (and optionally an sRGB PNG). Thin: parses and validates options, calls the
 // library, and is the only place that catches exceptions and picks the exit code
-// (0 success, 1 bad input, 2 other failures).
+// (scene/cli_main.h: 0 success, 1 bad input, 2 other failures).
 #include "render/caustic_lookup.h"
+#include "render/caustics_match.h"
 #include "render/image_output.h"
 #include "render/renderer.h"
 #include "scene/atomic_write.h"
+#include "scene/cli_main.h"
 #include "scene/errors.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene_json.h"
@@ -33,9 +35,15 @@ constexpr const char* kDescription =
     "come from the same scene; --no-direct and --no-caustics show each part alone.";
 
 constexpr const char* kFooter =
-    "Exit status: 0 on success, 1 for bad input (options, scene or caustics file, two outputs on "
-    "one path), 2 for other failures (e.g. an image that cannot be written: the existing file is "
-    "then left untouched), 128 + N when killed by signal N (no temporary file is left).";
+    "Exit status: 0 on success, 1 for bad input (options, scene or caustics file, a caustics file "
+    "baked for another scene without --force, two outputs on one path), 2 for other failures (e.g. "
+    "an image that cannot be written: the existing file is then left untouched), 128 + N when "
+    "killed by signal N (no temporary file is left).";
+
+// Images larger than this are refused before any work: the renderer holds a float RGB image and
+// its EXR and PNG copies, about 30 bytes per pixel (2 GiB at this size).
+constexpr long long kMaxRenderPixels = 1LL << 26;  // 8192 x 8192
+constexpr int kMaxImageEdge = 32768;              // as the scene's camera (docs/scene-format.md)
 
 struct Args {
   std::string scenePath;
@@ -51,6 +59,7 @@ struct Args {
   double exposure = 0.0;
   bool exposureGiven = false;
   bool quiet = false;
+  bool force = false;
 };
 
 bool endsWithIgnoringCase(const std::string& s, const std::string& suffix) {
@@ -88,6 +97,13 @@ void applyImageSize(const Args& a, caustic::Camera& camera) {
     camera.width = std::max(1, int(std::lround(double(a.height) * camera.width / camera.height)));
     camera.height = a.height;
   }
+  const long long pixels = (long long)camera.width * camera.height;
+  if (pixels > kMaxRenderPixels) {
+    throw caustic::InputError((a.width > 0 || a.height > 0 ? std::string("--width/--height") : "the scene's /camera") +
+                              ": an image of " + std::to_string(camera.width) + " x " + std::to_string(camera.height) +
+                              " = " + std::to_string(pixels) + " pixels is over the limit of " +
+                              std::to_string(kMaxRenderPixels) + " pixels (8192 x 8192)");
+  }
 }
 
 int run(const Args& a) {
@@ -104,7 +120,17 @@ int run(const Args& a) {
 
   const RayTracer tracer(scene);
   std::unique_ptr<render::CausticLookup> lookup;
-  if (!a.noCaustics) lookup = std::make_unique<render::CausticLookup>(a.causticsPath);
+  if (!a.noCaustics) {
+    lookup = std::make_unique<render::CausticLookup>(a.causticsPath);
+    // The caustics must come from this scene: voxel size, bounds and scene hash (docs/grid-format.md).
+    const std::vector<std::string> mismatches = render::causticsMismatches(lookup->fileMetadata(), a.causticsPath, scene);
+    if (!mismatches.empty() && !a.force) {
+      std::string message = a.causticsPath + ": baked for another scene: " + mismatches.front();
+      for (size_t i = 1; i < mismatches.size(); ++i) message += "; " + mismatches[i];
+      throw InputError(message + "; bake the scene again, or pass --force to render with these caustics anyway");
+    }
+    for (const std::string& m : mismatches) std::fprintf(stderr, "caustic-render: warning (--force): %s\n", m.c_str());
+  }
 
   render::RenderOptions options;
   options.direct = !a.noDirect;
@@ -158,35 +184,19 @@ int main(int argc, char** argv) {
   app.add_option("--spp", a.spp, "Samples per pixel (default: the scene's render setting)")
       ->check(CLI::Range(1, 1 << 16));
   app.add_option("--width", a.width, "Image width in pixels, overriding the scene camera")
-      ->check(CLI::Range(1, 1 << 16));
+      ->check(CLI::Range(1, kMaxImageEdge));
   app.add_option("--height", a.height, "Image height in pixels, overriding the scene camera")
-      ->check(CLI::Range(1, 1 << 16));
+      ->check(CLI::Range(1, kMaxImageEdge));
   CLI::Option* exposure =
       app.add_option("--exposure", a.exposure, "PNG exposure in stops (default: the scene's)");
   app.add_option("--threads", a.threads, "Worker threads (default 0: all cores)")
       ->check(CLI::Range(0, 4096));
   app.add_flag("-q,--quiet", a.quiet, "No progress line or summary");
+  app.add_flag("--force", a.force,
+               "Render with a caustics file whose metadata (voxel size, bounds, scene hash) does not match the "
+               "scene: each mismatch becomes a warning instead of an error");
 
-  try {
-    app.parse(argc, argv);
-    a.exposureGiven = exposure->count() > 0;
-  } catch (const CLI::Success& e) {  // --help
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "caustic-render: error: " << e.what() << "\nRun with --help for more information.\n";
-    return 1;
-  }
-
-  try {
-    return run(a);
-  } catch (const caustic::InputError& e) {
-    std::cerr << "caustic-render: error: " << e.what() << "\n";
-    return 1;
-  } catch (const caustic::OutputError& e) {
-    std::cerr << "caustic-render: error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "caustic-render: error: " << e.what() << "\n";
-    return 2;
-  }
+  if (const int status = caustic::parseCommandLine(app, argc, argv, "caustic-render"); status >= 0) return status;
+  a.exposureGiven = exposure->count() > 0;
+  return caustic::runReportingErrors("caustic-render", [&] { return run(a); });
 }
