@@ -16,8 +16,9 @@
 // slice carries exactly Phi |u| dw: for the triangle-area model E_perp ~ 1 / A_perp(tau), A_perp
 // the area of the beam's cross-section perpendicular to its mean direction n at tau = P.n (the
 // plane through P along the beam, Fig. 5; a constant density per oblique w-slice would be off to
-// first order in the beam width), normalized by the mean of 1 / A_perp over the slice triangle
-// (7-point rule); for the wavefront model E_perp = I sum_i b_i T_i |fluxFactor_i(t_i)|, linear
+// first order in the beam width), normalized by the pieces' own sum of 1 / A_perp where they are
+// the whole slice triangle (so the slice carries exactly its power) and by the 7-point mean of
+// 1 / A_perp over the uncut triangle where a cap or the grid edge cuts it; for the wavefront model E_perp = I sum_i b_i T_i |fluxFactor_i(t_i)|, linear
 // in b, normalized exactly. Summed over voxels this is Phi |u| (w1 - w0) = Phi times the beam
 // length: the track-length identity holds exactly, for any beam width, thin or focusing.
 //
@@ -34,6 +35,8 @@
 // where the slice area changes by the fraction rho per voxel; n = kSubslicesBase + kSubslicesPerSlope*s
 // keeps the kink term near 1e-4 at s ~ 1 (see kSubslicesPerSlope). The shares of one sub-slice sum to
 // its power, so the rule never changes the power, only where inside a voxel layer it is put.
+// A layer the caps do not cut whose footprint lies in one pixel (a beam thinner than a voxel) is
+// not sliced at all: its whole share, the layer's depth, goes to that voxel, exactly.
 #include "section_raster.h"
 
 #include "polygon_coverage.h"

@@ -57,6 +57,7 @@ TEST(FluxModels, ErrorEstimateIsSmallOnFlatMirrorAndLargerOnCurvedMirror) {
 TEST(FluxModels, ToleranceDrivesRefinementAndReportsWhetherItWasMet) {
   Scene ring = load("ring");
   ring.bake.maxBeamWidthVoxels = 64.0;
+  ring.bake.refineFluxVariation = 0.0;  // only the tolerance refines beyond the geometric criteria
   ring.bake.lightImageMaxLevel = 3;
   const bake::BakeResult off = bakeQuietly(ring, false);
   ring.bake.tolerance = 0.03;
