@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   std::string fluxModel;
   app.add_option("--flux-model", fluxModel, "flux density of smooth beams (overrides bake.flux_model)")
-      ->check(CLI::IsMember({"triangle-area", "wavefront"}));
+      ->check(CLI::IsMember({"triangle-area", "wavefront", "auto"}));
   app.add_flag("--error-grid", options.modelErrorGrid,
                "also write the grid flux_model_error: |wavefront - triangle-area| flux density per voxel, "
                "the a-posteriori error estimate (W/m^2)");
@@ -91,7 +91,9 @@ int main(int argc, char** argv) {
     caustic::Scene scene = caustic::loadScene(scenePath);
     if (tolerance >= 0.0) scene.bake.tolerance = tolerance;
     if (!fluxModel.empty())
-      scene.bake.fluxModel = fluxModel == "wavefront" ? caustic::FluxModel::Wavefront : caustic::FluxModel::TriangleArea;
+      scene.bake.fluxModel = fluxModel == "wavefront" ? caustic::FluxModel::Wavefront
+                             : fluxModel == "auto"    ? caustic::FluxModel::Auto
+                                                      : caustic::FluxModel::TriangleArea;
 
     // Every output goes to a temporary file beside it; all are renamed into place together at the
     // end, so a failure (a full disk, a signal) leaves every existing file as it was.

@@ -171,6 +171,31 @@ struct LayerBuffers {
 };
 thread_local LayerBuffers tlsBuffers;
 
+// FluxModel::Auto: the wavefront model where the three rays' flux densities T_i |fluxFactor_i|
+// stay within kAutoWavefrontSpread of each other at both ends of the section, the triangle-area
+// model elsewhere. Near a point focus the interpolation of three nearly singular values misplaces
+// power (the glass sphere's central focus at w64: 0.095% of the fluence misplaced with the
+// wavefront model, 0.008% with the triangle-area model), while across smooth wide beams it
+// follows the gradient the triangle-area model flattens. Measured at the defaults against fine
+// bakes: ring 0.093% (triangle-area), 0.077% (auto), 0.068% (wavefront) relative L1; glass
+// sphere 0.345%, 0.347%, 0.359%. A stricter rule (factor 1.5, and no focus inside the section)
+// left the ring at 0.093%: its line foci are inside most sections and harmless there.
+constexpr double kAutoWavefrontSpread = 4.0;
+bool wavefrontWellConditioned(const SectionGeometry& sec) {
+  for (int end = 0; end < 2; ++end) {
+    double lo = 1e300, hi = 0.0;
+    for (int i = 0; i < 3; ++i) {
+      const double length = end ? (sec.end[i] - sec.start[i]).length() : 0.0;
+      const double spread = 1.0 + length * sec.curvatureTrace[i] + length * length * sec.curvatureDet[i];
+      const double e = meanComponent(sec.throughput[i]) * std::abs(sec.fluxFactor[i] / spread);
+      if (!std::isfinite(e) || !(e > 0.0)) return false;
+      lo = std::min(lo, e), hi = std::max(hi, e);
+    }
+    if (hi > kAutoWavefrontSpread * lo) return false;
+  }
+  return true;
+}
+
 // Fallback for a section that cannot be sliced (rays too far apart in direction): its whole power
 // along the beamlet through the centroids of its ends, by exact track length.
 void depositFallback(const SectionGeometry& sec, const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out,
@@ -314,7 +339,8 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
   const Rgb tMean = (sec.throughput[0] + sec.throughput[1] + sec.throughput[2]) / 3.0;
   const Rgb& iOmega = intensityTimesSolidAngle;
   const Rgb phiArea(iOmega.x() * tMean.x(), iOmega.y() * tMean.y(), iOmega.z() * tMean.z());
-  const bool needWave = grid.model == FluxModel::Wavefront || grid.modelErrorGrid;
+  const bool useWave = grid.model == FluxModel::Wavefront || (grid.model == FluxModel::Auto && wavefrontWellConditioned(sec));
+  const bool needWave = useWave || grid.modelErrorGrid;
   const double perVoxel = std::min(double(kMaxSubslices), std::ceil(kSubslicesBase + kSubslicesPerSlope * speed));
 
   LayerBuffers& buf = tlsBuffers;
@@ -478,7 +504,7 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
           const Rgb& wf = buf.wave[idx];
           const Rgb eWave(phiArea.x() * areaScale * wf.x(), phiArea.y() * areaScale * wf.y(), phiArea.z() * areaScale * wf.z());
           if (grid.modelErrorGrid) out.addModelError(ijk, std::abs(meanComponent(eWave) - meanComponent(e)));
-          if (grid.model == FluxModel::Wavefront) e = eWave;
+          if (useWave) e = eWave;
         }
         if (!isFinite(e)) {
           ++counters.nonFiniteSamples;

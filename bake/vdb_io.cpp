@@ -179,7 +179,7 @@ void writeCausticsVdb(const BakeResult& result, const Scene& scene, StagedOutput
   meta.insertMeta("caustic_receiver_extension_voxels", openvdb::DoubleMetadata(b.receiverExtension));
   meta.insertMeta("caustic_narrow_band_voxels", openvdb::DoubleMetadata(b.narrowBandVoxels));
   meta.insertMeta("caustic_flux_model", openvdb::StringMetadata(
-                                            b.fluxModel == FluxModel::Wavefront ? "wavefront" : "triangle-area"));
+                                            b.fluxModel == FluxModel::Wavefront ? "wavefront" : b.fluxModel == FluxModel::Auto ? "auto" : "triangle-area"));
   meta.insertMeta("caustic_tolerance", openvdb::DoubleMetadata(b.tolerance));
   meta.insertMeta("caustic_voxel_filter", openvdb::StringMetadata("box"));
 

@@ -99,7 +99,10 @@ struct Bounds {
 // World-space bounds of one shape (spheres and disks: the transformed object-space box).
 Bounds worldBounds(const Shape& shape);
 
-enum class FluxModel { TriangleArea, Wavefront };
+// Auto: the wavefront model in sections where it is well conditioned (no focus inside, the rays'
+// flux densities within a factor kAutoWavefrontSpread of each other), else the triangle-area model
+// (section_raster.cpp).
+enum class FluxModel { TriangleArea, Wavefront, Auto };
 
 struct BakeSettings {
   bool autoBounds = true;

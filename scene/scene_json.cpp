@@ -841,11 +841,12 @@ BakeSettings parseBake(const Value& v) {
                                            [](double x) { return x >= 0.0 && x < 1.0; });
   }
   if (const Value model = v["flux_model"]; model.present()) {
-    const std::string what = "\"triangle-area\" or \"wavefront\"";
+    const std::string what = "\"triangle-area\", \"wavefront\" or \"auto\"";
     if (!model.json().is_string()) model.expected(what);
     const std::string name = model.json().get<std::string>();
     if (name == "triangle-area") b.fluxModel = FluxModel::TriangleArea;
     else if (name == "wavefront") b.fluxModel = FluxModel::Wavefront;
+    else if (name == "auto") b.fluxModel = FluxModel::Auto;
     else model.expected(what);
   }
   if (v["tolerance"].present()) {
