@@ -82,12 +82,23 @@ LightImageEstimate lightImageCellBound(const Scene& scene, const Vec3& lightPosi
   if (cones.empty()) return e;
   std::vector<DirectionCone> hits;
   for (const DirectionCone& c : cones) hits.push_back(hitCone(scene, c, lightPosition));
-  double level0 = 0.0;
-  for (const CubeFace& face : cubeFaces())
-    level0 += specularCellMask(scene, lightPosition, face, settings.baseResolution).activeCells;
+  double level0 = 0.0, corners0 = 0.0;
+  for (const CubeFace& face : cubeFaces()) {
+    const FaceMask mask = specularCellMask(scene, lightPosition, face, settings.baseResolution);
+    level0 += mask.activeCells;
+    // The level-0 vertices exactly: the distinct corners of the active cells (neighbours share
+    // them; counting kVerticesPerBaseCell per cell overstated a uniform light image fourfold).
+    const int r = mask.resolution;
+    std::vector<uint8_t> corner(size_t(r + 1) * size_t(r + 1), 0);
+    for (int j = 0; j < r; ++j)
+      for (int i = 0; i < r; ++i)
+        if (mask.cell(i, j))
+          for (int c = 0; c < 4; ++c) corner[size_t(j + (c >> 1)) * size_t(r + 1) + size_t(i + (c & 1))] = 1;
+    for (uint8_t c : corner) corners0 += c;
+  }
   double cells = level0;  // evaluated at this level
   e.cells = level0;
-  e.vertices = kVerticesPerBaseCell * level0;
+  e.vertices = std::min(kVerticesPerBaseCell * level0, corners0);
   for (int level = 0; level < settings.maxLevel && cells > 0.0; ++level) {
     const double side = 2.0 / (double(settings.baseResolution) * std::ldexp(1.0, level));  // face units
     const double diameter = std::sqrt(2.0) * side;          // radians, at least a cell's angular diameter
