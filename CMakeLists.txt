@@ -26,6 +26,8 @@ find_package(TBB REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(tinyobjloader REQUIRED)
+# Debian's libtinygltf-dev: the shared library (with its own stb_image) and its CMake config.
+find_package(TinyGLTF CONFIG REQUIRED)
 find_package(OpenImageIO CONFIG REQUIRED)
 # OpenImageIO's config lists /usr/include/opencv4, which does not exist without OpenCV's headers.
 foreach(_oiio_target OpenImageIO::OpenImageIO OpenImageIO::OpenImageIO_Util)

@@ -10,7 +10,7 @@
 #include "scene/cli_main.h"
 #include "scene/errors.h"
 #include "scene/ray_tracer.h"
-#include "scene/scene_json.h"
+#include "scene/scene_file.h"
 
 #include <CLI/CLI.hpp>
 
@@ -114,7 +114,7 @@ int run(const Args& a) {
   std::vector<PlannedOutput> outputs{{"-o", a.exrPath}};
   if (!a.pngPath.empty()) outputs.push_back({"--png", a.pngPath});
   checkOutputPaths(outputs, {a.scenePath, a.noCaustics ? std::string() : a.causticsPath});
-  Scene scene = loadScene(a.scenePath);
+  Scene scene = loadSceneFile(a.scenePath, "caustic-render");
   applyImageSize(a, scene.camera);
   if (a.exposureGiven) scene.render.exposure = a.exposure;
 
@@ -174,7 +174,7 @@ int main(int argc, char** argv) {
   Args a;
   CLI::App app(kDescription, "caustic-render");
   app.footer(kFooter);
-  app.add_option("scene", a.scenePath, "Scene description (JSON)")->required();
+  app.add_option("scene", a.scenePath, "Scene description (native JSON, or glTF 2.0 .gltf/.glb)")->required();
   app.add_option("--caustics", a.causticsPath,
                  "Caustics file written by caustic-bake (.vdb); required unless --no-caustics");
   app.add_option("-o,--output", a.exrPath, "Linear float RGB image to write (.exr)")->required();

@@ -161,6 +161,15 @@ struct Scene {
   Camera camera;
   BakeSettings bake;
   RenderSettings render;
+  // The input's up axis and how it was turned into the scene's +Z up (grid metadata
+  // caustic_up_axis, caustic_source_up_axis, caustic_axis_conversion): "z" and "" for native
+  // scenes; glTF is +Y up and converted by (x, y, z) -> (x, -z, y) (scene/gltf_units.h).
+  std::string sourceUpAxis = "z";
+  std::string axisConversion;
+  // False when `bake` is not the scene file's own: derived from the scene's size (glTF) or
+  // replaced by caustic-bake's --settings/--voxel-size. caustic-render then takes the voxel size
+  // and bounds from the caustics file instead of comparing them (the scene hash is still compared).
+  bool bakeSettingsFromScene = true;
 
   const Material& materialOf(int shapeIndex) const { return materials[shapes[shapeIndex].material]; }
   Bounds geometryBounds() const;  // world bounds of all shapes

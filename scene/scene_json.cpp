@@ -963,6 +963,22 @@ Scene parseScene(const std::string& text, const std::string& sourceName) {
   return scene;
 }
 
+BakeSettings parseBakeSettings(const std::string& text, const std::string& sourceName) {
+  const JsonReader reader(sourceName);
+  const Json doc = parseJson(text, reader);
+  return parseBake(Value(reader, &doc, Pointer()));
+}
+
+BakeSettings loadBakeSettings(const std::string& path) {
+  std::string text;
+  try {
+    text = readInputFile(path, kMaxSceneFileBytes, "settings files");
+  } catch (const InputFileError& e) {
+    throw InputError(path + (e.cannotOpen() ? ": cannot open settings file: " : ": settings file refused: ") + e.what());
+  }
+  return parseBakeSettings(text, path);
+}
+
 Scene loadScene(const std::string& path) {
   std::string text;
   try {

@@ -13,4 +13,9 @@ Scene loadScene(const std::string& path);
 // Same, from text; `sourceName` names the text in messages and resolves relative mesh paths.
 Scene parseScene(const std::string& text, const std::string& sourceName);
 
+// A bake settings file: one JSON object with the keys (and the same rules and messages) of a
+// scene's "bake" object; errors name the file and the JSON pointer inside it. Throws InputError.
+BakeSettings loadBakeSettings(const std::string& path);
+BakeSettings parseBakeSettings(const std::string& text, const std::string& sourceName);
+
 }  // namespace caustic

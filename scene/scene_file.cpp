@@ -1,0 +1,73 @@
+#include "scene_file.h"
+
+#include "errors.h"
+#include "scene_gltf.h"
+#include "scene_json.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <iostream>
+#include <sstream>
+
+namespace caustic {
+namespace {
+
+// As scene_json.cpp: voxel indices must stay within OpenVDB's index range.
+constexpr double kMaxVoxelIndex = double(1 << 30);
+
+std::string lowerExtension(const std::string& path) {
+  const auto slash = path.find_last_of('/');
+  const auto dot = path.rfind('.');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return {};
+  std::string ext = path.substr(dot);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return ext;
+}
+
+}  // namespace
+
+bool isGltfPath(const std::string& path) {
+  const std::string ext = lowerExtension(path);
+  return ext == ".gltf" || ext == ".glb";
+}
+
+Scene loadSceneFile(const std::string& path, const char* program) {
+  if (!isGltfPath(path)) return loadScene(path);
+  std::vector<std::string> warnings;
+  Scene scene = loadGltfScene(path, &warnings);
+  for (const std::string& w : warnings) std::cerr << program << ": warning: " << w << "\n";
+  return scene;
+}
+
+void applyBakeOverrides(Scene& scene, const BakeOverrides& overrides) {
+  std::string where;
+  if (!overrides.settingsPath.empty()) {
+    scene.bake = loadBakeSettings(overrides.settingsPath);
+    scene.bakeSettingsFromScene = false;
+    where = overrides.settingsPath + ": /voxel_size";
+  }
+  if (overrides.voxelSize != 0.0) {
+    if (!(overrides.voxelSize >= kMinVoxelSize) || !std::isfinite(overrides.voxelSize))
+      throw InputError("--voxel-size: expected a number >= 1.5e-05 (world units; OpenVDB's grid transform needs voxel_size^3 >= 3e-15)");
+    scene.bake.voxelSize = overrides.voxelSize;
+    scene.bakeSettingsFromScene = false;
+    where = "--voxel-size";
+  }
+  if (where.empty()) where = scene.sourcePath + ": the voxel size derived from the scene's size";
+  const BakeSettings& b = scene.bake;
+  const Bounds region = b.autoBounds ? scene.geometryBounds() : b.bounds;
+  if (!region.hasPoints()) return;
+  double reach = 0.0;
+  for (int axis = 0; axis < 3; ++axis) reach = std::max({reach, std::abs(region.min[axis]), std::abs(region.max[axis])});
+  if (!(reach / b.voxelSize <= kMaxVoxelIndex)) {
+    std::ostringstream msg;
+    msg.precision(6);
+    msg << where << ": the voxel size " << b.voxelSize << " puts voxel indices outside OpenVDB's range (the "
+        << (b.autoBounds ? "geometry" : "bounds") << " reach " << reach << " from the origin, " << reach / b.voxelSize
+        << " voxels; at most 2^30)";
+    throw InputError(msg.str());
+  }
+}
+
+}  // namespace caustic

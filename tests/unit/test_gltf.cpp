@@ -1,0 +1,291 @@
+// glTF 2.0 input (issue 15, item 1; scene/scene_gltf.h, scene/gltf_units.h): a glTF scene bakes
+// to the same grids as its native JSON twin (same triangles after the +Y-up -> +Z-up change, so
+// the deterministic baker gives the same voxels); candela -> W/sr, the axis change and node
+// transform composition against closed forms; the material mapping; malformed files give
+// InputErrors naming the file and the JSON pointer.
+#include "gltf_test_scene.h"
+
+#include "bake_quietly.h"
+
+#include "scene/errors.h"
+#include "scene/gltf_units.h"
+#include "scene/scene_file.h"
+#include "scene/scene_gltf.h"
+#include "scene/scene_json.h"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace caustic {
+namespace {
+
+namespace fs = std::filesystem;
+using test::GltfQuad;
+
+#define EXPECT_CONTAINS(haystack, needle) \
+  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "message: " << (haystack)
+
+// The twin: flat_mirror.json's layout with coordinates that floats hold exactly. Native +Z up;
+// the glTF has each point (x, y, z) as (x, z, -y).
+const char* kNativeTwin = R"({
+  "version": 1,
+  "lights": [{"name": "key", "position": [0.0, -1.5, 1.25], "intensity": 1.0}],
+  "materials": [
+    {"name": "floor", "type": "diffuse", "albedo": [0.8, 0.8, 0.8]},
+    {"name": "mirror", "type": "mirror", "reflectance": [0.95, 0.95, 0.95]}
+  ],
+  "shapes": [
+    {"name": "floor", "type": "quad", "corner": [-2.0, -2.0, 0.0], "edge1": [4.0, 0.0, 0.0], "edge2": [0.0, 4.0, 0.0], "material": "floor"},
+    {"name": "mirror", "type": "quad", "corner": [-0.25, 0.125, 0.5], "edge1": [0.5, 0.0, 0.0], "edge2": [0.0, -0.25, 0.5], "material": "mirror"}
+  ],
+  "camera": {"eye": [2.6, -2.4, 1.9], "look_at": [0.0, -0.25, 0.35], "fov_y_degrees": 40.0, "width": 64, "height": 48},
+  "bake": {
+    "bounds": {"min": [-0.85, -0.95, -0.1], "max": [0.85, 0.35, 1.1]},
+    "voxel_size": 0.02, "light_image_resolution": 16, "light_image_max_level": 2, "max_specular_events": 4
+  }
+})";
+
+const std::vector<GltfQuad> kTwinQuads = {
+    {{-2.0f, 0.0f, 2.0f}, {4.0f, 0.0f, 0.0f}, {0.0f, 0.0f, -4.0f}},     // floor
+    {{-0.25f, 0.5f, -0.125f}, {0.5f, 0.0f, 0.0f}, {0.0f, 0.5f, 0.25f}},  // mirror
+};
+const char* kTwinMaterials =
+    R"({"name": "floor", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0], "metallicFactor": 0.0}},
+       {"name": "mirror", "pbrMetallicRoughness": {"baseColorFactor": [0.95, 0.95, 0.95, 1.0], "metallicFactor": 1.0, "roughnessFactor": 0.0}})";
+// 683 cd = 1 W/sr; at (0, 1.25, 1.5) in glTF axes = (0, -1.5, 1.25) in the scene's.
+const char* kTwinLightNode = R"({"translation": [0.0, 1.25, 1.5], "extensions": {"KHR_lights_punctual": {"light": 0}}})";
+const char* kTwinLights = R"({"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 683.0, "name": "key"}]}})";
+
+std::string twinGltf() {
+  return test::quadGltfJson(kTwinQuads, kTwinMaterials, kTwinLightNode, kTwinLights, test::dataUri(test::quadBuffer(kTwinQuads)),
+                            R"(, "extensionsUsed": ["KHR_lights_punctual"])");
+}
+
+template <typename GridT, typename Diff>
+void expectSameGrid(const GridT& expected, const GridT& actual, const char* name, Diff relativeDifference) {
+  ASSERT_EQ(expected.activeVoxelCount(), actual.activeVoxelCount()) << name;
+  const auto acc = actual.getConstAccessor();
+  std::size_t worst = 0;
+  double worstDiff = 0.0;
+  std::size_t n = 0;
+  for (auto it = expected.cbeginValueOn(); it; ++it, ++n) {
+    ASSERT_TRUE(acc.isValueOn(it.getCoord())) << name << " voxel " << it.getCoord() << " inactive in the glTF bake";
+    const double d = relativeDifference(*it, acc.getValue(it.getCoord()));
+    if (d > worstDiff) worstDiff = d, worst = n;
+  }
+  EXPECT_LE(worstDiff, 1e-6) << name << ": largest relative difference at active voxel " << worst;
+}
+
+TEST(Gltf, BakesTheSameGridsAsItsNativeTwin) {
+  const Scene native = parseScene(kNativeTwin, "twin.json");
+  Scene gltf = parseGltfScene(twinGltf(), "twin.gltf");
+  ASSERT_EQ(gltf.shapes.size(), 2u);
+  ASSERT_EQ(gltf.lights.size(), 1u);
+  EXPECT_EQ(gltf.lights[0].position, native.lights[0].position);
+  EXPECT_EQ(gltf.lights[0].intensityRgb(), native.lights[0].intensityRgb());
+  for (std::size_t s = 0; s < 2; ++s) {
+    EXPECT_EQ(gltf.shapes[s].mesh.positions, native.shapes[s].mesh.positions) << "shape " << s;
+    EXPECT_EQ(gltf.shapes[s].mesh.triangles, native.shapes[s].mesh.triangles) << "shape " << s;
+  }
+  EXPECT_EQ(gltf.materialOf(1).kind, MaterialKind::Mirror);
+  EXPECT_EQ(gltf.materialOf(1).reflectance, native.materialOf(1).reflectance);
+  gltf.bake = native.bake;
+
+  const bake::BakeResult a = test::bakeQuietly(native);
+  const bake::BakeResult b = test::bakeQuietly(gltf);
+  // The mirror's reflection reaches the floor: the comparison is about a real caustic.
+  ASSERT_GT(a.fluence->activeVoxelCount(), 1000u);
+  float peak = 0.0f;
+  for (auto it = a.fluence->cbeginValueOn(); it; ++it) peak = std::max(peak, *it);
+  ASSERT_GT(peak, 0.0f);
+  const auto relScalar = [](float x, float y) { return std::abs(double(x) - y) / std::max({std::abs(double(x)), std::abs(double(y)), 1e-30}); };
+  const auto relVec = [](const openvdb::Vec3f& x, const openvdb::Vec3f& y) {
+    return double((x - y).length()) / std::max({double(x.length()), double(y.length()), 1e-30});
+  };
+  expectSameGrid(*a.fluence, *b.fluence, "fluence", relScalar);
+  expectSameGrid(*a.fluenceRgb, *b.fluenceRgb, "fluence_rgb", relVec);
+  expectSameGrid(*a.flux, *b.flux, "flux", relVec);
+}
+
+TEST(Gltf, BinaryGlbGivesTheSameSceneAsTheGltf) {
+  const std::string json = test::quadGltfJson(kTwinQuads, kTwinMaterials, kTwinLightNode, kTwinLights, "");
+  const Scene fromGlb = parseGltfScene(test::glb(json, test::quadBuffer(kTwinQuads)), "twin.glb");
+  const Scene fromGltf = parseGltfScene(twinGltf(), "twin.gltf");
+  ASSERT_EQ(fromGlb.shapes.size(), fromGltf.shapes.size());
+  for (std::size_t s = 0; s < fromGlb.shapes.size(); ++s)
+    EXPECT_EQ(fromGlb.shapes[s].mesh.positions, fromGltf.shapes[s].mesh.positions);
+  EXPECT_EQ(fromGlb.lights[0].position, fromGltf.lights[0].position);
+}
+
+TEST(GltfUnits, CandelaToWattsPerSteradianUses683LumensPerWatt) {
+  EXPECT_DOUBLE_EQ(gltf::candelaToWattsPerSr(683.0), 1.0);
+  EXPECT_DOUBLE_EQ(gltf::candelaToWattsPerSr(1366.0), 2.0);
+  EXPECT_DOUBLE_EQ(gltf::candelaToWattsPerSr(0.0), 0.0);
+  // Through the loader: 2 * 683 cd with colour (1, 0.5, 0.25) is (2, 1, 0.5) W/sr per band.
+  const std::string lights =
+      R"({"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 1366.0, "color": [1.0, 0.5, 0.25]}]}})";
+  const Scene s = parseGltfScene(test::quadGltfJson({kTwinQuads[0]}, R"({})", kTwinLightNode, lights,
+                                                    test::dataUri(test::quadBuffer({kTwinQuads[0]}))),
+                                 "light.gltf");
+  ASSERT_EQ(s.lights.size(), 1u);
+  EXPECT_DOUBLE_EQ(s.lights[0].intensityRgb().x(), 2.0);
+  EXPECT_DOUBLE_EQ(s.lights[0].intensityRgb().y(), 1.0);
+  EXPECT_DOUBLE_EQ(s.lights[0].intensityRgb().z(), 0.5);
+}
+
+TEST(GltfUnits, YUpBecomesZUpByARotationAboutX) {
+  EXPECT_EQ(gltf::toSceneAxes(Vec3(1, 2, 3)), Vec3(1, -3, 2));
+  EXPECT_EQ(gltf::yUpToZUp().transform(Vec3(1, 2, 3)), Vec3(1, -3, 2));
+  EXPECT_DOUBLE_EQ(gltf::yUpToZUp().det(), 1.0);  // a rotation: winding and handedness kept
+  // glTF's up (+Y) is the scene's up (+Z); glTF's forward (-Z, a camera's view) is the scene's +Y.
+  EXPECT_EQ(gltf::toSceneAxes(Vec3(0, 1, 0)), Vec3(0, 0, 1));
+  EXPECT_EQ(gltf::toSceneAxes(Vec3(0, 0, -1)), Vec3(0, 1, 0));
+}
+
+TEST(GltfUnits, NodeTransformsComposeParentTimesLocalAsTrs) {
+  // Child: scale 2, rotate +90 degrees about +Y (x -> -z), translate (0, 0, 1); parent: translate (1, 0, 0).
+  const double h = std::sqrt(0.5);
+  const Mat4 child = gltf::matrixFromTrs(Vec3(0, 0, 1), {0.0, h, 0.0, h}, Vec3(2, 2, 2));
+  const Mat4 parent = gltf::matrixFromTrs(Vec3(1, 0, 0), {0.0, 0.0, 0.0, 1.0}, Vec3(1, 1, 1));
+  const Vec3 p = gltf::composeNode(parent, child).transform(Vec3(1, 0, 0));
+  // (1,0,0) -> scale (2,0,0) -> rotate (0,0,-2) -> translate (0,0,-1) -> parent (1,0,-1).
+  EXPECT_NEAR(p.x(), 1.0, 1e-12);
+  EXPECT_NEAR(p.y(), 0.0, 1e-12);
+  EXPECT_NEAR(p.z(), -1.0, 1e-12);
+  // The column-major `matrix` form of the same child transform gives the same matrix.
+  const std::array<double, 16> columnMajor = {0, 0, -2, 0, 0, 2, 0, 0, 2, 0, 0, 0, 0, 0, 1, 1};
+  const Mat4 fromMatrix = gltf::matrixFromColumnMajor(columnMajor);
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) EXPECT_NEAR(fromMatrix(r, c), child(r, c), 1e-12) << r << "," << c;
+
+  // Through the loader: a light two levels down the hierarchy (matrix parent, TRS child).
+  const std::string nodes =
+      R"({"matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 1,0,0,1], "children": [2]},
+         {"translation": [0, 0, 1], "rotation": [0, 0.7071067811865476, 0, 0.7071067811865476], "scale": [2, 2, 2],
+          "children": [3]},
+         {"translation": [1, 0, 0], "extensions": {"KHR_lights_punctual": {"light": 0}}})";
+  // Only node 1 (after the mesh node) is a scene root: nodes 2 and 3 are its descendants.
+  std::string json = test::quadGltfJson({kTwinQuads[0]}, "{}", nodes, kTwinLights, test::dataUri(test::quadBuffer({kTwinQuads[0]})));
+  const std::string roots = "\"nodes\": [0,1,2,3]";
+  ASSERT_NE(json.find(roots), std::string::npos);
+  json.replace(json.find(roots), roots.size(), "\"nodes\": [0,1]");
+  const Scene s = parseGltfScene(json, "tree.gltf");
+  ASSERT_EQ(s.lights.size(), 1u);
+  // glTF (1, 0, -1) as above, in the scene's axes (x, -z, y) = (1, 1, 0).
+  EXPECT_NEAR(s.lights[0].position.x(), 1.0, 1e-12);
+  EXPECT_NEAR(s.lights[0].position.y(), 1.0, 1e-12);
+  EXPECT_NEAR(s.lights[0].position.z(), 0.0, 1e-12);
+}
+
+TEST(Gltf, MaterialsMapToDielectricMirrorAndDiffuse) {
+  const std::vector<GltfQuad> quads(4, kTwinQuads[1]);
+  const std::string materials =
+      R"({"extensions": {"KHR_materials_transmission": {"transmissionFactor": 1.0}, "KHR_materials_ior": {"ior": 1.33}},
+          "pbrMetallicRoughness": {"roughnessFactor": 0.0}},
+         {"extensions": {"KHR_materials_transmission": {"transmissionFactor": 1.0}}, "pbrMetallicRoughness": {"roughnessFactor": 0.0}},
+         {"pbrMetallicRoughness": {"baseColorFactor": [0.9, 0.8, 0.7, 1.0], "metallicFactor": 1.0, "roughnessFactor": 0.0}},
+         {"pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.25, 0.125, 1.0], "metallicFactor": 1.0, "roughnessFactor": 0.5}})";
+  std::vector<std::string> warnings;
+  const Scene s = parseGltfScene(test::quadGltfJson(quads, materials, kTwinLightNode, kTwinLights, test::dataUri(test::quadBuffer(quads))),
+                                 "materials.gltf", &warnings);
+  ASSERT_EQ(s.shapes.size(), 4u);
+  EXPECT_EQ(s.materialOf(0).kind, MaterialKind::Dielectric);
+  EXPECT_DOUBLE_EQ(s.materialOf(0).ior, 1.33);
+  EXPECT_EQ(s.materialOf(1).kind, MaterialKind::Dielectric);
+  EXPECT_DOUBLE_EQ(s.materialOf(1).ior, 1.5);  // KHR_materials_ior absent: 1.5
+  EXPECT_EQ(s.materialOf(2).kind, MaterialKind::Mirror);
+  EXPECT_EQ(s.materialOf(2).reflectance, Rgb(0.9, 0.8, 0.7));
+  EXPECT_EQ(s.materialOf(3).kind, MaterialKind::Diffuse);  // rough metal: diffuse, with a warning
+  EXPECT_EQ(s.materialOf(3).albedo, Rgb(0.5, 0.25, 0.125));
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_CONTAINS(warnings[0], "materials.gltf: /materials/3/pbrMetallicRoughness: metallic surfaces");
+  EXPECT_FALSE(s.bakeSettingsFromScene);
+  EXPECT_EQ(s.sourceUpAxis, "y");
+}
+
+TEST(Gltf, BakeSettingsDefaultFromTheSceneSize) {
+  const Scene s = parseGltfScene(twinGltf(), "twin.gltf");
+  // The floor is 4 wide: 4 / 256 voxels.
+  EXPECT_DOUBLE_EQ(s.bake.voxelSize, 4.0 / 256.0);
+  EXPECT_TRUE(s.bake.autoBounds);
+  EXPECT_EQ(s.bake.lightImageResolution, BakeSettings().lightImageResolution);
+}
+
+// The message of the InputError that parsing `json` throws ("" if none).
+std::string errorOf(const std::string& json, const std::string& name = "bad.gltf") {
+  try {
+    parseGltfScene(json, name);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string twinWith(const std::string& from, const std::string& to) {
+  std::string json = twinGltf();
+  const auto at = json.find(from);
+  if (at == std::string::npos) return "(pattern not found: " + from + ")";
+  return json.replace(at, from.size(), to);
+}
+
+TEST(GltfErrors, NameTheFileAndTheJsonPointer) {
+  EXPECT_CONTAINS(errorOf(twinWith("\"indices\": 2, \"material\": 1}", "\"indices\": 2, \"material\": 1, \"mode\": 1}")),
+                  "bad.gltf: /meshes/1/primitives/0/mode: mode 1 is not a triangle mode");
+  EXPECT_CONTAINS(errorOf(twinWith("\"type\": \"point\"", "\"type\": \"spot\", \"spot\": {}")),
+                  "bad.gltf: /extensions/KHR_lights_punctual/lights/0/type: \"spot\" lights are not supported yet");
+  EXPECT_CONTAINS(errorOf(twinWith("\"type\": \"point\"", "\"type\": \"directional\"")),
+                  "/extensions/KHR_lights_punctual/lights/0/type: \"directional\" lights are not supported yet");
+  EXPECT_CONTAINS(errorOf(twinWith("\"attributes\": {\"POSITION\": 1}", "\"attributes\": {\"POSITION\": 7}")),
+                  "bad.gltf: /meshes/1/primitives/0/attributes/POSITION: accessor index 7 is out of range");
+  EXPECT_CONTAINS(errorOf(twinWith("\"count\": 6", "\"count\": 60")), "bad.gltf: /accessors/2: 60 elements");
+  EXPECT_CONTAINS(errorOf(twinWith("\"indices\": 2, \"material\": 1}", "\"indices\": 9, \"material\": 1}")),
+                  "bad.gltf: /meshes/1/primitives/0/indices: accessor index 9 is out of range");
+  EXPECT_CONTAINS(errorOf(twinWith("\"indices\": 2, \"material\": 1}", "\"indices\": 9, \"material\": 1}")),
+                  "bad.gltf: /meshes/1/primitives/0/indices: accessor index 9 is out of range");
+  EXPECT_CONTAINS(errorOf(twinWith("\"extensionsUsed\"", "\"extensionsRequired\": [\"KHR_draco_mesh_compression\"], \"extensionsUsed\"")),
+                  "bad.gltf: /extensionsRequired/0: the file requires the extension \"KHR_draco_mesh_compression\"");
+  EXPECT_CONTAINS(errorOf(twinWith(test::dataUri(test::quadBuffer(kTwinQuads)), "\"no_such_buffer.bin\"")),
+                  "bad.gltf: /buffers/0/uri: cannot open buffer file");
+  EXPECT_CONTAINS(errorOf(twinWith("\"light\": 0", "\"light\": 3")),
+                  "bad.gltf: /nodes/2/extensions/KHR_lights_punctual/light: light index 3 is out of range");
+  EXPECT_CONTAINS(errorOf(twinWith("\"scenes\": [{\"nodes\": [0,1,2]}]", "\"scenes\": [{\"nodes\": [2]}]")),
+                  "bad.gltf: /scenes/0: the scene has no triangle mesh");
+  EXPECT_CONTAINS(errorOf(twinWith("{\"mesh\": 0}", "{\"mesh\": 0, \"children\": [0]}")),
+                  "bad.gltf: /nodes/0: the node is reached twice");
+  EXPECT_CONTAINS(errorOf("{\"asset\": {\"version\": \"2.0\"}, "), "bad.gltf: not a valid glTF 2.0 file");
+  EXPECT_CONTAINS(errorOf("glTF\x02\0\0\0", "bad.glb"), "bad.glb: not a valid glTF 2.0 binary");
+}
+
+TEST(GltfErrors, SettingsFileAndVoxelSizeOverrideTheDefaults) {
+  const fs::path dir = fs::temp_directory_path() / ("caustic_gltf_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path settings = dir / "settings.json";
+  {
+    std::ofstream(settings) << R"({"voxel_size": 0.05, "light_image_resolution": 8, "max_specular_events": 2})";
+  }
+  Scene s = parseGltfScene(twinGltf(), "twin.gltf");
+  applyBakeOverrides(s, {settings.string(), 0.0});
+  EXPECT_DOUBLE_EQ(s.bake.voxelSize, 0.05);
+  EXPECT_EQ(s.bake.lightImageResolution, 8);
+  applyBakeOverrides(s, {"", 0.03});
+  EXPECT_DOUBLE_EQ(s.bake.voxelSize, 0.03);
+  {
+    std::ofstream(settings) << R"({"voxel_size": 0.05, "light_image_resolution": 8, "max_specular_event": 2})";
+  }
+  try {
+    applyBakeOverrides(s, {settings.string(), 0.0});
+    ADD_FAILURE() << "a misspelt key is accepted";
+  } catch (const InputError& e) {
+    EXPECT_CONTAINS(e.what(), settings.string() + ": /max_specular_event: unknown key \"max_specular_event\"");
+  }
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace caustic
