@@ -16,14 +16,18 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 
 namespace caustic::bake {
 namespace {
 
+// Scalar grids are fog volumes (a density-like quantity every consumer can render); vector grids
+// are GRID_UNKNOWN: OpenVDB's classes are level set, fog volume and staggered, none fits, and
+// NanoVDB's validator rejects a Vec3 grid tagged fog volume (issue 15).
 void describeGrid(openvdb::GridBase& grid, const char* name, const char* description) {
   grid.setName(name);
-  grid.setGridClass(openvdb::GRID_FOG_VOLUME);
+  grid.setGridClass(grid.isType<openvdb::FloatGrid>() ? openvdb::GRID_FOG_VOLUME : openvdb::GRID_UNKNOWN);
   grid.insertMeta("units", openvdb::StringMetadata("W/m^2"));
   grid.insertMeta("description", openvdb::StringMetadata(description));
 }
@@ -71,7 +75,61 @@ bool looksLikeUuid(const std::string& bytes, size_t at) {
   return true;
 }
 
+// caustic_light_count, then per light i: caustic_light<i>_type ("point"), _name, _position
+// (world, scene units), _intensity (W/sr per RGB band: intensity times colour), _colour.
+void insertLightMetadata(openvdb::MetaMap& meta, const Scene& scene) {
+  meta.insertMeta("caustic_light_count", openvdb::Int32Metadata(int(scene.lights.size())));
+  for (size_t i = 0; i < scene.lights.size(); ++i) {
+    const PointLight& l = scene.lights[i];
+    const std::string key = "caustic_light" + std::to_string(i) + "_";
+    meta.insertMeta(key + "type", openvdb::StringMetadata("point"));
+    meta.insertMeta(key + "name", openvdb::StringMetadata(l.name));
+    meta.insertMeta(key + "position", openvdb::Vec3DMetadata(l.position));
+    meta.insertMeta(key + "intensity", openvdb::Vec3DMetadata(l.intensityRgb()));
+    meta.insertMeta(key + "colour", openvdb::Vec3DMetadata(l.colour));
+  }
+}
+
 }  // namespace
+
+openvdb::MetaMap causticsMetadata(const BakeResult& result, const Scene& scene) {
+  openvdb::MetaMap meta;
+  const BakeSettings& b = scene.bake;
+  meta.insertMeta(grids::kMetaUnits, openvdb::StringMetadata("length: scene units (m); fluence, flux: W/m^2; light intensity: W/sr; light position: scene units"));
+  meta.insertMeta(grids::kMetaVersion, openvdb::StringMetadata(CAUSTICS_VERSION));
+  meta.insertMeta(grids::kMetaFormatVersion, openvdb::Int32Metadata(grids::kGridFormatVersion));
+  meta.insertMeta("caustic_scene", openvdb::StringMetadata(scene.sourcePath));
+  meta.insertMeta("caustic_scene_file", openvdb::StringMetadata(std::filesystem::path(scene.sourcePath).filename().string()));
+  // The grids are always +Z up; where the scene file was not (glTF), how it was converted.
+  meta.insertMeta("caustic_up_axis", openvdb::StringMetadata("z"));
+  meta.insertMeta("caustic_source_up_axis", openvdb::StringMetadata(scene.sourceUpAxis));
+  if (!scene.axisConversion.empty())
+    meta.insertMeta("caustic_axis_conversion", openvdb::StringMetadata(scene.axisConversion));
+  meta.insertMeta("caustic_bake_settings", openvdb::StringMetadata(scene.bakeSettingsFromScene ? "scene" : "derived or command line"));
+  insertLightMetadata(meta, scene);
+  meta.insertMeta("caustic_scene_hash", openvdb::StringMetadata(sceneContentHash(scene)));
+  meta.insertMeta("caustic_voxel_size", openvdb::DoubleMetadata(b.voxelSize));
+  meta.insertMeta("caustic_bounds_auto", openvdb::BoolMetadata(b.autoBounds));
+  meta.insertMeta("caustic_bounds_min", openvdb::Vec3DMetadata(result.stats.gridBounds.min));
+  meta.insertMeta("caustic_bounds_max", openvdb::Vec3DMetadata(result.stats.gridBounds.max));
+  meta.insertMeta("caustic_light_image_resolution", openvdb::Int32Metadata(b.lightImageResolution));
+  meta.insertMeta("caustic_light_image_max_level", openvdb::Int32Metadata(b.lightImageMaxLevel));
+  meta.insertMeta("caustic_flux_cutoff", openvdb::DoubleMetadata(b.fluxCutoff));
+  meta.insertMeta("caustic_edge_refine_levels", openvdb::Int32Metadata(b.edgeRefineLevels));
+  meta.insertMeta("caustic_boundary_bisections", openvdb::Int32Metadata(b.boundaryBisections));
+  meta.insertMeta("caustic_refine_path_throughput", openvdb::DoubleMetadata(b.refinePathThroughput));
+  meta.insertMeta("caustic_refine_flux_variation", openvdb::DoubleMetadata(b.refineFluxVariation));
+  meta.insertMeta("caustic_weak_branch_throughput", openvdb::DoubleMetadata(b.weakBranchThroughput));
+  meta.insertMeta("caustic_max_specular_events", openvdb::Int32Metadata(b.maxSpecularEvents));
+  meta.insertMeta("caustic_receiver_extension_voxels", openvdb::DoubleMetadata(b.receiverExtension));
+  meta.insertMeta("caustic_narrow_band_voxels", openvdb::DoubleMetadata(b.narrowBandVoxels));
+  meta.insertMeta("caustic_flux_model", openvdb::StringMetadata(
+                                            b.fluxModel == FluxModel::Wavefront ? "wavefront" : "triangle-area"));
+  meta.insertMeta("caustic_tolerance", openvdb::DoubleMetadata(b.tolerance));
+  meta.insertMeta("caustic_voxel_filter", openvdb::StringMetadata("box"));
+
+  return meta;
+}
 
 std::string contentUuid(const std::string& fileBytes) {
   // A fixed namespace for name-based (version 5, SHA-1) UUIDs of caustics files.
@@ -144,8 +202,7 @@ void writeCausticsVdb(const BakeResult& result, const Scene& scene, const std::s
   out.commit();
 }
 
-void writeCausticsVdb(const BakeResult& result, const Scene& scene, StagedOutput& out) {
-  checkFiniteGrids(result, scene.sourcePath.empty() ? std::string("the scene") : scene.sourcePath);
+openvdb::GridCPtrVec describedCausticGrids(const BakeResult& result) {
   openvdb::initialize();
   auto fluence = result.fluence->deepCopy();
   auto rgb = result.fluenceRgb->deepCopy();
@@ -155,34 +212,6 @@ void writeCausticsVdb(const BakeResult& result, const Scene& scene, StagedOutput
   rgb->setVectorType(openvdb::VEC_INVARIANT);
   describeGrid(*flux, grids::kFlux, "flux vector: sum of flux density times unit propagation direction");
   flux->setVectorType(openvdb::VEC_CONTRAVARIANT_RELATIVE);
-
-  openvdb::MetaMap meta;
-  const BakeSettings& b = scene.bake;
-  meta.insertMeta(grids::kMetaUnits, openvdb::StringMetadata("length: scene units (m); fluence, flux: W/m^2"));
-  meta.insertMeta(grids::kMetaVersion, openvdb::StringMetadata(CAUSTICS_VERSION));
-  meta.insertMeta(grids::kMetaFormatVersion, openvdb::Int32Metadata(grids::kGridFormatVersion));
-  meta.insertMeta("caustic_scene", openvdb::StringMetadata(scene.sourcePath));
-  meta.insertMeta("caustic_scene_hash", openvdb::StringMetadata(sceneContentHash(scene)));
-  meta.insertMeta("caustic_voxel_size", openvdb::DoubleMetadata(b.voxelSize));
-  meta.insertMeta("caustic_bounds_auto", openvdb::BoolMetadata(b.autoBounds));
-  meta.insertMeta("caustic_bounds_min", openvdb::Vec3DMetadata(result.stats.gridBounds.min));
-  meta.insertMeta("caustic_bounds_max", openvdb::Vec3DMetadata(result.stats.gridBounds.max));
-  meta.insertMeta("caustic_light_image_resolution", openvdb::Int32Metadata(b.lightImageResolution));
-  meta.insertMeta("caustic_light_image_max_level", openvdb::Int32Metadata(b.lightImageMaxLevel));
-  meta.insertMeta("caustic_flux_cutoff", openvdb::DoubleMetadata(b.fluxCutoff));
-  meta.insertMeta("caustic_edge_refine_levels", openvdb::Int32Metadata(b.edgeRefineLevels));
-  meta.insertMeta("caustic_boundary_bisections", openvdb::Int32Metadata(b.boundaryBisections));
-  meta.insertMeta("caustic_refine_path_throughput", openvdb::DoubleMetadata(b.refinePathThroughput));
-  meta.insertMeta("caustic_refine_flux_variation", openvdb::DoubleMetadata(b.refineFluxVariation));
-  meta.insertMeta("caustic_weak_branch_throughput", openvdb::DoubleMetadata(b.weakBranchThroughput));
-  meta.insertMeta("caustic_max_specular_events", openvdb::Int32Metadata(b.maxSpecularEvents));
-  meta.insertMeta("caustic_receiver_extension_voxels", openvdb::DoubleMetadata(b.receiverExtension));
-  meta.insertMeta("caustic_narrow_band_voxels", openvdb::DoubleMetadata(b.narrowBandVoxels));
-  meta.insertMeta("caustic_flux_model", openvdb::StringMetadata(
-                                            b.fluxModel == FluxModel::Wavefront ? "wavefront" : "triangle-area"));
-  meta.insertMeta("caustic_tolerance", openvdb::DoubleMetadata(b.tolerance));
-  meta.insertMeta("caustic_voxel_filter", openvdb::StringMetadata("box"));
-
   openvdb::GridCPtrVec grids{fluence, rgb, flux};
   if (result.modelError) {
     openvdb::FloatGrid::Ptr error = result.modelError->deepCopy();
@@ -190,7 +219,12 @@ void writeCausticsVdb(const BakeResult& result, const Scene& scene, StagedOutput
                  "flux model error estimate: |wavefront - triangle-area| flux density, summed over beams");
     grids.push_back(error);
   }
-  writeVdb(out, grids, meta);
+  return grids;
+}
+
+void writeCausticsVdb(const BakeResult& result, const Scene& scene, StagedOutput& out) {
+  checkFiniteGrids(result, scene.sourcePath.empty() ? std::string("the scene") : scene.sourcePath);
+  writeVdb(out, describedCausticGrids(result), causticsMetadata(result, scene));
 }
 
 BakeResult readCausticsVdb(const std::string& path) {

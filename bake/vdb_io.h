@@ -34,4 +34,11 @@ void checkFiniteGrids(const BakeResult& result, const std::string& where);
 // temporary file of `out`, not committed (docs/grid-format.md).
 void writeCausticsVdb(const BakeResult& result, const Scene& scene, StagedOutput& out);
 
+// Copies of the result's grids with their names, classes, units and descriptions
+// (docs/grid-format.md), as written to the .vdb and the .nvdb.
+openvdb::GridCPtrVec describedCausticGrids(const BakeResult& result);
+// The file metadata of the caustics .vdb: units, versions, the scene (path, file name, hash, up
+// axis, lights) and the bake settings.
+openvdb::MetaMap causticsMetadata(const BakeResult& result, const Scene& scene);
+
 }  // namespace caustic::bake
