@@ -2,6 +2,7 @@
 // file. Parses options, calls the library, and is the only place that catches exceptions.
 #include "bake_report.h"
 #include "baker.h"
+#include "nanovdb_io.h"
 #include "process_memory.h"
 #include "vdb_io.h"
 
@@ -9,7 +10,7 @@
 #include "scene/cli_main.h"
 #include "scene/errors.h"
 #include "scene/image_check.h"
-#include "scene/scene_json.h"
+#include "scene/scene_file.h"
 
 #include <CLI/CLI.hpp>
 
@@ -47,13 +48,23 @@ std::string replaceAll(std::string s, const std::string& from, const std::string
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "caustic-bake: trace light beams from the point lights of SCENE.json through perfect\n"
+      "caustic-bake: trace light beams from the point lights of SCENE (.json, or glTF 2.0 .gltf/.glb) through perfect\n"
       "reflections and refractions and write the caustic flux (fluence, RGB fluence and flux\n"
       "vector, W/m^2) into a sparse OpenVDB file. See docs/scene-format.md and docs/grid-format.md."};
   std::string scenePath, outPath, statsPath;
   caustic::bake::BakeOptions options;
-  app.add_option("scene", scenePath, "scene description (JSON)")->required();
+  app.add_option("scene", scenePath, "scene description (native JSON, or glTF 2.0 .gltf/.glb)")->required();
   app.add_option("-o,--output", outPath, "output .vdb file")->required();
+  std::string nanovdbPath;
+  app.add_option("--nanovdb", nanovdbPath, "also write the grids as a NanoVDB file (.nvdb; names and classes, no metadata)");
+  caustic::BakeOverrides overrides;
+  app.add_option("--settings", overrides.settingsPath,
+                 "bake settings file: a JSON object with the keys of a scene's \"bake\" object (docs/scene-format.md); "
+                 "replaces the scene's (a glTF scene's default from its size)");
+  app.add_option("--voxel-size", overrides.voxelSize,
+                 "voxel size in scene units (overrides the scene's, the settings file's or the glTF default: "
+                 "the largest extent of the geometry / 256)")
+      ->check(CLI::PositiveNumber);
   app.add_option("--stats", statsPath, "also write the bake statistics as JSON to this file");
   app.add_option("--light-image", options.lightImagePicture,
                  "also write the subdivided light image as a PNG (cube faces +x -x +y / -y +z -z; "
@@ -81,14 +92,17 @@ int main(int argc, char** argv) {
     // Every output path is checked before any work: a bake never fails late on one of them.
     std::vector<caustic::PlannedOutput> outputs{{"-o", outPath}};
     if (!statsPath.empty()) outputs.push_back({"--stats", statsPath});
+    if (!nanovdbPath.empty()) outputs.push_back({"--nanovdb", nanovdbPath});
     const std::string picturePath = options.lightImagePicture;
     if (!picturePath.empty()) {
       if (!endsWithPng(picturePath))
         throw caustic::InputError("--light-image: the picture must be a .png file, got '" + picturePath + "'");
       outputs.push_back({"--light-image", picturePath});
     }
-    caustic::checkOutputPaths(outputs, {scenePath});
-    caustic::Scene scene = caustic::loadScene(scenePath);
+    const std::vector<std::string> inputs{scenePath, overrides.settingsPath};
+    caustic::checkOutputPaths(outputs, inputs);
+    caustic::Scene scene = caustic::loadSceneFile(scenePath, "caustic-bake");
+    caustic::applyBakeOverrides(scene, overrides);
     if (tolerance >= 0.0) scene.bake.tolerance = tolerance;
     if (!fluxModel.empty())
       scene.bake.fluxModel = fluxModel == "wavefront" ? caustic::FluxModel::Wavefront : caustic::FluxModel::TriangleArea;
@@ -98,6 +112,8 @@ int main(int argc, char** argv) {
     caustic::StagedOutput vdb(outPath, "caustics grids");
     std::unique_ptr<caustic::StagedOutput> stats;
     if (!statsPath.empty()) stats = std::make_unique<caustic::StagedOutput>(statsPath, "statistics");
+    std::unique_ptr<caustic::StagedOutput> nanovdb;
+    if (!nanovdbPath.empty()) nanovdb = std::make_unique<caustic::StagedOutput>(nanovdbPath, "NanoVDB grids");
     std::vector<std::unique_ptr<caustic::StagedOutput>> pictures;
     if (!picturePath.empty()) {
       // The baker writes one picture per light, "NAME_light<i>.png" when there are several: it is
@@ -114,7 +130,7 @@ int main(int argc, char** argv) {
           pictures.push_back(std::make_unique<caustic::StagedOutput>(finalPath, "light-image picture",
                                                                      lightPicturePath(stagedBase, l)));
         }
-        caustic::checkOutputPaths(outputs, {scenePath});
+        caustic::checkOutputPaths(outputs, inputs);
         options.lightImagePicture = stagedBase;
       }
     }
@@ -138,9 +154,10 @@ int main(int argc, char** argv) {
         picture->fail(e.what());
       }
     }
-    caustic::bake::writeCausticsVdb(result, scene, vdb);
+    caustic::bake::writeCausticsVdb(result, scene, vdb);  // checks the grids are finite first
+    if (nanovdb) caustic::bake::writeNanoVdb(*nanovdb, caustic::bake::describedCausticGrids(result));
     if (stats) caustic::bake::writeJsonFile(caustic::bake::statsToJson(result.stats), *stats);
-    std::vector<caustic::StagedOutput*> staged{&vdb, stats.get()};
+    std::vector<caustic::StagedOutput*> staged{&vdb, stats.get(), nanovdb.get()};
     for (auto& picture : pictures) staged.push_back(picture.get());
     caustic::commitAll(staged);
     // An empty bake is not an error (a scene can be lit only directly), but it is never silent.
