@@ -26,15 +26,18 @@ std::vector<std::string> causticsMismatches(const openvdb::MetaMap& meta, const 
   const std::string sceneName = scene.sourcePath.empty() ? std::string("the scene") : scene.sourcePath;
   std::string bakedFrom;
   if (auto m = meta.getMetadata<openvdb::StringMetadata>("caustic_scene")) bakedFrom = " (baked from " + m->value() + ")";
-  // A scene whose bake settings are not its own (glTF, derived from its size; or replaced on
-  // caustic-bake's command line) says nothing about the voxel size and bounds: only the hash counts.
-  if (auto m = scene.bakeSettingsFromScene ? meta.getMetadata<openvdb::DoubleMetadata>("caustic_voxel_size") : nullptr) {
+  // Where the bake settings were not the scene file's own (a glTF scene's, derived from its size,
+  // or given on caustic-bake's command line: caustic_bake_settings), the scene says nothing about
+  // the voxel size and bounds: only the hash counts.
+  const auto source = meta.getMetadata<openvdb::StringMetadata>("caustic_bake_settings");
+  const bool compareSettings = scene.bakeSettingsFromScene && (!source || source->value() == "scene");
+  if (auto m = compareSettings ? meta.getMetadata<openvdb::DoubleMetadata>("caustic_voxel_size") : nullptr) {
     const double h = scene.bake.voxelSize;
     if (!close(m->value(), h, std::max(std::abs(h), std::abs(m->value()))))
       out.push_back("caustic_voxel_size is " + show(m->value()) + " in " + path + bakedFrom + ", but /bake/voxel_size is " +
                     show(h) + " in " + sceneName);
   }
-  if (auto m = scene.bakeSettingsFromScene ? meta.getMetadata<openvdb::BoolMetadata>("caustic_bounds_auto") : nullptr) {
+  if (auto m = compareSettings ? meta.getMetadata<openvdb::BoolMetadata>("caustic_bounds_auto") : nullptr) {
     if (m->value() != scene.bake.autoBounds) {
       out.push_back(std::string("caustic_bounds_auto is ") + (m->value() ? "true" : "false") + " in " + path + bakedFrom +
                     ", but /bake/bounds is " + (scene.bake.autoBounds ? "automatic" : "given") + " in " + sceneName);

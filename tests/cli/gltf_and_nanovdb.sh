@@ -186,6 +186,20 @@ rc2=0
   >"$logs/stdout" 2>>"$logs/stderr" || rc2=$?
 if [ "$rc" -ne 0 ] || [ "$rc2" -ne 0 ]; then fail "bake --voxel-size 0.05 and render" "exit statuses $rc, $rc2"; else pass "bake --voxel-size 0.05 and render"; fi
 
+# A native scene baked with --voxel-size renders without --force: the file records that its
+# settings came from the command line (caustic_bake_settings), so only the scene hash is compared.
+native="${CAUSTICS_DATA_DIR:-}/scenes/flat_mirror.json"
+if [ -f "$native" ]; then
+  rc=0
+  "$CAUSTIC_BAKE" "$native" -o "$good/native.vdb" --voxel-size 0.05 -q >"$logs/stdout" 2>"$logs/stderr" || rc=$?
+  rc2=0
+  "$CAUSTIC_RENDER" "$native" --caustics "$good/native.vdb" -o "$good/native.exr" --width 16 --height 12 -q \
+    >"$logs/stdout" 2>>"$logs/stderr" || rc2=$?
+  if [ "$rc" -ne 0 ] || [ "$rc2" -ne 0 ]; then fail "native scene with --voxel-size renders" "exit statuses $rc, $rc2"; else pass "native scene with --voxel-size renders"; fi
+else
+  skip "native scene with --voxel-size: CAUSTICS_DATA_DIR is not set"
+fi
+
 # ---------------------------------------------------------------------------------------------
 # Bad input: exit 1, the message on stderr, no output.
 expect_error() {  # NAME MESSAGE-FRAGMENT ARGS...
