@@ -217,6 +217,78 @@ TEST(Gltf, BakeSettingsDefaultFromTheSceneSize) {
   EXPECT_EQ(s.bake.lightImageResolution, BakeSettings().lightImageResolution);
 }
 
+TEST(Gltf, NormalsFollowTheNodeTransformIntoTheSceneAxes) {
+  // One quad with vertex normals +Y (glTF), on a node scaled by 3 and rotated +90 degrees about
+  // glTF's +Z: the normal becomes glTF (-1, 0, 0), in scene axes (x, -z, y) = (-1, 0, 0), unit length.
+  std::string bytes = test::quadBuffer({kTwinQuads[0]});
+  std::string normals;
+  for (int k = 0; k < 4; ++k) {
+    const float n[3] = {0.0f, 1.0f, 0.0f};
+    normals.append(reinterpret_cast<const char*>(n), 12);
+  }
+  bytes.insert(48, normals);
+  const double h = std::sqrt(0.5);
+  const std::string json =
+      R"({"asset": {"version": "2.0"}, "scenes": [{"nodes": [0, 1]}],
+          "nodes": [{"mesh": 0, "scale": [3, 3, 3], "rotation": [0, 0, )" + std::to_string(h) + ", " + std::to_string(h) + R"(]}, )" +
+      kTwinLightNode + R"(],
+          "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1}, "indices": 2}]}],
+          "accessors": [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3"},
+                        {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC3"},
+                        {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}],
+          "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 48}, {"buffer": 0, "byteOffset": 48, "byteLength": 48},
+                          {"buffer": 0, "byteOffset": 96, "byteLength": 12}],
+          "buffers": [{"byteLength": 108, "uri": )" + test::dataUri(bytes) + R"(}],
+          "extensions": )" + kTwinLights + "}";
+  const Scene s = parseGltfScene(json, "normals.gltf");
+  ASSERT_EQ(s.shapes.size(), 1u);
+  const TriangleMesh& m = s.shapes[0].mesh;
+  ASSERT_EQ(m.normals.size(), m.positions.size());
+  for (const Vec3& n : m.normals) {
+    EXPECT_NEAR(n.x(), -1.0, 1e-6);
+    EXPECT_NEAR(n.y(), 0.0, 1e-6);
+    EXPECT_NEAR(n.z(), 0.0, 1e-6);
+  }
+  // The material-less primitive gets the spec's default material: diffuse, albedo 1.
+  EXPECT_EQ(s.materialOf(0).kind, MaterialKind::Diffuse);
+  EXPECT_EQ(s.materialOf(0).albedo, Rgb(1.0));
+}
+
+TEST(Gltf, FirstCameraBecomesTheRenderCamera) {
+  // A camera at glTF (0, 1, 5) looking along its -Z: in scene axes at (0, -5, 1) looking along +Y, up +Z.
+  const std::string nodes = std::string(kTwinLightNode) + R"(, {"camera": 0, "translation": [0, 1, 5]})";
+  const std::string cameras =
+      R"(, "cameras": [{"type": "perspective", "perspective": {"yfov": 0.5, "aspectRatio": 2.0, "znear": 0.1}}])";
+  const Scene s = parseGltfScene(test::quadGltfJson(kTwinQuads, kTwinMaterials, nodes, kTwinLights,
+                                                    test::dataUri(test::quadBuffer(kTwinQuads)), cameras),
+                                 "camera.gltf");
+  EXPECT_NEAR(s.camera.eye.x(), 0.0, 1e-12);
+  EXPECT_NEAR(s.camera.eye.y(), -5.0, 1e-12);
+  EXPECT_NEAR(s.camera.eye.z(), 1.0, 1e-12);
+  const Vec3 view = normalized(s.camera.lookAt - s.camera.eye);
+  EXPECT_NEAR(view.y(), 1.0, 1e-12);
+  EXPECT_NEAR(s.camera.up.z(), 1.0, 1e-12);
+  EXPECT_NEAR(s.camera.fovYDegrees, 0.5 * 180.0 / M_PI, 1e-12);
+  EXPECT_EQ(s.camera.width, 1024);
+  EXPECT_EQ(s.camera.height, 512);
+}
+
+TEST(Gltf, EachKindOfIgnoredFeatureIsWarnedOnce) {
+  const char* textured =
+      R"({"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicFactor": 0.0}, "emissiveFactor": [1, 0, 0]},
+         {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicFactor": 0.0}, "emissiveFactor": [0, 1, 0]})";
+  std::vector<std::string> warnings;
+  parseGltfScene(test::quadGltfJson(kTwinQuads, textured, kTwinLightNode, kTwinLights, test::dataUri(test::quadBuffer(kTwinQuads))),
+                 "textured.gltf", &warnings);
+  int texture = 0, emission = 0;
+  for (const std::string& w : warnings) {
+    texture += w.find("textures are ignored") != std::string::npos;
+    emission += w.find("emission is ignored") != std::string::npos;
+  }
+  EXPECT_EQ(texture, 1);
+  EXPECT_EQ(emission, 1);
+}
+
 // The message of the InputError that parsing `json` throws ("" if none).
 std::string errorOf(const std::string& json, const std::string& name = "bad.gltf") {
   try {
