@@ -26,10 +26,10 @@
 #include "scene_gltf.h"
 
 #include "errors.h"
+#include "gltf_reader.h"
 #include "gltf_units.h"
 #include "input_file.h"
 
-#include <nlohmann/json.hpp>
 #include <tiny_gltf.h>
 
 #include <algorithm>
@@ -44,6 +44,11 @@
 namespace caustic {
 namespace {
 
+using gltf::GltfReader;
+using gltf::kSupportedExtensions;
+using gltf::readIndexAccessor;
+using gltf::readVec3Accessor;
+
 namespace fs = std::filesystem;
 
 constexpr double kDegenerateArea = 1e-14;       // as scene_json.cpp: |e1 x e2| <= this |e1| |e2|
@@ -52,9 +57,7 @@ constexpr double kMaxRadiometric = 1e30;        // as scene_json.cpp (W/sr, colo
 constexpr std::size_t kMaxNodeDepth = 1024;     // deeper node trees are refused (no exporter writes them)
 constexpr std::size_t kMaxErrorChars = 600;     // tinygltf's own message, cut after this
 
-// The extensions whose content is mapped; a file may require only these.
-const std::set<std::string> kSupportedExtensions = {"KHR_lights_punctual", "KHR_materials_transmission",
-                                                    "KHR_materials_ior"};
+
 
 std::string num(double v) {
   std::ostringstream s;
@@ -63,211 +66,6 @@ std::string num(double v) {
   return s.str();
 }
 
-std::string percentDecoded(const std::string& uri) {
-  std::string out;
-  for (std::size_t i = 0; i < uri.size(); ++i) {
-    if (uri[i] == '%' && i + 2 < uri.size() && std::isxdigit(static_cast<unsigned char>(uri[i + 1])) &&
-        std::isxdigit(static_cast<unsigned char>(uri[i + 2]))) {
-      out += char(std::stoi(uri.substr(i + 1, 2), nullptr, 16));
-      i += 2;
-    } else {
-      out += uri[i];
-    }
-  }
-  return out;
-}
-
-// The JSON of a .glb (glTF 2.0 spec, 4.4 "Binary glTF Layout": 12-byte header, then the JSON chunk
-// with its length and type), or the text of a .gltf; empty when it cannot be found.
-std::string jsonText(const std::string& bytes, bool binary) {
-  if (!binary) return bytes;
-  if (bytes.size() < 20) return {};
-  uint32_t length = 0, type = 0;
-  std::memcpy(&length, bytes.data() + 12, 4);
-  std::memcpy(&type, bytes.data() + 16, 4);
-  if (type != 0x4E4F534Au || length > bytes.size() - 20) return {};
-  return bytes.substr(20, length);
-}
-
-class GltfReader {
- public:
-  GltfReader(std::string file, std::vector<std::string>* warnings) : file_(std::move(file)), warnings_(warnings) {}
-
-  [[noreturn]] void fail(const std::string& pointer, const std::string& message) const {
-    throw InputError(file_ + ": " + pointer + ": " + message);
-  }
-  // One warning per kind.
-  void warn(const std::string& kind, const std::string& pointer, const std::string& message) {
-    if (!warnings_ || !warned_.insert(kind).second) return;
-    warnings_->push_back(file_ + ": " + pointer + ": " + message);
-  }
-
- private:
-  std::string file_;
-  std::vector<std::string>* warnings_;
-  std::set<std::string> warned_;
-};
-
-// Checks made on the JSON itself before tinygltf loads the file, where tinygltf's messages would
-// not name the place: required extensions, and external buffer files that cannot be read.
-void precheckJson(const std::string& text, const fs::path& baseDir, GltfReader& reader) {
-  const nlohmann::json doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (doc.is_discarded() || !doc.is_object()) return;  // tinygltf says what is wrong
-  if (auto it = doc.find("extensionsRequired"); it != doc.end() && it->is_array()) {
-    for (std::size_t i = 0; i < it->size(); ++i) {
-      const auto& name = (*it)[i];
-      if (name.is_string() && !kSupportedExtensions.count(name.get<std::string>()))
-        reader.fail("/extensionsRequired/" + std::to_string(i),
-                    "the file requires the extension " + name.dump() + ", which is not supported (supported: "
-                    "KHR_lights_punctual, KHR_materials_transmission, KHR_materials_ior)");
-    }
-  }
-  // tinygltf refuses an out-of-range index accessor (or its buffer view) with a message that names
-  // neither the primitive nor the accessor.
-  const auto array = [&](const char* key) -> const nlohmann::json* {
-    const auto it = doc.find(key);
-    return it != doc.end() && it->is_array() ? &*it : nullptr;
-  };
-  const nlohmann::json* meshes = array("meshes");
-  const nlohmann::json* accessors = array("accessors");
-  const nlohmann::json* views = array("bufferViews");
-  const std::size_t accessorCount = accessors ? accessors->size() : 0, viewCount = views ? views->size() : 0;
-  for (std::size_t m = 0; meshes && m < meshes->size(); ++m) {
-    const auto& mesh = (*meshes)[m];
-    const auto prims = mesh.is_object() ? mesh.find("primitives") : mesh.end();
-    if (!mesh.is_object() || prims == mesh.end() || !prims->is_array()) continue;
-    for (std::size_t p = 0; p < prims->size(); ++p) {
-      const auto& prim = (*prims)[p];
-      const auto idx = prim.is_object() ? prim.find("indices") : prim.end();
-      if (!prim.is_object() || idx == prim.end() || !idx->is_number_integer()) continue;
-      const long long a = idx->get<long long>();
-      if (a < 0 || std::size_t(a) >= accessorCount)
-        reader.fail("/meshes/" + std::to_string(m) + "/primitives/" + std::to_string(p) + "/indices",
-                    "accessor index " + std::to_string(a) + " is out of range (the file has " + std::to_string(accessorCount) +
-                        " accessors)");
-      const auto& accessor = (*accessors)[std::size_t(a)];
-      const auto view = accessor.is_object() ? accessor.find("bufferView") : accessor.end();
-      if (!accessor.is_object() || view == accessor.end() || !view->is_number_integer() || view->get<long long>() < 0 ||
-          std::size_t(view->get<long long>()) >= viewCount)
-        reader.fail("/accessors/" + std::to_string(a) + "/bufferView",
-                    "expected a buffer view index in [0, " + std::to_string(viewCount) + ") for the indices of /meshes/" +
-                        std::to_string(m) + "/primitives/" + std::to_string(p));
-    }
-  }
-  if (auto it = doc.find("buffers"); it != doc.end() && it->is_array()) {
-    for (std::size_t i = 0; i < it->size(); ++i) {
-      const auto& buffer = (*it)[i];
-      if (!buffer.is_object()) continue;
-      const auto uri = buffer.find("uri");
-      if (uri == buffer.end() || !uri->is_string()) continue;
-      const std::string u = uri->get<std::string>();
-      if (u.rfind("data:", 0) == 0) continue;
-      const fs::path file = baseDir / percentDecoded(u);
-      std::ifstream in(file, std::ios::binary);
-      if (!in)
-        reader.fail("/buffers/" + std::to_string(i) + "/uri",
-                    "cannot open buffer file '" + file.string() + "': " + std::strerror(errno));
-      std::error_code ec;
-      const auto size = fs::file_size(file, ec);
-      if (!ec && size > kMaxGltfFileBytes)
-        reader.fail("/buffers/" + std::to_string(i) + "/uri",
-                    "buffer file '" + file.string() + "' is " + describeBytes(size) + ", over the limit of " +
-                        describeBytes(kMaxGltfFileBytes));
-    }
-  }
-}
-
-// Typed reads of accessor data with every bound checked (glTF 2.0 spec, 3.6.2 "Accessors").
-class AccessorReader {
- public:
-  AccessorReader(const tinygltf::Model& model, const GltfReader& reader) : model_(model), reader_(reader) {}
-
-  // A float VEC3 accessor (POSITION, NORMAL), every component finite.
-  std::vector<Vec3> vec3(int index, const std::string& usedAt) const {
-    const std::string at = checkIndex(index, usedAt);
-    const tinygltf::Accessor& a = model_.accessors[std::size_t(index)];
-    if (a.type != TINYGLTF_TYPE_VEC3 || a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT)
-      reader_.fail(at, "expected a VEC3 accessor of FLOAT (componentType 5126) as " + usedAt +
-                           " needs (quantized attributes, KHR_mesh_quantization, are not supported)");
-    const Span s = span(a, at, 12);
-    std::vector<Vec3> out(a.count);
-    for (std::size_t i = 0; i < a.count; ++i) {
-      float v[3];
-      std::memcpy(v, s.data + i * s.stride, 12);
-      if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
-        reader_.fail(at, "element " + std::to_string(i) + " is not finite");
-      out[i] = Vec3(v[0], v[1], v[2]);
-    }
-    return out;
-  }
-
-  // An index accessor: SCALAR of UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT (3.7.2.1).
-  std::vector<uint32_t> indices(int index, const std::string& usedAt) const {
-    const std::string at = checkIndex(index, usedAt);
-    const tinygltf::Accessor& a = model_.accessors[std::size_t(index)];
-    std::size_t size = 0;
-    switch (a.componentType) {
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: size = 1; break;
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: size = 2; break;
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: size = 4; break;
-      default: size = 0;
-    }
-    if (a.type != TINYGLTF_TYPE_SCALAR || size == 0)
-      reader_.fail(at, "expected a SCALAR accessor of UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT for " + usedAt);
-    const Span s = span(a, at, size);
-    std::vector<uint32_t> out(a.count);
-    for (std::size_t i = 0; i < a.count; ++i) {
-      const unsigned char* p = s.data + i * s.stride;
-      if (size == 1) out[i] = p[0];
-      else if (size == 2) { uint16_t v; std::memcpy(&v, p, 2); out[i] = v; }
-      else std::memcpy(&out[i], p, 4);
-    }
-    return out;
-  }
-
- private:
-  struct Span {
-    const unsigned char* data;
-    std::size_t stride;
-  };
-
-  std::string checkIndex(int index, const std::string& usedAt) const {
-    if (index < 0 || std::size_t(index) >= model_.accessors.size())
-      reader_.fail(usedAt, "accessor index " + std::to_string(index) + " is out of range (the file has " +
-                               std::to_string(model_.accessors.size()) + " accessors)");
-    return "/accessors/" + std::to_string(index);
-  }
-
-  Span span(const tinygltf::Accessor& a, const std::string& at, std::size_t elementBytes) const {
-    if (a.sparse.isSparse) reader_.fail(at + "/sparse", "sparse accessors are not supported");
-    if (a.count == 0) reader_.fail(at + "/count", "expected at least one element");
-    if (a.bufferView < 0 || std::size_t(a.bufferView) >= model_.bufferViews.size())
-      reader_.fail(at + "/bufferView", "expected a buffer view index in [0, " + std::to_string(model_.bufferViews.size()) +
-                                           "), got " + std::to_string(a.bufferView));
-    const std::string viewAt = "/bufferViews/" + std::to_string(a.bufferView);
-    const tinygltf::BufferView& view = model_.bufferViews[std::size_t(a.bufferView)];
-    if (view.buffer < 0 || std::size_t(view.buffer) >= model_.buffers.size())
-      reader_.fail(viewAt + "/buffer", "buffer index " + std::to_string(view.buffer) + " is out of range");
-    const std::vector<unsigned char>& data = model_.buffers[std::size_t(view.buffer)].data;
-    const std::size_t stride = view.byteStride ? view.byteStride : elementBytes;
-    if (stride < elementBytes)
-      reader_.fail(viewAt + "/byteStride", "a stride of " + std::to_string(stride) + " bytes is less than an element (" +
-                                               std::to_string(elementBytes) + " bytes)");
-    // Everything in 64-bit sizes: count and offsets are bounded by the buffer sizes checked here.
-    const uint64_t last = uint64_t(a.byteOffset) + uint64_t(stride) * (uint64_t(a.count) - 1) + elementBytes;
-    if (a.count > data.size() || last > uint64_t(view.byteLength))
-      reader_.fail(at, std::to_string(a.count) + " elements from byte " + std::to_string(a.byteOffset) +
-                           " do not fit in the buffer view's " + std::to_string(view.byteLength) + " bytes");
-    if (uint64_t(view.byteOffset) + uint64_t(view.byteLength) > data.size())
-      reader_.fail(viewAt, "the view (" + std::to_string(view.byteLength) + " bytes from byte " +
-                               std::to_string(view.byteOffset) + ") does not fit in buffer " + std::to_string(view.buffer) +
-                               " (" + std::to_string(data.size()) + " bytes)");
-    return {data.data() + view.byteOffset + a.byteOffset, stride};
-  }
-
-  const tinygltf::Model& model_;
-  const GltfReader& reader_;
-};
 
 Rgb rgbOf(const std::vector<double>& v, Rgb fallback) {
   return v.size() >= 3 ? Rgb(v[0], v[1], v[2]) : fallback;
@@ -441,7 +239,7 @@ void meshToScene(TriangleMesh& mesh, const Mat4& toScene, const std::string& at,
 
 class SceneBuilder {
  public:
-  SceneBuilder(const tinygltf::Model& model, GltfReader& reader) : model_(model), reader_(reader), accessors_(model, reader) {}
+  SceneBuilder(const tinygltf::Model& model, GltfReader& reader) : model_(model), reader_(reader) {}
 
   Scene build() {
     checkLights();
@@ -548,9 +346,9 @@ class SceneBuilder {
       const auto pos = prim.attributes.find("POSITION");
       if (pos == prim.attributes.end()) reader_.fail(at + "/attributes", "expected a POSITION attribute");
       TriangleMesh m;
-      m.positions = accessors_.vec3(pos->second, at + "/attributes/POSITION");
+      m.positions = readVec3Accessor(model_, pos->second, at + "/attributes/POSITION", reader_);
       if (const auto nrm = prim.attributes.find("NORMAL"); nrm != prim.attributes.end()) {
-        m.normals = accessors_.vec3(nrm->second, at + "/attributes/NORMAL");
+        m.normals = readVec3Accessor(model_, nrm->second, at + "/attributes/NORMAL", reader_);
         if (m.normals.size() != m.positions.size())
           reader_.fail(at + "/attributes/NORMAL", std::to_string(m.normals.size()) + " normals for " +
                                                       std::to_string(m.positions.size()) + " positions");
@@ -559,7 +357,7 @@ class SceneBuilder {
       }
       std::vector<uint32_t> idx;
       if (prim.indices >= 0) {
-        idx = accessors_.indices(prim.indices, at + "/indices");
+        idx = readIndexAccessor(model_, prim.indices, at + "/indices", reader_);
         for (std::size_t i = 0; i < idx.size(); ++i)
           if (idx[i] >= m.positions.size())
             reader_.fail("/accessors/" + std::to_string(prim.indices), "index " + std::to_string(idx[i]) + " (element " +
@@ -663,7 +461,6 @@ class SceneBuilder {
 
   const tinygltf::Model& model_;
   GltfReader& reader_;
-  AccessorReader accessors_;
   Scene scene_;
   std::vector<bool> visited_;
   int defaultMaterial_ = -1;
@@ -702,7 +499,7 @@ Scene parseGltfScene(const std::string& bytes, const std::string& sourceName, st
   const bool binary = bytes.size() >= 4 && bytes.compare(0, 4, "glTF") == 0;
   if (bytes.size() > std::numeric_limits<unsigned int>::max())
     throw InputError(sourceName + ": the file is too large for tinygltf (4 GiB)");
-  precheckJson(jsonText(bytes, binary), baseDir, reader);
+  gltf::precheckJson(gltf::jsonText(bytes, binary), baseDir, reader);
 
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(skipImage, nullptr);

@@ -1,0 +1,59 @@
+// Reading a glTF file's data safely, for scene_gltf.cpp: messages that name the file and the JSON
+// pointer (and warnings once per kind), checks of the JSON before tinygltf loads it (required
+// extensions, index accessors, external buffer files: tinygltf's own messages name no place),
+// and typed accessor reads with every bound checked (glTF 2.0 spec, 3.6.2 "Accessors", 3.6.2.4
+// "Data Alignment", 4.4 "Binary glTF Layout").
+#pragma once
+#include "errors.h"
+#include "vec.h"
+
+#include <tiny_gltf.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace caustic::gltf {
+
+// The extensions whose content is mapped; a file may require only these.
+inline const std::set<std::string> kSupportedExtensions = {"KHR_lights_punctual", "KHR_materials_transmission",
+                                                           "KHR_materials_ior"};
+
+class GltfReader {
+ public:
+  GltfReader(std::string file, std::vector<std::string>* warnings) : file_(std::move(file)), warnings_(warnings) {}
+
+  [[noreturn]] void fail(const std::string& pointer, const std::string& message) const {
+    throw InputError(file_ + ": " + pointer + ": " + message);
+  }
+  // One warning per kind.
+  void warn(const std::string& kind, const std::string& pointer, const std::string& message) {
+    if (!warnings_ || !warned_.insert(kind).second) return;
+    warnings_->push_back(file_ + ": " + pointer + ": " + message);
+  }
+
+ private:
+  std::string file_;
+  std::vector<std::string>* warnings_;
+  std::set<std::string> warned_;
+};
+
+// The JSON of a .glb (the JSON chunk after the 12-byte header), or the text of a .gltf; empty when
+// it cannot be found.
+std::string jsonText(const std::string& bytes, bool binary);
+
+// Checks made on the JSON itself before tinygltf loads the file: extensionsRequired, the index
+// accessors of primitives and their buffer views, external buffer files that cannot be read or
+// are over kMaxGltfFileBytes. Malformed JSON is left to tinygltf to report.
+void precheckJson(const std::string& text, const std::filesystem::path& baseDir, const GltfReader& reader);
+
+// A float VEC3 accessor (POSITION, NORMAL), every component finite; `usedAt` is the pointer of
+// the reference to it.
+std::vector<Vec3> readVec3Accessor(const tinygltf::Model& model, int index, const std::string& usedAt, const GltfReader& reader);
+// An index accessor: SCALAR of UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT (3.7.2.1).
+std::vector<uint32_t> readIndexAccessor(const tinygltf::Model& model, int index, const std::string& usedAt,
+                                        const GltfReader& reader);
+
+}  // namespace caustic::gltf
