@@ -381,7 +381,7 @@ TEST(SceneJsonErrors, WrongTypesAndMissingKeys) {
 TEST(SceneJsonErrors, NewBakeSettings) {
   Json j = baseScene();
   j["bake"]["flux_model"] = "photons";
-  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/flux_model: expected \"triangle-area\" or \"wavefront\"");
+  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/flux_model: expected \"triangle-area\", \"wavefront\" or \"auto\"");
   j = baseScene();
   j["bake"]["flux_cutoff"] = 1.0;
   EXPECT_CONTAINS(errorOf(j), "test.json: /bake/flux_cutoff: expected a number in [0, 1)");
