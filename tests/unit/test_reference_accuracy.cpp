@@ -8,8 +8,8 @@
 // <scene>.json next to it). They are regenerated when a grid convention changes (voxel filter,
 // receiver extension, band); this test then holds the new default bake to the new reference.
 //
-// Measured when the references were made (2 cores): glass sphere 0.26% (bake ~20 s), ring 0.75%
-// (~1.5 s); see the closing note of the issue for the ladder of settings.
+// Measured when the references were last made (issue 11, exact box filter, 2 cores): glass sphere
+// 0.26% (bake ~13 s), ring 0.093% (~2 s); see the closing notes of issue 11 for the ladders.
 #include "bake/baker.h"
 #include "bake_quietly.h"
 #include "bench/grid_error.h"
