@@ -29,6 +29,7 @@ add_executable(scene_parser_fuzzer
   scene_parser_fuzzer.cpp
   ${CAUSTICS_ROOT}/scene/scene_json.cpp
   ${CAUSTICS_ROOT}/scene/mesh_obj.cpp
+  ${CAUSTICS_ROOT}/scene/input_file.cpp
   ${CAUSTICS_ROOT}/scene/scene.cpp)
 target_include_directories(scene_parser_fuzzer PRIVATE ${CAUSTICS_ROOT})
 target_include_directories(scene_parser_fuzzer SYSTEM PRIVATE /usr/include/Imath)
