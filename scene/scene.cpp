@@ -71,4 +71,35 @@ Bounds Scene::geometryBounds() const {
   return builder.result();
 }
 
+bool dropDegenerateTriangles(TriangleMesh& mesh) {
+  std::vector<std::array<uint32_t, 3>> kept;
+  kept.reserve(mesh.triangles.size());
+  for (const auto& t : mesh.triangles) {
+    const Vec3 e1 = mesh.positions[t[1]] - mesh.positions[t[0]];
+    const Vec3 e2 = mesh.positions[t[2]] - mesh.positions[t[0]];
+    const double twiceArea = e1.cross(e2).length();
+    if (!std::isfinite(twiceArea)) return false;
+    if (twiceArea > kDegenerateTriangleArea * e1.length() * e2.length()) kept.push_back(t);
+  }
+  if (kept.size() == mesh.triangles.size()) return true;
+  TriangleMesh compact;
+  compact.droppedDegenerateTriangles = mesh.droppedDegenerateTriangles + (mesh.triangles.size() - kept.size());
+  std::vector<uint32_t> remap(mesh.positions.size(), UINT32_MAX);
+  for (const auto& t : kept) {
+    std::array<uint32_t, 3> out;
+    for (int c = 0; c < 3; ++c) {
+      uint32_t& to = remap[t[c]];
+      if (to == UINT32_MAX) {
+        to = uint32_t(compact.positions.size());
+        compact.positions.push_back(mesh.positions[t[c]]);
+        if (!mesh.normals.empty()) compact.normals.push_back(mesh.normals[t[c]]);
+      }
+      out[c] = to;
+    }
+    compact.triangles.push_back(out);
+  }
+  mesh = std::move(compact);
+  return true;
+}
+
 }  // namespace caustic

@@ -51,6 +51,14 @@ struct TriangleMesh {
   std::size_t droppedDegenerateTriangles = 0;  // zero-area triangles removed on load (OBJ meshes)
 };
 
+// Zero-area triangles: |e1 x e2| <= kDegenerateTriangleArea |e1| |e2|.
+inline constexpr double kDegenerateTriangleArea = 1e-14;
+
+// Removes the mesh's zero-area triangles and the vertices only they used, adding their count to
+// droppedDegenerateTriangles (both loaders, native and glTF). Returns false, leaving the mesh as
+// it was, if a triangle's area is not finite (the caller reports where).
+bool dropDegenerateTriangles(TriangleMesh& mesh);
+
 // One shape. Spheres and disks are analytic and intersected exactly in object space;
 // objectToWorld may be any invertible affine transform.
 struct Shape {

@@ -51,7 +51,6 @@ using gltf::readVec3Accessor;
 
 namespace fs = std::filesystem;
 
-constexpr double kDegenerateArea = 1e-14;       // as scene_json.cpp: |e1 x e2| <= this |e1| |e2|
 constexpr double kSingularDeterminant = 1e-12;  // as scene_json.cpp, relative to (max |a_ij|)^3
 constexpr double kMaxRadiometric = 1e30;        // as scene_json.cpp (W/sr, colour weights)
 constexpr std::size_t kMaxNodeDepth = 1024;     // deeper node trees are refused (no exporter writes them)
@@ -211,30 +210,7 @@ void meshToScene(TriangleMesh& mesh, const Mat4& toScene, const std::string& at,
   }
   if (toScene.det() < 0.0)
     for (auto& t : mesh.triangles) std::swap(t[1], t[2]);
-  TriangleMesh compact;
-  std::vector<uint32_t> remap(mesh.positions.size(), UINT32_MAX);
-  for (const auto& t : mesh.triangles) {
-    const Vec3 e1 = mesh.positions[t[1]] - mesh.positions[t[0]];
-    const Vec3 e2 = mesh.positions[t[2]] - mesh.positions[t[0]];
-    const double twiceArea = e1.cross(e2).length();
-    if (!std::isfinite(twiceArea)) reader.fail(at, "a triangle's area overflows");
-    if (!(twiceArea > kDegenerateArea * e1.length() * e2.length())) {
-      ++compact.droppedDegenerateTriangles;
-      continue;
-    }
-    std::array<uint32_t, 3> out;
-    for (int c = 0; c < 3; ++c) {
-      uint32_t& to = remap[t[c]];
-      if (to == UINT32_MAX) {
-        to = uint32_t(compact.positions.size());
-        compact.positions.push_back(mesh.positions[t[c]]);
-        if (!mesh.normals.empty()) compact.normals.push_back(mesh.normals[t[c]]);
-      }
-      out[c] = to;
-    }
-    compact.triangles.push_back(out);
-  }
-  mesh = std::move(compact);
+  if (!dropDegenerateTriangles(mesh)) reader.fail(at, "a triangle's area overflows");
 }
 
 class SceneBuilder {

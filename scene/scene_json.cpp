@@ -37,7 +37,6 @@ using Check = bool (*)(double);
 
 // Tolerances, relative so that they do not depend on the scene's unit of length.
 constexpr double kSingularDeterminant = 1e-12;  // |det A| <= this * (max |a_ij|)^3: singular
-constexpr double kDegenerateArea = 1e-14;       // |e1 x e2| <= this * |e1| |e2|: zero area
 constexpr double kParallelSine = 1e-9;          // camera up parallel to the view direction
 constexpr int kMaxImageSize = 32768;            // camera width and height
 constexpr int kMaxLightImageResolution = 4096;
@@ -550,34 +549,7 @@ void meshToWorld(TriangleMesh& mesh, const Transform& xf, const Value& where) {
     for (auto& t : mesh.triangles) std::swap(t[1], t[2]);
   }
 
-  std::vector<std::array<uint32_t, 3>> kept;
-  kept.reserve(mesh.triangles.size());
-  for (const auto& t : mesh.triangles) {
-    const Vec3 e1 = mesh.positions[t[1]] - mesh.positions[t[0]];
-    const Vec3 e2 = mesh.positions[t[2]] - mesh.positions[t[0]];
-    const double twiceArea = e1.cross(e2).length();
-    if (!std::isfinite(twiceArea)) where.expected(finite, "a triangle whose area overflows");
-    if (twiceArea > kDegenerateArea * e1.length() * e2.length()) kept.push_back(t);
-  }
-  if (kept.size() == mesh.triangles.size()) return;
-
-  TriangleMesh compact;
-  compact.droppedDegenerateTriangles = mesh.droppedDegenerateTriangles + (mesh.triangles.size() - kept.size());
-  std::vector<uint32_t> remap(mesh.positions.size(), UINT32_MAX);
-  for (const auto& t : kept) {
-    std::array<uint32_t, 3> out;
-    for (int c = 0; c < 3; ++c) {
-      uint32_t& to = remap[t[c]];
-      if (to == UINT32_MAX) {
-        to = uint32_t(compact.positions.size());
-        compact.positions.push_back(mesh.positions[t[c]]);
-        if (!mesh.normals.empty()) compact.normals.push_back(mesh.normals[t[c]]);
-      }
-      out[c] = to;
-    }
-    compact.triangles.push_back(out);
-  }
-  mesh = std::move(compact);
+  if (!dropDegenerateTriangles(mesh)) where.expected(finite, "a triangle whose area overflows");
 }
 
 // The parallelogram corner + a*edge1 + b*edge2, a, b in [0, 1]; geometric normal edge1 x edge2.
@@ -671,7 +643,7 @@ Shape parseShape(const Value& v, std::size_t index, const ShapeContext& context)
     const Vec3 corner = v["corner"].point();
     const Vec3 edge1 = v["edge1"].point(), edge2 = v["edge2"].point();
     const double twiceArea = edge1.cross(edge2).length();
-    if (!std::isfinite(twiceArea) || !(twiceArea > kDegenerateArea * edge1.length() * edge2.length())) {
+    if (!std::isfinite(twiceArea) || !(twiceArea > kDegenerateTriangleArea * edge1.length() * edge2.length())) {
       v.expected("a quad of non-zero, finite area (edge1 x edge2 != 0)",
                  "edge1 = " + describe(edge1) + ", edge2 = " + describe(edge2));
     }
