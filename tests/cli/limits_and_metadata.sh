@@ -63,14 +63,18 @@ variant() {
 
 # run_case NAME EXPECTED-STATUS FRAGMENT... -- COMMAND...: COMMAND must exit with EXPECTED-STATUS
 # within 120 s and print every FRAGMENT on stderr; with a non-zero status it must leave $out empty.
-# The address space is capped (8 GiB) so that a regression cannot take the machine's memory.
+# The address space is capped (8 GiB) so that a regression cannot take the machine's memory,
+# except under AddressSanitizer (tools/check --sanitize sets ASAN_OPTIONS), whose shadow memory
+# reserves terabytes of address space at start-up and aborts under any such cap.
+vm_cap=8388608
+[ -n "${ASAN_OPTIONS:-}" ] && vm_cap=unlimited
 run_case() {
   local name=$1 want=$2; shift 2
   local frags=()
   while [ $# -gt 0 ] && [ "$1" != "--" ]; do frags+=("$1"); shift; done
   shift
   local rc=0
-  (ulimit -v 8388608; exec timeout 120 "$@") >"$logs/stdout" 2>"$logs/stderr" </dev/null || rc=$?
+  (ulimit -v "$vm_cap"; exec timeout 120 "$@") >"$logs/stdout" 2>"$logs/stderr" </dev/null || rc=$?
   local problems=()
   [ "$rc" -eq "$want" ] || problems+=("exit status $rc, expected $want")
   local f
