@@ -9,6 +9,11 @@ if(BENCH_LIB_SOURCES)
   add_library(caustic_benchlib STATIC ${BENCH_LIB_SOURCES})
   target_link_libraries(caustic_benchlib PUBLIC caustic_bake PRIVATE OpenImageIO::OpenImageIO)
 endif()
+# The benchmark programs run only in tools/bench and cli.bench_smoke (labelled slow), never in
+# the sanitizer stage: its build leaves them out (about 2 minutes of a 2-core machine).
+if(CAUSTICS_SANITIZE)
+  set(BENCH_MAINS)
+endif()
 foreach(main ${BENCH_MAINS})
   get_filename_component(name ${main} NAME_WE)
   string(REPLACE "_main" "" name ${name})

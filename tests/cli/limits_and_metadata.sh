@@ -7,7 +7,8 @@
 # empty bakes that warn and say why, and byte-identical .vdb files for any thread count.
 #
 # Environment: CAUSTIC_BAKE, CAUSTIC_RENDER (binaries; the build folder of CAUSTIC_BAKE also holds
-# bench/caustic-photons and bench/caustic-compare).
+# bench/caustic-photons and bench/caustic-compare, except in the sanitizer build, which leaves
+# them out: bench/CMakeLists.txt).
 set -u
 
 : "${CAUSTIC_BAKE:?set CAUSTIC_BAKE to the caustic-bake binary}"
@@ -99,6 +100,8 @@ if [ -x "$CAUSTIC_PHOTONS" ] && [ -x "$CAUSTIC_COMPARE" ]; then
     -- "$CAUSTIC_PHOTONS" "$s/valid.json" -o "$out/p.vdb" --photons 10 --threads -1
   run_case "caustic-compare --threads -1" 1 "caustic-compare: error:" "--threads" \
     -- "$CAUSTIC_COMPARE" "$s/a.vdb" "$s/b.vdb" --threads -1
+elif [ -n "${ASAN_OPTIONS:-}" ]; then
+  echo "skip: caustic-photons, caustic-compare (the sanitizer build leaves the benchmark programs out)"
 else
   fail "caustic-photons, caustic-compare" "not built in $build_dir/bench"
 fi
