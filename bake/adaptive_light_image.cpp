@@ -1,6 +1,7 @@
 // Adaptive light image: refinement criteria, balancing and T-vertex triangulation (paper
 // section 2.1, Fig. 4). See adaptive_light_image.h.
 #include "adaptive_light_image.h"
+#include "beam_geometry.h"
 #include "process_memory.h"
 
 #include "scene/atomic_write.h"
@@ -8,9 +9,13 @@
 
 #include <OpenImageIO/imageio.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
+#include <map>
+#include <optional>
 #include <unordered_map>
 
 namespace caustic::bake {
@@ -19,76 +24,213 @@ namespace {
 // Cells and vertices are addressed on the finest lattice R = base * 2^maxLevel.
 uint64_t cellKey(int level, int i, int j) { return (uint64_t(level) << 56) | (uint64_t(i) << 28) | uint64_t(j); }
 
+// Lattice vertex (I, J) of a face (the finest lattice), as a key.
+uint64_t vertexKey(int I, int J) { return (uint64_t(uint32_t(I)) << 32) | uint64_t(uint32_t(J)); }
+
+std::array<int, 3> decodeCell(uint64_t key) { return {int(key >> 56), int((key >> 28) & 0xfffffff), int(key & 0xfffffff)}; }
+
+// Every node of the paths (escape nodes excluded), grown behind diffuse receivers by `extension`.
+void growByNodes(Bounds& b, const std::vector<LightPath>& paths, double extension) {
+  for (const LightPath& path : paths)
+    for (size_t k = 0; k < path.nodes.size(); ++k) {
+      const bool last = k + 1 == path.nodes.size();
+      if (last && path.terminal() == PathEvent::Escape) continue;
+      const Vec3& p = path.nodes[k].position;
+      b.grow(p);
+      if (last && path.terminal() == PathEvent::DiffuseReceiver)
+        b.grow(p + path.nodes[k].direction * extensionAlongRay(extension, path.receiverCosine));
+    }
+}
+
+// One face of the light image (AdaptiveLightImage, adaptive_light_image.h): pass 1 in the
+// constructor, pass 2 in tile().
 class FaceBuilder {
  public:
   FaceBuilder(const Scene& scene, const RayTracer& tracer, const Vec3& light, int face,
               const RefinementSettings& settings, const PathTraceSettings& traceSettings,
-              const std::vector<DirectionCone>& cones, LightImage& out)
-      : scene_(scene), tracer_(tracer), light_(light), faceIndex_(face), face_(cubeFaces()[face]),
-        settings_(settings), traceSettings_(traceSettings), cones_(cones), out_(out),
-        finest_(settings.baseResolution << settings.maxLevel) {}
-
-  void build() {
-    const FaceMask mask = specularCellMask(scene_, light_, face_, settings_.baseResolution);
-    std::vector<std::array<int, 3>> evaluate;
+              const std::vector<DirectionCone>& cones, double extension)
+      : tracer_(tracer), light_(light), faceIndex_(face), face_(cubeFaces()[face]), settings_(settings),
+        traceSettings_(traceSettings), cones_(cones), extension_(extension),
+        finest_(settings.baseResolution << settings.maxLevel) {
+    const FaceMask mask = specularCellMask(scene, light_, face_, settings_.baseResolution);
     for (int j = 0; j < settings_.baseResolution; ++j)
       for (int i = 0; i < settings_.baseResolution; ++i)
-        if (mask.cell(i, j)) {
-          nodes_[cellKey(0, i, j)] = true;
-          evaluate.push_back({0, i, j});
-        }
-    // Refine level by level while the corner rays disagree.
-    while (!evaluate.empty()) {
+        if (mask.cell(i, j)) baseCells_.push_back({i, j});
+    // Tiles: blocks of tileSide_ x tileSide_ base cells, so that a tile spans 2^kTileLevels
+    // finest cells whatever the refinement levels (a uniform light image of many small base cells
+    // is not rasterized a cell at a time), but at least kMinTilesPerEdge of them span a face (a
+    // coarse light image is still rasterized in parallel).
+    tileSide_ = std::min(1 << std::max(0, kTileLevels - settings_.maxLevel),
+                         std::max(1, settings_.baseResolution / kMinTilesPerEdge));
+    std::map<std::array<int, 2>, size_t> block;  // (j, i) of the block -> tile
+    for (const auto& cell : baseCells_) {
+      const std::array<int, 2> b = {cell[1] / tileSide_, cell[0] / tileSide_};
+      auto [it, inserted] = block.try_emplace(b, tiles_.size());
+      if (inserted) tiles_.push_back({b[1] * tileSide_, b[0] * tileSide_, {}});
+      tiles_[it->second].baseCells.push_back(cell);
+    }
+  }
+
+  // Pass 1: refine every tile on its own, then balance and place the T-vertices on the whole
+  // face. Appends the leaves and the lattice vertices (directions only) to `structure`.
+  void buildStructure(LightImage& structure, Bounds& bounds) {
+    std::vector<BaseCellResult> results(tiles_.size());
+    tbb::parallel_for(size_t(0), tiles_.size(), [&](size_t k) {
       checkWorkingSet(settings_.memoryLimitGiB, "building the light image");
+      refineTile(tiles_[k], results[k]);
+    });
+    std::vector<uint64_t> traced;
+    for (BaseCellResult& r : results) {
+      for (const auto& [key, leaf] : r.nodes) nodes_[key] = leaf;
+      cappedCells_.insert(cappedCells_.end(), r.capped.begin(), r.capped.end());
+      structure.toleranceCappedLeaves += r.toleranceCapped;
+      bounds.grow(r.bounds);
+      traced.insert(traced.end(), r.vertices.begin(), r.vertices.end());
+      r = BaseCellResult{};
+    }
+    std::sort(traced.begin(), traced.end());
+    traced.erase(std::unique(traced.begin(), traced.end()), traced.end());
+    balance();
+
+    // The leaves, and the lattice vertices of their triangles (paper Fig. 4).
+    std::vector<std::array<int, 3>> leaves;
+    for (const auto& [key, leaf] : nodes_)
+      if (leaf) leaves.push_back(decodeCell(key));
+    std::sort(leaves.begin(), leaves.end());
+    std::sort(cappedCells_.begin(), cappedCells_.end());
+    vertexKeys_ = traced;
+    std::vector<uint64_t> loop;
+    for (const auto& cell : leaves) {
+      const uint64_t key = cellKey(cell[0], cell[1], cell[2]);
+      structure.leaves.push_back({faceIndex_, cell[0], cell[1], cell[2],
+                                  std::binary_search(cappedCells_.begin(), cappedCells_.end(), key)});
+      if (structure.leavesPerLevel.size() <= size_t(cell[0])) structure.leavesPerLevel.resize(cell[0] + 1, 0);
+      ++structure.leavesPerLevel[cell[0]];
+      const std::optional<uint64_t> centre = leafLoop(cell, loop);
+      vertexKeys_.insert(vertexKeys_.end(), loop.begin(), loop.end());
+      if (centre) vertexKeys_.push_back(*centre);
+    }
+    structure.cappedLeaves += cappedCells_.size();
+    std::sort(vertexKeys_.begin(), vertexKeys_.end());
+    vertexKeys_.erase(std::unique(vertexKeys_.begin(), vertexKeys_.end()), vertexKeys_.end());
+    // The vertices balancing and the T-vertices added are traced once here for the bounds.
+    std::vector<uint64_t> added;
+    std::set_difference(vertexKeys_.begin(), vertexKeys_.end(), traced.begin(), traced.end(), std::back_inserter(added));
+    bounds.grow(tbb::parallel_reduce(
+        tbb::blocked_range<size_t>(0, added.size()), Bounds::none(),
+        [&](const tbb::blocked_range<size_t>& r, Bounds b) {
+          std::vector<LightPath> paths;
+          for (size_t k = r.begin(); k != r.end(); ++k) {
+            paths.clear();
+            traceSupportingRay(tracer_, light_, direction(added[k]), traceSettings_, paths);
+            growByNodes(b, paths, extension_);
+          }
+          return b;
+        },
+        [](Bounds a, const Bounds& b) {
+          a.grow(b);
+          return a;
+        }));
+    for (uint64_t key : vertexKeys_) structure.vertices.push_back({direction(key), {}});
+  }
+
+  size_t tileCount() const { return tiles_.size(); }
+
+  // Pass 2: tile k as a LightImage of its own; `keys` receives each vertex's lattice key.
+  LightImage tile(size_t k, std::vector<uint64_t>& keys) const {
+    Tile t(*this, tiles_[k]);
+    t.build();
+    keys = std::move(t.keys);
+    return std::move(t.out);
+  }
+
+ private:
+  struct TileCells {
+    int i0, j0;                                 // its first base cell's (i, j)
+    std::vector<std::array<int, 2>> baseCells;  // the active base cells in it, in a fixed order
+  };
+
+  struct BaseCellResult {
+    std::vector<std::pair<uint64_t, bool>> nodes;  // cell key -> is leaf
+    std::vector<uint64_t> capped;                   // leaves still refinable at the maximum level
+    uint64_t toleranceCapped = 0;
+    std::vector<uint64_t> vertices;                 // lattice keys of the rays traced
+    Bounds bounds = Bounds::none();
+  };
+
+  Vec3 direction(uint64_t key) const { return faceVertexDirection(face_, finest_, int(key >> 32), int(key & 0xffffffffu)); }
+  int step(int level) const { return 1 << (settings_.maxLevel - level); }
+
+  // Rays traced while refining one tile, dropped when it is done.
+  struct LocalVertices {
+    std::unordered_map<uint64_t, uint32_t> index;
+    std::vector<LightImageVertex> vertices;
+    std::vector<uint32_t> pending;
+    uint32_t at(const FaceBuilder& f, uint64_t key) {
+      auto [it, inserted] = index.try_emplace(key, uint32_t(vertices.size()));
+      if (inserted) {
+        vertices.push_back({f.direction(key), {}});
+        pending.push_back(it->second);
+      }
+      return it->second;
+    }
+    void trace(const FaceBuilder& f) {
+      tbb::parallel_for(size_t(0), pending.size(), [&](size_t k) {
+        LightImageVertex& v = vertices[pending[k]];
+        traceSupportingRay(f.tracer_, f.light_, v.direction, f.traceSettings_, v.paths);
+      });
+      pending.clear();
+    }
+  };
+
+  // Refines the base cells of a tile level by level while their cells' corner rays disagree (a
+  // cell's criteria read only its own corners, so this is the quadtree refining the whole face
+  // would give).
+  void refineTile(const TileCells& tile, BaseCellResult& result) const {
+    std::unordered_map<uint64_t, bool> nodes;
+    LocalVertices local;
+    std::vector<std::array<int, 3>> evaluate;
+    for (const auto& base : tile.baseCells) {
+      nodes[cellKey(0, base[0], base[1])] = true;
+      evaluate.push_back({0, base[0], base[1]});
+    }
+    while (!evaluate.empty()) {
       std::vector<std::array<uint32_t, 4>> corners(evaluate.size());
-      for (size_t c = 0; c < evaluate.size(); ++c) corners[c] = cornerVertices(evaluate[c]);
-      traceNewVertices();
+      for (size_t c = 0; c < evaluate.size(); ++c) {
+        const int s = step(evaluate[c][0]), I = evaluate[c][1] * s, J = evaluate[c][2] * s;
+        corners[c] = {local.at(*this, vertexKey(I, J)), local.at(*this, vertexKey(I + s, J)),
+                      local.at(*this, vertexKey(I + s, J + s)), local.at(*this, vertexKey(I, J + s))};
+      }
+      local.trace(*this);
       std::vector<uint8_t> refine(evaluate.size(), 0), capped(evaluate.size(), 0);
       tbb::parallel_for(size_t(0), evaluate.size(), [&](size_t c) {
-        const Disagreement why = disagrees(evaluate[c], corners[c]);
+        const auto& v = local.vertices;
+        const Disagreement why = disagrees(evaluate[c], {&v[corners[c][0]], &v[corners[c][1]], &v[corners[c][2]], &v[corners[c][3]]});
         if (why == Disagreement::None) return;
         if (evaluate[c][0] < settings_.maxLevel) refine[c] = 1;
         else capped[c] = why == Disagreement::Tolerance ? 2 : 1;
       });
       std::vector<std::array<int, 3>> next;
       for (size_t c = 0; c < evaluate.size(); ++c) {
-        if (capped[c]) cappedCells_.push_back(cellKey(evaluate[c][0], evaluate[c][1], evaluate[c][2]));
-        if (capped[c] == 2) ++out_.toleranceCappedLeaves;
+        const auto& cell = evaluate[c];
+        if (capped[c]) result.capped.push_back(cellKey(cell[0], cell[1], cell[2]));
+        if (capped[c] == 2) ++result.toleranceCapped;
         if (!refine[c]) continue;
-        for (const auto& child : split(evaluate[c])) next.push_back(child);
+        nodes[cellKey(cell[0], cell[1], cell[2])] = false;
+        for (int q = 0; q < 4; ++q) {
+          const std::array<int, 3> child = {cell[0] + 1, 2 * cell[1] + (q & 1), 2 * cell[2] + (q >> 1)};
+          nodes[cellKey(child[0], child[1], child[2])] = true;
+          next.push_back(child);
+        }
       }
       evaluate.swap(next);
     }
-    balance();
-    triangulate();
-    coarsenWeakBranches();
-  }
-
- private:
-  uint32_t vertex(int I, int J) {
-    const uint64_t key = (uint64_t(I) << 32) | uint64_t(J);
-    auto [it, inserted] = vertexIndex_.try_emplace(key, uint32_t(out_.vertices.size()));
-    if (inserted) {
-      out_.vertices.push_back({faceVertexDirection(face_, finest_, I, J), {}});
-      pending_.push_back(it->second);
+    result.nodes.assign(nodes.begin(), nodes.end());
+    std::sort(result.nodes.begin(), result.nodes.end());
+    for (const auto& [key, index] : local.index) {
+      result.vertices.push_back(key);
+      growByNodes(result.bounds, local.vertices[index].paths, extension_);
     }
-    return it->second;
-  }
-
-  int step(int level) const { return 1 << (settings_.maxLevel - level); }
-
-  // Corners (00, 10, 11, 01) of a cell.
-  std::array<uint32_t, 4> cornerVertices(const std::array<int, 3>& cell) {
-    const int s = step(cell[0]), I = cell[1] * s, J = cell[2] * s;
-    return {vertex(I, J), vertex(I + s, J), vertex(I + s, J + s), vertex(I, J + s)};
-  }
-
-  void traceNewVertices() {
-    tbb::parallel_for(size_t(0), pending_.size(), [&](size_t k) {
-      LightImageVertex& v = out_.vertices[pending_[k]];
-      traceSupportingRay(tracer_, light_, v.direction, traceSettings_, v.paths);
-    });
-    pending_.clear();
   }
 
   std::array<std::array<int, 3>, 4> split(const std::array<int, 3>& cell) {
@@ -101,26 +243,19 @@ class FaceBuilder {
     return children;
   }
 
-  static const LightPath* find(const std::vector<LightPath>& paths, const LightPath& p) {
-    for (const LightPath& q : paths)
-      if (q.sameObjectPath(p)) return &q;
-    return nullptr;
-  }
-
   enum class Disagreement { None, Criteria, Tolerance };
   // The refinement criteria of paper section 2.1 on a cell's four corner rays.
-  Disagreement disagrees(const std::array<int, 3>& cell, const std::array<uint32_t, 4>& corner) const {
-    const auto& v = out_.vertices;
+  Disagreement disagrees(const std::array<int, 3>& cell, const std::array<const LightImageVertex*, 4>& v) const {
     // Object paths: every path carrying at least settings_.pathThroughput at some corner is at
     // every corner (weaker paths that change inside the cell do not refine it: their beams are
     // cut along the boundary by edge refinement, or their rays carry their power, baker.cpp).
     for (int c = 0; c < 4; ++c)
-      for (const LightPath& p : v[corner[c]].paths) {
+      for (const LightPath& p : v[c]->paths) {
         if (meanComponent(p.nodes.back().throughput) < settings_.pathThroughput) continue;
         for (int o = 0; o < 4; ++o)
-          if (o != c && !find(v[corner[o]].paths, p)) return Disagreement::Criteria;
+          if (o != c && !findSamePath(v[o]->paths, p)) return Disagreement::Criteria;
       }
-    if (v[corner[0]].paths.empty()) {
+    if (v[0]->paths.empty()) {
       // Small objects: a specular shape smaller than the cell that its rays all missed.
       const DirectionCone cone = cellCone(face_, settings_.baseResolution << cell[0], cell[1], cell[2]);
       for (const DirectionCone& s : cones_)
@@ -132,9 +267,9 @@ class FaceBuilder {
     // Between two nodes each edge moves linearly, so a section is never wider than its ends.
     double widest = 0.0;
     std::vector<std::array<const LightPath*, 4>> corners;
-    for (const LightPath& p : v[corner[0]].paths) {
-      std::array<const LightPath*, 4> q = {&p, find(v[corner[1]].paths, p), find(v[corner[2]].paths, p),
-                                           find(v[corner[3]].paths, p)};
+    for (const LightPath& p : v[0]->paths) {
+      std::array<const LightPath*, 4> q = {&p, findSamePath(v[1]->paths, p), findSamePath(v[2]->paths, p),
+                                           findSamePath(v[3]->paths, p)};
       if (!q[1] || !q[2] || !q[3]) continue;  // a weak path that changes inside the cell
       // Weak paths (below pathThroughput at every corner) drive no criterion.
       double strongest = 0.0;
@@ -154,8 +289,8 @@ class FaceBuilder {
     // flux density (per unit intensity, Fresnel excluded) at the receiver, for both triangles.
     // Solid angles of the cell's two triangles (0 1 2) and (0 2 3), for both flux criteria.
     const double omega[2] = {
-        sphericalTriangleSolidAngle(v[corner[0]].direction, v[corner[1]].direction, v[corner[2]].direction),
-        sphericalTriangleSolidAngle(v[corner[0]].direction, v[corner[2]].direction, v[corner[3]].direction)};
+        sphericalTriangleSolidAngle(v[0]->direction, v[1]->direction, v[2]->direction),
+        sphericalTriangleSolidAngle(v[0]->direction, v[2]->direction, v[3]->direction)};
     if (settings_.tolerance > 0.0) {
       const int tri[2][3] = {{0, 1, 2}, {0, 2, 3}};
       for (const auto& q : corners) {
@@ -163,8 +298,7 @@ class FaceBuilder {
         for (int t = 0; t < 2; ++t) {
           const PathNode &a = q[tri[t][0]]->nodes.back(), &b = q[tri[t][1]]->nodes.back(), &c = q[tri[t][2]]->nodes.back();
           const Vec3 n = normalized(a.direction + b.direction + c.direction);
-          const double area = 0.5 * std::abs((b.position - a.position).cross(c.position - a.position).dot(n));
-          const double eArea = area > 0.0 ? omega[t] / area : 1e300;
+          const double eArea = nodeFluxDensity(omega[t], signedAreaPerpendicular(a.position, b.position, c.position, n));
           const double eWave = (std::abs(a.fluxFactor) + std::abs(b.fluxFactor) + std::abs(c.fluxFactor)) / 3.0;
           if (std::abs(eArea - eWave) > settings_.tolerance * std::max(eArea, eWave)) return Disagreement::Tolerance;
         }
@@ -186,8 +320,7 @@ class FaceBuilder {
       auto flux = [&](int a, int b, int c, double omega) {
         const Vec3 n = normalized(q[a]->nodes.back().direction + q[b]->nodes.back().direction + q[c]->nodes.back().direction);
         const Vec3 pa = q[a]->nodes.back().position, pb = q[b]->nodes.back().position, pc = q[c]->nodes.back().position;
-        const double area = 0.5 * std::abs((pb - pa).cross(pc - pa).dot(n));
-        return area > 0.0 ? omega / area : 1e300;
+        return nodeFluxDensity(omega, signedAreaPerpendicular(pa, pb, pc, n));
       };
       const double eA = flux(0, 1, 2, omega[0]), eB = flux(0, 2, 3, omega[1]);
       if (std::max(eA, eB) > (1.0 + settings_.maxFluxRatio) * std::min(eA, eB)) return Disagreement::Criteria;
@@ -215,12 +348,13 @@ class FaceBuilder {
     auto it = nodes_.find(cellKey(level, i, j));
     return it != nodes_.end() && !it->second;
   }
+  bool vertexExists(int I, int J) const { return std::binary_search(vertexKeys_.begin(), vertexKeys_.end(), vertexKey(I, J)); }
 
   // Splits leaves until neighbouring leaves differ by at most one level.
   void balance() {
     std::vector<std::array<int, 3>> work;
     for (const auto& [key, leaf] : nodes_)
-      if (leaf) work.push_back({int(key >> 56), int((key >> 28) & 0xfffffff), int(key & 0xfffffff)});
+      if (leaf) work.push_back(decodeCell(key));
     std::sort(work.begin(), work.end());
     while (!work.empty()) {
       const auto cell = work.back();
@@ -244,235 +378,280 @@ class FaceBuilder {
     }
   }
 
-  void triangulate() {
-    std::vector<std::array<int, 3>> leaves;
-    for (const auto& [key, leaf] : nodes_)
-      if (leaf) leaves.push_back({int(key >> 56), int((key >> 28) & 0xfffffff), int(key & 0xfffffff)});
-    std::sort(leaves.begin(), leaves.end());
-    std::sort(cappedCells_.begin(), cappedCells_.end());
-    for (const auto& cell : leaves) {
-      const int level = cell[0], i = cell[1], j = cell[2], s = step(level), I = i * s, J = j * s;
-      const uint64_t key = cellKey(level, i, j);
-      const size_t firstTriangle = out_.triangles.size();
-      out_.leaves.push_back({faceIndex_, level, i, j, std::binary_search(cappedCells_.begin(), cappedCells_.end(), key)});
-      if (out_.leavesPerLevel.size() <= size_t(level)) out_.leavesPerLevel.resize(level + 1, 0);
-      ++out_.leavesPerLevel[level];
-      // Boundary loop (counter-clockwise in (i, j)), with T-vertices where the neighbour is finer.
+  // A leaf's boundary loop (counter-clockwise in (i, j)) of lattice keys, with T-vertices where
+  // the neighbour is finer; returns the centre's key when the loop has T-vertices (the leaf is a
+  // fan around its centre) and nothing for a plain cell (two triangles).
+  std::optional<uint64_t> leafLoop(const std::array<int, 3>& cell, std::vector<uint64_t>& loop) const {
+    const int level = cell[0], i = cell[1], j = cell[2], s = step(level), I = i * s, J = j * s, h = s / 2;
+    const bool bottom = isSubdivided(level, i, j - 1), right = isSubdivided(level, i + 1, j);
+    const bool top = isSubdivided(level, i, j + 1), left = isSubdivided(level, i - 1, j);
+    loop.clear();
+    loop.push_back(vertexKey(I, J));
+    if (bottom) loop.push_back(vertexKey(I + h, J));
+    loop.push_back(vertexKey(I + s, J));
+    if (right) loop.push_back(vertexKey(I + s, J + h));
+    loop.push_back(vertexKey(I + s, J + s));
+    if (top) loop.push_back(vertexKey(I + h, J + s));
+    loop.push_back(vertexKey(I, J + s));
+    if (left) loop.push_back(vertexKey(I, J + h));
+    if (loop.size() == 4) return std::nullopt;
+    return vertexKey(I + h, J + h);
+  }
+
+  // Pass 2 for one tile.
+  struct Tile {
+    const FaceBuilder& f;
+    const TileCells& cells;
+    LightImage out;
+    std::vector<uint64_t> keys;                      // lattice key of each vertex of out
+    std::unordered_map<uint64_t, uint32_t> index;    // lattice key -> vertex of out
+    std::unordered_map<uint64_t, std::pair<size_t, size_t>> leafTriangleRanges;  // leaf key -> its triangles
+    // Weak-branch coarsening: the claimed cells (key -> their branchSets index), and their fans
+    // waiting for every claim to be known.
+    std::unordered_map<uint64_t, int32_t> claimedCells;
+    struct PendingFan {
+      std::array<int, 3> cell;
+      int32_t own;
+      std::vector<size_t> leaves;
+    };
+    std::vector<PendingFan> pendingFans;
+
+    Tile(const FaceBuilder& face, const TileCells& tileCells) : f(face), cells(tileCells) { out.settings = f.settings_; }
+
+    uint32_t vertex(uint64_t key) {
+      auto [it, inserted] = index.try_emplace(key, uint32_t(out.vertices.size()));
+      if (inserted) {
+        out.vertices.push_back({f.direction(key), {}});
+        keys.push_back(key);
+      }
+      return it->second;
+    }
+    // A lattice vertex that exists on the face, traced for this tile if it is not yet.
+    const uint32_t* findVertex(int I, int J) {
+      if (!f.vertexExists(I, J)) return nullptr;
+      const uint64_t key = vertexKey(I, J);
+      if (!index.count(key)) {
+        LightImageVertex& v = out.vertices[vertex(key)];
+        traceSupportingRay(f.tracer_, f.light_, v.direction, f.traceSettings_, v.paths);
+      }
+      return &index.at(key);
+    }
+
+    void collectLeaves(const std::array<int, 3>& cell, std::vector<std::array<int, 3>>& leaves) const {
+      if (f.isLeaf(cell[0], cell[1], cell[2])) {
+        leaves.push_back(cell);
+        return;
+      }
+      if (!f.isSubdivided(cell[0], cell[1], cell[2])) return;
+      for (int c = 0; c < 4; ++c) collectLeaves({cell[0] + 1, 2 * cell[1] + (c & 1), 2 * cell[2] + (c >> 1)}, leaves);
+    }
+
+    void build() {
+      std::vector<std::array<int, 3>> leaves;
+      for (const auto& base : cells.baseCells) collectLeaves({0, base[0], base[1]}, leaves);
+      std::sort(leaves.begin(), leaves.end());
+      std::vector<uint64_t> loopKeys;
       std::vector<uint32_t> loop;
-      const bool bottom = isSubdivided(level, i, j - 1), right = isSubdivided(level, i + 1, j);
-      const bool top = isSubdivided(level, i, j + 1), left = isSubdivided(level, i - 1, j);
-      const int h = s / 2;
-      loop.push_back(vertex(I, J));
-      if (bottom) loop.push_back(vertex(I + h, J));
-      loop.push_back(vertex(I + s, J));
-      if (right) loop.push_back(vertex(I + s, J + h));
-      loop.push_back(vertex(I + s, J + s));
-      if (top) loop.push_back(vertex(I + h, J + s));
-      loop.push_back(vertex(I, J + s));
-      if (left) loop.push_back(vertex(I, J + h));
-      if (loop.size() == 4) {
-        out_.triangles.push_back({{loop[0], loop[1], loop[2]}, faceIndex_, level});
-        out_.triangles.push_back({{loop[0], loop[2], loop[3]}, faceIndex_, level});
-      } else {
-        const uint32_t centre = vertex(I + h, J + h);
-        for (size_t k = 0; k < loop.size(); ++k)
-          out_.triangles.push_back({{centre, loop[k], loop[(k + 1) % loop.size()]}, faceIndex_, level});
+      for (const auto& cell : leaves) {
+        const size_t firstTriangle = out.triangles.size();
+        const std::optional<uint64_t> centreKey = f.leafLoop(cell, loopKeys);
+        loop.clear();
+        for (uint64_t key : loopKeys) loop.push_back(vertex(key));
+        if (!centreKey) {
+          out.triangles.push_back({{loop[0], loop[1], loop[2]}, f.faceIndex_, cell[0]});
+          out.triangles.push_back({{loop[0], loop[2], loop[3]}, f.faceIndex_, cell[0]});
+        } else {
+          const uint32_t centre = vertex(*centreKey);
+          for (size_t k = 0; k < loop.size(); ++k)
+            out.triangles.push_back({{centre, loop[k], loop[(k + 1) % loop.size()]}, f.faceIndex_, cell[0]});
+        }
+        leafTriangleRanges[cellKey(cell[0], cell[1], cell[2])] = {firstTriangle, out.triangles.size()};
       }
-      leafTriangles_[key] = {firstTriangle, out_.triangles.size()};
+      tbb::parallel_for(size_t(0), out.vertices.size(), [&](size_t k) {
+        LightImageVertex& v = out.vertices[k];
+        traceSupportingRay(f.tracer_, f.light_, v.direction, f.traceSettings_, v.paths);
+      });
+      if (f.settings_.weakBranchThroughput > 0.0 && f.settings_.maxLevel > 0) coarsenWeakBranches();
     }
-    out_.cappedLeaves += cappedCells_.size();
-    traceNewVertices();
-  }
 
-  static std::array<int, 3> decodeCell(uint64_t key) {
-    return {int(key >> 56), int((key >> 28) & 0xfffffff), int(key & 0xfffffff)};
-  }
-  const uint32_t* findVertex(int I, int J) const {
-    auto it = vertexIndex_.find((uint64_t(I) << 32) | uint64_t(J));
-    return it == vertexIndex_.end() ? nullptr : &it->second;
-  }
-
-  // Weak-branch coarsening (adaptive_light_image.h, PrefixSet), top-down from the base cells so
-  // that each branch is claimed by the largest cell over which it is weak and coherent.
-  void coarsenWeakBranches() {
-    if (settings_.weakBranchThroughput <= 0.0 || settings_.maxLevel == 0) return;
-    std::vector<std::array<int, 3>> roots;
-    for (const auto& entry : nodes_)
-      if ((entry.first >> 56) == 0) roots.push_back(decodeCell(entry.first));
-    std::sort(roots.begin(), roots.end());
-    std::vector<size_t> leafTriangles;
-    for (const auto& root : roots) visitForBranches(root, -1, leafTriangles);
-    // The fans go in once every claim is known: a fan's edge with a same-size neighbour that
-    // claims the same branches needs no vertex between the corners (addCoarseFan).
-    for (const PendingFan& f : pendingFans_) {
-      const size_t fan = out_.triangles.size();
-      addCoarseFan(f.cell, f.own);
-      setBranchScales(f.own, f.leaves, fan);
-    }
-    pendingFans_.clear();
-  }
-
-  // `inherited`: the branch set (index into out_.branchSets) claimed by the cell's ancestors.
-  // Appends the cell's leaf triangles to `leafTriangles`.
-  void visitForBranches(const std::array<int, 3>& cell, int32_t inherited, std::vector<size_t>& leafTriangles) {
-    const uint64_t key = cellKey(cell[0], cell[1], cell[2]);
-    if (isLeaf(cell[0], cell[1], cell[2])) {
-      const auto range = leafTriangles_.at(key);
-      for (size_t t = range.first; t < range.second; ++t) {
-        if (inherited >= 0) out_.triangles[t].branches = inherited;
-        leafTriangles.push_back(t);
+    // Weak-branch coarsening (adaptive_light_image.h, PrefixSet), top-down from the base cell so
+    // that each branch is claimed by the largest cell over which it is weak and coherent.
+    void coarsenWeakBranches() {
+      std::vector<size_t> leafTriangleList;
+      for (const auto& base : cells.baseCells) visitForBranches({0, base[0], base[1]}, -1, leafTriangleList);
+      // The fans go in once every claim is known: a fan's edge with a same-size neighbour that
+      // claims the same branches needs no vertex between the corners (addCoarseFan).
+      for (const PendingFan& fan : pendingFans) {
+        const size_t first = out.triangles.size();
+        addCoarseFan(fan.cell, fan.own);
+        setBranchScales(fan.own, fan.leaves, first);
       }
-      return;
+      pendingFans.clear();
     }
-    int32_t below = inherited;
-    PrefixSet claims = weakBranchesOf(cell, inherited);
-    int32_t own = -1;
-    if (!claims.empty()) {
-      PrefixSet all = inherited >= 0 ? out_.branchSets[size_t(inherited)] : PrefixSet{};
-      all.insert(all.end(), claims.begin(), claims.end());
-      out_.branchSets.push_back(std::move(claims));
-      own = int32_t(out_.branchSets.size() - 1);
-      out_.branchSets.push_back(std::move(all));
-      out_.branchScales.resize(out_.branchSets.size());
-      below = own + 1;
-    }
-    const size_t first = leafTriangles.size();
-    for (int c = 0; c < 4; ++c)
-      visitForBranches({cell[0] + 1, 2 * cell[1] + (c & 1), 2 * cell[2] + (c >> 1)}, below, leafTriangles);
-    if (own >= 0) {
-      claims_[key] = own;
-      pendingFans_.push_back({cell, own, std::vector<size_t>(leafTriangles.begin() + first, leafTriangles.end())});
-    }
-  }
 
-  // The power of each section of a branch set over some triangles: sum of omega * mean corner
-  // throughput, per section prefix.
-  void addBranchPower(const PrefixSet& set, size_t t, std::vector<std::pair<std::vector<uint32_t>, Rgb>>& sums) const {
-    const auto& tri = out_.triangles[t];
-    const auto& v = out_.vertices;
-    const double omega = sphericalTriangleSolidAngle(v[tri.vertex[0]].direction, v[tri.vertex[1]].direction,
-                                                     v[tri.vertex[2]].direction);
-    PrefixSet counted;  // this triangle's sections so far: paths share their prefixes
-    for (const LightPath& a : v[tri.vertex[0]].paths) {
-      const LightPath* b = find(v[tri.vertex[1]].paths, a);
-      const LightPath* c = b ? find(v[tri.vertex[2]].paths, a) : nullptr;
-      if (!c) continue;
-      for (size_t k = 0; k + 1 < a.nodes.size(); ++k) {
-        if (!inBranches(set, a.objectPath, k)) continue;
-        std::vector<uint32_t> prefix(a.objectPath.begin(), a.objectPath.begin() + k + 1);
-        if (std::find(counted.begin(), counted.end(), prefix) != counted.end()) continue;
-        counted.push_back(prefix);
-        auto it = std::find_if(sums.begin(), sums.end(), [&](const auto& e) { return e.first == prefix; });
-        if (it == sums.end()) it = sums.insert(sums.end(), {std::move(prefix), Rgb(0.0)});
-        it->second += (a.nodes[k].throughput + b->nodes[k].throughput + c->nodes[k].throughput) * (omega / 3.0);
+    // `inherited`: the branch set (index into out.branchSets) claimed by the cell's ancestors.
+    // Appends the cell's leaf triangles to `leafTriangles`.
+    void visitForBranches(const std::array<int, 3>& cell, int32_t inherited, std::vector<size_t>& leafTriangles) {
+      const uint64_t key = cellKey(cell[0], cell[1], cell[2]);
+      if (f.isLeaf(cell[0], cell[1], cell[2])) {
+        const auto range = leafTriangleRanges.at(key);
+        for (size_t t = range.first; t < range.second; ++t) {
+          if (inherited >= 0) out.triangles[t].branches = inherited;
+          leafTriangles.push_back(t);
+        }
+        return;
+      }
+      int32_t below = inherited;
+      PrefixSet claims = weakBranchesOf(cell, inherited);
+      int32_t own = -1;
+      if (!claims.empty()) {
+        PrefixSet all = inherited >= 0 ? out.branchSets[size_t(inherited)] : PrefixSet{};
+        all.insert(all.end(), claims.begin(), claims.end());
+        out.branchSets.push_back(std::move(claims));
+        own = int32_t(out.branchSets.size() - 1);
+        out.branchSets.push_back(std::move(all));
+        out.branchScales.resize(out.branchSets.size());
+        below = own + 1;
+      }
+      const size_t first = leafTriangles.size();
+      for (int c = 0; c < 4; ++c)
+        visitForBranches({cell[0] + 1, 2 * cell[1] + (c & 1), 2 * cell[2] + (c >> 1)}, below, leafTriangles);
+      if (own >= 0) {
+        claimedCells[key] = own;
+        pendingFans.push_back({cell, own, std::vector<size_t>(leafTriangles.begin() + first, leafTriangles.end())});
       }
     }
-  }
 
-  void setBranchScales(int32_t own, const std::vector<size_t>& leaves, size_t fanBegin) {
-    const PrefixSet& set = out_.branchSets[size_t(own)];
-    std::vector<std::pair<std::vector<uint32_t>, Rgb>> leafSums, fanSums;
-    for (size_t t : leaves) addBranchPower(set, t, leafSums);
-    for (size_t t = fanBegin; t < out_.triangles.size(); ++t) addBranchPower(set, t, fanSums);
-    auto& scales = out_.branchScales[size_t(own)];
-    for (const auto& [prefix, fanPower] : fanSums) {
-      Rgb leafPower(0.0), scale(0.0);
-      for (const auto& e : leafSums)
-        if (e.first == prefix) leafPower = e.second;
-      for (int c = 0; c < 3; ++c) scale[c] = fanPower[c] > 0.0 ? leafPower[c] / fanPower[c] : 0.0;
-      scales.push_back({prefix, scale});
-    }
-  }
-
-  // The branches a refined cell claims: prefixes (not inside an ancestor's claim) whose
-  // throughput is below the threshold at every vertex in the closed cell, with the same paths in
-  // the branch at every one of them.
-  PrefixSet weakBranchesOf(const std::array<int, 3>& cell, int32_t inherited) const {
-    const int s = step(cell[0]), I0 = cell[1] * s, J0 = cell[2] * s;
-    if (!findVertex(I0 + s / 2, J0 + s / 2)) return {};
-    std::vector<uint32_t> inside;
-    for (int J = J0; J <= J0 + s; ++J)
-      for (int I = I0; I <= I0 + s; ++I)
-        if (const uint32_t* k = findVertex(I, J)) inside.push_back(*k);
-    const double tau = settings_.weakBranchThroughput;
-    const auto& v = out_.vertices;
-    PrefixSet candidates;
-    for (const LightPath& p : v[inside[0]].paths)
-      for (size_t m = 0; m + 1 < p.nodes.size(); ++m)
-        if (maxComponent(p.nodes[m].throughput) < tau)
-          candidates.emplace_back(p.objectPath.begin(), p.objectPath.begin() + m + 1);
-    std::sort(candidates.begin(), candidates.end(),
-              [](const auto& a, const auto& b) { return a.size() != b.size() ? a.size() < b.size() : a < b; });
-    candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
-    // The paths of a vertex in branch q, sorted by object path.
-    auto branch = [&](uint32_t vertex, const std::vector<uint32_t>& q, std::vector<const LightPath*>& out) {
-      out.clear();
-      for (const LightPath& p : v[vertex].paths)
-        if (p.objectPath.size() > q.size() && std::equal(q.begin(), q.end(), p.objectPath.begin())) out.push_back(&p);
-      std::sort(out.begin(), out.end(), [](const LightPath* a, const LightPath* b) { return a->objectPath < b->objectPath; });
-    };
-    PrefixSet claims;
-    std::vector<const LightPath*> reference, other;
-    for (const auto& q : candidates) {
-      const size_t m = q.size() - 1;
-      // Not inside a branch claimed above or here, and not holding one claimed above (its
-      // sections would be rasterized twice).
-      if (inherited >= 0) {
-        const PrefixSet& above = out_.branchSets[size_t(inherited)];
-        if (inBranches(above, q, m)) continue;
-        if (std::any_of(above.begin(), above.end(), [&](const auto& a) { return inBranches({q}, a, a.size() - 1); })) continue;
+    // The power of each section of a branch set over some triangles: sum of omega * mean corner
+    // throughput, per section prefix.
+    void addBranchPower(const PrefixSet& set, size_t t, std::vector<std::pair<std::vector<uint32_t>, Rgb>>& sums) {
+      const auto& tri = out.triangles[t];
+      const auto& v = out.vertices;
+      const double omega = sphericalTriangleSolidAngle(v[tri.vertex[0]].direction, v[tri.vertex[1]].direction,
+                                                       v[tri.vertex[2]].direction);
+      PrefixSet counted;  // this triangle's sections so far: paths share their prefixes
+      for (const LightPath& a : v[tri.vertex[0]].paths) {
+        const LightPath* b = findSamePath(v[tri.vertex[1]].paths, a);
+        const LightPath* c = b ? findSamePath(v[tri.vertex[2]].paths, a) : nullptr;
+        if (!c) continue;
+        for (size_t k = 0; k + 1 < a.nodes.size(); ++k) {
+          if (!inBranches(set, a.objectPath, k)) continue;
+          std::vector<uint32_t> prefix(a.objectPath.begin(), a.objectPath.begin() + k + 1);
+          if (std::find(counted.begin(), counted.end(), prefix) != counted.end()) continue;
+          counted.push_back(prefix);
+          auto it = std::find_if(sums.begin(), sums.end(), [&](const auto& e) { return e.first == prefix; });
+          if (it == sums.end()) it = sums.insert(sums.end(), {std::move(prefix), Rgb(0.0)});
+          it->second += (a.nodes[k].throughput + b->nodes[k].throughput + c->nodes[k].throughput) * (omega / 3.0);
+        }
       }
-      if (inBranches(claims, q, m)) continue;
-      branch(inside[0], q, reference);
-      bool ok = !reference.empty();
-      for (size_t k = 0; ok && k < inside.size(); ++k) {
-        branch(inside[k], q, other);
-        ok = other.size() == reference.size() && maxComponent(other[0]->nodes[m].throughput) < tau;
-        for (size_t n = 0; ok && n < other.size(); ++n) ok = other[n]->objectPath == reference[n]->objectPath;
-      }
-      if (ok) claims.push_back(q);
     }
-    return claims;
-  }
 
-  // Whether the same-size cell (level, i, j) is a coarse fan of exactly the branches of `own`.
-  bool claimsSame(int level, int i, int j, int32_t own) const {
-    const int cells = settings_.baseResolution << level;
-    if (i < 0 || j < 0 || i >= cells || j >= cells) return false;
-    const auto it = claims_.find(cellKey(level, i, j));
-    if (it == claims_.end()) return false;
-    const PrefixSet& a = out_.branchSets[size_t(own)];
-    const PrefixSet& b = out_.branchSets[size_t(it->second)];
-    return a.size() == b.size() && std::is_permutation(a.begin(), a.end(), b.begin());
-  }
+    void setBranchScales(int32_t own, const std::vector<size_t>& leaves, size_t fanBegin) {
+      const PrefixSet& set = out.branchSets[size_t(own)];
+      std::vector<std::pair<std::vector<uint32_t>, Rgb>> leafSums, fanSums;
+      for (size_t t : leaves) addBranchPower(set, t, leafSums);
+      for (size_t t = fanBegin; t < out.triangles.size(); ++t) addBranchPower(set, t, fanSums);
+      auto& scales = out.branchScales[size_t(own)];
+      for (const auto& [prefix, fanPower] : fanSums) {
+        Rgb leafPower(0.0), scale(0.0);
+        for (const auto& e : leafSums)
+          if (e.first == prefix) leafPower = e.second;
+        for (int c = 0; c < 3; ++c) scale[c] = fanPower[c] > 0.0 ? leafPower[c] / fanPower[c] : 0.0;
+        scales.push_back({prefix, scale});
+      }
+    }
 
-  // The coarse fan of a cell: its centre to the vertices on its boundary, counter-clockwise.
-  // Along an edge whose neighbour rasterizes these branches at leaf triangles (or a fan of other
-  // branches) every lattice vertex on it is kept, so the fan meets the leaf triangles there
-  // without T-junctions (paper Fig. 4). Along an edge shared with a same-size fan of the same
-  // branches both fans keep only the corners, by the same symmetric test: the branch is
-  // crack-free there too, at half the fan triangles for a cell refined once.
-  void addCoarseFan(const std::array<int, 3>& cell, int32_t branches) {
-    const int s = step(cell[0]), I0 = cell[1] * s, J0 = cell[2] * s;
-    const int level = cell[0], i = cell[1], j = cell[2];
-    const bool bare[4] = {claimsSame(level, i, j - 1, branches), claimsSame(level, i + 1, j, branches),
-                          claimsSame(level, i, j + 1, branches), claimsSame(level, i - 1, j, branches)};
-    std::vector<uint32_t> loop;
-    auto add = [&](int I, int J, bool corner, int edge) {
-      if (!corner && bare[edge]) return;
-      if (const uint32_t* k = findVertex(I, J)) loop.push_back(*k);
-    };
-    for (int I = I0; I < I0 + s; ++I) add(I, J0, I == I0, 0);
-    for (int J = J0; J < J0 + s; ++J) add(I0 + s, J, J == J0, 1);
-    for (int I = I0 + s; I > I0; --I) add(I, J0 + s, I == I0 + s, 2);
-    for (int J = J0 + s; J > J0; --J) add(I0, J, J == J0 + s, 3);
-    const uint32_t centre = *findVertex(I0 + s / 2, J0 + s / 2);
-    for (size_t k = 0; k < loop.size(); ++k)
-      out_.triangles.push_back({{centre, loop[k], loop[(k + 1) % loop.size()]}, faceIndex_, cell[0], branches, true});
-    out_.coarseTriangles += loop.size();
-  }
+    // The branches a refined cell claims: prefixes (not inside an ancestor's claim) whose
+    // throughput is below the threshold at every vertex in the closed cell, with the same paths in
+    // the branch at every one of them.
+    PrefixSet weakBranchesOf(const std::array<int, 3>& cell, int32_t inherited) {
+      const int s = f.step(cell[0]), I0 = cell[1] * s, J0 = cell[2] * s;
+      if (!findVertex(I0 + s / 2, J0 + s / 2)) return {};
+      std::vector<uint32_t> inside;
+      for (int J = J0; J <= J0 + s; ++J)
+        for (int I = I0; I <= I0 + s; ++I)
+          if (const uint32_t* k = findVertex(I, J)) inside.push_back(*k);
+      const double tau = f.settings_.weakBranchThroughput;
+      const auto& v = out.vertices;
+      PrefixSet candidates;
+      for (const LightPath& p : v[inside[0]].paths)
+        for (size_t m = 0; m + 1 < p.nodes.size(); ++m)
+          if (maxComponent(p.nodes[m].throughput) < tau)
+            candidates.emplace_back(p.objectPath.begin(), p.objectPath.begin() + m + 1);
+      std::sort(candidates.begin(), candidates.end(),
+                [](const auto& a, const auto& b) { return a.size() != b.size() ? a.size() < b.size() : a < b; });
+      candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
+      // The paths of a vertex in branch q, sorted by object path.
+      auto branch = [&](uint32_t vertex, const std::vector<uint32_t>& q, std::vector<const LightPath*>& found) {
+        found.clear();
+        for (const LightPath& p : v[vertex].paths)
+          if (p.objectPath.size() > q.size() && std::equal(q.begin(), q.end(), p.objectPath.begin())) found.push_back(&p);
+        std::sort(found.begin(), found.end(), [](const LightPath* a, const LightPath* b) { return a->objectPath < b->objectPath; });
+      };
+      PrefixSet claims;
+      std::vector<const LightPath*> reference, other;
+      for (const auto& q : candidates) {
+        const size_t m = q.size() - 1;
+        // Not inside a branch claimed above or here, and not holding one claimed above (its
+        // sections would be rasterized twice).
+        if (inherited >= 0) {
+          const PrefixSet& above = out.branchSets[size_t(inherited)];
+          if (inBranches(above, q, m)) continue;
+          if (std::any_of(above.begin(), above.end(), [&](const auto& a) { return inBranches({q}, a, a.size() - 1); })) continue;
+        }
+        if (inBranches(claims, q, m)) continue;
+        branch(inside[0], q, reference);
+        bool ok = !reference.empty();
+        for (size_t k = 0; ok && k < inside.size(); ++k) {
+          branch(inside[k], q, other);
+          ok = other.size() == reference.size() && maxComponent(other[0]->nodes[m].throughput) < tau;
+          for (size_t n = 0; ok && n < other.size(); ++n) ok = other[n]->objectPath == reference[n]->objectPath;
+        }
+        if (ok) claims.push_back(q);
+      }
+      return claims;
+    }
 
-  const Scene& scene_;
+    // Whether the same-size cell (level, i, j) is a coarse fan of exactly the branches of `own`.
+    bool claimsSame(int level, int i, int j, int32_t own) const {
+      // Only within the tile: across its border every lattice vertex is kept (AdaptiveLightImage).
+      if (i < 0 || j < 0) return false;
+      const int bi = (i >> level) - cells.i0, bj = (j >> level) - cells.j0;
+      if (bi < 0 || bj < 0 || bi >= f.tileSide_ || bj >= f.tileSide_) return false;
+      const auto it = claimedCells.find(cellKey(level, i, j));
+      if (it == claimedCells.end()) return false;
+      const PrefixSet& a = out.branchSets[size_t(own)];
+      const PrefixSet& b = out.branchSets[size_t(it->second)];
+      return a.size() == b.size() && std::is_permutation(a.begin(), a.end(), b.begin());
+    }
+
+    // The coarse fan of a cell: its centre to the vertices on its boundary, counter-clockwise.
+    // Along an edge whose neighbour rasterizes these branches at leaf triangles (or a fan of other
+    // branches) every lattice vertex on it is kept, so the fan meets the leaf triangles there
+    // without T-junctions (paper Fig. 4). Along an edge shared with a same-size fan of the same
+    // branches both fans keep only the corners, by the same symmetric test: the branch is
+    // crack-free there too, at half the fan triangles for a cell refined once.
+    void addCoarseFan(const std::array<int, 3>& cell, int32_t branches) {
+      const int s = f.step(cell[0]), I0 = cell[1] * s, J0 = cell[2] * s;
+      const int level = cell[0], i = cell[1], j = cell[2];
+      const bool bare[4] = {claimsSame(level, i, j - 1, branches), claimsSame(level, i + 1, j, branches),
+                            claimsSame(level, i, j + 1, branches), claimsSame(level, i - 1, j, branches)};
+      std::vector<uint32_t> loop;
+      auto add = [&](int I, int J, bool corner, int edge) {
+        if (!corner && bare[edge]) return;
+        if (const uint32_t* k = findVertex(I, J)) loop.push_back(*k);
+      };
+      for (int I = I0; I < I0 + s; ++I) add(I, J0, I == I0, 0);
+      for (int J = J0; J < J0 + s; ++J) add(I0 + s, J, J == J0, 1);
+      for (int I = I0 + s; I > I0; --I) add(I, J0 + s, I == I0 + s, 2);
+      for (int J = J0 + s; J > J0; --J) add(I0, J, J == J0 + s, 3);
+      const uint32_t centre = *findVertex(I0 + s / 2, J0 + s / 2);
+      for (size_t k = 0; k < loop.size(); ++k)
+        out.triangles.push_back({{centre, loop[k], loop[(k + 1) % loop.size()]}, f.faceIndex_, cell[0], branches, true});
+      out.coarseTriangles += loop.size();
+    }
+  };
+
   const RayTracer& tracer_;
   Vec3 light_;
   int faceIndex_;
@@ -480,37 +659,95 @@ class FaceBuilder {
   const RefinementSettings& settings_;
   const PathTraceSettings& traceSettings_;
   const std::vector<DirectionCone>& cones_;
-  LightImage& out_;
+  double extension_;
   int finest_;
-  std::unordered_map<uint64_t, bool> nodes_;        // cell key -> is leaf
-  std::unordered_map<uint64_t, uint32_t> vertexIndex_;
-  std::vector<uint32_t> pending_;                   // vertices not traced yet
+  std::vector<std::array<int, 2>> baseCells_;   // the active base cells, in a fixed order
+  int tileSide_ = 1;                             // base cells per tile edge
+  std::vector<TileCells> tiles_;
+  std::unordered_map<uint64_t, bool> nodes_;     // cell key -> is leaf
+  std::vector<uint64_t> vertexKeys_;             // the lattice vertices, sorted
   std::vector<uint64_t> cappedCells_;
-  std::unordered_map<uint64_t, std::pair<size_t, size_t>> leafTriangles_;  // leaf key -> its triangles
-  // Weak-branch coarsening: the claimed cells (key -> their branchSets index), and their fans
-  // waiting for every claim to be known.
-  std::unordered_map<uint64_t, int32_t> claims_;
-  struct PendingFan {
-    std::array<int, 3> cell;
-    int32_t own;
-    std::vector<size_t> leaves;
-  };
-  std::vector<PendingFan> pendingFans_;
 };
 
 }  // namespace
 
+struct AdaptiveLightImage::Faces {
+  std::vector<DirectionCone> cones;
+  RefinementSettings settings;
+  PathTraceSettings trace;
+  std::vector<std::unique_ptr<FaceBuilder>> faces;
+  std::vector<std::pair<size_t, size_t>> tiles;  // (face, tile of that face)
+  LightImage structure;
+  Bounds bounds = Bounds::none();
+};
+
+AdaptiveLightImage::AdaptiveLightImage(const Scene& scene, const RayTracer& tracer, const Vec3& lightPosition,
+                                       const RefinementSettings& settings, const PathTraceSettings& traceSettings,
+                                       double receiverExtension, Progress* progress)
+    : faces_(std::make_unique<Faces>()) {
+  Faces& f = *faces_;
+  f.settings = settings;
+  f.trace = traceSettings;
+  f.structure.settings = settings;
+  f.cones = specularCones(scene, lightPosition);
+  for (int face = 0; face < 6; ++face) {
+    if (!f.cones.empty()) {
+      f.faces.push_back(std::make_unique<FaceBuilder>(scene, tracer, lightPosition, face, f.settings, f.trace, f.cones,
+                                                      receiverExtension));
+      f.faces.back()->buildStructure(f.structure, f.bounds);
+      for (size_t k = 0; k < f.faces.back()->tileCount(); ++k) f.tiles.push_back({f.faces.size() - 1, k});
+    }
+    if (progress) progress->advance(1);
+  }
+}
+
+AdaptiveLightImage::~AdaptiveLightImage() = default;
+AdaptiveLightImage::AdaptiveLightImage(AdaptiveLightImage&&) noexcept = default;
+AdaptiveLightImage& AdaptiveLightImage::operator=(AdaptiveLightImage&&) noexcept = default;
+
+size_t AdaptiveLightImage::tileCount() const { return faces_->tiles.size(); }
+
+LightImage AdaptiveLightImage::tile(size_t k) const {
+  std::vector<uint64_t> keys;
+  const auto [face, t] = faces_->tiles.at(k);
+  return faces_->faces[face]->tile(t, keys);
+}
+
+const LightImage& AdaptiveLightImage::structure() const { return faces_->structure; }
+
+const Bounds& AdaptiveLightImage::beamBounds() const { return faces_->bounds; }
+
+LightImage AdaptiveLightImage::whole() const {
+  LightImage image = faces_->structure;
+  image.vertices.clear();
+  std::unordered_map<uint64_t, uint32_t> merged;  // (face, lattice key) -> vertex of image
+  std::vector<uint64_t> keys;
+  for (const auto& [face, t] : faces_->tiles) {
+    LightImage tile = faces_->faces[face]->tile(t, keys);
+    std::vector<uint32_t> to(tile.vertices.size());
+    for (size_t v = 0; v < tile.vertices.size(); ++v) {
+      const uint64_t key = keys[v] ^ (uint64_t(face) << 61);  // lattice coordinates stay below 2^29
+      auto [it, inserted] = merged.try_emplace(key, uint32_t(image.vertices.size()));
+      if (inserted) image.vertices.push_back(std::move(tile.vertices[v]));
+      to[v] = it->second;
+    }
+    const int32_t setOffset = int32_t(image.branchSets.size());
+    for (LightImageTriangle tri : tile.triangles) {
+      for (uint32_t& v : tri.vertex) v = to[v];
+      if (tri.branches >= 0) tri.branches += setOffset;
+      image.triangles.push_back(tri);
+    }
+    for (auto& set : tile.branchSets) image.branchSets.push_back(std::move(set));
+    for (auto& scales : tile.branchScales) image.branchScales.push_back(std::move(scales));
+    image.coarseTriangles += tile.coarseTriangles;
+  }
+  return image;
+}
+
 LightImage buildLightImage(const Scene& scene, const RayTracer& tracer, const Vec3& lightPosition,
                            const RefinementSettings& settings, const PathTraceSettings& traceSettings,
                            Progress* progress) {
-  LightImage image;
-  image.settings = settings;
-  const std::vector<DirectionCone> cones = specularCones(scene, lightPosition);
-  for (int f = 0; f < 6; ++f) {
-    if (!cones.empty()) FaceBuilder(scene, tracer, lightPosition, f, settings, traceSettings, cones, image).build();
-    if (progress) progress->advance(1);
-  }
-  return image;
+  return AdaptiveLightImage(scene, tracer, lightPosition, settings, traceSettings, 0.0, progress).whole();
 }
 
 void writeLightImagePicture(const LightImage& image, const std::string& path, int facePixels) {

@@ -11,8 +11,9 @@
 // or while it overlaps a specular object smaller than the cell that none of its rays hit (so small
 // objects are not missed). The quadtree is kept balanced (neighbours differ by at most one level)
 // and each leaf is triangulated with its T-vertices as in Fig. 4, so the light-image triangles
-// tile every face with no cracks and no overlaps. Each vertex ray is traced once and shared by
-// every triangle that meets at it. Branches of the path trees too weak to need the leaves are
+// tile every face with no cracks and no overlaps. Each vertex ray is shared by every triangle of
+// a tile that meets at it (the image is built and rasterized a base cell at a time:
+// AdaptiveLightImage). Branches of the path trees too weak to need the leaves are
 // rasterized over coarser cells (PrefixSet below).
 #pragma once
 #include "light_image.h"
@@ -24,6 +25,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace caustic::bake {
@@ -117,6 +119,59 @@ struct LightImage {
   uint64_t toleranceCappedLeaves = 0;  // of those, leaves whose flux models disagreed beyond the tolerance
 };
 
+// The adaptive light image of one light, built in two passes so that the paths of every vertex
+// are never held at once (issue 11, item 4: peak memory is the grids plus a bounded working set).
+//
+// Pass 1 (the constructor) builds the structure: the base cells of each face that see a specular
+// object are refined a tile (below) at a time (a cell's criteria read only its own corner rays, so
+// the quadtree is the same as refining every cell of a face level by level), with the rays of
+// that tile traced and dropped when it is done; then the quadtree is balanced and the T-vertices
+// of every leaf are placed, on the whole face at once, from the cells alone. What is kept: the
+// quadtree, the lattice vertices, the leaves, and the bounds of every traced path's nodes.
+//
+// Pass 2 (tile) traces the vertices of one tile's leaf triangles again, triangulates its leaves
+// with their T-vertices (paper Fig. 4) and claims its weak branches (PrefixSet), and hands them
+// out as a self-contained LightImage: the baker rasterizes tiles as they come and frees them. A
+// tile is a block of base cells at most 2^kTileLevels finest cells wide (one base cell at
+// light_image_max_level >= kTileLevels) and at most 1/kMinTilesPerEdge of a face edge, so it holds
+// at most (2^max(kTileLevels, max_level) + 1)^2 vertices.
+// The rays on a tile's border are traced by both tiles beside it, identically (tracing is
+// deterministic), so neighbouring tiles meet on the same rays. A coarse fan claims its branches
+// within its tile: along the tile's border it keeps every lattice vertex, as beside leaf
+// triangles, so the fans of two tiles never depend on each other.
+inline constexpr int kTileLevels = 5;
+inline constexpr int kMinTilesPerEdge = 8;  // tiles per face edge, at least (where base cells allow)
+
+class AdaptiveLightImage {
+ public:
+  // `receiverExtension`: the bounds of the nodes (beamBounds) grow along the rays behind a
+  // diffuse receiver by this depth (world units, extensionAlongRay).
+  AdaptiveLightImage(const Scene& scene, const RayTracer& tracer, const Vec3& lightPosition,
+                     const RefinementSettings& settings, const PathTraceSettings& traceSettings,
+                     double receiverExtension, Progress* progress);
+  ~AdaptiveLightImage();
+  AdaptiveLightImage(AdaptiveLightImage&&) noexcept;
+  AdaptiveLightImage& operator=(AdaptiveLightImage&&) noexcept;
+
+  size_t tileCount() const;
+  // Tile k (0 <= k < tileCount(), in a fixed order): its vertices with their traced paths, its
+  // leaf triangles and coarse fans. Thread-safe; leaves, leavesPerLevel and the capped counts are
+  // left empty (they describe the whole image: structure()).
+  LightImage tile(size_t k) const;
+  // The whole image without paths: vertex directions (one per lattice vertex), leaves, leaves per
+  // level and capped counts; no triangles.
+  const LightImage& structure() const;
+  // Every tile in one LightImage, vertices shared between tiles merged (tests, small scenes).
+  LightImage whole() const;
+  // Bounds of every node of every traced path (escape nodes excluded), grown behind receivers.
+  const Bounds& beamBounds() const;
+
+ private:
+  struct Faces;
+  std::unique_ptr<Faces> faces_;
+};
+
+// AdaptiveLightImage(...).whole(): the paths of every vertex at once.
 LightImage buildLightImage(const Scene& scene, const RayTracer& tracer, const Vec3& lightPosition,
                            const RefinementSettings& settings, const PathTraceSettings& traceSettings,
                            Progress* progress);

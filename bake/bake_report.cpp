@@ -12,6 +12,7 @@ nlohmann::json statsToJson(const BakeStats& s) {
   nlohmann::json j;
   j["program_version"] = CAUSTICS_VERSION;
   j["vertex_rays"] = s.vertexRays;
+  j["tile_rays"] = s.tileRays;
   j["edge_rays"] = s.edgeRays;
   j["faces"] = s.faces;
   j["beams"] = s.beams;
@@ -40,6 +41,7 @@ nlohmann::json statsToJson(const BakeStats& s) {
   j["cutoff_flux_density_w_m2"] = s.cutoffFluxDensity;
   j["seconds"] = s.seconds;
   j["peak_rss_bytes"] = s.peakRssBytes;
+  j["grid_bytes"] = s.gridBytes;
   j["voxel_size"] = s.voxelSize;
   j["grid_bounds"] = {{"min", {s.gridBounds.min.x(), s.gridBounds.min.y(), s.gridBounds.min.z()}},
                       {"max", {s.gridBounds.max.x(), s.gridBounds.max.y(), s.gridBounds.max.z()}}};

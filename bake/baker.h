@@ -20,7 +20,8 @@ struct BakeOptions {
 };
 
 struct BakeStats {
-  uint64_t vertexRays = 0;     // light-image vertex rays traced (each once, then shared)
+  uint64_t vertexRays = 0;     // light-image vertices (lattice directions; their rays are traced while refining)
+  uint64_t tileRays = 0;       // the vertex rays traced again per tile (adaptive_light_image.h, pass 2)
   uint64_t edgeRays = 0;       // extra rays of edge refinement (bake.edge_refine_levels)
   uint64_t beams = 0;          // beams rasterized: one per object path and light-image triangle, where
                                // merged edge refinement and weak-branch fans count one for the triangle they cover
@@ -49,6 +50,7 @@ struct BakeStats {
   uint64_t toleranceCappedLeaves = 0; // of those, leaves where the flux models still disagreed beyond bake.tolerance
   double seconds = 0.0;
   uint64_t peakRssBytes = 0;
+  uint64_t gridBytes = 0;      // memory of the grids in the result (openvdb memUsage)
   Bounds gridBounds;
   double voxelSize = 0.0;
 };

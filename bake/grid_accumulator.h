@@ -1,48 +1,114 @@
-// Per-thread accumulation grids. Each TBB worker scatters into its own grids without locks;
-// the grids are summed at the end (pattern of OpenVDB points/PointTransfer.h).
+// Accumulation of flux density into voxels. Each task (a light-image tile in the baker, a block of
+// photons in bench/photon_tracer.cpp) scatters into an accumulator of its own without locks; the
+// accumulators are added with addFrom in a fixed order, so every voxel's sum is taken in the same
+// order whatever the threads do, and the total becomes OpenVDB grids once, at the end (toGrids).
+//
+// An accumulator holds dense 8^3 blocks keyed by their origin, the layout of OpenVDB's leaf nodes
+// (offset = 64 x + 8 y + z within the block), and nothing above them: a task that touches a few
+// voxels costs a few blocks, not the internal nodes of four trees (a tile of a uniform light image
+// touching one leaf allocated ~1 MB of internal nodes and page faults, measured as most of the
+// system time of a uniform ring bake).
 #pragma once
 #include "scene/vec.h"
 
 #include <openvdb/openvdb.h>
 
+#include <cstdint>
+#include <memory>
 #include <optional>
+#include <unordered_map>
+#include <vector>
 
 namespace caustic::bake {
 
-struct GridAccumulator {
-  openvdb::FloatGrid::Ptr fluence = openvdb::FloatGrid::create(0.0f);
-  openvdb::Vec3fGrid::Ptr fluenceRgb = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
-  openvdb::Vec3fGrid::Ptr flux = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
-  openvdb::FloatGrid::Accessor fluenceAcc = fluence->getAccessor();
-  openvdb::Vec3fGrid::Accessor rgbAcc = fluenceRgb->getAccessor();
-  openvdb::Vec3fGrid::Accessor fluxAcc = flux->getAccessor();
+// The grids of a bake (names and units: docs/grid-format.md).
+struct AccumulatedGrids {
+  openvdb::FloatGrid::Ptr fluence;
+  openvdb::Vec3fGrid::Ptr fluenceRgb;
+  openvdb::Vec3fGrid::Ptr flux;
+  openvdb::FloatGrid::Ptr modelError;
+};
 
-  // The flux-model error estimate |E_wavefront - E_triangle-area| (W/m^2), summed over beams;
-  // only written when the bake asks for it (RasterGrid::modelErrorGrid).
-  openvdb::FloatGrid::Ptr modelError = openvdb::FloatGrid::create(0.0f);
-  openvdb::FloatGrid::Accessor modelErrorAcc = modelError->getAccessor();
-
+class GridAccumulator {
+ public:
   // Voxels outside this mask are not stored (the narrow band around receivers); none if unset.
-  std::optional<openvdb::MaskGrid::ConstAccessor> bandAcc;
-  explicit GridAccumulator(const openvdb::MaskGrid* band = nullptr) {
-    if (band) bandAcc.emplace(band->getConstAccessor());
-  }
-
-  void addModelError(const openvdb::Coord& ijk, double difference) {
-    if (bandAcc && !bandAcc->isValueOn(ijk)) return;
-    modelErrorAcc.modifyValue(ijk, [&](float& v) { v += float(difference); });
-  }
+  explicit GridAccumulator(const openvdb::MaskGrid* band = nullptr);
 
   // Adds flux density E (per RGB band, W/m^2) travelling along unit direction d at voxel ijk.
   void add(const openvdb::Coord& ijk, const Rgb& e, const Vec3& d) {
-    if (bandAcc && !bandAcc->isValueOn(ijk)) return;
+    if (bandAcc_ && !bandAcc_->isValueOn(ijk)) return;
+    Block& b = blockAt(ijk);
+    const uint32_t o = offset(ijk);
     const double eMean = meanComponent(e);
-    fluenceAcc.modifyValue(ijk, [&](float& v) { v += float(eMean); });
-    rgbAcc.modifyValue(ijk, [&](openvdb::Vec3f& v) { v += openvdb::Vec3f(float(e.x()), float(e.y()), float(e.z())); });
-    fluxAcc.modifyValue(ijk, [&](openvdb::Vec3f& v) {
-      v += openvdb::Vec3f(float(eMean * d.x()), float(eMean * d.y()), float(eMean * d.z()));
-    });
+    b.on.setOn(o);
+    b.fluence[o] += float(eMean);
+    b.rgb[o] += openvdb::Vec3f(float(e.x()), float(e.y()), float(e.z()));
+    b.flux[o] += openvdb::Vec3f(float(eMean * d.x()), float(eMean * d.y()), float(eMean * d.z()));
   }
+
+  // The flux-model error estimate |E_wavefront - E_triangle-area| (W/m^2), summed over beams; only
+  // written when the bake asks for it (RasterGrid::modelErrorGrid).
+  void addModelError(const openvdb::Coord& ijk, double difference) {
+    if (bandAcc_ && !bandAcc_->isValueOn(ijk)) return;
+    Block& b = blockAt(ijk);
+    const uint32_t o = offset(ijk);
+    if (b.modelError.empty()) b.modelError.assign(Block::kSize, 0.0f);
+    b.modelErrorOn.setOn(o);
+    b.modelError[o] += float(difference);
+  }
+
+  // this += other voxel by voxel, other left empty: its blocks move here where this has none, and
+  // are summed into this one's where it has (one addition per voxel).
+  void addFrom(GridAccumulator& other);
+
+  // The accumulated voxels as grids (the accumulator is left empty); modelError only if asked.
+  AccumulatedGrids toGrids(bool modelError);
+
+  size_t blockCount() const { return blocks_.size(); }
+
+ private:
+  struct Block {
+    static constexpr uint32_t kSize = 512;
+    openvdb::util::NodeMask<3> on, modelErrorOn;
+    float fluence[kSize] = {};
+    openvdb::Vec3f rgb[kSize];
+    openvdb::Vec3f flux[kSize];
+    std::vector<float> modelError;  // allocated on its first use
+    Block() {
+      for (uint32_t k = 0; k < kSize; ++k) rgb[k] = flux[k] = openvdb::Vec3f(0.0f);
+    }
+  };
+
+  // 21 bits of block index per axis: unique for voxel indices within +-2^23 (blockAt checks).
+  static uint64_t key(const openvdb::Coord& origin) {
+    constexpr uint64_t kMask = (uint64_t(1) << 21) - 1;
+    return ((uint64_t(origin.x() >> 3) & kMask) << 42) | ((uint64_t(origin.y() >> 3) & kMask) << 21) |
+           (uint64_t(origin.z() >> 3) & kMask);
+  }
+  static uint32_t offset(const openvdb::Coord& ijk) {
+    return (uint32_t(ijk.x() & 7) << 6) | (uint32_t(ijk.y() & 7) << 3) | uint32_t(ijk.z() & 7);
+  }
+  Block& blockAt(const openvdb::Coord& ijk) {
+    const openvdb::Coord origin(ijk.x() & ~7, ijk.y() & ~7, ijk.z() & ~7);
+    if (last_ && origin == lastOrigin_) return *last_;
+    auto& slot = blocks_[key(origin)];
+    if (!slot.block) slot = {origin, std::make_unique<Block>()};
+    else if (slot.origin != origin) throwIndexRange(origin);
+    lastOrigin_ = origin;
+    last_ = slot.block.get();
+    return *last_;
+  }
+
+  [[noreturn]] static void throwIndexRange(const openvdb::Coord& origin);
+
+  struct Slot {
+    openvdb::Coord origin;
+    std::unique_ptr<Block> block;
+  };
+  std::unordered_map<uint64_t, Slot> blocks_;
+  Block* last_ = nullptr;
+  openvdb::Coord lastOrigin_;
+  std::optional<openvdb::MaskGrid::ConstAccessor> bandAcc_;
 };
 
 }  // namespace caustic::bake

@@ -6,6 +6,8 @@
 
 #include "scene/errors.h"
 
+#include <tbb/global_control.h>
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -38,7 +40,7 @@ Vec3 coneDirection(const DirectionCone& cone, int k, int count) {
 }  // namespace
 
 double vertexBytes(const LightImageVertex& vertex) {
-  // The vertex in LightImage::vertices, twice for the vector's growth, and its lookup entries.
+  // The vertex in a tile's LightImage::vertices, twice for the vector's growth, and its lookup entries.
   double bytes = 2.0 * sizeof(LightImageVertex) + kBytesPerVertexIndex;
   bytes += heapBlock(vertex.paths.capacity() * sizeof(LightPath));
   for (const LightPath& p : vertex.paths)
@@ -126,8 +128,12 @@ LightImageEstimate lightImageCellBound(const Scene& scene, const Vec3& lightPosi
 }
 
 LightImageEstimate estimateLightImages(const Scene& scene, const RayTracer& tracer, const RefinementSettings& settings,
-                                       const PathTraceSettings& traceSettings) {
+                                       const PathTraceSettings& traceSettings, int threads) {
   LightImageEstimate total;
+  const double workers = threads > 0 ? double(threads)
+                                     : double(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+  // A tile spans 2^max(max_level, kTileLevels) finest cells per edge (adaptive_light_image.h).
+  const double tileVertices = std::pow(std::ldexp(1.0, std::max(settings.maxLevel, kTileLevels)) + 1.0, 2.0);
   double probedBytes = 0.0;
   int probedWithPaths = 0;
   for (const PointLight& light : scene.lights) {
@@ -146,6 +152,7 @@ LightImageEstimate estimateLightImages(const Scene& scene, const RayTracer& trac
     }
   }
   total.bytesPerVertex = probedWithPaths > 0 ? probedBytes / probedWithPaths : vertexBytes(LightImageVertex{});
+  total.workingVertices = std::min(total.vertices, workers * tileVertices);
   return total;
 }
 
@@ -160,8 +167,8 @@ void checkLightImagesFit(const Scene& scene, const RayTracer& tracer, const Refi
       << ": /bake: the light image is too large: up to " << e.vertices << " vertex rays in " << e.cells
       << " cells (bake.light_image_resolution " << settings.baseResolution << ", bake.light_image_max_level "
       << settings.maxLevel << ", " << scene.lights.size() << (scene.lights.size() == 1 ? " light" : " lights")
-      << ") at about " << e.bytesPerVertex << " bytes per vertex (measured on " << e.probeRays
-      << " probe rays) need up to " << gib << " GiB, over the limit of " << limitGiB
+      << "), and the paths of " << e.workingVertices << " vertices at once at about " << e.bytesPerVertex
+      << " bytes each (measured on " << e.probeRays << " probe rays), need up to " << gib << " GiB, over the limit of " << limitGiB
       << " GiB (bake.memory_limit_gib). This is an upper bound (every cell that can meet a specular object "
          "refined to the maximum level); lower bake.light_image_max_level or bake.light_image_resolution, or "
          "raise bake.memory_limit_gib";

@@ -50,6 +50,14 @@ struct LightPath {
   }
 };
 
+// The path of `paths` (one ray's tree) with p's object path, or null: the same-path search of
+// every criterion and beam (the three rays of a beam share an object path, paper 2.1).
+inline const LightPath* findSamePath(const std::vector<LightPath>& paths, const LightPath& p) {
+  for (const LightPath& q : paths)
+    if (q.sameObjectPath(p)) return &q;
+  return nullptr;
+}
+
 // Length along the ray of the terminal extension past a receiver (paper Fig. 8) that reaches
 // `depth` (world units) behind the surface measured along its normal: depth / |cos|, the cosine
 // clamped at kMinExtensionCosine (about 78 degrees) so grazing beams extend at most 5x.

@@ -4,6 +4,8 @@
 
 #include <unistd.h>
 
+#include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -39,7 +41,20 @@ uint64_t residentBytes() {
 
 void checkWorkingSet(double limitGiB, const char* stage) {
   if (!(limitGiB > 0.0)) return;
+  // Callers check once per base cell or tile (up to millions in a uniform light image): within
+  // kCheckInterval of the last reading, and while it was below half the limit, the file is not
+  // read again (one read per base cell was most of a uniform 1300-cell bake's system time).
+  constexpr int64_t kCheckIntervalNs = 10'000'000;
+  static std::atomic<int64_t> lastNs{0};
+  static std::atomic<uint64_t> lastRss{0};
+  const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                          std::chrono::steady_clock::now().time_since_epoch()).count();
+  if (now - lastNs.load(std::memory_order_relaxed) < kCheckIntervalNs &&
+      double(lastRss.load(std::memory_order_relaxed)) < 0.5 * limitGiB * 1073741824.0)
+    return;
   const uint64_t rss = residentBytes();
+  lastRss.store(rss, std::memory_order_relaxed);
+  lastNs.store(now, std::memory_order_relaxed);
   const double gib = double(rss) / 1073741824.0;
   if (gib <= limitGiB) return;
   char text[512];

@@ -22,7 +22,8 @@ class WorkingSetError : public ResourceError {
 
 // Throws WorkingSetError naming `stage` ("building the light image", "rasterizing"), the resident
 // memory and the limit when the resident memory exceeds limitGiB; limitGiB <= 0: no check. Cheap
-// (one read of /proc/self/statm): call it between units of work, not per ray.
+// (one read of /proc/self/statm, at most every 10 ms while below half the limit): call it between
+// units of work, not per ray.
 void checkWorkingSet(double limitGiB, const char* stage);
 
 }  // namespace caustic::bake

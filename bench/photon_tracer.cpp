@@ -180,25 +180,6 @@ struct Block {
   explicit Block(const openvdb::MaskGrid* band) : acc(band) {}
 };
 
-// a += b voxel by voxel, b left empty: b's leaves move into a where a has none, and are summed
-// into a's where it has (one addition per voxel, in a fixed order: deterministic). Cheaper than
-// tools::compSum, which visits every tile slot of both trees.
-template <typename GridT>
-void addInto(GridT& a, GridT& b) {
-  using LeafT = typename GridT::TreeType::LeafNodeType;
-  std::vector<LeafT*> leaves;
-  b.tree().stealNodes(leaves);
-  auto& tree = a.tree();
-  for (LeafT* leaf : leaves) {
-    if (LeafT* target = tree.probeLeaf(leaf->origin())) {
-      for (auto it = leaf->cbeginValueOn(); it; ++it) target->setValueOn(it.pos(), target->getValue(it.pos()) + *it);
-      delete leaf;
-    } else {
-      tree.addLeaf(leaf);
-    }
-  }
-}
-
 // The value reduced over blocks: null until a block has been traced.
 struct BlockRef {
   std::shared_ptr<Block> block;
@@ -400,9 +381,7 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
         [](BlockRef a, BlockRef b) {
           if (!a.block) return b;
           if (!b.block) return a;
-          addInto(*a.block->acc.fluence, *b.block->acc.fluence);
-          addInto(*a.block->acc.fluenceRgb, *b.block->acc.fluenceRgb);
-          addInto(*a.block->acc.flux, *b.block->acc.flux);
+          a.block->acc.addFrom(b.block->acc);
           a.block->counters.voxelSamples += b.block->counters.voxelSamples;
           a.block->specularPhotons += b.block->specularPhotons;
           a.block->segments += b.block->segments;
@@ -413,14 +392,15 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
   }
 
   if (merged.block) {
-    result.fluence = merged.block->acc.fluence;
-    result.fluenceRgb = merged.block->acc.fluenceRgb;
-    result.flux = merged.block->acc.flux;
+    const bake::AccumulatedGrids grids = merged.block->acc.toGrids(false);
+    result.fluence = grids.fluence;
+    result.fluenceRgb = grids.fluenceRgb;
+    result.flux = grids.flux;
     ps.specularPhotons = merged.block->specularPhotons;
     ps.segments = merged.block->segments;
     result.stats.voxelSamples = merged.block->counters.voxelSamples;
     result.stats.specularPowerW = merged.block->specularPower;
-    merged.block.reset();  // drops the accessors; the grids live on in `result`
+    merged.block.reset();  // the grids live on in `result`
   } else {
     result.fluence = openvdb::FloatGrid::create(0.0f);
     result.fluenceRgb = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));

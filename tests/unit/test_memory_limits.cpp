@@ -56,8 +56,9 @@ bake::PathTraceSettings traceOf(const Scene& scene) {
   return t;
 }
 
-// The estimate is above what built light images hold: vertices and their bytes (as counted by
-// vertexBytes), for the glass sphere at several levels and for a tiny bead refined deep.
+// The estimate is above what built light images hold: their structure (vertices and cells) and
+// the paths of the largest tile (as counted by vertexBytes, one tile at a time: one thread), for
+// the glass sphere at several levels and for a tiny bead refined deep.
 TEST(LightImageBudget, BoundsBuiltLightImages) {
   Scene sphere = dataScene("glass_sphere");
   const RayTracer tracer(sphere);
@@ -65,16 +66,25 @@ TEST(LightImageBudget, BoundsBuiltLightImages) {
     sphere.bake.lightImageResolution = 16;
     sphere.bake.lightImageMaxLevel = level;
     const bake::RefinementSettings r = refinementOf(sphere);
-    const bake::LightImageEstimate e = bake::estimateLightImages(sphere, tracer, r, traceOf(sphere));
-    const bake::LightImage image =
-        bake::buildLightImage(sphere, tracer, sphere.lights[0].position, r, traceOf(sphere), nullptr);
-    double bytes = 0.0;
-    for (const auto& v : image.vertices) bytes += bake::vertexBytes(v);
-    EXPECT_GE(e.vertices, double(image.vertices.size())) << "level " << level;
-    EXPECT_GE(e.bytes(), bytes) << "level " << level;
+    const bake::LightImageEstimate e = bake::estimateLightImages(sphere, tracer, r, traceOf(sphere), 1);
+    const bake::AdaptiveLightImage image(sphere, tracer, sphere.lights[0].position, r, traceOf(sphere), 0.0, nullptr);
+    const bake::LightImage& structure = image.structure();
+    double largestTile = 0.0;
+    for (size_t t = 0; t < image.tileCount(); ++t) {
+      double bytes = 0.0;
+      for (const auto& v : image.tile(t).vertices) bytes += bake::vertexBytes(v);
+      largestTile = std::max(largestTile, bytes);
+    }
+    // A quadtree over the base cells (the tiles) with 4 children per refined cell.
+    const double cells = double(structure.leaves.size()) + double(structure.leaves.size() - image.tileCount()) / 3.0;
+    const double built = double(structure.vertices.size()) * bake::kBytesPerStructureVertex +
+                         cells * bake::kBytesPerCell + largestTile;
+    EXPECT_GE(e.vertices, double(structure.vertices.size())) << "level " << level;
+    EXPECT_GE(e.cells, double(structure.leaves.size())) << "level " << level;
+    EXPECT_GE(e.bytes(), built) << "level " << level << ": largest tile " << largestTile << " bytes";
     EXPECT_GT(e.probeRays, 0);
     // Not absurdly loose either: within 50x of the vertices built (the sphere fills its cone).
-    EXPECT_LE(e.vertices, 50.0 * double(image.vertices.size())) << "level " << level;
+    EXPECT_LE(e.vertices, 50.0 * double(structure.vertices.size())) << "level " << level;
   }
   const Scene bead = parseScene(R"({
     "version": 1,
@@ -88,8 +98,8 @@ TEST(LightImageBudget, BoundsBuiltLightImages) {
   const RayTracer beadTracer(bead);
   const bake::RefinementSettings r = refinementOf(bead);
   const bake::LightImageEstimate e = bake::estimateLightImages(bead, beadTracer, r, traceOf(bead));
-  const bake::LightImage image = bake::buildLightImage(bead, beadTracer, bead.lights[0].position, r, traceOf(bead), nullptr);
-  EXPECT_GE(e.vertices, double(image.vertices.size()));
+  const bake::AdaptiveLightImage image(bead, beadTracer, bead.lights[0].position, r, traceOf(bead), 0.0, nullptr);
+  EXPECT_GE(e.vertices, double(image.structure().vertices.size()));
   // A level-0 mask times 4^9 would be ~10^6 cells per masked cell: the bead's own cone keeps it small.
   EXPECT_LT(e.bytes(), 1073741824.0 * 0.5);
 }

@@ -1,0 +1,370 @@
+// The beams of one light-image triangle, edge refinement and merged sections; see
+// triangle_beams.h.
+#include "triangle_beams.h"
+
+#include "flux_cutoff.h"
+#include "light_image.h"
+#include "track_length.h"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+namespace caustic::bake {
+namespace {
+
+// Length of segment a -> b inside the box (slab clipping).
+double segmentLengthInBox(const Vec3& a, const Vec3& b, const Bounds& box) {
+  const Vec3 d = b - a;
+  double t0 = 0.0, t1 = 1.0;
+  for (int axis = 0; axis < 3; ++axis) {
+    if (d[axis] == 0.0) {
+      if (a[axis] < box.min[axis] || a[axis] > box.max[axis]) return 0.0;
+      continue;
+    }
+    double ta = (box.min[axis] - a[axis]) / d[axis], tb = (box.max[axis] - a[axis]) / d[axis];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  return t1 > t0 ? (t1 - t0) * d.length() : 0.0;
+}
+
+// Edge refinement splits a triangle only when what it would drop is at least this fraction of the
+// power the light sends into it: the faint boundaries of weak inner-reflection branches (a few
+// per cent of Fresnel reflectance after several events) are not worth the rays.
+constexpr double kEdgeRefineMinThroughput = 0.03;
+
+// A beam section (paper section 2: node k -> k + 1 of a beam's three rays, named by the codes
+// of nodes 0..k) that is coherent at every leaf of an edge-refinement subtree, with its power
+// summed over those leaves: the sum of omega * mean corner throughput at node k, per channel.
+struct MergedSection {
+  std::vector<uint32_t> prefix;
+  Rgb power{0.0};
+};
+using MergedSections = std::vector<MergedSection>;
+
+// What a subtree hands up: its coherent sections, and its beams (the terminal-section prefixes
+// of the paths coherent at every leaf, cut short or not), merged the same way and counted where
+// they stop merging.
+struct MergedBeams {
+  MergedSections sections;
+  std::vector<std::vector<uint32_t>> beams;
+};
+
+const MergedSection* findSection(const MergedSections& list, const std::vector<uint32_t>& prefix) {
+  for (const MergedSection& m : list)
+    if (m.prefix == prefix) return &m;
+  return nullptr;
+}
+
+// A path of a corner's tree that has the section named by `prefix`.
+const LightPath* pathWithSection(const std::vector<LightPath>& paths, const std::vector<uint32_t>& prefix) {
+  for (const LightPath& p : paths)
+    if (p.nodes.size() > prefix.size() && std::equal(prefix.begin(), prefix.end(), p.objectPath.begin())) return &p;
+  return nullptr;
+}
+
+// Rasterizes one merged section over triangle v (section_raster.cpp). Its throughput is scaled
+// so that the section carries exactly the power summed over the leaves, which keeps the power
+// budget of every leaf (the sum over its paths never exceeds what the light sends into it).
+void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const MergedSection& m, const TriangleContext& ctx,
+                            GridAccumulator& acc, BeamTally& tally) {
+  std::array<const LightPath*, 3> rays;
+  for (int r = 0; r < 3; ++r)
+    if (!(rays[r] = pathWithSection(*v[r].paths, m.prefix))) return;  // present at every leaf corner
+  const size_t k = m.prefix.size() - 1;
+  const double omega = sphericalTriangleSolidAngle(v[0].direction, v[1].direction, v[2].direction);
+  const Rgb mean = (rays[0]->nodes[k].throughput + rays[1]->nodes[k].throughput + rays[2]->nodes[k].throughput) / 3.0;
+  Rgb scale(0.0);
+  for (int c = 0; c < 3; ++c) scale[c] = omega * mean[c] > 0.0 ? m.power[c] / (omega * mean[c]) : 0.0;
+  const RasterGrid& grid = ctx.grid;
+  const LightPath& a = *rays[0];
+  SectionGeometry sec;
+  const bool terminalDiffuse = k + 2 == a.nodes.size() && a.terminal() == PathEvent::DiffuseReceiver;
+  for (int r = 0; r < 3; ++r) {
+    const PathNode& from = rays[r]->nodes[k];
+    const PathNode& to = rays[r]->nodes[k + 1];
+    sec.start[r] = from.position;
+    sec.end[r] = terminalDiffuse ? to.position + from.direction * extensionAlongRay(ctx.extension, rays[r]->receiverCosine)
+                                 : to.position;
+    sec.throughput[r] = from.throughput * scale;
+    sec.fluxFactor[r] = from.fluxFactor;
+    sec.curvatureTrace[r] = from.curvatureTrace;
+    sec.curvatureDet[r] = from.curvatureDet;
+  }
+  sec.intensity = ctx.intensity;
+  const Rgb iOmega = ctx.intensity * omega;
+  rasterizeSection(sec, iOmega, grid, acc, tally.raster);
+  ++tally.sections;
+  for (int r = 0; r < 3; ++r)
+    tally.trackLengthPower += meanComponent(iOmega) / 3.0 * meanComponent(sec.throughput[r]) *
+                              segmentLengthInBox(sec.start[r], sec.end[r], grid.worldBox);
+}
+
+// Whether two rays' trees hold the same owned object paths (the paths `filter` gives the
+// triangle): rays on the same side of every path boundary.
+bool samePathSet(const std::vector<LightPath>& x, const std::vector<LightPath>& y, const BranchFilter& filter) {
+  for (const LightPath& p : x)
+    if (filter.owns(p) && !findSamePath(y, p)) return false;
+  for (const LightPath& p : y)
+    if (filter.owns(p) && !findSamePath(x, p)) return false;
+  return true;
+}
+
+// The corner whose path set differs from the other two, which agree (one boundary crosses the
+// triangle, cutting that corner off: a silhouette, a total-internal-reflection edge); -1 when
+// all three differ.
+int oddCorner(const std::array<BeamCorner, 3>& v, const BranchFilter& filter) {
+  for (int i = 0; i < 3; ++i)
+    if (samePathSet(*v[(i + 1) % 3].paths, *v[(i + 2) % 3].paths, filter)) return i;
+  return -1;
+}
+
+// The children of an edge-refined triangle, each with its remaining edge-refinement levels, and
+// the paths of the rays traced for them (stable storage: the children point into it).
+struct SplitChildren {
+  std::vector<std::array<BeamCorner, 3>> children;
+  std::vector<int> levels;
+  std::vector<std::unique_ptr<std::vector<LightPath>>> traced;
+  BeamCorner trace(const Vec3& direction, const TriangleContext& ctx, BeamTally& tally) {
+    traced.push_back(std::make_unique<std::vector<LightPath>>());
+    traceSupportingRay(ctx.tracer, ctx.lightPosition, direction, ctx.trace, *traced.back());
+    ++tally.edgeRays;
+    return {direction, traced.back().get()};
+  }
+  // A child with two corners on one ray (a bisection that never left an end) has no solid
+  // angle: it is left out.
+  void add(const BeamCorner& a, const BeamCorner& b, const BeamCorner& c, int level) {
+    if (a.paths == b.paths || b.paths == c.paths || c.paths == a.paths) return;
+    children.push_back({a, b, c});
+    levels.push_back(level);
+  }
+};
+
+// Splits at the geodesic midpoints of the three edges into four children that tile the parent's
+// solid angle exactly; they keep the parent's winding.
+void splitInFour(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int childLevels, SplitChildren& out,
+                 BeamTally& tally) {
+  std::array<BeamCorner, 3> mid;  // mid[0] on edge 0-1, mid[1] on 1-2, mid[2] on 2-0
+  for (int e = 0; e < 3; ++e) mid[e] = out.trace(normalized(v[e].direction + v[(e + 1) % 3].direction), ctx, tally);
+  out.add(v[0], mid[0], mid[2], childLevels);
+  out.add(mid[0], v[1], mid[1], childLevels);
+  out.add(mid[2], mid[1], v[2], childLevels);
+  out.add(mid[0], mid[1], mid[2], childLevels);
+}
+
+// Bisects the great-circle arc from -> to `steps` times for where the path set changes: `inside`
+// is the last point found with from's path set, `outside` the first without, 2^-steps of the arc
+// apart.
+void bisectArc(const BeamCorner& from, const BeamCorner& to, int steps, const TriangleContext& ctx,
+               const BranchFilter& filter, SplitChildren& out, BeamTally& tally, BeamCorner& inside,
+               BeamCorner& outside) {
+  inside = from;
+  outside = to;
+  for (int s = 0; s < steps; ++s) {
+    const BeamCorner mid = out.trace(normalized(inside.direction + outside.direction), ctx, tally);
+    (samePathSet(*mid.paths, *from.paths, filter) ? inside : outside) = mid;
+  }
+}
+
+// The edge-refinement level given to the two slivers of clipAtBoundary: leaves whose incoherent
+// power is reported as lost instead of going along their corner rays (depositIncoherentRays). A
+// sliver is 2^-boundary_bisections of an edge wide, so its power is negligible, but a ray would
+// put all of it in the voxels along one line at the outline (measured on the planar-mirror
+// property test at level 0: outline voxels 1.05e-3 -> 3.3e-3 of the local irradiance).
+constexpr int kSliver = -1;
+
+// Boundary clipping: one path boundary crosses the triangle and cuts off corner `odd` (a). Both
+// edges from a are bisected for the crossing, and the triangle is split along the chords into
+// a's side (a, p_in, q_in), the far side (p_out, b, c), (p_out, c, q_out), and the gap between
+// them, two slivers 2^-steps of an edge wide that stay unrefined leaves (their incoherent power
+// is counted as lost there). The five tile the parent exactly (every new vertex is on a
+// great-circle edge), keep its winding, and follow the boundary to second order (what the chord
+// misses is its sagitta), where splitting in four only halves the lost strip per level. Cost:
+// 2 * steps rays and 3 children with beams, against about 3 * (2^(k+1) - 1) rays and 2k + 2
+// children with beams for k levels of splitting in four.
+void clipAtBoundary(const std::array<BeamCorner, 3>& v, int odd, int steps, const TriangleContext& ctx,
+                    const BranchFilter& filter, int childLevels, SplitChildren& out, BeamTally& tally) {
+  const BeamCorner& a = v[odd];
+  const BeamCorner& b = v[(odd + 1) % 3];
+  const BeamCorner& c = v[(odd + 2) % 3];
+  BeamCorner pIn, pOut, qIn, qOut;
+  bisectArc(a, b, steps, ctx, filter, out, tally, pIn, pOut);
+  bisectArc(a, c, steps, ctx, filter, out, tally, qIn, qOut);
+  out.add(a, pIn, qIn, childLevels);
+  out.add(pOut, b, c, childLevels);
+  out.add(pOut, c, qOut, childLevels);
+  out.add(pIn, pOut, qOut, kSliver);
+  out.add(pIn, qOut, qIn, kSliver);
+}
+
+// The incoherent remainder of a leaf triangle: each corner's sections that no beam of the triangle
+// carries (its paths that another corner lacks, past the prefix they share with a beam) go along
+// that corner's own ray with a third of the triangle's power, by exact track length
+// (track_length.h), like three photons: the power is kept, only its shape inside the triangle is
+// lost, which matters little for the weak branches left incoherent. (Not used for the slivers of
+// clipAtBoundary, kSliver, whose power is reported as lost.)
+void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSections& coherent, const TriangleContext& ctx,
+                           const BranchFilter& filter, double solidAngle, GridAccumulator& acc, BeamTally& tally) {
+  if (filter.coarse) return;
+  const Rgb iOmegaThird = ctx.intensity * (solidAngle / 3.0);
+  std::vector<std::vector<uint32_t>> done;
+  for (int r = 0; r < 3; ++r) {
+    done.clear();
+    for (const LightPath& p : *v[r].paths) {
+      if (findSamePath(*v[(r + 1) % 3].paths, p) && findSamePath(*v[(r + 2) % 3].paths, p)) continue;
+      const bool terminalDiffuse = p.terminal() == PathEvent::DiffuseReceiver;
+      for (size_t k = 0; k + 1 < p.nodes.size(); ++k) {
+        if (!filter.rasterizes(p, k)) continue;
+        std::vector<uint32_t> prefix(p.objectPath.begin(), p.objectPath.begin() + k + 1);
+        if (findSection(coherent, prefix) || std::find(done.begin(), done.end(), prefix) != done.end()) continue;
+        const PathNode& from = p.nodes[k];
+        const PathNode& to = p.nodes[k + 1];
+        const Vec3 end = terminalDiffuse && k + 2 == p.nodes.size()
+                             ? to.position + from.direction * extensionAlongRay(ctx.extension, p.receiverCosine)
+                             : to.position;
+        const Rgb phi(iOmegaThird.x() * from.throughput.x(), iOmegaThird.y() * from.throughput.y(),
+                      iOmegaThird.z() * from.throughput.z());
+        depositTrackLength(from.position, end, phi, ctx.grid, acc, tally.raster);
+        tally.trackLengthPower += meanComponent(phi) * segmentLengthInBox(from.position, end, ctx.grid.worldBox);
+        done.push_back(std::move(prefix));
+      }
+    }
+  }
+}
+
+// The beams of one light-image triangle: each object path its three rays share (paper
+// section 2), as far as `filter` gives it to this triangle.
+//
+// Edge refinement (beyond paper 5.2): a triangle whose rays disagree on the object path is cut
+// with fresh supporting rays into children that tile its solid angle exactly, and they are
+// refined again, up to `edgeLevels` times; what is still incoherent then is dropped and reported.
+// Where one boundary cuts off one corner (a silhouette, the common case) it is clipped along the
+// boundary (clipAtBoundary): the chord follows the boundary to second order, and only a sliver
+// 2^-edgeLevels of an edge wide is dropped. Elsewhere it is split into four (splitInFour), which
+// halves the dropped solid angle per level. Measured with 3 edge levels, splitting in four
+// everywhere -> clipping (and the bare shared edges of coarse fans, addCoarseFan): glass sphere
+// 32 + 4 levels 142,366 -> 82,540 beams at 1.56% -> 1.70% relative L1 (more of the
+// grazing-reflection sliver is kept, not all of it placed right; bisecting 6 times instead of 3
+// keeps more of it and is no better), 32 + 5 levels 368,078 -> 243,536 beams at 0.57% -> 0.63%;
+// ring (defaults, no fans) 204,473 -> 132,640 beams at 0.77% -> 0.73% (0.55% at 6 bisections).
+//
+// Every power figure (beam power, incoherent and cut power) is taken at the leaves of that
+// subtree, as if each leaf were rasterized alone. The sections are merged upward instead: a
+// section coherent at every leaf under a node is rasterized once over that node's triangle with
+// the leaves' summed power, so only the paths that change along the silhouette are cut into the
+// small triangles (a glass sphere's refracted beams beside its reflected ones' boundary keep one
+// beam, not one per leaf). Returns the sections coherent over the whole triangle; the caller
+// rasterizes them.
+MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
+                              const BranchFilter& filter, GridAccumulator& acc, BeamTally& tally) {
+  const double solidAngle = sphericalTriangleSolidAngle(v[0].direction, v[1].direction, v[2].direction);
+  const double iOmegaMean = meanComponent(ctx.intensity * solidAngle);
+  auto power = [&](const LightPath& p) { return iOmegaMean * meanComponent(p.nodes.back().throughput); };
+
+  // A vertex's path that another vertex lacks cannot form a beam (paper 5.2): its third of the
+  // triangle's power is lost unless edge refinement recovers it. Only the paths this triangle
+  // owns count (a claimed weak branch belongs to its cell's coarse fan, and is coherent there).
+  double incoherentThroughput = 0.0;
+  for (int r = 0; r < 3; ++r)
+    for (const LightPath& p : *v[r].paths)
+      if (filter.owns(p) && (!findSamePath(*v[(r + 1) % 3].paths, p) || !findSamePath(*v[(r + 2) % 3].paths, p)))
+        incoherentThroughput += meanComponent(p.nodes.back().throughput);
+  MergedBeams merged;
+  if (edgeLevels > 0 && incoherentThroughput / 3.0 >= kEdgeRefineMinThroughput) {
+    SplitChildren split;
+    const int odd = oddCorner(v, filter);
+    if (odd >= 0)
+      clipAtBoundary(v, odd, std::max(edgeLevels, ctx.boundaryBisections), ctx, filter, edgeLevels - 1, split, tally);
+    else
+      splitInFour(v, ctx, edgeLevels - 1, split, tally);
+    const size_t n = split.children.size();
+    std::vector<MergedBeams> below(n);
+    for (size_t c = 0; c < n; ++c)
+      below[c] = refineTriangle(split.children[c], ctx, split.levels[c], filter, acc, tally);
+    auto has = [](const std::vector<std::vector<uint32_t>>& list, const std::vector<uint32_t>& q) {
+      return std::find(list.begin(), list.end(), q) != list.end();
+    };
+    for (const MergedSection& m : below[0].sections) {
+      Rgb sum = m.power;
+      bool everywhere = true;
+      for (size_t c = 1; c < n && everywhere; ++c) {
+        const MergedSection* mc = findSection(below[c].sections, m.prefix);
+        if (mc) sum += mc->power;
+        else everywhere = false;
+      }
+      if (everywhere) merged.sections.push_back({m.prefix, sum});
+    }
+    for (const auto& q : below[0].beams) {
+      bool everywhere = true;
+      for (size_t c = 1; c < n && everywhere; ++c) everywhere = has(below[c].beams, q);
+      if (everywhere) merged.beams.push_back(q);
+    }
+    for (size_t c = 0; c < n; ++c) {
+      for (const MergedSection& m : below[c].sections)
+        if (!findSection(merged.sections, m.prefix)) rasterizeMergedSection(split.children[c], m, ctx, acc, tally);
+      for (const auto& q : below[c].beams)
+        if (!has(merged.beams, q)) {
+          ++tally.beams;
+          if (filter.coarse) ++tally.coarseBeams;
+        }
+    }
+    return merged;
+  }
+  tally.incoherentPower += iOmegaMean * incoherentThroughput / 3.0;
+  tally.incoherentPerLight[ctx.light] += iOmegaMean * incoherentThroughput / 3.0;
+
+  // A leaf. The paths of one ray form a tree: paths that share an object-path prefix share its
+  // sections (the chord inside a glass sphere is the prefix of both the refract-out and the
+  // reflect-inside paths); each section is listed once.
+  for (const LightPath& a : *v[0].paths) {
+    const LightPath* b = findSamePath(*v[1].paths, a);
+    const LightPath* c = b ? findSamePath(*v[2].paths, a) : nullptr;
+    if (!c) continue;
+    // A path of a claimed weak branch still has its sections before the branch rasterized by the
+    // leaf triangles. Its power is counted here too, on the leaves, where every other path of the
+    // same rays is counted (the coarse fan counts none, and carries the leaves' power).
+    const bool owned = filter.owns(a);
+    if (filter.coarse && !owned) continue;
+    const std::array<const LightPath*, 3> rays = {&a, b, c};
+    const size_t nodeCount = a.nodes.size();
+    const size_t lastKept = lastSectionAboveCutoff(rays, iOmegaMean, ctx.cutoffFluxDensity, a.terminal() == PathEvent::Escape);
+    if (!filter.coarse) tally.specularPower += (power(a) + power(*b) + power(*c)) / 3.0;
+    if (owned) {
+      merged.beams.emplace_back(a.objectPath.begin(), a.objectPath.end() - 1);
+      if (lastKept + 2 < nodeCount || lastKept == size_t(-1)) {
+        ++tally.cutBeams;
+        tally.cutPower += (power(a) + power(*b) + power(*c)) / 3.0;
+      }
+    }
+    for (size_t k = 0; k + 1 < nodeCount; ++k) {
+      if (lastKept == size_t(-1) || k > lastKept) break;
+      if (!filter.rasterizes(a, k)) continue;
+      std::vector<uint32_t> prefix(a.objectPath.begin(), a.objectPath.begin() + k + 1);
+      if (findSection(merged.sections, prefix)) continue;
+      const Rgb scale = filter.coarse ? filter.scale(prefix) : Rgb(1.0);
+      merged.sections.push_back({std::move(prefix), (a.nodes[k].throughput + b->nodes[k].throughput + c->nodes[k].throughput) *
+                                               (solidAngle / 3.0) * scale});
+    }
+  }
+  if (incoherentThroughput > 0.0 && edgeLevels != kSliver)
+    depositIncoherentRays(v, merged.sections, ctx, filter, solidAngle, acc, tally);
+  else if (incoherentThroughput > 0.0) {
+    tally.lostPower += iOmegaMean * incoherentThroughput / 3.0;
+  }
+  return merged;
+}
+
+}  // namespace
+
+// Rasterizes every beam of one light-image triangle (refineTriangle).
+void rasterizeTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
+                       const BranchFilter& filter, GridAccumulator& acc, BeamTally& tally) {
+  const MergedBeams merged = refineTriangle(v, ctx, edgeLevels, filter, acc, tally);
+  for (const MergedSection& m : merged.sections) rasterizeMergedSection(v, m, ctx, acc, tally);
+  tally.beams += merged.beams.size();
+  if (filter.coarse) tally.coarseBeams += merged.beams.size();
+}
+
+}  // namespace caustic::bake

@@ -1,0 +1,92 @@
+// The beams of one light-image triangle (paper section 2): each object path its three rays share,
+// rasterized section by section (section_raster.h), with edge refinement where the rays disagree
+// on the path (paper 5.2 and beyond it: boundary clipping, merged sections; triangle_beams.cpp)
+// and weak-branch coarsening (PrefixSet, adaptive_light_image.h).
+#pragma once
+#include "adaptive_light_image.h"
+#include "beam_geometry.h"
+#include "grid_accumulator.h"
+#include "section_raster.h"
+
+#include "scene/ray_tracer.h"
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace caustic::bake {
+
+// Counts and power sums of rasterized beams, added over triangles and tiles.
+struct BeamTally {
+  uint64_t beams = 0, coarseBeams = 0, sections = 0, edgeRays = 0, cutBeams = 0;
+  double cutPower = 0.0;  // power of beams cut by the flux density cutoff (W)
+  double specularPower = 0.0, incoherentPower = 0.0;
+  double lostPower = 0.0;  // of the incoherent power, the slivers' (not deposited, kSliver)
+  std::vector<double> incoherentPerLight;
+  double trackLengthPower = 0.0;  // sum over sections of Phi * length inside the grid (W m)
+  RasterCounters raster;
+  uint64_t triangles = 0, coarseTriangles = 0, tileRays = 0;  // of the light-image tiles
+
+  void add(const BeamTally& o) {
+    beams += o.beams;
+    coarseBeams += o.coarseBeams;
+    sections += o.sections;
+    edgeRays += o.edgeRays;
+    cutBeams += o.cutBeams;
+    cutPower += o.cutPower;
+    specularPower += o.specularPower;
+    incoherentPower += o.incoherentPower;
+    lostPower += o.lostPower;
+    trackLengthPower += o.trackLengthPower;
+    for (size_t l = 0; l < incoherentPerLight.size(); ++l) incoherentPerLight[l] += o.incoherentPerLight[l];
+    raster.voxelSamples += o.raster.voxelSamples;
+    raster.degenerateSections += o.raster.degenerateSections;
+    raster.nonFiniteSamples += o.raster.nonFiniteSamples;
+    triangles += o.triangles;
+    coarseTriangles += o.coarseTriangles;
+    tileRays += o.tileRays;
+  }
+};
+
+// Which sections a light-image triangle rasterizes (weak-branch coarsening, PrefixSet in
+// adaptive_light_image.h): a leaf triangle skips the branches its cell's ancestors claimed; a
+// coarse-fan triangle rasterizes only the branches its cell claimed.
+struct BranchFilter {
+  const PrefixSet* branches = nullptr;
+  bool coarse = false;
+  // Coarse fans: the leaves' power over the fan's, per section (LightImage::branchScales).
+  const std::vector<std::pair<std::vector<uint32_t>, Rgb>>* scales = nullptr;
+  Rgb scale(const std::vector<uint32_t>& prefix) const {
+    if (scales)
+      for (const auto& e : *scales)
+        if (e.first == prefix) return e.second;
+    return Rgb(1.0);
+  }
+  bool rasterizes(const LightPath& p, size_t section) const {
+    return !branches || inBranches(*branches, p.objectPath, section) == coarse;
+  }
+  // The triangle owns a path's beam where it rasterizes the path's last section.
+  bool owns(const LightPath& p) const { return p.nodes.size() < 2 ? !coarse : rasterizes(p, p.nodes.size() - 2); }
+};
+
+// What rasterizeTriangle needs besides the triangle: the light, the tracer for edge refinement,
+// the grid and the receiver extension.
+struct TriangleContext {
+  const RayTracer& tracer;
+  const PathTraceSettings& trace;
+  Vec3 lightPosition;
+  int light = 0;
+  Rgb intensity;
+  const RasterGrid& grid;
+  double extension = 0.0;
+  int edgeLevels = 0;  // subdivisions for triangles whose rays disagree (edge refinement)
+  int boundaryBisections = 0;  // bisections of each edge for a boundary's crossing (clipAtBoundary)
+  double cutoffFluxDensity = 0.0;  // W/m^2; sections past where the beam stays fainter are cut (0: off)
+};
+
+// Rasterizes every beam of light-image triangle v into acc: its coherent object paths, with up
+// to `edgeLevels` levels of edge refinement where its rays disagree.
+void rasterizeTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
+                       const BranchFilter& filter, GridAccumulator& acc, BeamTally& tally);
+
+}  // namespace caustic::bake
