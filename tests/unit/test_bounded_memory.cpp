@@ -5,7 +5,9 @@
 // plus twice the in-memory grids plus 100 MB, on the default glass sphere (5 levels of refinement:
 // ~190k vertex rays, whose paths held at once took ~730 MB before the tiles).
 //
-// Measured (2 threads): 8 s, peak 242 MB with 8.6 MB of grids (1.11 GB before the tiles).
+// Measured (2 threads, this test): 132 MB before the bake (the test binary's libraries, scene and
+// tracer), peak 211 MB, 23.7 MB of grids: bound 279 MB. caustic-bake on the same scene peaked at
+// 1.07 GB before the tiles, 204 MB after.
 // Labelled slow (tests/CMakeLists.txt): a full default bake, and AddressSanitizer's shadow memory
 // would count against the bound.
 #include "bake/process_memory.h"
