@@ -96,6 +96,11 @@ openvdb::MetaMap causticsMetadata(const BakeResult& result, const Scene& scene) 
   openvdb::MetaMap meta;
   const BakeSettings& b = scene.bake;
   meta.insertMeta(grids::kMetaUnits, openvdb::StringMetadata("length: scene units (m); fluence, flux: W/m^2; light intensity: W/sr; light position: scene units"));
+  // The same, one key per quantity, for tools that read units (UCUM-style symbols).
+  meta.insertMeta("caustic_unit_length", openvdb::StringMetadata("m"));
+  meta.insertMeta("caustic_unit_fluence", openvdb::StringMetadata("W/m2"));
+  meta.insertMeta("caustic_unit_flux", openvdb::StringMetadata("W/m2"));
+  meta.insertMeta("caustic_unit_light_intensity", openvdb::StringMetadata("W/sr"));
   meta.insertMeta(grids::kMetaVersion, openvdb::StringMetadata(CAUSTICS_VERSION));
   meta.insertMeta(grids::kMetaFormatVersion, openvdb::Int32Metadata(grids::kGridFormatVersion));
   meta.insertMeta("caustic_scene", openvdb::StringMetadata(scene.sourcePath));

@@ -135,6 +135,8 @@ classes = {g.name: g.gridClass for g in meta}
 assert classes["fluence"] == "fog volume", classes
 assert classes["fluence_rgb"] == "unknown" and classes["flux"] == "unknown", classes
 assert file_meta["caustic_up_axis"] == "z", file_meta
+assert (file_meta["caustic_unit_length"], file_meta["caustic_unit_fluence"], file_meta["caustic_unit_flux"],
+        file_meta["caustic_unit_light_intensity"]) == ("m", "W/m2", "W/m2", "W/sr"), file_meta
 assert file_meta["caustic_source_up_axis"] == "y", file_meta
 assert file_meta["caustic_axis_conversion"] == "(x, y, z)_gltf -> (x, -z, y)", file_meta
 assert file_meta["caustic_scene_file"] == "scene.gltf", file_meta
@@ -146,7 +148,7 @@ intensity = file_meta["caustic_light0_intensity"]
 assert max(abs(a - 1.0) for a in intensity) < 1e-12, intensity
 assert abs(file_meta["caustic_voxel_size"] - 4.0 / 256) < 1e-15, file_meta["caustic_voxel_size"]
 EOF
-  if [ "$rc" -ne 0 ]; then fail "metadata of scene.vdb" "exit status $rc"; else pass "metadata of scene.vdb (classes, up axis, light, file name)"; fi
+  if [ "$rc" -ne 0 ]; then fail "metadata of scene.vdb" "exit status $rc"; else pass "metadata of scene.vdb (classes, up axis, units, light, file name)"; fi
 else
   skip "metadata of scene.vdb: pyopenvdb is not importable by $PYTHON"
 fi
