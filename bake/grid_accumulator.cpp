@@ -1,31 +1,21 @@
 // Accumulation blocks and their conversion to OpenVDB grids; see grid_accumulator.h.
 #include "grid_accumulator.h"
 
-#include <stdexcept>
-#include <string>
-
 namespace caustic::bake {
 
 GridAccumulator::GridAccumulator(const openvdb::MaskGrid* band) {
   if (band) bandAcc_.emplace(band->getConstAccessor());
 }
 
-void GridAccumulator::throwIndexRange(const openvdb::Coord& origin) {
-  throw std::length_error("voxel index (" + std::to_string(origin.x()) + ", " + std::to_string(origin.y()) + ", " +
-                          std::to_string(origin.z()) + ") beyond the accumulator's range of +-2^23 per axis");
-}
-
 void GridAccumulator::addFrom(GridAccumulator& other) {
-  for (auto& [k, theirs] : other.blocks_) {
-    auto [it, inserted] = blocks_.try_emplace(k);
-    Slot& mine = it->second;
+  for (auto& [origin, theirs] : other.blocks_) {
+    auto [it, inserted] = blocks_.try_emplace(origin);
     if (inserted) {
-      mine = std::move(theirs);
+      it->second = std::move(theirs);
       continue;
     }
-    if (mine.origin != theirs.origin) throwIndexRange(theirs.origin);
-    Block& a = *mine.block;
-    const Block& b = *theirs.block;
+    Block& a = *it->second;
+    const Block& b = *theirs;
     for (auto o = b.on.beginOn(); o; ++o) {
       const uint32_t v = o.pos();
       a.on.setOn(v);
@@ -49,12 +39,12 @@ void GridAccumulator::addFrom(GridAccumulator& other) {
 AccumulatedGrids GridAccumulator::toGrids(bool modelError) {
   AccumulatedGrids g{openvdb::FloatGrid::create(0.0f), openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f)),
                      openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f)), openvdb::FloatGrid::create(0.0f)};
-  for (auto& [k, slot] : blocks_) {
-    const Block& b = *slot.block;
+  for (auto& [origin, block] : blocks_) {
+    const Block& b = *block;
     if (b.on.isOff()) continue;
-    auto* fluence = new openvdb::FloatTree::LeafNodeType(slot.origin, 0.0f, false);
-    auto* rgb = new openvdb::Vec3fTree::LeafNodeType(slot.origin, openvdb::Vec3f(0.0f), false);
-    auto* flux = new openvdb::Vec3fTree::LeafNodeType(slot.origin, openvdb::Vec3f(0.0f), false);
+    auto* fluence = new openvdb::FloatTree::LeafNodeType(origin, 0.0f, false);
+    auto* rgb = new openvdb::Vec3fTree::LeafNodeType(origin, openvdb::Vec3f(0.0f), false);
+    auto* flux = new openvdb::Vec3fTree::LeafNodeType(origin, openvdb::Vec3f(0.0f), false);
     for (auto o = b.on.beginOn(); o; ++o) {
       fluence->setValueOn(o.pos(), b.fluence[o.pos()]);
       rgb->setValueOn(o.pos(), b.rgb[o.pos()]);
@@ -64,7 +54,7 @@ AccumulatedGrids GridAccumulator::toGrids(bool modelError) {
     g.fluenceRgb->tree().addLeaf(rgb);
     g.flux->tree().addLeaf(flux);
     if (modelError && !b.modelError.empty() && !b.modelErrorOn.isOff()) {
-      auto* error = new openvdb::FloatTree::LeafNodeType(slot.origin, 0.0f, false);
+      auto* error = new openvdb::FloatTree::LeafNodeType(origin, 0.0f, false);
       for (auto o = b.modelErrorOn.beginOn(); o; ++o) error->setValueOn(o.pos(), b.modelError[o.pos()]);
       g.modelError->tree().addLeaf(error);
     }

@@ -79,33 +79,28 @@ class GridAccumulator {
     }
   };
 
-  // 21 bits of block index per axis: unique for voxel indices within +-2^23 (blockAt checks).
-  static uint64_t key(const openvdb::Coord& origin) {
-    constexpr uint64_t kMask = (uint64_t(1) << 21) - 1;
-    return ((uint64_t(origin.x() >> 3) & kMask) << 42) | ((uint64_t(origin.y() >> 3) & kMask) << 21) |
-           (uint64_t(origin.z() >> 3) & kMask);
-  }
   static uint32_t offset(const openvdb::Coord& ijk) {
     return (uint32_t(ijk.x() & 7) << 6) | (uint32_t(ijk.y() & 7) << 3) | uint32_t(ijk.z() & 7);
   }
   Block& blockAt(const openvdb::Coord& ijk) {
     const openvdb::Coord origin(ijk.x() & ~7, ijk.y() & ~7, ijk.z() & ~7);
     if (last_ && origin == lastOrigin_) return *last_;
-    auto& slot = blocks_[key(origin)];
-    if (!slot.block) slot = {origin, std::make_unique<Block>()};
-    else if (slot.origin != origin) throwIndexRange(origin);
+    auto& block = blocks_[origin];
+    if (!block) block = std::make_unique<Block>();
     lastOrigin_ = origin;
-    last_ = slot.block.get();
+    last_ = block.get();
     return *last_;
   }
 
-  [[noreturn]] static void throwIndexRange(const openvdb::Coord& origin);
-
-  struct Slot {
-    openvdb::Coord origin;
-    std::unique_ptr<Block> block;
+  // Any voxel index OpenVDB takes (the scene loader allows |index| up to 2^30).
+  struct OriginHash {
+    size_t operator()(const openvdb::Coord& c) const {
+      const uint64_t h = uint64_t(uint32_t(c.x())) * 0x9E3779B97F4A7C15ull ^ uint64_t(uint32_t(c.y())) * 0xC2B2AE3D27D4EB4Full ^
+                         uint64_t(uint32_t(c.z())) * 0x165667B19E3779F9ull;
+      return size_t(h ^ (h >> 29));
+    }
   };
-  std::unordered_map<uint64_t, Slot> blocks_;
+  std::unordered_map<openvdb::Coord, std::unique_ptr<Block>, OriginHash> blocks_;
   Block* last_ = nullptr;
   openvdb::Coord lastOrigin_;
   std::optional<openvdb::MaskGrid::ConstAccessor> bandAcc_;
