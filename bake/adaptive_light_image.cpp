@@ -46,13 +46,11 @@ void growByNodes(Bounds& b, const std::vector<LightPath>& paths, double extensio
 // constructor, pass 2 in tile().
 class FaceBuilder {
  public:
-  FaceBuilder(const Scene& scene, const RayTracer& tracer, const Vec3& light, int face,
-              const RefinementSettings& settings, const PathTraceSettings& traceSettings,
-              const std::vector<DirectionCone>& cones, double extension)
-      : tracer_(tracer), light_(light), faceIndex_(face), face_(cubeFaces()[face]), settings_(settings),
-        traceSettings_(traceSettings), cones_(cones), extension_(extension),
-        finest_(settings.baseResolution << settings.maxLevel) {
-    const FaceMask mask = specularCellMask(scene, light_, face_, settings_.baseResolution);
+  FaceBuilder(const RayTracer& tracer, const LightEmitter& emitter, int face, const RefinementSettings& settings,
+              const PathTraceSettings& traceSettings, double extension)
+      : tracer_(tracer), emitter_(emitter), faceIndex_(face), settings_(settings), traceSettings_(traceSettings),
+        extension_(extension), finest_(settings.baseResolution << settings.maxLevel) {
+    const FaceMask mask = emitter_.mask(faceIndex_, settings_.baseResolution);
     for (int j = 0; j < settings_.baseResolution; ++j)
       for (int i = 0; i < settings_.baseResolution; ++i)
         if (mask.cell(i, j)) baseCells_.push_back({i, j});
@@ -72,7 +70,7 @@ class FaceBuilder {
   }
 
   // Pass 1: refine every tile on its own, then balance and place the T-vertices on the whole
-  // face. Appends the leaves and the lattice vertices (directions only) to `structure`.
+  // face. Appends the leaves and the lattice vertices (coordinates only) to `structure`.
   void buildStructure(LightImage& structure, Bounds& bounds) {
     std::vector<BaseCellResult> results(tiles_.size());
     tbb::parallel_for(size_t(0), tiles_.size(), [&](size_t k) {
@@ -122,7 +120,7 @@ class FaceBuilder {
           std::vector<LightPath> paths;
           for (size_t k = r.begin(); k != r.end(); ++k) {
             paths.clear();
-            traceSupportingRay(tracer_, light_, direction(added[k]), traceSettings_, paths);
+            emitter_.trace(tracer_, coordinate(added[k]), traceSettings_, paths);
             growByNodes(b, paths, extension_);
           }
           return b;
@@ -131,7 +129,7 @@ class FaceBuilder {
           a.grow(b);
           return a;
         }));
-    for (uint64_t key : vertexKeys_) structure.vertices.push_back({direction(key), {}});
+    for (uint64_t key : vertexKeys_) structure.vertices.push_back({coordinate(key), {}});
   }
 
   size_t tileCount() const { return tiles_.size(); }
@@ -158,7 +156,7 @@ class FaceBuilder {
     Bounds bounds = Bounds::none();
   };
 
-  Vec3 direction(uint64_t key) const { return faceVertexDirection(face_, finest_, int(key >> 32), int(key & 0xffffffffu)); }
+  Vec3 coordinate(uint64_t key) const { return emitter_.vertex(faceIndex_, finest_, int(key >> 32), int(key & 0xffffffffu)); }
   int step(int level) const { return 1 << (settings_.maxLevel - level); }
 
   // Rays traced while refining one tile, dropped when it is done.
@@ -169,7 +167,7 @@ class FaceBuilder {
     uint32_t at(const FaceBuilder& f, uint64_t key) {
       auto [it, inserted] = index.try_emplace(key, uint32_t(vertices.size()));
       if (inserted) {
-        vertices.push_back({f.direction(key), {}});
+        vertices.push_back({f.coordinate(key), {}});
         pending.push_back(it->second);
       }
       return it->second;
@@ -177,7 +175,7 @@ class FaceBuilder {
     void trace(const FaceBuilder& f) {
       tbb::parallel_for(size_t(0), pending.size(), [&](size_t k) {
         LightImageVertex& v = vertices[pending[k]];
-        traceSupportingRay(f.tracer_, f.light_, v.direction, f.traceSettings_, v.paths);
+        f.emitter_.trace(f.tracer_, v.coordinate, f.traceSettings_, v.paths);
       });
       pending.clear();
     }
@@ -257,10 +255,9 @@ class FaceBuilder {
       }
     if (v[0]->paths.empty()) {
       // Small objects: a specular shape smaller than the cell that its rays all missed.
-      const DirectionCone cone = cellCone(face_, settings_.baseResolution << cell[0], cell[1], cell[2]);
-      for (const DirectionCone& s : cones_)
-        if (s.halfAngle < cone.halfAngle && conesMeet(cone, s)) return Disagreement::Criteria;
-      return Disagreement::None;
+      return emitter_.smallShapeInCell(faceIndex_, settings_.baseResolution << cell[0], cell[1], cell[2])
+                 ? Disagreement::Criteria
+                 : Disagreement::None;
     }
     // Beam cross-section: the largest edge of the corner rays' node triangles (escape nodes,
     // far outside the grid, excluded). A node triangle wider than maxBeamWidth is refined.
@@ -287,10 +284,10 @@ class FaceBuilder {
     if (widest > settings_.maxBeamWidth) return Disagreement::Criteria;
     // The a-posteriori estimate (paper section 3): triangle-area against interpolated-wavefront
     // flux density (per unit intensity, Fresnel excluded) at the receiver, for both triangles.
-    // Solid angles of the cell's two triangles (0 1 2) and (0 2 3), for both flux criteria.
-    const double omega[2] = {
-        sphericalTriangleSolidAngle(v[0]->direction, v[1]->direction, v[2]->direction),
-        sphericalTriangleSolidAngle(v[0]->direction, v[2]->direction, v[3]->direction)};
+    // Measures (solid angles, or areas for a directional light) of the cell's two triangles
+    // (0 1 2) and (0 2 3), for both flux criteria.
+    const double omega[2] = {emitter_.measure(v[0]->coordinate, v[1]->coordinate, v[2]->coordinate),
+                             emitter_.measure(v[0]->coordinate, v[2]->coordinate, v[3]->coordinate)};
     if (settings_.tolerance > 0.0) {
       const int tri[2][3] = {{0, 1, 2}, {0, 2, 3}};
       for (const auto& q : corners) {
@@ -421,7 +418,7 @@ class FaceBuilder {
     uint32_t vertex(uint64_t key) {
       auto [it, inserted] = index.try_emplace(key, uint32_t(out.vertices.size()));
       if (inserted) {
-        out.vertices.push_back({f.direction(key), {}});
+        out.vertices.push_back({f.coordinate(key), {}});
         keys.push_back(key);
       }
       return it->second;
@@ -432,7 +429,7 @@ class FaceBuilder {
       const uint64_t key = vertexKey(I, J);
       if (!index.count(key)) {
         LightImageVertex& v = out.vertices[vertex(key)];
-        traceSupportingRay(f.tracer_, f.light_, v.direction, f.traceSettings_, v.paths);
+        f.emitter_.trace(f.tracer_, v.coordinate, f.traceSettings_, v.paths);
       }
       return &index.at(key);
     }
@@ -469,7 +466,7 @@ class FaceBuilder {
       }
       tbb::parallel_for(size_t(0), out.vertices.size(), [&](size_t k) {
         LightImageVertex& v = out.vertices[k];
-        traceSupportingRay(f.tracer_, f.light_, v.direction, f.traceSettings_, v.paths);
+        f.emitter_.trace(f.tracer_, v.coordinate, f.traceSettings_, v.paths);
       });
       if (f.settings_.weakBranchThroughput > 0.0 && f.settings_.maxLevel > 0) coarsenWeakBranches();
     }
@@ -527,8 +524,8 @@ class FaceBuilder {
     void addBranchPower(const PrefixSet& set, size_t t, std::vector<std::pair<std::vector<uint32_t>, Rgb>>& sums) {
       const auto& tri = out.triangles[t];
       const auto& v = out.vertices;
-      const double omega = sphericalTriangleSolidAngle(v[tri.vertex[0]].direction, v[tri.vertex[1]].direction,
-                                                       v[tri.vertex[2]].direction);
+      const double omega = f.emitter_.measure(v[tri.vertex[0]].coordinate, v[tri.vertex[1]].coordinate,
+                                              v[tri.vertex[2]].coordinate);
       PrefixSet counted;  // this triangle's sections so far: paths share their prefixes
       for (const LightPath& a : v[tri.vertex[0]].paths) {
         const LightPath* b = findSamePath(v[tri.vertex[1]].paths, a);
@@ -653,12 +650,10 @@ class FaceBuilder {
   };
 
   const RayTracer& tracer_;
-  Vec3 light_;
+  const LightEmitter& emitter_;
   int faceIndex_;
-  const CubeFace& face_;
   const RefinementSettings& settings_;
   const PathTraceSettings& traceSettings_;
-  const std::vector<DirectionCone>& cones_;
   double extension_;
   int finest_;
   std::vector<std::array<int, 2>> baseCells_;   // the active base cells, in a fixed order
@@ -672,7 +667,8 @@ class FaceBuilder {
 }  // namespace
 
 struct AdaptiveLightImage::Faces {
-  std::vector<DirectionCone> cones;
+  explicit Faces(const LightEmitter& e) : emitter(e) {}
+  LightEmitter emitter;
   RefinementSettings settings;
   PathTraceSettings trace;
   std::vector<std::unique_ptr<FaceBuilder>> faces;
@@ -681,19 +677,18 @@ struct AdaptiveLightImage::Faces {
   Bounds bounds = Bounds::none();
 };
 
-AdaptiveLightImage::AdaptiveLightImage(const Scene& scene, const RayTracer& tracer, const Vec3& lightPosition,
+AdaptiveLightImage::AdaptiveLightImage(const RayTracer& tracer, const LightEmitter& emitter,
                                        const RefinementSettings& settings, const PathTraceSettings& traceSettings,
                                        double receiverExtension, Progress* progress)
-    : faces_(std::make_unique<Faces>()) {
+    : faces_(std::make_unique<Faces>(emitter)) {
   Faces& f = *faces_;
   f.settings = settings;
   f.trace = traceSettings;
   f.structure.settings = settings;
-  f.cones = specularCones(scene, lightPosition);
+  // Progress counts six faces per light whatever the emitter (a directional light has one).
   for (int face = 0; face < 6; ++face) {
-    if (!f.cones.empty()) {
-      f.faces.push_back(std::make_unique<FaceBuilder>(scene, tracer, lightPosition, face, f.settings, f.trace, f.cones,
-                                                      receiverExtension));
+    if (face < f.emitter.faceCount()) {
+      f.faces.push_back(std::make_unique<FaceBuilder>(tracer, f.emitter, face, f.settings, f.trace, receiverExtension));
       f.faces.back()->buildStructure(f.structure, f.bounds);
       for (size_t k = 0; k < f.faces.back()->tileCount(); ++k) f.tiles.push_back({f.faces.size() - 1, k});
     }
@@ -747,7 +742,9 @@ LightImage AdaptiveLightImage::whole() const {
 LightImage buildLightImage(const Scene& scene, const RayTracer& tracer, const Vec3& lightPosition,
                            const RefinementSettings& settings, const PathTraceSettings& traceSettings,
                            Progress* progress) {
-  return AdaptiveLightImage(scene, tracer, lightPosition, settings, traceSettings, 0.0, progress).whole();
+  Light light;
+  light.position = lightPosition;
+  return AdaptiveLightImage(tracer, LightEmitter(scene, light), settings, traceSettings, 0.0, progress).whole();
 }
 
 void writeLightImagePicture(const LightImage& image, const std::string& path, int facePixels) {

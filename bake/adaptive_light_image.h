@@ -16,6 +16,7 @@
 // AdaptiveLightImage). Branches of the path trees too weak to need the leaves are
 // rasterized over coarser cells (PrefixSet below).
 #pragma once
+#include "light_emitter.h"
 #include "light_image.h"
 #include "light_paths.h"
 #include "progress.h"
@@ -82,7 +83,7 @@ inline bool inBranches(const PrefixSet& set, const std::vector<uint32_t>& codes,
 }
 
 struct LightImageVertex {
-  Vec3 direction;                 // unit, from the light
+  Vec3 coordinate;                // light-image coordinate (LightEmitter): a unit direction, or a point on a sun's plane
   std::vector<LightPath> paths;   // the traced supporting ray's specular paths
 };
 
@@ -146,9 +147,8 @@ class AdaptiveLightImage {
  public:
   // `receiverExtension`: the bounds of the nodes (beamBounds) grow along the rays behind a
   // diffuse receiver by this depth (world units, extensionAlongRay).
-  AdaptiveLightImage(const Scene& scene, const RayTracer& tracer, const Vec3& lightPosition,
-                     const RefinementSettings& settings, const PathTraceSettings& traceSettings,
-                     double receiverExtension, Progress* progress);
+  AdaptiveLightImage(const RayTracer& tracer, const LightEmitter& emitter, const RefinementSettings& settings,
+                     const PathTraceSettings& traceSettings, double receiverExtension, Progress* progress);
   ~AdaptiveLightImage();
   AdaptiveLightImage(AdaptiveLightImage&&) noexcept;
   AdaptiveLightImage& operator=(AdaptiveLightImage&&) noexcept;
@@ -158,7 +158,7 @@ class AdaptiveLightImage {
   // leaf triangles and coarse fans. Thread-safe; leaves, leavesPerLevel and the capped counts are
   // left empty (they describe the whole image: structure()).
   LightImage tile(size_t k) const;
-  // The whole image without paths: vertex directions (one per lattice vertex), leaves, leaves per
+  // The whole image without paths: vertex coordinates (one per lattice vertex), leaves, leaves per
   // level and capped counts; no triangles.
   const LightImage& structure() const;
   // Every tile in one LightImage, vertices shared between tiles merged (tests, small scenes).
@@ -171,7 +171,7 @@ class AdaptiveLightImage {
   std::unique_ptr<Faces> faces_;
 };
 
-// AdaptiveLightImage(...).whole(): the paths of every vertex at once.
+// AdaptiveLightImage(...).whole() of a point light at lightPosition: the paths of every vertex at once.
 LightImage buildLightImage(const Scene& scene, const RayTracer& tracer, const Vec3& lightPosition,
                            const RefinementSettings& settings, const PathTraceSettings& traceSettings,
                            Progress* progress);

@@ -40,7 +40,7 @@ namespace {
 // The corners of a light-image triangle.
 std::array<BeamCorner, 3> cornersOf(const LightImage& image, const LightImageTriangle& tri) {
   std::array<BeamCorner, 3> corners;
-  for (int r = 0; r < 3; ++r) corners[r] = {image.vertices[tri.vertex[r]].direction, &image.vertices[tri.vertex[r]].paths};
+  for (int r = 0; r < 3; ++r) corners[r] = {image.vertices[tri.vertex[r]].coordinate, &image.vertices[tri.vertex[r]].paths};
   return corners;
 }
 
@@ -78,7 +78,8 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
 
   Bounds world = Bounds::none();
   world.grow(scene.geometryBounds());
-  for (const PointLight& l : scene.lights) world.grow(l.position);
+  for (const Light& l : scene.lights)
+    if (!l.isDirectional()) world.grow(l.position);  // a directional light's rays start at the scene (light_emitter.h)
   if (!settings.autoBounds) world.grow(settings.bounds);
   PathTraceSettings traceSettings;
   traceSettings.maxSpecularEvents = settings.maxSpecularEvents;
@@ -103,11 +104,13 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   checkLightImagesFit(scene, tracer, refine, traceSettings, settings.memoryLimitGiB);  // before any tracing
   // Pass 1 of every light's image: its structure (adaptive_light_image.h); the paths come per
   // tile in step 3.
+  std::vector<LightEmitter> emitters;
+  for (const Light& light : scene.lights) emitters.emplace_back(scene, light);
   std::vector<AdaptiveLightImage> images;
   {
     Progress progress("caustic-bake: light image", uint64_t(scene.lights.size()) * 6, !options.quiet);
-    for (const PointLight& light : scene.lights)
-      images.emplace_back(scene, tracer, light.position, refine, traceSettings, extension, &progress);
+    for (const LightEmitter& emitter : emitters)
+      images.emplace_back(tracer, emitter, refine, traceSettings, extension, &progress);
   }
 
   // 2. Grid bounds, and refusal of grids that cannot fit.
@@ -136,7 +139,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   std::vector<std::array<size_t, 2>> tasks;  // (light, tile)
   for (size_t l = 0; l < images.size(); ++l)
     for (size_t t = 0; t < images[l].tileCount(); ++t) tasks.push_back({l, t});
-  for (const PointLight& l : scene.lights) result.stats.emittedPowerW += 4.0 * M_PI * meanComponent(l.intensityRgb());
+  for (const LightEmitter& e : emitters) result.stats.emittedPowerW += e.emittedPowerW();
 
   // Narrow band: without participating media only the voxels around diffuse receivers are used.
   openvdb::MaskGrid::Ptr band;
@@ -147,8 +150,8 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
     result.stats.bandVoxels = band->activeVoxelCount();
   }
   auto contextOf = [&](size_t light, double cutoff) {
-    return TriangleContext{tracer, traceSettings, scene.lights[light].position, int(light),
-                           scene.lights[light].intensityRgb(), grid, extension, settings.edgeRefineLevels,
+    return TriangleContext{tracer, traceSettings, emitters[light], int(light),
+                           emitters[light].emission(), grid, extension, settings.edgeRefineLevels,
                            settings.boundaryBisections, cutoff};
   };
   // Flux density cutoff (paper 5.2), relative to the scene's peak node flux density: one more
@@ -162,7 +165,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
             const LightImage tile = images[tasks[t][0]].tile(tasks[t][1]);
             for (const LightImageTriangle& tri : tile.triangles)  // coarse fans hold weak branches only
               if (!tri.coarse)
-                m = std::max(m, peakNodeFluxDensity(cornersOf(tile, tri), scene.lights[tasks[t][0]].intensityRgb()));
+                m = std::max(m, peakNodeFluxDensity(cornersOf(tile, tri), emitters[tasks[t][0]]));
           }
           return m;
         },

@@ -3,7 +3,8 @@
 // (triangle_beams.cpp). A beam (paper section 2) is the solid angle of a light-image triangle
 // followed through one object path; at node k its three rays cut a node triangle, and the beam's
 // flux density there is E = I * dOmega * T / A (paper section 3, the triangle-area model): the
-// power through the triangle over its area perpendicular to the beam.
+// power through the triangle over its area perpendicular to the beam (a directional light: E_sun *
+// A0 * T / A, A0 the triangle's area on its emission plane; light_emitter.h).
 #pragma once
 #include "light_paths.h"
 
@@ -12,9 +13,10 @@
 
 namespace caustic::bake {
 
-// One corner of a light-image triangle: its direction from the light and its traced paths.
+// One corner of a light-image triangle: its light-image coordinate (LightEmitter: a direction
+// from the light, or a point on a directional light's plane) and its traced paths.
 struct BeamCorner {
-  Vec3 direction;
+  Vec3 coordinate;
   const std::vector<LightPath>* paths;
 };
 

@@ -7,9 +7,9 @@
 
 namespace caustic::bake {
 
-double peakNodeFluxDensity(const std::array<BeamCorner, 3>& v, const Rgb& intensity) {
+double peakNodeFluxDensity(const std::array<BeamCorner, 3>& v, const LightEmitter& emitter) {
   const double iOmegaMean =
-      meanComponent(intensity) * sphericalTriangleSolidAngle(v[0].direction, v[1].direction, v[2].direction);
+      meanComponent(emitter.emission()) * emitter.measure(v[0].coordinate, v[1].coordinate, v[2].coordinate);
   double peak = 0.0;
   for (const LightPath& a : *v[0].paths) {
     const LightPath* b = findSamePath(*v[1].paths, a);

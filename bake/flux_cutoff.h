@@ -2,6 +2,7 @@
 // stays fainter than a fraction of the scene's peak node flux density are not rasterized.
 #pragma once
 #include "beam_geometry.h"
+#include "light_emitter.h"
 
 #include <array>
 #include <cstddef>
@@ -11,7 +12,7 @@ namespace caustic::bake {
 // The largest node flux density (W/m^2, as in lastSectionAboveCutoff) of the beams of one
 // light-image triangle: the scene's peak, for the relative flux density cutoff, is the largest
 // over all triangles.
-double peakNodeFluxDensity(const std::array<BeamCorner, 3>& v, const Rgb& intensity);
+double peakNodeFluxDensity(const std::array<BeamCorner, 3>& v, const LightEmitter& emitter);
 
 // Flux density cutoff (paper 5.2): the index of the last section of a beam worth rasterizing.
 // E_k = I dOmega T_k / A_k at node k, A_k the area of the rays' node triangle perpendicular to

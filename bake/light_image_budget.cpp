@@ -2,6 +2,7 @@
 // light_image_budget.h.
 #include "light_image_budget.h"
 
+#include "light_emitter.h"
 #include "light_image.h"
 
 #include "scene/errors.h"
@@ -78,6 +79,28 @@ DirectionCone hitCone(const Scene& scene, const DirectionCone& loose, const Vec3
 
 }  // namespace
 
+// A directional light's face (light_emitter.h): the cells of each level that can meet a specular
+// shape's disc widened by three cell diagonals (as for the cones below), at most four times the
+// level above.
+LightImageEstimate directionalCellBound(const LightEmitter& emitter, const RefinementSettings& settings) {
+  LightImageEstimate e;
+  if (emitter.faceCount() == 0) return e;
+  const FaceMask mask = emitter.mask(0, settings.baseResolution);
+  e.cells = mask.activeCells;
+  e.vertices = std::min(kVerticesPerBaseCell * e.cells, std::pow(settings.baseResolution + 1.0, 2.0));
+  double cells = e.cells;
+  for (int level = 0; level < settings.maxLevel && cells > 0.0; ++level) {
+    const double side = 2.0 / (double(settings.baseResolution) * std::ldexp(1.0, level));
+    double meeting = 0.0;
+    for (const LightEmitter::Disc& d : emitter.specularDiscs())
+      meeting += M_PI * std::pow(d.radius + 3.0 * std::sqrt(2.0) * side + side, 2.0) / (side * side);
+    cells = 4.0 * std::min(cells, meeting);
+    e.cells += cells;
+    e.vertices += kVerticesPerCell * cells;
+  }
+  return e;
+}
+
 LightImageEstimate lightImageCellBound(const Scene& scene, const Vec3& lightPosition, const RefinementSettings& settings) {
   LightImageEstimate e;
   const std::vector<DirectionCone> cones = specularCones(scene, lightPosition);
@@ -136,19 +159,33 @@ LightImageEstimate estimateLightImages(const Scene& scene, const RayTracer& trac
   const double tileVertices = std::pow(std::ldexp(1.0, std::max(settings.maxLevel, kTileLevels)) + 1.0, 2.0);
   double probedBytes = 0.0;
   int probedWithPaths = 0;
-  for (const PointLight& light : scene.lights) {
-    const LightImageEstimate e = lightImageCellBound(scene, light.position, settings);
+  for (const Light& light : scene.lights) {
+    const LightEmitter emitter(scene, light);
+    // Probe rays: spread over each specular shape's cone from the light, or its disc across a
+    // directional light (a Fibonacci spiral).
+    std::vector<Vec3> probes;
+    LightImageEstimate e;
+    if (light.isDirectional()) {
+      e = directionalCellBound(emitter, settings);
+      for (const LightEmitter::Disc& d : emitter.specularDiscs())
+        for (int k = 0; k < kProbeRaysPerCone; ++k) {
+          const double r = d.radius * std::sqrt((k + 0.5) / kProbeRaysPerCone), phi = k * M_PI * (3.0 - std::sqrt(5.0));
+          probes.push_back(emitter.coordinate(0, d.u + r * std::cos(phi), d.v + r * std::sin(phi)));
+        }
+    } else {
+      e = lightImageCellBound(scene, light.position, settings);
+      for (const DirectionCone& cone : specularCones(scene, light.position))
+        for (int k = 0; k < kProbeRaysPerCone; ++k) probes.push_back(coneDirection(cone, k, kProbeRaysPerCone));
+    }
     total.cells += e.cells;
     total.vertices += e.vertices;
-    for (const DirectionCone& cone : specularCones(scene, light.position)) {
-      for (int k = 0; k < kProbeRaysPerCone; ++k) {
-        LightImageVertex v{coneDirection(cone, k, kProbeRaysPerCone), {}};
-        traceSupportingRay(tracer, light.position, v.direction, traceSettings, v.paths);
-        ++total.probeRays;
-        if (v.paths.empty()) continue;
-        probedBytes += vertexBytes(v);
-        ++probedWithPaths;
-      }
+    for (const Vec3& probe : probes) {
+      LightImageVertex v{probe, {}};
+      emitter.trace(tracer, v.coordinate, traceSettings, v.paths);
+      ++total.probeRays;
+      if (v.paths.empty()) continue;
+      probedBytes += vertexBytes(v);
+      ++probedWithPaths;
     }
   }
   total.bytesPerVertex = probedWithPaths > 0 ? probedBytes / probedWithPaths : vertexBytes(LightImageVertex{});

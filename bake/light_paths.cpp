@@ -29,6 +29,8 @@ struct Tracer {
   const RayTracer& rt;
   const PathTraceSettings& settings;
   std::vector<LightPath>& out;
+  double minThroughput;  // settings.minThroughput times the emitted ray's weight
+  bool planeWaveSource;  // a directional light: its rays start as a plane wave
 
   void emit(LightPath& path) {
     path.objectPathHash = hashObjectPath(path.objectPath);
@@ -52,7 +54,8 @@ struct Tracer {
       return;
     }
     const Material& material = rt.scene().materialOf(hit->shape);
-    const Wavefront arriving = path.nodes.empty() ? wavefrontFromPointLight(dir, hit->t) : propagate(leaving, hit->t);
+    const Wavefront arriving = !path.nodes.empty() ? propagate(leaving, hit->t)
+                               : planeWaveSource ? planeWave(dir) : wavefrontFromPointLight(dir, hit->t);
     auto terminate = [&](PathEvent event) {
       if (path.nodes.empty()) return;
       path.nodes.push_back(makeNode(hit->position, dir, throughput, arriving));
@@ -68,7 +71,7 @@ struct Tracer {
 
     const SurfaceCurvature surface = surfaceCurvatureAt(rt.scene(), *hit);
     auto branch = [&](PathEvent event, const Vec3& newDir, const Rgb& newThroughput, const Wavefront& w) {
-      if (maxComponent(newThroughput) < settings.minThroughput) return;
+      if (maxComponent(newThroughput) < minThroughput) return;
       path.nodes.push_back(makeNode(hit->position, newDir, newThroughput, w));
       path.objectPath.push_back(code(hit->shape, event));
       follow(path, hit->position, newDir, newThroughput, w, events + 1);
@@ -95,11 +98,16 @@ struct Tracer {
 
 }  // namespace
 
+void traceEmittedRay(const RayTracer& tracer, const EmittedRay& ray, const PathTraceSettings& settings,
+                     std::vector<LightPath>& paths) {
+  LightPath path;
+  Tracer t{tracer, settings, paths, settings.minThroughput * maxComponent(ray.weight), ray.planeWave};
+  t.follow(path, ray.origin, ray.direction, ray.weight, Wavefront{}, 0);
+}
+
 void traceSupportingRay(const RayTracer& tracer, const Vec3& lightPosition, const Vec3& direction,
                         const PathTraceSettings& settings, std::vector<LightPath>& paths) {
-  LightPath path;
-  Tracer t{tracer, settings, paths};
-  t.follow(path, lightPosition, direction, Rgb(1.0), Wavefront{}, 0);
+  traceEmittedRay(tracer, {lightPosition, direction, Rgb(1.0), false}, settings, paths);
 }
 
 }  // namespace caustic::bake

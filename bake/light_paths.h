@@ -32,6 +32,7 @@ struct PathNode {
   // paper's second flux model (section 3, wavefront.h): the signed flux factor E / I (1/m^2,
   // Fresnel excluded) and the trace and determinant of the curvature matrix Q, which carry it
   // along the segment: fluxFactor(t) = fluxFactor / (1 + t tr Q + t^2 det Q).
+  // For a directional light the flux factor is E / E_sun (dimensionless, planeWave).
   double fluxFactor = 0.0, curvatureTrace = 0.0, curvatureDet = 0.0;
 };
 
@@ -71,6 +72,23 @@ struct PathTraceSettings {
   double escapeDistance = 1e3;     // where an escaping ray's terminal node is placed
   double minThroughput = 1e-6;     // branches weaker than this are dropped (negligible power)
 };
+
+// One supporting ray as a light emits it (light_emitter.h): from `origin` along unit `direction`,
+// carrying `weight` (a spot's falloff; 1 otherwise) from the start. A point or spot light's rays
+// start as spherical waves from the origin, a directional light's as a plane wave (wavefront.h).
+struct EmittedRay {
+  Vec3 origin;
+  Vec3 direction;
+  Rgb weight{1.0};
+  bool planeWave = false;
+};
+
+// Traces an emitted ray and appends every path that meets at least one specular surface to
+// `paths`. Branches are dropped below settings.minThroughput times the ray's weight (a weight
+// of 0 keeps its paths, carrying no power: a spot's rays just outside its cone still tell the
+// light image where the objects are).
+void traceEmittedRay(const RayTracer& tracer, const EmittedRay& ray, const PathTraceSettings& settings,
+                     std::vector<LightPath>& paths);
 
 // Traces the supporting ray from `lightPosition` along unit `direction` and appends every path
 // that meets at least one specular surface to `paths` (paths whose first hit is diffuse, or that

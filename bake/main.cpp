@@ -1,4 +1,4 @@
-// caustic-bake: bakes the specular light flux of a scene's point lights into a sparse OpenVDB
+// caustic-bake: bakes the specular light flux of a scene's lights into a sparse OpenVDB
 // file. Parses options, calls the library, and is the only place that catches exceptions.
 #include "bake_report.h"
 #include "baker.h"
@@ -48,7 +48,7 @@ std::string replaceAll(std::string s, const std::string& from, const std::string
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "caustic-bake: trace light beams from the point lights of SCENE (.json, or glTF 2.0 .gltf/.glb) through perfect\n"
+      "caustic-bake: trace light beams from the lights (point, spot, sun) of SCENE (.json, or glTF 2.0 .gltf/.glb) through perfect\n"
       "reflections and refractions and write the caustic flux (fluence, RGB fluence and flux\n"
       "vector, W/m^2) into a sparse OpenVDB file. See docs/scene-format.md and docs/grid-format.md."};
   std::string scenePath, outPath, statsPath;

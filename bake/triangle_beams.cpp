@@ -74,7 +74,7 @@ void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const MergedSect
   for (int r = 0; r < 3; ++r)
     if (!(rays[r] = pathWithSection(*v[r].paths, m.prefix))) return;  // present at every leaf corner
   const size_t k = m.prefix.size() - 1;
-  const double omega = sphericalTriangleSolidAngle(v[0].direction, v[1].direction, v[2].direction);
+  const double omega = ctx.emitter.measure(v[0].coordinate, v[1].coordinate, v[2].coordinate);
   const Rgb mean = (rays[0]->nodes[k].throughput + rays[1]->nodes[k].throughput + rays[2]->nodes[k].throughput) / 3.0;
   Rgb scale(0.0);
   for (int c = 0; c < 3; ++c) scale[c] = omega * mean[c] > 0.0 ? m.power[c] / (omega * mean[c]) : 0.0;
@@ -127,11 +127,11 @@ struct SplitChildren {
   std::vector<std::array<BeamCorner, 3>> children;
   std::vector<int> levels;
   std::vector<std::unique_ptr<std::vector<LightPath>>> traced;
-  BeamCorner trace(const Vec3& direction, const TriangleContext& ctx, BeamTally& tally) {
+  BeamCorner trace(const Vec3& coordinate, const TriangleContext& ctx, BeamTally& tally) {
     traced.push_back(std::make_unique<std::vector<LightPath>>());
-    traceSupportingRay(ctx.tracer, ctx.lightPosition, direction, ctx.trace, *traced.back());
+    ctx.emitter.trace(ctx.tracer, coordinate, ctx.trace, *traced.back());
     ++tally.edgeRays;
-    return {direction, traced.back().get()};
+    return {coordinate, traced.back().get()};
   }
   // A child with two corners on one ray (a bisection that never left an end) has no solid
   // angle: it is left out.
@@ -147,7 +147,7 @@ struct SplitChildren {
 void splitInFour(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int childLevels, SplitChildren& out,
                  BeamTally& tally) {
   std::array<BeamCorner, 3> mid;  // mid[0] on edge 0-1, mid[1] on 1-2, mid[2] on 2-0
-  for (int e = 0; e < 3; ++e) mid[e] = out.trace(normalized(v[e].direction + v[(e + 1) % 3].direction), ctx, tally);
+  for (int e = 0; e < 3; ++e) mid[e] = out.trace(ctx.emitter.midpoint(v[e].coordinate, v[(e + 1) % 3].coordinate), ctx, tally);
   out.add(v[0], mid[0], mid[2], childLevels);
   out.add(mid[0], v[1], mid[1], childLevels);
   out.add(mid[2], mid[1], v[2], childLevels);
@@ -163,7 +163,7 @@ void bisectArc(const BeamCorner& from, const BeamCorner& to, int steps, const Tr
   inside = from;
   outside = to;
   for (int s = 0; s < steps; ++s) {
-    const BeamCorner mid = out.trace(normalized(inside.direction + outside.direction), ctx, tally);
+    const BeamCorner mid = out.trace(ctx.emitter.midpoint(inside.coordinate, outside.coordinate), ctx, tally);
     (samePathSet(*mid.paths, *from.paths, filter) ? inside : outside) = mid;
   }
 }
@@ -259,7 +259,7 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
 // rasterizes them.
 MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
                               const BranchFilter& filter, GridAccumulator& acc, BeamTally& tally) {
-  const double solidAngle = sphericalTriangleSolidAngle(v[0].direction, v[1].direction, v[2].direction);
+  const double solidAngle = ctx.emitter.measure(v[0].coordinate, v[1].coordinate, v[2].coordinate);
   const double iOmegaMean = meanComponent(ctx.intensity * solidAngle);
   auto power = [&](const LightPath& p) { return iOmegaMean * meanComponent(p.nodes.back().throughput); };
 

@@ -74,9 +74,9 @@ struct BranchFilter {
 struct TriangleContext {
   const RayTracer& tracer;
   const PathTraceSettings& trace;
-  Vec3 lightPosition;
+  const LightEmitter& emitter;
   int light = 0;
-  Rgb intensity;
+  Rgb intensity;  // emitter.emission(): W/sr, or W/m^2 for a directional light
   const RasterGrid& grid;
   double extension = 0.0;
   int edgeLevels = 0;  // subdivisions for triangles whose rays disagree (edge refinement)

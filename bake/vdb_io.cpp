@@ -75,16 +75,25 @@ bool looksLikeUuid(const std::string& bytes, size_t at) {
   return true;
 }
 
-// caustic_light_count, then per light i: caustic_light<i>_type ("point"), _name, _position
-// (world, scene units), _intensity (W/sr per RGB band: intensity times colour), _colour.
+// caustic_light_count, then per light i: caustic_light<i>_type ("point", "spot" or
+// "directional"), _name, _colour, and _intensity (per RGB band, intensity times colour: W/sr for
+// point and spot lights, W/m^2 for directional ones); _position (world, scene units) for point and
+// spot lights; _direction (unit, where the light goes) for spot and directional lights;
+// _inner_cone_angle and _outer_cone_angle (degrees) for spot lights.
 void insertLightMetadata(openvdb::MetaMap& meta, const Scene& scene) {
   meta.insertMeta("caustic_light_count", openvdb::Int32Metadata(int(scene.lights.size())));
   for (size_t i = 0; i < scene.lights.size(); ++i) {
-    const PointLight& l = scene.lights[i];
+    const Light& l = scene.lights[i];
     const std::string key = "caustic_light" + std::to_string(i) + "_";
-    meta.insertMeta(key + "type", openvdb::StringMetadata("point"));
+    const char* type = l.type == LightType::Spot ? "spot" : l.isDirectional() ? "directional" : "point";
+    meta.insertMeta(key + "type", openvdb::StringMetadata(type));
     meta.insertMeta(key + "name", openvdb::StringMetadata(l.name));
-    meta.insertMeta(key + "position", openvdb::Vec3DMetadata(l.position));
+    if (!l.isDirectional()) meta.insertMeta(key + "position", openvdb::Vec3DMetadata(l.position));
+    if (l.type != LightType::Point) meta.insertMeta(key + "direction", openvdb::Vec3DMetadata(l.direction));
+    if (l.type == LightType::Spot) {
+      meta.insertMeta(key + "inner_cone_angle", openvdb::DoubleMetadata(l.innerConeRadians * 180.0 / M_PI));
+      meta.insertMeta(key + "outer_cone_angle", openvdb::DoubleMetadata(l.outerConeRadians * 180.0 / M_PI));
+    }
     meta.insertMeta(key + "intensity", openvdb::Vec3DMetadata(l.intensityRgb()));
     meta.insertMeta(key + "colour", openvdb::Vec3DMetadata(l.colour));
   }
@@ -95,12 +104,13 @@ void insertLightMetadata(openvdb::MetaMap& meta, const Scene& scene) {
 openvdb::MetaMap causticsMetadata(const BakeResult& result, const Scene& scene) {
   openvdb::MetaMap meta;
   const BakeSettings& b = scene.bake;
-  meta.insertMeta(grids::kMetaUnits, openvdb::StringMetadata("length: scene units (m); fluence, flux: W/m^2; light intensity: W/sr; light position: scene units"));
+  meta.insertMeta(grids::kMetaUnits, openvdb::StringMetadata("length: scene units (m); fluence, flux: W/m^2; light intensity: W/sr (directional lights: W/m^2); light position: scene units"));
   // The same, one key per quantity, for tools that read units (UCUM-style symbols).
   meta.insertMeta("caustic_unit_length", openvdb::StringMetadata("m"));
   meta.insertMeta("caustic_unit_fluence", openvdb::StringMetadata("W/m2"));
   meta.insertMeta("caustic_unit_flux", openvdb::StringMetadata("W/m2"));
   meta.insertMeta("caustic_unit_light_intensity", openvdb::StringMetadata("W/sr"));
+  meta.insertMeta("caustic_unit_light_irradiance", openvdb::StringMetadata("W/m2"));
   meta.insertMeta(grids::kMetaVersion, openvdb::StringMetadata(CAUSTICS_VERSION));
   meta.insertMeta(grids::kMetaFormatVersion, openvdb::Int32Metadata(grids::kGridFormatVersion));
   meta.insertMeta("caustic_scene", openvdb::StringMetadata(scene.sourcePath));

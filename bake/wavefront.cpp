@@ -124,6 +124,15 @@ Wavefront wavefrontFromPointLight(const Vec3& d, double distance) {
   return w;
 }
 
+Wavefront planeWave(const Vec3& d) {
+  Wavefront w;
+  w.d = normalized(d);
+  orthonormalBasis(w.d, w.e1, w.e2);
+  w.q11 = w.q12 = w.q22 = 0.0;
+  w.fluxFactor = 1.0;
+  return w;
+}
+
 Wavefront propagate(const Wavefront& w, double t) {
   const Principal p = principal(w.q11, w.q12, w.q22);
   const double a1 = 1.0 + t * p.k1, a2 = 1.0 + t * p.k2;

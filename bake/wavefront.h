@@ -71,6 +71,9 @@ struct SurfaceCurvature {
 // Spherical wave from a point light, observed at `distance` (> 0) along unit direction d:
 // Q = I / distance, fluxFactor = 1 / distance^2. A distance of zero saturates.
 Wavefront wavefrontFromPointLight(const Vec3& d, double distance);
+// Plane wave of a directional light along unit d: Q = 0, fluxFactor = 1 (E / E_sun, the flux
+// factor of a directional light's paths is relative to its irradiance, not per W/sr).
+Wavefront planeWave(const Vec3& d);
 
 // Transfer by distance t along the ray (t may be negative to go back). Through a focus the flux
 // factor changes sign; at the focus itself it saturates at +-kMaxWavefrontValue.

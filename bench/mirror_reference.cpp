@@ -30,7 +30,7 @@ struct FlatMirror {
 };
 
 bool findMirror(const Scene& scene, FlatMirror& m, std::string& why) {
-  if (scene.lights.size() != 1) {
+  if (scene.lights.size() != 1 || scene.lights[0].type != LightType::Point) {
     why = "it needs exactly one point light";
     return false;
   }

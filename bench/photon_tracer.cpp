@@ -321,7 +321,11 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
   std::vector<LightEmission> lights;
   double totalWeight = 0.0;
   for (size_t l = 0; l < scene.lights.size(); ++l) {
-    const PointLight& pl = scene.lights[l];
+    const Light& pl = scene.lights[l];
+    if (pl.type != LightType::Point)
+      throw InputError(scene.sourcePath + ": /lights/" + std::to_string(l) +
+                       ": the photon baseline emits from point lights only (this light is " +
+                       (pl.isDirectional() ? "directional" : "a spot") + ")");
     world = unionBounds(world, {pl.position, pl.position});
     result.stats.emittedPowerW += 4.0 * M_PI * meanComponent(pl.intensityRgb());
     LightEmission e;

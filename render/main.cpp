@@ -28,7 +28,7 @@ namespace {
 
 constexpr const char* kDescription =
     "caustic-render renders the view of a scene's camera: diffuse surfaces lit directly by the "
-    "point lights (with shadow rays) plus the caustics that caustic-bake stored in a sparse "
+    "lights (point, spot and directional, with shadow rays) plus the caustics that caustic-bake stored in a sparse "
     "OpenVDB file, looked up with the surface normal; perfect mirrors and glass are followed "
     "by eye rays. The result is a linear float RGB OpenEXR (radiance, W/(sr m^2) per band) and, "
     "on request, an 8-bit sRGB PNG preview with the scene's exposure. The caustics file must "
@@ -179,7 +179,7 @@ int main(int argc, char** argv) {
                  "Caustics file written by caustic-bake (.vdb); required unless --no-caustics");
   app.add_option("-o,--output", a.exrPath, "Linear float RGB image to write (.exr)")->required();
   app.add_option("--png", a.pngPath, "Also write an 8-bit sRGB preview (.png)");
-  app.add_flag("--no-direct", a.noDirect, "Leave out direct light from the point lights");
+  app.add_flag("--no-direct", a.noDirect, "Leave out direct light from the lights");
   app.add_flag("--no-caustics", a.noCaustics, "Leave out the baked caustics (no .vdb needed)");
   app.add_option("--spp", a.spp, "Samples per pixel (default: the scene's render setting)")
       ->check(CLI::Range(1, 1 << 16));

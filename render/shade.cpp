@@ -1,7 +1,7 @@
 // Surface shading along eye rays (Briere and Poulin, section 3.2 "Shading": "The flux density at
 // P and its interpolated incident direction are inserted in the local reflection model"). Here
 // the local model is Lambertian, the flux density and direction come from the flux-vector grid
-// (CausticLookup), and direct light from the point lights is added with shadow rays. Mirrors and
+// (CausticLookup), and direct light from the point, spot and directional lights is added with shadow rays. Mirrors and
 // dielectrics are followed as perfect specular surfaces; a dielectric splits into reflection
 // (Fresnel R) and refraction (1 - R), or reflection only on total internal reflection.
 #include "render/shade.h"
@@ -9,6 +9,7 @@
 #include "scene/optics.h"
 
 #include <cmath>
+#include <limits>
 
 namespace caustic::render {
 namespace {
@@ -32,22 +33,36 @@ Rgb SurfaceShader::radiance(const Ray& ray, CausticLookup::Sampler* caustics,
 Rgb SurfaceShader::directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng) const {
   Rgb e(0.0);
   const double eps = tracer_.epsilonAt(p);
-  for (const PointLight& light : scene_.lights) {
-    const Vec3 toLight = light.position - p;
-    const double dist2 = toLight.lengthSqr();
-    if (!(dist2 > eps * eps)) continue;  // the light sits on the surface: no defined direction
-    const double dist = std::sqrt(dist2);
-    const Vec3 dir = toLight / dist;
+  for (const Light& light : scene_.lights) {
+    // Direction to the light, the shadow ray's length and the irradiance on a plane facing it:
+    // I * spotFactor / d^2 for point and spot lights, E for a directional light (at infinity).
+    const Vec3 origin = p + ng * eps;
+    Vec3 dir, shadowDir;
+    double shadowLength;
+    Rgb arriving;
+    if (light.isDirectional()) {
+      dir = shadowDir = -light.direction;
+      shadowLength = std::numeric_limits<double>::infinity();
+      arriving = light.intensityRgb();
+    } else {
+      const Vec3 toLight = light.position - p;
+      const double dist2 = toLight.lengthSqr();
+      if (!(dist2 > eps * eps)) continue;  // the light sits on the surface: no defined direction
+      const double dist = std::sqrt(dist2);
+      dir = toLight / dist;
+      const double spot = light.spotFactor(-dir);
+      if (!(spot > 0.0)) continue;  // outside a spot's cone
+      arriving = light.intensityRgb() * (spot / dist2);
+      const Vec3 toLightFromOrigin = light.position - origin;
+      const double fromOrigin = toLightFromOrigin.length();
+      shadowDir = toLightFromOrigin / fromOrigin;
+      shadowLength = fromOrigin - eps;
+    }
     const double cosTheta = n.dot(dir);
     if (cosTheta <= 0.0 || ng.dot(dir) <= 0.0) continue;  // light behind the surface
     // Shadow ray from just off the surface; any surface on the way blocks (see shade.h).
-    const Vec3 origin = p + ng * eps;
-    const Vec3 toLightFromOrigin = light.position - origin;
-    const double shadowLength = toLightFromOrigin.length();
-    if (tracer_.occluded(origin, toLightFromOrigin / shadowLength, 0.0, shadowLength - eps)) {
-      continue;
-    }
-    e += light.intensityRgb() * (cosTheta / dist2);
+    if (tracer_.occluded(origin, shadowDir, 0.0, shadowLength)) continue;
+    e += arriving * cosTheta;
   }
   return e;
 }

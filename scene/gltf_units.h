@@ -7,7 +7,8 @@
 // * Light intensity: KHR_lights_punctual, "Light Types": point-light intensity is in candela
 //   (lm/sr). The scene's point lights are in W/sr; with the luminous efficacy of 683 lm/W (the
 //   definition of the candela at 540 THz, and the factor Blender's glTF exporter uses in its
-//   default "Standard" lighting mode) I[W/sr] = I[cd] / 683.
+//   default "Standard" lighting mode) I[W/sr] = I[cd] / 683. Spot lights likewise; directional
+//   lights give illuminance in lux (lm/m^2): E[W/m^2] = E[lx] / 683.
 // * Node transforms: glTF 2.0 spec, 3.5.3 "Transformations": a node's local matrix is `matrix`
 //   (16 numbers, column-major) or T * R * S from translation, rotation (unit quaternion x, y, z,
 //   w) and scale; a node's global transform is its parent's global transform times its local
@@ -25,6 +26,8 @@ namespace caustic::gltf {
 inline constexpr double kLumensPerWatt = 683.0;
 
 inline double candelaToWattsPerSr(double candela) { return candela / kLumensPerWatt; }
+// Directional lights (KHR_lights_punctual): illuminance in lux (lm/m^2) to irradiance in W/m^2.
+inline double luxToWattsPerSquareMetre(double lux) { return lux / kLumensPerWatt; }
 
 // A glTF position or direction in the scene's +Z-up axes.
 inline Vec3 toSceneAxes(const Vec3& p) { return Vec3(p.x(), -p.z(), p.y()); }

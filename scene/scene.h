@@ -5,7 +5,9 @@
 #pragma once
 #include "vec.h"
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -21,13 +23,37 @@ inline constexpr int kSceneFormatVersion = 1;
 // and caustic-render caustics files with smaller voxels.
 inline constexpr double kMinVoxelSize = 1.5e-5;
 
-// An isotropic point light. Per-channel intensity is intensity * colour, in W/sr per RGB band.
-struct PointLight {
+// A light (docs/scene-format.md, "Lights"). Per-channel emission is intensity * colour.
+//  * Point: isotropic, at `position`; intensity in W/sr.
+//  * Spot: a point light restricted to a cone about `direction`, with glTF KHR_lights_punctual's
+//    smooth falloff (spotFactor); intensity in W/sr on the axis.
+//  * Directional (a sun): parallel light travelling along `direction` from outside the scene;
+//    intensity is the irradiance in W/m^2 on a plane perpendicular to it.
+enum class LightType { Point, Spot, Directional };
+
+struct Light {
   std::string name;
-  Vec3 position{0.0};
-  double intensity = 1.0;  // W/sr
+  LightType type = LightType::Point;
+  Vec3 position{0.0};               // point and spot
+  Vec3 direction{0.0, 0.0, -1.0};   // spot: the cone's axis; directional: where the light goes (unit)
+  double intensity = 1.0;           // W/sr (point, spot) or W/m^2 (directional)
   Rgb colour{1.0};
+  double innerConeRadians = 0.0;    // spot: full intensity within this angle of the axis
+  double outerConeRadians = 0.25 * 3.14159265358979323846;  // spot: no light beyond this angle
   Rgb intensityRgb() const { return colour * intensity; }
+  bool isDirectional() const { return type == LightType::Directional; }
+
+  // The spot's angular attenuation towards unit direction `d` from the light, as glTF
+  // KHR_lights_punctual recommends (its README, "Inner and Outer Cone Angles"):
+  //   s = 1 / max(0.001, cos(inner) - cos(outer)),  t = clamp((d.axis - cos(outer)) s, 0, 1),  t^2.
+  // 1 for point and directional lights.
+  double spotFactor(const Vec3& d) const {
+    if (type != LightType::Spot) return 1.0;
+    const double cosOuter = std::cos(outerConeRadians);
+    const double scale = 1.0 / std::max(0.001, std::cos(innerConeRadians) - cosOuter);
+    const double t = std::clamp((d.dot(direction) - cosOuter) * scale, 0.0, 1.0);
+    return t * t;
+  }
 };
 
 enum class MaterialKind { Diffuse, Mirror, Dielectric };
@@ -166,7 +192,7 @@ struct RenderSettings {
 
 struct Scene {
   std::string sourcePath;  // the file it was loaded from, for messages
-  std::vector<PointLight> lights;
+  std::vector<Light> lights;
   std::vector<Material> materials;
   std::vector<Shape> shapes;
   Camera camera;

@@ -14,13 +14,14 @@
 //       roughnessFactor 0 -> mirror, reflectance = baseColorFactor rgb; otherwise diffuse, albedo =
 //       baseColorFactor rgb. A primitive without material gets the spec's default material
 //       [3.9.6], which is diffuse with albedo 1;
-//   KHR_lights_punctual point lights on nodes -> point lights, candela / 683 = W/sr; spot and
-//       directional lights are refused until the baker has them;
+//   KHR_lights_punctual lights on nodes: point and spot lights (candela / 683 = W/sr, the spot's
+//       cone angles as given), directional lights (lux / 683 = W/m^2), spot and directional
+//       shining along the node's -Z;
 //   the first camera met walking the scene's nodes [3.10] -> the render camera (perspective only).
 // Refused with "FILE: /json/pointer: ...": extensionsRequired other than the three above, other
 // primitive modes, accessors that are sparse, out of range, of the wrong type or non-finite,
 // buffer files that cannot be read, node graphs that are not trees, a scene without a triangle
-// or a point light. Everything else that changes the look (textures, emission, alpha, partial
+// or a light. Everything else that changes the look (textures, emission, alpha, partial
 // metallic, rough transmission, other extensions, skins, morph targets, animations) is ignored
 // with one warning per kind.
 #include "scene_gltf.h"
@@ -245,7 +246,7 @@ class SceneBuilder {
     if (scene_.shapes.empty())
       reader_.fail(sceneAt, "the scene has no triangle mesh with a triangle of non-zero area (a node with a mesh is needed)");
     if (scene_.lights.empty())
-      reader_.fail(sceneAt, "the scene has no point light (a node with a KHR_lights_punctual point light is needed)");
+      reader_.fail(sceneAt, "the scene has no light (a node with a KHR_lights_punctual light is needed)");
     if (!cameraFound_) scene_.camera = defaultCamera(scene_.geometryBounds());
     scene_.sourceUpAxis = "y";
     scene_.axisConversion = "(x, y, z)_gltf -> (x, -z, y)";
@@ -257,11 +258,19 @@ class SceneBuilder {
     for (std::size_t i = 0; i < model_.lights.size(); ++i) {
       const tinygltf::Light& l = model_.lights[i];
       const std::string at = "/extensions/KHR_lights_punctual/lights/" + std::to_string(i);
-      if (l.type == "spot" || l.type == "directional")
-        reader_.fail(at + "/type", "\"" + l.type + "\" lights are not supported yet (point lights only)");
-      if (l.type != "point") reader_.fail(at + "/type", "expected \"point\", \"spot\" or \"directional\", got \"" + l.type + "\"");
+      if (l.type != "point" && l.type != "spot" && l.type != "directional")
+        reader_.fail(at + "/type", "expected \"point\", \"spot\" or \"directional\", got \"" + l.type + "\"");
       if (!(l.intensity >= 0.0) || gltf::candelaToWattsPerSr(l.intensity) > kMaxRadiometric)
-        reader_.fail(at + "/intensity", "expected a number in [0, 6.83e32] (candela), got " + num(l.intensity));
+        reader_.fail(at + "/intensity", std::string("expected a number in [0, 6.83e32] (") +
+                                            (l.type == "directional" ? "lux" : "candela") + "), got " + num(l.intensity));
+      if (l.type == "spot") {
+        // KHR_lights_punctual: 0 <= innerConeAngle < outerConeAngle <= pi/2.
+        const double inner = l.spot.innerConeAngle, outer = l.spot.outerConeAngle;
+        if (!(outer > 0.0 && outer <= M_PI / 2.0))
+          reader_.fail(at + "/spot/outerConeAngle", "expected a number in (0, pi/2] (radians), got " + num(outer));
+        if (!(inner >= 0.0 && inner < outer))
+          reader_.fail(at + "/spot/innerConeAngle", "expected a number in [0, outerConeAngle) (radians), got " + num(inner));
+      }
       const Rgb colour = rgbOf(l.color, Rgb(1.0));
       for (int c = 0; c < 3; ++c)
         if (!(colour[c] >= 0.0 && colour[c] <= 1.0))
@@ -413,11 +422,22 @@ class SceneBuilder {
       reader_.fail(at, "light index " + std::to_string(index) + " is out of range (the file has " +
                            std::to_string(model_.lights.size()) + " lights)");
     const tinygltf::Light& l = model_.lights[std::size_t(index)];
-    PointLight light;
+    Light light;
     light.name = l.name.empty() ? "light" + std::to_string(index) : l.name;
+    light.type = l.type == "spot" ? LightType::Spot : l.type == "directional" ? LightType::Directional : LightType::Point;
     light.position = toScene.transform(Vec3(0.0));
     if (!isFinite(light.position)) reader_.fail(nodeAt, "the light's position is not finite");
-    light.intensity = gltf::candelaToWattsPerSr(l.intensity);
+    // Spot and directional lights shine along the node's local -Z (KHR_lights_punctual).
+    const Vec3 axis = toScene.transform(Vec3(0.0, 0.0, -1.0)) - light.position;
+    if (light.type != LightType::Point) {
+      if (!(axis.length() > 0.0) || !isFinite(axis)) reader_.fail(nodeAt, "the light's direction (the node's -Z) is zero or not finite");
+      light.direction = normalized(axis);
+    }
+    light.intensity = light.isDirectional() ? gltf::luxToWattsPerSquareMetre(l.intensity) : gltf::candelaToWattsPerSr(l.intensity);
+    if (light.type == LightType::Spot) {
+      light.innerConeRadians = l.spot.innerConeAngle;
+      light.outerConeRadians = l.spot.outerConeAngle;
+    }
     light.colour = rgbOf(l.color, Rgb(1.0));
     scene_.lights.push_back(light);
   }

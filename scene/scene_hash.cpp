@@ -30,9 +30,15 @@ class Fnv1a64 {
 std::string sceneContentHash(const Scene& scene) {
   Fnv1a64 h;
   h.u64(scene.lights.size());
-  for (const PointLight& l : scene.lights) {
+  for (const Light& l : scene.lights) {
     h.vec(l.position);
     h.vec(l.intensityRgb());
+    // Point lights hash as they always did (files baked before spot and directional lights match).
+    if (l.type != LightType::Point) {
+      h.u64(uint64_t(l.type));
+      h.vec(l.direction);
+      h.vec(Vec3(l.innerConeRadians, l.outerConeRadians, 0.0));
+    }
   }
   h.u64(scene.materials.size());
   for (const Material& m : scene.materials) {

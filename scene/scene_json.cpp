@@ -687,13 +687,39 @@ std::string radiometricRange(const std::string& units) {
          "; the grids and images store 32-bit floats, at most about 3.4e38, and larger inputs overflow to infinity)";
 }
 
-PointLight parseLight(const Value& v, std::size_t index) {
-  v.object("a point light", {"name", "position", "intensity", "colour", "color"});
-  PointLight light;
+// Spot cone angles, degrees in [0, 90] (glTF KHR_lights_punctual's range: 0 <= inner < outer <= pi/2).
+bool rightAngleOrLess(double x) { return x >= 0.0 && x <= 90.0; }
+double coneAngle(const Value& v) { return v.number("an angle in degrees in [0, 90]", rightAngleOrLess) * M_PI / 180.0; }
+
+Light parseLight(const Value& v, std::size_t index) {
+  if (!v.json().is_object()) v.object("a light", {});
+  const std::string type = v["type"].present() ? v["type"].oneOf("a light type", {"point", "spot", "directional"}) : "point";
+  // Only the keys of the light's type (an "irradiance" on a point light is an error).
+  std::vector<std::string> keys = {"name", "type"};
+  if (type == "point") keys.insert(keys.end(), {"position", "intensity"});
+  if (type == "spot") keys.insert(keys.end(), {"position", "direction", "intensity", "inner_cone_angle", "outer_cone_angle"});
+  if (type == "directional") keys.insert(keys.end(), {"direction", "irradiance"});
+  keys.insert(keys.end(), {"colour", "color"});
+  v.object("a " + type + " light", keys);
+  Light light;
+  light.type = type == "spot" ? LightType::Spot : type == "directional" ? LightType::Directional : LightType::Point;
   light.name = v["name"].present() ? v["name"].string("a string") : "light" + std::to_string(index);
-  light.position = v["position"].point();
-  light.intensity = v["intensity"].number("a number >= 0 (W/sr)", nonNegative);
-  if (light.intensity > kMaxRadiometric) v["intensity"].expected(radiometricRange("W/sr"));
+  const char* amountKey = light.isDirectional() ? "irradiance" : "intensity";
+  const std::string units = light.isDirectional() ? "W/m^2" : "W/sr";
+  if (!light.isDirectional()) light.position = v["position"].point();
+  if (light.type != LightType::Point) light.direction = normalized(v["direction"].direction());
+  light.intensity = v[amountKey].number("a number >= 0 (" + units + ")", nonNegative);
+  if (light.intensity > kMaxRadiometric) v[amountKey].expected(radiometricRange(units));
+  if (light.type == LightType::Spot) {
+    light.outerConeRadians = v["outer_cone_angle"].present() ? coneAngle(v["outer_cone_angle"]) : M_PI / 4.0;
+    if (!(light.outerConeRadians > 0.0)) v["outer_cone_angle"].expected("an angle in degrees in (0, 90]");
+    if (v["inner_cone_angle"].present()) {
+      light.innerConeRadians = coneAngle(v["inner_cone_angle"]);
+      if (!(light.innerConeRadians < light.outerConeRadians))
+        v["inner_cone_angle"].expected("an angle smaller than outer_cone_angle (" +
+                                       describe(Json(light.outerConeRadians * 180.0 / M_PI)) + " degrees)");
+    }
+  }
   const Value colour = v["colour"], color = v["color"];
   if (colour.present() && color.present()) color.fail("give \"colour\" or its synonym \"color\", not both");
   const Value& given = colour.present() ? colour : color;
@@ -701,8 +727,8 @@ PointLight parseLight(const Value& v, std::size_t index) {
     light.colour = given.colour(nonNegative, ">= 0");
     for (int c = 0; c < 3; ++c)
       if (light.colour[c] * light.intensity > kMaxRadiometric || light.colour[c] > kMaxRadiometric)
-        given[std::size_t(c)].expected(radiometricRange("W/sr, intensity times colour"),
-                                       describe(given.json()[c]) + " with intensity " + describe(v["intensity"].json()));
+        given[std::size_t(c)].expected(radiometricRange(units + ", " + amountKey + " times colour"),
+                                       describe(given.json()[c]) + " with " + amountKey + " " + describe(v[amountKey].json()));
   }
   return light;
 }
@@ -895,7 +921,7 @@ Scene buildScene(const Json& doc, const JsonReader& reader, const fs::path& base
 
   Scene scene;
   const Value lights = root["lights"];
-  const std::size_t lightCount = lights.array("a non-empty array of point lights", 1);
+  const std::size_t lightCount = lights.array("a non-empty array of lights", 1);
   for (std::size_t i = 0; i < lightCount; ++i) scene.lights.push_back(parseLight(lights[i], i));
 
   std::map<std::string, int> materialIndex;

@@ -193,7 +193,7 @@ expect_failure "bake: NaN literal (line 4)" \
   -- "$CAUSTIC_BAKE" "$s/nan_literal.json" "${bake_args[@]}"
 expect_failure "bake: unknown key" \
   "$s/unknown_key.json: /lights/0/intnsity: unknown key \"intnsity\"" \
-  'did you mean "intensity"' "allowed keys: name, position, intensity" \
+  'did you mean "intensity"' "allowed keys: name, type, position, intensity" \
   -- "$CAUSTIC_BAKE" "$s/unknown_key.json" "${bake_args[@]}"
 expect_failure "bake: wrong type (string for a number)" \
   "$s/wrong_type.json: /bake/voxel_size: expected a number > 0" 'got "0.02"' \

@@ -75,7 +75,7 @@ def write(name, d):
 write("scene", doc)
 variants = {}
 d = copy.deepcopy(doc); d["meshes"][1]["primitives"][0]["mode"] = 1; variants["lines"] = d
-d = copy.deepcopy(doc); d["extensions"]["KHR_lights_punctual"]["lights"][0]["type"] = "spot"; d["extensions"]["KHR_lights_punctual"]["lights"][0]["spot"] = {}; variants["spot"] = d
+d = copy.deepcopy(doc); d["extensions"]["KHR_lights_punctual"]["lights"][0]["type"] = "spot"; d["extensions"]["KHR_lights_punctual"]["lights"][0]["spot"] = {"innerConeAngle": 0.9, "outerConeAngle": 0.5}; variants["spot"] = d
 d = copy.deepcopy(doc); d["buffers"][0]["uri"] = "missing.bin"; variants["missing_buffer"] = d
 d = copy.deepcopy(doc); d["extensionsRequired"] = ["KHR_draco_mesh_compression"]; variants["required"] = d
 d = copy.deepcopy(doc); d["accessors"][1]["bufferView"] = 9; variants["bad_accessor"] = d
@@ -222,7 +222,7 @@ expect_error() {  # NAME MESSAGE-FRAGMENT ARGS...
 }
 
 expect_error "line primitive" "lines.gltf: /meshes/1/primitives/0/mode: mode 1 is not a triangle mode" "$scenes/lines.gltf"
-expect_error "spot light" "spot.gltf: /extensions/KHR_lights_punctual/lights/0/type: \"spot\" lights are not supported yet" "$scenes/spot.gltf"
+expect_error "spot cone" "spot.gltf: /extensions/KHR_lights_punctual/lights/0/spot/innerConeAngle: expected a number in [0, outerConeAngle)" "$scenes/spot.gltf"
 expect_error "missing buffer file" "missing_buffer.gltf: /buffers/0/uri: cannot open buffer file" "$scenes/missing_buffer.gltf"
 expect_error "unsupported required extension" "required.gltf: /extensionsRequired/0: the file requires the extension \"KHR_draco_mesh_compression\"" "$scenes/required.gltf"
 expect_error "bad accessor" "bad_accessor.gltf: /accessors/1/bufferView: expected a buffer view index" "$scenes/bad_accessor.gltf"

@@ -309,10 +309,12 @@ std::string twinWith(const std::string& from, const std::string& to) {
 TEST(GltfErrors, NameTheFileAndTheJsonPointer) {
   EXPECT_CONTAINS(errorOf(twinWith("\"indices\": 2, \"material\": 1}", "\"indices\": 2, \"material\": 1, \"mode\": 1}")),
                   "bad.gltf: /meshes/1/primitives/0/mode: mode 1 is not a triangle mode");
-  EXPECT_CONTAINS(errorOf(twinWith("\"type\": \"point\"", "\"type\": \"spot\", \"spot\": {}")),
-                  "bad.gltf: /extensions/KHR_lights_punctual/lights/0/type: \"spot\" lights are not supported yet");
-  EXPECT_CONTAINS(errorOf(twinWith("\"type\": \"point\"", "\"type\": \"directional\"")),
-                  "/extensions/KHR_lights_punctual/lights/0/type: \"directional\" lights are not supported yet");
+  EXPECT_CONTAINS(errorOf(twinWith("\"type\": \"point\"", "\"type\": \"spot\", \"spot\": {\"innerConeAngle\": 0.9, \"outerConeAngle\": 0.5}")),
+                  "bad.gltf: /extensions/KHR_lights_punctual/lights/0/spot/innerConeAngle: expected a number in [0, outerConeAngle)");
+  EXPECT_CONTAINS(errorOf(twinWith("\"type\": \"point\"", "\"type\": \"spot\", \"spot\": {\"outerConeAngle\": 2}")),
+                  "bad.gltf: /extensions/KHR_lights_punctual/lights/0/spot/outerConeAngle: expected a number in (0, pi/2]");
+  EXPECT_CONTAINS(errorOf(twinWith("\"type\": \"point\"", "\"type\": \"area\"")),
+                  "/extensions/KHR_lights_punctual/lights/0/type: expected \"point\", \"spot\" or \"directional\", got \"area\"");
   EXPECT_CONTAINS(errorOf(twinWith("\"attributes\": {\"POSITION\": 1}", "\"attributes\": {\"POSITION\": 7}")),
                   "bad.gltf: /meshes/1/primitives/0/attributes/POSITION: accessor index 7 is out of range");
   EXPECT_CONTAINS(errorOf(twinWith("\"count\": 6", "\"count\": 60")), "bad.gltf: /accessors/2: 60 elements");

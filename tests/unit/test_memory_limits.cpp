@@ -67,7 +67,7 @@ TEST(LightImageBudget, BoundsBuiltLightImages) {
     sphere.bake.lightImageMaxLevel = level;
     const bake::RefinementSettings r = refinementOf(sphere);
     const bake::LightImageEstimate e = bake::estimateLightImages(sphere, tracer, r, traceOf(sphere), 1);
-    const bake::AdaptiveLightImage image(sphere, tracer, sphere.lights[0].position, r, traceOf(sphere), 0.0, nullptr);
+    const bake::AdaptiveLightImage image(tracer, bake::LightEmitter(sphere, sphere.lights[0]), r, traceOf(sphere), 0.0, nullptr);
     const bake::LightImage& structure = image.structure();
     double largestTile = 0.0;
     for (size_t t = 0; t < image.tileCount(); ++t) {
@@ -98,7 +98,7 @@ TEST(LightImageBudget, BoundsBuiltLightImages) {
   const RayTracer beadTracer(bead);
   const bake::RefinementSettings r = refinementOf(bead);
   const bake::LightImageEstimate e = bake::estimateLightImages(bead, beadTracer, r, traceOf(bead));
-  const bake::AdaptiveLightImage image(bead, beadTracer, bead.lights[0].position, r, traceOf(bead), 0.0, nullptr);
+  const bake::AdaptiveLightImage image(beadTracer, bake::LightEmitter(bead, bead.lights[0]), r, traceOf(bead), 0.0, nullptr);
   EXPECT_GE(e.vertices, double(image.structure().vertices.size()));
   // A level-0 mask times 4^9 would be ~10^6 cells per masked cell: the bead's own cone keeps it small.
   EXPECT_LT(e.bytes(), 1073741824.0 * 0.5);

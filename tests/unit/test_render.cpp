@@ -45,7 +45,7 @@ Scene floorScene() {
   floor.albedo = Rgb(0.2, 0.5, 0.8);
   scene.materials.push_back(floor);
   scene.shapes.push_back(quad(0.0, -3.0, 3.0, -3.0, 3.0, 0));
-  PointLight light;
+  Light light;
   light.name = "light";
   light.position = Vec3(0.3, -0.2, 1.5);
   light.intensity = 10.0;
@@ -85,7 +85,7 @@ std::pair<int, int> pixelOf(const PinholeCamera& camera, const Vec3& p) {
 }
 
 Rgb closedFormDirect(const Scene& scene, const Vec3& p) {
-  const PointLight& light = scene.lights[0];
+  const Light& light = scene.lights[0];
   const Vec3 toLight = light.position - p;
   const double d2 = toLight.lengthSqr();
   const double cosTheta = toLight.z() / std::sqrt(d2);
@@ -158,6 +158,52 @@ TEST(RenderShade, LambertianFloorMatchesClosedForm) {
   const auto [bx, by] = pixelOf(camera, Vec3(0.3, -0.2, 0.0));
   expectRelativeNear(image.pixel(bx, by), closedFormDirect(scene, floorPointOfPixel(camera, bx, by)),
                      1e-4, "below the light");
+}
+
+// Sun and spot lights (issue 15, item 2): a directional light gives E cos(theta) everywhere on
+// the floor; a spot I f(theta_axis) cos / d^2 with glTF's falloff f, 0 beyond its outer cone.
+// Rendered pixels against those closed forms, to the same 1e-4 as the point light (the camera
+// ray's hit point is double precision; the image is float).
+TEST(RenderShade, SunAndSpotMatchClosedForms) {
+  Scene scene = floorScene();
+  scene.lights[0].type = LightType::Directional;
+  scene.lights[0].direction = normalized(Vec3(0.3, 0.2, -1.0));
+  scene.lights[0].intensity = 4.0;
+  const Light sun = scene.lights[0];
+  Light spot;
+  spot.type = LightType::Spot;
+  spot.position = Vec3(0.2, 0.1, 1.5);
+  spot.direction = normalized(Vec3(0.1, -0.1, -1.0));
+  spot.intensity = 20.0;
+  spot.colour = Rgb(0.5, 1.0, 1.0);
+  spot.innerConeRadians = 10.0 * kPi / 180.0;
+  spot.outerConeRadians = 25.0 * kPi / 180.0;
+  scene.lights.push_back(spot);
+  const RayTracer tracer(scene);
+  const Image image = renderImage(scene, tracer, nullptr, quietOptions(true, false));
+  const PinholeCamera camera(scene.camera);
+  double worst = 0.0;
+  int lit = 0, outside = 0;
+  for (int y = 0; y < image.height; ++y)
+    for (int x = 0; x < image.width; ++x) {
+      const Vec3 p = floorPointOfPixel(camera, x, y);
+      Rgb e = sun.intensityRgb() * -sun.direction.z();
+      const Vec3 toSpot = spot.position - p;
+      const double d2 = toSpot.lengthSqr(), cosTheta = toSpot.z() / std::sqrt(d2);
+      const double angle = std::acos(std::clamp(-toSpot.dot(spot.direction) / std::sqrt(d2), -1.0, 1.0));
+      const double ci = std::cos(spot.innerConeRadians), co = std::cos(spot.outerConeRadians);
+      const double t = std::clamp((std::cos(angle) - co) / (ci - co), 0.0, 1.0);
+      e += spot.intensityRgb() * (t * t * cosTheta / d2);
+      (t > 0.0 ? lit : outside) += 1;
+      const Rgb expected = scene.materials[0].albedo / kPi * e;
+      for (int c = 0; c < 3; ++c) {
+        const double err = std::abs(image.pixel(x, y)[c] - expected[c]) / expected[c];
+        worst = std::max(worst, err);
+      }
+    }
+  EXPECT_LT(worst, 1e-4);
+  EXPECT_GT(lit, 100);
+  EXPECT_GT(outside, 100);
 }
 
 TEST(RenderShade, MirrorBlocksDirectLight) {

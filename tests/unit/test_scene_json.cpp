@@ -334,7 +334,7 @@ TEST(SceneJsonErrors, UnknownKeysNameThePointerAndTheAllowedKeys) {
   j["lights"][0]["intensty"] = 3;
   e = errorOf(j);
   EXPECT_CONTAINS(e, "test.json: /lights/0/intensty: unknown key \"intensty\" in a point light");
-  EXPECT_CONTAINS(e, "allowed keys: name, position, intensity, colour, color");
+  EXPECT_CONTAINS(e, "allowed keys: name, type, position, intensity, colour, color");
 
   j = baseScene();
   j["materials"][0]["ior"] = 1.5;  // valid for dielectrics only
@@ -365,7 +365,7 @@ TEST(SceneJsonErrors, WrongTypesAndMissingKeys) {
 
   j = baseScene();
   j["lights"] = Json::array();
-  EXPECT_CONTAINS(errorOf(j), "test.json: /lights: expected a non-empty array of point lights, got []");
+  EXPECT_CONTAINS(errorOf(j), "test.json: /lights: expected a non-empty array of lights, got []");
 
   j = baseScene();
   j.erase("bake");
@@ -639,7 +639,7 @@ TEST(SceneJsonErrors, NestingDepthAndMessageSizeAreBounded) {
   // Within the limit, a wrong value deep down is described, cut after 60 characters.
   const std::size_t within = 60;
   message = errorOfText(R"({"version": 1, "lights": [)" + std::string(within, '[') + "1" + std::string(within, ']') + "]}");
-  EXPECT_CONTAINS(message, "test.json: /lights/0: expected a point light (a JSON object), got [[[[");
+  EXPECT_CONTAINS(message, "test.json: /lights/0: expected a light (a JSON object), got [[[[");
   EXPECT_LT(message.size(), 300u) << message;
 
   // A huge string, a huge array and a huge unknown key give short messages (and quickly).

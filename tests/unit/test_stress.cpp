@@ -797,7 +797,7 @@ class TrackLengthMonteCarlo {
     std::uniform_real_distribution<double> u01(0.0, 1.0);
     const double weight = 4.0 * M_PI / (double(m) * m);
     double variance = 0.0;
-    for (const PointLight& light : scene_.lights) {
+    for (const Light& light : scene_.lights) {
       const Rgb intensity = light.intensityRgb();
       double sum = 0.0, sum2 = 0.0;
       for (int i = 0; i < m; ++i)
@@ -1008,7 +1008,7 @@ void runCase(const FamilyInfo& family, int index, const fs::path& dir, Summary& 
     // (P1) power attributed to beams.
     const double emitted = st.emittedPowerW;
     double expectedEmitted = 0.0;
-    for (const PointLight& l : scene.lights) expectedEmitted += 4.0 * M_PI * meanComponent(l.intensityRgb());
+    for (const Light& l : scene.lights) expectedEmitted += 4.0 * M_PI * meanComponent(l.intensityRgb());
     EXPECT_NEAR(emitted, expectedEmitted, 1e-12 * expectedEmitted);
     const double attributed = st.specularPowerW + st.incoherentPowerW;
     EXPECT_GE(st.specularPowerW, 0.0);
