@@ -45,3 +45,10 @@ foreach(script ${CLI_TESTS})
     "CAUSTIC_BAKE=$<TARGET_FILE:caustic-bake>;CAUSTIC_RENDER=$<TARGET_FILE:caustic-render>;CAUSTICS_DATA_DIR=${CMAKE_SOURCE_DIR}/data")
 endforeach()
 set_tests_properties(cli.bench_smoke PROPERTIES LABELS slow)
+
+# End to end with real Blender (tests/blender/blender_end_to_end.sh, the add-on
+# tools/blender/caustic_vdb.py): label "blender" (ctest -L blender / -LE blender); skipped (exit 77)
+# where blender is not installed. About 35 s on 2 cores.
+add_test(NAME blender.end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/blender_end_to_end.sh)
+set_tests_properties(blender.end_to_end PROPERTIES LABELS blender SKIP_RETURN_CODE 77 TIMEOUT 600
+  ENVIRONMENT "CAUSTIC_BAKE=$<TARGET_FILE:caustic-bake>")
