@@ -692,6 +692,33 @@ def import_caustics(filepath, *, receivers=None, lightmaps=None, auto_lightmaps=
         # a lightmap given for an object makes it a receiver
         if not any(o in objs for _, objs in targets for o in found):
             targets.append((key, found))
+    # Per receiver: the material slots with a lightmap, and the rest (per-vertex caustic).
+    plan = []
+    done = set()
+    for label, objs in targets:
+        for o in objs:
+            if o.name in done:
+                continue
+            done.add(o.name)
+            slots = used_material_slots(o)
+            shape_names = ["%s/%d" % (o.data.name, p) for p in range(len(slots))]
+            per_slot = {}
+            for p, shape in enumerate(shape_names):
+                path = None
+                for key in (shape, label, o.name, o.data.name):
+                    if key in maps and (key == shape or len(slots) == 1):
+                        path = maps[key]
+                        break
+                if path is None and auto_lightmaps and os.path.isfile(default_lightmap_path(filepath, shape)):
+                    path = default_lightmap_path(filepath, shape)
+                if path is not None:
+                    per_slot[slots[p]] = path
+            rest = [s for s in slots if s not in per_slot]
+            if rest and pyopenvdb() is None:
+                raise CausticVDBError("%s: per-vertex caustics need pyopenvdb (Debian: apt-get install "
+                                      "python3-openvdb); or bake a lightmap (caustic-bake --lightmap)" % o.name)
+            plan.append((o, shape_names, slots, per_slot, rest))
+
     name = name or os.path.splitext(os.path.basename(filepath))[0]
     volume = bpy.data.volumes.new(name)
     volume.filepath = filepath
@@ -739,42 +766,22 @@ def import_caustics(filepath, *, receivers=None, lightmaps=None, auto_lightmaps=
         result.gn_mesh = add_gn_mesh(obj, threshold, collection)
 
     applied = []
-    done = set()
-    for label, objs in targets:
-        for o in objs:
-            if o.name in done:
-                continue
-            done.add(o.name)
-            slots = used_material_slots(o)
-            shape_names = ["%s/%d" % (o.data.name, p) for p in range(len(slots))]
-            per_slot = {}
-            for p, shape in enumerate(shape_names):
-                path = None
-                for key in (shape, label, o.name, o.data.name):
-                    if key in maps and (key == shape or len(slots) == 1):
-                        path = maps[key]
-                        break
-                if path is None and auto_lightmaps and os.path.isfile(default_lightmap_path(filepath, shape)):
-                    path = default_lightmap_path(filepath, shape)
-                if path is not None:
-                    per_slot[slots[p]] = path
-            notes = []
-            for slot, path in per_slot.items():
-                note, warning = apply_lightmap(o, path, slot, caustic_scale,
-                                               shape_names[slots.index(slot)])
-                notes.append(note)
-                if warning:
-                    result.warnings.append(warning)
-            rest = [s for s in slots if s not in per_slot]
-            if rest:
-                if per_slot:
-                    result.warnings.append("%s: lightmaps for %d of %d material slots; the others get the "
-                                           "per-vertex caustic" % (o.name, len(per_slot), len(slots)))
-                note, warning = apply_vertex_caustic(o, filepath, caustic_scale, subdivide, h, rest)
-                notes.append(note)
-                if warning:
-                    result.warnings.append(warning)
-            applied.append((o.name, "; ".join(notes)))
+    for o, shape_names, slots, per_slot, rest in plan:
+        notes = []
+        for slot, path in per_slot.items():
+            note, warning = apply_lightmap(o, path, slot, caustic_scale, shape_names[slots.index(slot)])
+            notes.append(note)
+            if warning:
+                result.warnings.append(warning)
+        if rest:
+            if per_slot:
+                result.warnings.append("%s: lightmaps for %d of %d material slots; the others get the "
+                                       "per-vertex caustic" % (o.name, len(per_slot), len(slots)))
+            note, warning = apply_vertex_caustic(o, filepath, caustic_scale, subdivide, h, rest)
+            notes.append(note)
+            if warning:
+                result.warnings.append(warning)
+        applied.append((o.name, "; ".join(notes)))
     result.receivers = applied
     if render_volume is None:
         render_volume = not applied
