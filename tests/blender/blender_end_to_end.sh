@@ -15,7 +15,8 @@
 #     uses the same seed, so only float rounding is left);
 #   * the same through a lightmap EXR in caustic-bake's format (written here from the grid through
 #     the glTF's UVs), and through caustic-bake's own lightmap where `caustic-bake --help` lists
-#     --lightmap;
+#     --lightmap (found by its default name; its peak within one voxel, 5 pixels, of the grid's:
+#     the baker's lightmap has the beams' own focus, sharper than the voxels' box average);
 #   * Cycles' point light on the floor matches I cos(theta) / r^2 * albedo / pi with the I that
 #     caustic-bake reads from the glTF (cd / 683), to 1 %: the add-on's emission needs no factor;
 #   * on a synthetic grid: full-float precision, Cycles shows the moved volume where OpenVDB has

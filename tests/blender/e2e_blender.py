@@ -335,7 +335,7 @@ def render_caustic(scene_path, out_path):
     return render_red(scene, out_path)
 
 
-def check_caustic(name, rendered, predicted):
+def check_caustic(name, rendered, predicted, peak_tolerance=TOLERANCE_PX):
     c_r, c_p = centroid_px(rendered), centroid_px(predicted)
     p_r, p_p = peak_px(rendered), peak_px(predicted)
     d_c = float(np.linalg.norm(c_r - c_p))
@@ -343,9 +343,9 @@ def check_caustic(name, rendered, predicted):
     report(d_c <= TOLERANCE_PX, "%s: caustic centroid where the grid puts it" % name,
            "rendered (%.2f, %.2f) px, grid (%.2f, %.2f) px, %.2f px apart (tolerance %.1f)"
            % (c_r[0], c_r[1], c_p[0], c_p[1], d_c, TOLERANCE_PX))
-    report(d_p <= TOLERANCE_PX, "%s: caustic peak where the grid puts it" % name,
+    report(d_p <= peak_tolerance, "%s: caustic peak where the grid puts it" % name,
            "rendered (%d, %d) px, grid (%d, %d) px, %.2f px apart (tolerance %.1f); peak radiance %.4g rendered, %.4g grid"
-           % (p_r[0], p_r[1], p_p[0], p_p[1], d_p, TOLERANCE_PX, rendered.max(), predicted.max()))
+           % (p_r[0], p_r[1], p_p[0], p_p[1], d_p, peak_tolerance, rendered.max(), predicted.max()))
     ratio = rendered.sum() / predicted.sum()
     report(abs(ratio - 1.0) <= TOLERANCE_SUM, "%s: caustic brightness L = albedo E / pi" % name,
            "rendered / grid power in the image %.4f (tolerance %.2f)" % (ratio, TOLERANCE_SUM))
@@ -484,7 +484,14 @@ def stage_check(out, cases):
         rendered = render_caustic(blend, os.path.join(out, name + ".exr"))
         np.save(os.path.join(out, name + ".rendered.npy"), rendered)
         np.save(os.path.join(out, name + ".predicted.npy"), predicted)
-        sums[name] = check_caustic(name, rendered, predicted)
+        peak_tolerance = TOLERANCE_PX
+        if name.startswith("baker_lightmap"):
+            # caustic-bake's lightmap holds E from the beams' footprints on the floor, not from the
+            # voxels: its focus is sharper than the grid's box average over 3 cm voxels (8x the peak)
+            # and may peak anywhere in the grid's peak voxel: one voxel of tolerance for the peak.
+            import pyopenvdb as vdb
+            peak_tolerance = float(vdb.readMetadata(vdb_path)["caustic_voxel_size"]) / PIXEL
+        sums[name] = check_caustic(name, rendered, predicted, peak_tolerance)
     if "vertex" in sums and "vertex_double" in sums:
         ratio = sums["vertex_double"] / sums["vertex"]
         report(abs(ratio / 2.0 - 1.0) <= TOLERANCE_RATIO, "doubling the light doubles the rendered caustic",
