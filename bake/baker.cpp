@@ -61,6 +61,7 @@ void rasterizeTile(const LightImage& tile, const TriangleContext& ctx, GridAccum
 struct TileRaster {
   GridAccumulator acc;
   BeamTally tally;
+  LightmapSplats splats;  // the footprints on lightmap receivers (lightmap.h)
   TileRaster(const openvdb::MaskGrid* band, size_t lights) : acc(band) { tally.incoherentPerLight.assign(lights, 0.0); }
 };
 
@@ -85,6 +86,8 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   traceSettings.maxSpecularEvents = settings.maxSpecularEvents;
   traceSettings.escapeDistance = 2.0 * std::max(1e-300, (world.max - world.min).length());
 
+  // Lightmaps: their receivers are resolved before any tracing (a wrong name fails at once).
+  const LightmapTargets lightmapTargets(scene, options.lightmaps);
   // Explicit bounds are checked before any work is done.
   if (!settings.autoBounds) indexBoundsThatFit(settings.bounds, h, settings.memoryLimitGiB, scene.sourcePath + ": /bake/bounds");
 
@@ -149,10 +152,12 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
     grid.bandBounds = band->evalActiveVoxelBoundingBox();
     result.stats.bandVoxels = band->activeVoxelCount();
   }
-  auto contextOf = [&](size_t light, double cutoff) {
-    return TriangleContext{tracer, traceSettings, emitters[light], int(light),
-                           emitters[light].emission(), grid, extension, settings.edgeRefineLevels,
-                           settings.boundaryBisections, cutoff};
+  auto contextOf = [&](size_t light, double cutoff, LightmapSplats* splats) {
+    TriangleContext ctx{tracer, traceSettings, emitters[light], int(light),
+                        emitters[light].emission(), grid, extension, settings.edgeRefineLevels,
+                        settings.boundaryBisections, cutoff};
+    if (!lightmapTargets.empty()) ctx.lightmaps = &lightmapTargets, ctx.splats = splats;
+    return ctx;
   };
   // Flux density cutoff (paper 5.2), relative to the scene's peak node flux density: one more
   // pass over the tiles, only when the cutoff is on.
@@ -172,6 +177,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
         [](double a, double b) { return std::max(a, b); });
     cutoffFluxDensity = settings.fluxCutoff * peak;
   }
+  result.lightmaps = makeLightmaps(scene, lightmapTargets);
   Progress progress("caustic-bake: rasterizing", tasks.size(), !options.quiet && !grid.indexBounds.empty());
   TileRaster total(grid.band, scene.lights.size());
   if (!grid.indexBounds.empty()) {
@@ -194,17 +200,20 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
                   checkWorkingSet(settings.memoryLimitGiB, "rasterizing");
                   auto raster = std::make_shared<TileRaster>(grid.band, scene.lights.size());
                   const LightImage tile = images[tasks[t][0]].tile(tasks[t][1]);
-                  rasterizeTile(tile, contextOf(tasks[t][0], cutoffFluxDensity), raster->acc, raster->tally);
+                  rasterizeTile(tile, contextOf(tasks[t][0], cutoffFluxDensity, &raster->splats), raster->acc,
+                                raster->tally);
                   return raster;
                 }) &
             tbb::make_filter<std::shared_ptr<TileRaster>, void>(tbb::filter_mode::serial_in_order,
                                                                 [&](std::shared_ptr<TileRaster> raster) {
                                                                   total.acc.addFrom(raster->acc);
+                                                                  addSplats(raster->splats, result.lightmaps);
                                                                   total.tally.add(raster->tally);
                                                                   progress.advance(1);
                                                                 }));
   }
   const BeamTally& tally = total.tally;
+  finishLightmaps(scene, lightmapTargets, result.lightmaps);
   AccumulatedGrids grids = total.acc.toGrids(options.modelErrorGrid);
   result.fluence = grids.fluence;
   result.fluenceRgb = grids.fluenceRgb;

@@ -1,6 +1,7 @@
 // The baker's entry point: for every point light, build the light image, trace its vertex rays,
 // form beams and rasterize their sections into sparse VDB grids (paper sections 2 and 3).
 #pragma once
+#include "lightmap.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene.h"
 
@@ -17,6 +18,7 @@ struct BakeOptions {
   int threads = 0;      // 0: all cores
   std::string lightImagePicture;  // if set, write the subdivided light image(s) here (PNG)
   bool modelErrorGrid = false;    // also bake the flux-model error estimate (grids::kFluxModelError)
+  std::vector<LightmapRequest> lightmaps;  // also compute these receivers' lightmaps (lightmap.h)
 };
 
 struct BakeStats {
@@ -60,6 +62,7 @@ struct BakeResult {
   openvdb::Vec3fGrid::Ptr fluenceRgb;  // grids::kFluenceRgb
   openvdb::Vec3fGrid::Ptr flux;        // grids::kFlux
   openvdb::FloatGrid::Ptr modelError;  // grids::kFluxModelError; null unless BakeOptions::modelErrorGrid
+  std::vector<Lightmap> lightmaps;     // one per BakeOptions::lightmaps, in order
   BakeStats stats;
 };
 

@@ -61,8 +61,10 @@ struct Tracer {
       path.nodes.push_back(makeNode(hit->position, dir, throughput, arriving));
       path.objectPath.push_back(code(hit->shape, event));
       path.receiverCosine = event == PathEvent::DiffuseReceiver ? std::abs(dir.dot(hit->geometricNormal)) : 1.0;
+      path.receiverPrimitive = event == PathEvent::DiffuseReceiver ? int32_t(hit->primitive) : -1;
       emit(path);
       path.receiverCosine = 1.0;
+      path.receiverPrimitive = -1;
       path.nodes.pop_back();
       path.objectPath.pop_back();
     };

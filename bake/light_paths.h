@@ -42,6 +42,9 @@ struct LightPath {
   // |cos| of the angle between the arriving direction and the receiver's geometric normal at a
   // DiffuseReceiver terminal node (1 otherwise): how steeply the beam enters the receiver.
   double receiverCosine = 1.0;
+  // The receiver's triangle at a DiffuseReceiver terminal node (Hit::primitive; 0 for analytic
+  // shapes), -1 otherwise: where lightmaps look up its texture coordinates (lightmap.h).
+  int32_t receiverPrimitive = -1;
   // nodes[0] is the first specular interaction; nodes.back() the terminal node. The segment from
   // the light to nodes[0] is direct light and not part of the beam.
   std::vector<PathNode> nodes;

@@ -24,11 +24,23 @@
 
 namespace {
 
-bool endsWithPng(const std::string& path) {
-  if (path.size() < 4) return false;
-  std::string ext = path.substr(path.size() - 4);
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-  return ext == ".png";
+// True if `path` ends with `ext` (".png"), in any case.
+bool endsWith(const std::string& path, const std::string& ext) {
+  if (path.size() < ext.size()) return false;
+  std::string tail = path.substr(path.size() - ext.size());
+  std::transform(tail.begin(), tail.end(), tail.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return tail == ext;
+}
+bool endsWithPng(const std::string& path) { return endsWith(path, ".png"); }
+
+// OUT_STEM.lightmap.NAME.exr beside OUT, NAME's characters outside [A-Za-z0-9_-] replaced by '_'
+// (glTF shape names hold a '/').
+std::string defaultLightmapPath(const std::string& outPath, const std::string& receiver) {
+  std::string name = receiver;
+  for (char& c : name)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) c = '_';
+  const std::filesystem::path out(outPath);
+  return (out.parent_path() / (out.stem().string() + ".lightmap." + name + ".exr")).string();
 }
 
 // The picture of light `l` when a scene has several lights (as the baker names it: "_light<l>"
@@ -81,6 +93,16 @@ int main(int argc, char** argv) {
   app.add_flag("--error-grid", options.modelErrorGrid,
                "also write the grid flux_model_error: |wavefront - triangle-area| flux density per voxel, "
                "the a-posteriori error estimate (W/m^2)");
+  std::vector<std::string> lightmapArgs;
+  app.add_option("--lightmap", lightmapArgs,
+                 "also write the caustic irradiance on receiver NAME (a diffuse shape with texture coordinates: a quad, a "
+                 "disk, a glTF/OBJ mesh with UVs) as a float RGB EXR in its UV space (W/m^2, glTF's UV convention), from "
+                 "the beams' footprints on it; NAME=FILE.exr names the file, else OUT_STEM.lightmap.NAME.exr beside -o. "
+                 "Repeat for several receivers")
+      ->take_all();
+  int lightmapResolution = 512;
+  app.add_option("--lightmap-resolution", lightmapResolution, "texels per lightmap edge (default 512)")
+      ->check(CLI::Range(1, caustic::bake::kMaxLightmapResolution));
   app.add_flag("-q,--quiet", options.quiet, "no progress line and no summary");
   app.add_option("--threads", options.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
   app.footer("Exit status: 0 on success, 1 for bad input (options, scene, meshes, output paths), 2 when the bake "
@@ -93,6 +115,18 @@ int main(int argc, char** argv) {
     std::vector<caustic::PlannedOutput> outputs{{"-o", outPath}};
     if (!statsPath.empty()) outputs.push_back({"--stats", statsPath});
     if (!nanovdbPath.empty()) outputs.push_back({"--nanovdb", nanovdbPath});
+    for (const std::string& arg : lightmapArgs) {
+      caustic::bake::LightmapRequest r;
+      const auto eq = arg.find('=');
+      r.receiver = arg.substr(0, eq);
+      r.path = eq == std::string::npos ? defaultLightmapPath(outPath, r.receiver) : arg.substr(eq + 1);
+      if (r.receiver.empty()) throw caustic::InputError("--lightmap '" + arg + "': expected NAME or NAME=FILE.exr");
+      if (!endsWith(r.path, ".exr"))
+        throw caustic::InputError("--lightmap " + r.receiver + ": the lightmap must be an .exr file, got '" + r.path + "'");
+      r.width = r.height = lightmapResolution;
+      options.lightmaps.push_back(r);
+      outputs.push_back({"--lightmap " + r.receiver, r.path});
+    }
     const std::string picturePath = options.lightImagePicture;
     if (!picturePath.empty()) {
       if (!endsWithPng(picturePath))
@@ -116,6 +150,9 @@ int main(int argc, char** argv) {
     if (!statsPath.empty()) stats = std::make_unique<caustic::StagedOutput>(statsPath, "statistics");
     std::unique_ptr<caustic::StagedOutput> nanovdb;
     if (!nanovdbPath.empty()) nanovdb = std::make_unique<caustic::StagedOutput>(nanovdbPath, "NanoVDB grids");
+    std::vector<std::unique_ptr<caustic::StagedOutput>> lightmaps;
+    for (const auto& r : options.lightmaps)
+      lightmaps.push_back(std::make_unique<caustic::StagedOutput>(r.path, "lightmap of " + r.receiver));
     std::vector<std::unique_ptr<caustic::StagedOutput>> pictures;
     if (!picturePath.empty()) {
       // The baker writes one picture per light, "NAME_light<i>.png" when there are several: it is
@@ -159,7 +196,16 @@ int main(int argc, char** argv) {
     caustic::bake::writeCausticsVdb(result, scene, vdb);  // checks the grids are finite first
     if (nanovdb) caustic::bake::writeNanoVdb(*nanovdb, caustic::bake::describedCausticGrids(result));
     if (stats) caustic::bake::writeJsonFile(caustic::bake::statsToJson(result.stats), *stats);
+    for (size_t m = 0; m < lightmaps.size(); ++m) {
+      caustic::bake::writeLightmapExr(result.lightmaps[m], *lightmaps[m]);
+      try {
+        caustic::verifyImageFile(lightmaps[m]->temporaryPath());
+      } catch (const caustic::OutputError& e) {
+        lightmaps[m]->fail(e.what());
+      }
+    }
     std::vector<caustic::StagedOutput*> staged{&vdb, stats.get(), nanovdb.get()};
+    for (auto& lightmap : lightmaps) staged.push_back(lightmap.get());
     for (auto& picture : pictures) staged.push_back(picture.get());
     caustic::commitAll(staged);
     // An empty bake is not an error (a scene can be lit only directly), but it is never silent.
@@ -169,7 +215,10 @@ int main(int argc, char** argv) {
       std::error_code ec;
       const auto bytes = std::filesystem::file_size(outPath, ec);
       std::cerr << caustic::bake::formatSummary(result.stats, ec ? 0 : bytes);
+      for (const auto& m : result.lightmaps)
+        std::cerr << "lightmap of " << m.receiver << ": " << m.powerW << " W on " << m.surfaceArea << " m^2\n";
       std::cerr << "wrote " << outPath << "\n";
+      for (const auto& m : result.lightmaps) std::cerr << "wrote " << m.path << "\n";
     }
     return caustic::kExitOk;
   });

@@ -97,6 +97,14 @@ void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const MergedSect
   const Rgb iOmega = ctx.intensity * omega;
   rasterizeSection(sec, iOmega, grid, acc, tally.raster);
   ++tally.sections;
+  if (terminalDiffuse && ctx.splats) {  // the footprint on a lightmap's receiver (lightmap.h)
+    std::array<int32_t, 3> primitives;
+    std::array<Vec3, 3> hits;
+    for (int r = 0; r < 3; ++r) primitives[r] = rays[r]->receiverPrimitive, hits[r] = rays[r]->nodes[k + 1].position;
+    const Rgb t = (sec.throughput[0] + sec.throughput[1] + sec.throughput[2]) / 3.0;
+    splatFootprint(ctx.tracer.scene(), *ctx.lightmaps, int(a.objectPath.back() >> 3) - 1, primitives, hits,
+                   Rgb(iOmega.x() * t.x(), iOmega.y() * t.y(), iOmega.z() * t.z()), *ctx.splats);
+  }
   for (int r = 0; r < 3; ++r)
     tally.trackLengthPower += meanComponent(iOmega) / 3.0 * meanComponent(sec.throughput[r]) *
                               segmentLengthInBox(sec.start[r], sec.end[r], grid.worldBox);
@@ -227,6 +235,9 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
         const Rgb phi(iOmegaThird.x() * from.throughput.x(), iOmegaThird.y() * from.throughput.y(),
                       iOmegaThird.z() * from.throughput.z());
         depositTrackLength(from.position, end, phi, ctx.grid, acc, tally.raster);
+        if (ctx.splats && terminalDiffuse && k + 2 == p.nodes.size())
+          splatPoint(ctx.tracer.scene(), *ctx.lightmaps, int(p.objectPath.back() >> 3) - 1, p.receiverPrimitive,
+                     to.position, phi, *ctx.splats);
         tally.trackLengthPower += meanComponent(phi) * segmentLengthInBox(from.position, end, ctx.grid.worldBox);
         done.push_back(std::move(prefix));
       }

@@ -6,6 +6,7 @@
 #include "adaptive_light_image.h"
 #include "beam_geometry.h"
 #include "grid_accumulator.h"
+#include "lightmap.h"
 #include "section_raster.h"
 
 #include "scene/ray_tracer.h"
@@ -82,6 +83,9 @@ struct TriangleContext {
   int edgeLevels = 0;  // subdivisions for triangles whose rays disagree (edge refinement)
   int boundaryBisections = 0;  // bisections of each edge for a boundary's crossing (clipAtBoundary)
   double cutoffFluxDensity = 0.0;  // W/m^2; sections past where the beam stays fainter are cut (0: off)
+  // Lightmaps (lightmap.h): the receivers, and where this tile's footprints go (null: none).
+  const LightmapTargets* lightmaps = nullptr;
+  LightmapSplats* splats = nullptr;
 };
 
 // Rasterizes every beam of light-image triangle v into acc: its coherent object paths, with up

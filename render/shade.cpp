@@ -42,7 +42,7 @@ Rgb SurfaceShader::directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng
     Rgb arriving;
     if (light.isDirectional()) {
       dir = shadowDir = -light.direction;
-      shadowLength = std::numeric_limits<double>::infinity();
+      shadowLength = RayTracer::kInfinity;  // to infinity (Embree: a finite tfar)
       arriving = light.intensityRgb();
     } else {
       const Vec3 toLight = light.position - p;

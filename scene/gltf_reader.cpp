@@ -139,6 +139,24 @@ class AccessorReader {
     return out;
   }
 
+  // A float VEC2 accessor (TEXCOORD_n), every component finite.
+  std::vector<std::array<double, 2>> vec2(int index, const std::string& usedAt) const {
+    const std::string at = checkIndex(index, usedAt);
+    const tinygltf::Accessor& a = model_.accessors[std::size_t(index)];
+    if (a.type != TINYGLTF_TYPE_VEC2 || a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT)
+      reader_.fail(at, "expected a VEC2 accessor of FLOAT (componentType 5126) as " + usedAt +
+                           " needs (normalized integer texture coordinates are not supported)");
+    const Span s = span(a, at, 8);
+    std::vector<std::array<double, 2>> out(a.count);
+    for (std::size_t i = 0; i < a.count; ++i) {
+      float v[2];
+      std::memcpy(v, s.data + i * s.stride, 8);
+      if (!std::isfinite(v[0]) || !std::isfinite(v[1])) reader_.fail(at, "element " + std::to_string(i) + " is not finite");
+      out[i] = {v[0], v[1]};
+    }
+    return out;
+  }
+
   // An index accessor: SCALAR of UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT (3.7.2.1).
   std::vector<uint32_t> indices(int index, const std::string& usedAt) const {
     const std::string at = checkIndex(index, usedAt);
@@ -211,6 +229,11 @@ class AccessorReader {
 
 std::vector<Vec3> readVec3Accessor(const tinygltf::Model& model, int index, const std::string& usedAt, const GltfReader& reader) {
   return AccessorReader(model, reader).vec3(index, usedAt);
+}
+
+std::vector<std::array<double, 2>> readVec2Accessor(const tinygltf::Model& model, int index, const std::string& usedAt,
+                                                    const GltfReader& reader) {
+  return AccessorReader(model, reader).vec2(index, usedAt);
 }
 
 std::vector<uint32_t> readIndexAccessor(const tinygltf::Model& model, int index, const std::string& usedAt,

@@ -52,6 +52,9 @@ void precheckJson(const std::string& text, const std::filesystem::path& baseDir,
 // A float VEC3 accessor (POSITION, NORMAL), every component finite; `usedAt` is the pointer of
 // the reference to it.
 std::vector<Vec3> readVec3Accessor(const tinygltf::Model& model, int index, const std::string& usedAt, const GltfReader& reader);
+// A float VEC2 accessor (TEXCOORD_n), every component finite.
+std::vector<std::array<double, 2>> readVec2Accessor(const tinygltf::Model& model, int index, const std::string& usedAt,
+                                                    const GltfReader& reader);
 // An index accessor: SCALAR of UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT (3.7.2.1).
 std::vector<uint32_t> readIndexAccessor(const tinygltf::Model& model, int index, const std::string& usedAt,
                                         const GltfReader& reader);

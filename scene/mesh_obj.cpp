@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <array>
 #include <map>
 #include <sstream>
 #include <utility>
@@ -149,23 +150,32 @@ TriangleMesh loadObjMesh(const std::string& path) {
   const tinyobj::attrib_t& attrib = reader.GetAttrib();
   const long numPositions = static_cast<long>(attrib.vertices.size() / 3);
   const long numNormals = static_cast<long>(attrib.normals.size() / 3);
+  const long numTexcoords = static_cast<long>(attrib.texcoords.size() / 2);
 
   // Smooth shading only when every face corner of every shape names a normal.
-  bool hasNormals = numNormals > 0;
+  // Texture coordinates likewise, only when every corner names one (lightmaps, bake/lightmap.h).
+  bool hasNormals = numNormals > 0, hasUvs = numTexcoords > 0;
   std::size_t faceCount = 0;
   for (const tinyobj::shape_t& shape : reader.GetShapes()) {
     for (const tinyobj::index_t& corner : shape.mesh.indices) {
       if (corner.normal_index < 0) hasNormals = false;
+      if (corner.texcoord_index < 0) hasUvs = false;
     }
     faceCount += shape.mesh.num_face_vertices.size();
   }
   if (faceCount == 0) throw MeshError(MeshError::Kind::Invalid, "the file has no faces");
 
   TriangleMesh mesh;
-  std::map<std::pair<long, long>, uint32_t> vertexOf;  // (position, normal or -1) -> vertex
+  std::map<std::array<long, 3>, uint32_t> vertexOf;  // (position, normal or -1, texcoord or -1) -> vertex
   auto vertex = [&](const tinyobj::index_t& corner) -> uint32_t {
     const long p = corner.vertex_index;
     const long n = hasNormals ? corner.normal_index : -1;
+    const long t = hasUvs ? corner.texcoord_index : -1;
+    if (hasUvs && t >= numTexcoords) {
+      throw MeshError(MeshError::Kind::Invalid,
+                      "texture coordinate index " + std::to_string(t + 1) + " out of range (the file has " +
+                          std::to_string(numTexcoords) + " texture coordinates)");
+    }
     if (p < 0 || p >= numPositions) {
       throw MeshError(MeshError::Kind::Invalid,
                       "position index " + std::to_string(p + 1) + " out of range (the file has " +
@@ -176,7 +186,7 @@ TriangleMesh loadObjMesh(const std::string& path) {
                       "normal index " + std::to_string(n + 1) + " out of range (the file has " +
                           std::to_string(numNormals) + " normals)");
     }
-    const auto [it, inserted] = vertexOf.emplace(std::make_pair(p, n), uint32_t(mesh.positions.size()));
+    const auto [it, inserted] = vertexOf.emplace(std::array<long, 3>{p, n, t}, uint32_t(mesh.positions.size()));
     if (inserted) {
       const Vec3 position(attrib.vertices[3 * p], attrib.vertices[3 * p + 1], attrib.vertices[3 * p + 2]);
       if (!isFinite(position)) {
@@ -191,6 +201,12 @@ TriangleMesh loadObjMesh(const std::string& path) {
                                                         " has zero or non-finite length");
         }
         mesh.normals.push_back(normal / length);
+      }
+      if (hasUvs) {
+        const double u = attrib.texcoords[2 * t], v = attrib.texcoords[2 * t + 1];
+        if (!std::isfinite(u) || !std::isfinite(v))
+          throw MeshError(MeshError::Kind::Invalid, "texture coordinate " + std::to_string(t + 1) + " is not finite");
+        mesh.uvs.push_back({u, 1.0 - v});  // OBJ's v points up, glTF's (the scene's) down
       }
     }
     return it->second;

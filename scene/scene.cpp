@@ -93,6 +93,7 @@ bool dropDegenerateTriangles(TriangleMesh& mesh) {
         to = uint32_t(compact.positions.size());
         compact.positions.push_back(mesh.positions[t[c]]);
         if (!mesh.normals.empty()) compact.normals.push_back(mesh.normals[t[c]]);
+        if (!mesh.uvs.empty()) compact.uvs.push_back(mesh.uvs[t[c]]);
       }
       out[c] = to;
     }

@@ -73,6 +73,11 @@ enum class ShapeKind { Sphere, Disk, TriangleMesh };
 struct TriangleMesh {
   std::vector<Vec3> positions;
   std::vector<Vec3> normals;  // per vertex, empty when the mesh is flat shaded
+  // Per-vertex texture coordinates (u, v) in glTF's convention (u to the right, v down: v = 0 is
+  // the top row of an image), empty when the mesh has none. Quads get (a, b) of
+  // corner + a edge1 + b edge2; glTF meshes TEXCOORD_0; OBJ meshes their vt (v flipped to 1 - vt,
+  // OBJ's v points up). Used for lightmaps (bake/lightmap.h).
+  std::vector<std::array<double, 2>> uvs;
   std::vector<std::array<uint32_t, 3>> triangles;
   std::size_t droppedDegenerateTriangles = 0;  // zero-area triangles removed on load (OBJ meshes)
 };

@@ -340,6 +340,12 @@ class SceneBuilder {
         for (const Vec3& n : m.normals)
           if (!(n.length() > 0.0)) reader_.fail("/accessors/" + std::to_string(nrm->second), "a vertex normal has zero length");
       }
+      if (const auto uv = prim.attributes.find("TEXCOORD_0"); uv != prim.attributes.end()) {
+        m.uvs = readVec2Accessor(model_, uv->second, at + "/attributes/TEXCOORD_0", reader_);
+        if (m.uvs.size() != m.positions.size())
+          reader_.fail(at + "/attributes/TEXCOORD_0", std::to_string(m.uvs.size()) + " texture coordinates for " +
+                                                          std::to_string(m.positions.size()) + " positions");
+      }
       std::vector<uint32_t> idx;
       if (prim.indices >= 0) {
         idx = readIndexAccessor(model_, prim.indices, at + "/indices", reader_);

@@ -556,6 +556,7 @@ void meshToWorld(TriangleMesh& mesh, const Transform& xf, const Value& where) {
 TriangleMesh quadMesh(const Vec3& corner, const Vec3& edge1, const Vec3& edge2) {
   TriangleMesh m;
   m.positions = {corner, corner + edge1, corner + edge1 + edge2, corner + edge2};
+  m.uvs = {{0.0, 0.0}, {1.0, 0.0}, {1.0, 1.0}, {0.0, 1.0}};  // (a, b)
   m.triangles = {{0, 1, 2}, {0, 2, 3}};
   return m;
 }

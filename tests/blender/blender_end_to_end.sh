@@ -14,9 +14,9 @@
 #     (2 +- 0.02: the bake, the exporter's conversion and the emission are linear, and the render
 #     uses the same seed, so only float rounding is left);
 #   * the same through a lightmap EXR in caustic-bake's format (written here from the grid through
-#     the glTF's UVs), and through caustic-bake's own lightmap where `caustic-bake --help` lists
-#     --lightmap (found by its default name; its peak within one voxel, 5 pixels, of the grid's:
-#     the baker's lightmap has the beams' own focus, sharper than the voxels' box average);
+#     the glTF's UVs), and through caustic-bake's own lightmap (--lightmap; found by its default
+#     name; its peak within one voxel, 5 pixels, of the grid's: the baker's lightmap has the
+#     beams' own focus, sharper than the voxels' box average);
 #   * Cycles' point light on the floor matches I cos(theta) / r^2 * albedo / pi with the I that
 #     caustic-bake reads from the glTF (cd / 683), to 1 %: the add-on's emission needs no factor;
 #   * on a synthetic grid: full-float precision, Cycles shows the moved volume where OpenVDB has
@@ -81,14 +81,14 @@ rc=0; run_blender --python "$E2E" -- scene "$tmp" || rc=$?
 count_stage "$rc" "scene stage"
 [ -f "$tmp/scene_1.gltf" ] && [ -f "$tmp/scene_2.gltf" ] && [ -f "$tmp/scene.blend" ] || { fail "scene" "no glTF or .blend written"; finish; }
 
-# 2. Bakes: the light, and the light doubled; with caustic-bake's lightmap where it has one.
+# 2. Bakes: the light, and the light doubled; and one with caustic-bake's lightmap of the floor.
 for i in 1 2; do
   rc=0; "$CAUSTIC_BAKE" "$tmp/scene_$i.gltf" -o "$tmp/bake_$i.vdb" --voxel-size 0.03 -q >"$logs/last" 2>&1 || rc=$?
   if [ "$rc" -ne 0 ] || [ ! -s "$tmp/bake_$i.vdb" ]; then fail "bake scene_$i.gltf" "exit status $rc"; finish; fi
 done
 pass "bake the exported scenes (voxel size 3 cm)"
 baker_lightmap=0
-if "$CAUSTIC_BAKE" --help 2>/dev/null | grep -q -- '--lightmap'; then
+if true; then  # caustic-bake's own lightmap (bake/lightmap.h)
   rc=0
   "$CAUSTIC_BAKE" "$tmp/scene_1.gltf" -o "$tmp/bake_lm.vdb" --voxel-size 0.03 -q --lightmap Floor/0 \
     --lightmap-resolution 256 >"$logs/last" 2>&1 || rc=$?

@@ -175,6 +175,43 @@ EOF
   fi
 fi
 
+# --- lightmaps (bake/lightmap.h) ---------------------------------------------------------------
+# The floor's lightmap under its default name beside -o, with its header; a named file; a wrong
+# receiver or extension: exit 1, a message naming it, and nothing written.
+mkdir -p "$tmp/lm"
+rc=0
+"$CAUSTIC_BAKE" "$scene" -o "$tmp/lm/fm.vdb" --lightmap floor --lightmap mirror_floor=ignored.exr --quiet \
+  >"$tmp/stdout" 2>"$tmp/stderr" || rc=$?
+if [ "$rc" -ne 1 ] || ! grep -q "\-\-lightmap mirror_floor: no shape of" "$tmp/stderr" || [ -n "$(ls -A "$tmp/lm")" ]; then
+  fail "lightmap of an unknown receiver" "exit status $rc (expected 1), or no message, or files left in $tmp/lm"
+else
+  pass "lightmap of an unknown receiver: exit 1, named, nothing written"
+fi
+rc=0
+"$CAUSTIC_BAKE" "$scene" -o "$tmp/lm/fm.vdb" --lightmap floor="$tmp/lm/floor.png" --quiet >"$tmp/stdout" 2>"$tmp/stderr" || rc=$?
+if [ "$rc" -ne 1 ] || ! grep -q "the lightmap must be an .exr file" "$tmp/stderr"; then
+  fail "lightmap with a .png path" "exit status $rc (expected 1), or no message"
+else
+  pass "lightmap with a .png path is refused"
+fi
+rc=0
+"$CAUSTIC_BAKE" "$scene" -o "$tmp/lm/fm.vdb" --lightmap floor --lightmap-resolution 128 --quiet \
+  >"$tmp/stdout" 2>"$tmp/stderr" || rc=$?
+lm="$tmp/lm/fm.lightmap.floor.exr"
+if [ "$rc" -ne 0 ] || [ ! -s "$lm" ]; then
+  fail "lightmap of the floor" "exit status $rc, or no $lm"
+elif command -v oiiotool >/dev/null 2>&1; then
+  info=$(oiiotool --info -v "$lm" 2>&1)
+  if ! grep -q "128 x  128, 3 channel, float" <<<"$info" || ! grep -q 'caustic_unit_irradiance: "W/m2"' <<<"$info" \
+     || ! grep -q 'caustic_receiver: "floor"' <<<"$info"; then
+    fail "lightmap of the floor" "unexpected header: $(head -c 400 <<<"$info")"
+  else
+    pass "lightmap of the floor (128 x 128 float RGB, units and receiver in the header)"
+  fi
+else
+  pass "lightmap of the floor (written; oiiotool missing, header not read)"
+fi
+
 if [ "$failures" -ne 0 ]; then
   echo "end_to_end: $failures failure(s)"
   exit 1

@@ -1,0 +1,166 @@
+// Lightmaps from the beams' footprints on their receivers; see lightmap.h.
+#include "lightmap.h"
+
+#include "polygon_coverage.h"
+
+#include "scene/atomic_write.h"
+#include "scene/errors.h"
+#include "scene/surface_uv.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace caustic::bake {
+
+LightmapTargets::LightmapTargets(const Scene& scene, const std::vector<LightmapRequest>& requests) {
+  for (const LightmapRequest& r : requests) {
+    const std::string at = "--lightmap " + r.receiver + ": ";
+    int found = -1;
+    for (size_t s = 0; s < scene.shapes.size(); ++s)
+      if (scene.shapes[s].name == r.receiver) {
+        if (found >= 0) throw InputError(at + "several shapes of " + scene.sourcePath + " have this name");
+        found = int(s);
+      }
+    if (found < 0) {
+      std::string names;
+      for (size_t s = 0; s < scene.shapes.size(); ++s)
+        if (!scene.materialOf(int(s)).isSpecular()) names += (names.empty() ? "" : ", ") + scene.shapes[s].name;
+      throw InputError(at + "no shape of " + scene.sourcePath + " has this name (its diffuse shapes: " +
+                       (names.empty() ? "none" : names) + ")");
+    }
+    if (scene.materialOf(found).isSpecular())
+      throw InputError(at + "the shape is a mirror or glass; only diffuse shapes receive caustics");
+    if (!hasSurfaceUv(scene.shapes[size_t(found)]))
+      throw InputError(at + "the shape has no texture coordinates (quads, disks and meshes with glTF TEXCOORD_0 or "
+                            "OBJ vt have them; spheres and boxes do not)");
+    if (targetOf(found) >= 0) throw InputError(at + "the receiver is named twice");
+    if (r.width < 1 || r.height < 1 || r.width > kMaxLightmapResolution || r.height > kMaxLightmapResolution)
+      throw InputError(at + "the resolution must be in [1, " + std::to_string(kMaxLightmapResolution) + "]");
+    shapes_.push_back(found);
+    requests_.push_back(r);
+  }
+}
+
+namespace {
+
+// Texel coordinates of a UV: x = u W, y = v H (texel (i, j) is [i, i+1) x [j, j+1)).
+Point2 texelPoint(const Uv& uv, const LightmapRequest& r) { return {uv[0] * r.width, uv[1] * r.height}; }
+
+// Calls visit(texel, fraction) for the parts of UV triangle (a, b, c) over the texels, fraction
+// of the triangle's UV area each (the whole triangle's area, also outside [0, 1]^2, is the
+// denominator). False if the triangle has no area.
+template <class Visit>
+bool coverTriangle(const std::array<Point2, 3>& p, const LightmapRequest& r, Visit&& visit) {
+  Polygon2 poly;
+  poly.add(p[0]);
+  poly.add(p[1]);
+  poly.add(p[2]);
+  double area2 = doubleSignedArea(poly);
+  if (area2 < 0.0) std::swap(poly.v[1], poly.v[2]), area2 = -area2;
+  if (!(area2 > 0.0) || !std::isfinite(area2)) return false;
+  const double area = 0.5 * area2;
+  forEachPixelCoverage(poly, 0, r.width - 1, 0, r.height - 1, [&](int i, int j, double a, const Point2&) {
+    visit(uint32_t(j) * uint32_t(r.width) + uint32_t(i), a / area);
+  });
+  return true;
+}
+
+}  // namespace
+
+void splatPoint(const Scene& scene, const LightmapTargets& targets, int shape, int32_t primitive, const Vec3& hit,
+                const Rgb& power, LightmapSplats& out) {
+  const int t = targets.targetOf(shape);
+  if (t < 0 || primitive < 0) return;
+  const LightmapRequest& r = targets.request(size_t(t));
+  const Point2 p = texelPoint(surfaceUv(scene.shapes[size_t(shape)], primitive, hit), r);
+  const int i = std::clamp(int(std::floor(p.x)), 0, r.width - 1), j = std::clamp(int(std::floor(p.y)), 0, r.height - 1);
+  if (!std::isfinite(p.x) || !std::isfinite(p.y)) return;
+  out.push_back({uint32_t(t), uint32_t(j) * uint32_t(r.width) + uint32_t(i), power});
+}
+
+void splatFootprint(const Scene& scene, const LightmapTargets& targets, int shape, const std::array<int32_t, 3>& primitives,
+                    const std::array<Vec3, 3>& hits, const Rgb& power, LightmapSplats& out) {
+  const int t = targets.targetOf(shape);
+  if (t < 0) return;
+  const LightmapRequest& r = targets.request(size_t(t));
+  const Shape& s = scene.shapes[size_t(shape)];
+  std::array<Point2, 3> p;
+  for (int k = 0; k < 3; ++k) {
+    if (primitives[k] < 0) return;
+    p[k] = texelPoint(surfaceUv(s, primitives[k], hits[k]), r);
+  }
+  const bool covered = coverTriangle(p, r, [&](uint32_t texel, double fraction) {
+    out.push_back({uint32_t(t), texel, power * fraction});
+  });
+  // A footprint of no area (a focus on the surface): its power at the centroid.
+  if (!covered) splatPoint(scene, targets, shape, primitives[0], (hits[0] + hits[1] + hits[2]) / 3.0, power, out);
+}
+
+std::vector<Lightmap> makeLightmaps(const Scene& scene, const LightmapTargets& targets) {
+  std::vector<Lightmap> maps(targets.size());
+  for (size_t t = 0; t < targets.size(); ++t) {
+    const LightmapRequest& r = targets.request(t);
+    maps[t].receiver = r.receiver;
+    maps[t].path = r.path;
+    maps[t].width = r.width;
+    maps[t].height = r.height;
+    maps[t].power.assign(size_t(r.width) * size_t(r.height), Rgb(0.0));
+  }
+  return maps;
+}
+
+void addSplats(const LightmapSplats& splats, std::vector<Lightmap>& maps) {
+  for (const LightmapSplat& s : splats) maps[s.target].power[s.texel] += s.power;
+}
+
+void finishLightmaps(const Scene& scene, const LightmapTargets& targets, std::vector<Lightmap>& maps) {
+  for (size_t t = 0; t < targets.size(); ++t) {
+    Lightmap& m = maps[t];
+    const LightmapRequest& r = targets.request(t);
+    m.area.assign(m.power.size(), 0.0);
+    for (const UvTriangle& tri : uvTriangles(scene.shapes[size_t(targets.shape(t))])) {
+      std::array<Point2, 3> p;
+      for (int k = 0; k < 3; ++k) p[k] = texelPoint(tri.uv[k], r);
+      coverTriangle(p, r, [&](uint32_t texel, double fraction) { m.area[texel] += tri.worldArea * fraction; });
+    }
+    m.irradiance.assign(3 * m.power.size(), 0.0f);
+    m.powerW = 0.0;
+    m.surfaceArea = 0.0;
+    for (size_t k = 0; k < m.power.size(); ++k) {
+      m.powerW += meanComponent(m.power[k]);
+      m.surfaceArea += m.area[k];
+      if (!(m.area[k] > 0.0)) continue;  // no surface here (outside a disk, between UV islands)
+      for (int c = 0; c < 3; ++c) {
+        const double e = m.power[k][c] / m.area[k];
+        if (!std::isfinite(e) || e > 3e38)
+          throw OutputError(m.path + ": the lightmap of " + m.receiver + " has a non-finite irradiance at texel " +
+                            std::to_string(k % size_t(m.width)) + ", " + std::to_string(k / size_t(m.width)));
+        m.irradiance[3 * k + size_t(c)] = float(e);
+      }
+    }
+  }
+}
+
+void writeLightmapExr(const Lightmap& map, StagedOutput& out) {
+  out.writeFile([&](const std::string& temp) {
+    auto image = OIIO::ImageOutput::create(temp);
+    if (!image) throw OutputError("no OpenImageIO writer for this format: " + OIIO::geterror());
+    OIIO::ImageSpec spec(map.width, map.height, 3, OIIO::TypeDesc::FLOAT);
+    spec.attribute("compression", "zip");
+    spec.attribute("caustic_receiver", map.receiver);
+    spec.attribute("caustic_unit_irradiance", "W/m2");
+    spec.attribute("caustic_uv_convention", "glTF: u right, v down; row 0 is v in [0, 1/height]");
+    spec.attribute("caustic_power_w", float(map.powerW));
+    spec.attribute("caustic_quantity", "caustic irradiance on the surface (specular light only), texel box average");
+    if (!image->open(temp, spec) || !image->write_image(OIIO::TypeDesc::FLOAT, map.irradiance.data())) {
+      const std::string message = image->geterror();
+      image->close();
+      throw OutputError(message);
+    }
+    if (!image->close()) throw OutputError(image->geterror());
+  });
+}
+
+}  // namespace caustic::bake
