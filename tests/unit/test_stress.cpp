@@ -7,7 +7,8 @@
 // (corridors, closed mirror boxes, mirror spheres); glass inside glass; touching and coincident
 // surfaces; lights inside glass; lights on a surface; grazing incidence; degenerate and needle
 // triangles (through OBJ files, and directly in the scene model where the loader cannot drop
-// them). Every scene is built in unit coordinates and multiplied by a scale s: the first two
+// them). Lights are point lights, or (except where a light sits inside glass) 15% spots aimed
+// near the scene's centre with random cones and 15% directional lights from random directions. Every scene is built in unit coordinates and multiplied by a scale s: the first two
 // scenes of a family use s = 1e-3 and s = 1e4, the others s log-uniform in [1e-3, 1e4] (plus a
 // random offset of the whole scene).
 //
@@ -26,7 +27,11 @@
 //         the sum cannot exceed the emitted power. A Fresnel R + T > 1 bug, a path counted twice
 //         or light-image triangles that overlap break it. For a light strictly inside a closed
 //         lossless glass sphere (no mirror losses) every direction is specular, so the sum must
-//         also be >= emittedPowerW (1 - kEnclosedLossTol): power is not lost either.
+//         also be >= emittedPowerW (1 - kEnclosedLossTol): power is not lost either. A spot's
+//         falloff, interpolated linearly across each triangle, may add up to a bound derived at
+//         the check (found: 0.14% over at light_image_resolution 15 with a 26-69 degree ramp); the
+//         emitted power of spots and suns is LightEmitter::emittedPowerW. (P3) is left out for
+//         scenes with spots or suns (its Monte Carlo emits from points over the whole sphere).
 //    (P2) track-length bound, by physics: sum(fluence) h^3 = sum_b Phi_b * (length of beam b in
 //         the grid) (DESIGN.md), every path has at most max_specular_events sections, each a
 //         straight segment inside the grid box (length <= its diagonal D), and the total power
@@ -49,6 +54,7 @@
 //    voxels, same bits). Bit equality is required (kRequireBitIdentical). Each family prints a
 //    summary line (scenes, bit-identical count, largest ratio to each bound, seconds).
 #include "bake/baker.h"
+#include "bake/light_emitter.h"
 #include "scene/errors.h"
 #include "scene/optics.h"
 #include "scene/ray_tracer.h"
@@ -189,10 +195,24 @@ class Builder {
   }
   bool lossyMirrors() const { return maxMirrorLoss_ > 0.0; }
 
+  // A point light at worldPos; where other types are allowed, 15% of the time a spot there
+  // aimed near the scene's centre (outer cone 5-90 degrees) and 15% a directional light from a
+  // random direction (issue 15, item 2: lights off every axis).
+  bool pointLightsOnly = false;
   void light(const Vec3& worldPos) {
     double intensity = rng_.logUniform(0.1, 1000.0);
     if (rng_.chance(0.03)) intensity = 0.0;
     Json l = {{"position", vec(worldPos)}, {"intensity", intensity}};
+    const double type = pointLightsOnly ? 1.0 : rng_.uniform(0, 1);
+    if (type < 0.15) {
+      Vec3 axis = world(Vec3(0.0)) - worldPos + rng_.unitVector() * (0.3 * s_);
+      if (!(axis.length() > 1e-6 * s_)) axis = Vec3(0, 0, -1);
+      const double outer = rng_.uniform(5.0, 90.0);
+      l = {{"type", "spot"}, {"position", vec(worldPos)}, {"direction", vec(axis)}, {"intensity", intensity},
+           {"outer_cone_angle", outer}, {"inner_cone_angle", rng_.uniform(0.0, 0.95) * outer}};
+    } else if (type < 0.3) {
+      l = {{"type", "directional"}, {"direction", vec(rng_.unitVector())}, {"irradiance", intensity}};
+    }
     if (rng_.chance(0.4)) l["colour"] = vec(Vec3(rng_.uniform(0, 1), rng_.uniform(0, 1), rng_.chance(0.2) ? 0.0 : 1.0));
     lights_.push_back(l);
   }
@@ -533,6 +553,7 @@ void familyTouching(Builder& b, GeneratedScene& g) {
 
 void familyLightInsideGlass(Builder& b, GeneratedScene& g) {
   Rng& r = b.rng();
+  b.pointLightsOnly = true;  // (P1') needs every direction of the light inside the glass
   b.floor();
   const Vec3 c = r.inBox(0.3);
   const double radius = r.uniform(0.2, 0.6);
@@ -1008,12 +1029,37 @@ void runCase(const FamilyInfo& family, int index, const fs::path& dir, Summary& 
     // (P1) power attributed to beams.
     const double emitted = st.emittedPowerW;
     double expectedEmitted = 0.0;
-    for (const Light& l : scene.lights) expectedEmitted += 4.0 * M_PI * meanComponent(l.intensityRgb());
+    bool pointLights = true;  // the Monte Carlo of (P3) emits from points over the sphere
+    // A spot's falloff f = t^2, t linear in cos(theta), is a ray weight: a light-image triangle
+    // carries I dOmega times the mean of f at its corners, which exceeds the mean of f over the
+    // triangle by (1/12) sum_{i<j} (t_i - t_j)^2 <= dt^2 / 4 (t linear across it; f convex), dt
+    // the variation of t over the triangle: at most delta / (cos inner - cos outer) for a
+    // triangle spanning delta radians (|d cos/d theta| <= 1), and t is clamped to [0, 1]. Only
+    // triangles that reach into the ramp (the band of the cone from inner - delta to outer +
+    // delta) carry it. delta <= 2 sqrt(2) / light_image_resolution (a base cell's diagonal in
+    // face units, at most that many radians; refined cells are smaller). So (P1) allows the
+    // spots' sum of I Omega_band min(1, dt^2) / 4 more.
+    double spotBias = 0.0;
+    for (const Light& l : scene.lights) {
+      // A spot's and a sun's power is what their light images emit (test_sun_and_spot.cpp checks
+      // the spot's against its closed form).
+      expectedEmitted += l.type == LightType::Point ? 4.0 * M_PI * meanComponent(l.intensityRgb())
+                                                    : bake::LightEmitter(scene, l).emittedPowerW();
+      pointLights = pointLights && l.type == LightType::Point;
+      if (l.type == LightType::Spot) {
+        const double delta = 2.0 * std::sqrt(2.0) / scene.bake.lightImageResolution;
+        const double ramp = std::max(1e-3, std::cos(l.innerConeRadians) - std::cos(l.outerConeRadians));
+        const double dt = delta / ramp;
+        const double band = 2.0 * M_PI * (std::cos(std::max(0.0, l.innerConeRadians - delta)) -
+                                          std::cos(std::min(M_PI, l.outerConeRadians + delta)));
+        spotBias += meanComponent(l.intensityRgb()) * band * std::min(1.0, dt * dt) / 4.0;
+      }
+    }
     EXPECT_NEAR(emitted, expectedEmitted, 1e-12 * expectedEmitted);
     const double attributed = st.specularPowerW + st.incoherentPowerW;
     EXPECT_GE(st.specularPowerW, 0.0);
     EXPECT_GE(st.incoherentPowerW, 0.0);
-    EXPECT_LE(attributed, emitted * (1.0 + kPowerRelTol))
+    EXPECT_LE(attributed, emitted * (1.0 + kPowerRelTol) + spotBias)
         << "power created: specular " << st.specularPowerW << " W + incoherent " << st.incoherentPowerW
         << " W > emitted " << emitted << " W";
     if (emitted > 0.0) summary.maxP1 = std::max(summary.maxP1, attributed / emitted);
@@ -1033,7 +1079,7 @@ void runCase(const FamilyInfo& family, int index, const fs::path& dir, Summary& 
     const double p2 = emitted * scene.bake.maxSpecularEvents * diagonal;
     EXPECT_LE(integral, p2 * (1.0 + 1e-6)) << "sum(fluence) h^3 = " << integral << " W m exceeds emitted x events x diagonal";
     if (p2 > 0.0) summary.maxP2 = std::max(summary.maxP2, integral / p2);
-    if (!gridIndex.empty() && emitted > 0.0) {
+    if (!gridIndex.empty() && emitted > 0.0 && pointLights) {
       const auto tMc = std::chrono::steady_clock::now();
       const TrackLengthMonteCarlo mc(scene, tracer, lo, hi, scene.bake.receiverExtension * h);
       const TrackEstimate est = mc.estimate(seed ^ 0x5eed, kStrata);
