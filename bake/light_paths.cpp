@@ -37,12 +37,16 @@ struct Tracer {
     out.push_back(path);
   }
 
-  // `path` holds the nodes so far; the ray leaves `origin` along `dir` carrying `throughput` and
-  // the wavefront `leaving` (unused for the segment from the light, a spherical wave).
-  void follow(LightPath& path, const Vec3& origin, const Vec3& dir, const Rgb& throughput, const Wavefront& leaving,
-              int events) {
+  // `path` holds the nodes so far; the ray leaves `origin` along `dir` carrying `leavingThroughput`
+  // and the wavefront `leaving` (unused for the segment from the light, a spherical wave), inside
+  // the dielectric material `medium` (-1: air).
+  void follow(LightPath& path, const Vec3& origin, const Vec3& dir, const Rgb& leavingThroughput, const Wavefront& leaving,
+              int events, int medium) {
     const double eps = rt.epsilonAt(origin);
     const auto hit = rt.intersect(origin, dir, eps);
+    // Absorbing glass (Beer-Lambert, Material::transmittance): what arrives at the next node.
+    const Rgb throughput = hit && medium >= 0 ? leavingThroughput * rt.scene().materials[size_t(medium)].transmittance(hit->t)
+                                              : leavingThroughput;
     if (!hit) {
       if (path.nodes.empty()) return;
       path.nodes.push_back(makeNode(origin + dir * settings.escapeDistance, dir, throughput,
@@ -72,28 +76,31 @@ struct Tracer {
     if (events >= settings.maxSpecularEvents) return terminate(PathEvent::Absorbed);
 
     const SurfaceCurvature surface = surfaceCurvatureAt(rt.scene(), *hit);
-    auto branch = [&](PathEvent event, const Vec3& newDir, const Rgb& newThroughput, const Wavefront& w) {
+    auto branch = [&](PathEvent event, const Vec3& newDir, const Rgb& newThroughput, const Wavefront& w, int newMedium) {
       if (maxComponent(newThroughput) < minThroughput) return;
       path.nodes.push_back(makeNode(hit->position, newDir, newThroughput, w));
       path.objectPath.push_back(code(hit->shape, event));
-      follow(path, hit->position, newDir, newThroughput, w, events + 1);
+      follow(path, hit->position, newDir, newThroughput, w, events + 1, newMedium);
       path.nodes.pop_back();
       path.objectPath.pop_back();
     };
     const Vec3& n = hit->shadingNormal;
     if (material.kind == MaterialKind::Mirror) {
       const Vec3 r = reflectShaded(dir, n, hit->geometricNormal);
-      branch(PathEvent::MirrorReflect, r, throughput * material.reflectance, reflectWavefront(arriving, surface, r));
+      branch(PathEvent::MirrorReflect, r, throughput * material.reflectance, reflectWavefront(arriving, surface, r), medium);
       return;
     }
     const DielectricSplit split = splitAtDielectric(dir, hit->geometricNormal, n, material.ior);
     branch(PathEvent::DielectricReflect, split.reflected, throughput * split.reflectance,
-           reflectWavefront(arriving, surface, split.reflected));
+           reflectWavefront(arriving, surface, split.reflected), medium);
     if (split.refracted) {
       // The scene's indices are relative to the surrounding air (scene.h), as in splitAtDielectric.
       const double etaI = split.entering ? 1.0 : material.ior, etaT = split.entering ? material.ior : 1.0;
+      // Entering: the segment runs inside this dielectric; leaving: back in air (the scene's
+      // dielectrics sit in air, scene.h).
       branch(PathEvent::DielectricRefract, *split.refracted, throughput * (1.0 - split.reflectance),
-             refractWavefront(arriving, surface, *split.refracted, etaI, etaT));
+             refractWavefront(arriving, surface, *split.refracted, etaI, etaT),
+             split.entering ? rt.scene().shapes[size_t(hit->shape)].material : -1);
     }
   }
 };
@@ -104,7 +111,7 @@ void traceEmittedRay(const RayTracer& tracer, const EmittedRay& ray, const PathT
                      std::vector<LightPath>& paths) {
   LightPath path;
   Tracer t{tracer, settings, paths, settings.minThroughput * maxComponent(ray.weight), ray.planeWave};
-  t.follow(path, ray.origin, ray.direction, ray.weight, Wavefront{}, 0);
+  t.follow(path, ray.origin, ray.direction, ray.weight, Wavefront{}, 0, -1);
 }
 
 void traceSupportingRay(const RayTracer& tracer, const Vec3& lightPosition, const Vec3& direction,

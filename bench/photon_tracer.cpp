@@ -224,6 +224,7 @@ struct PhotonTracer {
 
     Vec3 origin = light.position;
     Rgb throughput(1.0);
+    int medium = -1;  // the dielectric the photon travels in (absorbing glass), -1: air
     const int maxEvents = scene.bake.maxSpecularEvents;
     for (int events = 0;; ++events) {
       const bool direct = events == 0;  // the segment from the light: direct light, not deposited
@@ -233,6 +234,9 @@ struct PhotonTracer {
         return;
       }
       const Material& material = scene.materialOf(hit->shape);
+      // As the baker's paths (bake/light_paths.cpp): the segment's deposit carries the power it
+      // starts with, and what arrives is attenuated by Beer-Lambert inside absorbing glass.
+      const Rgb arriving = medium >= 0 ? throughput * scene.materials[size_t(medium)].transmittance(hit->t) : throughput;
       if (material.kind == MaterialKind::Diffuse) {
         if (!direct)
           deposit(origin, hit->position + dir * bake::extensionAlongRay(extension, dir.dot(hit->geometricNormal)),
@@ -240,6 +244,7 @@ struct PhotonTracer {
         return;
       }
       if (!direct) deposit(origin, hit->position, power * throughput, out);
+      throughput = arriving;
       if (events >= maxEvents) return;  // absorbed at the specular hit, as the baker's paths
 
       // The baker's optics (bake/light_paths.cpp): shading normal for directions and Fresnel,
@@ -251,8 +256,12 @@ struct PhotonTracer {
       } else {
         const DielectricSplit split = splitAtDielectric(dir, hit->geometricNormal, n, material.ior);
         // Russian roulette with the Fresnel probability: unit weights, unbiased.
-        if (!split.refracted || roulette(globalIndex, events) < split.reflectance) dir = split.reflected;
-        else dir = *split.refracted;
+        if (!split.refracted || roulette(globalIndex, events) < split.reflectance) {
+          dir = split.reflected;
+        } else {
+          dir = *split.refracted;
+          medium = split.entering ? scene.shapes[size_t(hit->shape)].material : -1;
+        }
       }
       if (direct) {
         ++out.specularPhotons;

@@ -22,7 +22,7 @@ SurfaceShader::SurfaceShader(const Scene& scene, const RayTracer& tracer,
 
 Rgb SurfaceShader::radiance(const Ray& ray, CausticLookup::Sampler* caustics,
                             ShadeCounters& counters) const {
-  const Rgb l = trace(ray.origin, ray.direction, 0, 1.0, caustics, counters);
+  const Rgb l = trace(ray.origin, ray.direction, 0, 1.0, caustics, counters, -1);
   if (!isFinite(l)) {
     ++counters.nonFinite;
     return Rgb(0.0);
@@ -69,9 +69,23 @@ Rgb SurfaceShader::directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng
 
 Rgb SurfaceShader::trace(const Vec3& origin, const Vec3& direction, int specularDepth,
                          double weight, CausticLookup::Sampler* caustics,
-                         ShadeCounters& counters) const {
+                         ShadeCounters& counters, int medium) const {
   const std::optional<Hit> hit = tracer_.intersect(origin, direction, 0.0);
   if (!hit) return scene_.render.background;
+  // Inside absorbing glass (Material::transmittance) the radiance from the hit is attenuated
+  // over the segment (Beer-Lambert).
+  if (medium >= 0 && scene_.materials[size_t(medium)].absorbs()) {
+    const Rgb att = scene_.materials[size_t(medium)].transmittance(hit->t);
+    const double w = weight * maxComponent(att);
+    if (w < kMinBranchWeight) return Rgb(0.0);
+    return att * shadeHit(*hit, direction, specularDepth, w, caustics, counters, medium);
+  }
+  return shadeHit(*hit, direction, specularDepth, weight, caustics, counters, medium);
+}
+
+Rgb SurfaceShader::shadeHit(const Hit& hitRef, const Vec3& direction, int specularDepth, double weight,
+                            CausticLookup::Sampler* caustics, ShadeCounters& counters, int medium) const {
+  const Hit* hit = &hitRef;
 
   const Material& material = scene_.materialOf(hit->shape);
   // Normals turned to the side the ray came from.
@@ -102,7 +116,7 @@ Rgb SurfaceShader::trace(const Vec3& origin, const Vec3& direction, int specular
     if (w < kMinBranchWeight) return Rgb(0.0);
     const Vec3 r = reflectShaded(direction, n, ng);
     return material.reflectance *
-           trace(frontOrigin, r, specularDepth + 1, w, caustics, counters);
+           trace(frontOrigin, r, specularDepth + 1, w, caustics, counters, medium);
   }
 
   // Dielectric: normals as given are outward (by winding for meshes); the geometric one decides
@@ -112,13 +126,15 @@ Rgb SurfaceShader::trace(const Vec3& origin, const Vec3& direction, int specular
   const double wR = weight * split.reflectance;
   if (wR >= kMinBranchWeight) {
     l += split.reflectance *
-         trace(frontOrigin, split.reflected, specularDepth + 1, wR, caustics, counters);
+         trace(frontOrigin, split.reflected, specularDepth + 1, wR, caustics, counters, medium);
   }
   if (split.refracted) {
     const double t = 1.0 - split.reflectance;
     const double wT = weight * t;
     if (wT >= kMinBranchWeight) {
-      l += t * trace(backOrigin, *split.refracted, specularDepth + 1, wT, caustics, counters);
+      // Entering: the next segment runs inside this dielectric; leaving: back in air.
+      const int inside = split.entering ? scene_.shapes[size_t(hit->shape)].material : -1;
+      l += t * trace(backOrigin, *split.refracted, specularDepth + 1, wT, caustics, counters, inside);
     }
   }
   return l;

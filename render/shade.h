@@ -50,8 +50,12 @@ class SurfaceShader {
   Rgb directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng) const;
 
  private:
+  // Radiance along a ray that travels inside the dielectric material `medium` (-1: air).
   Rgb trace(const Vec3& origin, const Vec3& direction, int specularDepth, double weight,
-            CausticLookup::Sampler* caustics, ShadeCounters& counters) const;
+            CausticLookup::Sampler* caustics, ShadeCounters& counters, int medium) const;
+  // The radiance leaving the hit towards the ray's origin.
+  Rgb shadeHit(const Hit& hit, const Vec3& direction, int specularDepth, double weight,
+               CausticLookup::Sampler* caustics, ShadeCounters& counters, int medium) const;
 
   const Scene& scene_;
   const RayTracer& tracer_;

@@ -64,7 +64,28 @@ struct Material {
   Rgb albedo{0.8};      // diffuse: Lambertian albedo
   Rgb reflectance{1.0}; // mirror: reflectance per channel
   double ior = 1.5;     // dielectric: index of refraction relative to the surrounding medium (air)
+  // Dielectric: Beer-Lambert absorption inside (issue 13, absorbing glass), in glTF
+  // KHR_materials_volume's terms: light that travels attenuationDistance (scene units) through
+  // the material keeps attenuationColour of itself, so sigma_a = -ln(colour) / distance per band.
+  // The defaults (white, infinite distance) are clear glass.
+  Rgb attenuationColour{1.0};
+  double attenuationDistance = std::numeric_limits<double>::infinity();
   bool isSpecular() const { return kind != MaterialKind::Diffuse; }
+  bool absorbs() const {
+    return kind == MaterialKind::Dielectric && std::isfinite(attenuationDistance) && attenuationColour != Rgb(1.0);
+  }
+  // sigma_a per band, 1/scene unit (0 for clear glass).
+  Rgb absorption() const {
+    if (!absorbs()) return Rgb(0.0);
+    return Rgb(-std::log(attenuationColour.x()), -std::log(attenuationColour.y()), -std::log(attenuationColour.z())) /
+           attenuationDistance;
+  }
+  // exp(-sigma_a length) per band: what a path of that length inside keeps.
+  Rgb transmittance(double length) const {
+    if (!absorbs()) return Rgb(1.0);
+    const Rgb s = absorption();
+    return Rgb(std::exp(-s.x() * length), std::exp(-s.y() * length), std::exp(-s.z() * length));
+  }
 };
 
 enum class ShapeKind { Sphere, Disk, TriangleMesh };

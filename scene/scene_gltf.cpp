@@ -115,6 +115,27 @@ Material mapMaterial(const tinygltf::Material& g, std::size_t index, GltfReader&
   if (transmission > 0.0) {
     m.kind = MaterialKind::Dielectric;
     m.ior = ior;
+    // KHR_materials_volume: attenuationColor (default white) and attenuationDistance (default
+    // infinity) are the scene's attenuation colour and distance one to one; thicknessFactor is
+    // for renderers without the volume's geometry and is not needed here.
+    if (const auto vol = g.extensions.find("KHR_materials_volume"); vol != g.extensions.end() && vol->second.IsObject()) {
+      const std::string volAt = at + "/extensions/KHR_materials_volume";
+      m.attenuationDistance = extensionNumber(g.extensions, "KHR_materials_volume", "attenuationDistance",
+                                              std::numeric_limits<double>::infinity());
+      if (!(m.attenuationDistance > 0.0))
+        reader.fail(volAt + "/attenuationDistance", "expected a number > 0, got " + num(m.attenuationDistance));
+      if (vol->second.Has("attenuationColor")) {
+        const tinygltf::Value& c = vol->second.Get("attenuationColor");
+        if (!c.IsArray() || c.ArrayLen() != 3) reader.fail(volAt + "/attenuationColor", "expected an array of 3 numbers");
+        for (int k = 0; k < 3; ++k) {
+          const tinygltf::Value& e = c.Get(k);
+          const double x = e.IsNumber() || e.IsInt() ? e.GetNumberAsDouble() : std::nan("");
+          if (!(x > 0.0 && x <= 1.0))
+            reader.fail(volAt + "/attenuationColor/" + std::to_string(k), "expected a number in (0, 1], got " + num(x));
+          m.attenuationColour[k] = x;
+        }
+      }
+    }
     if (transmission < 1.0)
       reader.warn("partial transmission", at + "/extensions/KHR_materials_transmission/transmissionFactor",
                   "a transmission factor in (0, 1) is treated as 1 (a clear dielectric)");

@@ -46,6 +46,10 @@ std::string sceneContentHash(const Scene& scene) {
     h.vec(m.albedo);
     h.vec(m.reflectance);
     h.f64(m.ior);
+    if (m.absorbs()) {  // clear materials hash as they always did
+      h.vec(m.attenuationColour);
+      h.f64(m.attenuationDistance);
+    }
   }
   h.u64(scene.shapes.size());
   for (const Shape& s : scene.shapes) {

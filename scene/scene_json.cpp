@@ -66,6 +66,7 @@ bool anyNumber(double) { return true; }
 bool nonNegative(double x) { return x >= 0.0; }
 bool positive(double x) { return x > 0.0; }
 bool unitInterval(double x) { return x >= 0.0 && x <= 1.0; }
+bool openUnitInterval(double x) { return x > 0.0 && x <= 1.0; }  // (0, 1]: an attenuation colour of 0 would be infinite absorption
 bool nonZero(double x) { return x != 0.0; }
 
 // `s` cut to at most `limit` bytes at a UTF-8 boundary, "..." marking the cut.
@@ -735,11 +736,15 @@ Light parseLight(const Value& v, std::size_t index) {
 }
 
 Material parseMaterial(const Value& v) {
-  v.object("a material", {"name", "type", "albedo", "reflectance", "ior"});  // typos first
+  v.object("a material", {"name", "type", "albedo", "reflectance", "ior", "attenuation_colour", "attenuation_color",
+                           "attenuation_distance"});  // typos first
   const std::string type = v["type"].oneOf("a material type", {"diffuse", "mirror", "dielectric"});
-  const std::map<std::string, std::string> parameter = {
-      {"diffuse", "albedo"}, {"mirror", "reflectance"}, {"dielectric", "ior"}};
-  v.object("a " + type + " material", {"name", "type", parameter.at(type)});
+  const std::map<std::string, std::vector<std::string>> parameters = {
+      {"diffuse", {"albedo"}}, {"mirror", {"reflectance"}},
+      {"dielectric", {"ior", "attenuation_colour", "attenuation_color", "attenuation_distance"}}};
+  std::vector<std::string> keys = {"name", "type"};
+  for (const std::string& k : parameters.at(type)) keys.push_back(k);
+  v.object("a " + type + " material", keys);
 
   Material m;
   const std::string nameWhat = "a material name (a non-empty string)";
@@ -754,6 +759,17 @@ Material parseMaterial(const Value& v) {
   } else {
     m.kind = MaterialKind::Dielectric;
     if (v["ior"].present()) m.ior = v["ior"].number("a number > 0 (index of refraction)", positive);
+    // Absorbing glass (glTF KHR_materials_volume's attenuationColor and attenuationDistance).
+    const Value colour = v["attenuation_colour"], color = v["attenuation_color"];
+    if (colour.present() && color.present())
+      color.fail("give \"attenuation_colour\" or its synonym \"attenuation_color\", not both");
+    const Value& given = colour.present() ? colour : color;
+    if (given.present()) m.attenuationColour = given.colour(openUnitInterval, "in (0, 1]");
+    if (v["attenuation_distance"].present())
+      m.attenuationDistance = v["attenuation_distance"].number("a distance > 0 (scene units)", positive);
+    if (given.present() != v["attenuation_distance"].present())
+      (given.present() ? v["attenuation_distance"] : given)
+          .fail("absorbing glass needs both attenuation_colour and attenuation_distance");
   }
   return m;
 }

@@ -9,6 +9,7 @@
 #include "scene/caustic_grids.h"
 #include "scene/errors.h"
 #include "scene/ray_tracer.h"
+#include "scene/scene_json.h"
 
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
@@ -204,6 +205,34 @@ TEST(RenderShade, SunAndSpotMatchClosedForms) {
   EXPECT_LT(worst, 1e-4);
   EXPECT_GT(lit, 100);
   EXPECT_GT(outside, 100);
+}
+
+// Absorbing glass (issue 13): looking straight down through a slab of thickness L and
+// sigma_a = -ln(c) / d per band at a uniform background B, every path ends on the background, so
+// L_pixel / B = R + (1 - R)^2 e^-tau / (1 - R e^-tau) with tau = sigma L and R the normal-incidence
+// Fresnel reflectance ((n - 1) / (n + 1))^2 (the geometric series of the inner reflections, cut at
+// max_eye_depth 8: R^7 ~ 1e-10). Centre pixel, per band, within 1e-4: each inner segment starts
+// and ends RayTracer::epsilonAt off the faces, ~1e-7 of the scene's size, so the path inside is
+// shorter by about 2 epsilon per crossing and tau by sigma 2 epsilon (measured: 6e-6 and 8e-6
+// relative in the two darker bands).
+TEST(RenderShade, AbsorbingSlabAttenuatesByBeerLambert) {
+  const char* text = R"({"version": 1, "lights": [{"position": [0, 0, 5], "intensity": 1}],
+    "materials": [{"name": "amber", "type": "dielectric", "ior": 1.5, "attenuation_colour": [0.9, 0.5, 0.2], "attenuation_distance": 0.05}],
+    "shapes": [{"type": "box", "min": [-1, -1, -0.05], "max": [1, 1, 0.05], "material": "amber"}],
+    "camera": {"eye": [0, 0, 3], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov_y_degrees": 10, "width": 9, "height": 9},
+    "bake": {"voxel_size": 0.1, "light_image_resolution": 8, "max_specular_events": 2},
+    "render": {"max_eye_depth": 8, "samples_per_pixel": 1, "background": [2, 2, 2]}})";
+  const Scene scene = parseScene(text, "slab.json");
+  const RayTracer tracer(scene);
+  RenderOptions o = quietOptions(false, false);
+  const Image image = renderImage(scene, tracer, nullptr, o);
+  const double r = std::pow((1.5 - 1.0) / (1.5 + 1.0), 2.0);
+  const Rgb colour(0.9, 0.5, 0.2);
+  for (int c = 0; c < 3; ++c) {
+    const double tau = -std::log(colour[c]) / 0.05 * 0.1, e = std::exp(-tau);
+    const double expected = 2.0 * (r + (1.0 - r) * (1.0 - r) * e / (1.0 - r * e));
+    EXPECT_NEAR(image.pixel(4, 4)[c], expected, 1e-4 * expected) << "band " << c;
+  }
 }
 
 TEST(RenderShade, MirrorBlocksDirectLight) {

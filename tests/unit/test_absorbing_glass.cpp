@@ -1,0 +1,187 @@
+// Absorbing glass (issue 13, "absorbing glass": a dielectric with an attenuation colour and
+// distance, Beer-Lambert inside, glTF KHR_materials_volume's parametrisation).
+//
+// AbsorbingGlass.FloorPowerIsTheQuadratureOfFresnelAndBeerLambert: a point light of intensity I
+// above an absorbing glass sphere (radius R, index n, attenuation colour c over distance d, so
+// sigma = -ln(c) / d per band; here c = (0.9, 0.7, 0.5) over d = 0.5 m) over a diffuse disk floor, max_specular_events 2, so that the floor
+// receives exactly two kinds of paths: refracted in and out (T_in T_out exp(-sigma chord), chord
+// = 2 R cos(theta_t)) and reflected off the outside (R_F), each where its ray meets the disk. Its
+// power, per band, is the 1D quadrature over the angle alpha from the light's axis (the scene is
+// axisymmetric): integral of I [T_in T_out exp(-sigma chord) 1(exit ray meets the disk) +
+// R_F 1(reflected ray meets the disk)] 2 pi sin(alpha) d alpha, by the midpoint rule on 20,000
+// intervals (its error ~1e-8; the indicators' edges move it by at most one interval, ~1e-4 of
+// the power, there is none here: every ray meets the 6 m disk). The rays are followed in closed
+// form (sphere intersections) with the project's splitAtDielectric for directions and Fresnel (R
+// + T = 1 is tested on its own in test_optics.cpp); neither the tracer, the light image nor the
+// beams are used. Against the baked floor lightmap's power per band (bake/lightmap.h, exact for
+// the beams): within 0.5% (the issue's). A clear-glass twin must differ by the absorption (the
+// blue band loses most), so a baker that ignored it fails.
+//
+// What limits it is not the absorption but the outer reflection near the sphere's silhouette,
+// where the Fresnel reflectance climbs to 1 within a sliver of the light image: a beam carries the
+// mean of its corners' throughputs, above the average of that convex rise. Measured on this scene
+// with the glass black (colour 1e-6: the reflection alone, 0.0898 W by quadrature), the baked
+// reflection is 5.7%, 2.2% and 0.9% high at 32 + 4, 5 and 6 levels (first order in the cell
+// size). Hence 32 + 6 levels here, and colours (0.9, 0.7, 0.5) over 0.5 m so that the
+// reflection's 0.9% stays below 0.5% of every band's total (0.53 W in the darkest band).
+#include "bake/baker.h"
+#include "scene/optics.h"
+#include "scene/ray_tracer.h"
+#include "scene/scene_gltf.h"
+#include "scene/scene_json.h"
+
+#include "gltf_test_scene.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+
+namespace caustic {
+namespace {
+
+using Json = nlohmann::json;
+
+constexpr double kR = 0.5, kCentreZ = 0.9, kLightZ = 3.0, kIor = 1.5, kDistance = 0.5, kFloorRadius = 3.0, kI = 10.0;
+const Rgb kColour(0.9, 0.7, 0.5);
+
+Scene scene(bool absorbing) {
+  Json glass = {{"name", "glass"}, {"type", "dielectric"}, {"ior", kIor}};
+  if (absorbing) glass["attenuation_colour"] = {kColour.x(), kColour.y(), kColour.z()}, glass["attenuation_distance"] = kDistance;
+  const Json j = {
+      {"version", 1},
+      {"lights", Json::array({{{"position", {0, 0, kLightZ}}, {"intensity", kI}}})},
+      {"materials", Json::array({{{"name", "floor"}, {"type", "diffuse"}}, glass})},
+      {"shapes", Json::array({{{"name", "floor"}, {"type", "disk"}, {"center", {0, 0, 0}}, {"normal", {0, 0, 1}}, {"radius", kFloorRadius}, {"material", "floor"}},
+                              {{"name", "sphere"}, {"type", "sphere"}, {"center", {0, 0, kCentreZ}}, {"radius", kR}, {"material", "glass"}}})},
+      {"camera", {{"eye", {0, -5, 2}}, {"look_at", {0, 0, 0}}, {"fov_y_degrees", 40}, {"width", 64}, {"height", 48}}},
+      {"bake", {{"voxel_size", 0.02}, {"light_image_resolution", 32}, {"light_image_max_level", 6}, {"max_specular_events", 2}}}};
+  return parseScene(j.dump(), absorbing ? "absorbing.json" : "clear.json");
+}
+
+// Where the ray o + t d (t > 0) leaves the floor plane z = 0 inside the disk.
+bool meetsFloor(const Vec3& o, const Vec3& d) {
+  if (!(d.z() < 0.0)) return false;
+  const Vec3 p = o + d * (-o.z() / d.z());
+  return std::hypot(p.x(), p.y()) <= kFloorRadius;
+}
+
+// Far intersection (t > 0) of o + t d with the sphere, from inside.
+double exitDistance(const Vec3& o, const Vec3& d) {
+  const Vec3 oc = o - Vec3(0, 0, kCentreZ);
+  const double b = oc.dot(d), c = oc.lengthSqr() - kR * kR;
+  return -b + std::sqrt(std::max(0.0, b * b - c));
+}
+
+Rgb quadratureFloorPower(bool absorbing) {
+  const Rgb sigma = absorbing ? Rgb(-std::log(kColour.x()), -std::log(kColour.y()), -std::log(kColour.z())) / kDistance : Rgb(0.0);
+  const double distance = kLightZ - kCentreZ, alphaMax = std::asin(kR / distance);
+  const int n = 20000;
+  const Vec3 light(0, 0, kLightZ), centre(0, 0, kCentreZ);
+  Rgb power(0.0);
+  for (int k = 0; k < n; ++k) {
+    const double alpha = alphaMax * (k + 0.5) / n;
+    const Vec3 d(std::sin(alpha), 0.0, -std::cos(alpha));
+    // Entry point: the near intersection with the sphere.
+    const Vec3 oc = light - centre;
+    const double b = oc.dot(d), c = oc.lengthSqr() - kR * kR, disc = b * b - c;
+    if (disc <= 0.0) continue;
+    const Vec3 p = light + d * (-b - std::sqrt(disc));
+    const Vec3 nrm = normalized(p - centre);
+    const DielectricSplit in = splitAtDielectric(d, nrm, kIor);
+    Rgb reaching(0.0);
+    if (meetsFloor(p, in.reflected)) reaching += Rgb(in.reflectance);
+    if (in.refracted) {
+      const Vec3 t = *in.refracted;
+      const double chord = exitDistance(p, t);
+      const Vec3 q = p + t * chord;
+      const DielectricSplit out = splitAtDielectric(t, normalized(q - centre), kIor);
+      if (out.refracted && meetsFloor(q, *out.refracted)) {
+        const double tt = (1.0 - in.reflectance) * (1.0 - out.reflectance);
+        reaching += Rgb(tt * std::exp(-sigma.x() * chord), tt * std::exp(-sigma.y() * chord), tt * std::exp(-sigma.z() * chord));
+      }
+    }
+    power += reaching * (kI * 2.0 * M_PI * std::sin(alpha) * alphaMax / n);
+  }
+  return power;
+}
+
+Rgb bakedFloorPower(const Scene& s) {
+  const RayTracer tracer(s);
+  bake::BakeOptions options;
+  options.quiet = true;
+  options.lightmaps.push_back({"floor", "unused.exr", 128, 128});
+  const bake::BakeResult result = bake::bakeCaustics(s, tracer, options);
+  Rgb sum(0.0);
+  for (const Rgb& p : result.lightmaps.at(0).power) sum += p;
+  return sum;
+}
+
+TEST(AbsorbingGlass, FloorPowerIsTheQuadratureOfFresnelAndBeerLambert) {
+  const Scene absorbing = scene(true);
+  EXPECT_TRUE(absorbing.materials[1].absorbs());
+  EXPECT_NEAR(absorbing.materials[1].transmittance(kDistance).z(), 0.5, 1e-15);
+  const Rgb baked = bakedFloorPower(absorbing), expected = quadratureFloorPower(true);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(baked[c], expected[c], 5e-3 * expected[c]) << "band " << c;
+  // Clear glass: the same quadrature without absorption, and the baker with it.
+  const Rgb clear = bakedFloorPower(scene(false)), clearExpected = quadratureFloorPower(false);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(clear[c], clearExpected[c], 5e-3 * clearExpected[c]) << "clear, band " << c;
+  EXPECT_LT(expected.z(), 0.5 * clearExpected.z());  // the blue band loses most of its power
+}
+
+TEST(AbsorbingGlass, SceneKeysAreChecked) {
+  auto errorOf = [](const Json& material) {
+    const Json j = {{"version", 1},
+                    {"lights", Json::array({{{"position", {0, 0, 3}}, {"intensity", 1}}})},
+                    {"materials", Json::array({material})},
+                    {"shapes", Json::array()},
+                    {"camera", {{"eye", {0, -5, 2}}, {"look_at", {0, 0, 0}}, {"fov_y_degrees", 40}, {"width", 8}, {"height", 8}}},
+                    {"bake", {{"voxel_size", 0.1}, {"light_image_resolution", 8}, {"max_specular_events", 2}}}};
+    try {
+      parseScene(j.dump(), "t.json");
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  const Json glass = {{"name", "g"}, {"type", "dielectric"}};
+  Json m = glass;
+  m["attenuation_colour"] = {0.5, 0.5, 0.5};
+  EXPECT_NE(errorOf(m).find("t.json: /materials/0/attenuation_distance: absorbing glass needs both"), std::string::npos) << errorOf(m);
+  m["attenuation_distance"] = 0.0;
+  EXPECT_NE(errorOf(m).find("t.json: /materials/0/attenuation_distance: expected a distance > 0"), std::string::npos) << errorOf(m);
+  m["attenuation_distance"] = 1.0;
+  m["attenuation_colour"] = {0.5, 0.0, 0.5};
+  EXPECT_NE(errorOf(m).find("t.json: /materials/0/attenuation_colour/1: expected a number in (0, 1]"), std::string::npos) << errorOf(m);
+  m = {{"name", "d"}, {"type", "diffuse"}, {"attenuation_distance", 1.0}};
+  EXPECT_NE(errorOf(m).find("unknown key \"attenuation_distance\" in a diffuse material"), std::string::npos) << errorOf(m);
+}
+
+// glTF: KHR_materials_volume's attenuationColor and attenuationDistance map one to one.
+TEST(AbsorbingGlass, GltfVolumeExtensionMapsOneToOne) {
+  const std::vector<test::GltfQuad> quads = {{{-2.0f, 0.0f, 2.0f}, {4.0f, 0.0f, 0.0f}, {0.0f, 0.0f, -4.0f}}};
+  auto gltfWith = [&](const std::string& volume) {
+    const std::string material = R"({"name": "glass", "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1.0},
+        "KHR_materials_volume": )" + volume + "}}";
+    return test::quadGltfJson(quads, material, R"({"translation": [0, 2, 0], "extensions": {"KHR_lights_punctual": {"light": 0}}})",
+                              R"({"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 683.0}]}})",
+                              test::dataUri(test::quadBuffer(quads)),
+                              R"(, "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_transmission", "KHR_materials_volume"])");
+  };
+  const Scene s = parseGltfScene(gltfWith(R"({"attenuationColor": [0.9, 0.5, 0.25], "attenuationDistance": 0.2, "thicknessFactor": 1})"), "v.gltf");
+  ASSERT_EQ(s.materials.size(), 1u);
+  EXPECT_EQ(s.materials[0].kind, MaterialKind::Dielectric);
+  EXPECT_EQ(s.materials[0].attenuationColour, Rgb(0.9, 0.5, 0.25));
+  EXPECT_EQ(s.materials[0].attenuationDistance, 0.2);
+  EXPECT_NEAR(s.materials[0].absorption().z(), std::log(4.0) / 0.2, 1e-12);
+  try {
+    parseGltfScene(gltfWith(R"({"attenuationColor": [0.9, 0.5, 0.25], "attenuationDistance": -1})"), "v.gltf");
+    ADD_FAILURE() << "a negative distance must be refused";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("v.gltf: /materials/0/extensions/KHR_materials_volume/attenuationDistance: expected a number > 0"),
+              std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace caustic
