@@ -99,7 +99,8 @@ int main(int argc, char** argv) {
                  "disk, a glTF/OBJ mesh with UVs) as a float RGB EXR in its UV space (W/m^2, glTF's UV convention), from "
                  "the beams' footprints on it; NAME=FILE.exr names the file, else OUT_STEM.lightmap.NAME.exr beside -o. "
                  "Repeat for several receivers")
-      ->take_all();
+      ->allow_extra_args(false)  // one NAME[=FILE] per --lightmap (SCENE may follow it)
+      ->take_all();              // every occurrence kept
   int lightmapResolution = 512;
   app.add_option("--lightmap-resolution", lightmapResolution, "texels per lightmap edge (default 512)")
       ->check(CLI::Range(1, caustic::bake::kMaxLightmapResolution));

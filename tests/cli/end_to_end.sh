@@ -195,7 +195,8 @@ else
   pass "lightmap with a .png path is refused"
 fi
 rc=0
-"$CAUSTIC_BAKE" "$scene" -o "$tmp/lm/fm.vdb" --lightmap floor --lightmap-resolution 128 --quiet \
+# (--lightmap takes one value: the scene may follow it.)
+"$CAUSTIC_BAKE" --lightmap floor "$scene" -o "$tmp/lm/fm.vdb" --lightmap-resolution 128 --quiet \
   >"$tmp/stdout" 2>"$tmp/stderr" || rc=$?
 lm="$tmp/lm/fm.lightmap.floor.exr"
 if [ "$rc" -ne 0 ] || [ ! -s "$lm" ]; then
