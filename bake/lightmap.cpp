@@ -53,6 +53,10 @@ Point2 texelPoint(const Uv& uv, const LightmapRequest& r) { return {uv[0] * r.wi
 // denominator). False if the triangle has no area.
 template <class Visit>
 bool coverTriangle(const std::array<Point2, 3>& p, const LightmapRequest& r, Visit&& visit) {
+  // Texture coordinates far outside [0, 1] (a mesh's UVs may be anything finite) would overflow
+  // the pixel loop's int conversions: such a triangle covers no texel of this map.
+  for (const Point2& q : p)
+    if (!(std::abs(q.x) < 1e9 && std::abs(q.y) < 1e9)) return false;
   Polygon2 poly;
   poly.add(p[0]);
   poly.add(p[1]);
@@ -75,8 +79,10 @@ void splatPoint(const Scene& scene, const LightmapTargets& targets, int shape, i
   if (t < 0 || primitive < 0) return;
   const LightmapRequest& r = targets.request(size_t(t));
   const Point2 p = texelPoint(surfaceUv(scene.shapes[size_t(shape)], primitive, hit), r);
-  const int i = std::clamp(int(std::floor(p.x)), 0, r.width - 1), j = std::clamp(int(std::floor(p.y)), 0, r.height - 1);
   if (!std::isfinite(p.x) || !std::isfinite(p.y)) return;
+  // Clamped in double first: a UV far outside [0, 1] must not overflow the int conversion.
+  const int i = int(std::clamp(std::floor(p.x), 0.0, double(r.width - 1)));
+  const int j = int(std::clamp(std::floor(p.y), 0.0, double(r.height - 1)));
   out.push_back({uint32_t(t), uint32_t(j) * uint32_t(r.width) + uint32_t(i), power});
 }
 
