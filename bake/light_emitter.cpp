@@ -82,24 +82,20 @@ double distanceToCell(double u, double v, double u0, double v0, double s) {
 }  // namespace
 
 FaceMask LightEmitter::mask(int face, int resolution) const {
+  if (!directional()) {
+    // A spot lights no cell beyond its outer cone (with the same cell to spare).
+    const DirectionCone spot{light_.direction, light_.outerConeRadians, -1};
+    return coneCellMask(cones_, cubeFaces()[face], resolution, light_.type == LightType::Spot ? &spot : nullptr);
+  }
   FaceMask m;
   m.resolution = resolution;
   m.cellActive.assign(size_t(resolution) * resolution, 0);
   const double s = 2.0 / resolution;
-  const DirectionCone spot{light_.direction, light_.outerConeRadians, -1};
   for (int j = 0; j < resolution; ++j)
     for (int i = 0; i < resolution; ++i) {
       bool active = false;
-      if (directional()) {
-        for (const Disc& d : discs_)
-          if (distanceToCell(d.u, d.v, -1.0 + i * s, -1.0 + j * s, s) <= d.radius + s) active = true;
-      } else {
-        const DirectionCone cell = cellCone(cubeFaces()[face], resolution, i, j);
-        for (const DirectionCone& cone : cones_)
-          if (conesMeet(cell, cone, cell.halfAngle)) active = true;
-        // A spot lights no cell beyond its outer cone (with the same cell to spare).
-        if (active && light_.type == LightType::Spot) active = conesMeet(cell, spot, cell.halfAngle);
-      }
+      for (const Disc& d : discs_)
+        if (distanceToCell(d.u, d.v, -1.0 + i * s, -1.0 + j * s, s) <= d.radius + s) active = true;
       if (active) {
         m.cellActive[size_t(j) * resolution + i] = 1;
         ++m.activeCells;

@@ -66,14 +66,19 @@ bool conesMeet(const DirectionCone& a, const DirectionCone& b, double margin) {
 
 FaceMask specularCellMask(const Scene& scene, const Vec3& lightPosition, const CubeFace& face,
                           int resolution) {
+  return coneCellMask(specularCones(scene, lightPosition), face, resolution);
+}
+
+FaceMask coneCellMask(const std::vector<DirectionCone>& cones, const CubeFace& face, int resolution,
+                      const DirectionCone* within) {
   FaceMask mask;
   mask.resolution = resolution;
   mask.cellActive.assign(size_t(resolution) * resolution, 0);
   // A cell is active when its cone meets a specular shape's cone, with one cell to spare.
-  const std::vector<DirectionCone> cones = specularCones(scene, lightPosition);
   for (int j = 0; j < resolution && !cones.empty(); ++j) {
     for (int i = 0; i < resolution; ++i) {
       const DirectionCone cell = cellCone(face, resolution, i, j);
+      if (within && !conesMeet(cell, *within, cell.halfAngle)) continue;
       for (const DirectionCone& cone : cones) {
         if (conesMeet(cell, cone, cell.halfAngle)) {
           mask.cellActive[size_t(j) * resolution + i] = 1;

@@ -61,5 +61,9 @@ struct FaceMask {
 
 FaceMask specularCellMask(const Scene& scene, const Vec3& lightPosition, const CubeFace& face,
                           int resolution);
+// The same mask for given cones (specularCones); with `within`, only cells that also meet that
+// cone (a spot's outer cone), with the same cell to spare.
+FaceMask coneCellMask(const std::vector<DirectionCone>& cones, const CubeFace& face, int resolution,
+                      const DirectionCone* within = nullptr);
 
 }  // namespace caustic::bake

@@ -83,17 +83,16 @@ Rgb SurfaceShader::trace(const Vec3& origin, const Vec3& direction, int specular
   return shadeHit(*hit, direction, specularDepth, weight, caustics, counters, medium);
 }
 
-Rgb SurfaceShader::shadeHit(const Hit& hitRef, const Vec3& direction, int specularDepth, double weight,
+Rgb SurfaceShader::shadeHit(const Hit& hit, const Vec3& direction, int specularDepth, double weight,
                             CausticLookup::Sampler* caustics, ShadeCounters& counters, int medium) const {
-  const Hit* hit = &hitRef;
 
-  const Material& material = scene_.materialOf(hit->shape);
+  const Material& material = scene_.materialOf(hit.shape);
   // Normals turned to the side the ray came from.
-  const Vec3 ng = hit->geometricNormal.dot(direction) < 0.0 ? hit->geometricNormal
-                                                             : -hit->geometricNormal;
-  const Vec3 n = hit->shadingNormal.dot(direction) < 0.0 ? hit->shadingNormal
-                                                          : -hit->shadingNormal;
-  const Vec3& p = hit->position;
+  const Vec3 ng = hit.geometricNormal.dot(direction) < 0.0 ? hit.geometricNormal
+                                                             : -hit.geometricNormal;
+  const Vec3 n = hit.shadingNormal.dot(direction) < 0.0 ? hit.shadingNormal
+                                                          : -hit.shadingNormal;
+  const Vec3& p = hit.position;
 
   if (material.kind == MaterialKind::Diffuse) {
     Rgb e(0.0);
@@ -121,7 +120,7 @@ Rgb SurfaceShader::shadeHit(const Hit& hitRef, const Vec3& direction, int specul
 
   // Dielectric: normals as given are outward (by winding for meshes); the geometric one decides
   // the side.
-  const DielectricSplit split = splitAtDielectric(direction, hit->geometricNormal, hit->shadingNormal, material.ior);
+  const DielectricSplit split = splitAtDielectric(direction, hit.geometricNormal, hit.shadingNormal, material.ior);
   Rgb l(0.0);
   const double wR = weight * split.reflectance;
   if (wR >= kMinBranchWeight) {
@@ -133,7 +132,7 @@ Rgb SurfaceShader::shadeHit(const Hit& hitRef, const Vec3& direction, int specul
     const double wT = weight * t;
     if (wT >= kMinBranchWeight) {
       // Entering: the next segment runs inside this dielectric; leaving: back in air.
-      const int inside = split.entering ? scene_.shapes[size_t(hit->shape)].material : -1;
+      const int inside = split.entering ? scene_.shapes[size_t(hit.shape)].material : -1;
       l += t * trace(backOrigin, *split.refracted, specularDepth + 1, wT, caustics, counters, inside);
     }
   }

@@ -122,38 +122,19 @@ class AccessorReader {
 
   // A float VEC3 accessor (POSITION, NORMAL), every component finite.
   std::vector<Vec3> vec3(int index, const std::string& usedAt) const {
-    const std::string at = checkIndex(index, usedAt);
-    const tinygltf::Accessor& a = model_.accessors[std::size_t(index)];
-    if (a.type != TINYGLTF_TYPE_VEC3 || a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT)
-      reader_.fail(at, "expected a VEC3 accessor of FLOAT (componentType 5126) as " + usedAt +
-                           " needs (quantized attributes, KHR_mesh_quantization, are not supported)");
-    const Span s = span(a, at, 12);
-    std::vector<Vec3> out(a.count);
-    for (std::size_t i = 0; i < a.count; ++i) {
-      float v[3];
-      std::memcpy(v, s.data + i * s.stride, 12);
-      if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
-        reader_.fail(at, "element " + std::to_string(i) + " is not finite");
-      out[i] = Vec3(v[0], v[1], v[2]);
-    }
+    const std::vector<float> f = floats(index, usedAt, TINYGLTF_TYPE_VEC3, 3, "VEC3",
+                                        "(quantized attributes, KHR_mesh_quantization, are not supported)");
+    std::vector<Vec3> out(f.size() / 3);
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = Vec3(f[3 * i], f[3 * i + 1], f[3 * i + 2]);
     return out;
   }
 
   // A float VEC2 accessor (TEXCOORD_n), every component finite.
   std::vector<std::array<double, 2>> vec2(int index, const std::string& usedAt) const {
-    const std::string at = checkIndex(index, usedAt);
-    const tinygltf::Accessor& a = model_.accessors[std::size_t(index)];
-    if (a.type != TINYGLTF_TYPE_VEC2 || a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT)
-      reader_.fail(at, "expected a VEC2 accessor of FLOAT (componentType 5126) as " + usedAt +
-                           " needs (normalized integer texture coordinates are not supported)");
-    const Span s = span(a, at, 8);
-    std::vector<std::array<double, 2>> out(a.count);
-    for (std::size_t i = 0; i < a.count; ++i) {
-      float v[2];
-      std::memcpy(v, s.data + i * s.stride, 8);
-      if (!std::isfinite(v[0]) || !std::isfinite(v[1])) reader_.fail(at, "element " + std::to_string(i) + " is not finite");
-      out[i] = {v[0], v[1]};
-    }
+    const std::vector<float> f = floats(index, usedAt, TINYGLTF_TYPE_VEC2, 2, "VEC2",
+                                        "(normalized integer texture coordinates are not supported)");
+    std::vector<std::array<double, 2>> out(f.size() / 2);
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = {f[2 * i], f[2 * i + 1]};
     return out;
   }
 
@@ -186,6 +167,25 @@ class AccessorReader {
     const unsigned char* data;
     std::size_t stride;
   };
+
+  // The components of a FLOAT accessor of `type` (n components per element), element by element,
+  // every one finite.
+  std::vector<float> floats(int index, const std::string& usedAt, int type, std::size_t n, const char* typeName,
+                            const char* unsupported) const {
+    const std::string at = checkIndex(index, usedAt);
+    const tinygltf::Accessor& a = model_.accessors[std::size_t(index)];
+    if (a.type != type || a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT)
+      reader_.fail(at, std::string("expected a ") + typeName + " accessor of FLOAT (componentType 5126) as " + usedAt +
+                           " needs " + unsupported);
+    const Span s = span(a, at, 4 * n);
+    std::vector<float> out(a.count * n);
+    for (std::size_t i = 0; i < a.count; ++i) {
+      std::memcpy(&out[i * n], s.data + i * s.stride, 4 * n);
+      for (std::size_t c = 0; c < n; ++c)
+        if (!std::isfinite(out[i * n + c])) reader_.fail(at, "element " + std::to_string(i) + " is not finite");
+    }
+    return out;
+  }
 
   std::string checkIndex(int index, const std::string& usedAt) const {
     if (index < 0 || std::size_t(index) >= model_.accessors.size())

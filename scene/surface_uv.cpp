@@ -6,7 +6,7 @@
 namespace caustic {
 namespace {
 
-// The disk's tangent frame in object space, and its centre and radius.
+// The disk's tangent frame in object space.
 void diskFrame(const Shape& s, Vec3& t, Vec3& b) { orthonormalBasis(normalized(s.normal), t, b); }
 
 }  // namespace
