@@ -744,7 +744,7 @@ LightImage buildLightImage(const Scene& scene, const RayTracer& tracer, const Ve
                            Progress* progress) {
   Light light;
   light.position = lightPosition;
-  return AdaptiveLightImage(tracer, LightEmitter(scene, light), settings, traceSettings, 0.0, progress).whole();
+  return AdaptiveLightImage(tracer, LightEmitter(scene, light, &tracer), settings, traceSettings, 0.0, progress).whole();
 }
 
 void writeLightImagePicture(const LightImage& image, const std::string& path, int facePixels) {

@@ -108,7 +108,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   // Pass 1 of every light's image: its structure (adaptive_light_image.h); the paths come per
   // tile in step 3.
   std::vector<LightEmitter> emitters;
-  for (const Light& light : scene.lights) emitters.emplace_back(scene, light);
+  for (const Light& light : scene.lights) emitters.emplace_back(scene, light, &tracer);
   std::vector<AdaptiveLightImage> images;
   {
     Progress progress("caustic-bake: light image", uint64_t(scene.lights.size()) * 6, !options.quiet);

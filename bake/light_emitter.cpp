@@ -6,10 +6,11 @@
 
 namespace caustic::bake {
 
-LightEmitter::LightEmitter(const Scene& scene, const Light& light) : light_(light) {
+LightEmitter::LightEmitter(const Scene& scene, const Light& light, const RayTracer* tracer) : light_(light) {
   light_.direction = normalized(light_.direction);
   if (!directional()) {
     cones_ = specularCones(scene, light_.position);
+    if (tracer) startMedia_ = mediumStackAt(*tracer, light_.position);
     return;
   }
   // The rectangle across the specular shapes' bounding spheres (the spheres of specularCones),
@@ -69,8 +70,9 @@ double LightEmitter::measure(const Vec3& a, const Vec3& b, const Vec3& c) const 
 }
 
 EmittedRay LightEmitter::ray(const Vec3& coordinate) const {
-  if (directional()) return {coordinate, rect_.direction, Rgb(1.0), true};
-  return {light_.position, coordinate, Rgb(light_.spotFactor(coordinate)), false};
+  // A directional light's rays start on a plane upstream of every shape (in the air).
+  if (directional()) return {coordinate, rect_.direction, Rgb(1.0), true, MediumStack{}};
+  return {light_.position, coordinate, Rgb(light_.spotFactor(coordinate)), false, startMedia_};
 }
 
 namespace {

@@ -27,7 +27,9 @@ namespace caustic::bake {
 
 class LightEmitter {
  public:
-  LightEmitter(const Scene& scene, const Light& light);
+  // With a tracer, a point or spot light inside dielectric shapes starts its rays in their
+  // region (scene/medium.h, mediumStackAt); without one, in the air.
+  LightEmitter(const Scene& scene, const Light& light, const RayTracer* tracer = nullptr);
 
   const Light& light() const { return light_; }
   bool directional() const { return light_.isDirectional(); }
@@ -77,6 +79,7 @@ class LightEmitter {
   std::vector<DirectionCone> cones_;  // point and spot: the specular shapes' cones
   std::vector<Disc> discs_;           // directional
   Rectangle rect_{};
+  MediumStack startMedia_;  // point and spot: the dielectrics around the light
 };
 
 }  // namespace caustic::bake

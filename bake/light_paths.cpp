@@ -21,8 +21,10 @@ uint64_t hashObjectPath(const std::vector<uint32_t>& codes) {
 
 uint32_t code(int shape, PathEvent event) { return (uint32_t(shape + 1) << 3) | uint32_t(event); }
 
-PathNode makeNode(const Vec3& position, const Vec3& direction, const Rgb& throughput, const Wavefront& w) {
-  return {position, direction, throughput, w.fluxFactor, w.q11 + w.q22, w.q11 * w.q22 - w.q12 * w.q12};
+PathNode makeNode(const Vec3& position, const Vec3& direction, const Rgb& throughput, const Wavefront& w,
+                  const MediumProperties& leavingRegion = {}) {
+  return {position,          direction, throughput, w.fluxFactor, w.q11 + w.q22, w.q11 * w.q22 - w.q12 * w.q12,
+          leavingRegion.extinction(), leavingRegion.scatters()};
 }
 
 struct Tracer {
@@ -39,14 +41,17 @@ struct Tracer {
 
   // `path` holds the nodes so far; the ray leaves `origin` along `dir` carrying `leavingThroughput`
   // and the wavefront `leaving` (unused for the segment from the light, a spherical wave), inside
-  // the dielectric material `medium` (-1: air).
+  // the dielectric shapes `media` (scene/medium.h: the region is the innermost one's).
   void follow(LightPath& path, const Vec3& origin, const Vec3& dir, const Rgb& leavingThroughput, const Wavefront& leaving,
-              int events, int medium) {
+              int events, const MediumStack& media) {
     const double eps = rt.epsilonAt(origin);
     const auto hit = rt.intersect(origin, dir, eps);
-    // Absorbing glass (Beer-Lambert, Material::transmittance): what arrives at the next node.
-    const Rgb throughput = hit && medium >= 0 ? leavingThroughput * rt.scene().materials[size_t(medium)].transmittance(hit->t)
-                                              : leavingThroughput;
+    // Beer-Lambert over the segment (absorbing glass, participating media): what arrives at the
+    // next node, or at the escape node.
+    const MediumProperties region = regionMedium(rt.scene(), media.region());
+    const Rgb throughput = region.attenuates()
+                               ? leavingThroughput * beerLambert(region.extinction(), hit ? hit->t : settings.escapeDistance)
+                               : leavingThroughput;
     if (!hit) {
       if (path.nodes.empty()) return;
       path.nodes.push_back(makeNode(origin + dir * settings.escapeDistance, dir, throughput,
@@ -76,31 +81,32 @@ struct Tracer {
     if (events >= settings.maxSpecularEvents) return terminate(PathEvent::Absorbed);
 
     const SurfaceCurvature surface = surfaceCurvatureAt(rt.scene(), *hit);
-    auto branch = [&](PathEvent event, const Vec3& newDir, const Rgb& newThroughput, const Wavefront& w, int newMedium) {
+    auto branch = [&](PathEvent event, const Vec3& newDir, const Rgb& newThroughput, const Wavefront& w,
+                      const MediumStack& newMedia) {
       if (maxComponent(newThroughput) < minThroughput) return;
-      path.nodes.push_back(makeNode(hit->position, newDir, newThroughput, w));
+      path.nodes.push_back(makeNode(hit->position, newDir, newThroughput, w, regionMedium(rt.scene(), newMedia.region())));
       path.objectPath.push_back(code(hit->shape, event));
-      follow(path, hit->position, newDir, newThroughput, w, events + 1, newMedium);
+      follow(path, hit->position, newDir, newThroughput, w, events + 1, newMedia);
       path.nodes.pop_back();
       path.objectPath.pop_back();
     };
     const Vec3& n = hit->shadingNormal;
     if (material.kind == MaterialKind::Mirror) {
       const Vec3 r = reflectShaded(dir, n, hit->geometricNormal);
-      branch(PathEvent::MirrorReflect, r, throughput * material.reflectance, reflectWavefront(arriving, surface, r), medium);
+      branch(PathEvent::MirrorReflect, r, throughput * material.reflectance, reflectWavefront(arriving, surface, r), media);
       return;
     }
     const DielectricSplit split = splitAtDielectric(dir, hit->geometricNormal, n, material.ior);
     branch(PathEvent::DielectricReflect, split.reflected, throughput * split.reflectance,
-           reflectWavefront(arriving, surface, split.reflected), medium);
+           reflectWavefront(arriving, surface, split.reflected), media);
     if (split.refracted) {
       // The scene's indices are relative to the surrounding air (scene.h), as in splitAtDielectric.
       const double etaI = split.entering ? 1.0 : material.ior, etaT = split.entering ? material.ior : 1.0;
-      // Entering: the segment runs inside this dielectric; leaving: back in air (the scene's
-      // dielectrics sit in air, scene.h).
+      // Entering: the segment runs inside this dielectric; leaving: in the region around it.
+      MediumStack crossed = media;
+      crossed.cross(hit->shape, split.entering);
       branch(PathEvent::DielectricRefract, *split.refracted, throughput * (1.0 - split.reflectance),
-             refractWavefront(arriving, surface, *split.refracted, etaI, etaT),
-             split.entering ? rt.scene().shapes[size_t(hit->shape)].material : -1);
+             refractWavefront(arriving, surface, *split.refracted, etaI, etaT), crossed);
     }
   }
 };
@@ -111,12 +117,12 @@ void traceEmittedRay(const RayTracer& tracer, const EmittedRay& ray, const PathT
                      std::vector<LightPath>& paths) {
   LightPath path;
   Tracer t{tracer, settings, paths, settings.minThroughput * maxComponent(ray.weight), ray.planeWave};
-  t.follow(path, ray.origin, ray.direction, ray.weight, Wavefront{}, 0, -1);
+  t.follow(path, ray.origin, ray.direction, ray.weight, Wavefront{}, 0, ray.media);
 }
 
 void traceSupportingRay(const RayTracer& tracer, const Vec3& lightPosition, const Vec3& direction,
                         const PathTraceSettings& settings, std::vector<LightPath>& paths) {
-  traceEmittedRay(tracer, {lightPosition, direction, Rgb(1.0), false}, settings, paths);
+  traceEmittedRay(tracer, {lightPosition, direction, Rgb(1.0), false, mediumStackAt(tracer, lightPosition)}, settings, paths);
 }
 
 }  // namespace caustic::bake

@@ -5,6 +5,7 @@
 // shapes and events, including the branch taken at each dielectric) so that beams can join the
 // three rays of a light-image triangle that share it (paper section 2.1, 5.2).
 #pragma once
+#include "scene/medium.h"
 #include "scene/ray_tracer.h"
 
 #include <algorithm>
@@ -34,6 +35,13 @@ struct PathNode {
   // along the segment: fluxFactor(t) = fluxFactor / (1 + t tr Q + t^2 det Q).
   // For a directional light the flux factor is E / E_sun (dimensionless, planeWave).
   double fluxFactor = 0.0, curvatureTrace = 0.0, curvatureDet = 0.0;
+  // The extinction sigma_t (1/scene unit, per band) of the region the segment leaving the node
+  // runs through (scene/medium.h; 0 in clear air and glass): the attenuation inside the section,
+  // exp(-sigma_t s) at distance s from the node (paper 3.2: the rays carry the attenuation
+  // accumulated up to each node, the section adds its own). `scatters`: that region scatters
+  // light, so the section is stored over its whole volume, not only near receivers.
+  Rgb extinction{0.0};
+  bool scatters = false;
 };
 
 struct LightPath {
@@ -84,6 +92,7 @@ struct EmittedRay {
   Vec3 direction;
   Rgb weight{1.0};
   bool planeWave = false;
+  MediumStack media;  // the dielectric shapes the ray starts inside (scene/medium.h)
 };
 
 // Traces an emitted ray and appends every path that meets at least one specular surface to

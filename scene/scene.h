@@ -16,7 +16,8 @@
 
 namespace caustic {
 
-inline constexpr int kSceneFormatVersion = 1;
+// Version 2 adds participating media (scene/medium.h); version-1 files are read as before.
+inline constexpr int kSceneFormatVersion = 2;
 
 // The smallest voxel size: OpenVDB's transform refuses scales whose cube is below 3e-15 ("Non-zero
 // scale values required"); 1.5e-5^3 = 3.4e-15. The scene loader refuses smaller bake.voxel_size,
@@ -88,6 +89,16 @@ struct Material {
   }
 };
 
+// A homogeneous participating medium (issue 13, scene/medium.h): absorption and scattering
+// coefficients per band (1/scene unit) and the Henyey-Greenstein anisotropy g in (-1, 1). It fills
+// the scene's air (Scene::sceneMedium) or the inside of a closed dielectric shape (Shape::medium).
+struct Medium {
+  std::string name;
+  Rgb absorption{0.0};  // sigma_a
+  Rgb scattering{0.0};  // sigma_s
+  double g = 0.0;
+};
+
 enum class ShapeKind { Sphere, Disk, TriangleMesh };
 
 // A world-space triangle mesh. Quads, boxes and OBJ meshes all become one.
@@ -117,6 +128,7 @@ struct Shape {
   std::string name;
   ShapeKind kind = ShapeKind::Sphere;
   int material = 0;  // index into Scene::materials
+  int medium = -1;   // index into Scene::media: what fills the inside of this dielectric (-1: its material's own absorption)
   // Sphere: centre and radius in object space. Disk: centre, unit normal and radius in object space.
   Vec3 center{0.0};
   double radius = 1.0;
@@ -221,6 +233,8 @@ struct Scene {
   std::vector<Light> lights;
   std::vector<Material> materials;
   std::vector<Shape> shapes;
+  std::vector<Medium> media;
+  int sceneMedium = -1;  // index into media: what fills the air outside every dielectric (-1: clear air)
   Camera camera;
   BakeSettings bake;
   RenderSettings render;

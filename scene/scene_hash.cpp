@@ -67,6 +67,17 @@ std::string sceneContentHash(const Scene& scene) {
     h.u64(s.mesh.triangles.size());
     for (const auto& t : s.mesh.triangles) h.bytes(t.data(), sizeof(uint32_t) * 3);
   }
+  // Participating media (format version 2); scenes without them hash as they always did.
+  if (!scene.media.empty()) {
+    h.u64(scene.media.size());
+    for (const Medium& m : scene.media) {
+      h.vec(m.absorption);
+      h.vec(m.scattering);
+      h.f64(m.g);
+    }
+    h.u64(uint64_t(int64_t(scene.sceneMedium)));
+    for (const Shape& s : scene.shapes) h.u64(uint64_t(int64_t(s.medium)));
+  }
   char text[32];
   std::snprintf(text, sizeof text, "fnv1a64:%016llx", static_cast<unsigned long long>(h.value()));
   return text;

@@ -1,4 +1,4 @@
-// Scene JSON loading and validation; the format (version 1) is documented in docs/scene-format.md.
+// Scene JSON loading and validation; the format (versions 1 and 2) is documented in docs/scene-format.md.
 //
 // Every error is an InputError that names the file and the place, and unknown keys are errors,
 // never ignored (pbrt-v4 src/pbrt/paramdict.cpp, Mitsuba 3 src/core/xml.cpp):
@@ -583,15 +583,50 @@ TriangleMesh boxMesh(const Vec3& lo, const Vec3& hi) {
   return m;
 }
 
+// The index of the medium a "medium" key names.
+int lookupMedium(const Value& v, const std::map<std::string, int>& mediumIndex) {
+  const std::string name = v.string("the name of a medium (a string)");
+  const auto found = mediumIndex.find(name);
+  if (found == mediumIndex.end()) {
+    std::vector<std::string> names;
+    for (const auto& [n, i] : mediumIndex) names.push_back(n);
+    v.expected(names.empty() ? "the name of a medium (none are defined in /media)"
+                             : "the name of a medium (one of " + joinKeys(names, "\"") + ")");
+  }
+  return found->second;
+}
+
+// Coefficients up to 1e6 per scene unit: a mean free path of a millionth of the scene unit is
+// already opaque at any voxel size the loader takes.
+bool coefficientRange(double x) { return x >= 0.0 && x <= 1e6; }
+bool anisotropyRange(double x) { return x > -1.0 && x < 1.0; }
+
+Medium parseMedium(const Value& v) {
+  v.object("a medium", {"name", "sigma_a", "sigma_s", "g"});
+  Medium m;
+  const std::string nameWhat = "a medium name (a non-empty string)";
+  m.name = v["name"].string(nameWhat);
+  if (m.name.empty()) v["name"].expected(nameWhat);
+  const std::string range = "in [0, 1e6] (1/scene unit)";
+  if (v["sigma_a"].present()) m.absorption = v["sigma_a"].colour(coefficientRange, range);
+  if (v["sigma_s"].present()) m.scattering = v["sigma_s"].colour(coefficientRange, range);
+  if (v["g"].present()) m.g = v["g"].number("a Henyey-Greenstein anisotropy in (-1, 1)", anisotropyRange);
+  if (m.absorption == Rgb(0.0) && m.scattering == Rgb(0.0))
+    v.expected("a medium with sigma_a or sigma_s > 0 in some band", "neither given, or both zero");
+  return m;
+}
+
 struct ShapeContext {
   const std::map<std::string, int>& materialIndex;
+  const std::map<std::string, int>& mediumIndex;
+  const std::vector<Material>& materials;
   fs::path baseDir;  // mesh files are relative to the scene file's folder
 };
 
 const std::vector<std::string> kShapeTypes = {"sphere", "disk", "quad", "box", "mesh"};
 
 std::vector<std::string> shapeKeys(const std::string& type) {
-  std::vector<std::string> keys = {"name", "type", "material", "transform"};
+  std::vector<std::string> keys = {"name", "type", "material", "medium", "transform"};
   const std::map<std::string, std::vector<std::string>> extra = {
       {"sphere", {"center", "radius"}}, {"disk", {"center", "normal", "radius"}},
       {"quad", {"corner", "edge1", "edge2"}}, {"box", {"min", "max"}}, {"mesh", {"file"}}};
@@ -622,6 +657,16 @@ Shape parseShape(const Value& v, std::size_t index, const ShapeContext& context)
                                     : "the name of a material (one of " + joinKeys(names, "\"") + ")");
   }
   shape.material = found->second;
+  if (const Value medium = v["medium"]; medium.present()) {
+    shape.medium = lookupMedium(medium, context.mediumIndex);
+    if (type == "disk" || type == "quad") medium.fail("a " + type + " has no inside to fill: a medium needs a sphere, box or closed mesh");
+    if (context.materials[size_t(shape.material)].kind != MaterialKind::Dielectric)
+      medium.fail("a medium fills the inside of a closed dielectric or interface shape; material \"" + materialName +
+                  "\" is not one");
+    if (context.materials[size_t(shape.material)].absorbs())
+      medium.fail("material \"" + materialName +
+                  "\" is absorbing glass (attenuation_colour): give the absorption in the medium instead, not both");
+  }
 
   const Transform xf = v["transform"].present() ? parseTransform(v["transform"]) : Transform{};
   shape.objectToWorld = xf.objectToWorld;
@@ -738,9 +783,9 @@ Light parseLight(const Value& v, std::size_t index) {
 Material parseMaterial(const Value& v) {
   v.object("a material", {"name", "type", "albedo", "reflectance", "ior", "attenuation_colour", "attenuation_color",
                            "attenuation_distance"});  // typos first
-  const std::string type = v["type"].oneOf("a material type", {"diffuse", "mirror", "dielectric"});
+  const std::string type = v["type"].oneOf("a material type", {"diffuse", "mirror", "dielectric", "interface"});
   const std::map<std::string, std::vector<std::string>> parameters = {
-      {"diffuse", {"albedo"}}, {"mirror", {"reflectance"}},
+      {"diffuse", {"albedo"}}, {"mirror", {"reflectance"}}, {"interface", {}},
       {"dielectric", {"ior", "attenuation_colour", "attenuation_color", "attenuation_distance"}}};
   std::vector<std::string> keys = {"name", "type"};
   for (const std::string& k : parameters.at(type)) keys.push_back(k);
@@ -756,6 +801,11 @@ Material parseMaterial(const Value& v) {
   } else if (type == "mirror") {
     m.kind = MaterialKind::Mirror;
     if (v["reflectance"].present()) m.reflectance = v["reflectance"].colour(unitInterval, "in [0, 1]");
+  } else if (type == "interface") {
+    // An index-matched boundary (scene/medium.h): a dielectric of index 1, which light crosses
+    // unbent and unreflected; its shape bounds a medium.
+    m.kind = MaterialKind::Dielectric;
+    m.ior = 1.0;
   } else {
     m.kind = MaterialKind::Dielectric;
     if (v["ior"].present()) m.ior = v["ior"].number("a number > 0 (index of refraction)", positive);
@@ -928,13 +978,18 @@ Scene buildScene(const Json& doc, const JsonReader& reader, const fs::path& base
 
   // The version first, so that a file written for another version fails with that message.
   const std::string version = std::to_string(kSceneFormatVersion);
-  const std::string versionWhat = "format version " + version + " (\"version\": " + version + ")";
+  const std::string versionWhat = "format version 1 or " + version + " (\"version\": " + version + ")";
   const Value v = root["version"];
   if (!v.present() || !v.json().is_number()) v.expected(versionWhat);
-  if (v.json().get<double>() != kSceneFormatVersion) {
-    v.expected(versionWhat, describe(v.json()) + " (this program reads version " + version + " only)");
+  const double fileVersion = v.json().get<double>();
+  if (fileVersion != 1 && fileVersion != kSceneFormatVersion) {
+    v.expected(versionWhat, describe(v.json()) + " (this program reads versions 1 to " + version + ")");
   }
-  root.object("the scene", {"version", "lights", "materials", "shapes", "camera", "bake", "render"});
+  root.object("the scene", {"version", "lights", "materials", "media", "medium", "shapes", "camera", "bake", "render"});
+  // Media came with version 2: a version-1 file that uses them says so.
+  for (const char* key : {"media", "medium"})
+    if (fileVersion == 1 && root[key].present())
+      root[key].fail("participating media need \"version\": 2 (this file says version 1)");
 
   Scene scene;
   const Value lights = root["lights"];
@@ -955,8 +1010,22 @@ Scene buildScene(const Json& doc, const JsonReader& reader, const fs::path& base
     }
   }
 
+  std::map<std::string, int> mediumIndex;
+  if (const Value media = root["media"]; media.present()) {
+    const std::size_t count = media.array("an array of media");
+    for (std::size_t i = 0; i < count; ++i) {
+      Medium m = parseMedium(media[i]);
+      const auto [it, inserted] = mediumIndex.emplace(m.name, int(i));
+      if (!inserted)
+        media[i]["name"].expected("a medium name not used before",
+                                  "\"" + m.name + "\" (already the name of /media/" + std::to_string(it->second) + ")");
+      scene.media.push_back(std::move(m));
+    }
+  }
+  if (const Value medium = root["medium"]; medium.present()) scene.sceneMedium = lookupMedium(medium, mediumIndex);
+
   if (const Value shapes = root["shapes"]; shapes.present()) {
-    const ShapeContext context{materialIndex, baseDir};
+    const ShapeContext context{materialIndex, mediumIndex, scene.materials, baseDir};
     const std::size_t count = shapes.array("an array of shapes");
     for (std::size_t i = 0; i < count; ++i) scene.shapes.push_back(parseShape(shapes[i], i, context));
   }

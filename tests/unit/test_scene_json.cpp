@@ -516,14 +516,63 @@ TEST(SceneJsonErrors, MaterialNamesAreUnique) {
 
 TEST(SceneJsonErrors, BadVersion) {
   Json j = baseScene();
-  j["version"] = 2;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 (\"version\": 1), got 2 (this program reads version 1 only)");
+  j["version"] = 3;
+  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 or 2 (\"version\": 2), got 3 (this program reads versions 1 to 2)");
   j["version"] = "1";
-  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 (\"version\": 1), got \"1\"");
+  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 or 2 (\"version\": 2), got \"1\"");
   j.erase("version");
-  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 (\"version\": 1), got nothing");
+  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 or 2 (\"version\": 2), got nothing");
   // The version is checked before anything else, so a future format fails with the version message.
-  EXPECT_CONTAINS(errorOfText(R"({"version": 2, "emitters": []})"), "/version: expected format version 1");
+  EXPECT_CONTAINS(errorOfText(R"({"version": 3, "emitters": []})"), "/version: expected format version 1 or 2");
+}
+
+// Version 2: participating media (scene/medium.h). Version-1 files read as before.
+TEST(SceneJson, MediaFillTheAirAndDielectricInsides) {
+  Json j = baseScene();
+  j["version"] = 2;
+  j["media"] = Json::array({{{"name", "fog"}, {"sigma_a", 0.1}, {"sigma_s", {0.2, 0.3, 0.4}}, {"g", 0.5}},
+                            {{"name", "ink"}, {"sigma_a", {1.0, 2.0, 3.0}}}});
+  j["medium"] = "fog";
+  j["materials"].push_back({{"name", "boundary"}, {"type", "interface"}});
+  j["shapes"].push_back({{"type", "box"}, {"min", {0, 0, 0}}, {"max", {1, 1, 1}}, {"material", "boundary"}, {"medium", "ink"}});
+  const Scene s = parseScene(j.dump(), "test.json");
+  ASSERT_EQ(s.media.size(), 2u);
+  EXPECT_EQ(s.sceneMedium, 0);
+  EXPECT_EQ(s.media[0].absorption, Rgb(0.1));
+  EXPECT_EQ(s.media[0].scattering, Rgb(0.2, 0.3, 0.4));
+  EXPECT_EQ(s.media[0].g, 0.5);
+  EXPECT_EQ(s.shapes.back().medium, 1);
+  EXPECT_EQ(s.materialOf(int(s.shapes.size()) - 1).kind, MaterialKind::Dielectric);
+  EXPECT_EQ(s.materialOf(int(s.shapes.size()) - 1).ior, 1.0);
+  for (const Shape& shape : std::vector<Shape>(s.shapes.begin(), s.shapes.end() - 1)) EXPECT_EQ(shape.medium, -1);
+}
+
+TEST(SceneJsonErrors, MediaErrorsSayWhere) {
+  Json j = baseScene();
+  j["media"] = Json::array({{{"name", "fog"}, {"sigma_s", 0.2}}});
+  EXPECT_CONTAINS(errorOf(j), "test.json: /media: participating media need \"version\": 2 (this file says version 1)");
+  j["version"] = 2;
+  j["medium"] = "smoke";
+  EXPECT_CONTAINS(errorOf(j), "test.json: /medium: expected the name of a medium (one of \"fog\")");
+  j["medium"] = "fog";
+  j["media"][0]["g"] = 1.0;
+  EXPECT_CONTAINS(errorOf(j), "test.json: /media/0/g: expected a Henyey-Greenstein anisotropy in (-1, 1), got 1");
+  j["media"][0]["g"] = 0.0;
+  j["media"][0]["sigma_s"] = -1.0;
+  EXPECT_CONTAINS(errorOf(j), "/media/0/sigma_s");
+  j["media"][0].erase("sigma_s");
+  EXPECT_CONTAINS(errorOf(j), "test.json: /media/0: expected a medium with sigma_a or sigma_s > 0 in some band");
+  j["media"][0]["sigma_s"] = 0.2;
+  j["media"][0]["density"] = 1.0;
+  EXPECT_CONTAINS(errorOf(j), "/media/0");
+  j["media"][0].erase("density");
+  // A medium fills a closed dielectric: not a diffuse shape, not a quad.
+  j["shapes"].push_back({{"type", "sphere"}, {"center", {0, 0, 0}}, {"radius", 1.0}, {"material", "floor"}, {"medium", "fog"}});
+  EXPECT_CONTAINS(errorOf(j), "/shapes/0/medium: ");
+  j["shapes"][0].erase("medium");
+  j["materials"].push_back({{"name", "boundary"}, {"type", "interface"}});
+  j["shapes"].push_back({{"type", "quad"}, {"corner", {0, 0, 0}}, {"edge1", {1, 0, 0}}, {"edge2", {0, 1, 0}}, {"material", "boundary"}, {"medium", "fog"}});
+  EXPECT_CONTAINS(errorOf(j), "has no inside to fill");
 }
 
 TEST_F(SceneFiles, MissingFilesSayWhereTheyWereLookedFor) {
