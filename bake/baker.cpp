@@ -18,6 +18,7 @@
 #include "light_image_budget.h"
 #include "light_image.h"
 #include "light_paths.h"
+#include "medium_volume.h"
 #include "process_memory.h"
 #include "receiver_band.h"
 #include "progress.h"
@@ -119,6 +120,8 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   // 2. Grid bounds, and refusal of grids that cannot fit.
   Bounds beams = Bounds::none();
   for (const AdaptiveLightImage& image : images) beams.grow(image.beamBounds());
+  // Beams light the whole volume of a scattering medium (medium_volume.h): the grid covers it.
+  beams.grow(scatteringRegionBounds(scene, world));
   Bounds bounds = settings.autoBounds ? beams : settings.bounds;
   if (settings.autoBounds)  // flat or point bounds become a slab or box of voxels
     bounds = bounds.hasPoints() ? Bounds{bounds.min - Vec3(2.0 * h), bounds.max + Vec3(2.0 * h)} : Bounds{};
@@ -144,10 +147,17 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
     for (size_t t = 0; t < images[l].tileCount(); ++t) tasks.push_back({l, t});
   for (const LightEmitter& e : emitters) result.stats.emittedPowerW += e.emittedPowerW();
 
-  // Narrow band: without participating media only the voxels around diffuse receivers are used.
+  // Participating media (medium_volume.h): inside scattering regions the whole volume is stored,
+  // and the extinction the bake used goes into a grid of its own.
+  MediumVoxels media;
+  if (!grid.indexBounds.empty()) media = mediumVoxels(scene, tracer, h, grid.indexBounds);
+  result.extinction = media.extinction;
+  // Narrow band: without participating media only the voxels around diffuse receivers are used;
+  // a scattering medium's voxels join it, and one filling the air needs the full volume.
   openvdb::MaskGrid::Ptr band;
-  if (settings.narrowBandVoxels > 0.0 && !grid.indexBounds.empty()) {
+  if (settings.narrowBandVoxels > 0.0 && !grid.indexBounds.empty() && !media.airScatters) {
     band = receiverBandMask(scene, h, settings.narrowBandVoxels, grid.indexBounds);
+    if (media.scattering) band->tree().topologyUnion(media.scattering->tree());
     grid.band = band.get();
     grid.bandBounds = band->evalActiveVoxelBoundingBox();
     result.stats.bandVoxels = band->activeVoxelCount();
@@ -261,6 +271,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   result.fluenceRgb->setTransform(transform);
   result.flux->setTransform(transform);
   if (result.modelError) result.modelError->setTransform(transform);
+  if (result.extinction) result.extinction->setTransform(transform);
   result.stats.activeVoxels = result.fluence->activeVoxelCount();
   result.stats.gridBytes = result.fluence->memUsage() + result.fluenceRgb->memUsage() + result.flux->memUsage() +
                            (result.modelError ? result.modelError->memUsage() : 0);

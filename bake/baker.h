@@ -62,6 +62,7 @@ struct BakeResult {
   openvdb::Vec3fGrid::Ptr fluenceRgb;  // grids::kFluenceRgb
   openvdb::Vec3fGrid::Ptr flux;        // grids::kFlux
   openvdb::FloatGrid::Ptr modelError;  // grids::kFluxModelError; null unless BakeOptions::modelErrorGrid
+  openvdb::FloatGrid::Ptr extinction;  // grids::kExtinction; null when the scene has no media (medium_volume.h)
   std::vector<Lightmap> lightmaps;     // one per BakeOptions::lightmaps, in order
   BakeStats stats;
 };

@@ -22,9 +22,9 @@ uint64_t hashObjectPath(const std::vector<uint32_t>& codes) {
 uint32_t code(int shape, PathEvent event) { return (uint32_t(shape + 1) << 3) | uint32_t(event); }
 
 PathNode makeNode(const Vec3& position, const Vec3& direction, const Rgb& throughput, const Wavefront& w,
-                  const MediumProperties& leavingRegion = {}) {
-  return {position,          direction, throughput, w.fluxFactor, w.q11 + w.q22, w.q11 * w.q22 - w.q12 * w.q12,
-          leavingRegion.extinction(), leavingRegion.scatters()};
+                  const Rgb& mediaTransmittance, const MediumProperties& leavingRegion = {}) {
+  return {position,   direction, throughput, w.fluxFactor, w.q11 + w.q22, w.q11 * w.q22 - w.q12 * w.q12,
+          leavingRegion.extinction(), leavingRegion.scatters(), mediaTransmittance};
 }
 
 struct Tracer {
@@ -42,20 +42,21 @@ struct Tracer {
   // `path` holds the nodes so far; the ray leaves `origin` along `dir` carrying `leavingThroughput`
   // and the wavefront `leaving` (unused for the segment from the light, a spherical wave), inside
   // the dielectric shapes `media` (scene/medium.h: the region is the innermost one's).
+  // `leavingMedia`: the Beer-Lambert factors of scattering media so far (PathNode::mediaTransmittance).
   void follow(LightPath& path, const Vec3& origin, const Vec3& dir, const Rgb& leavingThroughput, const Wavefront& leaving,
-              int events, const MediumStack& media) {
+              int events, const MediumStack& media, const Rgb& leavingMedia) {
     const double eps = rt.epsilonAt(origin);
     const auto hit = rt.intersect(origin, dir, eps);
     // Beer-Lambert over the segment (absorbing glass, participating media): what arrives at the
     // next node, or at the escape node.
     const MediumProperties region = regionMedium(rt.scene(), media.region());
-    const Rgb throughput = region.attenuates()
-                               ? leavingThroughput * beerLambert(region.extinction(), hit ? hit->t : settings.escapeDistance)
-                               : leavingThroughput;
+    const Rgb segment = region.attenuates() ? beerLambert(region.extinction(), hit ? hit->t : settings.escapeDistance) : Rgb(1.0);
+    const Rgb throughput = region.attenuates() ? leavingThroughput * segment : leavingThroughput;
+    const Rgb mediaT = region.scatters() ? leavingMedia * segment : leavingMedia;
     if (!hit) {
       if (path.nodes.empty()) return;
       path.nodes.push_back(makeNode(origin + dir * settings.escapeDistance, dir, throughput,
-                                    propagate(leaving, settings.escapeDistance)));
+                                    propagate(leaving, settings.escapeDistance), mediaT));
       path.objectPath.push_back(code(-1, PathEvent::Escape));
       emit(path);
       path.nodes.pop_back();
@@ -67,7 +68,7 @@ struct Tracer {
                                : planeWaveSource ? planeWave(dir) : wavefrontFromPointLight(dir, hit->t);
     auto terminate = [&](PathEvent event) {
       if (path.nodes.empty()) return;
-      path.nodes.push_back(makeNode(hit->position, dir, throughput, arriving));
+      path.nodes.push_back(makeNode(hit->position, dir, throughput, arriving, mediaT));
       path.objectPath.push_back(code(hit->shape, event));
       path.receiverCosine = event == PathEvent::DiffuseReceiver ? std::abs(dir.dot(hit->geometricNormal)) : 1.0;
       path.receiverPrimitive = event == PathEvent::DiffuseReceiver ? int32_t(hit->primitive) : -1;
@@ -84,9 +85,9 @@ struct Tracer {
     auto branch = [&](PathEvent event, const Vec3& newDir, const Rgb& newThroughput, const Wavefront& w,
                       const MediumStack& newMedia) {
       if (maxComponent(newThroughput) < minThroughput) return;
-      path.nodes.push_back(makeNode(hit->position, newDir, newThroughput, w, regionMedium(rt.scene(), newMedia.region())));
+      path.nodes.push_back(makeNode(hit->position, newDir, newThroughput, w, mediaT, regionMedium(rt.scene(), newMedia.region())));
       path.objectPath.push_back(code(hit->shape, event));
-      follow(path, hit->position, newDir, newThroughput, w, events + 1, newMedia);
+      follow(path, hit->position, newDir, newThroughput, w, events + 1, newMedia, mediaT);
       path.nodes.pop_back();
       path.objectPath.pop_back();
     };
@@ -117,7 +118,7 @@ void traceEmittedRay(const RayTracer& tracer, const EmittedRay& ray, const PathT
                      std::vector<LightPath>& paths) {
   LightPath path;
   Tracer t{tracer, settings, paths, settings.minThroughput * maxComponent(ray.weight), ray.planeWave};
-  t.follow(path, ray.origin, ray.direction, ray.weight, Wavefront{}, 0, ray.media);
+  t.follow(path, ray.origin, ray.direction, ray.weight, Wavefront{}, 0, ray.media, Rgb(1.0));
 }
 
 void traceSupportingRay(const RayTracer& tracer, const Vec3& lightPosition, const Vec3& direction,

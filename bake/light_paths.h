@@ -42,7 +42,19 @@ struct PathNode {
   // light, so the section is stored over its whole volume, not only near receivers.
   Rgb extinction{0.0};
   bool scatters = false;
+  // The Beer-Lambert factors of scattering media accumulated up to the node (1 outside them).
+  Rgb mediaTransmittance{1.0};
 };
+
+// The node's throughput without the attenuation of scattering media: what the light image's
+// criteria (refinement, edge refinement, weak branches) weigh a path by. In fog a beam matters
+// for the power it carries into its volume sections, not for what survives to its far end; in
+// clear scenes this is the throughput itself, exactly.
+inline Rgb criterionThroughput(const PathNode& n) {
+  if (n.mediaTransmittance == Rgb(1.0)) return n.throughput;
+  return Rgb(n.throughput.x() / std::max(1e-300, n.mediaTransmittance.x()), n.throughput.y() / std::max(1e-300, n.mediaTransmittance.y()),
+             n.throughput.z() / std::max(1e-300, n.mediaTransmittance.z()));
+}
 
 struct LightPath {
   std::vector<uint32_t> objectPath;  // (shape << 3 | event) per node, terminal included

@@ -41,6 +41,7 @@
 
 #include "polygon_coverage.h"
 #include "receiver_band.h"
+#include "scene/medium.h"
 #include "track_length.h"
 
 #include <algorithm>
@@ -168,6 +169,7 @@ struct LayerBuffers {
   std::vector<Piece> pieces;     // of the current sub-slice
   std::vector<double> fraction;  // int dw of area(slice ∩ pixel) / A(w), world length
   std::vector<Rgb> wave;         // the same with the wavefront model's weights, per channel
+  std::vector<Rgb> attenuated;   // fraction with each sub-slice weighted by exp(-sigma_t s(w)) (media only)
 };
 thread_local LayerBuffers tlsBuffers;
 
@@ -205,7 +207,7 @@ void depositFallback(const SectionGeometry& sec, const Rgb& iOmega, const Raster
   const Vec3 b = (sec.end[0] + sec.end[1] + sec.end[2]) / 3.0;
   const Rgb t = (sec.throughput[0] + sec.throughput[1] + sec.throughput[2]) / 3.0;
   const Rgb phi(iOmega.x() * t.x(), iOmega.y() * t.y(), iOmega.z() * t.z());
-  if (isFinite(a) && isFinite(b) && isFinite(phi)) depositTrackLength(a, b, phi, grid, out, counters);
+  if (isFinite(a) && isFinite(b) && isFinite(phi)) depositTrackLength(a, b, phi, grid, out, counters, sec.extinction);
 }
 
 }  // namespace
@@ -342,6 +344,29 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
   const bool useWave = grid.model == FluxModel::Wavefront || (grid.model == FluxModel::Auto && wavefrontWellConditioned(sec));
   const bool needWave = useWave || grid.modelErrorGrid;
   const double perVoxel = std::min(double(kMaxSubslices), std::ceil(kSubslicesBase + kSubslicesPerSlope * speed));
+  // Attenuation inside the section (media, absorbing glass; paper 3.2: "its attenuation at the
+  // beginning of this section is interpolated from the attenuations of the supporting light
+  // rays"). Each ray i carries T_i exp(-sigma_t s_i(w)) to the slice at w, s_i its distance from its
+  // start A_i, and a piece of the slice gets the barycentric interpolation of those at its
+  // centroid, relative to the section's mean start throughput (which phiArea carries): both the
+  // attenuation along the section and its variation across the beam (the rays' paths to their
+  // starts differ in length) are kept to first order in the beam's width. A focus point and a
+  // one-pixel layer take the rays' mean (the beam is inside one voxel there).
+  const bool attenuating = sec.extinction != Rgb(0.0);
+  std::array<Rgb, 3> relativeStart{};  // T_i / mean T, per band (0 where the mean is 0)
+  std::array<double, 3> rayLength{};
+  if (attenuating) {
+    const Rgb tm = (sec.throughput[0] + sec.throughput[1] + sec.throughput[2]) / 3.0;
+    for (int i = 0; i < 3; ++i) {
+      for (int ch = 0; ch < 3; ++ch) relativeStart[i][ch] = tm[ch] > 0.0 ? sec.throughput[i][ch] / tm[ch] : 0.0;
+      rayLength[i] = (sec.end[i] - sec.start[i]).length();
+    }
+  }
+  // Ray r's attenuated throughput at the slice w, relative to the mean start throughput.
+  auto rayAttenuation = [&](int r, double w) {
+    const double s = std::clamp((w - f.startW[r]) * f.sign * f.lengthPerW[r], 0.0, rayLength[r]);
+    return relativeStart[r] * beerLambert(sec.extinction, s);
+  };
 
   LayerBuffers& buf = tlsBuffers;
   Polygon2 poly, scratch;
@@ -376,6 +401,7 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
     const int nu = i1 - i0 + 1, nv = j1 - j0 + 1;
     buf.fraction.assign(size_t(nu) * size_t(nv), 0.0);
     if (needWave) buf.wave.assign(size_t(nu) * size_t(nv), Rgb(0.0));
+    if (attenuating) buf.attenuated.assign(size_t(nu) * size_t(nv), Rgb(0.0));
 
     // A layer the caps do not cut, whose footprint lies in one pixel (a beam thinner than a voxel):
     // every sub-slice puts its whole normalized share, dw, into that pixel under either model, so
@@ -385,6 +411,18 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
     if (onePixel && std::min(f.sign * w0, f.sign * w1) >= uncutLo && std::max(f.sign * w0, f.sign * w1) <= uncutHi) {
       buf.fraction[0] = w1 - w0;
       if (needWave) buf.wave[0] = Rgb(w1 - w0);
+      if (attenuating) {  // the rays' mean of int_w0^w1 T_r exp(-sigma s_r(w)) dw, s_r linear here (uncut)
+        buf.attenuated[0] = Rgb(0.0);
+        for (int r = 0; r < 3; ++r) {
+          const Rgb start = rayAttenuation(r, w0);
+          const double slope = f.sign * f.lengthPerW[r];
+          for (int ch = 0; ch < 3; ++ch) {
+            const double x = sec.extinction[ch] * slope * (w1 - w0);
+            buf.attenuated[0][ch] += start[ch] * (x != 0.0 ? -std::expm1(-x) / x : 1.0) * (w1 - w0) / 3.0;
+          }
+        }
+        if (needWave) buf.wave[0] = buf.attenuated[0];
+      }
     } else {
 
       // Midpoint rule on the pieces between breakpoints inside [w0, w1].
@@ -400,13 +438,32 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
           const double w = a + (q + 0.5) * dw;
           const double area = std::abs(slicePolygon(f, w, poly, scratch));
           if (poly.n < 3) continue;
+          // Attenuation: the rays' attenuated throughputs at this slice, their mean (att) and their
+          // barycentric interpolation at a piece's centroid (attenuationAt).
+          std::array<Rgb, 3> rayAtt{};
+          Rgb att(1.0);
+          Point2 tx0{}, tx1{}, tx2{};
+          double ta2 = 0.0;
+          if (attenuating) {
+            for (int r = 0; r < 3; ++r) rayAtt[r] = rayAttenuation(r, w);
+            att = (rayAtt[0] + rayAtt[1] + rayAtt[2]) / 3.0;
+            tx0 = f.ray(0, w), tx1 = f.ray(1, w), tx2 = f.ray(2, w);
+            ta2 = (tx1.x - tx0.x) * (tx2.y - tx0.y) - (tx2.x - tx0.x) * (tx1.y - tx0.y);
+          }
+          auto attenuationAt = [&](const Point2& c) {
+            if (!(ta2 != 0.0)) return att;
+            const double b1 = std::clamp(((c.x - tx0.x) * (tx2.y - tx0.y) - (tx2.x - tx0.x) * (c.y - tx0.y)) / ta2, 0.0, 1.0);
+            const double b2 = std::clamp(((tx1.x - tx0.x) * (c.y - tx0.y) - (c.x - tx0.x) * (tx1.y - tx0.y)) / ta2, 0.0, 1.0 - b1);
+            return rayAtt[0] * (1.0 - b1 - b2) + rayAtt[1] * b1 + rayAtt[2] * b2;
+          };
           if (!(area > kPointSliceArea)) {  // a focus point: the slice's whole flux in one pixel
             Point2 c;
             areaAndCentroid(poly, c);
             const int i = int(std::floor(c.x)), j = int(std::floor(c.y));
             if (i >= i0 && i <= i1 && j >= j0 && j <= j1) {
               buf.fraction[size_t(j - j0) * nu + (i - i0)] += dw;
-              if (needWave) buf.wave[size_t(j - j0) * nu + (i - i0)] += Rgb(dw);
+              if (needWave) buf.wave[size_t(j - j0) * nu + (i - i0)] += Rgb(dw) * att;
+              if (attenuating) buf.attenuated[size_t(j - j0) * nu + (i - i0)] += att * dw;
             }
             continue;
           }
@@ -450,7 +507,11 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
             if (hi <= kMaxInversePerpSpread * lo || !(weighted > 0.0)) meanInverse = quadrature;
           }
           const double norm = meanInverse > 0.0 && std::isfinite(meanInverse) ? dw / (area * meanInverse) : 0.0;
-          for (const Piece& pc : buf.pieces) buf.fraction[pc.index] += norm > 0.0 ? norm * pc.weight : dw * pc.covered / area;
+          for (const Piece& pc : buf.pieces) {
+            const double share = norm > 0.0 ? norm * pc.weight : dw * pc.covered / area;
+            buf.fraction[pc.index] += share;
+            if (attenuating) buf.attenuated[pc.index] += attenuationAt(pc.centroid) * share;
+          }
           if (!needWave) continue;
           // Wavefront: each ray's flux factor carried to its point on this slice, interpolated
           // barycentrically at the centroid of each pixel's piece (exact for the linear density).
@@ -478,11 +539,13 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
           // whole triangle is its area times the mean of the corner values (a channel without a
           // finite one falls back to the triangle-area weights).
           const Rgb waveMean = (g[0] + g[1] + g[2]) / 3.0;
-          for (const Piece& pc : buf.pieces)
+          for (const Piece& pc : buf.pieces) {
+            const Rgb pieceAtt = attenuating ? attenuationAt(pc.centroid) : Rgb(1.0);
             for (int ch = 0; ch < 3; ++ch)
-              buf.wave[pc.index][ch] += waveMean[ch] > 0.0 && std::isfinite(waveMean[ch])
-                                            ? dw / area * pc.wave[ch] / waveMean[ch]
-                                            : (norm > 0.0 ? norm * pc.weight : dw * pc.covered / area);
+              buf.wave[pc.index][ch] += pieceAtt[ch] * (waveMean[ch] > 0.0 && std::isfinite(waveMean[ch])
+                                                       ? dw / area * pc.wave[ch] / waveMean[ch]
+                                                       : (norm > 0.0 ? norm * pc.weight : dw * pc.covered / area));
+          }
         }
         a = b;
       }
@@ -500,6 +563,10 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
         ijk[f.uAxis] = i;
         ijk[f.vAxis] = j;
         Rgb e = phiArea * (areaScale * fr);
+        if (attenuating) {
+          const Rgb& at = buf.attenuated[idx];
+          e = Rgb(phiArea.x() * areaScale * at.x(), phiArea.y() * areaScale * at.y(), phiArea.z() * areaScale * at.z());
+        }
         if (needWave) {
           const Rgb& wf = buf.wave[idx];
           const Rgb eWave(phiArea.x() * areaScale * wf.x(), phiArea.y() * areaScale * wf.y(), phiArea.z() * areaScale * wf.z());

@@ -25,6 +25,11 @@ struct SectionGeometry {
   // of its wavefront curvature there (PathNode), and the light's intensity I (W/sr per band).
   std::array<double, 3> fluxFactor{}, curvatureTrace{}, curvatureDet{};
   Rgb intensity{0.0};
+  // The extinction sigma_t (1/scene unit, per band) of the region the section runs through (0 in
+  // clear air and glass): inside the section the throughput falls as exp(-sigma_t s), s the
+  // distance from the section's start (paper 3.2: the rays' throughput at the start carries the
+  // attenuation up to there).
+  Rgb extinction{0.0};
 };
 
 // How a smooth slab's flux density is computed (paper section 3):

@@ -6,8 +6,18 @@
 
 namespace caustic::bake {
 
+Rgb attenuatedLength(const Rgb& extinction, double s0, double s1) {
+  Rgb r;
+  for (int ch = 0; ch < 3; ++ch) {
+    const double x = extinction[ch] * (s1 - s0);
+    r[ch] = std::exp(-extinction[ch] * s0) * (x != 0.0 ? -std::expm1(-x) / extinction[ch] : s1 - s0);
+  }
+  return r;
+}
+
 void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& phi, const RasterGrid& grid,
-                        GridAccumulator& out, RasterCounters& counters) {
+                        GridAccumulator& out, RasterCounters& counters, const Rgb& extinction) {
+  const bool attenuating = extinction != Rgb(0.0);
   const double h = grid.voxelSize;
   const Vec3 a = p0 / h + Vec3(0.5), b = p1 / h + Vec3(0.5);  // index space, voxel i = [i, i+1)
   const Vec3 d = b - a;
@@ -59,7 +69,12 @@ void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& phi, const Ra
     const double tExit = std::min(tNext[axis], t1);
     const double length = (tExit - t) * lengthWorld;
     if (length > 0.0 && grid.indexBounds.isInside(ijk)) {
-      out.add(ijk, perLength * length, dirWorld);
+      if (attenuating) {
+        const Rgb l = attenuatedLength(extinction, t * lengthWorld, tExit * lengthWorld);
+        out.add(ijk, Rgb(perLength.x() * l.x(), perLength.y() * l.y(), perLength.z() * l.z()), dirWorld);
+      } else {
+        out.add(ijk, perLength * length, dirWorld);
+      }
       ++counters.voxelSamples;
     }
     t = tExit;

@@ -13,13 +13,14 @@
 namespace caustic::bake {
 namespace {
 
-// Length of segment a -> b inside the box (slab clipping).
-double segmentLengthInBox(const Vec3& a, const Vec3& b, const Bounds& box) {
+// The parameters [t0, t1] of segment a -> b (t in [0, 1]) inside the box (slab clipping); t1 <= t0
+// when it misses.
+std::array<double, 2> segmentInBox(const Vec3& a, const Vec3& b, const Bounds& box) {
   const Vec3 d = b - a;
   double t0 = 0.0, t1 = 1.0;
   for (int axis = 0; axis < 3; ++axis) {
     if (d[axis] == 0.0) {
-      if (a[axis] < box.min[axis] || a[axis] > box.max[axis]) return 0.0;
+      if (a[axis] < box.min[axis] || a[axis] > box.max[axis]) return {0.0, 0.0};
       continue;
     }
     double ta = (box.min[axis] - a[axis]) / d[axis], tb = (box.max[axis] - a[axis]) / d[axis];
@@ -27,7 +28,19 @@ double segmentLengthInBox(const Vec3& a, const Vec3& b, const Bounds& box) {
     t0 = std::max(t0, ta);
     t1 = std::min(t1, tb);
   }
-  return t1 > t0 ? (t1 - t0) * d.length() : 0.0;
+  return {t0, t1};
+}
+
+// Power times the length of segment a -> b inside the box (W m, band average), the power falling
+// as exp(-sigma_t s) along it where the segment is in a medium: the track-length tally that the
+// grid's integral must match.
+double attenuatedTrackLengthPower(const Rgb& phi, const Vec3& a, const Vec3& b, const Rgb& extinction, const Bounds& box) {
+  const auto [t0, t1] = segmentInBox(a, b, box);
+  if (!(t1 > t0)) return 0.0;
+  const double length = (b - a).length();
+  if (extinction == Rgb(0.0)) return meanComponent(phi) * ((t1 - t0) * length);
+  const Rgb l = attenuatedLength(extinction, t0 * length, t1 * length);
+  return meanComponent(Rgb(phi.x() * l.x(), phi.y() * l.y(), phi.z() * l.z()));
 }
 
 // Edge refinement splits a triangle only when what it would drop is at least this fraction of the
@@ -94,6 +107,7 @@ void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const MergedSect
     sec.curvatureDet[r] = from.curvatureDet;
   }
   sec.intensity = ctx.intensity;
+  sec.extinction = a.nodes[k].extinction;  // the three rays share the object path, so the region
   const Rgb iOmega = ctx.intensity * omega;
   rasterizeSection(sec, iOmega, grid, acc, tally.raster);
   ++tally.sections;
@@ -101,13 +115,16 @@ void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const MergedSect
     std::array<int32_t, 3> primitives;
     std::array<Vec3, 3> hits;
     for (int r = 0; r < 3; ++r) primitives[r] = rays[r]->receiverPrimitive, hits[r] = rays[r]->nodes[k + 1].position;
-    const Rgb t = (sec.throughput[0] + sec.throughput[1] + sec.throughput[2]) / 3.0;
+    // What arrives at the receiver: the terminal node's throughput (attenuated along the section
+    // in media; the section's own start throughput elsewhere).
+    const Rgb t = (rays[0]->nodes[k + 1].throughput * scale + rays[1]->nodes[k + 1].throughput * scale +
+                   rays[2]->nodes[k + 1].throughput * scale) / 3.0;
     splatFootprint(ctx.tracer.scene(), *ctx.lightmaps, int(a.objectPath.back() >> 3) - 1, primitives, hits,
                    Rgb(iOmega.x() * t.x(), iOmega.y() * t.y(), iOmega.z() * t.z()), *ctx.splats);
   }
   for (int r = 0; r < 3; ++r)
-    tally.trackLengthPower += meanComponent(iOmega) / 3.0 * meanComponent(sec.throughput[r]) *
-                              segmentLengthInBox(sec.start[r], sec.end[r], grid.worldBox);
+    tally.trackLengthPower += attenuatedTrackLengthPower(iOmega / 3.0 * sec.throughput[r], sec.start[r], sec.end[r],
+                                                         sec.extinction, grid.worldBox);
 }
 
 // Whether two rays' trees hold the same owned object paths (the paths `filter` gives the
@@ -234,11 +251,11 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
                              : to.position;
         const Rgb phi(iOmegaThird.x() * from.throughput.x(), iOmegaThird.y() * from.throughput.y(),
                       iOmegaThird.z() * from.throughput.z());
-        depositTrackLength(from.position, end, phi, ctx.grid, acc, tally.raster);
+        depositTrackLength(from.position, end, phi, ctx.grid, acc, tally.raster, from.extinction);
         if (ctx.splats && terminalDiffuse && k + 2 == p.nodes.size())
           splatPoint(ctx.tracer.scene(), *ctx.lightmaps, int(p.objectPath.back() >> 3) - 1, p.receiverPrimitive,
-                     to.position, phi, *ctx.splats);
-        tally.trackLengthPower += meanComponent(phi) * segmentLengthInBox(from.position, end, ctx.grid.worldBox);
+                     to.position, iOmegaThird * to.throughput, *ctx.splats);  // what arrives (attenuated in media)
+        tally.trackLengthPower += attenuatedTrackLengthPower(phi, from.position, end, from.extinction, ctx.grid.worldBox);
         done.push_back(std::move(prefix));
       }
     }
@@ -281,7 +298,7 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
   for (int r = 0; r < 3; ++r)
     for (const LightPath& p : *v[r].paths)
       if (filter.owns(p) && (!findSamePath(*v[(r + 1) % 3].paths, p) || !findSamePath(*v[(r + 2) % 3].paths, p)))
-        incoherentThroughput += meanComponent(p.nodes.back().throughput);
+        incoherentThroughput += meanComponent(criterionThroughput(p.nodes.back()));
   MergedBeams merged;
   if (edgeLevels > 0 && incoherentThroughput / 3.0 >= kEdgeRefineMinThroughput) {
     SplitChildren split;

@@ -25,10 +25,10 @@ namespace {
 // Scalar grids are fog volumes (a density-like quantity every consumer can render); vector grids
 // are GRID_UNKNOWN: OpenVDB's classes are level set, fog volume and staggered, none fits, and
 // NanoVDB's validator rejects a Vec3 grid tagged fog volume (issue 15).
-void describeGrid(openvdb::GridBase& grid, const char* name, const char* description) {
+void describeGrid(openvdb::GridBase& grid, const char* name, const char* description, const char* units = "W/m^2") {
   grid.setName(name);
   grid.setGridClass(grid.isType<openvdb::FloatGrid>() ? openvdb::GRID_FOG_VOLUME : openvdb::GRID_UNKNOWN);
-  grid.insertMeta("units", openvdb::StringMetadata("W/m^2"));
+  grid.insertMeta("units", openvdb::StringMetadata(units));
   grid.insertMeta("description", openvdb::StringMetadata(description));
 }
 
@@ -142,6 +142,24 @@ openvdb::MetaMap causticsMetadata(const BakeResult& result, const Scene& scene) 
                                             b.fluxModel == FluxModel::Wavefront ? "wavefront" : b.fluxModel == FluxModel::Auto ? "auto" : "triangle-area"));
   meta.insertMeta("caustic_tolerance", openvdb::DoubleMetadata(b.tolerance));
   meta.insertMeta("caustic_voxel_filter", openvdb::StringMetadata("box"));
+  // Participating media (format version 2): caustic_medium_count, then per medium i its name,
+  // sigma_a and sigma_s (per RGB band, 1/scene unit), g, and where it is ("air" or the shape).
+  if (!scene.media.empty()) {
+    meta.insertMeta("caustic_medium_count", openvdb::Int32Metadata(int(scene.media.size())));
+    for (size_t i = 0; i < scene.media.size(); ++i) {
+      const Medium& m = scene.media[i];
+      const std::string key = "caustic_medium" + std::to_string(i) + "_";
+      meta.insertMeta(key + "name", openvdb::StringMetadata(m.name));
+      meta.insertMeta(key + "sigma_a", openvdb::Vec3DMetadata(m.absorption));
+      meta.insertMeta(key + "sigma_s", openvdb::Vec3DMetadata(m.scattering));
+      meta.insertMeta(key + "g", openvdb::DoubleMetadata(m.g));
+      std::string where;
+      if (scene.sceneMedium == int(i)) where = "air";
+      for (const Shape& sh : scene.shapes)
+        if (sh.medium == int(i)) where += (where.empty() ? "" : ", ") + sh.name;
+      meta.insertMeta(key + "fills", openvdb::StringMetadata(where));
+    }
+  }
 
   return meta;
 }
@@ -197,6 +215,7 @@ void checkFiniteGrids(const BakeResult& result, const std::string& where) {
   check(result.fluenceRgb, grids::kFluenceRgb, finiteVec);
   check(result.flux, grids::kFlux, finiteVec);
   check(result.modelError, grids::kFluxModelError, finiteFloat);
+  check(result.extinction, grids::kExtinction, finiteFloat);
   if (bad.empty()) return;
   std::ostringstream msg;
   msg.precision(6);
@@ -234,6 +253,14 @@ openvdb::GridCPtrVec describedCausticGrids(const BakeResult& result) {
                  "flux model error estimate: |wavefront - triangle-area| flux density, summed over beams");
     grids.push_back(error);
   }
+  if (result.extinction) {
+    openvdb::FloatGrid::Ptr extinction = result.extinction->deepCopy();
+    describeGrid(*extinction, grids::kExtinction,
+                 "extinction coefficient sigma_t the bake used (RGB band mean); per-band sigma_a, sigma_s and g in the "
+                 "file's caustic_medium<i>_* metadata",
+                 "1/m");
+    grids.push_back(extinction);
+  }
   return grids;
 }
 
@@ -251,6 +278,8 @@ BakeResult readCausticsVdb(const std::string& path) {
     auto fluence = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(grids::kFluence));
     auto rgb = openvdb::gridPtrCast<openvdb::Vec3fGrid>(file.readGrid(grids::kFluenceRgb));
     auto flux = openvdb::gridPtrCast<openvdb::Vec3fGrid>(file.readGrid(grids::kFlux));
+    if (file.hasGrid(grids::kExtinction))
+      result.extinction = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(grids::kExtinction));
     file.close();
     if (!fluence || !rgb || !flux) throw InputError(path + ": a caustics grid has the wrong value type");
     result.fluence = fluence;

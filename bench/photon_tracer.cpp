@@ -7,6 +7,7 @@
 #include "bake/light_paths.h"
 #include "bake/process_memory.h"
 #include "bake/receiver_band.h"
+#include "scene/medium.h"
 #include "bake/section_raster.h"
 #include "bake/track_length.h"
 
@@ -96,6 +97,7 @@ struct LightEmission {
   double solidAngle = 0.0;      // sum over the cones
   uint64_t firstPhoton = 0, photonCount = 0;
   uint32_t scramble0 = 0, scramble1 = 0;
+  MediumStack startMedia;       // the dielectrics around the light (scene/medium.h)
 
   int coneCount(const Vec3& d) const {
     int m = 0;
@@ -200,8 +202,8 @@ struct PhotonTracer {
     return double(x >> 11) * (1.0 / 9007199254740992.0);
   }
 
-  void deposit(const Vec3& p0, const Vec3& p1, const Rgb& phi, Block& out) const {
-    bake::depositTrackLength(p0, p1, phi, grid, out.acc, out.counters);
+  void deposit(const Vec3& p0, const Vec3& p1, const Rgb& phi, const MediumProperties& region, Block& out) const {
+    bake::depositTrackLength(p0, p1, phi, grid, out.acc, out.counters, region.extinction());
     ++out.segments;
   }
 
@@ -224,26 +226,28 @@ struct PhotonTracer {
 
     Vec3 origin = light.position;
     Rgb throughput(1.0);
-    int medium = -1;  // the dielectric the photon travels in (absorbing glass), -1: air
+    MediumStack media = light.startMedia;  // the dielectrics the photon is inside (scene/medium.h)
     const int maxEvents = scene.bake.maxSpecularEvents;
     for (int events = 0;; ++events) {
       const bool direct = events == 0;  // the segment from the light: direct light, not deposited
       const auto hit = rt.intersect(origin, dir, rt.epsilonAt(origin));
+      // As the baker's paths (bake/light_paths.cpp): the segment's deposit carries the power it
+      // starts with, falling by Beer-Lambert along it in media and absorbing glass (the deposit
+      // integrates the attenuation exactly), and what arrives is attenuated over its length.
+      const MediumProperties region = regionMedium(scene, media.region());
       if (!hit) {
-        if (!direct) deposit(origin, origin + dir * escapeDistance, power * throughput, out);
+        if (!direct) deposit(origin, origin + dir * escapeDistance, power * throughput, region, out);
         return;
       }
       const Material& material = scene.materialOf(hit->shape);
-      // As the baker's paths (bake/light_paths.cpp): the segment's deposit carries the power it
-      // starts with, and what arrives is attenuated by Beer-Lambert inside absorbing glass.
-      const Rgb arriving = medium >= 0 ? throughput * scene.materials[size_t(medium)].transmittance(hit->t) : throughput;
+      const Rgb arriving = region.attenuates() ? throughput * beerLambert(region.extinction(), hit->t) : throughput;
       if (material.kind == MaterialKind::Diffuse) {
         if (!direct)
           deposit(origin, hit->position + dir * bake::extensionAlongRay(extension, dir.dot(hit->geometricNormal)),
-                  power * throughput, out);
+                  power * throughput, region, out);
         return;
       }
-      if (!direct) deposit(origin, hit->position, power * throughput, out);
+      if (!direct) deposit(origin, hit->position, power * throughput, region, out);
       throughput = arriving;
       if (events >= maxEvents) return;  // absorbed at the specular hit, as the baker's paths
 
@@ -260,7 +264,7 @@ struct PhotonTracer {
           dir = split.reflected;
         } else {
           dir = *split.refracted;
-          medium = split.entering ? scene.shapes[size_t(hit->shape)].material : -1;
+          media.cross(hit->shape, split.entering);
         }
       }
       if (direct) {
@@ -281,6 +285,10 @@ GridLayout benchGridLayout(const Scene& scene) {
   layout.bounds = settings.bounds;
   if (settings.autoBounds) {
     layout.bounds = scene.geometryBounds();
+    // A scattering medium filling the air is lit up to the lights, as the baker's grid covers it.
+    if (regionMedium(scene, -1).scatters())
+      for (const Light& l : scene.lights)
+        if (!l.isDirectional()) layout.bounds.grow(l.position);
     const double pad = (settings.receiverExtension + kAutoBoundsPadVoxels) * h;
     if (!layout.bounds.empty()) layout.bounds = {layout.bounds.min - Vec3(pad), layout.bounds.max + Vec3(pad)};
   }
@@ -290,7 +298,9 @@ GridLayout benchGridLayout(const Scene& scene) {
         layout.bounds, h, settings.memoryLimitGiB,
         scene.sourcePath + (settings.autoBounds ? ": /bake/bounds (auto)" : ": /bake/bounds"));
   }
-  if (settings.narrowBandVoxels > 0.0 && !layout.grid.indexBounds.empty()) {
+  // In a scattering medium the fluence is wanted over the whole volume (the baker's
+  // medium_volume.h): the photons then store every voxel they cross.
+  if (settings.narrowBandVoxels > 0.0 && !layout.grid.indexBounds.empty() && !sceneHasScatteringMedia(scene)) {
     layout.band = bake::receiverBandMask(scene, h, settings.narrowBandVoxels, layout.grid.indexBounds);
     layout.grid.band = layout.band.get();
     // Nothing outside the band is stored, so segments are clipped to the band's box before
@@ -341,6 +351,7 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
     e.position = pl.position;
     e.intensity = pl.intensityRgb();
     e.cones = specularCones(scene, pl.position);
+    e.startMedia = mediumStackAt(tracer, pl.position);
     for (const Cone& c : e.cones) e.solidAngle += c.solidAngle;
     if (e.cones.empty() || !(e.solidAngle > 0.0) || !(meanComponent(e.intensity) > 0.0)) continue;
     double acc = 0.0;

@@ -17,6 +17,10 @@ inline constexpr const char* kFluenceRgb = "fluence_rgb";
 // max(0, -F.n) when all beams arrive from the front side.
 inline constexpr const char* kFlux = "flux";
 inline constexpr const char* kFluxModelError = "flux_model_error";  // optional (caustic-bake --error-grid)
+// float, 1/scene unit: the extinction sigma_t (band mean) the bake used, active in media and
+// absorbing glass (only in scenes that have them); per-band coefficients are in the metadata
+// (caustic_medium<i>_sigma_a, _sigma_s, _g).
+inline constexpr const char* kExtinction = "extinction";
 
 // File-level metadata keys.
 inline constexpr const char* kMetaUnits = "caustic_units";

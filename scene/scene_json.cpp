@@ -608,8 +608,12 @@ Medium parseMedium(const Value& v) {
   m.name = v["name"].string(nameWhat);
   if (m.name.empty()) v["name"].expected(nameWhat);
   const std::string range = "in [0, 1e6] (1/scene unit)";
-  if (v["sigma_a"].present()) m.absorption = v["sigma_a"].colour(coefficientRange, range);
-  if (v["sigma_s"].present()) m.scattering = v["sigma_s"].colour(coefficientRange, range);
+  // One number for every band, or [r, g, b].
+  auto coefficient = [&](const Value& c) {
+    return c.json().is_number() ? Rgb(c.number("a number " + range, coefficientRange)) : c.colour(coefficientRange, range);
+  };
+  if (v["sigma_a"].present()) m.absorption = coefficient(v["sigma_a"]);
+  if (v["sigma_s"].present()) m.scattering = coefficient(v["sigma_s"]);
   if (v["g"].present()) m.g = v["g"].number("a Henyey-Greenstein anisotropy in (-1, 1)", anisotropyRange);
   if (m.absorption == Rgb(0.0) && m.scattering == Rgb(0.0))
     v.expected("a medium with sigma_a or sigma_s > 0 in some band", "neither given, or both zero");
