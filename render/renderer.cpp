@@ -4,6 +4,7 @@
 
 #include "render/camera_rays.h"
 #include "render/shade.h"
+#include "render/volume_scattering.h"
 #include "scene/errors.h"
 
 #include <tbb/blocked_range.h>
@@ -16,6 +17,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <stdexcept>
@@ -126,7 +128,14 @@ Image renderImage(const Scene& scene, const RayTracer& tracer, const CausticLook
   const PinholeCamera camera(scene.camera);
   const int width = camera.width();
   const int height = camera.height();
-  const SurfaceShader shader(scene, tracer, ShadeOptions{options.direct, options.caustics});
+  // Single scattering only where some region scatters (scene/medium.h); attenuation alone needs
+  // no VolumeScattering.
+  std::unique_ptr<VolumeScattering> volume;
+  if (options.media && sceneHasScatteringMedia(scene) && (options.direct || options.caustics))
+    volume = std::make_unique<VolumeScattering>(scene, tracer, options.caustics ? lookup : nullptr,
+                                                VolumeOptions{options.direct, options.caustics});
+  const SurfaceShader shader(scene, tracer, ShadeOptions{options.direct, options.caustics, options.media},
+                             volume.get());
 
   Image image(width, height);
   const int tilesX = (width + kTileSize - 1) / kTileSize;
@@ -143,15 +152,19 @@ Image renderImage(const Scene& scene, const RayTracer& tracer, const CausticLook
     const int y1 = std::min(height, y0 + kTileSize);
     std::optional<CausticLookup::Sampler> sampler;
     if (options.caustics) sampler.emplace(*lookup);
+    std::optional<VolumeScattering::Thread> volumeThread;
+    if (volume) volumeThread.emplace(volume->thread(sampler ? &*sampler : nullptr));
     ShadeCounters counters;
     std::vector<SamplePoint> points(static_cast<size_t>(spp));
     for (int y = y0; y < y1; ++y) {
       for (int x = x0; x < x1; ++x) {
         pixelSamples(x, y, spp, points.data());
         Rgb sum(0.0);
-        for (const SamplePoint& s : points) {
+        for (int i = 0; i < spp; ++i) {
+          const SamplePoint& s = points[size_t(i)];
+          if (volumeThread) volumeThread->startSample(x, y, i, spp);
           sum += shader.radiance(camera.rayThrough(s.x, s.y), sampler ? &*sampler : nullptr,
-                                 counters);
+                                 counters, volumeThread ? &*volumeThread : nullptr);
         }
         Rgb mean = sum / double(spp);
         if (!isFinite(mean)) {  // cannot happen after the shader's guard; kept as the last wall
@@ -165,7 +178,8 @@ Image renderImage(const Scene& scene, const RayTracer& tracer, const CausticLook
         }
       }
     }
-    nonFinite += counters.nonFinite + (sampler ? sampler->nonFiniteCount() : 0);
+    nonFinite += counters.nonFinite + (sampler ? sampler->nonFiniteCount() : 0) +
+                 (volumeThread ? volumeThread->nonFiniteCount() : 0);
     depthLimited += counters.depthLimited;
     progress.tileDone();
   };

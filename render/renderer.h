@@ -14,6 +14,10 @@ namespace caustic::render {
 struct RenderOptions {
   bool direct = true;        // direct light from the point lights
   bool caustics = true;      // baked caustics (needs a CausticLookup)
+  // Participating media (render/volume_scattering.h): attenuation along eye and shadow rays and
+  // single scattering of the direct light (when `direct`) and of the baked light (when
+  // `caustics`). Off: rendered as if the scene had no media (absorbing glass still absorbs).
+  bool media = true;
   int samplesPerPixel = 0;   // 0: the scene's render.samplesPerPixel
   int threads = 0;           // 0: all cores
   bool quiet = false;        // no progress line on stderr

@@ -4,6 +4,9 @@
 // (CausticLookup), and direct light from the point, spot and directional lights is added with shadow rays. Mirrors and
 // dielectrics are followed as perfect specular surfaces; a dielectric splits into reflection
 // (Fresnel R) and refraction (1 - R), or reflection only on total internal reflection.
+// Participating media (section 3.2, "attenuation and shading under the assumption of single
+// scattering"): Beer-Lambert transmittance per eye segment and along shadow rays, and the
+// segment's single scattering from VolumeScattering (shade.h).
 #include "render/shade.h"
 
 #include "scene/optics.h"
@@ -17,12 +20,24 @@ constexpr double kInvPi = 0.31830988618379067154;
 }  // namespace
 
 SurfaceShader::SurfaceShader(const Scene& scene, const RayTracer& tracer,
-                             const ShadeOptions& options)
-    : scene_(scene), tracer_(tracer), options_(options) {}
+                             const ShadeOptions& options, const VolumeScattering* volume)
+    : scene_(scene),
+      tracer_(tracer),
+      options_(options),
+      volume_(options.media ? volume : nullptr),
+      cameraMedia_(mediumStackAt(tracer, scene.camera.eye)),
+      sceneBounds_(scene.geometryBounds()) {}
+
+MediumProperties SurfaceShader::region(int shape) const {
+  if (!options_.media && (shape < 0 ? scene_.sceneMedium >= 0 : scene_.shapes[size_t(shape)].medium >= 0))
+    return {};  // as if the scene had no media
+  return regionMedium(scene_, shape);
+}
 
 Rgb SurfaceShader::radiance(const Ray& ray, CausticLookup::Sampler* caustics,
-                            ShadeCounters& counters) const {
-  const Rgb l = trace(ray.origin, ray.direction, 0, 1.0, caustics, counters, -1);
+                            ShadeCounters& counters, VolumeScattering::Thread* volume) const {
+  PathState state{caustics, volume_ ? volume : nullptr, counters};
+  const Rgb l = trace(ray.origin, ray.direction, 0, 1.0, state, cameraMedia_);
   if (!isFinite(l)) {
     ++counters.nonFinite;
     return Rgb(0.0);
@@ -30,9 +45,11 @@ Rgb SurfaceShader::radiance(const Ray& ray, CausticLookup::Sampler* caustics,
   return l;
 }
 
-Rgb SurfaceShader::directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng) const {
+Rgb SurfaceShader::directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng,
+                                    const MediumProperties& medium) const {
   Rgb e(0.0);
   const double eps = tracer_.epsilonAt(p);
+  const bool attenuates = medium.attenuates();
   for (const Light& light : scene_.lights) {
     // Direction to the light, the shadow ray's length and the irradiance on a plane facing it:
     // I * spotFactor / d^2 for point and spot lights, E for a directional light (at infinity).
@@ -44,6 +61,8 @@ Rgb SurfaceShader::directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng
       dir = shadowDir = -light.direction;
       shadowLength = RayTracer::kInfinity;  // to infinity (Embree: a finite tfar)
       arriving = light.intensityRgb();
+      // Through a fog filling the air, from where the sunlight enters the scene's bounds.
+      if (attenuates) arriving = arriving * beerLambert(medium.extinction(), rayLengthInside(sceneBounds_, p, dir));
     } else {
       const Vec3 toLight = light.position - p;
       const double dist2 = toLight.lengthSqr();
@@ -53,6 +72,8 @@ Rgb SurfaceShader::directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng
       const double spot = light.spotFactor(-dir);
       if (!(spot > 0.0)) continue;  // outside a spot's cone
       arriving = light.intensityRgb() * (spot / dist2);
+      // An unoccluded shadow ray stays in p's region (every surface occludes): Beer-Lambert.
+      if (attenuates) arriving = arriving * beerLambert(medium.extinction(), dist);
       const Vec3 toLightFromOrigin = light.position - origin;
       const double fromOrigin = toLightFromOrigin.length();
       shadowDir = toLightFromOrigin / fromOrigin;
@@ -68,23 +89,28 @@ Rgb SurfaceShader::directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng
 }
 
 Rgb SurfaceShader::trace(const Vec3& origin, const Vec3& direction, int specularDepth,
-                         double weight, CausticLookup::Sampler* caustics,
-                         ShadeCounters& counters, int medium) const {
+                         double weight, PathState& state, const MediumStack& media) const {
   const std::optional<Hit> hit = tracer_.intersect(origin, direction, 0.0);
-  if (!hit) return scene_.render.background;
-  // Inside absorbing glass (Material::transmittance) the radiance from the hit is attenuated
-  // over the segment (Beer-Lambert).
-  if (medium >= 0 && scene_.materials[size_t(medium)].absorbs()) {
-    const Rgb att = scene_.materials[size_t(medium)].transmittance(hit->t);
-    const double w = weight * maxComponent(att);
-    if (w < kMinBranchWeight) return Rgb(0.0);
-    return att * shadeHit(*hit, direction, specularDepth, w, caustics, counters, medium);
+  const double length = hit ? hit->t : RayTracer::kInfinity;
+  // The segment's region (shade.h): what lies behind it is attenuated by Beer-Lambert (absorbing
+  // glass, fog; a ray leaving the scene through a fog filling the air keeps exp(-sigma_t 1e30),
+  // i.e. nothing, of the background in the bands that attenuate), and a scattering region adds
+  // its single scattering along the segment (volume_scattering.h).
+  const MediumProperties medium = region(media.region());
+  Rgb transmittance(1.0), scattered(0.0);
+  if (medium.attenuates()) {
+    transmittance = beerLambert(medium.extinction(), length);
+    if (medium.scatters() && state.volume)
+      scattered = volume_->inScattered(origin, direction, length, medium, *state.volume);
   }
-  return shadeHit(*hit, direction, specularDepth, weight, caustics, counters, medium);
+  if (!hit) return transmittance * scene_.render.background + scattered;
+  const double w = weight * maxComponent(transmittance);
+  if (w < kMinBranchWeight) return scattered;
+  return transmittance * shadeHit(*hit, direction, specularDepth, w, state, media, medium) + scattered;
 }
 
 Rgb SurfaceShader::shadeHit(const Hit& hit, const Vec3& direction, int specularDepth, double weight,
-                            CausticLookup::Sampler* caustics, ShadeCounters& counters, int medium) const {
+                            PathState& state, const MediumStack& media, const MediumProperties& medium) const {
 
   const Material& material = scene_.materialOf(hit.shape);
   // Normals turned to the side the ray came from.
@@ -96,14 +122,14 @@ Rgb SurfaceShader::shadeHit(const Hit& hit, const Vec3& direction, int specularD
 
   if (material.kind == MaterialKind::Diffuse) {
     Rgb e(0.0);
-    if (options_.direct) e += directIrradiance(p, n, ng);
-    if (options_.caustics && caustics) e += caustics->irradiance(p, n);
+    if (options_.direct) e += directIrradiance(p, n, ng, medium);
+    if (options_.caustics && state.caustics) e += state.caustics->irradiance(p, n);
     return material.albedo * kInvPi * e;
   }
 
   // Perfect specular surfaces.
   if (specularDepth >= scene_.render.maxEyeDepth) {
-    ++counters.depthLimited;
+    ++state.counters.depthLimited;
     return Rgb(0.0);
   }
   const double eps = tracer_.epsilonAt(p);
@@ -114,8 +140,7 @@ Rgb SurfaceShader::shadeHit(const Hit& hit, const Vec3& direction, int specularD
     const double w = weight * maxComponent(material.reflectance);
     if (w < kMinBranchWeight) return Rgb(0.0);
     const Vec3 r = reflectShaded(direction, n, ng);
-    return material.reflectance *
-           trace(frontOrigin, r, specularDepth + 1, w, caustics, counters, medium);
+    return material.reflectance * trace(frontOrigin, r, specularDepth + 1, w, state, media);
   }
 
   // Dielectric: normals as given are outward (by winding for meshes); the geometric one decides
@@ -124,16 +149,16 @@ Rgb SurfaceShader::shadeHit(const Hit& hit, const Vec3& direction, int specularD
   Rgb l(0.0);
   const double wR = weight * split.reflectance;
   if (wR >= kMinBranchWeight) {
-    l += split.reflectance *
-         trace(frontOrigin, split.reflected, specularDepth + 1, wR, caustics, counters, medium);
+    l += split.reflectance * trace(frontOrigin, split.reflected, specularDepth + 1, wR, state, media);
   }
   if (split.refracted) {
     const double t = 1.0 - split.reflectance;
     const double wT = weight * t;
     if (wT >= kMinBranchWeight) {
-      // Entering: the next segment runs inside this dielectric; leaving: back in air.
-      const int inside = split.entering ? scene_.shapes[size_t(hit.shape)].material : -1;
-      l += t * trace(backOrigin, *split.refracted, specularDepth + 1, wT, caustics, counters, inside);
+      // Entering: the next segment runs inside this dielectric; leaving: in the region around it.
+      MediumStack crossed = media;
+      crossed.cross(hit.shape, split.entering);
+      l += t * trace(backOrigin, *split.refracted, specularDepth + 1, wT, state, crossed);
     }
   }
   return l;

@@ -8,9 +8,23 @@
 //             them is the caustic's part, so nothing is counted twice.
 //   E_caustic = CausticLookup irradiance at P with the shading normal turned to the eye side.
 // A ray that leaves the scene returns RenderSettings::background.
+//
+// Participating media (issue 13, render/volume_scattering.h): each eye-ray segment runs through
+// one region (scene/medium.h: the air, or the inside of the innermost dielectric around it,
+// tracked by a MediumStack from the camera's, found once by mediumStackAt). A region that
+// attenuates (fog, absorbing glass) multiplies what lies behind the segment (the surface's
+// radiance, the background) by T = exp(-sigma_t length); one that scatters adds the single
+// scattering along the segment (VolumeScattering). Direct light on a diffuse point in such a
+// region arrives attenuated along its shadow ray: exp(-sigma_t d) for point and spot lights (an
+// unoccluded shadow ray crosses no surface, so it stays in the point's region), exp(-sigma_t s)
+// for a directional light, s its length inside the scene's geometry bounds. The baked caustics
+// are already attenuated by the baker. With ShadeOptions::media off the media are left out as if
+// the scene had none (no scattering, no attenuation); absorbing glass still absorbs.
 #pragma once
 #include "render/camera_rays.h"
 #include "render/caustic_lookup.h"
+#include "render/volume_scattering.h"
+#include "scene/medium.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene.h"
 
@@ -21,6 +35,7 @@ namespace caustic::render {
 struct ShadeOptions {
   bool direct = true;    // point lights, with shadow rays
   bool caustics = true;  // baked specular light (needs a sampler)
+  bool media = true;     // participating media: attenuation and single scattering
 };
 
 // Per-thread tallies of what the shader had to guard against.
@@ -39,27 +54,47 @@ class SurfaceShader {
   // its contribution is at most this fraction of what the surface behind it sends.
   static constexpr double kMinBranchWeight = 1e-6;
 
-  SurfaceShader(const Scene& scene, const RayTracer& tracer, const ShadeOptions& options);
+  // `volume` adds the single scattering in media (null: attenuation only); it must outlive the
+  // shader. Finds the camera's region (scene.camera.eye) once.
+  SurfaceShader(const Scene& scene, const RayTracer& tracer, const ShadeOptions& options,
+                const VolumeScattering* volume = nullptr);
 
-  // Radiance arriving at ray.origin from along ray.direction (unit). `caustics` may be null
-  // (then the caustic part is 0); it is this thread's sampler. Never returns NaN/Inf.
-  Rgb radiance(const Ray& ray, CausticLookup::Sampler* caustics, ShadeCounters& counters) const;
+  // Radiance arriving at the camera (ray.origin is scene.camera.eye) from along ray.direction
+  // (unit). `caustics` may be null (then the caustic part is 0); it is this thread's sampler.
+  // `volume` is this thread's VolumeScattering state, started for this eye sample (null: no
+  // single scattering). Never returns NaN/Inf.
+  Rgb radiance(const Ray& ray, CausticLookup::Sampler* caustics, ShadeCounters& counters,
+               VolumeScattering::Thread* volume = nullptr) const;
 
   // Direct irradiance at diffuse point p with unit shading normal n and geometric normal ng, both
-  // on the side the light must come from.
-  Rgb directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng) const;
+  // on the side the light must come from, in a region holding `medium` (its attenuation along
+  // the shadow rays).
+  Rgb directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng,
+                       const MediumProperties& medium = {}) const;
+
+  // What region `shape` (-1: the air) holds as the shader sees it: regionMedium, less the media
+  // when ShadeOptions::media is off (absorbing glass stays).
+  MediumProperties region(int shape) const;
 
  private:
-  // Radiance along a ray that travels inside the dielectric material `medium` (-1: air).
+  struct PathState {
+    CausticLookup::Sampler* caustics;
+    VolumeScattering::Thread* volume;
+    ShadeCounters& counters;
+  };
+  // Radiance along a ray that travels inside the dielectric shapes `media` (innermost last).
   Rgb trace(const Vec3& origin, const Vec3& direction, int specularDepth, double weight,
-            CausticLookup::Sampler* caustics, ShadeCounters& counters, int medium) const;
+            PathState& state, const MediumStack& media) const;
   // The radiance leaving the hit towards the ray's origin.
   Rgb shadeHit(const Hit& hit, const Vec3& direction, int specularDepth, double weight,
-               CausticLookup::Sampler* caustics, ShadeCounters& counters, int medium) const;
+               PathState& state, const MediumStack& media, const MediumProperties& medium) const;
 
   const Scene& scene_;
   const RayTracer& tracer_;
   ShadeOptions options_;
+  const VolumeScattering* volume_;
+  MediumStack cameraMedia_;  // the dielectric shapes around the camera's eye
+  Bounds sceneBounds_;       // where sunlight enters a fog filling the air
 };
 
 }  // namespace caustic::render

@@ -1,0 +1,285 @@
+// Single scattering along eye-ray segments in homogeneous media (render/volume_scattering.h;
+// Briere and Poulin section 3.2 "Shading" and Fig. 9): closed-form transmittance, equiangular
+// (point, spot) and exponential (directional) stratified sampling of the lights' direct light,
+// and a voxel-step march of the baked grids over the spans of active leaves.
+#include "render/volume_scattering.h"
+
+#include <openvdb/math/Ray.h>
+#include <openvdb/tools/RayIntersector.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+namespace caustic::render {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kInv4Pi = 1.0 / (4.0 * kPi);
+constexpr uint64_t kVolumeSeed = 0xD1B54A32D192ED03ull;  // fixed: images are reproducible
+// Voxel dilations of the intersector's topology: the trilinear stencil of a point reaches the
+// voxels one step up along each axis, the farthest (a corner) 3 face steps away (header).
+constexpr int kStencilDilation = 3;
+
+// SplitMix64, as in renderer.cpp: small and well mixed; seeded per eye sample.
+uint64_t splitMix(uint64_t& state) {
+  uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+double uniform01(uint64_t& state) { return double(splitMix(state) >> 11) * 0x1.0p-53; }  // [0, 1)
+
+Rgb finiteOrZero(const Rgb& v, uint64_t& nonFinite) {
+  if (isFinite(v)) return v;
+  ++nonFinite;
+  return Rgb(0.0);
+}
+
+}  // namespace
+
+double rayLengthInside(const Bounds& b, const Vec3& p, const Vec3& l) {
+  if (!b.hasPoints()) return 0.0;
+  double s0 = 0.0, s1 = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < 3; ++a) {
+    if (l[a] == 0.0) {
+      if (p[a] < b.min[a] || p[a] > b.max[a]) return 0.0;
+      continue;
+    }
+    double near = (b.min[a] - p[a]) / l[a], far = (b.max[a] - p[a]) / l[a];
+    if (near > far) std::swap(near, far);
+    s0 = std::max(s0, near);
+    s1 = std::min(s1, far);
+  }
+  return s1 > s0 ? s1 - s0 : 0.0;
+}
+
+using IndexRay = openvdb::math::Ray<double>;
+using Intersector = openvdb::tools::VolumeRayIntersector<openvdb::Vec3fGrid, /*NodeLevel: leaves*/ 0, IndexRay>;
+
+struct VolumeScattering::Grid {
+  Intersector master;
+  explicit Grid(const openvdb::Vec3fGrid& grid) : master(grid, kStencilDilation) {}
+};
+
+struct VolumeScattering::Thread::Impl {
+  std::unique_ptr<Intersector> intersector;  // shallow copy of the master: own accessor and ray
+  CausticLookup::Sampler* caustics = nullptr;
+  uint64_t rng = kVolumeSeed;
+  double marchOffset = 0.5;
+  std::vector<IndexRay::TimeSpan> spans;
+};
+
+VolumeScattering::VolumeScattering(const Scene& scene, const RayTracer& tracer,
+                                   const CausticLookup* lookup, const VolumeOptions& options)
+    : scene_(scene), tracer_(tracer), lookup_(lookup), options_(options),
+      sceneBounds_(scene.geometryBounds()) {
+  // VolumeRayIntersector refuses an empty grid; without data the baked term is 0.
+  if (options_.caustics && lookup_ && !lookup_->fluenceRgb().empty())
+    grid_ = std::make_unique<Grid>(lookup_->fluenceRgb());
+}
+
+VolumeScattering::~VolumeScattering() = default;
+
+VolumeScattering::Thread::Thread(const VolumeScattering& volume, CausticLookup::Sampler* caustics)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->caustics = caustics;
+  if (volume.grid_) impl_->intersector = std::make_unique<Intersector>(volume.grid_->master);
+}
+VolumeScattering::Thread::Thread(Thread&&) noexcept = default;
+VolumeScattering::Thread& VolumeScattering::Thread::operator=(Thread&&) noexcept = default;
+VolumeScattering::Thread::~Thread() = default;
+
+void VolumeScattering::Thread::startSample(int x, int y, int index, int count) {
+  uint64_t pixel = kVolumeSeed ^ (uint64_t(uint32_t(x)) << 32 | uint64_t(uint32_t(y)));
+  splitMix(pixel);
+  const double uPixel = uniform01(pixel);
+  const double u = uPixel + double(index) / double(std::max(1, count));
+  impl_->marchOffset = u - std::floor(u);
+  impl_->rng = pixel ^ (uint64_t(uint32_t(index)) * 0xA24BAED4963EE407ull);
+}
+
+double VolumeScattering::integrationLength(const MediumProperties& medium, double length) {
+  // The smallest extinction among the bands that scatter (sigma_t >= sigma_s > 0 there).
+  double sigma = std::numeric_limits<double>::infinity();
+  for (int c = 0; c < 3; ++c)
+    if (medium.scattering[c] > 0.0) sigma = std::min(sigma, medium.extinction()[c]);
+  if (!std::isfinite(sigma)) return 0.0;
+  return std::min(length, -std::log(kMinTransmittance) / sigma);
+}
+
+Rgb VolumeScattering::sunTransmittance(const Vec3& p, const Vec3& l, const MediumProperties& medium) const {
+  return beerLambert(medium.extinction(), rayLengthInside(sceneBounds_, p, l));
+}
+
+Rgb VolumeScattering::inScattered(const Vec3& origin, const Vec3& direction, double length,
+                                  const MediumProperties& medium, Thread& thread) const {
+  if (!medium.scatters() || !(length > 0.0)) return Rgb(0.0);
+  Rgb l(0.0);
+  if (options_.direct) l += directInScattered(origin, direction, length, medium, thread);
+  if (options_.caustics) l += bakedInScattered(origin, direction, length, medium, thread);
+  return l;
+}
+
+namespace {
+
+// One point of a light's stratified integral: where it is, the unit direction and distance to the
+// light (distance infinite for a directional light), and the integrand divided by the density of
+// the stratum variable, per band (0: nothing arrives there, e.g. outside a spot's cone).
+struct LightPoint {
+  Vec3 x{0.0};
+  Vec3 toLight{0.0};
+  double distance = 0.0;
+  Rgb value{0.0};
+};
+
+// The integral over s in [0, 1] of point(s).value times the visibility of the light from the
+// point, by the ratio estimator of the header: the unoccluded integral U by 2-point Gauss-Legendre
+// in each of kLightSamples strata (exact for cubics; no rays), times the visible fraction
+// sum_j v_j V_j / sum_j v_j per band from one jittered point per stratum with its shadow ray. Where
+// nothing is occluded the result is U, free of noise; where everything is, 0; only segments that
+// are partly shadowed carry the jitter's noise. When no jittered point receives light (a thin
+// spot cone between them), the plain stratified estimate, 0, is kept.
+template <typename PointAt, typename Visible>
+Rgb shadowedIntegral(const PointAt& pointAt, const Visible& visible, int strata, uint64_t& rng) {
+  constexpr double kGaussNode = 0.28867513459481288225;  // 1 / (2 sqrt 3): nodes at the centre +- this
+  Rgb unoccluded(0.0), seen(0.0), offered(0.0);
+  for (int j = 0; j < strata; ++j) {
+    const double centre = j + 0.5;
+    unoccluded += pointAt((centre - kGaussNode) / strata).value + pointAt((centre + kGaussNode) / strata).value;
+    const LightPoint p = pointAt((j + uniform01(rng)) / strata);
+    if (p.value == Rgb(0.0)) continue;
+    offered += p.value;
+    if (visible(p)) seen += p.value;
+  }
+  unoccluded = unoccluded * (0.5 / strata);
+  Rgb fraction(0.0);
+  for (int c = 0; c < 3; ++c)
+    if (offered[c] > 0.0) fraction[c] = std::min(1.0, seen[c] / offered[c]);
+  return unoccluded * fraction;
+}
+
+}  // namespace
+
+Rgb VolumeScattering::directInScattered(const Vec3& origin, const Vec3& d, double length,
+                                        const MediumProperties& medium, Thread& thread) const {
+  const double tEnd = integrationLength(medium, length);
+  if (!(tEnd > 0.0)) return Rgb(0.0);
+  const Rgb sigmaT = medium.extinction();
+  const Rgb& sigmaS = medium.scattering;
+  uint64_t& rng = thread.impl_->rng;
+  Rgb total(0.0);
+  for (const Light& light : scene_.lights) {
+    Rgb sum(0.0);
+    if (light.isDirectional()) {
+      // The phase angle is the same all along the segment: the light travels along
+      // light.direction, the scattered light along w_o = -d.
+      const Vec3 toLight = -light.direction;
+      const double phase = henyeyGreenstein(medium.g, toLight.dot(d));
+      // s in [0, 1] is the cumulative of the density sigma exp(-sigma t) / (1 - exp(-sigma tEnd))
+      // on [0, tEnd], sigma the smallest extinction of the scattering bands (that of tEnd), so
+      // that exp(-sigma_t,c t) / density decays in every band (uniform in t when sigma tEnd is
+      // negligible).
+      double sigma = std::numeric_limits<double>::infinity();
+      for (int c = 0; c < 3; ++c)
+        if (sigmaS[c] > 0.0) sigma = std::min(sigma, sigmaT[c]);
+      const double mass = -std::expm1(-sigma * tEnd);  // 1 - exp(-sigma tEnd)
+      const bool uniform = !(sigma * tEnd > 1e-9);
+      auto pointAt = [&](double s) {
+        double t, invPdf;
+        if (uniform) {
+          t = s * tEnd;
+          invPdf = tEnd;
+        } else {
+          t = std::min(tEnd, -std::log1p(-s * mass) / sigma);
+          invPdf = mass / (sigma * std::exp(-sigma * t));
+        }
+        LightPoint p;
+        p.x = origin + d * t;
+        p.toLight = toLight;
+        p.distance = RayTracer::kInfinity;
+        p.value = beerLambert(sigmaT, t) * sunTransmittance(p.x, toLight, medium) * invPdf;
+        return p;
+      };
+      auto visible = [&](const LightPoint& p) { return !tracer_.occluded(p.x, p.toLight, 0.0, RayTracer::kInfinity); };
+      sum = shadowedIntegral(pointAt, visible, kLightSamples, rng) * sigmaS * light.intensityRgb() * phase;
+    } else {
+      // Equiangular sampling (Kulla and Fajardo 2012): Delta the light's foot on the ray's line,
+      // D its distance from the line; t = Delta + D tan(theta), theta = thetaA + s (thetaB -
+      // thetaA); dt / r^2 = dtheta / D cancels the 1 / r^2 of the light's falloff.
+      const Vec3 rel = light.position - origin;
+      const double delta = rel.dot(d);
+      const double eps = tracer_.epsilonAt(light.position);
+      // A ray through the light itself: seen at the tracer's offset distance (finite).
+      const double lineDistance = std::max((rel - d * delta).length(), eps);
+      const double thetaA = std::atan2(-delta, lineDistance);
+      const double thetaB = std::atan2(tEnd - delta, lineDistance);
+      const double span = thetaB - thetaA;
+      if (!(span > 0.0)) continue;
+      auto pointAt = [&](double s) {
+        const double t = std::clamp(delta + lineDistance * std::tan(thetaA + s * span), 0.0, tEnd);
+        LightPoint p;
+        p.x = origin + d * t;
+        const Vec3 toLight = light.position - p.x;
+        p.distance = toLight.length();
+        if (!(p.distance > eps)) return p;
+        p.toLight = toLight / p.distance;
+        const double spot = light.spotFactor(-p.toLight);
+        if (!(spot > 0.0)) return p;  // outside a spot's cone
+        // The light travels along -toLight, the scattered light along -d: cos = toLight . d.
+        const double phase = henyeyGreenstein(medium.g, p.toLight.dot(d));
+        // I spot phase T(t + r) / r^2 dt = I spot phase T(t + r) (span / D) ds.
+        p.value = beerLambert(sigmaT, t + p.distance) * (spot * phase * span / lineDistance);
+        return p;
+      };
+      auto visible = [&](const LightPoint& p) { return !tracer_.occluded(p.x, p.toLight, 0.0, p.distance - eps); };
+      sum = shadowedIntegral(pointAt, visible, kLightSamples, rng) * sigmaS * light.intensityRgb();
+    }
+    total += finiteOrZero(sum, thread.nonFinite_);
+  }
+  return total;
+}
+
+Rgb VolumeScattering::bakedInScattered(const Vec3& origin, const Vec3& d, double length,
+                                       const MediumProperties& medium, Thread& thread) const {
+  Thread::Impl& th = *thread.impl_;
+  if (!th.intersector || !th.caustics) return Rgb(0.0);
+  const double tEnd = integrationLength(medium, length);
+  if (!(tEnd > 0.0)) return Rgb(0.0);
+  Intersector& vri = *th.intersector;
+  if (!vri.setWorldRay(IndexRay(origin, d, 0.0, tEnd))) return Rgb(0.0);  // misses the grid's box
+  vri.hits(th.spans);
+  const double h = lookup_->fluenceRgb().voxelSize().x();
+  const double toWorld = vri.getWorldTime(1.0);  // index-ray time -> world distance (h for a uniform scale)
+  const Rgb sigmaT = medium.extinction();
+  const Vec3 wo = -d;  // towards the camera
+  const bool anisotropic = medium.g != 0.0;
+  const double u = th.marchOffset;
+  CausticLookup::Sampler& sampler = *th.caustics;
+  Rgb sum(0.0);
+  for (const IndexRay::TimeSpan& span : th.spans) {
+    const double a = std::max(0.0, span.t0 * toWorld), b = std::min(tEnd, span.t1 * toWorld);
+    if (!(b > a)) continue;
+    // Samples on the lattice t = (k + u) h of the whole ray, so that spans join seamlessly.
+    for (double k = std::ceil(a / h - u);; k += 1.0) {
+      const double t = (k + u) * h;
+      if (t >= b) break;
+      if (t < a) continue;
+      const Vec3 x = origin + d * t;
+      const Rgb phiRgb = sampler.fluenceRgbAt(x);
+      if (phiRgb == Rgb(0.0)) continue;
+      double scale = 1.0;  // max(0, phi + 3 g F . w_o) / phi
+      if (anisotropic) {
+        const double phi = meanComponent(phiRgb);
+        if (!(phi > CausticLookup::kMinFluence)) continue;
+        scale = std::max(0.0, 1.0 + 3.0 * medium.g * sampler.fluxAt(x).dot(wo) / phi);
+      }
+      const Rgb ls(std::max(0.0, phiRgb.x()), std::max(0.0, phiRgb.y()), std::max(0.0, phiRgb.z()));
+      sum += beerLambert(sigmaT, t) * ls * scale;
+    }
+  }
+  return finiteOrZero(sum * medium.scattering * (h * kInv4Pi), thread.nonFinite_);
+}
+
+}  // namespace caustic::render
