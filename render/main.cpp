@@ -32,7 +32,10 @@ constexpr const char* kDescription =
     "OpenVDB file, looked up with the surface normal; perfect mirrors and glass are followed "
     "by eye rays. The result is a linear float RGB OpenEXR (radiance, W/(sr m^2) per band) and, "
     "on request, an 8-bit sRGB PNG preview with the scene's exposure. The caustics file must "
-    "come from the same scene; --no-direct and --no-caustics show each part alone.";
+    "come from the same scene; --no-direct and --no-caustics show each part alone. In participating media "
+    "(scene format version 2) eye and shadow rays are attenuated (Beer-Lambert) and the media scatter the "
+    "lights' direct light and the baked specular light towards the camera (single scattering); --no-media "
+    "renders as if the scene had no media.";
 
 constexpr const char* kFooter =
     "Exit status: 0 on success, 1 for bad input (options, scene or caustics file, a caustics file "
@@ -52,6 +55,7 @@ struct Args {
   std::string pngPath;
   bool noDirect = false;
   bool noCaustics = false;
+  bool noMedia = false;
   int spp = 0;
   int width = 0;
   int height = 0;
@@ -135,6 +139,7 @@ int run(const Args& a) {
   render::RenderOptions options;
   options.direct = !a.noDirect;
   options.caustics = !a.noCaustics;
+  options.media = !a.noMedia;
   options.samplesPerPixel = a.spp;
   options.threads = a.threads;
   options.quiet = a.quiet;
@@ -161,9 +166,9 @@ int run(const Args& a) {
     }
     std::printf("caustic-render: wrote %s", a.exrPath.c_str());
     if (!a.pngPath.empty()) std::printf(" and %s", a.pngPath.c_str());
-    std::printf(" (%dx%d, %d spp%s%s); render %.2f s, total %.2f s\n", stats.width, stats.height,
+    std::printf(" (%dx%d, %d spp%s%s%s); render %.2f s, total %.2f s\n", stats.width, stats.height,
                 stats.samplesPerPixel, a.noDirect ? ", no direct light" : "",
-                a.noCaustics ? ", no caustics" : "", stats.seconds, total);
+                a.noCaustics ? ", no caustics" : "", a.noMedia ? ", no media" : "", stats.seconds, total);
   }
   return 0;
 }
@@ -179,8 +184,13 @@ int main(int argc, char** argv) {
                  "Caustics file written by caustic-bake (.vdb); required unless --no-caustics");
   app.add_option("-o,--output", a.exrPath, "Linear float RGB image to write (.exr)")->required();
   app.add_option("--png", a.pngPath, "Also write an 8-bit sRGB preview (.png)");
-  app.add_flag("--no-direct", a.noDirect, "Leave out direct light from the lights");
-  app.add_flag("--no-caustics", a.noCaustics, "Leave out the baked caustics (no .vdb needed)");
+  app.add_flag("--no-direct", a.noDirect,
+               "Leave out direct light from the lights (on surfaces and its single scattering in media)");
+  app.add_flag("--no-caustics", a.noCaustics,
+               "Leave out the baked caustics (on surfaces and their single scattering in media; no .vdb needed)");
+  app.add_flag("--no-media", a.noMedia,
+               "Render as if the scene had no participating media: no single scattering and no attenuation by "
+               "them, so the surfaces show as in clear air (absorbing glass still absorbs)");
   app.add_option("--spp", a.spp, "Samples per pixel (default: the scene's render setting)")
       ->check(CLI::Range(1, 1 << 16));
   app.add_option("--width", a.width, "Image width in pixels, overriding the scene camera")
