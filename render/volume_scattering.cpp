@@ -21,6 +21,7 @@ constexpr uint64_t kVolumeSeed = 0xD1B54A32D192ED03ull;  // fixed: images are re
 // Voxel dilations of the intersector's topology: the trilinear stencil of a point reaches the
 // voxels one step up along each axis, the farthest (a corner) 3 face steps away (header).
 constexpr int kStencilDilation = 3;
+constexpr double kGaussNode = 0.28867513459481288225;  // 1 / (2 sqrt 3): 2-point Gauss-Legendre about a centre
 
 // SplitMix64, as in renderer.cpp: small and well mixed; seeded per eye sample.
 uint64_t splitMix(uint64_t& state) {
@@ -67,7 +68,9 @@ struct VolumeScattering::Thread::Impl {
   std::unique_ptr<Intersector> intersector;  // shallow copy of the master: own accessor and ray
   CausticLookup::Sampler* caustics = nullptr;
   uint64_t rng = kVolumeSeed;
-  double marchOffset = 0.5;
+  double marchOffset = 0.5;  // voxels, in [0, marchStride)
+  int marchStride = 1;       // voxels between this sample's march points
+  int visibilityStrata = kLightSamples;
   std::vector<IndexRay::TimeSpan> spans;
 };
 
@@ -95,8 +98,14 @@ void VolumeScattering::Thread::startSample(int x, int y, int index, int count) {
   uint64_t pixel = kVolumeSeed ^ (uint64_t(uint32_t(x)) << 32 | uint64_t(uint32_t(y)));
   splitMix(pixel);
   const double uPixel = uniform01(pixel);
-  const double u = uPixel + double(index) / double(std::max(1, count));
-  impl_->marchOffset = u - std::floor(u);
+  count = std::max(1, count);
+  const double u = uPixel + double(index) / double(count);
+  // The pixel's samples share the work (header): each marches every `stride` voxels from its own
+  // offset, together a lattice of at most a voxel's spacing, and each estimates the visible
+  // fraction with fewer jittered shadow rays.
+  impl_->marchStride = std::min(count, kMaxMarchStride);
+  impl_->marchOffset = (u - std::floor(u)) * impl_->marchStride;
+  impl_->visibilityStrata = std::max(kMinVisibilityStrata, (kLightSamples + count - 1) / count);
   impl_->rng = pixel ^ (uint64_t(uint32_t(index)) * 0xA24BAED4963EE407ull);
 }
 
@@ -134,30 +143,39 @@ struct LightPoint {
   Rgb value{0.0};
 };
 
-// The integral over s in [0, 1] of point(s).value times the visibility of the light from the
-// point, by the ratio estimator of the header: the unoccluded integral U by 2-point Gauss-Legendre
-// in each of kLightSamples strata (exact for cubics; no rays), times the visible fraction
-// sum_j v_j V_j / sum_j v_j per band from one jittered point per stratum with its shadow ray. Where
-// nothing is occluded the result is U, free of noise; where everything is, 0; only segments that
-// are partly shadowed carry the jitter's noise. When no jittered point receives light (a thin
-// spot cone between them), the plain stratified estimate, 0, is kept.
-template <typename PointAt, typename Visible>
-Rgb shadowedIntegral(const PointAt& pointAt, const Visible& visible, int strata, uint64_t& rng) {
-  constexpr double kGaussNode = 0.28867513459481288225;  // 1 / (2 sqrt 3): nodes at the centre +- this
-  Rgb unoccluded(0.0), seen(0.0), offered(0.0);
+// The ratio estimator of the header, part 1: the unoccluded integral over s in [0, 1] of
+// pointAt(s).value by 2-point Gauss-Legendre in each of `strata` strata (exact for cubics; no rays).
+template <typename PointAt>
+Rgb gaussLegendre(const PointAt& pointAt, int strata) {
+  Rgb sum(0.0);
   for (int j = 0; j < strata; ++j) {
     const double centre = j + 0.5;
-    unoccluded += pointAt((centre - kGaussNode) / strata).value + pointAt((centre + kGaussNode) / strata).value;
+    sum += pointAt((centre - kGaussNode) / strata).value + pointAt((centre + kGaussNode) / strata).value;
+  }
+  return sum * (0.5 / strata);
+}
+
+// Part 2: the visible fraction per band, sum_j v_j V_j / sum_j v_j over one jittered point per
+// stratum and its shadow ray. Where no jittered point receives light (a thin spot cone between
+// them), 0: the plain stratified estimate.
+template <typename PointAt, typename Visible>
+Rgb visibleFraction(const PointAt& pointAt, const Visible& visible, int strata, uint64_t& rng) {
+  Rgb seen(0.0), offered(0.0);
+  for (int j = 0; j < strata; ++j) {
     const LightPoint p = pointAt((j + uniform01(rng)) / strata);
     if (p.value == Rgb(0.0)) continue;
     offered += p.value;
     if (visible(p)) seen += p.value;
   }
-  unoccluded = unoccluded * (0.5 / strata);
   Rgb fraction(0.0);
   for (int c = 0; c < 3; ++c)
     if (offered[c] > 0.0) fraction[c] = std::min(1.0, seen[c] / offered[c]);
-  return unoccluded * fraction;
+  return fraction;
+}
+
+// exp(-sigma length) per band, one exp when the bands share sigma (a grey medium).
+Rgb transmittance(const Rgb& sigma, bool grey, double length) {
+  return grey ? Rgb(std::exp(-sigma.x() * length)) : beerLambert(sigma, length);
 }
 
 }  // namespace
@@ -168,7 +186,9 @@ Rgb VolumeScattering::directInScattered(const Vec3& origin, const Vec3& d, doubl
   if (!(tEnd > 0.0)) return Rgb(0.0);
   const Rgb sigmaT = medium.extinction();
   const Rgb& sigmaS = medium.scattering;
+  const bool grey = sigmaT.x() == sigmaT.y() && sigmaT.x() == sigmaT.z();
   uint64_t& rng = thread.impl_->rng;
+  const int strata = thread.impl_->visibilityStrata;
   Rgb total(0.0);
   for (const Light& light : scene_.lights) {
     Rgb sum(0.0);
@@ -199,11 +219,13 @@ Rgb VolumeScattering::directInScattered(const Vec3& origin, const Vec3& d, doubl
         p.x = origin + d * t;
         p.toLight = toLight;
         p.distance = RayTracer::kInfinity;
-        p.value = beerLambert(sigmaT, t) * sunTransmittance(p.x, toLight, medium) * invPdf;
+        p.value = transmittance(sigmaT, grey, t) * sunTransmittance(p.x, toLight, medium) * invPdf;
         return p;
       };
       auto visible = [&](const LightPoint& p) { return !tracer_.occluded(p.x, p.toLight, 0.0, RayTracer::kInfinity); };
-      sum = shadowedIntegral(pointAt, visible, kLightSamples, rng) * sigmaS * light.intensityRgb() * phase;
+      const Rgb unoccluded = gaussLegendre(pointAt, kUnoccludedStrata);
+      if (unoccluded == Rgb(0.0)) continue;
+      sum = unoccluded * visibleFraction(pointAt, visible, strata, rng) * sigmaS * light.intensityRgb() * phase;
     } else {
       // Equiangular sampling (Kulla and Fajardo 2012): Delta the light's foot on the ray's line,
       // D its distance from the line; t = Delta + D tan(theta), theta = thetaA + s (thetaB -
@@ -230,11 +252,35 @@ Rgb VolumeScattering::directInScattered(const Vec3& origin, const Vec3& d, doubl
         // The light travels along -toLight, the scattered light along -d: cos = toLight . d.
         const double phase = henyeyGreenstein(medium.g, p.toLight.dot(d));
         // I spot phase T(t + r) / r^2 dt = I spot phase T(t + r) (span / D) ds.
-        p.value = beerLambert(sigmaT, t + p.distance) * (spot * phase * span / lineDistance);
+        p.value = transmittance(sigmaT, grey, t + p.distance) * (spot * phase * span / lineDistance);
         return p;
       };
+      // The unoccluded integral (gaussLegendre, specialized): the nodes theta_j = theta0 + j w of
+      // each Gauss-Legendre offset follow by rotation (cos, sin), and on the line l . d = -sin
+      // theta, r = D / cos theta.
+      const bool spotLight = light.type == LightType::Spot;
+      const double w = span / kUnoccludedStrata;
+      const double cw = std::cos(w), sw = std::sin(w);
+      Rgb unoccluded(0.0);
+      for (const double offset : {0.5 - kGaussNode, 0.5 + kGaussNode}) {
+        double c = std::cos(thetaA + offset * w), sn = std::sin(thetaA + offset * w);
+        for (int j = 0; j < kUnoccludedStrata; ++j) {
+          if (c > 0.0) {
+            const double t = std::clamp(delta + lineDistance * sn / c, 0.0, tEnd);
+            const double r = lineDistance / c;
+            double weight = henyeyGreenstein(medium.g, -sn);
+            if (spotLight) weight *= light.spotFactor(normalized(origin + d * t - light.position));
+            if (weight > 0.0) unoccluded += transmittance(sigmaT, grey, t + r) * weight;
+          }
+          const double cNext = c * cw - sn * sw;
+          sn = sn * cw + c * sw;
+          c = cNext;
+        }
+      }
+      unoccluded = unoccluded * (span / (lineDistance * 2.0 * kUnoccludedStrata));
+      if (unoccluded == Rgb(0.0)) continue;
       auto visible = [&](const LightPoint& p) { return !tracer_.occluded(p.x, p.toLight, 0.0, p.distance - eps); };
-      sum = shadowedIntegral(pointAt, visible, kLightSamples, rng) * sigmaS * light.intensityRgb();
+      sum = unoccluded * visibleFraction(pointAt, visible, strata, rng) * sigmaS * light.intensityRgb();
     }
     total += finiteOrZero(sum, thread.nonFinite_);
   }
@@ -248,22 +294,33 @@ Rgb VolumeScattering::bakedInScattered(const Vec3& origin, const Vec3& d, double
   const double tEnd = integrationLength(medium, length);
   if (!(tEnd > 0.0)) return Rgb(0.0);
   Intersector& vri = *th.intersector;
-  if (!vri.setWorldRay(IndexRay(origin, d, 0.0, tEnd))) return Rgb(0.0);  // misses the grid's box
+  // The index-space ray, from two mapped points (Transform::worldToIndex uses its map in place;
+  // Ray::worldToIndex and VolumeRayIntersector::getWorldTime copy the map's shared_ptr, whose
+  // reference count the threads then fight over).
+  const openvdb::math::Transform& xform = lookup_->fluenceRgb().transform();
+  const Vec3 eyeIndex = xform.worldToIndex(origin);
+  const Vec3 dirIndex = xform.worldToIndex(origin + d) - eyeIndex;
+  const double indexPerWorld = dirIndex.length();  // 1/h for a uniform scale
+  if (!(indexPerWorld > 0.0)) return Rgb(0.0);
+  if (!vri.setIndexRay(IndexRay(eyeIndex, dirIndex / indexPerWorld, 0.0, tEnd * indexPerWorld)))
+    return Rgb(0.0);  // misses the grid's box
   vri.hits(th.spans);
   const double h = lookup_->fluenceRgb().voxelSize().x();
-  const double toWorld = vri.getWorldTime(1.0);  // index-ray time -> world distance (h for a uniform scale)
+  const double toWorld = 1.0 / indexPerWorld;  // index-ray time -> world distance
   const Rgb sigmaT = medium.extinction();
   const Vec3 wo = -d;  // towards the camera
   const bool anisotropic = medium.g != 0.0;
+  const bool grey = sigmaT.x() == sigmaT.y() && sigmaT.x() == sigmaT.z();
   const double u = th.marchOffset;
+  const double stride = th.marchStride;
   CausticLookup::Sampler& sampler = *th.caustics;
   Rgb sum(0.0);
   for (const IndexRay::TimeSpan& span : th.spans) {
     const double a = std::max(0.0, span.t0 * toWorld), b = std::min(tEnd, span.t1 * toWorld);
     if (!(b > a)) continue;
-    // Samples on the lattice t = (k + u) h of the whole ray, so that spans join seamlessly.
-    for (double k = std::ceil(a / h - u);; k += 1.0) {
-      const double t = (k + u) * h;
+    // Samples on the lattice t = (k stride + u) h of the whole ray, so that spans join seamlessly.
+    for (double k = std::ceil((a / h - u) / stride);; k += 1.0) {
+      const double t = (k * stride + u) * h;
       if (t >= b) break;
       if (t < a) continue;
       const Vec3 x = origin + d * t;
@@ -276,9 +333,10 @@ Rgb VolumeScattering::bakedInScattered(const Vec3& origin, const Vec3& d, double
         scale = std::max(0.0, 1.0 + 3.0 * medium.g * sampler.fluxAt(x).dot(wo) / phi);
       }
       const Rgb ls(std::max(0.0, phiRgb.x()), std::max(0.0, phiRgb.y()), std::max(0.0, phiRgb.z()));
-      sum += beerLambert(sigmaT, t) * ls * scale;
+      sum += transmittance(sigmaT, grey, t) * ls * scale;
     }
   }
+  sum = sum * stride;
   return finiteOrZero(sum * medium.scattering * (h * kInv4Pi), thread.nonFinite_);
 }
 

@@ -26,11 +26,14 @@
 //   sun's light enters the fog where it enters the scene's box; through an unbounded fog no
 //   sunlight would arrive), parametrized by the cumulative of exp(-sigma_t t).
 //   Smooth, as the paper's Fig. 9 (right) asks: a ratio estimator. The unoccluded integral U is
-//   integrated deterministically (2-point Gauss-Legendre in each of kLightSamples strata of the
-//   parameter: no rays, exact for cubics), and multiplied by the visible fraction, estimated with
-//   one jittered point and shadow ray per stratum, sum v_j V_j / sum v_j. Unshadowed fog is
-//   therefore noise-free (and within 1e-5 of a fine quadrature in the tests), fully shadowed fog
-//   is exactly dark, and only segments partly in shadow carry the jitter's noise, at shadow edges.
+//   integrated deterministically (2-point Gauss-Legendre in each of kUnoccludedStrata strata of
+//   the parameter: no rays, exact for cubics), and multiplied by the visible fraction, estimated
+//   with one jittered point and shadow ray per stratum (kLightSamples strata), sum v_j V_j /
+//   sum v_j. Unshadowed fog is therefore noise-free, fully shadowed fog exactly dark, and only
+//   segments partly in shadow carry the jitter's noise, at shadow edges. Measured against a fine
+//   quadrature (test_render_media): within 0.2% for finite and most infinite rays; up to 0.7% on
+//   an infinite ray in thin fog behind the light (g = -0.4), where t = Delta + D tan(theta) packs
+//   the exponential tail into the last stratum (a smooth, deterministic error, not noise).
 //
 // * Specular light from the baked grids (paper 3.2: the light beams' fluence; the baker stores
 //   the attenuated fluence of specular paths inside scattering media). With the first-order
@@ -78,10 +81,17 @@ struct VolumeOptions {
 
 class VolumeScattering {
  public:
-  // Strata per light per segment (equiangular for point and spot lights, exponential for
-  // directional lights): 32 Gauss-Legendre evaluations without rays and 16 jittered points with
-  // shadow rays per light and segment (above).
+  // Strata of the visible fraction per light and segment (equiangular for point and spot lights,
+  // exponential for directional lights): one jittered point and shadow ray each (above).
   static constexpr int kLightSamples = 16;
+  // Strata of the unoccluded integral's Gauss-Legendre rule (2 evaluations each, no rays).
+  static constexpr int kUnoccludedStrata = 8;
+  // A pixel's n samples share the work: each marches the grids every min(n, kMaxMarchStride)
+  // voxels, from offsets spread over that stride (together at most one voxel apart), and
+  // estimates the visible fraction with max(kMinVisibilityStrata, kLightSamples / n) shadow rays
+  // per light (the unoccluded integral keeps its kLightSamples strata in every sample).
+  static constexpr int kMaxMarchStride = 4;
+  static constexpr int kMinVisibilityStrata = 4;
   // Segments are integrated up to where exp(-sigma_t t) of every scattering band is below this:
   // what lies beyond contributes at most this fraction of the segment's unattenuated scattering.
   static constexpr double kMinTransmittance = 1e-6;
