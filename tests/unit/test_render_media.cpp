@@ -175,8 +175,10 @@ TEST(RenderMedia, FogInsideAnInterfaceBoxScattersOverItsChordOnly) {
 // r the distance from x(t) to the light, l the unit vector from x(t) to it. The reference is a
 // composite Simpson rule in t (step 1e-4 m near the light's foot, where the integrand varies
 // over D = 0.5 m; 2e-3 m beyond to 400 m, where exp(-sigma_t t) < 1e-20), for each of the pixel's
-// sample rays. Tolerance 1%: 16 equiangular strata per ray, 4 samples per pixel (measured errors
-// printed; about 0.01-0.1%).
+// sample rays. Nothing occludes, so the renderer's estimate is its deterministic unoccluded
+// integral (8 Gauss-Legendre strata in the equiangular angle). Tolerance 1%: measured errors
+// (printed) are 0.005-0.2%, and 0.7% for g = -0.4, where the infinite ray's exponential tail behind
+// the light is squeezed into the last stratum (volume_scattering.h).
 TEST(RenderMedia, PointLightAirlightMatchesQuadrature) {
   for (const double g : {0.0, 0.6, -0.4}) {
     Scene scene;
