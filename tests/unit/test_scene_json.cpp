@@ -328,7 +328,7 @@ TEST(SceneJsonErrors, UnknownKeysNameThePointerAndTheAllowedKeys) {
   j["lihgts"] = j["lights"];
   std::string e = errorOf(j);
   EXPECT_CONTAINS(e, "test.json: /lihgts: unknown key \"lihgts\" in the scene (did you mean \"lights\"?)");
-  EXPECT_CONTAINS(e, "allowed keys: version, lights, materials, shapes, camera, bake, render");
+  EXPECT_CONTAINS(e, "allowed keys: version, lights, materials, media, medium, shapes, camera, bake, render");
 
   j = baseScene();
   j["lights"][0]["intensty"] = 3;
