@@ -23,8 +23,17 @@ uint32_t code(int shape, PathEvent event) { return (uint32_t(shape + 1) << 3) | 
 
 PathNode makeNode(const Vec3& position, const Vec3& direction, const Rgb& throughput, const Wavefront& w,
                   const Rgb& mediaTransmittance, const MediumProperties& leavingRegion = {}) {
-  return {position,   direction, throughput, w.fluxFactor, w.q11 + w.q22, w.q11 * w.q22 - w.q12 * w.q12,
-          leavingRegion.extinction(), leavingRegion.scatters(), mediaTransmittance};
+  return {position,
+          direction,
+          throughput,
+          w.fluxFactor,
+          w.q11 + w.q22,
+          w.q11 * w.q22 - w.q12 * w.q12,
+          leavingRegion.extinction(),
+          leavingRegion.scatters(),
+          leavingRegion.density,
+          leavingRegion.densityStep,
+          mediaTransmittance};
 }
 
 struct Tracer {
@@ -50,7 +59,7 @@ struct Tracer {
     // Beer-Lambert over the segment (absorbing glass, participating media): what arrives at the
     // next node, or at the escape node.
     const MediumProperties region = regionMedium(rt.scene(), media.region());
-    const Rgb segment = region.attenuates() ? beerLambert(region.extinction(), hit ? hit->t : settings.escapeDistance) : Rgb(1.0);
+    const Rgb segment = region.attenuates() ? region.transmittance(origin, dir, hit ? hit->t : settings.escapeDistance) : Rgb(1.0);
     const Rgb throughput = region.attenuates() ? leavingThroughput * segment : leavingThroughput;
     const Rgb mediaT = region.scatters() ? leavingMedia * segment : leavingMedia;
     if (!hit) {

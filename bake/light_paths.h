@@ -42,6 +42,10 @@ struct PathNode {
   // light, so the section is stored over its whole volume, not only near receivers.
   Rgb extinction{0.0};
   bool scatters = false;
+  // A heterogeneous region: extinction is per unit density, and the attenuation inside the
+  // section integrates this density along each ray with steps of densityStep.
+  const DensityField* density = nullptr;
+  double densityStep = 0.0;
   // The Beer-Lambert factors of scattering media accumulated up to the node (1 outside them).
   Rgb mediaTransmittance{1.0};
 };

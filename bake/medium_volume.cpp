@@ -83,9 +83,24 @@ MediumVoxels mediumVoxels(const Scene& scene, const RayTracer& tracer, double h,
   std::stable_sort(shapes.begin(), shapes.end(), [&](int a, int b) { return volume(a) > volume(b); });
 
   v.extinction = openvdb::FloatGrid::create(0.0f);
-  if (air.attenuates() && !indexBounds.empty())
-    v.extinction->tree().fill(indexBounds, float(meanComponent(air.extinction())), true);
   auto acc = v.extinction->getAccessor();
+  if (air.attenuates() && !indexBounds.empty()) {
+    if (!air.density) {
+      v.extinction->tree().fill(indexBounds, float(meanComponent(air.extinction())), true);
+    } else {  // heterogeneous: sigma_t times the density at the voxel centres of its bounds
+      openvdb::CoordBBox box(openvdb::Coord(int(std::floor(air.density->boundsMin().x() / h)), int(std::floor(air.density->boundsMin().y() / h)),
+                                            int(std::floor(air.density->boundsMin().z() / h))),
+                             openvdb::Coord(int(std::ceil(air.density->boundsMax().x() / h)), int(std::ceil(air.density->boundsMax().y() / h)),
+                                            int(std::ceil(air.density->boundsMax().z() / h))));
+      box.intersect(indexBounds);
+      const float sigma = float(meanComponent(air.extinction()));
+      if (!box.empty())
+        for (auto ijk = box.begin(); ijk; ++ijk) {
+          const double rho = air.density->density(Vec3((*ijk).x() * h, (*ijk).y() * h, (*ijk).z() * h));
+          if (rho > 0.0) acc.setValueOn(*ijk, float(sigma * rho));
+        }
+    }
+  }
   openvdb::MaskGrid::Ptr scattering;
   for (int s : shapes) {
     const MediumProperties m = regionMedium(scene, s);
@@ -95,7 +110,8 @@ MediumVoxels mediumVoxels(const Scene& scene, const RayTracer& tracer, double h,
     std::optional<openvdb::MaskGrid::Accessor> maskAcc;
     if (m.scatters()) mask = &maskAcc.emplace(scattering->getAccessor());
     forEachVoxelInside(scene, tracer, s, h, indexBounds, [&](const openvdb::Coord& ijk) {
-      if (sigma > 0.0f) acc.setValueOn(ijk, sigma);
+      const float value = m.density ? float(sigma * m.density->density(Vec3(ijk.x() * h, ijk.y() * h, ijk.z() * h))) : sigma;
+      if (value > 0.0f) acc.setValueOn(ijk, value);
       else acc.setValueOff(ijk, 0.0f);
       if (mask) mask->setValueOn(ijk, true);
     });

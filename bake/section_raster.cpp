@@ -207,7 +207,8 @@ void depositFallback(const SectionGeometry& sec, const Rgb& iOmega, const Raster
   const Vec3 b = (sec.end[0] + sec.end[1] + sec.end[2]) / 3.0;
   const Rgb t = (sec.throughput[0] + sec.throughput[1] + sec.throughput[2]) / 3.0;
   const Rgb phi(iOmega.x() * t.x(), iOmega.y() * t.y(), iOmega.z() * t.z());
-  if (isFinite(a) && isFinite(b) && isFinite(phi)) depositTrackLength(a, b, phi, grid, out, counters, sec.extinction);
+  if (isFinite(a) && isFinite(b) && isFinite(phi)) depositTrackLength(a, b, phi, grid, out, counters, sec.extinction,
+                                                                   sec.depth ? &(*sec.depth)[0] : nullptr);
 }
 
 }  // namespace
@@ -365,7 +366,7 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
   // Ray r's attenuated throughput at the slice w, relative to the mean start throughput.
   auto rayAttenuation = [&](int r, double w) {
     const double s = std::clamp((w - f.startW[r]) * f.sign * f.lengthPerW[r], 0.0, rayLength[r]);
-    return relativeStart[r] * beerLambert(sec.extinction, s);
+    return relativeStart[r] * beerLambert(sec.extinction, sec.depth ? (*sec.depth)[size_t(r)].at(s) : s);
   };
 
   LayerBuffers& buf = tlsBuffers;
@@ -411,7 +412,13 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
     if (onePixel && std::min(f.sign * w0, f.sign * w1) >= uncutLo && std::max(f.sign * w0, f.sign * w1) <= uncutHi) {
       buf.fraction[0] = w1 - w0;
       if (needWave) buf.wave[0] = Rgb(w1 - w0);
-      if (attenuating) {  // the rays' mean of int_w0^w1 T_r exp(-sigma s_r(w)) dw, s_r linear here (uncut)
+      if (attenuating && sec.depth) {  // heterogeneous: Simpson's rule on the rays' mean
+        const double wm = 0.5 * (w0 + w1);
+        buf.attenuated[0] = Rgb(0.0);
+        for (int r = 0; r < 3; ++r)
+          buf.attenuated[0] += (rayAttenuation(r, w0) + rayAttenuation(r, wm) * 4.0 + rayAttenuation(r, w1)) * ((w1 - w0) / 18.0);
+        if (needWave) buf.wave[0] = buf.attenuated[0];
+      } else if (attenuating) {  // the rays' mean of int_w0^w1 T_r exp(-sigma s_r(w)) dw, s_r linear here (uncut)
         buf.attenuated[0] = Rgb(0.0);
         for (int r = 0; r < 3; ++r) {
           const Rgb start = rayAttenuation(r, w0);

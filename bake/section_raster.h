@@ -10,6 +10,7 @@
 #pragma once
 #include "grid_accumulator.h"
 
+#include "scene/density_field.h"
 #include "scene/scene.h"
 
 #include <array>
@@ -30,6 +31,9 @@ struct SectionGeometry {
   // distance from the section's start (paper 3.2: the rays' throughput at the start carries the
   // attenuation up to there).
   Rgb extinction{0.0};
+  // A heterogeneous region: extinction is per unit density and each ray's optical depth from its
+  // start is its table's D(s) (scene/density_field.h) instead of s; null when homogeneous.
+  const std::array<OpticalDepthTable, 3>* depth = nullptr;
 };
 
 // How a smooth slab's flux density is computed (paper section 3):

@@ -6,17 +6,19 @@
 
 namespace caustic::bake {
 
-Rgb attenuatedLength(const Rgb& extinction, double s0, double s1) {
+Rgb attenuatedLength(const Rgb& extinction, double s0, double s1, const OpticalDepthTable* depth) {
+  const double d0 = depth ? depth->at(s0) : s0, d1 = depth ? depth->at(s1) : s1;
   Rgb r;
   for (int ch = 0; ch < 3; ++ch) {
-    const double x = extinction[ch] * (s1 - s0);
-    r[ch] = std::exp(-extinction[ch] * s0) * (x != 0.0 ? -std::expm1(-x) / extinction[ch] : s1 - s0);
+    const double x = extinction[ch] * (d1 - d0);
+    r[ch] = std::exp(-extinction[ch] * d0) * (x != 0.0 ? -std::expm1(-x) / x : 1.0) * (s1 - s0);
   }
   return r;
 }
 
 void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& phi, const RasterGrid& grid,
-                        GridAccumulator& out, RasterCounters& counters, const Rgb& extinction) {
+                        GridAccumulator& out, RasterCounters& counters, const Rgb& extinction,
+                        const OpticalDepthTable* depth) {
   const bool attenuating = extinction != Rgb(0.0);
   const double h = grid.voxelSize;
   const Vec3 a = p0 / h + Vec3(0.5), b = p1 / h + Vec3(0.5);  // index space, voxel i = [i, i+1)
@@ -70,7 +72,7 @@ void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& phi, const Ra
     const double length = (tExit - t) * lengthWorld;
     if (length > 0.0 && grid.indexBounds.isInside(ijk)) {
       if (attenuating) {
-        const Rgb l = attenuatedLength(extinction, t * lengthWorld, tExit * lengthWorld);
+        const Rgb l = attenuatedLength(extinction, t * lengthWorld, tExit * lengthWorld, depth);
         out.add(ijk, Rgb(perLength.x() * l.x(), perLength.y() * l.y(), perLength.z() * l.z()), dirWorld);
       } else {
         out.add(ijk, perLength * length, dirWorld);

@@ -13,10 +13,14 @@ namespace caustic::bake {
 // index bounds is dropped. With an extinction sigma_t (1/scene unit per band; media, absorbing
 // glass) the power falls as exp(-sigma_t s) along the segment, s the distance from p0, and each
 // voxel receives the exact integral of it over its piece of the segment.
+// In a heterogeneous region `depth` tabulates the density integral D(s) from p0 and the power
+// falls as exp(-sigma_t D(s)) (D linear inside each voxel's piece).
 void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& phi, const RasterGrid& grid,
-                        GridAccumulator& out, RasterCounters& counters, const Rgb& extinction = Rgb(0.0));
+                        GridAccumulator& out, RasterCounters& counters, const Rgb& extinction = Rgb(0.0),
+                        const OpticalDepthTable* depth = nullptr);
 
-// int exp(-sigma s) ds over s in [s0, s1], per band (s1 - s0 where sigma is 0).
-Rgb attenuatedLength(const Rgb& extinction, double s0, double s1);
+// int exp(-sigma s) ds over s in [s0, s1], per band (s1 - s0 where sigma is 0); with `depth`,
+// int exp(-sigma D(s)) ds with D linear between its values at s0 and s1.
+Rgb attenuatedLength(const Rgb& extinction, double s0, double s1, const OpticalDepthTable* depth = nullptr);
 
 }  // namespace caustic::bake

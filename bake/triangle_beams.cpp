@@ -34,12 +34,19 @@ std::array<double, 2> segmentInBox(const Vec3& a, const Vec3& b, const Bounds& b
 // Power times the length of segment a -> b inside the box (W m, band average), the power falling
 // as exp(-sigma_t s) along it where the segment is in a medium: the track-length tally that the
 // grid's integral must match.
-double attenuatedTrackLengthPower(const Rgb& phi, const Vec3& a, const Vec3& b, const Rgb& extinction, const Bounds& box) {
+double attenuatedTrackLengthPower(const Rgb& phi, const Vec3& a, const Vec3& b, const Rgb& extinction, const Bounds& box,
+                                  const OpticalDepthTable* depth = nullptr) {
   const auto [t0, t1] = segmentInBox(a, b, box);
   if (!(t1 > t0)) return 0.0;
   const double length = (b - a).length();
   if (extinction == Rgb(0.0)) return meanComponent(phi) * ((t1 - t0) * length);
-  const Rgb l = attenuatedLength(extinction, t0 * length, t1 * length);
+  Rgb l(0.0);
+  if (depth) {  // D linear over 64 pieces
+    for (int k = 0; k < 64; ++k)
+      l += attenuatedLength(extinction, (t0 + (t1 - t0) * k / 64.0) * length, (t0 + (t1 - t0) * (k + 1) / 64.0) * length, depth);
+  } else {
+    l = attenuatedLength(extinction, t0 * length, t1 * length);
+  }
   return meanComponent(Rgb(phi.x() * l.x(), phi.y() * l.y(), phi.z() * l.z()));
 }
 
@@ -108,6 +115,16 @@ void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const MergedSect
   }
   sec.intensity = ctx.intensity;
   sec.extinction = a.nodes[k].extinction;  // the three rays share the object path, so the region
+  // A heterogeneous region: each ray's optical depth along the section, tabulated.
+  thread_local std::array<OpticalDepthTable, 3> depthTables;
+  if (a.nodes[k].density && sec.extinction != Rgb(0.0)) {
+    for (int r = 0; r < 3; ++r) {
+      const Vec3 d = sec.end[r] - sec.start[r];
+      const double len = d.length();
+      a.nodes[k].density->tabulate(sec.start[r], d / len, len, a.nodes[k].densityStep, depthTables[size_t(r)]);
+    }
+    sec.depth = &depthTables;
+  }
   const Rgb iOmega = ctx.intensity * omega;
   rasterizeSection(sec, iOmega, grid, acc, tally.raster);
   ++tally.sections;
@@ -124,7 +141,7 @@ void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const MergedSect
   }
   for (int r = 0; r < 3; ++r)
     tally.trackLengthPower += attenuatedTrackLengthPower(iOmega / 3.0 * sec.throughput[r], sec.start[r], sec.end[r],
-                                                         sec.extinction, grid.worldBox);
+                                                         sec.extinction, grid.worldBox, sec.depth ? &(*sec.depth)[size_t(r)] : nullptr);
 }
 
 // Whether two rays' trees hold the same owned object paths (the paths `filter` gives the
@@ -251,11 +268,18 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
                              : to.position;
         const Rgb phi(iOmegaThird.x() * from.throughput.x(), iOmegaThird.y() * from.throughput.y(),
                       iOmegaThird.z() * from.throughput.z());
-        depositTrackLength(from.position, end, phi, ctx.grid, acc, tally.raster, from.extinction);
+        const OpticalDepthTable* depth = nullptr;
+        thread_local OpticalDepthTable rayDepth;
+        if (from.density && from.extinction != Rgb(0.0)) {
+          const double len = (end - from.position).length();
+          from.density->tabulate(from.position, (end - from.position) / len, len, from.densityStep, rayDepth);
+          depth = &rayDepth;
+        }
+        depositTrackLength(from.position, end, phi, ctx.grid, acc, tally.raster, from.extinction, depth);
         if (ctx.splats && terminalDiffuse && k + 2 == p.nodes.size())
           splatPoint(ctx.tracer.scene(), *ctx.lightmaps, int(p.objectPath.back() >> 3) - 1, p.receiverPrimitive,
                      to.position, iOmegaThird * to.throughput, *ctx.splats);  // what arrives (attenuated in media)
-        tally.trackLengthPower += attenuatedTrackLengthPower(phi, from.position, end, from.extinction, ctx.grid.worldBox);
+        tally.trackLengthPower += attenuatedTrackLengthPower(phi, from.position, end, from.extinction, ctx.grid.worldBox, depth);
         done.push_back(std::move(prefix));
       }
     }

@@ -6,6 +6,7 @@
 #include "bake/grid_bounds.h"
 #include "bake/light_paths.h"
 #include "bake/process_memory.h"
+#include "bake/light_emitter.h"
 #include "bake/receiver_band.h"
 #include "scene/medium.h"
 #include "bake/section_raster.h"
@@ -98,6 +99,7 @@ struct LightEmission {
   uint64_t firstPhoton = 0, photonCount = 0;
   uint32_t scramble0 = 0, scramble1 = 0;
   MediumStack startMedia;       // the dielectrics around the light (scene/medium.h)
+  Light light;                  // a spot's falloff weights its photons
 
   int coneCount(const Vec3& d) const {
     int m = 0;
@@ -203,7 +205,14 @@ struct PhotonTracer {
   }
 
   void deposit(const Vec3& p0, const Vec3& p1, const Rgb& phi, const MediumProperties& region, Block& out) const {
-    bake::depositTrackLength(p0, p1, phi, grid, out.acc, out.counters, region.extinction());
+    // A heterogeneous region: the density integral along the track, tabulated.
+    thread_local OpticalDepthTable depth;
+    const bool tabulated = region.density && region.attenuates();
+    if (tabulated) {
+      const double len = (p1 - p0).length();
+      region.density->tabulate(p0, (p1 - p0) / len, len, region.densityStep, depth);
+    }
+    bake::depositTrackLength(p0, p1, phi, grid, out.acc, out.counters, region.extinction(), tabulated ? &depth : nullptr);
     ++out.segments;
   }
 
@@ -222,7 +231,8 @@ struct PhotonTracer {
     const double phi = 2.0 * M_PI * u1;
     Vec3 dir = normalized(cone.t * (std::cos(phi) * sinTheta) + cone.b * (std::sin(phi) * sinTheta) +
                           cone.axis * cosTheta);
-    const Rgb power = light.intensity * (light.solidAngle / (double(light.photonCount) * light.coneCount(dir)));
+    // A spot's falloff (glTF's, Light::spotFactor) weights the photon, as the baker's rays.
+    const Rgb power = light.intensity * (light.light.spotFactor(dir) * light.solidAngle / (double(light.photonCount) * light.coneCount(dir)));
 
     Vec3 origin = light.position;
     Rgb throughput(1.0);
@@ -240,7 +250,7 @@ struct PhotonTracer {
         return;
       }
       const Material& material = scene.materialOf(hit->shape);
-      const Rgb arriving = region.attenuates() ? throughput * beerLambert(region.extinction(), hit->t) : throughput;
+      const Rgb arriving = region.attenuates() ? throughput * region.transmittance(origin, dir, hit->t) : throughput;
       if (material.kind == MaterialKind::Diffuse) {
         if (!direct)
           deposit(origin, hit->position + dir * bake::extensionAlongRay(extension, dir.dot(hit->geometricNormal)),
@@ -341,13 +351,13 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
   double totalWeight = 0.0;
   for (size_t l = 0; l < scene.lights.size(); ++l) {
     const Light& pl = scene.lights[l];
-    if (pl.type != LightType::Point)
+    if (pl.isDirectional())
       throw InputError(scene.sourcePath + ": /lights/" + std::to_string(l) +
-                       ": the photon baseline emits from point lights only (this light is " +
-                       (pl.isDirectional() ? "directional" : "a spot") + ")");
+                       ": the photon baseline emits from point and spot lights only (this light is directional)");
     world = unionBounds(world, {pl.position, pl.position});
-    result.stats.emittedPowerW += 4.0 * M_PI * meanComponent(pl.intensityRgb());
+    result.stats.emittedPowerW += bake::LightEmitter(scene, pl).emittedPowerW();
     LightEmission e;
+    e.light = pl;
     e.position = pl.position;
     e.intensity = pl.intensityRgb();
     e.cones = specularCones(scene, pl.position);

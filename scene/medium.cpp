@@ -13,7 +13,7 @@ MediumProperties regionMedium(const Scene& scene, int shape) {
   const int medium = shape < 0 ? scene.sceneMedium : scene.shapes[size_t(shape)].medium;
   if (medium >= 0) {
     const Medium& m = scene.media[size_t(medium)];
-    return {m.absorption, m.scattering, m.g};
+    return {m.absorption, m.scattering, m.g, m.density.get(), m.densityStep};
   }
   MediumProperties p;
   if (shape >= 0) p.absorption = scene.materialOf(shape).absorption();  // absorbing glass (clear: 0)

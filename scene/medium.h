@@ -9,6 +9,7 @@
 // dielectric of index 1 (index-matched: light crosses it unbent, unreflected), so a medium can be
 // bounded by any closed shape without a visible surface. MediumStack tracks the region along a ray.
 #pragma once
+#include "density_field.h"
 #include "scene.h"
 
 #include <array>
@@ -32,13 +33,24 @@ inline double henyeyGreenstein(double g, double cosTheta) {
 }
 
 // The scattering properties of one point of the scene (what its region holds).
+// With a density field (heterogeneous) the coefficients are per unit density.
 struct MediumProperties {
-  Rgb absorption{0.0};  // sigma_a, 1/scene unit
-  Rgb scattering{0.0};  // sigma_s, 1/scene unit
+  Rgb absorption{0.0};  // sigma_a, 1/scene unit (per unit density when heterogeneous)
+  Rgb scattering{0.0};  // sigma_s, 1/scene unit (per unit density when heterogeneous)
   double g = 0.0;       // Henyey-Greenstein anisotropy
+  const DensityField* density = nullptr;  // null: homogeneous
+  double densityStep = 0.0;               // quadrature step along rays (world units)
   Rgb extinction() const { return absorption + scattering; }
   bool attenuates() const { return extinction() != Rgb(0.0); }
   bool scatters() const { return scattering != Rgb(0.0); }
+  // The optical-depth factor of a path: its length (homogeneous) or the integral of the
+  // density along it (heterogeneous); the transmittance is beerLambert(extinction(), that).
+  double depth(const Vec3& origin, const Vec3& dir, double length) const {
+    return density ? density->integral(origin, dir, length, densityStep) : length;
+  }
+  Rgb transmittance(const Vec3& origin, const Vec3& dir, double length) const {
+    return beerLambert(extinction(), depth(origin, dir, length));
+  }
 };
 
 // What region `shape` (-1: the air) holds.

@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -92,11 +93,16 @@ struct Material {
 // A homogeneous participating medium (issue 13, scene/medium.h): absorption and scattering
 // coefficients per band (1/scene unit) and the Henyey-Greenstein anisotropy g in (-1, 1). It fills
 // the scene's air (Scene::sceneMedium) or the inside of a closed dielectric shape (Shape::medium).
+// Heterogeneous (scene/density_field.h): with a density field the coefficients are per unit
+// density, sigma(x) = sigma * density(x), and integrals along rays use steps of densityStep.
+class DensityField;
 struct Medium {
   std::string name;
   Rgb absorption{0.0};  // sigma_a
   Rgb scattering{0.0};  // sigma_s
   double g = 0.0;
+  std::shared_ptr<const DensityField> density;  // null: homogeneous
+  double densityStep = 0.0;                     // world units (with a density)
 };
 
 enum class ShapeKind { Sphere, Disk, TriangleMesh };

@@ -1,5 +1,7 @@
 #include "scene_hash.h"
 
+#include "density_field.h"
+
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -74,6 +76,13 @@ std::string sceneContentHash(const Scene& scene) {
       h.vec(m.absorption);
       h.vec(m.scattering);
       h.f64(m.g);
+      if (m.density) {  // heterogeneous: the grid's file, its placement and values, the step
+        h.bytes(m.density->source().data(), m.density->source().size());
+        h.vec(m.density->boundsMin());
+        h.vec(m.density->boundsMax());
+        h.f64(m.density->maxDensity());
+        h.f64(m.densityStep);
+      }
     }
     h.u64(uint64_t(int64_t(scene.sceneMedium)));
     for (const Shape& s : scene.shapes) h.u64(uint64_t(int64_t(s.medium)));

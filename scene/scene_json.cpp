@@ -9,6 +9,8 @@
 // their transform, quads, boxes and OBJ meshes as world-space triangle meshes.
 #include "scene_json.h"
 
+#include "density_field.h"
+
 #include "input_file.h"
 
 #include "errors.h"
@@ -601,8 +603,31 @@ int lookupMedium(const Value& v, const std::map<std::string, int>& mediumIndex) 
 bool coefficientRange(double x) { return x >= 0.0 && x <= 1e6; }
 bool anisotropyRange(double x) { return x > -1.0 && x < 1.0; }
 
-Medium parseMedium(const Value& v) {
-  v.object("a medium", {"name", "sigma_a", "sigma_s", "g"});
+// A heterogeneous medium's density grid (scene/density_field.h): {"file", "grid", "scale",
+// "transform", "step"}; the file relative to the scene file's folder.
+void parseDensity(const Value& v, const fs::path& baseDir, Medium& m) {
+  v.object("a density grid", {"file", "grid", "scale", "transform", "step"});
+  const std::string fileWhat = "an OpenVDB file path (relative to the scene file's folder)";
+  const std::string name = v["file"].string(fileWhat);
+  if (name.empty()) v["file"].expected(fileWhat);
+  const std::string gridName = v["grid"].present() ? v["grid"].string("a grid name (a string)") : "density";
+  const double scale = v["scale"].present() ? v["scale"].number("a number > 0 (density multiplier)", positive) : 1.0;
+  const Transform xf = v["transform"].present() ? parseTransform(v["transform"]) : Transform{};
+  const fs::path resolved = (baseDir / name).lexically_normal();
+  openvdb::FloatGrid::Ptr grid;
+  try {
+    grid = readDensityGrid(resolved.string(), gridName);
+  } catch (const InputError& e) {
+    v["file"].fail(e.what());
+  }
+  m.density = std::make_shared<const DensityField>(grid, xf.objectToWorld, scale, resolved.string());
+  m.densityStep = v["step"].present() ? v["step"].number("a quadrature step > 0 (scene units)", positive)
+                                      : 0.5 * m.density->voxelSize();
+  if (!(m.densityStep > 0.0) || !std::isfinite(m.densityStep)) v.expected("a density grid with a finite, non-zero voxel size");
+}
+
+Medium parseMedium(const Value& v, const fs::path& baseDir) {
+  v.object("a medium", {"name", "sigma_a", "sigma_s", "g", "density"});
   Medium m;
   const std::string nameWhat = "a medium name (a non-empty string)";
   m.name = v["name"].string(nameWhat);
@@ -615,6 +640,7 @@ Medium parseMedium(const Value& v) {
   if (v["sigma_a"].present()) m.absorption = coefficient(v["sigma_a"]);
   if (v["sigma_s"].present()) m.scattering = coefficient(v["sigma_s"]);
   if (v["g"].present()) m.g = v["g"].number("a Henyey-Greenstein anisotropy in (-1, 1)", anisotropyRange);
+  if (v["density"].present()) parseDensity(v["density"], baseDir, m);
   if (m.absorption == Rgb(0.0) && m.scattering == Rgb(0.0))
     v.expected("a medium with sigma_a or sigma_s > 0 in some band", "neither given, or both zero");
   return m;
@@ -1018,7 +1044,7 @@ Scene buildScene(const Json& doc, const JsonReader& reader, const fs::path& base
   if (const Value media = root["media"]; media.present()) {
     const std::size_t count = media.array("an array of media");
     for (std::size_t i = 0; i < count; ++i) {
-      Medium m = parseMedium(media[i]);
+      Medium m = parseMedium(media[i], baseDir);
       const auto [it, inserted] = mediumIndex.emplace(m.name, int(i));
       if (!inserted)
         media[i]["name"].expected("a medium name not used before",
