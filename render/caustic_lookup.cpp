@@ -10,6 +10,7 @@
 #include <openvdb/tools/Interpolation.h>
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <mutex>
 #include <utility>
@@ -145,12 +146,55 @@ CausticLookup::CausticLookup(openvdb::FloatGrid::ConstPtr fluence,
 struct CausticLookup::Sampler::Accessors {
   using FloatAcc = openvdb::FloatGrid::ConstAccessor;
   using Vec3Acc = openvdb::Vec3fGrid::ConstAccessor;
+  using Vec3Leaf = openvdb::Vec3fGrid::TreeType::LeafNodeType;
   FloatAcc fluenceAcc;
   Vec3Acc fluenceRgbAcc;
   Vec3Acc fluxAcc;
   openvdb::tools::GridSampler<FloatAcc, openvdb::tools::BoxSampler> fluence;
   openvdb::tools::GridSampler<Vec3Acc, openvdb::tools::BoxSampler> fluenceRgb;
   openvdb::tools::GridSampler<Vec3Acc, openvdb::tools::BoxSampler> flux;
+  bool shared;  // fluence_rgb and flux share one transform (fluenceRgbAtIndex)
+
+  // fluenceRgbAtIndex: a grid's leaf under the last stencil, by its origin (values null: no leaf
+  // there, the accessor reads the stencil).
+  struct LeafCache {
+    openvdb::Coord origin{std::numeric_limits<int>::max()};
+    const openvdb::Vec3f* values = nullptr;
+  };
+  LeafCache rgbLeaf, fluxLeaf;
+
+  // The eight values of a Vec3f grid around ijk (the stencil [ijk, ijk + 1]), in BoxSampler's
+  // data[i][j][k] order flattened (index 4i + 2j + k): from `cache`'s leaf when the stencil lies
+  // inside one leaf (7 of 8 positions per axis), otherwise through the accessor. Stored values,
+  // active or not, as BoxSampler reads them.
+  static void stencil(const openvdb::Coord& ijk, Vec3Acc& acc, LeafCache& cache, openvdb::Vec3f (&data)[8]) {
+    constexpr int kMask = int(Vec3Leaf::DIM) - 1;  // 7
+    if ((ijk.x() & kMask) != kMask && (ijk.y() & kMask) != kMask && (ijk.z() & kMask) != kMask) {
+      const openvdb::Coord origin(ijk.x() & ~kMask, ijk.y() & ~kMask, ijk.z() & ~kMask);
+      if (origin != cache.origin) {
+        const Vec3Leaf* leaf = acc.probeConstLeaf(origin);
+        cache.origin = origin;
+        cache.values = leaf ? leaf->buffer().data() : nullptr;
+      }
+      if (cache.values) {
+        // Leaf offsets: x << 6 | y << 3 | z (LeafNode::coordToOffset).
+        constexpr int dx = 1 << (2 * Vec3Leaf::LOG2DIM), dy = 1 << Vec3Leaf::LOG2DIM;
+        const openvdb::Vec3f* v =
+            cache.values + ((ijk.x() & kMask) * dx + (ijk.y() & kMask) * dy + (ijk.z() & kMask));
+        data[0] = v[0];
+        data[1] = v[1];
+        data[2] = v[dy];
+        data[3] = v[dy + 1];
+        data[4] = v[dx];
+        data[5] = v[dx + 1];
+        data[6] = v[dx + dy];
+        data[7] = v[dx + dy + 1];
+        return;
+      }
+    }
+    for (int i = 0; i < 8; ++i)
+      data[i] = acc.getValue(ijk.offsetBy(i >> 2, (i >> 1) & 1, i & 1));
+  }
 
   explicit Accessors(const CausticLookup& l)
       : fluenceAcc(l.fluence().getConstAccessor()),
@@ -158,8 +202,10 @@ struct CausticLookup::Sampler::Accessors {
         fluxAcc(l.flux().getConstAccessor()),
         fluence(fluenceAcc, l.fluence().transform()),
         fluenceRgb(fluenceRgbAcc, l.fluenceRgb().transform()),
-        flux(fluxAcc, l.flux().transform()) {}
+        flux(fluxAcc, l.flux().transform()),
+        shared(l.fluenceRgb().transform() == l.flux().transform()) {}
 };
+
 
 CausticLookup::Sampler::Sampler(const CausticLookup& lookup)
     : acc_(std::make_unique<Accessors>(lookup)) {}
@@ -192,6 +238,44 @@ Rgb CausticLookup::Sampler::fluenceRgbAt(const Vec3& pWorld) {
     return Rgb(0.0);
   }
   return Rgb(v.x(), v.y(), v.z());
+}
+
+bool CausticLookup::Sampler::sharedTransform() const { return acc_->shared; }
+
+Rgb CausticLookup::Sampler::fluenceRgbAtIndex(const Vec3& pIndex, Vec3* flux) {
+  const double fx = std::floor(pIndex.x()), fy = std::floor(pIndex.y()), fz = std::floor(pIndex.z());
+  const openvdb::Coord ijk{int(fx), int(fy), int(fz)};
+  // Trilinear weights, shared by both grids (BoxSampler's interpolation, its nested lerps
+  // expanded: the same value up to rounding).
+  const double u = pIndex.x() - fx, v = pIndex.y() - fy, w = pIndex.z() - fz;
+  double weight[8];
+  for (int i = 0; i < 8; ++i)
+    weight[i] = (i & 4 ? u : 1.0 - u) * (i & 2 ? v : 1.0 - v) * (i & 1 ? w : 1.0 - w);
+  auto interpolate = [&](const openvdb::Vec3f (&data)[8]) {
+    double x = 0.0, y = 0.0, z = 0.0;
+    for (int i = 0; i < 8; ++i) {
+      x += weight[i] * data[i].x();
+      y += weight[i] * data[i].y();
+      z += weight[i] * data[i].z();
+    }
+    return Vec3(x, y, z);
+  };
+  openvdb::Vec3f data[8];
+  Accessors::stencil(ijk, acc_->fluenceRgbAcc, acc_->rgbLeaf, data);
+  const Rgb rgb = interpolate(data);
+  if (flux) {
+    Accessors::stencil(ijk, acc_->fluxAcc, acc_->fluxLeaf, data);
+    *flux = interpolate(data);
+    if (!isFinite(*flux)) {
+      ++nonFinite_;
+      *flux = Vec3(0.0);
+    }
+  }
+  if (!isFinite(rgb)) {
+    ++nonFinite_;
+    return Rgb(0.0);
+  }
+  return rgb;
 }
 
 Rgb CausticLookup::Sampler::irradiance(const Vec3& pWorld, const Vec3& nWorld) {

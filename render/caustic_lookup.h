@@ -70,6 +70,15 @@ class CausticLookup {
     double fluenceAt(const Vec3& pWorld);
     Vec3 fluxAt(const Vec3& pWorld);
     Rgb fluenceRgbAt(const Vec3& pWorld);
+    // The fluence_rgb and (when `flux` is not null) flux samples along a march through a medium
+    // (render/volume_scattering.h), at index-space point pIndex of the grids' common transform:
+    // the same trilinear values as fluenceRgbAt and fluxAt at the world point (BoxSampler's
+    // interpolation of the same eight stored values), faster: where the 2x2x2 stencil lies inside
+    // one leaf node (7 of 8 points per axis) the values are read from that leaf's buffer through a
+    // cached leaf pointer per grid, the accessors only elsewhere. Requires sharedTransform().
+    Rgb fluenceRgbAtIndex(const Vec3& pIndex, Vec3* flux);
+    // Whether fluence_rgb and flux share one transform (fluenceRgbAtIndex may be used).
+    bool sharedTransform() const;
 
     // Lookups whose samples were not finite (and were read as 0).
     uint64_t nonFiniteCount() const { return nonFinite_; }

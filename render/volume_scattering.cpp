@@ -314,26 +314,42 @@ Rgb VolumeScattering::bakedInScattered(const Vec3& origin, const Vec3& d, double
   const double u = th.marchOffset;
   const double stride = th.marchStride;
   CausticLookup::Sampler& sampler = *th.caustics;
+  // Index-space march points (CausticLookup::Sampler::fluenceRgbAtIndex: cached leaves, one
+  // stencil for both grids) where the grids share their transform, world lookups otherwise.
+  const bool indexed = sampler.sharedTransform();
+  const Vec3 dirUnitIndex = dirIndex / indexPerWorld;
+  // The transmittance from one march point to the next (stride voxels on).
+  const Rgb stepTransmittance = transmittance(sigmaT, grey, stride * h);
   Rgb sum(0.0);
+  Vec3 flux(0.0);
   for (const IndexRay::TimeSpan& span : th.spans) {
     const double a = std::max(0.0, span.t0 * toWorld), b = std::min(tEnd, span.t1 * toWorld);
     if (!(b > a)) continue;
-    // Samples on the lattice t = (k stride + u) h of the whole ray, so that spans join seamlessly.
-    for (double k = std::ceil((a / h - u) / stride);; k += 1.0) {
+    // Samples on the lattice t = (k stride + u) h of the whole ray, so that spans join seamlessly;
+    // the transmittance by one exp per span and a product per step.
+    double k = std::ceil((a / h - u) / stride);
+    Rgb tr = transmittance(sigmaT, grey, (k * stride + u) * h);
+    for (;; k += 1.0, tr = tr * stepTransmittance) {
       const double t = (k * stride + u) * h;
       if (t >= b) break;
       if (t < a) continue;
-      const Vec3 x = origin + d * t;
-      const Rgb phiRgb = sampler.fluenceRgbAt(x);
+      Rgb phiRgb;
+      if (indexed) {
+        phiRgb = sampler.fluenceRgbAtIndex(eyeIndex + dirUnitIndex * (t * indexPerWorld), anisotropic ? &flux : nullptr);
+      } else {
+        const Vec3 x = origin + d * t;
+        phiRgb = sampler.fluenceRgbAt(x);
+        if (anisotropic && phiRgb != Rgb(0.0)) flux = sampler.fluxAt(x);
+      }
       if (phiRgb == Rgb(0.0)) continue;
       double scale = 1.0;  // max(0, phi + 3 g F . w_o) / phi
       if (anisotropic) {
         const double phi = meanComponent(phiRgb);
         if (!(phi > CausticLookup::kMinFluence)) continue;
-        scale = std::max(0.0, 1.0 + 3.0 * medium.g * sampler.fluxAt(x).dot(wo) / phi);
+        scale = std::max(0.0, 1.0 + 3.0 * medium.g * flux.dot(wo) / phi);
       }
       const Rgb ls(std::max(0.0, phiRgb.x()), std::max(0.0, phiRgb.y()), std::max(0.0, phiRgb.z()));
-      sum += transmittance(sigmaT, grey, t) * ls * scale;
+      sum += tr * ls * scale;
     }
   }
   sum = sum * stride;
