@@ -38,7 +38,66 @@ Rgb finiteOrZero(const Rgb& v, uint64_t& nonFinite) {
   return Rgb(0.0);
 }
 
+// Light::spotFactor with the cone's cosines computed once (std::cos twice per call was 6% of a
+// fog render): the same expression, the same values.
+struct SpotCone {
+  bool spot;
+  Vec3 axis;
+  double cosOuter, scale;
+  explicit SpotCone(const Light& light)
+      : spot(light.type == LightType::Spot),
+        axis(light.direction),
+        cosOuter(std::cos(light.outerConeRadians)),
+        scale(1.0 / std::max(0.001, std::cos(light.innerConeRadians) - cosOuter)) {}
+  // `d`: unit, from the light.
+  double factor(const Vec3& d) const {
+    if (!spot) return 1.0;
+    const double t = std::clamp((d.dot(axis) - cosOuter) * scale, 0.0, 1.0);
+    return t * t;
+  }
+};
+
 }  // namespace
+
+int spotConeIntervals(const Light& light, const Vec3& p, const Vec3& d, double t0, double t1,
+                      std::array<TimeInterval, 2>& out) {
+  if (!(t1 > t0)) return 0;
+  if (light.type != LightType::Spot) {
+    out[0] = {t0, t1};
+    return 1;
+  }
+  const SpotCone cone(light);
+  // ((w + t d) . a)^2 - c^2 |w + t d|^2 = A t^2 + 2 B t + C, w = p - apex.
+  const Vec3 w = p - light.position;
+  const double da = d.dot(cone.axis), wa = w.dot(cone.axis), c2 = cone.cosOuter * cone.cosOuter;
+  const double qa = da * da - c2 * d.dot(d), qb = da * wa - c2 * d.dot(w), qc = wa * wa - c2 * w.dot(w);
+  double cuts[4];
+  int n = 0;
+  cuts[n++] = t0;
+  const double disc = qb * qb - qa * qc;
+  if (disc >= 0.0) {
+    // Stable roots: q = -(B + sign(B) sqrt(disc)), t = q / A and C / q (one root when A = 0).
+    const double q = -(qb + std::copysign(std::sqrt(disc), qb));
+    for (const double r : {qa != 0.0 ? q / qa : t0, q != 0.0 ? qc / q : t0})
+      if (r > t0 && r < t1) cuts[n++] = r;
+  }
+  if (n == 3 && cuts[2] < cuts[1]) std::swap(cuts[1], cuts[2]);
+  cuts[n++] = t1;
+  int count = 0;
+  for (int i = 0; i + 1 < n; ++i) {
+    const double a = cuts[i], b = cuts[i + 1];
+    if (!(b > a)) continue;
+    const Vec3 mid = w + d * (0.5 * (a + b));
+    const double len = mid.length();
+    if (!(len > 0.0) || !(cone.factor(mid / len) > 0.0)) continue;
+    if (count > 0 && out[size_t(count - 1)].second == a) {
+      out[size_t(count - 1)].second = b;  // continues the previous piece
+    } else {
+      out[size_t(count++)] = {a, b};
+    }
+  }
+  return count;
+}
 
 double rayLengthInside(const Bounds& b, const Vec3& p, const Vec3& l) {
   if (!b.hasPoints()) return 0.0;
@@ -227,6 +286,12 @@ Rgb VolumeScattering::directInScattered(const Vec3& origin, const Vec3& d, doubl
       if (unoccluded == Rgb(0.0)) continue;
       sum = unoccluded * visibleFraction(pointAt, visible, strata, rng) * sigmaS * light.intensityRgb() * phase;
     } else {
+      // Only where the light reaches (inside a spot's outer cone: spotConeIntervals) are the
+      // Gauss-Legendre nodes and the jittered shadow rays placed; each such interval [t0, t1] is
+      // integrated on its own.
+      const SpotCone cone(light);
+      std::array<TimeInterval, 2> lit;
+      const int litCount = spotConeIntervals(light, origin, d, 0.0, tEnd, lit);
       // Equiangular sampling (Kulla and Fajardo 2012): Delta the light's foot on the ray's line,
       // D its distance from the line; t = Delta + D tan(theta), theta = thetaA + s (thetaB -
       // thetaA); dt / r^2 = dtheta / D cancels the 1 / r^2 of the light's falloff.
@@ -235,52 +300,54 @@ Rgb VolumeScattering::directInScattered(const Vec3& origin, const Vec3& d, doubl
       const double eps = tracer_.epsilonAt(light.position);
       // A ray through the light itself: seen at the tracer's offset distance (finite).
       const double lineDistance = std::max((rel - d * delta).length(), eps);
-      const double thetaA = std::atan2(-delta, lineDistance);
-      const double thetaB = std::atan2(tEnd - delta, lineDistance);
-      const double span = thetaB - thetaA;
-      if (!(span > 0.0)) continue;
-      auto pointAt = [&](double s) {
-        const double t = std::clamp(delta + lineDistance * std::tan(thetaA + s * span), 0.0, tEnd);
-        LightPoint p;
-        p.x = origin + d * t;
-        const Vec3 toLight = light.position - p.x;
-        p.distance = toLight.length();
-        if (!(p.distance > eps)) return p;
-        p.toLight = toLight / p.distance;
-        const double spot = light.spotFactor(-p.toLight);
-        if (!(spot > 0.0)) return p;  // outside a spot's cone
-        // The light travels along -toLight, the scattered light along -d: cos = toLight . d.
-        const double phase = henyeyGreenstein(medium.g, p.toLight.dot(d));
-        // I spot phase T(t + r) / r^2 dt = I spot phase T(t + r) (span / D) ds.
-        p.value = transmittance(sigmaT, grey, t + p.distance) * (spot * phase * span / lineDistance);
-        return p;
-      };
-      // The unoccluded integral (gaussLegendre, specialized): the nodes theta_j = theta0 + j w of
-      // each Gauss-Legendre offset follow by rotation (cos, sin), and on the line l . d = -sin
-      // theta, r = D / cos theta.
-      const bool spotLight = light.type == LightType::Spot;
-      const double w = span / kUnoccludedStrata;
-      const double cw = std::cos(w), sw = std::sin(w);
-      Rgb unoccluded(0.0);
-      for (const double offset : {0.5 - kGaussNode, 0.5 + kGaussNode}) {
-        double c = std::cos(thetaA + offset * w), sn = std::sin(thetaA + offset * w);
-        for (int j = 0; j < kUnoccludedStrata; ++j) {
-          if (c > 0.0) {
-            const double t = std::clamp(delta + lineDistance * sn / c, 0.0, tEnd);
-            const double r = lineDistance / c;
-            double weight = henyeyGreenstein(medium.g, -sn);
-            if (spotLight) weight *= light.spotFactor(normalized(origin + d * t - light.position));
-            if (weight > 0.0) unoccluded += transmittance(sigmaT, grey, t + r) * weight;
+      for (int interval = 0; interval < litCount; ++interval) {
+        const double t0 = lit[size_t(interval)].first, t1 = lit[size_t(interval)].second;
+        const double thetaA = std::atan2(t0 - delta, lineDistance);
+        const double thetaB = std::atan2(t1 - delta, lineDistance);
+        const double span = thetaB - thetaA;
+        if (!(span > 0.0)) continue;
+        auto pointAt = [&](double s) {
+          const double t = std::clamp(delta + lineDistance * std::tan(thetaA + s * span), t0, t1);
+          LightPoint p;
+          p.x = origin + d * t;
+          const Vec3 toLight = light.position - p.x;
+          p.distance = toLight.length();
+          if (!(p.distance > eps)) return p;
+          p.toLight = toLight / p.distance;
+          const double spot = cone.factor(-p.toLight);
+          if (!(spot > 0.0)) return p;  // outside a spot's cone
+          // The light travels along -toLight, the scattered light along -d: cos = toLight . d.
+          const double phase = henyeyGreenstein(medium.g, p.toLight.dot(d));
+          // I spot phase T(t + r) / r^2 dt = I spot phase T(t + r) (span / D) ds.
+          p.value = transmittance(sigmaT, grey, t + p.distance) * (spot * phase * span / lineDistance);
+          return p;
+        };
+        // The unoccluded integral (gaussLegendre, specialized): the nodes theta_j = theta0 + j w
+        // of each Gauss-Legendre offset follow by rotation (cos, sin), and on the line l . d =
+        // -sin theta, r = D / cos theta.
+        const double w = span / kUnoccludedStrata;
+        const double cw = std::cos(w), sw = std::sin(w);
+        Rgb unoccluded(0.0);
+        for (const double offset : {0.5 - kGaussNode, 0.5 + kGaussNode}) {
+          double c = std::cos(thetaA + offset * w), sn = std::sin(thetaA + offset * w);
+          for (int j = 0; j < kUnoccludedStrata; ++j) {
+            if (c > 0.0) {
+              const double t = std::clamp(delta + lineDistance * sn / c, t0, t1);
+              const double r = lineDistance / c;
+              double weight = henyeyGreenstein(medium.g, -sn);
+              if (cone.spot) weight *= cone.factor(normalized(origin + d * t - light.position));
+              if (weight > 0.0) unoccluded += transmittance(sigmaT, grey, t + r) * weight;
+            }
+            const double cNext = c * cw - sn * sw;
+            sn = sn * cw + c * sw;
+            c = cNext;
           }
-          const double cNext = c * cw - sn * sw;
-          sn = sn * cw + c * sw;
-          c = cNext;
         }
+        unoccluded = unoccluded * (span / (lineDistance * 2.0 * kUnoccludedStrata));
+        if (unoccluded == Rgb(0.0)) continue;
+        auto visible = [&](const LightPoint& p) { return !tracer_.occluded(p.x, p.toLight, 0.0, p.distance - eps); };
+        sum += unoccluded * visibleFraction(pointAt, visible, strata, rng) * sigmaS * light.intensityRgb();
       }
-      unoccluded = unoccluded * (span / (lineDistance * 2.0 * kUnoccludedStrata));
-      if (unoccluded == Rgb(0.0)) continue;
-      auto visible = [&](const LightPoint& p) { return !tracer_.occluded(p.x, p.toLight, 0.0, p.distance - eps); };
-      sum = unoccluded * visibleFraction(pointAt, visible, strata, rng) * sigmaS * light.intensityRgb();
     }
     total += finiteOrZero(sum, thread.nonFinite_);
   }

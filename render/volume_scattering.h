@@ -65,14 +65,27 @@
 #include "scene/ray_tracer.h"
 #include "scene/scene.h"
 
+#include <array>
 #include <cstdint>
 #include <memory>
+#include <utility>
 
 namespace caustic::render {
 
 // The length of the ray p + s l, s >= 0 (l unit), inside box b: 0 when it misses or b holds no
 // points. The sun's path through a fog filling the scene (above).
 double rayLengthInside(const Bounds& b, const Vec3& p, const Vec3& l);
+
+// The parts of the segment p + t d, t in [t0, t1] (d unit), that `light` reaches, where its
+// spotFactor > 0: inside a spot's outer cone (the whole segment for point and directional
+// lights). The cone's surface ((x - apex) . axis)^2 = cos^2(outer) |x - apex|^2 cuts the line at
+// the roots of a quadratic in t; each piece between them is inside or outside as its midpoint is
+// (the quadratic's second nappe is outside). Writes at most 2 intervals (1 for the convex cones
+// of outer angles up to 90 degrees, all a scene file allows) in increasing order; returns how
+// many.
+using TimeInterval = std::pair<double, double>;
+int spotConeIntervals(const Light& light, const Vec3& p, const Vec3& d, double t0, double t1,
+                      std::array<TimeInterval, 2>& out);
 
 struct VolumeOptions {
   bool direct = true;    // single scattering of the lights' direct light
