@@ -192,8 +192,20 @@ struct CausticLookup::Sampler::Accessors {
         return;
       }
     }
-    for (int i = 0; i < 8; ++i)
-      data[i] = acc.getValue(ijk.offsetBy(i >> 2, (i >> 1) & 1, i & 1));
+    // Across leaves: each corner from its own leaf (consecutive corners mostly share one), the
+    // accessor only for voxels outside every leaf (tiles, background).
+    openvdb::Coord lastOrigin(std::numeric_limits<int>::max());
+    const openvdb::Vec3f* lastValues = nullptr;
+    for (int i = 0; i < 8; ++i) {
+      const openvdb::Coord c = ijk.offsetBy(i >> 2, (i >> 1) & 1, i & 1);
+      const openvdb::Coord origin(c.x() & ~kMask, c.y() & ~kMask, c.z() & ~kMask);
+      if (origin != lastOrigin) {
+        lastOrigin = origin;
+        const Vec3Leaf* leaf = acc.probeConstLeaf(origin);
+        lastValues = leaf ? leaf->buffer().data() : nullptr;
+      }
+      data[i] = lastValues ? lastValues[Vec3Leaf::coordToOffset(c)] : acc.getValue(c);
+    }
   }
 
   explicit Accessors(const CausticLookup& l)

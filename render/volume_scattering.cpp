@@ -160,9 +160,9 @@ void VolumeScattering::Thread::startSample(int x, int y, int index, int count) {
   count = std::max(1, count);
   const double u = uPixel + double(index) / double(count);
   // The pixel's samples share the work (header): each marches every `stride` voxels from its own
-  // offset, together a lattice of at most a voxel's spacing, and each estimates the visible
-  // fraction with fewer jittered shadow rays.
-  impl_->marchStride = std::min(count, kMaxMarchStride);
+  // offset, together a lattice of at most kPixelMarchSpacing voxels' spacing, and each estimates
+  // the visible fraction with fewer jittered shadow rays.
+  impl_->marchStride = std::min(count * kPixelMarchSpacing, kMaxMarchStride);
   impl_->marchOffset = (u - std::floor(u)) * impl_->marchStride;
   impl_->visibilityStrata = std::max(kMinVisibilityStrata, (kLightSamples + count - 1) / count);
   impl_->rng = pixel ^ (uint64_t(uint32_t(index)) * 0xA24BAED4963EE407ull);

@@ -99,11 +99,17 @@ class VolumeScattering {
   static constexpr int kLightSamples = 16;
   // Strata of the unoccluded integral's Gauss-Legendre rule (2 evaluations each, no rays).
   static constexpr int kUnoccludedStrata = 8;
-  // A pixel's n samples share the work: each marches the grids every min(n, kMaxMarchStride)
-  // voxels, from offsets spread over that stride (together at most one voxel apart), and
-  // estimates the visible fraction with max(kMinVisibilityStrata, kLightSamples / n) shadow rays
-  // per light (the unoccluded integral keeps its kLightSamples strata in every sample).
-  static constexpr int kMaxMarchStride = 4;
+  // A pixel's n samples share the work: each marches the grids every
+  // min(n kPixelMarchSpacing, kMaxMarchStride) voxels, from offsets spread over that stride
+  // (together at most kPixelMarchSpacing voxels apart; one sample alone every 2), and estimates
+  // the visible fraction with max(kMinVisibilityStrata, kLightSamples / n) shadow rays per light
+  // (the unoccluded integral keeps its strata in every sample). Every offset is uniform over its
+  // stride, so the march is unbiased for any spacing; 2 voxels per pixel rather than 1 halves the
+  // lookups for more noise where the baked light varies on the voxel scale (a focus seen along
+  // the ray): glass_sphere_fog.json, baked term alone, 4 spp, RMS error against 32 spp 0.0012
+  // instead of 0.00053 (image mean 0.0095).
+  static constexpr int kPixelMarchSpacing = 2;
+  static constexpr int kMaxMarchStride = 8;
   static constexpr int kMinVisibilityStrata = 4;
   // Segments are integrated up to where exp(-sigma_t t) of every scattering band is below this:
   // what lies beyond contributes at most this fraction of the segment's unattenuated scattering.
