@@ -21,6 +21,7 @@
 #include <gtest/gtest.h>
 #include <openvdb/openvdb.h>
 
+#include <array>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -216,6 +217,103 @@ TEST(RenderMedia, PointLightAirlightMatchesQuadrature) {
                   expected, 100.0 * (got / expected - 1.0));
     }
   }
+}
+
+// The airlight of a spot light (glTF falloff between inner and outer cone) in a homogeneous fog
+// filling the air, no geometry, seen across its cone, from inside it, and looking up its axis
+// towards the light (the line then cuts both nappes of the cone's quadratic): the renderer
+// integrates only over the eye ray's in-cone interval (spotConeIntervals), against a composite
+// Simpson rule over the whole ray of
+//   sigma_s,c p_HG(l . d) I_c spotFactor exp(-sigma_t,c (t + r)) / r^2
+// (step 2e-5 m to 10 m, where the falloff's kinks at the cone edges are resolved, 2e-3 m beyond).
+// Tolerance 1% (measured: printed).
+TEST(RenderMedia, SpotAirlightMatchesQuadrature) {
+  struct View {
+    const char* name;
+    Vec3 eye, lookAt;
+  };
+  const View views[] = {{"across the cone", Vec3(-3.0, 0.0, 1.0), Vec3(0.0, 0.0, 0.8)},
+                        {"from inside the cone", Vec3(0.0, 0.0, 0.5), Vec3(2.0, 0.3, 1.0)},
+                        {"up the axis", Vec3(0.15, -0.1, 0.0), Vec3(0.0, 0.0, 3.0)}};
+  for (const View& view : views) {
+    for (const double g : {0.0, 0.5}) {
+      Scene scene;
+      scene.media.push_back(fog(Rgb(0.05, 0.1, 0.02), Rgb(0.2, 0.15, 0.1), g));
+      scene.sceneMedium = 0;
+      Light spot;
+      spot.type = LightType::Spot;
+      spot.position = Vec3(0.0, 0.0, 3.0);
+      spot.direction = Vec3(0.0, 0.0, -1.0);
+      spot.innerConeRadians = 8.0 * kPi / 180.0;
+      spot.outerConeRadians = 12.0 * kPi / 180.0;
+      spot.intensity = 20.0;
+      spot.colour = Rgb(1.0, 0.8, 0.6);
+      scene.lights.push_back(spot);
+      pinholeOnePixel(scene, view.eye, view.lookAt, Vec3(0.3, 0.4, 0.5), 1.0);
+      const RayTracer tracer(scene);
+      const int spp = 4;
+      const Image image = renderImage(scene, tracer, nullptr, options(true, false, spp));
+
+      const PinholeCamera camera(scene.camera);
+      SamplePoint points[spp];
+      pixelSamples(0, 0, spp, points);
+      for (int c = 0; c < 3; ++c) {
+        const double sigmaT = scene.media[0].absorption[c] + scene.media[0].scattering[c];
+        double expected = 0.0;
+        for (const SamplePoint& s : points) {
+          const Ray ray = camera.rayThrough(s.x, s.y);
+          auto f = [&](double t) {
+            const Vec3 toLight = spot.position - (ray.origin + ray.direction * t);
+            const double r = toLight.length();
+            return scene.media[0].scattering[c] * henyeyGreenstein(g, toLight.dot(ray.direction) / r) *
+                   spot.spotFactor(-toLight / r) * spot.intensityRgb()[c] * std::exp(-sigmaT * (t + r)) / (r * r);
+          };
+          expected += (simpson(f, 0.0, 10.0, 500000) + simpson(f, 10.0, 400.0, 195000)) / spp;
+        }
+        const double got = image.pixel(0, 0)[c];
+        EXPECT_NEAR(got, expected, 0.01 * expected) << view.name << " g " << g << " band " << c;
+        std::printf("[ measured ] spot airlight %s, g %+.1f band %d: %.6g vs quadrature %.6g (%.3f%%)\n", view.name,
+                    g, c, got, expected, 100.0 * (got / expected - 1.0));
+      }
+    }
+  }
+}
+
+// spotConeIntervals: the in-cone part of a line against points tested one by one (the interval
+// ends within 1e-9 of a sign change of the spot factor), for lines across the cone, along its axis,
+// from inside, missing it, and through the apex; a point light's interval is the whole segment.
+TEST(RenderMedia, SpotConeIntervalsMatchPointTests) {
+  Light spot;
+  spot.type = LightType::Spot;
+  spot.position = Vec3(0.2, -0.1, 2.0);
+  spot.direction = normalized(Vec3(0.1, 0.2, -1.0));
+  spot.innerConeRadians = 0.1;
+  spot.outerConeRadians = 0.3;
+  const struct {
+    Vec3 p, d;
+  } lines[] = {{Vec3(-3.0, 0.0, 0.5), Vec3(1.0, 0.0, 0.0)},  {Vec3(0.3, 0.1, -1.0), Vec3(0.0, 0.0, 1.0)},
+               {Vec3(0.3, 0.2, 0.0), normalized(Vec3(1.0, 0.5, 0.3))}, {Vec3(3.0, 3.0, 0.0), Vec3(0.0, 1.0, 0.0)},
+               {Vec3(0.2, -0.1, 3.0), Vec3(0.0, 0.0, -1.0)}, {Vec3(-2.0, -1.0, 1.0), normalized(Vec3(1.0, 0.4, 0.2))}};
+  for (const auto& line : lines) {
+    std::array<TimeInterval, 2> got;
+    const int n = spotConeIntervals(spot, line.p, line.d, 0.0, 8.0, got);
+    auto inside = [&](double t) { return spot.spotFactor(normalized(line.p + line.d * t - spot.position)) > 0.0; };
+    for (int i = 0; i <= 8000; ++i) {
+      const double t = i * 1e-3;
+      bool inAny = false, nearEnd = false;
+      for (int k = 0; k < n; ++k) {
+        inAny |= t > got[size_t(k)].first && t < got[size_t(k)].second;
+        nearEnd |= std::abs(t - got[size_t(k)].first) < 1e-9 || std::abs(t - got[size_t(k)].second) < 1e-9;
+      }
+      if (!nearEnd) {
+        ASSERT_EQ(inAny, inside(t)) << "line from " << line.p << " t " << t;
+      }
+    }
+  }
+  Light point;
+  std::array<TimeInterval, 2> all;
+  ASSERT_EQ(spotConeIntervals(point, Vec3(0.0), Vec3(1.0, 0.0, 0.0), 0.5, 2.0, all), 1);
+  EXPECT_EQ(all[0], TimeInterval(0.5, 2.0));
 }
 
 // A sun (irradiance E, travelling along s) in a fog filling the air, no geometry: the scene's
