@@ -65,14 +65,27 @@
 #include "scene/ray_tracer.h"
 #include "scene/scene.h"
 
+#include <array>
 #include <cstdint>
 #include <memory>
+#include <utility>
 
 namespace caustic::render {
 
 // The length of the ray p + s l, s >= 0 (l unit), inside box b: 0 when it misses or b holds no
 // points. The sun's path through a fog filling the scene (above).
 double rayLengthInside(const Bounds& b, const Vec3& p, const Vec3& l);
+
+// The parts of the segment p + t d, t in [t0, t1] (d unit), that `light` reaches, where its
+// spotFactor > 0: inside a spot's outer cone (the whole segment for point and directional
+// lights). The cone's surface ((x - apex) . axis)^2 = cos^2(outer) |x - apex|^2 cuts the line at
+// the roots of a quadratic in t; each piece between them is inside or outside as its midpoint is
+// (the quadratic's second nappe is outside). Writes at most 2 intervals (1 for the convex cones
+// of outer angles up to 90 degrees, all a scene file allows) in increasing order; returns how
+// many.
+using TimeInterval = std::pair<double, double>;
+int spotConeIntervals(const Light& light, const Vec3& p, const Vec3& d, double t0, double t1,
+                      std::array<TimeInterval, 2>& out);
 
 struct VolumeOptions {
   bool direct = true;    // single scattering of the lights' direct light
@@ -86,11 +99,17 @@ class VolumeScattering {
   static constexpr int kLightSamples = 16;
   // Strata of the unoccluded integral's Gauss-Legendre rule (2 evaluations each, no rays).
   static constexpr int kUnoccludedStrata = 8;
-  // A pixel's n samples share the work: each marches the grids every min(n, kMaxMarchStride)
-  // voxels, from offsets spread over that stride (together at most one voxel apart), and
-  // estimates the visible fraction with max(kMinVisibilityStrata, kLightSamples / n) shadow rays
-  // per light (the unoccluded integral keeps its kLightSamples strata in every sample).
-  static constexpr int kMaxMarchStride = 4;
+  // A pixel's n samples share the work: each marches the grids every
+  // min(n kPixelMarchSpacing, kMaxMarchStride) voxels, from offsets spread over that stride
+  // (together at most kPixelMarchSpacing voxels apart; one sample alone every 2), and estimates
+  // the visible fraction with max(kMinVisibilityStrata, kLightSamples / n) shadow rays per light
+  // (the unoccluded integral keeps its strata in every sample). Every offset is uniform over its
+  // stride, so the march is unbiased for any spacing; 2 voxels per pixel rather than 1 halves the
+  // lookups for more noise where the baked light varies on the voxel scale (a focus seen along
+  // the ray): glass_sphere_fog.json, baked term alone, 4 spp, RMS error against 32 spp 0.0012
+  // instead of 0.00053 (image mean 0.0095).
+  static constexpr int kPixelMarchSpacing = 2;
+  static constexpr int kMaxMarchStride = 8;
   static constexpr int kMinVisibilityStrata = 4;
   // Segments are integrated up to where exp(-sigma_t t) of every scattering band is below this:
   // what lies beyond contributes at most this fraction of the segment's unattenuated scattering.
