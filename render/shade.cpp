@@ -62,7 +62,9 @@ Rgb SurfaceShader::directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng
       shadowLength = RayTracer::kInfinity;  // to infinity (Embree: a finite tfar)
       arriving = light.intensityRgb();
       // Through a fog filling the air, from where the sunlight enters the scene's bounds.
-      if (attenuates) arriving = arriving * beerLambert(medium.extinction(), rayLengthInside(sceneBounds_, p, dir));
+      if (attenuates)
+        arriving = arriving * (medium.density ? medium.transmittance(p, dir, RayTracer::kInfinity)
+                                              : beerLambert(medium.extinction(), rayLengthInside(sceneBounds_, p, dir)));
     } else {
       const Vec3 toLight = light.position - p;
       const double dist2 = toLight.lengthSqr();
@@ -73,7 +75,7 @@ Rgb SurfaceShader::directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng
       if (!(spot > 0.0)) continue;  // outside a spot's cone
       arriving = light.intensityRgb() * (spot / dist2);
       // An unoccluded shadow ray stays in p's region (every surface occludes): Beer-Lambert.
-      if (attenuates) arriving = arriving * beerLambert(medium.extinction(), dist);
+      if (attenuates) arriving = arriving * medium.transmittance(p, dir, dist);
       const Vec3 toLightFromOrigin = light.position - origin;
       const double fromOrigin = toLightFromOrigin.length();
       shadowDir = toLightFromOrigin / fromOrigin;
@@ -99,7 +101,7 @@ Rgb SurfaceShader::trace(const Vec3& origin, const Vec3& direction, int specular
   const MediumProperties medium = region(media.region());
   Rgb transmittance(1.0), scattered(0.0);
   if (medium.attenuates()) {
-    transmittance = beerLambert(medium.extinction(), length);
+    transmittance = medium.transmittance(origin, direction, length);
     if (medium.scatters() && state.volume)
       scattered = volume_->inScattered(origin, direction, length, medium, *state.volume);
   }

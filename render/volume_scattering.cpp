@@ -178,12 +178,14 @@ double VolumeScattering::integrationLength(const MediumProperties& medium, doubl
 }
 
 Rgb VolumeScattering::sunTransmittance(const Vec3& p, const Vec3& l, const MediumProperties& medium) const {
+  if (medium.density) return medium.transmittance(p, l, RayTracer::kInfinity);  // bounded by the density
   return beerLambert(medium.extinction(), rayLengthInside(sceneBounds_, p, l));
 }
 
 Rgb VolumeScattering::inScattered(const Vec3& origin, const Vec3& direction, double length,
                                   const MediumProperties& medium, Thread& thread) const {
   if (!medium.scatters() || !(length > 0.0)) return Rgb(0.0);
+  if (medium.density) return heterogeneousInScattered(origin, direction, length, medium, thread);
   Rgb l(0.0);
   if (options_.direct) l += directInScattered(origin, direction, length, medium, thread);
   if (options_.caustics) l += bakedInScattered(origin, direction, length, medium, thread);
@@ -421,6 +423,64 @@ Rgb VolumeScattering::bakedInScattered(const Vec3& origin, const Vec3& d, double
   }
   sum = sum * stride;
   return finiteOrZero(sum * medium.scattering * (h * kInv4Pi), thread.nonFinite_);
+}
+
+Rgb VolumeScattering::heterogeneousInScattered(const Vec3& origin, const Vec3& d, double length,
+                                               const MediumProperties& medium, Thread& thread) const {
+  Thread::Impl& th = *thread.impl_;
+  thread_local OpticalDepthTable table;
+  medium.density->tabulate(origin, d, length, medium.densityStep, table);
+  if (table.cumulative.size() < 2) return Rgb(0.0);
+  const int n = int(table.cumulative.size()) - 1;
+  const Rgb sigmaT = medium.extinction();
+  const Vec3 wo = -d;  // towards the camera
+  const bool anisotropic = medium.g != 0.0;
+  const int lightStride = std::max(1, n / kHeterogeneousLightSamples);
+  const int lightPhase = int(uniform01(th.rng) * lightStride);
+  const double u = uniform01(th.rng);
+  Rgb sum(0.0);
+  for (int k = 0; k < n; ++k) {
+    const double rhoSpacing = table.cumulative[size_t(k) + 1] - table.cumulative[size_t(k)];  // density x spacing
+    if (!(rhoSpacing > 0.0)) continue;
+    const double t = table.start + (k + u) * table.spacing;
+    const Rgb tr = beerLambert(sigmaT, table.at(t));
+    if (maxComponent(tr) < kMinTransmittance) break;
+    const Vec3 x = origin + d * t;
+    Rgb ls(0.0);
+    if (options_.direct && k % lightStride == lightPhase) {
+      const double eps = tracer_.epsilonAt(x);
+      for (const Light& light : scene_.lights) {
+        Vec3 l;
+        double r;
+        Rgb arriving;
+        if (light.isDirectional()) {
+          l = -light.direction, r = RayTracer::kInfinity, arriving = light.intensityRgb();
+        } else {
+          const Vec3 toLight = light.position - x;
+          r = toLight.length();
+          if (!(r > eps)) continue;
+          l = toLight / r;
+          const double spot = light.spotFactor(-l);
+          if (!(spot > 0.0)) continue;
+          arriving = light.intensityRgb() * (spot / (r * r));
+        }
+        if (tracer_.occluded(x, l, 0.0, r)) continue;
+        arriving = arriving * medium.transmittance(x, l, r);
+        ls += arriving * (henyeyGreenstein(medium.g, (-l).dot(wo)) * lightStride);
+      }
+    }
+    if (options_.caustics && th.caustics) {
+      const Rgb phiRgb = th.caustics->fluenceRgbAt(x);
+      if (phiRgb != Rgb(0.0)) {
+        double scale = 1.0;  // max(0, phi + 3 g F . w_o) / phi, as bakedInScattered
+        const double phi = meanComponent(phiRgb);
+        if (anisotropic && phi > CausticLookup::kMinFluence) scale = std::max(0.0, 1.0 + 3.0 * medium.g * th.caustics->fluxAt(x).dot(wo) / phi);
+        ls += Rgb(std::max(0.0, phiRgb.x()), std::max(0.0, phiRgb.y()), std::max(0.0, phiRgb.z())) * (scale * kInv4Pi);
+      }
+    }
+    sum += tr * ls * rhoSpacing;
+  }
+  return finiteOrZero(sum * medium.scattering, thread.nonFinite_);
 }
 
 }  // namespace caustic::render

@@ -158,6 +158,15 @@ class VolumeScattering {
                         const MediumProperties& medium, Thread& thread) const;
   Rgb bakedInScattered(const Vec3& origin, const Vec3& direction, double length,
                        const MediumProperties& medium, Thread& thread) const;
+  // A heterogeneous medium (a density grid, scene/density_field.h): both terms by stepping along
+  // the segment through the density's bounds at the medium's quadrature step, the transmittance
+  // to the camera from the tabulated density integral, sigma_s scaled by the density at each
+  // step; the baked term at every step, the direct term (shadow ray with the density integral
+  // along it) at kHeterogeneousLightSamples jittered steps per segment. Not the closed forms of
+  // the homogeneous case: noisier, and its cost grows with the density's extent.
+  static constexpr int kHeterogeneousLightSamples = 8;
+  Rgb heterogeneousInScattered(const Vec3& origin, const Vec3& direction, double length,
+                               const MediumProperties& medium, Thread& thread) const;
 
   // Transmittance of a shadow ray from p along unit l to a directional light, in `medium`: the
   // fog is taken to fill the scene's geometry bounds as far as sunlight is concerned (above).
