@@ -18,6 +18,8 @@
 #include "scene/ray_tracer.h"
 #include "scene/scene_json.h"
 
+#include "scene/density_field.h"
+
 #include <gtest/gtest.h>
 #include <openvdb/openvdb.h>
 
@@ -428,6 +430,48 @@ TEST(RenderMedia, SurfaceSeenThroughFogIsAttenuatedByBeerLambert) {
         EXPECT_NEAR(caustic.pixel(x, y)[c], expectedCaustic, 1e-4 * expectedCaustic)
             << "in box " << inBox << " pixel " << x << "," << y;
       }
+    }
+  }
+}
+
+// The same floor through a heterogeneous absorbing medium (scene/density_field.h): a density grid
+// rho(x) = 0.8 + b.x (voxel 0.1, trilinear interpolation exact for it) filling the air. Along a
+// straight path the density integral is its length times rho at its midpoint, so
+//   L_c = albedo_c / pi * I_c cos / r^2 * exp(-sigma_c [r rho(mid(p, light)) + d rho(mid(eye, p))]).
+// Tolerance 1e-4 relative: the midpoint rule is exact for the linear density, the rest as above.
+TEST(RenderMedia, SurfaceSeenThroughADensityGridIsAttenuatedByItsIntegral) {
+  openvdb::initialize();
+  const Vec3 b(0.1, -0.05, 0.12);
+  auto rho = [&](const Vec3& x) { return 0.8 + b.dot(x); };
+  auto grid = openvdb::FloatGrid::create(0.0f);
+  grid->setTransform(openvdb::math::Transform::createLinearTransform(0.1));
+  {
+    auto acc = grid->getAccessor();
+    for (int i = -45; i <= 45; ++i)
+      for (int j = -45; j <= 45; ++j)
+        for (int k = -10; k <= 45; ++k) acc.setValue(openvdb::Coord(i, j, k), float(rho(Vec3(i, j, k) * 0.1)));
+  }
+  const Rgb sigmaA(0.1, 0.3, 0.05);
+  Scene scene = floorScene();
+  Medium smoke = fog(sigmaA, Rgb(0.0), 0.0);
+  smoke.density = std::make_shared<const DensityField>(grid, Mat4::identity(), 1.0, "test grid");
+  smoke.densityStep = 0.05;
+  scene.media.push_back(smoke);
+  scene.sceneMedium = 0;
+  const RayTracer tracer(scene);
+  const PinholeCamera camera(scene.camera);
+  const Image image = renderImage(scene, tracer, nullptr, options(true, false, 1));
+  for (const auto& [x, y] : {std::pair{8, 6}, {2, 3}, {13, 10}}) {
+    const Ray r = camera.rayThrough(x + 0.5, y + 0.5);
+    const double d = -r.origin.z() / r.direction.z();
+    const Vec3 p = r.origin + r.direction * d;
+    const Vec3 toLight = scene.lights[0].position - p;
+    const double dist = toLight.length();
+    const double depth = dist * rho((p + scene.lights[0].position) * 0.5) + d * rho((p + r.origin) * 0.5);
+    for (int c = 0; c < 3; ++c) {
+      const double surface = scene.materials[0].albedo[c] / kPi * scene.lights[0].intensityRgb()[c] * (toLight.z() / dist) / (dist * dist);
+      const double expected = surface * std::exp(-sigmaA[c] * depth);
+      EXPECT_NEAR(image.pixel(x, y)[c], expected, 1e-4 * expected) << "pixel " << x << "," << y << " band " << c;
     }
   }
 }
