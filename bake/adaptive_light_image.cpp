@@ -249,7 +249,7 @@ class FaceBuilder {
     // cut along the boundary by edge refinement, or their rays carry their power, baker.cpp).
     for (int c = 0; c < 4; ++c)
       for (const LightPath& p : v[c]->paths) {
-        if (meanComponent(criterionThroughput(p.nodes.back())) < settings_.pathThroughput) continue;
+        if (meanComponent(criterionThroughputAtEnd(p)) < settings_.pathThroughput) continue;
         for (int o = 0; o < 4; ++o)
           if (o != c && !findSamePath(v[o]->paths, p)) return Disagreement::Criteria;
       }
@@ -270,7 +270,7 @@ class FaceBuilder {
       if (!q[1] || !q[2] || !q[3]) continue;  // a weak path that changes inside the cell
       // Weak paths (below pathThroughput at every corner) drive no criterion.
       double strongest = 0.0;
-      for (int c = 0; c < 4; ++c) strongest = std::max(strongest, meanComponent(criterionThroughput(q[c]->nodes.back())));
+      for (int c = 0; c < 4; ++c) strongest = std::max(strongest, meanComponent(criterionThroughputAtEnd(*q[c])));
       if (strongest < settings_.pathThroughput) continue;
       corners.push_back(q);
       const size_t nodes = p.nodes.size();
@@ -326,7 +326,7 @@ class FaceBuilder {
         double lo = 1e300, hi = 0.0, t = 0.0;
         for (int c = 0; c < 4; ++c) {
           const PathNode& node = q[c]->nodes.back();
-          const double tc = meanComponent(criterionThroughput(node));
+          const double tc = meanComponent(criterionThroughputAtEnd(*q[c]));
           const double e = tc * std::abs(node.fluxFactor);
           lo = std::min(lo, e), hi = std::max(hi, e), t += 0.25 * tc;
         }
@@ -573,7 +573,7 @@ class FaceBuilder {
       PrefixSet candidates;
       for (const LightPath& p : v[inside[0]].paths)
         for (size_t m = 0; m + 1 < p.nodes.size(); ++m)
-          if (maxComponent(criterionThroughput(p.nodes[m])) < tau)
+          if (maxComponent(criterionThroughput(p, m)) < tau)
             candidates.emplace_back(p.objectPath.begin(), p.objectPath.begin() + m + 1);
       std::sort(candidates.begin(), candidates.end(),
                 [](const auto& a, const auto& b) { return a.size() != b.size() ? a.size() < b.size() : a < b; });
@@ -601,7 +601,7 @@ class FaceBuilder {
         bool ok = !reference.empty();
         for (size_t k = 0; ok && k < inside.size(); ++k) {
           branch(inside[k], q, other);
-          ok = other.size() == reference.size() && maxComponent(criterionThroughput(other[0]->nodes[m])) < tau;
+          ok = other.size() == reference.size() && maxComponent(criterionThroughput(*other[0], m)) < tau;
           for (size_t n = 0; ok && n < other.size(); ++n) ok = other[n]->objectPath == reference[n]->objectPath;
         }
         if (ok) claims.push_back(q);

@@ -21,19 +21,15 @@ uint64_t hashObjectPath(const std::vector<uint32_t>& codes) {
 
 uint32_t code(int shape, PathEvent event) { return (uint32_t(shape + 1) << 3) | uint32_t(event); }
 
-PathNode makeNode(const Vec3& position, const Vec3& direction, const Rgb& throughput, const Wavefront& w,
-                  const Rgb& mediaTransmittance, const MediumProperties& leavingRegion = {}) {
-  return {position,
-          direction,
-          throughput,
-          w.fluxFactor,
-          w.q11 + w.q22,
-          w.q11 * w.q22 - w.q12 * w.q12,
-          leavingRegion.extinction(),
-          leavingRegion.scatters(),
-          leavingRegion.density,
-          leavingRegion.densityStep,
-          mediaTransmittance};
+PathNode makeNode(const Vec3& position, const Vec3& direction, const Rgb& throughput, const Wavefront& w) {
+  return {position, direction, throughput, w.fluxFactor, w.q11 + w.q22, w.q11 * w.q22 - w.q12 * w.q12};
+}
+
+NodeMedium makeNodeMedium(const Rgb& mediaTransmittance, int32_t region = NodeMedium::kClearRegion) {
+  NodeMedium m;
+  m.region = region;
+  m.mediaTransmittance = {float(mediaTransmittance.x()), float(mediaTransmittance.y()), float(mediaTransmittance.z())};
+  return m;
 }
 
 struct Tracer {
@@ -42,6 +38,17 @@ struct Tracer {
   std::vector<LightPath>& out;
   double minThroughput;  // settings.minThroughput times the emitted ray's weight
   bool planeWaveSource;  // a directional light: its rays start as a plane wave
+  bool attenuating = sceneHasAttenuatingRegions(rt.scene());  // else no region bookkeeping at all
+
+  // A node, and in scenes that attenuate its NodeMedium; popNode undoes it.
+  void pushNode(LightPath& path, const PathNode& node, const Rgb& mediaT, int32_t region = NodeMedium::kClearRegion) {
+    path.nodes.push_back(node);
+    if (attenuating) path.media.push_back(makeNodeMedium(mediaT, region));
+  }
+  void popNode(LightPath& path) {
+    path.nodes.pop_back();
+    if (attenuating) path.media.pop_back();
+  }
 
   void emit(LightPath& path) {
     path.objectPathHash = hashObjectPath(path.objectPath);
@@ -58,17 +65,17 @@ struct Tracer {
     const auto hit = rt.intersect(origin, dir, eps);
     // Beer-Lambert over the segment (absorbing glass, participating media): what arrives at the
     // next node, or at the escape node.
-    const MediumProperties region = regionMedium(rt.scene(), media.region());
+    const MediumProperties region = attenuating ? regionMedium(rt.scene(), media.region()) : MediumProperties{};
     const Rgb segment = region.attenuates() ? region.transmittance(origin, dir, hit ? hit->t : settings.escapeDistance) : Rgb(1.0);
     const Rgb throughput = region.attenuates() ? leavingThroughput * segment : leavingThroughput;
     const Rgb mediaT = region.scatters() ? leavingMedia * segment : leavingMedia;
     if (!hit) {
       if (path.nodes.empty()) return;
-      path.nodes.push_back(makeNode(origin + dir * settings.escapeDistance, dir, throughput,
-                                    propagate(leaving, settings.escapeDistance), mediaT));
+      pushNode(path, makeNode(origin + dir * settings.escapeDistance, dir, throughput, propagate(leaving, settings.escapeDistance)),
+               mediaT);
       path.objectPath.push_back(code(-1, PathEvent::Escape));
       emit(path);
-      path.nodes.pop_back();
+      popNode(path);
       path.objectPath.pop_back();
       return;
     }
@@ -77,14 +84,14 @@ struct Tracer {
                                : planeWaveSource ? planeWave(dir) : wavefrontFromPointLight(dir, hit->t);
     auto terminate = [&](PathEvent event) {
       if (path.nodes.empty()) return;
-      path.nodes.push_back(makeNode(hit->position, dir, throughput, arriving, mediaT));
+      pushNode(path, makeNode(hit->position, dir, throughput, arriving), mediaT);
       path.objectPath.push_back(code(hit->shape, event));
       path.receiverCosine = event == PathEvent::DiffuseReceiver ? std::abs(dir.dot(hit->geometricNormal)) : 1.0;
       path.receiverPrimitive = event == PathEvent::DiffuseReceiver ? int32_t(hit->primitive) : -1;
       emit(path);
       path.receiverCosine = 1.0;
       path.receiverPrimitive = -1;
-      path.nodes.pop_back();
+      popNode(path);
       path.objectPath.pop_back();
     };
     if (material.kind == MaterialKind::Diffuse) return terminate(PathEvent::DiffuseReceiver);
@@ -94,10 +101,13 @@ struct Tracer {
     auto branch = [&](PathEvent event, const Vec3& newDir, const Rgb& newThroughput, const Wavefront& w,
                       const MediumStack& newMedia) {
       if (maxComponent(newThroughput) < minThroughput) return;
-      path.nodes.push_back(makeNode(hit->position, newDir, newThroughput, w, mediaT, regionMedium(rt.scene(), newMedia.region())));
+      const int32_t leavingRegion = attenuating && regionMedium(rt.scene(), newMedia.region()).attenuates()
+                                        ? int32_t(newMedia.region())
+                                        : NodeMedium::kClearRegion;
+      pushNode(path, makeNode(hit->position, newDir, newThroughput, w), mediaT, leavingRegion);
       path.objectPath.push_back(code(hit->shape, event));
       follow(path, hit->position, newDir, newThroughput, w, events + 1, newMedia, mediaT);
-      path.nodes.pop_back();
+      popNode(path);
       path.objectPath.pop_back();
     };
     const Vec3& n = hit->shadingNormal;

@@ -9,6 +9,7 @@
 #include "scene/ray_tracer.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -35,30 +36,20 @@ struct PathNode {
   // along the segment: fluxFactor(t) = fluxFactor / (1 + t tr Q + t^2 det Q).
   // For a directional light the flux factor is E / E_sun (dimensionless, planeWave).
   double fluxFactor = 0.0, curvatureTrace = 0.0, curvatureDet = 0.0;
-  // The extinction sigma_t (1/scene unit, per band) of the region the segment leaving the node
-  // runs through (scene/medium.h; 0 in clear air and glass): the attenuation inside the section,
-  // exp(-sigma_t s) at distance s from the node (paper 3.2: the rays carry the attenuation
-  // accumulated up to each node, the section adds its own). `scatters`: that region scatters
-  // light, so the section is stored over its whole volume, not only near receivers.
-  Rgb extinction{0.0};
-  bool scatters = false;
-  // A heterogeneous region: extinction is per unit density, and the attenuation inside the
-  // section integrates this density along each ray with steps of densityStep.
-  const DensityField* density = nullptr;
-  double densityStep = 0.0;
-  // The Beer-Lambert factors of scattering media accumulated up to the node (1 outside them).
-  Rgb mediaTransmittance{1.0};
 };
 
-// The node's throughput without the attenuation of scattering media: what the light image's
-// criteria (refinement, edge refinement, weak branches) weigh a path by. In fog a beam matters
-// for the power it carries into its volume sections, not for what survives to its far end; in
-// clear scenes this is the throughput itself, exactly.
-inline Rgb criterionThroughput(const PathNode& n) {
-  if (n.mediaTransmittance == Rgb(1.0)) return n.throughput;
-  return Rgb(n.throughput.x() / std::max(1e-300, n.mediaTransmittance.x()), n.throughput.y() / std::max(1e-300, n.mediaTransmittance.y()),
-             n.throughput.z() / std::max(1e-300, n.mediaTransmittance.z()));
-}
+// What a node adds in scenes whose regions attenuate light (media, absorbing glass; PathNode stays
+// as small as it was for the others: paths are copied and searched in every criterion).
+struct NodeMedium {
+  // The region the segment leaving the node runs through (scene/medium.h: a dielectric shape's
+  // index, -1 the air) where that region attenuates light, kClearRegion elsewhere: inside the
+  // section the throughput falls as exp(-sigma_t s) at distance s from the node (paper 3.2: the
+  // rays carry the attenuation accumulated up to each node, the section adds its own).
+  static constexpr int32_t kClearRegion = INT32_MIN;
+  int32_t region = kClearRegion;
+  // The Beer-Lambert factors of scattering media accumulated up to the node (1 outside them).
+  std::array<float, 3> mediaTransmittance{1.0f, 1.0f, 1.0f};
+};
 
 struct LightPath {
   std::vector<uint32_t> objectPath;  // (shape << 3 | event) per node, terminal included
@@ -72,11 +63,32 @@ struct LightPath {
   // nodes[0] is the first specular interaction; nodes.back() the terminal node. The segment from
   // the light to nodes[0] is direct light and not part of the beam.
   std::vector<PathNode> nodes;
+  // One per node in scenes whose regions attenuate (NodeMedium), empty otherwise.
+  std::vector<NodeMedium> media;
   PathEvent terminal() const { return PathEvent(objectPath.back() & 7u); }
   bool sameObjectPath(const LightPath& o) const {
     return objectPathHash == o.objectPathHash && objectPath == o.objectPath;
   }
 };
+
+// What the segment leaving node k of `path` runs through (clear: no attenuation).
+inline MediumProperties nodeRegion(const Scene& scene, const LightPath& path, size_t k) {
+  if (path.media.empty() || path.media[k].region == NodeMedium::kClearRegion) return MediumProperties{};
+  return regionMedium(scene, path.media[k].region);
+}
+
+// Node k's throughput without the attenuation of scattering media: what the light image's
+// criteria (refinement, edge refinement, weak branches) weigh a path by. In fog a beam matters for
+// the power it carries into its volume sections, not for what survives to its far end; in clear
+// scenes this is the throughput itself, exactly.
+inline Rgb criterionThroughput(const LightPath& path, size_t k) {
+  const Rgb& t = path.nodes[k].throughput;
+  if (path.media.empty()) return t;
+  const auto& m = path.media[k].mediaTransmittance;
+  if (m[0] == 1.0f && m[1] == 1.0f && m[2] == 1.0f) return t;
+  return Rgb(t.x() / std::max(1e-30, double(m[0])), t.y() / std::max(1e-30, double(m[1])), t.z() / std::max(1e-30, double(m[2])));
+}
+inline Rgb criterionThroughputAtEnd(const LightPath& path) { return criterionThroughput(path, path.nodes.size() - 1); }
 
 // The path of `paths` (one ray's tree) with p's object path, or null: the same-path search of
 // every criterion and beam (the three rays of a beam share an object path, paper 2.1).

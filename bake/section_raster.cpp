@@ -211,10 +211,11 @@ void depositFallback(const SectionGeometry& sec, const Rgb& iOmega, const Raster
                                                                    sec.depth ? &(*sec.depth)[0] : nullptr);
 }
 
-}  // namespace
-
-void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolidAngle,
-                      const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
+// The rasterizer, compiled twice: with attenuation inside the section (media, absorbing glass) and
+// without, so that a clear scene's sections run exactly the code they ran before media existed.
+template <bool kAttenuating>
+void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesSolidAngle,
+                          const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
   const double h = grid.voxelSize;
   // A section whose six points' box misses the voxels that can be stored (the narrow band's box,
   // or the grid) deposits nothing: return before any set-up (a glass sphere's inner chords).
@@ -353,7 +354,7 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
   // attenuation along the section and its variation across the beam (the rays' paths to their
   // starts differ in length) are kept to first order in the beam's width. A focus point and a
   // one-pixel layer take the rays' mean (the beam is inside one voxel there).
-  const bool attenuating = sec.extinction != Rgb(0.0);
+  constexpr bool attenuating = kAttenuating;
   std::array<Rgb, 3> relativeStart{};  // T_i / mean T, per band (0 where the mean is 0)
   std::array<double, 3> rayLength{};
   if (attenuating) {
@@ -447,9 +448,11 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
           if (poly.n < 3) continue;
           // Attenuation: the rays' attenuated throughputs at this slice, their mean (att) and their
           // barycentric interpolation at a piece's centroid (attenuationAt).
-          std::array<Rgb, 3> rayAtt{};
+          // (Left uninitialized unless attenuating: this loop is the rasterizer's hottest, and
+          // zeroing them cost ~1% of a clear scene's bake.)
+          std::array<Rgb, 3> rayAtt;
           Rgb att(1.0);
-          Point2 tx0{}, tx1{}, tx2{};
+          Point2 tx0, tx1, tx2;
           double ta2 = 0.0;
           if (attenuating) {
             for (int r = 0; r < 3; ++r) rayAtt[r] = rayAttenuation(r, w);
@@ -588,6 +591,14 @@ void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolid
         ++counters.voxelSamples;
       }
   }
+}
+
+}  // namespace
+
+void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolidAngle,
+                      const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
+  if (sec.extinction != Rgb(0.0)) rasterizeSectionImpl<true>(sec, intensityTimesSolidAngle, grid, out, counters);
+  else rasterizeSectionImpl<false>(sec, intensityTimesSolidAngle, grid, out, counters);
 }
 
 }  // namespace caustic::bake

@@ -114,14 +114,16 @@ void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const MergedSect
     sec.curvatureDet[r] = from.curvatureDet;
   }
   sec.intensity = ctx.intensity;
-  sec.extinction = a.nodes[k].extinction;  // the three rays share the object path, so the region
+  // The three rays share the object path, so the region.
+  const MediumProperties region = nodeRegion(ctx.tracer.scene(), a, k);
+  sec.extinction = region.extinction();
   // A heterogeneous region: each ray's optical depth along the section, tabulated.
   thread_local std::array<OpticalDepthTable, 3> depthTables;
-  if (a.nodes[k].density && sec.extinction != Rgb(0.0)) {
+  if (region.density && region.attenuates()) {
     for (int r = 0; r < 3; ++r) {
       const Vec3 d = sec.end[r] - sec.start[r];
       const double len = d.length();
-      a.nodes[k].density->tabulate(sec.start[r], d / len, len, a.nodes[k].densityStep, depthTables[size_t(r)]);
+      region.density->tabulate(sec.start[r], d / len, len, region.densityStep, depthTables[size_t(r)]);
     }
     sec.depth = &depthTables;
   }
@@ -270,16 +272,17 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
                       iOmegaThird.z() * from.throughput.z());
         const OpticalDepthTable* depth = nullptr;
         thread_local OpticalDepthTable rayDepth;
-        if (from.density && from.extinction != Rgb(0.0)) {
+        const MediumProperties region = nodeRegion(ctx.tracer.scene(), p, k);
+        if (region.density && region.attenuates()) {
           const double len = (end - from.position).length();
-          from.density->tabulate(from.position, (end - from.position) / len, len, from.densityStep, rayDepth);
+          region.density->tabulate(from.position, (end - from.position) / len, len, region.densityStep, rayDepth);
           depth = &rayDepth;
         }
-        depositTrackLength(from.position, end, phi, ctx.grid, acc, tally.raster, from.extinction, depth);
+        depositTrackLength(from.position, end, phi, ctx.grid, acc, tally.raster, region.extinction(), depth);
         if (ctx.splats && terminalDiffuse && k + 2 == p.nodes.size())
           splatPoint(ctx.tracer.scene(), *ctx.lightmaps, int(p.objectPath.back() >> 3) - 1, p.receiverPrimitive,
                      to.position, iOmegaThird * to.throughput, *ctx.splats);  // what arrives (attenuated in media)
-        tally.trackLengthPower += attenuatedTrackLengthPower(phi, from.position, end, from.extinction, ctx.grid.worldBox, depth);
+        tally.trackLengthPower += attenuatedTrackLengthPower(phi, from.position, end, region.extinction(), ctx.grid.worldBox, depth);
         done.push_back(std::move(prefix));
       }
     }
@@ -322,7 +325,7 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
   for (int r = 0; r < 3; ++r)
     for (const LightPath& p : *v[r].paths)
       if (filter.owns(p) && (!findSamePath(*v[(r + 1) % 3].paths, p) || !findSamePath(*v[(r + 2) % 3].paths, p)))
-        incoherentThroughput += meanComponent(criterionThroughput(p.nodes.back()));
+        incoherentThroughput += meanComponent(criterionThroughputAtEnd(p));
   MergedBeams merged;
   if (edgeLevels > 0 && incoherentThroughput / 3.0 >= kEdgeRefineMinThroughput) {
     SplitChildren split;

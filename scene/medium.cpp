@@ -30,6 +30,13 @@ bool sceneHasScatteringMedia(const Scene& scene) {
   return false;
 }
 
+bool sceneHasAttenuatingRegions(const Scene& scene) {
+  if (!scene.media.empty()) return true;
+  for (const Material& m : scene.materials)
+    if (m.absorbs()) return true;
+  return false;
+}
+
 MediumStack mediumStackAt(const RayTracer& tracer, const Vec3& p) {
   const Scene& scene = tracer.scene();
   MediumStack stack;

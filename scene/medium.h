@@ -59,6 +59,9 @@ MediumProperties regionMedium(const Scene& scene, int shape);
 // True when some region of the scene scatters light (a medium with sigma_s > 0): the baker then
 // rasterizes beams through that region's whole volume, and the renderer shades it.
 bool sceneHasScatteringMedia(const Scene& scene);
+// True when some region attenuates light (a medium, or absorbing glass): tracers skip all region
+// bookkeeping otherwise.
+bool sceneHasAttenuatingRegions(const Scene& scene);
 
 // The dielectric shapes a ray is inside, innermost last; the region is the innermost one's.
 // Entering a dielectric pushes it; leaving one removes it wherever it is (tolerating shapes that
