@@ -21,11 +21,11 @@ MediumProperties regionMedium(const Scene& scene, int shape) {
 }
 
 bool sceneHasScatteringMedia(const Scene& scene) {
-  for (const Medium& m : scene.media) {
-    if (m.scattering == Rgb(0.0)) continue;
-    if (&m - scene.media.data() == scene.sceneMedium) return true;
+  for (int i = 0; i < int(scene.media.size()); ++i) {
+    if (scene.media[size_t(i)].scattering == Rgb(0.0)) continue;
+    if (scene.sceneMedium == i) return true;
     for (const Shape& s : scene.shapes)
-      if (s.medium == &m - scene.media.data()) return true;
+      if (s.medium == i) return true;
   }
   return false;
 }
