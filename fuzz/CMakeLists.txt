@@ -3,9 +3,10 @@
 #
 #   CXX=clang++ cmake -S fuzz -B build-fuzz -G Ninja && cmake --build build-fuzz
 #
-# It compiles the parser's sources (scene/scene_json.cpp, mesh_obj.cpp, scene.cpp) directly, all
-# instrumented with -fsanitize=fuzzer,address,undefined; nothing else of the project is needed
-# (no Embree, TBB or OpenVDB library: the scene model only uses OpenVDB's header-only math).
+# It compiles the parser's sources (scene/scene_json.cpp, mesh_obj.cpp, scene.cpp, and
+# density_field.cpp for heterogeneous media) directly, all instrumented with
+# -fsanitize=fuzzer,address,undefined; of the project's libraries only OpenVDB's (which reads a
+# medium's density grid) and TBB are linked, uninstrumented (no Embree).
 cmake_minimum_required(VERSION 3.20)
 project(caustics_fuzz LANGUAGES CXX)
 
@@ -30,7 +31,8 @@ add_executable(scene_parser_fuzzer
   ${CAUSTICS_ROOT}/scene/scene_json.cpp
   ${CAUSTICS_ROOT}/scene/mesh_obj.cpp
   ${CAUSTICS_ROOT}/scene/input_file.cpp
-  ${CAUSTICS_ROOT}/scene/scene.cpp)
+  ${CAUSTICS_ROOT}/scene/scene.cpp
+  ${CAUSTICS_ROOT}/scene/density_field.cpp)
 target_include_directories(scene_parser_fuzzer PRIVATE ${CAUSTICS_ROOT})
 target_include_directories(scene_parser_fuzzer SYSTEM PRIVATE /usr/include/Imath)
 target_compile_definitions(scene_parser_fuzzer PRIVATE
@@ -38,4 +40,4 @@ target_compile_definitions(scene_parser_fuzzer PRIVATE
   CAUSTICS_VERSION="fuzz")
 target_compile_options(scene_parser_fuzzer PRIVATE ${FUZZ_SANITIZERS} -Wall -Wextra -Wno-unused-parameter)
 target_link_options(scene_parser_fuzzer PRIVATE ${FUZZ_SANITIZERS})
-target_link_libraries(scene_parser_fuzzer PRIVATE nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader)
+target_link_libraries(scene_parser_fuzzer PRIVATE nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader openvdb tbb Imath-3_1)
