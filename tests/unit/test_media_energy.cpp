@@ -20,6 +20,7 @@
 #include "scene/scene_json.h"
 
 #include "bake_quietly.h"
+#include "media_test_scenes.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -33,30 +34,11 @@ namespace caustic {
 namespace {
 
 using Json = nlohmann::json;
-
-Json vec(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
-
-Rgb randomRgb(std::mt19937_64& rng, double lo, double hi) {
-  std::uniform_real_distribution<double> u(lo, hi);
-  const double r = u(rng), g = u(rng), b = u(rng);
-  return Rgb(r, g, b);
-}
-
-// A square mirror of side 2a centred at c, with unit normal n: its corner and edges.
-struct Square {
-  Vec3 c, n, e1, e2;  // e1, e2: half-edges
-};
-Square tiltedSquare(const Vec3& c, double halfSide, double tiltRadians, double azimuth) {
-  const Vec3 n(std::sin(tiltRadians) * std::cos(azimuth), std::sin(tiltRadians) * std::sin(azimuth), std::cos(tiltRadians));
-  Vec3 t, b;
-  orthonormalBasis(n, t, b);
-  return {c, n, t * halfSide, b * halfSide};
-}
-Json quadOf(const Square& s, const std::string& material) {
-  // Winding: edge1 x edge2 along n.
-  return {{"type", "quad"}, {"corner", vec(s.c - s.e1 - s.e2)}, {"edge1", vec(s.e1 * 2.0)}, {"edge2", vec(s.e2 * 2.0)},
-          {"material", material}};
-}
+using test::quadOf;
+using test::randomRgb;
+using test::Square;
+using test::tiltedSquare;
+using test::vec;
 
 // Solid angle of triangle abc seen from o (Van Oosterom and Strackee 1983).
 double triangleSolidAngle(const Vec3& o, const Vec3& a0, const Vec3& b0, const Vec3& c0) {
