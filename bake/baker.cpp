@@ -86,6 +86,14 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   PathTraceSettings traceSettings;
   traceSettings.maxSpecularEvents = settings.maxSpecularEvents;
   traceSettings.escapeDistance = 2.0 * std::max(1e-300, (world.max - world.min).length());
+  // Dispersion (issue 14): wavelength samples and each light's deposit maps, only where a
+  // dielectric disperses (the others do no spectral work at all).
+  std::vector<SpectralResponse> spectral;
+  if (sceneIsDispersive(scene)) {
+    traceSettings.wavelengthsNm = wavelengthSamples(settings);
+    traceSettings.wavelengthShares = wavelengthShares(traceSettings.wavelengthsNm);
+    for (const Light& l : scene.lights) spectral.emplace_back(l, settings.wavelengthMinNm, settings.wavelengthMaxNm);
+  }
 
   // Lightmaps: their receivers are resolved before any tracing (a wrong name fails at once).
   const LightmapTargets lightmapTargets(scene, options.lightmaps);
@@ -167,6 +175,12 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
                         emitters[light].emission(), grid, extension, settings.edgeRefineLevels,
                         settings.boundaryBisections, cutoff};
     if (!lightmapTargets.empty()) ctx.lightmaps = &lightmapTargets, ctx.splats = splats;
+    if (!spectral.empty()) {
+      ctx.wavelengthsNm = &traceSettings.wavelengthsNm;
+      ctx.spectral = &spectral[light];
+      ctx.lightScale = scene.lights[light].intensity;
+      ctx.spreadWavelengths = settings.spreadWavelengths;
+    }
     return ctx;
   };
   // Flux density cutoff (paper 5.2), relative to the scene's peak node flux density: one more

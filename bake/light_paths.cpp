@@ -19,7 +19,7 @@ uint64_t hashObjectPath(const std::vector<uint32_t>& codes) {
   return h;
 }
 
-uint32_t code(int shape, PathEvent event) { return (uint32_t(shape + 1) << 3) | uint32_t(event); }
+uint32_t code(int shape, PathEvent event, int wavelength = -1) { return objectCode(shape, event, wavelength); }
 
 PathNode makeNode(const Vec3& position, const Vec3& direction, const Rgb& throughput, const Wavefront& w) {
   return {position, direction, throughput, w.fluxFactor, w.q11 + w.q22, w.q11 * w.q22 - w.q12 * w.q12};
@@ -59,8 +59,9 @@ struct Tracer {
   // and the wavefront `leaving` (unused for the segment from the light, a spherical wave), inside
   // the dielectric shapes `media` (scene/medium.h: the region is the innermost one's).
   // `leavingMedia`: the Beer-Lambert factors of scattering media so far (PathNode::mediaTransmittance).
+  // `wavelength`: the sample the ray carries since its first dispersive refraction (-1: none).
   void follow(LightPath& path, const Vec3& origin, const Vec3& dir, const Rgb& leavingThroughput, const Wavefront& leaving,
-              int events, const MediumStack& media, const Rgb& leavingMedia) {
+              int events, const MediumStack& media, const Rgb& leavingMedia, int wavelength) {
     const double eps = rt.epsilonAt(origin);
     const auto hit = rt.intersect(origin, dir, eps);
     // Beer-Lambert over the segment (absorbing glass, participating media): what arrives at the
@@ -98,15 +99,16 @@ struct Tracer {
     if (events >= settings.maxSpecularEvents) return terminate(PathEvent::Absorbed);
 
     const SurfaceCurvature surface = surfaceCurvatureAt(rt.scene(), *hit);
+    // `splitTo`: the wavelength sample this branch starts (the refraction where a ray splits).
     auto branch = [&](PathEvent event, const Vec3& newDir, const Rgb& newThroughput, const Wavefront& w,
-                      const MediumStack& newMedia) {
+                      const MediumStack& newMedia, int splitTo = -1) {
       if (maxComponent(newThroughput) < minThroughput) return;
       const int32_t leavingRegion = attenuating && regionMedium(rt.scene(), newMedia.region()).attenuates()
                                         ? int32_t(newMedia.region())
                                         : NodeMedium::kClearRegion;
       pushNode(path, makeNode(hit->position, newDir, newThroughput, w), mediaT, leavingRegion);
-      path.objectPath.push_back(code(hit->shape, event));
-      follow(path, hit->position, newDir, newThroughput, w, events + 1, newMedia, mediaT);
+      path.objectPath.push_back(code(hit->shape, event, splitTo));
+      follow(path, hit->position, newDir, newThroughput, w, events + 1, newMedia, mediaT, splitTo >= 0 ? splitTo : wavelength);
       popNode(path);
       path.objectPath.pop_back();
     };
@@ -116,12 +118,43 @@ struct Tracer {
       branch(PathEvent::MirrorReflect, r, throughput * material.reflectance, reflectWavefront(arriving, surface, r), media);
       return;
     }
-    const DielectricSplit split = splitAtDielectric(dir, hit->geometricNormal, n, material.ior);
+    if (material.dispersive() && wavelength < 0 && !settings.wavelengthsNm.empty()) {
+      // A ray's first dispersive refraction (paper 4.3: "we construct new sections for a number
+      // of sampled wavelengths"): one refracted branch per wavelength sample, with its index and
+      // Fresnel transmittance, and one reflected branch shared by all (reflection does not bend
+      // by wavelength), whose reflectance per channel is the samples' Fresnel reflectances
+      // weighted by their shares of that channel (PathTraceSettings::wavelengthShares). A sample
+      // that is totally reflected has reflectance 1 and no refracted branch.
+      const auto& lambdas = settings.wavelengthsNm;
+      std::vector<DielectricSplit> splits;
+      splits.reserve(lambdas.size());
+      Rgb reflectance(0.0);
+      for (size_t w = 0; w < lambdas.size(); ++w) {
+        splits.push_back(splitAtDielectric(dir, hit->geometricNormal, n, material.iorAt(lambdas[w])));
+        reflectance += settings.wavelengthShares[w] * splits.back().reflectance;
+      }
+      branch(PathEvent::DielectricReflect, splits[0].reflected, throughput * reflectance,
+             reflectWavefront(arriving, surface, splits[0].reflected), media);
+      for (size_t w = 0; w < lambdas.size(); ++w) {
+        const DielectricSplit& split = splits[w];
+        if (!split.refracted) continue;
+        const double ior = material.iorAt(lambdas[w]);
+        const double etaI = split.entering ? 1.0 : ior, etaT = split.entering ? ior : 1.0;
+        MediumStack crossed = media;
+        crossed.cross(hit->shape, split.entering);
+        branch(PathEvent::DielectricRefract, *split.refracted, throughput * (1.0 - split.reflectance),
+               refractWavefront(arriving, surface, *split.refracted, etaI, etaT), crossed, int(w));
+      }
+      return;
+    }
+    // After the split a ray keeps its sample's index in every dispersive dielectric.
+    const double ior = wavelength >= 0 ? material.iorAt(settings.wavelengthsNm[size_t(wavelength)]) : material.ior;
+    const DielectricSplit split = splitAtDielectric(dir, hit->geometricNormal, n, ior);
     branch(PathEvent::DielectricReflect, split.reflected, throughput * split.reflectance,
            reflectWavefront(arriving, surface, split.reflected), media);
     if (split.refracted) {
       // The scene's indices are relative to the surrounding air (scene.h), as in splitAtDielectric.
-      const double etaI = split.entering ? 1.0 : material.ior, etaT = split.entering ? material.ior : 1.0;
+      const double etaI = split.entering ? 1.0 : ior, etaT = split.entering ? ior : 1.0;
       // Entering: the segment runs inside this dielectric; leaving: in the region around it.
       MediumStack crossed = media;
       crossed.cross(hit->shape, split.entering);
@@ -137,7 +170,7 @@ void traceEmittedRay(const RayTracer& tracer, const EmittedRay& ray, const PathT
                      std::vector<LightPath>& paths) {
   LightPath path;
   Tracer t{tracer, settings, paths, settings.minThroughput * maxComponent(ray.weight), ray.planeWave};
-  t.follow(path, ray.origin, ray.direction, ray.weight, Wavefront{}, 0, ray.media, Rgb(1.0));
+  t.follow(path, ray.origin, ray.direction, ray.weight, Wavefront{}, 0, ray.media, Rgb(1.0), -1);
 }
 
 void traceSupportingRay(const RayTracer& tracer, const Vec3& lightPosition, const Vec3& direction,

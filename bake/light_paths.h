@@ -51,8 +51,30 @@ struct NodeMedium {
   std::array<float, 3> mediaTransmittance{1.0f, 1.0f, 1.0f};
 };
 
+// An object-path code (LightPath::objectPath): bits 0-2 the event, bits 3-23 the shape + 1
+// (-1: none, an escape), bits 24-31 the wavelength sample + 1 at the node where a beam splits
+// into wavelengths (its first dispersive refraction, issue 14; 0 elsewhere).
+inline constexpr int kMaxObjectCodeShapes = (1 << 21) - 2;
+inline uint32_t objectCode(int shape, PathEvent event, int wavelength = -1) {
+  return (uint32_t(wavelength + 1) << 24) | (uint32_t(shape + 1) << 3) | uint32_t(event);
+}
+inline int codeShape(uint32_t code) { return int((code >> 3) & 0x1fffffu) - 1; }
+inline int codeWavelength(uint32_t code) { return int(code >> 24) - 1; }
+// The wavelength sample a path or section prefix carries (-1: none, before any dispersive
+// refraction), and the same prefix for another sample.
+inline int prefixWavelength(const std::vector<uint32_t>& prefix) {
+  for (uint32_t c : prefix)
+    if (c >> 24) return codeWavelength(c);
+  return -1;
+}
+inline std::vector<uint32_t> withWavelength(std::vector<uint32_t> prefix, int wavelength) {
+  for (uint32_t& c : prefix)
+    if (c >> 24) c = (c & 0xffffffu) | (uint32_t(wavelength + 1) << 24);
+  return prefix;
+}
+
 struct LightPath {
-  std::vector<uint32_t> objectPath;  // (shape << 3 | event) per node, terminal included
+  std::vector<uint32_t> objectPath;  // objectCode per node, terminal included
   uint64_t objectPathHash = 0;
   // |cos| of the angle between the arriving direction and the receiver's geometric normal at a
   // DiffuseReceiver terminal node (1 otherwise): how steeply the beam enters the receiver.
@@ -110,6 +132,12 @@ struct PathTraceSettings {
   int maxSpecularEvents = 8;
   double escapeDistance = 1e3;     // where an escaping ray's terminal node is placed
   double minThroughput = 1e-6;     // branches weaker than this are dropped (negligible power)
+  // Dispersion (issue 14, paper 4.3): the wavelength samples (nm) a ray splits into at its first
+  // dispersive refraction, and each sample's share of every colour channel (spectral_response.h:
+  // what the reflection there, shared by all wavelengths, weighs each sample's Fresnel
+  // reflectance by). Empty: no splitting (scenes without dispersive dielectrics).
+  std::vector<double> wavelengthsNm;
+  std::vector<Rgb> wavelengthShares;
 };
 
 // One supporting ray as a light emits it (light_emitter.h): from `origin` along unit `direction`,

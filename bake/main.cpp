@@ -93,6 +93,15 @@ int main(int argc, char** argv) {
   app.add_flag("--error-grid", options.modelErrorGrid,
                "also write the grid flux_model_error: |wavefront - triangle-area| flux density per voxel, "
                "the a-posteriori error estimate (W/m^2)");
+  int wavelengths = 0;
+  app.add_option("--wavelengths", wavelengths,
+                 "wavelength samples where a beam splits at a dispersive dielectric (overrides "
+                 "bake.wavelengths.samples, default 8; scenes without dispersion ignore it)")
+      ->check(CLI::Range(2, 64));
+  bool noSpread = false;
+  app.add_flag("--no-wavelength-spread", noSpread,
+               "deposit each wavelength sample alone instead of spreading the flux between neighbouring samples "
+               "(shows the bands the spread removes; for comparison)");
   std::vector<std::string> lightmapArgs;
   app.add_option("--lightmap", lightmapArgs,
                  "also write the caustic irradiance on receiver NAME (a diffuse shape with texture coordinates: a quad, a "
@@ -139,6 +148,8 @@ int main(int argc, char** argv) {
     caustic::Scene scene = caustic::loadSceneFile(scenePath, "caustic-bake");
     caustic::applyBakeOverrides(scene, overrides);
     if (tolerance >= 0.0) scene.bake.tolerance = tolerance;
+    if (wavelengths > 0) scene.bake.wavelengthSamples = wavelengths;
+    if (noSpread) scene.bake.spreadWavelengths = false;
     if (!fluxModel.empty())
       scene.bake.fluxModel = fluxModel == "wavefront" ? caustic::FluxModel::Wavefront
                              : fluxModel == "auto"    ? caustic::FluxModel::Auto

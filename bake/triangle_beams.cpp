@@ -85,65 +85,227 @@ const LightPath* pathWithSection(const std::vector<LightPath>& paths, const std:
   return nullptr;
 }
 
-// Rasterizes one merged section over triangle v (section_raster.cpp). Its throughput is scaled
-// so that the section carries exactly the power summed over the leaves, which keeps the power
-// budget of every leaf (the sum over its paths never exceeds what the light sends into it).
-void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const MergedSection& m, const TriangleContext& ctx,
-                            GridAccumulator& acc, BeamTally& tally) {
+// The fraction of the spectrum wavelength sample w stands for alone (1 for w = -1, no dispersion):
+// what a dispersed path's power counts in the tallies and criteria, where each sample's path
+// carries the whole throughput and its colour map makes it a part.
+double spectralShare(const TriangleContext& ctx, int w) {
+  if (w < 0 || !ctx.wavelengthsNm) return 1.0;
+  const auto [lo, hi] = sampleCell(*ctx.wavelengthsNm, w);
+  return (hi - lo) / (ctx.wavelengthsNm->back() - ctx.wavelengthsNm->front());
+}
+
+// The emission of a dispersed path's throughput t for the wavelengths sample w stands for alone,
+// per unit of the light-image measure.
+Rgb spectralEmission(const TriangleContext& ctx, int w, const Rgb& t) {
+  const auto [lo, hi] = sampleCell(*ctx.wavelengthsNm, w);
+  return ctx.spectral->between(lo, hi).apply(t) * ctx.lightScale;
+}
+
+// One merged section over triangle v, ready to deposit: its geometry (section_raster.h) with the
+// throughputs scaled so that it carries exactly the power summed over the leaves (which keeps
+// the power budget of every leaf: the sum over its paths never exceeds what the light sends into
+// it), and, where it ends on a diffuse receiver, its footprint there for lightmaps.
+struct BuiltSection {
+  SectionGeometry sec;
+  MediumProperties region;  // what the section runs through (the three rays share it)
+  double omega = 0.0;       // the light-image triangle's measure
+  bool terminalDiffuse = false;
+  int receiverShape = -1;
+  std::array<int32_t, 3> primitives{-1, -1, -1};
+  std::array<Vec3, 3> hits;
+  std::array<Rgb, 3> arriving;  // the terminal nodes' throughputs, scaled (attenuated in media)
+};
+
+bool buildMergedSection(const std::array<BeamCorner, 3>& v, const MergedSection& m, const TriangleContext& ctx, BuiltSection& out) {
   std::array<const LightPath*, 3> rays;
   for (int r = 0; r < 3; ++r)
-    if (!(rays[r] = pathWithSection(*v[r].paths, m.prefix))) return;  // present at every leaf corner
+    if (!(rays[r] = pathWithSection(*v[r].paths, m.prefix))) return false;  // present at every leaf corner
   const size_t k = m.prefix.size() - 1;
-  const double omega = ctx.emitter.measure(v[0].coordinate, v[1].coordinate, v[2].coordinate);
+  out.omega = ctx.emitter.measure(v[0].coordinate, v[1].coordinate, v[2].coordinate);
   const Rgb mean = (rays[0]->nodes[k].throughput + rays[1]->nodes[k].throughput + rays[2]->nodes[k].throughput) / 3.0;
   Rgb scale(0.0);
-  for (int c = 0; c < 3; ++c) scale[c] = omega * mean[c] > 0.0 ? m.power[c] / (omega * mean[c]) : 0.0;
-  const RasterGrid& grid = ctx.grid;
+  for (int c = 0; c < 3; ++c) scale[c] = out.omega * mean[c] > 0.0 ? m.power[c] / (out.omega * mean[c]) : 0.0;
   const LightPath& a = *rays[0];
-  SectionGeometry sec;
-  const bool terminalDiffuse = k + 2 == a.nodes.size() && a.terminal() == PathEvent::DiffuseReceiver;
+  SectionGeometry& sec = out.sec;
+  out.terminalDiffuse = k + 2 == a.nodes.size() && a.terminal() == PathEvent::DiffuseReceiver;
   for (int r = 0; r < 3; ++r) {
     const PathNode& from = rays[r]->nodes[k];
     const PathNode& to = rays[r]->nodes[k + 1];
     sec.start[r] = from.position;
-    sec.end[r] = terminalDiffuse ? to.position + from.direction * extensionAlongRay(ctx.extension, rays[r]->receiverCosine)
-                                 : to.position;
+    sec.end[r] = out.terminalDiffuse ? to.position + from.direction * extensionAlongRay(ctx.extension, rays[r]->receiverCosine)
+                                     : to.position;
     sec.throughput[r] = from.throughput * scale;
     sec.fluxFactor[r] = from.fluxFactor;
     sec.curvatureTrace[r] = from.curvatureTrace;
     sec.curvatureDet[r] = from.curvatureDet;
+    out.primitives[size_t(r)] = rays[r]->receiverPrimitive;
+    out.hits[size_t(r)] = to.position;
+    out.arriving[size_t(r)] = to.throughput * scale;
   }
+  out.receiverShape = codeShape(a.objectPath.back());
   sec.intensity = ctx.intensity;
-  // The three rays share the object path, so the region.
-  const MediumProperties region = nodeRegion(ctx.tracer.scene(), a, k);
-  sec.extinction = region.extinction();
+  out.region = nodeRegion(ctx.tracer.scene(), a, k);
+  sec.extinction = out.region.extinction();
+  return true;
+}
+
+// Rasterizes a built section (section_raster.cpp) with emission `emission` (W/sr or W/m^2 per
+// channel), splats its footprint and tallies its track length.
+void depositSection(BuiltSection& b, const Rgb& emission, const TriangleContext& ctx, GridAccumulator& acc, BeamTally& tally) {
+  SectionGeometry& sec = b.sec;
+  sec.intensity = emission;
   // A heterogeneous region: each ray's optical depth along the section, tabulated.
   thread_local std::array<OpticalDepthTable, 3> depthTables;
-  if (region.density && region.attenuates()) {
+  sec.depth = nullptr;
+  if (b.region.density && b.region.attenuates()) {
     for (int r = 0; r < 3; ++r) {
       const Vec3 d = sec.end[r] - sec.start[r];
       const double len = d.length();
-      region.density->tabulate(sec.start[r], d / len, len, region.densityStep, depthTables[size_t(r)]);
+      b.region.density->tabulate(sec.start[r], d / len, len, b.region.densityStep, depthTables[size_t(r)]);
     }
     sec.depth = &depthTables;
   }
-  const Rgb iOmega = ctx.intensity * omega;
-  rasterizeSection(sec, iOmega, grid, acc, tally.raster);
+  const Rgb iOmega = emission * b.omega;
+  rasterizeSection(sec, iOmega, ctx.grid, acc, tally.raster);
   ++tally.sections;
-  if (terminalDiffuse && ctx.splats) {  // the footprint on a lightmap's receiver (lightmap.h)
-    std::array<int32_t, 3> primitives;
-    std::array<Vec3, 3> hits;
-    for (int r = 0; r < 3; ++r) primitives[r] = rays[r]->receiverPrimitive, hits[r] = rays[r]->nodes[k + 1].position;
+  if (b.terminalDiffuse && ctx.splats) {  // the footprint on a lightmap's receiver (lightmap.h)
     // What arrives at the receiver: the terminal node's throughput (attenuated along the section
     // in media; the section's own start throughput elsewhere).
-    const Rgb t = (rays[0]->nodes[k + 1].throughput * scale + rays[1]->nodes[k + 1].throughput * scale +
-                   rays[2]->nodes[k + 1].throughput * scale) / 3.0;
-    splatFootprint(ctx.tracer.scene(), *ctx.lightmaps, int(a.objectPath.back() >> 3) - 1, primitives, hits,
+    const Rgb t = (b.arriving[0] + b.arriving[1] + b.arriving[2]) / 3.0;
+    splatFootprint(ctx.tracer.scene(), *ctx.lightmaps, b.receiverShape, b.primitives, b.hits,
                    Rgb(iOmega.x() * t.x(), iOmega.y() * t.y(), iOmega.z() * t.z()), *ctx.splats);
   }
   for (int r = 0; r < 3; ++r)
     tally.trackLengthPower += attenuatedTrackLengthPower(iOmega / 3.0 * sec.throughput[r], sec.start[r], sec.end[r],
-                                                         sec.extinction, grid.worldBox, sec.depth ? &(*sec.depth)[size_t(r)] : nullptr);
+                                                         sec.extinction, ctx.grid.worldBox, sec.depth ? &(*sec.depth)[size_t(r)] : nullptr);
+}
+
+// Rasterizes one merged section over triangle v.
+void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const MergedSection& m, const TriangleContext& ctx,
+                            GridAccumulator& acc, BeamTally& tally) {
+  BuiltSection b;
+  if (!buildMergedSection(v, m, ctx, b)) return;
+  depositSection(b, ctx.intensity, ctx, acc, tally);
+}
+
+// Sub-beams of a dispersed section pair are at most this far apart (voxels) at their ends: the
+// wavelengths' flux is spread over the voxels between two samples' sections in steps a box
+// filter of one voxel cannot resolve, so a rainbow is smooth, not a row of stripes.
+constexpr double kSubBeamSpacingVoxels = 1.0;
+constexpr int kMaxSubBeams = 64;
+
+// The material of the dielectric where a dispersed prefix split into wavelengths.
+const Material* splitMaterial(const Scene& scene, const std::vector<uint32_t>& prefix) {
+  for (uint32_t c : prefix)
+    if (codeWavelength(c) >= 0 && codeShape(c) >= 0) return &scene.materialOf(codeShape(c));
+  return nullptr;
+}
+
+// Deposits section b for the wavelengths [lo, hi], colour-mapped (spectral_response.h).
+void depositSpectral(BuiltSection b, double lo, double hi, const TriangleContext& ctx, GridAccumulator& acc, BeamTally& tally) {
+  if (!(hi > lo)) return;
+  const ColourMap map = ctx.spectral->between(lo, hi);
+  for (int r = 0; r < 3; ++r) {
+    b.sec.throughput[r] = map.apply(b.sec.throughput[r]);
+    b.arriving[size_t(r)] = map.apply(b.arriving[size_t(r)]);
+  }
+  depositSection(b, Rgb(ctx.lightScale), ctx, acc, tally);
+}
+
+// The dispersed sections of one triangle (issue 14, beyond paper 4.3: Shinya's dispersion image
+// solid, wavelength as one more beam parameter). Sample w's section and sample w + 1's, where
+// both are coherent over the triangle, bound a beam over (light-image point, wavelength): the
+// wavelengths between them are deposited by sub-beams interpolated linearly between the two
+// sections (positions, throughputs, wavefronts) at evenly spaced wavelengths, each with the
+// colour map of its own wavelength interval, as many as keep neighbouring sub-beams within
+// kSubBeamSpacingVoxels. Where a neighbour is missing (a boundary between the two samples'
+// paths: total internal reflection of some wavelengths, a silhouette), each sample deposits its
+// own section for its half of the interval. Either way every wavelength of the range is
+// deposited exactly once, so the colour maps add up to the light's colour.
+void rasterizeSpectralSections(const std::array<BeamCorner, 3>& v, const std::vector<const MergedSection*>& list,
+                               const TriangleContext& ctx, GridAccumulator& acc, BeamTally& tally) {
+  const std::vector<double>& nm = *ctx.wavelengthsNm;
+  const int count = int(nm.size());
+  auto find = [&](const std::vector<uint32_t>& prefix) -> const MergedSection* {
+    for (const MergedSection* m : list)
+      if (m->prefix == prefix) return m;
+    return nullptr;
+  };
+  for (const MergedSection* m : list) {
+    const int w = prefixWavelength(m->prefix);
+    BuiltSection a;
+    if (!buildMergedSection(v, *m, ctx, a)) continue;
+    // The half-interval below, unless sample w - 1 pairs with this one there.
+    if (w > 0) {
+      const MergedSection* below = ctx.spreadWavelengths ? find(withWavelength(m->prefix, w - 1)) : nullptr;
+      BuiltSection unused;
+      if (!below || !buildMergedSection(v, *below, ctx, unused)) depositSpectral(a, 0.5 * (nm[size_t(w - 1)] + nm[size_t(w)]), nm[size_t(w)], ctx, acc, tally);
+    }
+    if (w + 1 >= count) continue;
+    const MergedSection* above = ctx.spreadWavelengths ? find(withWavelength(m->prefix, w + 1)) : nullptr;
+    BuiltSection b;
+    if (!above || !buildMergedSection(v, *above, ctx, b)) {
+      depositSpectral(a, nm[size_t(w)], 0.5 * (nm[size_t(w)] + nm[size_t(w + 1)]), ctx, acc, tally);
+      continue;
+    }
+    double spread = 0.0;  // voxels, the farthest the two sections' corners are apart
+    for (int r = 0; r < 3; ++r)
+      spread = std::max({spread, (a.sec.start[r] - b.sec.start[r]).length(), (a.sec.end[r] - b.sec.end[r]).length()});
+    spread /= ctx.grid.voxelSize;
+    const int subBeams = std::clamp(int(std::ceil(spread / kSubBeamSpacingVoxels)), 1, kMaxSubBeams);
+    // The sections move almost linearly with the index of the glass where the beam split (a
+    // prism's deviation is linear in n to first order; n is far from linear in the wavelength:
+    // Cauchy's 1/l^2): the sub-beams are interpolated, and spaced, evenly in that index, each
+    // with the wavelengths whose index lies in its interval.
+    const double l0 = nm[size_t(w)], l1 = nm[size_t(w + 1)];
+    const Material* glass = splitMaterial(ctx.tracer.scene(), m->prefix);
+    const double n0 = glass ? glass->iorAt(l0) : 0.0, n1 = glass ? glass->iorAt(l1) : 0.0;
+    const bool byIndex = glass && std::abs(n1 - n0) > 1e-12;
+    auto wavelengthAt = [&](double f) {  // the wavelength in [l0, l1] at fraction f of the index step
+      if (f <= 0.0) return l0;
+      if (f >= 1.0) return l1;
+      if (!byIndex) return l0 + (l1 - l0) * f;
+      const double target = n0 + (n1 - n0) * f;
+      double a = l0, b = l1;  // n is monotone between neighbouring samples (normal dispersion)
+      for (int it = 0; it < 48; ++it) {
+        const double mid = 0.5 * (a + b);
+        ((glass->iorAt(mid) - target) * (n1 - n0) < 0.0 ? a : b) = mid;
+      }
+      return 0.5 * (a + b);
+    };
+    for (int j = 0; j < subBeams; ++j) {
+      const double f = (j + 0.5) / subBeams;
+      BuiltSection s = a;
+      for (int r = 0; r < 3; ++r) {
+        s.sec.start[r] = a.sec.start[r] * (1.0 - f) + b.sec.start[r] * f;
+        s.sec.end[r] = a.sec.end[r] * (1.0 - f) + b.sec.end[r] * f;
+        s.sec.throughput[r] = a.sec.throughput[r] * (1.0 - f) + b.sec.throughput[r] * f;
+        s.sec.fluxFactor[r] = a.sec.fluxFactor[r] * (1.0 - f) + b.sec.fluxFactor[r] * f;
+        s.sec.curvatureTrace[r] = a.sec.curvatureTrace[r] * (1.0 - f) + b.sec.curvatureTrace[r] * f;
+        s.sec.curvatureDet[r] = a.sec.curvatureDet[r] * (1.0 - f) + b.sec.curvatureDet[r] * f;
+        s.hits[size_t(r)] = a.hits[size_t(r)] * (1.0 - f) + b.hits[size_t(r)] * f;
+        s.arriving[size_t(r)] = a.arriving[size_t(r)] * (1.0 - f) + b.arriving[size_t(r)] * f;
+      }
+      const double lo = wavelengthAt(double(j) / subBeams), hi = wavelengthAt(double(j + 1) / subBeams);
+      depositSpectral(s, lo, hi, ctx, acc, tally);
+    }
+  }
+}
+
+// Rasterizes merged sections over triangle v: the wavelength-blind ones one by one, the dispersed
+// ones together (rasterizeSpectralSections).
+void rasterizeSections(const std::array<BeamCorner, 3>& v, const std::vector<const MergedSection*>& list,
+                       const TriangleContext& ctx, GridAccumulator& acc, BeamTally& tally) {
+  bool spectral = false;
+  for (const MergedSection* m : list) {
+    if (ctx.spectral && prefixWavelength(m->prefix) >= 0) spectral = true;
+    else rasterizeMergedSection(v, *m, ctx, acc, tally);
+  }
+  if (!spectral) return;
+  std::vector<const MergedSection*> dispersed;
+  for (const MergedSection* m : list)
+    if (prefixWavelength(m->prefix) >= 0) dispersed.push_back(m);
+  rasterizeSpectralSections(v, dispersed, ctx, acc, tally);
 }
 
 // Whether two rays' trees hold the same owned object paths (the paths `filter` gives the
@@ -268,8 +430,10 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
         const Vec3 end = terminalDiffuse && k + 2 == p.nodes.size()
                              ? to.position + from.direction * extensionAlongRay(ctx.extension, p.receiverCosine)
                              : to.position;
-        const Rgb phi(iOmegaThird.x() * from.throughput.x(), iOmegaThird.y() * from.throughput.y(),
-                      iOmegaThird.z() * from.throughput.z());
+        const int w = ctx.spectral ? prefixWavelength(prefix) : -1;
+        const Rgb phi = w >= 0 ? spectralEmission(ctx, w, from.throughput) * (solidAngle / 3.0)
+                               : Rgb(iOmegaThird.x() * from.throughput.x(), iOmegaThird.y() * from.throughput.y(),
+                                     iOmegaThird.z() * from.throughput.z());
         const OpticalDepthTable* depth = nullptr;
         thread_local OpticalDepthTable rayDepth;
         const MediumProperties region = nodeRegion(ctx.tracer.scene(), p, k);
@@ -280,8 +444,9 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
         }
         depositTrackLength(from.position, end, phi, ctx.grid, acc, tally.raster, region.extinction(), depth);
         if (ctx.splats && terminalDiffuse && k + 2 == p.nodes.size())
-          splatPoint(ctx.tracer.scene(), *ctx.lightmaps, int(p.objectPath.back() >> 3) - 1, p.receiverPrimitive,
-                     to.position, iOmegaThird * to.throughput, *ctx.splats);  // what arrives (attenuated in media)
+          splatPoint(ctx.tracer.scene(), *ctx.lightmaps, codeShape(p.objectPath.back()), p.receiverPrimitive, to.position,
+                     w >= 0 ? spectralEmission(ctx, w, to.throughput) * (solidAngle / 3.0) : iOmegaThird * to.throughput,
+                     *ctx.splats);  // what arrives (attenuated in media)
         tally.trackLengthPower += attenuatedTrackLengthPower(phi, from.position, end, region.extinction(), ctx.grid.worldBox, depth);
         done.push_back(std::move(prefix));
       }
@@ -316,7 +481,11 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
                               const BranchFilter& filter, GridAccumulator& acc, BeamTally& tally) {
   const double solidAngle = ctx.emitter.measure(v[0].coordinate, v[1].coordinate, v[2].coordinate);
   const double iOmegaMean = meanComponent(ctx.intensity * solidAngle);
-  auto power = [&](const LightPath& p) { return iOmegaMean * meanComponent(p.nodes.back().throughput); };
+  auto power = [&](const LightPath& p) {
+    const int w = ctx.spectral ? prefixWavelength(p.objectPath) : -1;
+    if (w >= 0) return solidAngle * meanComponent(spectralEmission(ctx, w, p.nodes.back().throughput));
+    return iOmegaMean * meanComponent(p.nodes.back().throughput);
+  };
 
   // A vertex's path that another vertex lacks cannot form a beam (paper 5.2): its third of the
   // triangle's power is lost unless edge refinement recovers it. Only the paths this triangle
@@ -325,7 +494,8 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
   for (int r = 0; r < 3; ++r)
     for (const LightPath& p : *v[r].paths)
       if (filter.owns(p) && (!findSamePath(*v[(r + 1) % 3].paths, p) || !findSamePath(*v[(r + 2) % 3].paths, p)))
-        incoherentThroughput += meanComponent(criterionThroughputAtEnd(p));
+        incoherentThroughput += meanComponent(criterionThroughputAtEnd(p)) *
+                                (ctx.spectral ? spectralShare(ctx, prefixWavelength(p.objectPath)) : 1.0);
   MergedBeams merged;
   if (edgeLevels > 0 && incoherentThroughput / 3.0 >= kEdgeRefineMinThroughput) {
     SplitChildren split;
@@ -357,8 +527,10 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
       if (everywhere) merged.beams.push_back(q);
     }
     for (size_t c = 0; c < n; ++c) {
+      std::vector<const MergedSection*> own;
       for (const MergedSection& m : below[c].sections)
-        if (!findSection(merged.sections, m.prefix)) rasterizeMergedSection(split.children[c], m, ctx, acc, tally);
+        if (!findSection(merged.sections, m.prefix)) own.push_back(&m);
+      rasterizeSections(split.children[c], own, ctx, acc, tally);
       for (const auto& q : below[c].beams)
         if (!has(merged.beams, q)) {
           ++tally.beams;
@@ -417,7 +589,9 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
 void rasterizeTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
                        const BranchFilter& filter, GridAccumulator& acc, BeamTally& tally) {
   const MergedBeams merged = refineTriangle(v, ctx, edgeLevels, filter, acc, tally);
-  for (const MergedSection& m : merged.sections) rasterizeMergedSection(v, m, ctx, acc, tally);
+  std::vector<const MergedSection*> all;
+  for (const MergedSection& m : merged.sections) all.push_back(&m);
+  rasterizeSections(v, all, ctx, acc, tally);
   tally.beams += merged.beams.size();
   if (filter.coarse) tally.coarseBeams += merged.beams.size();
 }

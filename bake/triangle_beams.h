@@ -8,6 +8,7 @@
 #include "grid_accumulator.h"
 #include "lightmap.h"
 #include "section_raster.h"
+#include "spectral_response.h"
 
 #include "scene/ray_tracer.h"
 
@@ -86,6 +87,14 @@ struct TriangleContext {
   // Lightmaps (lightmap.h): the receivers, and where this tile's footprints go (null: none).
   const LightmapTargets* lightmaps = nullptr;
   LightmapSplats* splats = nullptr;
+  // Dispersion (issue 14): the wavelength samples rays split into (PathTraceSettings) and the
+  // light's deposit maps (spectral_response.h); empty / null in scenes without dispersion. A
+  // spectral section deposits lightScale (the light's intensity or irradiance) times its map of
+  // the wavelengths it stands for, applied to its throughput, instead of `intensity` times it.
+  const std::vector<double>* wavelengthsNm = nullptr;
+  const SpectralResponse* spectral = nullptr;
+  double lightScale = 0.0;
+  bool spreadWavelengths = true;  // BakeSettings::spreadWavelengths
 };
 
 // Rasterizes every beam of light-image triangle v into acc: its coherent object paths, with up

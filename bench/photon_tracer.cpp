@@ -10,6 +10,7 @@
 #include "bake/receiver_band.h"
 #include "scene/medium.h"
 #include "bake/section_raster.h"
+#include "bake/spectral_response.h"
 #include "bake/track_length.h"
 
 #include "scene/errors.h"
@@ -100,6 +101,8 @@ struct LightEmission {
   uint32_t scramble0 = 0, scramble1 = 0;
   MediumStack startMedia;       // the dielectrics around the light (scene/medium.h)
   Light light;                  // a spot's falloff weights its photons
+  // Dispersion (issue 14): the light's deposit maps (bake/spectral_response.h); null without.
+  std::shared_ptr<const bake::SpectralResponse> spectral;
 
   int coneCount(const Vec3& d) const {
     int m = 0;
@@ -232,10 +235,22 @@ struct PhotonTracer {
     Vec3 dir = normalized(cone.t * (std::cos(phi) * sinTheta) + cone.b * (std::sin(phi) * sinTheta) +
                           cone.axis * cosTheta);
     // A spot's falloff (glTF's, Light::spotFactor) weights the photon, as the baker's rays.
-    const Rgb power = light.intensity * (light.light.spotFactor(dir) * light.solidAngle / (double(light.photonCount) * light.coneCount(dir)));
+    const double photonWeight = light.light.spotFactor(dir) * light.solidAngle / (double(light.photonCount) * light.coneCount(dir));
+    const Rgb power = light.intensity * photonWeight;
 
     Vec3 origin = light.position;
     Rgb throughput(1.0);
+    Rgb photonPower = power;
+    // Dispersion (issue 14): every photon carries a wavelength, uniform over the bake's range; at
+    // its first dispersive refraction its power becomes that wavelength's (the light's deposit
+    // map per nm times the range: the baker's maps integrated over the range, on average), and
+    // from there on it refracts with that wavelength's index, as the baker's split rays do.
+    double wavelength = -1.0;
+    bool spectralPhoton = false;
+    if (light.spectral) {
+      const uint64_t x = splitmix64(splitmix64(seed ^ 0x2545f4914f6cdd1dull) ^ globalIndex);
+      wavelength = light.spectral->minNm() + (light.spectral->maxNm() - light.spectral->minNm()) * toUnit(uint32_t(x >> 32));
+    }
     MediumStack media = light.startMedia;  // the dielectrics the photon is inside (scene/medium.h)
     const int maxEvents = scene.bake.maxSpecularEvents;
     for (int events = 0;; ++events) {
@@ -246,7 +261,7 @@ struct PhotonTracer {
       // integrates the attenuation exactly), and what arrives is attenuated over its length.
       const MediumProperties region = regionMedium(scene, media.region());
       if (!hit) {
-        if (!direct) deposit(origin, origin + dir * escapeDistance, power * throughput, region, out);
+        if (!direct) deposit(origin, origin + dir * escapeDistance, photonPower * throughput, region, out);
         return;
       }
       const Material& material = scene.materialOf(hit->shape);
@@ -254,10 +269,10 @@ struct PhotonTracer {
       if (material.kind == MaterialKind::Diffuse) {
         if (!direct)
           deposit(origin, hit->position + dir * bake::extensionAlongRay(extension, dir.dot(hit->geometricNormal)),
-                  power * throughput, region, out);
+                  photonPower * throughput, region, out);
         return;
       }
-      if (!direct) deposit(origin, hit->position, power * throughput, region, out);
+      if (!direct) deposit(origin, hit->position, photonPower * throughput, region, out);
       throughput = arriving;
       if (events >= maxEvents) return;  // absorbed at the specular hit, as the baker's paths
 
@@ -268,18 +283,26 @@ struct PhotonTracer {
         dir = reflectShaded(dir, n, hit->geometricNormal);
         throughput = throughput * material.reflectance;
       } else {
-        const DielectricSplit split = splitAtDielectric(dir, hit->geometricNormal, n, material.ior);
+        const double ior = wavelength > 0.0 ? material.iorAt(wavelength) : material.ior;
+        const DielectricSplit split = splitAtDielectric(dir, hit->geometricNormal, n, ior);
         // Russian roulette with the Fresnel probability: unit weights, unbiased.
         if (!split.refracted || roulette(globalIndex, events) < split.reflectance) {
           dir = split.reflected;
         } else {
           dir = *split.refracted;
           media.cross(hit->shape, split.entering);
+          if (material.dispersive() && light.spectral && !spectralPhoton) {
+            const double range = light.spectral->maxNm() - light.spectral->minNm();
+            // power * throughput (per channel) becomes intensity * weight * range * map(l) t.
+            throughput = light.spectral->density(wavelength).apply(throughput) * (range * light.light.intensity * photonWeight);
+            photonPower = Rgb(1.0);
+            spectralPhoton = true;
+          }
         }
       }
       if (direct) {
         ++out.specularPhotons;
-        out.specularPower += meanComponent(power * throughput);
+        out.specularPower += meanComponent(photonPower * throughput);
       }
       origin = hit->position;
     }
@@ -362,6 +385,8 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
     e.intensity = pl.intensityRgb();
     e.cones = specularCones(scene, pl.position);
     e.startMedia = mediumStackAt(tracer, pl.position);
+    if (bake::sceneIsDispersive(scene))
+      e.spectral = std::make_shared<const bake::SpectralResponse>(pl, settings.wavelengthMinNm, settings.wavelengthMaxNm);
     for (const Cone& c : e.cones) e.solidAngle += c.solidAngle;
     if (e.cones.empty() || !(e.solidAngle > 0.0) || !(meanComponent(e.intensity) > 0.0)) continue;
     double acc = 0.0;

@@ -19,7 +19,8 @@ namespace caustic::gltf {
 
 // The extensions whose content is mapped; a file may require only these.
 inline const std::set<std::string> kSupportedExtensions = {"KHR_lights_punctual", "KHR_materials_transmission",
-                                                           "KHR_materials_ior", "KHR_materials_volume"};
+                                                           "KHR_materials_ior", "KHR_materials_volume",
+                                                           "KHR_materials_dispersion"};
 
 class GltfReader {
  public:

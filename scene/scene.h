@@ -3,6 +3,8 @@
 // Loading and validation live in scene_json.{h,cpp}; the format is documented in
 // docs/scene-format.md.
 #pragma once
+#include "dispersion.h"
+#include "spectrum.h"
 #include "vec.h"
 
 #include <algorithm>
@@ -17,8 +19,9 @@
 
 namespace caustic {
 
-// Version 2 adds participating media (scene/medium.h); version-1 files are read as before.
-inline constexpr int kSceneFormatVersion = 2;
+// Version 2 adds participating media (scene/medium.h), version 3 dispersion and light spectra
+// (scene/dispersion.h, scene/spectrum.h); older files are read as before.
+inline constexpr int kSceneFormatVersion = 3;
 
 // The smallest voxel size: OpenVDB's transform refuses scales whose cube is below 3e-15 ("Non-zero
 // scale values required"); 1.5e-5^3 = 3.4e-15. The scene loader refuses smaller bake.voxel_size,
@@ -40,6 +43,10 @@ struct Light {
   Vec3 direction{0.0, 0.0, -1.0};   // spot: the cone's axis; directional: where the light goes (unit)
   double intensity = 1.0;           // W/sr (point, spot) or W/m^2 (directional)
   Rgb colour{1.0};
+  // What it emits per wavelength, for dispersion (scene/spectrum.h): the basis spectrum of
+  // `colour` (Kind::Rgb), or a blackbody or table, whose colour `colour` then is
+  // (spectrumColour, mean component 1).
+  LightSpectrum spectrum;
   double innerConeRadians = 0.0;    // spot: full intensity within this angle of the axis
   double outerConeRadians = 0.25 * 3.14159265358979323846;  // spot: no light beyond this angle
   Rgb intensityRgb() const { return colour * intensity; }
@@ -72,6 +79,12 @@ struct Material {
   // The defaults (white, infinite distance) are clear glass.
   Rgb attenuationColour{1.0};
   double attenuationDistance = std::numeric_limits<double>::infinity();
+  // Dielectric: the index as a function of wavelength (scene/dispersion.h); `ior` is then its
+  // value at the Fraunhofer d line. Model::None: the same `ior` at every wavelength.
+  Dispersion dispersion;
+  bool dispersive() const { return kind == MaterialKind::Dielectric && dispersion.dispersive(); }
+  // The index at `nm` (nm <= 0: the d line, `ior`).
+  double iorAt(double nm) const { return dispersive() && nm > 0.0 ? dispersion.ior(nm) : ior; }
   bool isSpecular() const { return kind != MaterialKind::Diffuse; }
   bool absorbs() const {
     return kind == MaterialKind::Dielectric && std::isfinite(attenuationDistance) && attenuationColour != Rgb(1.0);
@@ -218,6 +231,15 @@ struct BakeSettings {
   // least this throughput at one of its corners (0: every path).
   double refinePathThroughput = 0.0;
   int maxSpecularEvents = 8;  // reflections + refractions along one path
+  // Dispersion (issue 14): where a beam meets its first dispersive refraction it splits into
+  // beams for this many wavelengths, evenly spaced over [wavelengthMinNm, wavelengthMaxNm] with
+  // both ends; between neighbouring samples its flux is spread continuously over the wavelengths
+  // (bake/spectral_sections.h). Unused in scenes without dispersive dielectrics.
+  int wavelengthSamples = 8;
+  double wavelengthMinNm = kVisibleMinNm, wavelengthMaxNm = kVisibleMaxNm;
+  // False: each sample deposits its own section for the wavelengths nearest it (the bands the
+  // continuous spread removes; for comparison).
+  bool spreadWavelengths = true;
   // Terminal sections extend this many voxels (along the receiver normal) past the receiver (Fig. 8):
   // half a voxel beyond the default band, so that no band voxel centre lies on the end cap.
   double receiverExtension = 2.5;

@@ -10,7 +10,8 @@
 //   mesh primitives of mode TRIANGLES, TRIANGLE_STRIP, TRIANGLE_FAN [3.7.2.1] with POSITION (float
 //       VEC3) and optional NORMAL and indices [3.7.2.1, 3.6.2] -> world-space triangle meshes;
 //   materials [3.9.2]: KHR_materials_transmission transmissionFactor > 0 -> dielectric with
-//       KHR_materials_ior ior (1.5 when absent, as that extension defines); metallicFactor 1 and
+//       KHR_materials_ior ior (1.5 when absent, as that extension defines), and
+//       KHR_materials_dispersion's dispersion as the Abbe number 20 / dispersion; metallicFactor 1 and
 //       roughnessFactor 0 -> mirror, reflectance = baseColorFactor rgb; otherwise diffuse, albedo =
 //       baseColorFactor rgb. A primitive without material gets the spec's default material
 //       [3.9.6], which is diffuse with albedo 1;
@@ -135,6 +136,18 @@ Material mapMaterial(const tinygltf::Material& g, std::size_t index, GltfReader&
           m.attenuationColour[k] = x;
         }
       }
+    }
+    // KHR_materials_dispersion: dispersion = 20 / V_d (0: none), the Abbe model of
+    // scene/dispersion.h with n_d = the ior, one to one.
+    const double dispersion = extensionNumber(g.extensions, "KHR_materials_dispersion", "dispersion", 0.0);
+    if (!(dispersion >= 0.0 && dispersion <= 20.0))
+      reader.fail(at + "/extensions/KHR_materials_dispersion/dispersion", "expected a number in [0, 20] (20 / V_d), got " + num(dispersion));
+    if (dispersion > 0.0) {
+      if (!(ior > 1.0))
+        reader.fail(at + "/extensions/KHR_materials_ior/ior", "expected an ior > 1 for a dispersive material, got " + num(ior));
+      m.dispersion.model = Dispersion::Model::Abbe;
+      m.dispersion.nd = ior;
+      m.dispersion.abbe = 20.0 / dispersion;
     }
     if (transmission < 1.0)
       reader.warn("partial transmission", at + "/extensions/KHR_materials_transmission/transmissionFactor",

@@ -41,6 +41,11 @@ std::string sceneContentHash(const Scene& scene) {
       h.vec(l.direction);
       h.vec(Vec3(l.innerConeRadians, l.outerConeRadians, 0.0));
     }
+    if (l.spectrum.kind != LightSpectrum::Kind::Rgb) {  // format version 3; RGB lights hash as before
+      h.u64(uint64_t(l.spectrum.kind) + 100);
+      h.f64(l.spectrum.kelvin);
+      for (const auto& e : l.spectrum.table) h.f64(e[0]), h.f64(e[1]);
+    }
   }
   h.u64(scene.materials.size());
   for (const Material& m : scene.materials) {
@@ -51,6 +56,14 @@ std::string sceneContentHash(const Scene& scene) {
     if (m.absorbs()) {  // clear materials hash as they always did
       h.vec(m.attenuationColour);
       h.f64(m.attenuationDistance);
+    }
+    if (m.dispersive()) {  // format version 3; non-dispersive materials hash as before
+      const Dispersion& d = m.dispersion;
+      h.u64(uint64_t(d.model) + 100);
+      for (double x : d.cauchy) h.f64(x);
+      for (double x : d.sellmeierB) h.f64(x);
+      for (double x : d.sellmeierC) h.f64(x);
+      h.f64(d.nd), h.f64(d.abbe);
     }
   }
   h.u64(scene.shapes.size());

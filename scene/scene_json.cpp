@@ -1,4 +1,4 @@
-// Scene JSON loading and validation; the format (versions 1 and 2) is documented in docs/scene-format.md.
+// Scene JSON loading and validation; the format (versions 1 to 3) is documented in docs/scene-format.md.
 //
 // Every error is an InputError that names the file and the place, and unknown keys are errors,
 // never ignored (pbrt-v4 src/pbrt/paramdict.cpp, Mitsuba 3 src/core/xml.cpp):
@@ -43,6 +43,7 @@ constexpr double kParallelSine = 1e-9;          // camera up parallel to the vie
 constexpr int kMaxImageSize = 32768;            // camera width and height
 constexpr int kMaxLightImageResolution = 4096;
 constexpr int kMaxSpecularEvents = 64;
+constexpr int kMaxWavelengthSamples = 64;  // bake.wavelengths.samples
 constexpr int kMaxEyeDepth = 64;
 constexpr int kMaxSamplesPerPixel = 65536;
 constexpr std::size_t kMaxDescribedChars = 60;  // "got ..." is cut after this many bytes
@@ -768,6 +769,33 @@ std::string radiometricRange(const std::string& units) {
 bool rightAngleOrLess(double x) { return x >= 0.0 && x <= 90.0; }
 double coneAngle(const Value& v) { return v.number("an angle in degrees in [0, 90]", rightAngleOrLess) * M_PI / 180.0; }
 
+// A light's spectrum (scene/spectrum.h): {"blackbody": kelvin} or {"table": [[nm, power], ...]}.
+LightSpectrum parseLightSpectrum(const Value& v) {
+  v.object("a light spectrum ({\"blackbody\": kelvin} or {\"table\": [[nm, power], ...]})", {"blackbody", "table"});
+  LightSpectrum s;
+  if (v["blackbody"].present() == v["table"].present())
+    v.expected("one of \"blackbody\" or \"table\"", v["blackbody"].present() ? "both" : "neither");
+  if (v["blackbody"].present()) {
+    s.kind = LightSpectrum::Kind::Blackbody;
+    s.kelvin = v["blackbody"].number("a temperature in [500, 100000] (kelvin)", [](double x) { return x >= 500.0 && x <= 1e5; });
+    return s;
+  }
+  const Value table = v["table"];
+  const std::size_t n = table.array("an array of at least 2 [nm, relative power] pairs", 2);
+  s.kind = LightSpectrum::Kind::Table;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Value e = table[i];
+    if (!e.json().is_array() || e.json().size() != 2) e.expected("a [nm, relative power] pair");
+    const double nm = e[0].number("a wavelength in [300, 1000] (nm)", [](double x) { return x >= 300.0 && x <= 1000.0; });
+    const double p = e[1].number("a relative power in [0, 1e30]", [](double x) { return x >= 0.0 && x <= kMaxRadiometric; });
+    if (!s.table.empty() && !(nm > s.table.back()[0]))
+      e[0].expected("a wavelength greater than the previous entry's (" + describe(Json(s.table.back()[0])) + " nm)");
+    s.table.push_back({nm, p});
+  }
+  if (!(maxComponent(spectrumColour(s)) > 0.0)) table.fail("the spectrum has no power between 380 and 780 nm");
+  return s;
+}
+
 Light parseLight(const Value& v, std::size_t index) {
   if (!v.json().is_object()) v.object("a light", {});
   const std::string type = v["type"].present() ? v["type"].oneOf("a light type", {"point", "spot", "directional"}) : "point";
@@ -776,7 +804,7 @@ Light parseLight(const Value& v, std::size_t index) {
   if (type == "point") keys.insert(keys.end(), {"position", "intensity"});
   if (type == "spot") keys.insert(keys.end(), {"position", "direction", "intensity", "inner_cone_angle", "outer_cone_angle"});
   if (type == "directional") keys.insert(keys.end(), {"direction", "irradiance"});
-  keys.insert(keys.end(), {"colour", "color"});
+  keys.insert(keys.end(), {"colour", "color", "spectrum"});
   v.object("a " + type + " light", keys);
   Light light;
   light.type = type == "spot" ? LightType::Spot : type == "directional" ? LightType::Directional : LightType::Point;
@@ -800,6 +828,11 @@ Light parseLight(const Value& v, std::size_t index) {
   const Value colour = v["colour"], color = v["color"];
   if (colour.present() && color.present()) color.fail("give \"colour\" or its synonym \"color\", not both");
   const Value& given = colour.present() ? colour : color;
+  if (v["spectrum"].present()) {
+    if (given.present()) given.fail("give a light's \"spectrum\" or its colour, not both (a spectrum sets the colour)");
+    light.spectrum = parseLightSpectrum(v["spectrum"]);
+    light.colour = spectrumColour(light.spectrum);
+  }
   if (given.present()) {
     light.colour = given.colour(nonNegative, ">= 0");
     for (int c = 0; c < 3; ++c)
@@ -810,13 +843,55 @@ Light parseLight(const Value& v, std::size_t index) {
   return light;
 }
 
+// A dielectric's dispersion (scene/dispersion.h): {"abbe": V_d} with the material's "ior" as n_d,
+// {"cauchy": {"A", "B"[, "C"]}} or {"sellmeier": {"B": [3], "C": [3]}} (micrometres), which set
+// the ior themselves (n at the d line).
+void parseDispersion(const Value& v, const Value& ior, Material& m) {
+  const std::string what = "a dispersion ({\"abbe\": V_d}, {\"cauchy\": {\"A\", \"B\", \"C\"}} or {\"sellmeier\": {\"B\", \"C\"}})";
+  v.object(what, {"abbe", "cauchy", "sellmeier"});
+  const int given = int(v["abbe"].present()) + int(v["cauchy"].present()) + int(v["sellmeier"].present());
+  if (given != 1) v.expected(what + ", exactly one model", std::to_string(given) + " models");
+  Dispersion& d = m.dispersion;
+  if (v["abbe"].present()) {
+    d.model = Dispersion::Model::Abbe;
+    d.abbe = v["abbe"].number("an Abbe number in [1, 1e4] (V_d; glass 20 to 90)", [](double x) { return x >= 1.0 && x <= 1e4; });
+    if (!(m.ior > 1.0)) ior.expected("an ior > 1 for an Abbe number (n_d)", describe(Json(m.ior)));
+    d.nd = m.ior;
+  } else {
+    if (ior.present()) ior.fail("a Cauchy or Sellmeier dispersion sets the index itself: leave out \"ior\"");
+    if (v["cauchy"].present()) {
+      const Value c = v["cauchy"];
+      c.object("Cauchy coefficients (A, B in um^2, C in um^4)", {"A", "B", "C"});
+      d.model = Dispersion::Model::Cauchy;
+      d.cauchy[0] = c["A"].number("a number (Cauchy A)");
+      d.cauchy[1] = c["B"].number("a number (Cauchy B, um^2)");
+      if (c["C"].present()) d.cauchy[2] = c["C"].number("a number (Cauchy C, um^4)");
+    } else {
+      const Value c = v["sellmeier"];
+      c.object("Sellmeier coefficients (B1..3, C1..3 in um^2)", {"B", "C"});
+      d.model = Dispersion::Model::Sellmeier;
+      const Vec3 b = c["B"].vec3("an array of 3 numbers (B1, B2, B3)", "a finite number");
+      const Vec3 cc = c["C"].vec3("an array of 3 numbers (C1, C2, C3 in um^2)", "a number >= 0", nonNegative);
+      for (int i = 0; i < 3; ++i) d.sellmeierB[size_t(i)] = b[i], d.sellmeierC[size_t(i)] = cc[i];
+    }
+    m.ior = d.ior(kFraunhoferD);
+  }
+  // Every wavelength a bake may sample (bake.wavelengths: 360..830 nm) gets a finite index >= 1.
+  for (int nm = 360; nm <= 830; nm += 5) {
+    const double n = d.ior(nm);
+    if (!std::isfinite(n) || n < 1.0 || n > 10.0)
+      v.fail("the dispersion gives an index of " + describe(Json(n)) + " at " + std::to_string(nm) +
+             " nm; it must be finite and in [1, 10] over 360..830 nm");
+  }
+}
+
 Material parseMaterial(const Value& v) {
   v.object("a material", {"name", "type", "albedo", "reflectance", "ior", "attenuation_colour", "attenuation_color",
-                           "attenuation_distance"});  // typos first
+                           "attenuation_distance", "dispersion"});  // typos first
   const std::string type = v["type"].oneOf("a material type", {"diffuse", "mirror", "dielectric", "interface"});
   const std::map<std::string, std::vector<std::string>> parameters = {
       {"diffuse", {"albedo"}}, {"mirror", {"reflectance"}}, {"interface", {}},
-      {"dielectric", {"ior", "attenuation_colour", "attenuation_color", "attenuation_distance"}}};
+      {"dielectric", {"ior", "attenuation_colour", "attenuation_color", "attenuation_distance", "dispersion"}}};
   std::vector<std::string> keys = {"name", "type"};
   for (const std::string& k : parameters.at(type)) keys.push_back(k);
   v.object("a " + type + " material", keys);
@@ -850,6 +925,7 @@ Material parseMaterial(const Value& v) {
     if (given.present() != v["attenuation_distance"].present())
       (given.present() ? v["attenuation_distance"] : given)
           .fail("absorbing glass needs both attenuation_colour and attenuation_distance");
+    if (v["dispersion"].present()) parseDispersion(v["dispersion"], v["ior"], m);
   }
   return m;
 }
@@ -881,7 +957,7 @@ BakeSettings parseBake(const Value& v) {
                                  "refine_angle_degrees", "refine_flux_ratio", "refine_flux_variation", "max_beam_width_voxels", "min_beam_width_voxels",
                                  "edge_refine_levels", "boundary_bisections", "refine_path_throughput", "flux_cutoff", "flux_model", "tolerance", "weak_branch_throughput",
                                  "max_specular_events", "receiver_extension_voxels", "narrow_band_voxels",
-                                 "memory_limit_gib"});
+                                 "memory_limit_gib", "wavelengths"});
   BakeSettings b;
   if (const Value bounds = v["bounds"]; bounds.present()) {
     const std::string what = "\"auto\" or an object {\"min\": [x, y, z], \"max\": [x, y, z]}";
@@ -965,6 +1041,20 @@ BakeSettings parseBake(const Value& v) {
   if (v["memory_limit_gib"].present()) {
     b.memoryLimitGiB = v["memory_limit_gib"].number("a number > 0 (GiB)", positive);
   }
+  if (const Value w = v["wavelengths"]; w.present()) {
+    w.object("the wavelength samples of dispersion", {"samples", "min_nm", "max_nm", "spread"});
+    if (w["spread"].present()) {
+      if (!w["spread"].json().is_boolean()) w["spread"].expected("true or false");
+      b.spreadWavelengths = w["spread"].json().get<bool>();
+    }
+    if (w["samples"].present()) b.wavelengthSamples = w["samples"].integer(2, kMaxWavelengthSamples);
+    auto visible = [](double x) { return x >= 360.0 && x <= 830.0; };
+    if (w["min_nm"].present()) b.wavelengthMinNm = w["min_nm"].number("a wavelength in [360, 830] (nm)", visible);
+    if (w["max_nm"].present()) b.wavelengthMaxNm = w["max_nm"].number("a wavelength in [360, 830] (nm)", visible);
+    if (!(b.wavelengthMaxNm > b.wavelengthMinNm))
+      w["max_nm"].expected("a wavelength greater than min_nm (" + describe(Json(b.wavelengthMinNm)) + " nm)",
+                           describe(Json(b.wavelengthMaxNm)));
+  }
   return b;
 }
 
@@ -1008,11 +1098,11 @@ Scene buildScene(const Json& doc, const JsonReader& reader, const fs::path& base
 
   // The version first, so that a file written for another version fails with that message.
   const std::string version = std::to_string(kSceneFormatVersion);
-  const std::string versionWhat = "format version 1 or " + version + " (\"version\": " + version + ")";
+  const std::string versionWhat = "format version 1 to " + version + " (\"version\": " + version + ")";
   const Value v = root["version"];
   if (!v.present() || !v.json().is_number()) v.expected(versionWhat);
   const double fileVersion = v.json().get<double>();
-  if (fileVersion != 1 && fileVersion != kSceneFormatVersion) {
+  if (fileVersion != 1 && fileVersion != 2 && fileVersion != kSceneFormatVersion) {
     v.expected(versionWhat, describe(v.json()) + " (this program reads versions 1 to " + version + ")");
   }
   root.object("the scene", {"version", "lights", "materials", "media", "medium", "shapes", "camera", "bake", "render"});
@@ -1020,6 +1110,21 @@ Scene buildScene(const Json& doc, const JsonReader& reader, const fs::path& base
   for (const char* key : {"media", "medium"})
     if (fileVersion == 1 && root[key].present())
       root[key].fail("participating media need \"version\": 2 (this file says version 1)");
+  // Dispersion and light spectra came with version 3.
+  if (fileVersion < 3) {
+    const std::string says = " (this file says version " + describe(v.json()) + ")";
+    auto refuse = [&](const Value& at, const std::string& what) { at.fail(what + " need \"version\": 3" + says); };
+    if (root["lights"].present() && root["lights"].json().is_array())
+      for (std::size_t i = 0; i < root["lights"].json().size(); ++i)
+        if (root["lights"][i].json().is_object() && root["lights"][i]["spectrum"].present())
+          refuse(root["lights"][i]["spectrum"], "light spectra");
+    if (root["materials"].present() && root["materials"].json().is_array())
+      for (std::size_t i = 0; i < root["materials"].json().size(); ++i)
+        if (root["materials"][i].json().is_object() && root["materials"][i]["dispersion"].present())
+          refuse(root["materials"][i]["dispersion"], "dispersive materials");
+    if (root["bake"].present() && root["bake"].json().is_object() && root["bake"]["wavelengths"].present())
+      refuse(root["bake"]["wavelengths"], "wavelength samples");
+  }
 
   Scene scene;
   const Value lights = root["lights"];

@@ -516,14 +516,14 @@ TEST(SceneJsonErrors, MaterialNamesAreUnique) {
 
 TEST(SceneJsonErrors, BadVersion) {
   Json j = baseScene();
-  j["version"] = 3;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 or 2 (\"version\": 2), got 3 (this program reads versions 1 to 2)");
+  j["version"] = 4;
+  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 to 3 (\"version\": 3), got 4 (this program reads versions 1 to 3)");
   j["version"] = "1";
-  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 or 2 (\"version\": 2), got \"1\"");
+  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 to 3 (\"version\": 3), got \"1\"");
   j.erase("version");
-  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 or 2 (\"version\": 2), got nothing");
+  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 to 3 (\"version\": 3), got nothing");
   // The version is checked before anything else, so a future format fails with the version message.
-  EXPECT_CONTAINS(errorOfText(R"({"version": 3, "emitters": []})"), "/version: expected format version 1 or 2");
+  EXPECT_CONTAINS(errorOfText(R"({"version": 4, "emitters": []})"), "/version: expected format version 1 to 3");
 }
 
 // Version 2: participating media (scene/medium.h). Version-1 files read as before.

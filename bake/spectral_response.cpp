@@ -1,0 +1,94 @@
+// Per-light spectral deposit maps; see spectral_response.h.
+#include "spectral_response.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace caustic::bake {
+
+bool sceneIsDispersive(const Scene& scene) {
+  for (const Shape& s : scene.shapes)
+    if (scene.materials[size_t(s.material)].dispersive()) return true;
+  return false;
+}
+
+std::vector<double> wavelengthSamples(const BakeSettings& settings) {
+  const int n = std::max(2, settings.wavelengthSamples);
+  std::vector<double> nm(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i)
+    nm[size_t(i)] = settings.wavelengthMinNm + (settings.wavelengthMaxNm - settings.wavelengthMinNm) * i / (n - 1);
+  return nm;
+}
+
+std::pair<double, double> sampleCell(const std::vector<double>& samplesNm, int w) {
+  const size_t i = size_t(w);
+  const double lo = i == 0 ? samplesNm.front() : 0.5 * (samplesNm[i - 1] + samplesNm[i]);
+  const double hi = i + 1 == samplesNm.size() ? samplesNm.back() : 0.5 * (samplesNm[i] + samplesNm[i + 1]);
+  return {lo, hi};
+}
+
+std::vector<Rgb> wavelengthShares(const std::vector<double>& samplesNm) {
+  Light white;  // colour (1, 1, 1): a flat spectrum
+  const SpectralResponse response(white, samplesNm.front(), samplesNm.back());
+  std::vector<Rgb> shares;
+  for (size_t w = 0; w < samplesNm.size(); ++w) {
+    const auto [lo, hi] = sampleCell(samplesNm, int(w));
+    shares.push_back(response.between(lo, hi).apply(Rgb(1.0)));  // the whole range gives (1, 1, 1)
+  }
+  return shares;
+}
+
+SpectralResponse::SpectralResponse(const Light& light, double minNm, double maxNm) : min_(minNm), max_(maxNm) {
+  const int n = std::max(1, int(std::ceil(maxNm - minNm)));  // about 1 nm
+  step_ = (maxNm - minNm) / n;
+  auto s = [&](double nm) { return light.spectrum.at(nm, light.colour); };
+  // The per-light white balance: integral of r s_L per channel over the range (trapezoid).
+  Rgb total(0.0);
+  for (int i = 0; i <= n; ++i) {
+    const double nm = minNm + i * step_;
+    total += srgbResponse(nm) * (s(nm) * step_ * (i == 0 || i == n ? 0.5 : 1.0));
+  }
+  Rgb balance(0.0);
+  for (int c = 0; c < 3; ++c) balance[c] = total[c] > 0.0 ? light.colour[c] / total[c] : 0.0;
+  auto integrand = [&](double nm) {
+    const Rgb r = srgbResponse(nm) * s(nm);
+    const Rgb rl(r.x() * balance.x(), r.y() * balance.y(), r.z() * balance.z());
+    const Rgb b = spectralBasis(nm);
+    ColourMap m;
+    for (int j = 0; j < 3; ++j) m.column[size_t(j)] = rl * b[j];
+    return m;
+  };
+  cumulative_.resize(size_t(n) + 1);
+  ColourMap previous = integrand(minNm);
+  for (int i = 1; i <= n; ++i) {
+    const ColourMap next = integrand(minNm + i * step_);
+    for (size_t j = 0; j < 3; ++j)
+      cumulative_[size_t(i)].column[j] = cumulative_[size_t(i) - 1].column[j] + (previous.column[j] + next.column[j]) * (0.5 * step_);
+    previous = next;
+  }
+}
+
+ColourMap SpectralResponse::cumulative(double nm) const {
+  const double x = std::clamp((nm - min_) / step_, 0.0, double(cumulative_.size() - 1));
+  const size_t i = std::min(size_t(x), cumulative_.size() - 2);
+  const double f = x - double(i);
+  ColourMap m;
+  for (size_t j = 0; j < 3; ++j) m.column[j] = cumulative_[i].column[j] * (1.0 - f) + cumulative_[i + 1].column[j] * f;
+  return m;
+}
+
+ColourMap SpectralResponse::density(double nm) const {
+  const double a = std::max(min_, nm - 0.5 * step_), b = std::min(max_, nm + 0.5 * step_);
+  ColourMap m = between(a, b);
+  for (Rgb& c : m.column) c /= std::max(1e-300, b - a);
+  return m;
+}
+
+ColourMap SpectralResponse::between(double a, double b) const {
+  const ColourMap hi = cumulative(b), lo = cumulative(a);
+  ColourMap m;
+  for (size_t j = 0; j < 3; ++j) m.column[j] = hi.column[j] - lo.column[j];
+  return m;
+}
+
+}  // namespace caustic::bake

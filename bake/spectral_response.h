@@ -1,0 +1,61 @@
+// What each wavelength of a dispersed beam deposits into the RGB grids (issue 14; the seed
+// paper's section 4.3 samples wavelengths "according to the spectrum of the light in the beam").
+//
+// A light emits s_L(l) per wavelength (scene/spectrum.h: the basis spectrum of its RGB colour, or
+// its blackbody or table). A wavelength l carrying RGB throughput t (the path's Fresnel and
+// mirror factors; grey through clear glass) deposits the colour
+//     r_L(l) s_L(l) (B(l) . t),   r_L(l) = diag(colour_L / integral r s_L) r(l),
+// r the CIE 1931 response through the sRGB matrix (negative lobes clipped, scene/spectrum.h), B the
+// RGB basis (t read as a spectrum, 1 for grey) and r_L the response white-balanced per light, so
+// that through grey paths the wavelengths sum to exactly the light's colour (integral r_L s_L =
+// colour_L): a beam that splits and stays together deposits the colour it had before splitting.
+// SpectralResponse tabulates the cumulative integral of that 3x3 map over the bake's range at
+// about 1 nm and returns it over any interval: sub-intervals always add up to the whole.
+#pragma once
+#include "scene/scene.h"
+
+#include <array>
+#include <utility>
+#include <vector>
+
+namespace caustic::bake {
+
+// A linear map RGB throughput -> RGB deposit: column j is what channel j of the throughput gives.
+struct ColourMap {
+  std::array<Rgb, 3> column{Rgb(0.0), Rgb(0.0), Rgb(0.0)};
+  Rgb apply(const Rgb& t) const { return column[0] * t.x() + column[1] * t.y() + column[2] * t.z(); }
+};
+
+// Whether any dielectric of the scene disperses (else a bake does no spectral work at all).
+bool sceneIsDispersive(const Scene& scene);
+
+// The bake's wavelength samples: BakeSettings::wavelengthSamples evenly spaced over
+// [wavelengthMinNm, wavelengthMaxNm], both ends included.
+std::vector<double> wavelengthSamples(const BakeSettings& settings);
+
+// Each sample's share of each colour channel of a white light, over the interval it stands for
+// alone (sampleCell): the weights of the reflection shared by all wavelengths where a ray splits
+// (light_paths.cpp). Each channel's shares sum to 1.
+std::vector<Rgb> wavelengthShares(const std::vector<double>& samplesNm);
+
+// The interval sample w stands for alone: half-way to its neighbours, the range's ends at the ends.
+std::pair<double, double> sampleCell(const std::vector<double>& samplesNm, int w);
+
+class SpectralResponse {
+ public:
+  SpectralResponse(const Light& light, double minNm, double maxNm);
+  // The deposit map of the wavelengths in [a, b] (clamped to the range).
+  ColourMap between(double a, double b) const;
+  // The map per nanometre at `nm` (the derivative of the cumulative map; the photon baseline's
+  // wavelength-per-photon deposits, which average to `between` over the range).
+  ColourMap density(double nm) const;
+  double minNm() const { return min_; }
+  double maxNm() const { return max_; }
+
+ private:
+  ColourMap cumulative(double nm) const;
+  double min_, max_, step_;
+  std::vector<ColourMap> cumulative_;  // at min_ + i step_
+};
+
+}  // namespace caustic::bake
