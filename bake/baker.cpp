@@ -89,10 +89,14 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   // Dispersion (issue 14): wavelength samples and each light's deposit maps, only where a
   // dielectric disperses (the others do no spectral work at all).
   std::vector<SpectralResponse> spectral;
+  std::vector<std::vector<Rgb>> lightShares;  // per light (EmittedRay::wavelengthShares)
   if (sceneIsDispersive(scene)) {
     traceSettings.wavelengthsNm = wavelengthSamples(settings);
     traceSettings.wavelengthShares = wavelengthShares(traceSettings.wavelengthsNm);
-    for (const Light& l : scene.lights) spectral.emplace_back(l, settings.wavelengthMinNm, settings.wavelengthMaxNm);
+    for (const Light& l : scene.lights) {
+      spectral.emplace_back(l, settings.wavelengthMinNm, settings.wavelengthMaxNm);
+      lightShares.push_back(wavelengthShares(traceSettings.wavelengthsNm, l));
+    }
   }
 
   // Lightmaps: their receivers are resolved before any tracing (a wrong name fails at once).
@@ -118,6 +122,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   // tile in step 3.
   std::vector<LightEmitter> emitters;
   for (const Light& light : scene.lights) emitters.emplace_back(scene, light, &tracer);
+  for (size_t l = 0; l < lightShares.size(); ++l) emitters[l].setWavelengthShares(&lightShares[l]);
   std::vector<AdaptiveLightImage> images;
   {
     Progress progress("caustic-bake: light image", uint64_t(scene.lights.size()) * 6, !options.quiet);

@@ -71,8 +71,8 @@ double LightEmitter::measure(const Vec3& a, const Vec3& b, const Vec3& c) const 
 
 EmittedRay LightEmitter::ray(const Vec3& coordinate) const {
   // A directional light's rays start on a plane upstream of every shape (in the air).
-  if (directional()) return {coordinate, rect_.direction, Rgb(1.0), true, MediumStack{}};
-  return {light_.position, coordinate, Rgb(light_.spotFactor(coordinate)), false, startMedia_};
+  if (directional()) return {coordinate, rect_.direction, Rgb(1.0), true, MediumStack{}, wavelengthShares_};
+  return {light_.position, coordinate, Rgb(light_.spotFactor(coordinate)), false, startMedia_, wavelengthShares_};
 }
 
 namespace {

@@ -49,6 +49,9 @@ class LightEmitter {
   Rgb emission() const { return light_.intensityRgb(); }
   // The supporting ray through a coordinate.
   EmittedRay ray(const Vec3& coordinate) const;
+  // Dispersion: the light's wavelength shares its rays carry (EmittedRay::wavelengthShares); the
+  // vector must outlive the emitter's use.
+  void setWavelengthShares(const std::vector<Rgb>* shares) { wavelengthShares_ = shares; }
   void trace(const RayTracer& tracer, const Vec3& coordinate, const PathTraceSettings& settings,
              std::vector<LightPath>& paths) const {
     traceEmittedRay(tracer, ray(coordinate), settings, paths);
@@ -76,6 +79,7 @@ class LightEmitter {
 
  private:
   Light light_;
+  const std::vector<Rgb>* wavelengthShares_ = nullptr;
   std::vector<DirectionCone> cones_;  // point and spot: the specular shapes' cones
   std::vector<Disc> discs_;           // directional
   Rectangle rect_{};

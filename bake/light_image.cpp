@@ -75,19 +75,39 @@ FaceMask coneCellMask(const std::vector<DirectionCone>& cones, const CubeFace& f
   mask.resolution = resolution;
   mask.cellActive.assign(size_t(resolution) * resolution, 0);
   // A cell is active when its cone meets a specular shape's cone, with one cell to spare.
-  for (int j = 0; j < resolution && !cones.empty(); ++j) {
-    for (int i = 0; i < resolution; ++i) {
-      const DirectionCone cell = cellCone(face, resolution, i, j);
-      if (within && !conesMeet(cell, *within, cell.halfAngle)) continue;
-      for (const DirectionCone& cone : cones) {
-        if (conesMeet(cell, cone, cell.halfAngle)) {
-          mask.cellActive[size_t(j) * resolution + i] = 1;
-          ++mask.activeCells;
-          break;
-        }
+  auto test = [&](int i, int j) {
+    const DirectionCone cell = cellCone(face, resolution, i, j);
+    if (within && !conesMeet(cell, *within, cell.halfAngle)) return;
+    for (const DirectionCone& cone : cones) {
+      if (conesMeet(cell, cone, cell.halfAngle)) {
+        mask.cellActive[size_t(j) * resolution + i] = 1;
+        ++mask.activeCells;
+        break;
       }
     }
+  };
+  if (cones.empty()) return mask;
+  // Blocks of kBlock x kBlock cells are skipped whole where the block's cone, with the block's
+  // own half-angle to spare, meets none of the cones (a cell inside it could not either: its
+  // axis lies within the block's half-angle minus its own of the block's). A 2048 light image of
+  // a narrow spot tests 1/256 of its 25M cells.
+  constexpr int kBlock = 16;
+  if (resolution % kBlock != 0 || resolution < 4 * kBlock) {
+    for (int j = 0; j < resolution; ++j)
+      for (int i = 0; i < resolution; ++i) test(i, j);
+    return mask;
   }
+  const int blocks = resolution / kBlock;
+  for (int bj = 0; bj < blocks; ++bj)
+    for (int bi = 0; bi < blocks; ++bi) {
+      const DirectionCone block = cellCone(face, blocks, bi, bj);
+      if (within && !conesMeet(block, *within, block.halfAngle)) continue;
+      bool any = false;
+      for (const DirectionCone& cone : cones) any = any || conesMeet(block, cone, block.halfAngle);
+      if (!any) continue;
+      for (int j = bj * kBlock; j < (bj + 1) * kBlock; ++j)
+        for (int i = bi * kBlock; i < (bi + 1) * kBlock; ++i) test(i, j);
+    }
   return mask;
 }
 

@@ -39,6 +39,7 @@ struct Tracer {
   double minThroughput;  // settings.minThroughput times the emitted ray's weight
   bool planeWaveSource;  // a directional light: its rays start as a plane wave
   bool attenuating = sceneHasAttenuatingRegions(rt.scene());  // else no region bookkeeping at all
+  const std::vector<Rgb>* shares = nullptr;  // the light's wavelength shares (EmittedRay)
 
   // A node, and in scenes that attenuate its NodeMedium; popNode undoes it.
   void pushNode(LightPath& path, const PathNode& node, const Rgb& mediaT, int32_t region = NodeMedium::kClearRegion) {
@@ -131,7 +132,7 @@ struct Tracer {
       Rgb reflectance(0.0);
       for (size_t w = 0; w < lambdas.size(); ++w) {
         splits.push_back(splitAtDielectric(dir, hit->geometricNormal, n, material.iorAt(lambdas[w])));
-        reflectance += settings.wavelengthShares[w] * splits.back().reflectance;
+        reflectance += (shares ? (*shares)[w] : settings.wavelengthShares[w]) * splits.back().reflectance;
       }
       branch(PathEvent::DielectricReflect, splits[0].reflected, throughput * reflectance,
              reflectWavefront(arriving, surface, splits[0].reflected), media);
@@ -170,6 +171,7 @@ void traceEmittedRay(const RayTracer& tracer, const EmittedRay& ray, const PathT
                      std::vector<LightPath>& paths) {
   LightPath path;
   Tracer t{tracer, settings, paths, settings.minThroughput * maxComponent(ray.weight), ray.planeWave};
+  t.shares = ray.wavelengthShares;
   t.follow(path, ray.origin, ray.direction, ray.weight, Wavefront{}, 0, ray.media, Rgb(1.0), -1);
 }
 

@@ -149,6 +149,9 @@ struct EmittedRay {
   Rgb weight{1.0};
   bool planeWave = false;
   MediumStack media;  // the dielectric shapes the ray starts inside (scene/medium.h)
+  // Dispersion: the light's own wavelength shares (spectral_response.h), which replace
+  // PathTraceSettings::wavelengthShares for its rays; null: those.
+  const std::vector<Rgb>* wavelengthShares = nullptr;
 };
 
 // Traces an emitted ray and appends every path that meets at least one specular surface to

@@ -27,16 +27,21 @@ std::pair<double, double> sampleCell(const std::vector<double>& samplesNm, int w
   return {lo, hi};
 }
 
-std::vector<Rgb> wavelengthShares(const std::vector<double>& samplesNm) {
-  Light white;  // colour (1, 1, 1): a flat spectrum
-  const SpectralResponse response(white, samplesNm.front(), samplesNm.back());
+std::vector<Rgb> wavelengthShares(const std::vector<double>& samplesNm, const Light& light) {
+  const SpectralResponse response(light, samplesNm.front(), samplesNm.back());
   std::vector<Rgb> shares;
   for (size_t w = 0; w < samplesNm.size(); ++w) {
     const auto [lo, hi] = sampleCell(samplesNm, int(w));
-    shares.push_back(response.between(lo, hi).apply(Rgb(1.0)));  // the whole range gives (1, 1, 1)
+    const Rgb m = response.between(lo, hi).apply(Rgb(1.0));  // the whole range gives the colour
+    Rgb share;
+    for (int c = 0; c < 3; ++c)
+      share[c] = light.colour[c] > 0.0 ? m[c] / light.colour[c] : 1.0 / double(samplesNm.size());
+    shares.push_back(share);
   }
   return shares;
 }
+
+std::vector<Rgb> wavelengthShares(const std::vector<double>& samplesNm) { return wavelengthShares(samplesNm, Light{}); }
 
 SpectralResponse::SpectralResponse(const Light& light, double minNm, double maxNm) : min_(minNm), max_(maxNm) {
   const int n = std::max(1, int(std::ceil(maxNm - minNm)));  // about 1 nm
@@ -52,18 +57,13 @@ SpectralResponse::SpectralResponse(const Light& light, double minNm, double maxN
   for (int c = 0; c < 3; ++c) balance[c] = total[c] > 0.0 ? light.colour[c] / total[c] : 0.0;
   auto integrand = [&](double nm) {
     const Rgb r = srgbResponse(nm) * s(nm);
-    const Rgb rl(r.x() * balance.x(), r.y() * balance.y(), r.z() * balance.z());
-    const Rgb b = spectralBasis(nm);
-    ColourMap m;
-    for (int j = 0; j < 3; ++j) m.column[size_t(j)] = rl * b[j];
-    return m;
+    return Rgb(r.x() * balance.x(), r.y() * balance.y(), r.z() * balance.z());
   };
   cumulative_.resize(size_t(n) + 1);
-  ColourMap previous = integrand(minNm);
+  Rgb previous = integrand(minNm);
   for (int i = 1; i <= n; ++i) {
-    const ColourMap next = integrand(minNm + i * step_);
-    for (size_t j = 0; j < 3; ++j)
-      cumulative_[size_t(i)].column[j] = cumulative_[size_t(i) - 1].column[j] + (previous.column[j] + next.column[j]) * (0.5 * step_);
+    const Rgb next = integrand(minNm + i * step_);
+    cumulative_[size_t(i)].weight = cumulative_[size_t(i) - 1].weight + (previous + next) * (0.5 * step_);
     previous = next;
   }
 }
@@ -72,22 +72,22 @@ ColourMap SpectralResponse::cumulative(double nm) const {
   const double x = std::clamp((nm - min_) / step_, 0.0, double(cumulative_.size() - 1));
   const size_t i = std::min(size_t(x), cumulative_.size() - 2);
   const double f = x - double(i);
-  ColourMap m;
-  for (size_t j = 0; j < 3; ++j) m.column[j] = cumulative_[i].column[j] * (1.0 - f) + cumulative_[i + 1].column[j] * f;
-  return m;
+  return {cumulative_[i].weight * (1.0 - f) + cumulative_[i + 1].weight * f};
 }
 
 ColourMap SpectralResponse::density(double nm) const {
   const double a = std::max(min_, nm - 0.5 * step_), b = std::min(max_, nm + 0.5 * step_);
   ColourMap m = between(a, b);
-  for (Rgb& c : m.column) c /= std::max(1e-300, b - a);
+  m.weight /= std::max(1e-300, b - a);
   return m;
 }
 
 ColourMap SpectralResponse::between(double a, double b) const {
   const ColourMap hi = cumulative(b), lo = cumulative(a);
   ColourMap m;
-  for (size_t j = 0; j < 3; ++j) m.column[j] = hi.column[j] - lo.column[j];
+  // The integrand is >= 0 (clipped response, spectra >= 0): differences of equal cumulative
+  // values that interpolation rounds apart are clamped to 0, not left at -1e-18.
+  for (int c = 0; c < 3; ++c) m.weight[c] = std::max(0.0, hi.weight[c] - lo.weight[c]);
   return m;
 }
 

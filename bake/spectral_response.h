@@ -3,13 +3,15 @@
 //
 // A light emits s_L(l) per wavelength (scene/spectrum.h: the basis spectrum of its RGB colour, or
 // its blackbody or table). A wavelength l carrying RGB throughput t (the path's Fresnel and
-// mirror factors; grey through clear glass) deposits the colour
-//     r_L(l) s_L(l) (B(l) . t),   r_L(l) = diag(colour_L / integral r s_L) r(l),
-// r the CIE 1931 response through the sRGB matrix (negative lobes clipped, scene/spectrum.h), B the
-// RGB basis (t read as a spectrum, 1 for grey) and r_L the response white-balanced per light, so
-// that through grey paths the wavelengths sum to exactly the light's colour (integral r_L s_L =
-// colour_L): a beam that splits and stays together deposits the colour it had before splitting.
-// SpectralResponse tabulates the cumulative integral of that 3x3 map over the bake's range at
+// mirror factors; grey through clear glass) deposits, per channel c,
+//     r_L,c(l) s_L(l) t_c,   r_L(l) = diag(colour_L / integral r s_L) r(l),
+// r the CIE 1931 response through the sRGB matrix (negative lobes clipped, scene/spectrum.h) and
+// r_L that response white-balanced per light, so that the wavelengths add up to exactly the
+// light's colour (integral r_L s_L = colour_L): a beam that splits and stays together deposits
+// the colour it had before splitting, and every channel's power is conserved through the split
+// whatever the throughput (reading an RGB throughput as a spectrum through the basis would mix
+// channels and create or lose up to 0.3% of the power in the stress suite's strongly dispersive
+// glass). SpectralResponse tabulates the cumulative integral of r_L s_L over the bake's range at
 // about 1 nm and returns it over any interval: sub-intervals always add up to the whole.
 #pragma once
 #include "scene/scene.h"
@@ -20,10 +22,10 @@
 
 namespace caustic::bake {
 
-// A linear map RGB throughput -> RGB deposit: column j is what channel j of the throughput gives.
+// The map RGB throughput -> RGB deposit of a wavelength interval: a weight per channel.
 struct ColourMap {
-  std::array<Rgb, 3> column{Rgb(0.0), Rgb(0.0), Rgb(0.0)};
-  Rgb apply(const Rgb& t) const { return column[0] * t.x() + column[1] * t.y() + column[2] * t.z(); }
+  Rgb weight{0.0};
+  Rgb apply(const Rgb& t) const { return Rgb(weight.x() * t.x(), weight.y() * t.y(), weight.z() * t.z()); }
 };
 
 // Whether any dielectric of the scene disperses (else a bake does no spectral work at all).
@@ -37,6 +39,9 @@ std::vector<double> wavelengthSamples(const BakeSettings& settings);
 // alone (sampleCell): the weights of the reflection shared by all wavelengths where a ray splits
 // (light_paths.cpp). Each channel's shares sum to 1.
 std::vector<Rgb> wavelengthShares(const std::vector<double>& samplesNm);
+// The same for a light's own spectrum and colour (its colour maps; a channel the light does not
+// emit gets equal shares): the baker's per-light weights, which keep the split power exact.
+std::vector<Rgb> wavelengthShares(const std::vector<double>& samplesNm, const Light& light);
 
 // The interval sample w stands for alone: half-way to its neighbours, the range's ends at the ends.
 std::pair<double, double> sampleCell(const std::vector<double>& samplesNm, int w);

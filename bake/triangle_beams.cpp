@@ -481,21 +481,30 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
                               const BranchFilter& filter, GridAccumulator& acc, BeamTally& tally) {
   const double solidAngle = ctx.emitter.measure(v[0].coordinate, v[1].coordinate, v[2].coordinate);
   const double iOmegaMean = meanComponent(ctx.intensity * solidAngle);
-  auto power = [&](const LightPath& p) {
-    const int w = ctx.spectral ? prefixWavelength(p.objectPath) : -1;
-    if (w >= 0) return solidAngle * meanComponent(spectralEmission(ctx, w, p.nodes.back().throughput));
-    return iOmegaMean * meanComponent(p.nodes.back().throughput);
+  // The power of a path's throughput t over the triangle (W). In dispersive scenes per channel
+  // (the reflection shared by the wavelengths has a reflectance per channel, and the samples'
+  // colour maps weigh channels differently), so that a split conserves the tallied power.
+  auto powerOf = [&](const LightPath& p, const Rgb& t) {
+    if (!ctx.spectral) return iOmegaMean * meanComponent(t);
+    const int w = prefixWavelength(p.objectPath);
+    if (w >= 0) return solidAngle * meanComponent(spectralEmission(ctx, w, t));
+    return solidAngle * meanComponent(Rgb(ctx.intensity.x() * t.x(), ctx.intensity.y() * t.y(), ctx.intensity.z() * t.z()));
   };
+  auto power = [&](const LightPath& p) { return powerOf(p, p.nodes.back().throughput); };
 
   // A vertex's path that another vertex lacks cannot form a beam (paper 5.2): its third of the
   // triangle's power is lost unless edge refinement recovers it. Only the paths this triangle
   // owns count (a claimed weak branch belongs to its cell's coarse fan, and is coherent there).
-  double incoherentThroughput = 0.0;
+  double incoherentThroughput = 0.0, incoherentSpectral = 0.0;
   for (int r = 0; r < 3; ++r)
     for (const LightPath& p : *v[r].paths)
-      if (filter.owns(p) && (!findSamePath(*v[(r + 1) % 3].paths, p) || !findSamePath(*v[(r + 2) % 3].paths, p)))
+      if (filter.owns(p) && (!findSamePath(*v[(r + 1) % 3].paths, p) || !findSamePath(*v[(r + 2) % 3].paths, p))) {
         incoherentThroughput += meanComponent(criterionThroughputAtEnd(p)) *
                                 (ctx.spectral ? spectralShare(ctx, prefixWavelength(p.objectPath)) : 1.0);
+        if (ctx.spectral) incoherentSpectral += powerOf(p, criterionThroughputAtEnd(p));
+      }
+  // The incoherent power (W): a third of the triangle's for each such path.
+  const double incoherentW = ctx.spectral ? incoherentSpectral / 3.0 : iOmegaMean * incoherentThroughput / 3.0;
   MergedBeams merged;
   if (edgeLevels > 0 && incoherentThroughput / 3.0 >= kEdgeRefineMinThroughput) {
     SplitChildren split;
@@ -539,8 +548,8 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
     }
     return merged;
   }
-  tally.incoherentPower += iOmegaMean * incoherentThroughput / 3.0;
-  tally.incoherentPerLight[ctx.light] += iOmegaMean * incoherentThroughput / 3.0;
+  tally.incoherentPower += incoherentW;
+  tally.incoherentPerLight[ctx.light] += incoherentW;
 
   // A leaf. The paths of one ray form a tree: paths that share an object-path prefix share its
   // sections (the chord inside a glass sphere is the prefix of both the refract-out and the
@@ -578,7 +587,7 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
   if (incoherentThroughput > 0.0 && edgeLevels != kSliver)
     depositIncoherentRays(v, merged.sections, ctx, filter, solidAngle, acc, tally);
   else if (incoherentThroughput > 0.0) {
-    tally.lostPower += iOmegaMean * incoherentThroughput / 3.0;
+    tally.lostPower += incoherentW;
   }
   return merged;
 }

@@ -384,6 +384,18 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
     e.position = pl.position;
     e.intensity = pl.intensityRgb();
     e.cones = specularCones(scene, pl.position);
+    // A spot narrower than a shape's cone emits only inside its own cone: that cone covers every
+    // direction both lit and toward the shape, so photons there are unbiased (their weight is the
+    // falloff over the cones holding them) and none is spent where the falloff is 0.
+    if (pl.type == LightType::Spot) {
+      Cone spot;
+      spot.axis = pl.direction;
+      spot.cosHalfAngle = std::cos(pl.outerConeRadians);
+      orthonormalBasis(spot.axis, spot.t, spot.b);
+      spot.solidAngle = 2.0 * M_PI * (1.0 - spot.cosHalfAngle);
+      for (Cone& c : e.cones)
+        if (spot.cosHalfAngle > c.cosHalfAngle) c = spot;
+    }
     e.startMedia = mediumStackAt(tracer, pl.position);
     if (bake::sceneIsDispersive(scene))
       e.spectral = std::make_shared<const bake::SpectralResponse>(pl, settings.wavelengthMinNm, settings.wavelengthMaxNm);

@@ -364,12 +364,13 @@ TEST(Dispersion, PhotonsAgreeWithBeamsOnThePrism) {
   std::mt19937_64 rng(21);
   PrismSetup p;
   p.rotation = randomRotation(rng);
-  p.incidence = 60.0 * kDeg;
+  p.incidence = 68.0 * kDeg;  // 8 degrees from total internal reflection at the exit for the whole cone
   p.wallX = 1.0;
   const std::string obj = writePrismObj(p, "photons");
   Json j = prismScene(p, obj, {{"abbe", 20.0}}, {{"inner_cone_angle", 2.0}, {"outer_cone_angle", 3.0}, {"intensity", 200.0}}, 8,
                       0.01, true, 2.0, {1.735, 1.80}, 0.3);
   j["materials"][1]["ior"] = 1.75;
+  if (std::getenv("CAUSTIC_TEST_DUMP")) std::ofstream(std::string(std::getenv("CAUSTIC_TEST_DUMP")) + "/prism_photons.json") << j.dump(2);
   const Scene scene = parseScene(j.dump(), "p.json");
   const Vec3 a = p.rotation(predictedHit(p, 1.80).first), b = p.rotation(predictedHit(p, 1.735).first);
   const Vec3 mid = (a + b) * 0.5, along = (b - a) / (b - a).length();

@@ -55,6 +55,7 @@
 //    summary line (scenes, bit-identical count, largest ratio to each bound, seconds).
 #include "bake/baker.h"
 #include "bake/light_emitter.h"
+#include "bake/spectral_response.h"
 #include "scene/errors.h"
 #include "scene/optics.h"
 #include "scene/ray_tracer.h"
@@ -187,7 +188,13 @@ class Builder {
     maxMirrorLoss_ = std::max(maxMirrorLoss_, 1.0 - std::min({r.x(), r.y(), r.z()}));
     return material({{"type", "mirror"}, {"reflectance", vec(r)}});
   }
-  std::string glass(double ior = -1.0) { return material({{"type", "dielectric"}, {"ior", ior > 0 ? ior : rng_.ior()}}); }
+  // A dielectric; 20% of them disperse (issue 14: an Abbe number in [15, 90] with the index as
+  // n_d, glTF's model), where the index allows it (> 1).
+  std::string glass(double ior = -1.0) {
+    Json m = {{"type", "dielectric"}, {"ior", ior > 0 ? ior : rng_.ior()}};
+    if (m["ior"].get<double>() > 1.0 && rng_.chance(0.2)) m["dispersion"] = {{"abbe", rng_.uniform(15.0, 90.0)}};
+    return material(m);
+  }
   // Mirror, glass or diffuse, mostly specular.
   std::string anyMaterial() {
     const double u = rng_.uniform(0, 1);
@@ -288,7 +295,7 @@ class Builder {
                  {"narrow_band_voxels", rng_.chance(0.5) ? 0.0 : rng_.uniform(1.0, 3.0)}};
     if (level > 0) bake["light_image_max_level"] = level;
     if (lights_.empty()) lightAtUnit(Vec3(0.0, 0.0, 0.9));
-    return {{"version", 1},
+    return {{"version", 3},
             {"lights", lights_},
             {"materials", materials_},
             {"shapes", shapes_},
@@ -1029,7 +1036,8 @@ void runCase(const FamilyInfo& family, int index, const fs::path& dir, Summary& 
     // (P1) power attributed to beams.
     const double emitted = st.emittedPowerW;
     double expectedEmitted = 0.0;
-    bool pointLights = true;  // the Monte Carlo of (P3) emits from points over the sphere
+    // The Monte Carlo of (P3) emits from points over the sphere, and is wavelength-blind.
+    bool pointLights = !bake::sceneIsDispersive(scene);
     // A spot's falloff f = t^2, t linear in cos(theta), is a ray weight: a light-image triangle
     // carries I dOmega times the mean of f at its corners, which exceeds the mean of f over the
     // triangle by (1/12) sum_{i<j} (t_i - t_j)^2 <= dt^2 / 4 (t linear across it; f convex), dt
