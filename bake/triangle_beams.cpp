@@ -267,12 +267,13 @@ void rasterizeSpectralSections(const std::array<BeamCorner, 3>& v, const std::ve
       if (!byIndex) return l0 + (l1 - l0) * f;
       const double target = n0 + (n1 - n0) * f;
       double a = l0, b = l1;  // n is monotone between neighbouring samples (normal dispersion)
-      for (int it = 0; it < 48; ++it) {
+      for (int it = 0; it < 36; ++it) {  // 2^-36 of the interval
         const double mid = 0.5 * (a + b);
         ((glass->iorAt(mid) - target) * (n1 - n0) < 0.0 ? a : b) = mid;
       }
       return 0.5 * (a + b);
     };
+    double lo = l0;  // the sub-beam's wavelengths [lo, hi]
     for (int j = 0; j < subBeams; ++j) {
       const double f = (j + 0.5) / subBeams;
       BuiltSection s = a;
@@ -286,8 +287,9 @@ void rasterizeSpectralSections(const std::array<BeamCorner, 3>& v, const std::ve
         s.hits[size_t(r)] = a.hits[size_t(r)] * (1.0 - f) + b.hits[size_t(r)] * f;
         s.arriving[size_t(r)] = a.arriving[size_t(r)] * (1.0 - f) + b.arriving[size_t(r)] * f;
       }
-      const double lo = wavelengthAt(double(j) / subBeams), hi = wavelengthAt(double(j + 1) / subBeams);
+      const double hi = wavelengthAt(double(j + 1) / subBeams);
       depositSpectral(s, lo, hi, ctx, acc, tally);
+      lo = hi;
     }
   }
 }
