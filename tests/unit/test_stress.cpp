@@ -7,7 +7,8 @@
 // (corridors, closed mirror boxes, mirror spheres); glass inside glass; touching and coincident
 // surfaces; lights inside glass; lights on a surface; grazing incidence; degenerate and needle
 // triangles (through OBJ files, and directly in the scene model where the loader cannot drop
-// them). Lights are point lights, or (except where a light sits inside glass) 15% spots aimed
+// them). In every family 20% of the dielectrics disperse (issue 14) and 15% of the scenes fill the
+// air with a fog (issue 13). Lights are point lights, or (except where a light sits inside glass) 15% spots aimed
 // near the scene's centre with random cones and 15% directional lights from random directions. Every scene is built in unit coordinates and multiplied by a scale s: the first two
 // scenes of a family use s = 1e-3 and s = 1e4, the others s log-uniform in [1e-3, 1e4] (plus a
 // random offset of the whole scene).
@@ -295,13 +296,22 @@ class Builder {
                  {"narrow_band_voxels", rng_.chance(0.5) ? 0.0 : rng_.uniform(1.0, 3.0)}};
     if (level > 0) bake["light_image_max_level"] = level;
     if (lights_.empty()) lightAtUnit(Vec3(0.0, 0.0, 0.9));
-    return {{"version", 3},
-            {"lights", lights_},
-            {"materials", materials_},
-            {"shapes", shapes_},
-            {"camera", {{"eye", vec(world(Vec3(0, -4, 2)))}, {"look_at", vec(world(Vec3(0.0)))},
-                        {"fov_y_degrees", 40}, {"width", 64}, {"height", 48}}},
-            {"bake", bake}};
+    Json doc = {{"version", 3},
+                {"lights", lights_},
+                {"materials", materials_},
+                {"shapes", shapes_},
+                {"camera", {{"eye", vec(world(Vec3(0, -4, 2)))}, {"look_at", vec(world(Vec3(0.0)))},
+                            {"fov_y_degrees", 40}, {"width", 64}, {"height", 48}}},
+                {"bake", bake}};
+    // 15% of the scenes fill the air with a fog (issue 13): optical depth 0.05 to 1.5 across the
+    // unit scene at every scale (coefficients per scene unit, so divided by s), any anisotropy.
+    // Drawn last, so the rest of the scene is what it was without it.
+    if (rng_.chance(0.15)) {
+      const double a = rng_.uniform(0.0, 0.25) / s_, sc = rng_.uniform(0.02, 0.5) / s_;
+      doc["media"] = Json::array({{{"name", "fog"}, {"sigma_a", a}, {"sigma_s", sc}, {"g", rng_.uniform(-0.8, 0.8)}}});
+      doc["medium"] = "fog";
+    }
+    return doc;
   }
 
  private:
@@ -1036,8 +1046,9 @@ void runCase(const FamilyInfo& family, int index, const fs::path& dir, Summary& 
     // (P1) power attributed to beams.
     const double emitted = st.emittedPowerW;
     double expectedEmitted = 0.0;
-    // The Monte Carlo of (P3) emits from points over the sphere, and is wavelength-blind.
-    bool pointLights = !bake::sceneIsDispersive(scene);
+    // The Monte Carlo of (P3) emits from points over the sphere, and is wavelength-blind and
+    // does not attenuate.
+    bool pointLights = !bake::sceneIsDispersive(scene) && scene.media.empty();
     // A spot's falloff f = t^2, t linear in cos(theta), is a ray weight: a light-image triangle
     // carries I dOmega times the mean of f at its corners, which exceeds the mean of f over the
     // triangle by (1/12) sum_{i<j} (t_i - t_j)^2 <= dt^2 / 4 (t linear across it; f convex), dt
@@ -1071,7 +1082,9 @@ void runCase(const FamilyInfo& family, int index, const fs::path& dir, Summary& 
         << "power created: specular " << st.specularPowerW << " W + incoherent " << st.incoherentPowerW
         << " W > emitted " << emitted << " W";
     if (emitted > 0.0) summary.maxP1 = std::max(summary.maxP1, attributed / emitted);
-    if (gen.lightInsideLosslessGlass && !builder.lossyMirrors() && scene.bake.maxSpecularEvents > 0 && emitted > 0.0) {
+    // (Not in fog: the beams' power is what reaches their far ends, which the fog attenuates.)
+    if (gen.lightInsideLosslessGlass && !builder.lossyMirrors() && scene.media.empty() && scene.bake.maxSpecularEvents > 0 &&
+        emitted > 0.0) {
       EXPECT_GE(attributed, emitted * (1.0 - kEnclosedLossTol))
           << "power lost by a light inside lossless glass: specular " << st.specularPowerW << " W + incoherent "
           << st.incoherentPowerW << " W < emitted " << emitted << " W";
