@@ -538,10 +538,15 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
       if (everywhere) merged.beams.push_back(q);
     }
     for (size_t c = 0; c < n; ++c) {
-      std::vector<const MergedSection*> own;
-      for (const MergedSection& m : below[c].sections)
-        if (!findSection(merged.sections, m.prefix)) own.push_back(&m);
-      rasterizeSections(split.children[c], own, ctx, acc, tally);
+      if (!ctx.spectral) {  // no dispersion: section by section, as always
+        for (const MergedSection& m : below[c].sections)
+          if (!findSection(merged.sections, m.prefix)) rasterizeMergedSection(split.children[c], m, ctx, acc, tally);
+      } else {
+        std::vector<const MergedSection*> own;
+        for (const MergedSection& m : below[c].sections)
+          if (!findSection(merged.sections, m.prefix)) own.push_back(&m);
+        rasterizeSections(split.children[c], own, ctx, acc, tally);
+      }
       for (const auto& q : below[c].beams)
         if (!has(merged.beams, q)) {
           ++tally.beams;
@@ -600,9 +605,13 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
 void rasterizeTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
                        const BranchFilter& filter, GridAccumulator& acc, BeamTally& tally) {
   const MergedBeams merged = refineTriangle(v, ctx, edgeLevels, filter, acc, tally);
-  std::vector<const MergedSection*> all;
-  for (const MergedSection& m : merged.sections) all.push_back(&m);
-  rasterizeSections(v, all, ctx, acc, tally);
+  if (!ctx.spectral) {  // no dispersion: section by section, as always
+    for (const MergedSection& m : merged.sections) rasterizeMergedSection(v, m, ctx, acc, tally);
+  } else {
+    std::vector<const MergedSection*> all;
+    for (const MergedSection& m : merged.sections) all.push_back(&m);
+    rasterizeSections(v, all, ctx, acc, tally);
+  }
   tally.beams += merged.beams.size();
   if (filter.coarse) tally.coarseBeams += merged.beams.size();
 }
