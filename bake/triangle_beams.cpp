@@ -116,6 +116,13 @@ struct BuiltSection {
   std::array<Rgb, 3> arriving;  // the terminal nodes' throughputs, scaled (attenuated in media)
 };
 
+// Whether every corner of triangle v has the section named by `prefix` (what building it needs).
+bool coherentOver(const std::array<BeamCorner, 3>& v, const std::vector<uint32_t>& prefix) {
+  for (int r = 0; r < 3; ++r)
+    if (!pathWithSection(*v[r].paths, prefix)) return false;
+  return true;
+}
+
 bool buildMergedSection(const std::array<BeamCorner, 3>& v, const MergedSection& m, const TriangleContext& ctx, BuiltSection& out) {
   std::array<const LightPath*, 3> rays;
   for (int r = 0; r < 3; ++r)
@@ -238,8 +245,7 @@ void rasterizeSpectralSections(const std::array<BeamCorner, 3>& v, const std::ve
     // The half-interval below, unless sample w - 1 pairs with this one there.
     if (w > 0) {
       const MergedSection* below = ctx.spreadWavelengths ? find(withWavelength(m->prefix, w - 1)) : nullptr;
-      BuiltSection unused;
-      if (!below || !buildMergedSection(v, *below, ctx, unused)) depositSpectral(a, 0.5 * (nm[size_t(w - 1)] + nm[size_t(w)]), nm[size_t(w)], ctx, acc, tally);
+      if (!below || !coherentOver(v, below->prefix)) depositSpectral(a, 0.5 * (nm[size_t(w - 1)] + nm[size_t(w)]), nm[size_t(w)], ctx, acc, tally);
     }
     if (w + 1 >= count) continue;
     const MergedSection* above = ctx.spreadWavelengths ? find(withWavelength(m->prefix, w + 1)) : nullptr;
