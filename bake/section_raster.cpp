@@ -173,6 +173,26 @@ struct LayerBuffers {
 };
 thread_local LayerBuffers tlsBuffers;
 
+// Barycentric coordinates (b1, b2) of a point in the slice triangle X0 X1 X2, as affine functions
+// of the point set up once per sub-slice (the attenuation of every piece is interpolated with
+// them), clamped to the triangle against rounding (every piece's centroid lies inside it).
+struct SliceBarycentrics {
+  bool valid = false;
+  double c1 = 0.0, x1 = 0.0, y1 = 0.0, c2 = 0.0, x2 = 0.0, y2 = 0.0;
+  SliceBarycentrics() = default;
+  SliceBarycentrics(const Point2& p0, const Point2& p1, const Point2& p2) {
+    const double a2 = (p1.x - p0.x) * (p2.y - p0.y) - (p2.x - p0.x) * (p1.y - p0.y);
+    valid = a2 != 0.0;
+    if (!valid) return;
+    x1 = (p2.y - p0.y) / a2, y1 = -(p2.x - p0.x) / a2, c1 = -(x1 * p0.x + y1 * p0.y);
+    x2 = -(p1.y - p0.y) / a2, y2 = (p1.x - p0.x) / a2, c2 = -(x2 * p0.x + y2 * p0.y);
+  }
+  void at(const Point2& c, double& b1, double& b2) const {
+    b1 = std::clamp(c1 + x1 * c.x + y1 * c.y, 0.0, 1.0);
+    b2 = std::clamp(c2 + x2 * c.x + y2 * c.y, 0.0, 1.0 - b1);
+  }
+};
+
 // FluxModel::Auto: the wavefront model where the three rays' flux densities T_i |fluxFactor_i|
 // stay within kAutoWavefrontSpread of each other at both ends of the section, the triangle-area
 // model elsewhere. Near a point focus the interpolation of three nearly singular values misplaces
@@ -404,6 +424,7 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
     buf.fraction.assign(size_t(nu) * size_t(nv), 0.0);
     if (needWave) buf.wave.assign(size_t(nu) * size_t(nv), Rgb(0.0));
     if (attenuating) buf.attenuated.assign(size_t(nu) * size_t(nv), Rgb(0.0));
+    if (buf.pieces.size() < size_t(nu) * size_t(nv)) buf.pieces.resize(size_t(nu) * size_t(nv));
 
     // A layer the caps do not cut, whose footprint lies in one pixel (a beam thinner than a voxel):
     // every sub-slice puts its whole normalized share, dw, into that pixel under either model, so
@@ -452,18 +473,16 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
           // zeroing them cost ~1% of a clear scene's bake.)
           std::array<Rgb, 3> rayAtt;
           Rgb att(1.0);
-          Point2 tx0, tx1, tx2;
-          double ta2 = 0.0;
+          SliceBarycentrics bary;
           if (attenuating) {
             for (int r = 0; r < 3; ++r) rayAtt[r] = rayAttenuation(r, w);
             att = (rayAtt[0] + rayAtt[1] + rayAtt[2]) / 3.0;
-            tx0 = f.ray(0, w), tx1 = f.ray(1, w), tx2 = f.ray(2, w);
-            ta2 = (tx1.x - tx0.x) * (tx2.y - tx0.y) - (tx2.x - tx0.x) * (tx1.y - tx0.y);
+            bary = SliceBarycentrics(f.ray(0, w), f.ray(1, w), f.ray(2, w));
           }
           auto attenuationAt = [&](const Point2& c) {
-            if (!(ta2 != 0.0)) return att;
-            const double b1 = std::clamp(((c.x - tx0.x) * (tx2.y - tx0.y) - (tx2.x - tx0.x) * (c.y - tx0.y)) / ta2, 0.0, 1.0);
-            const double b2 = std::clamp(((tx1.x - tx0.x) * (c.y - tx0.y) - (c.x - tx0.x) * (tx1.y - tx0.y)) / ta2, 0.0, 1.0 - b1);
+            if (!bary.valid) return att;
+            double b1, b2;
+            bary.at(c, b1, b2);
             return rayAtt[0] * (1.0 - b1 - b2) + rayAtt[1] * b1 + rayAtt[2] * b2;
           };
           if (!(area > kPointSliceArea)) {  // a focus point: the slice's whole flux in one pixel
@@ -483,7 +502,8 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
           // b-weights): the track length is exact and the 1/A_perp variation across an oblique
           // slice, first order in the beam width, is kept. A piece on a focus plane (A_perp -> 0)
           // is floored at kMinPerpAreaRatio of the slice's mean, so the rule stays finite.
-          buf.pieces.clear();
+          Piece* const pieces = buf.pieces.data();
+          size_t nPieces = 0;
           const double perpFloor = kMinPerpAreaRatio * area * h * h / lengthPerW;
           auto inversePerp = [&](const Point2& c) {
             Vec3 x;
@@ -496,7 +516,11 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
           double uniform = 0.0, weighted = 0.0;
           forEachPixelCoverage(poly, i0, i1, j0, j1, [&](int i, int j, double covered, const Point2& c) {
             const double wgt = covered * inversePerp(c);
-            buf.pieces.push_back({size_t(j - j0) * nu + (i - i0), wgt, covered, c});
+            Piece& pc = pieces[nPieces++];  // at most one piece per pixel of the layer's footprint
+            pc.index = size_t(j - j0) * nu + (i - i0);
+            pc.weight = wgt;
+            pc.covered = covered;
+            pc.centroid = c;
             uniform += covered;
             weighted += wgt;
           });
@@ -517,10 +541,10 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
             if (hi <= kMaxInversePerpSpread * lo || !(weighted > 0.0)) meanInverse = quadrature;
           }
           const double norm = meanInverse > 0.0 && std::isfinite(meanInverse) ? dw / (area * meanInverse) : 0.0;
-          for (const Piece& pc : buf.pieces) {
-            const double share = norm > 0.0 ? norm * pc.weight : dw * pc.covered / area;
-            buf.fraction[pc.index] += share;
-            if (attenuating) buf.attenuated[pc.index] += attenuationAt(pc.centroid) * share;
+          for (const Piece* pc = pieces; pc != pieces + nPieces; ++pc) {
+            const double share = norm > 0.0 ? norm * pc->weight : dw * pc->covered / area;
+            buf.fraction[pc->index] += share;
+            if (attenuating) buf.attenuated[pc->index] += attenuationAt(pc->centroid) * share;
           }
           if (!needWave) continue;
           // Wavefront: each ray's flux factor carried to its point on this slice, interpolated
@@ -536,7 +560,8 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
           const Point2 x0 = f.ray(0, w), x1 = f.ray(1, w), x2 = f.ray(2, w);
           const double a2 = (x1.x - x0.x) * (x2.y - x0.y) - (x2.x - x0.x) * (x1.y - x0.y);
           Rgb waveSum(0.0);
-          for (Piece& pc : buf.pieces) {
+          for (size_t q2 = 0; q2 < nPieces; ++q2) {
+            Piece& pc = pieces[q2];
             const Point2& c = pc.centroid;
             const double b1 = ((c.x - x0.x) * (x2.y - x0.y) - (x2.x - x0.x) * (c.y - x0.y)) / a2;
             const double b2 = ((x1.x - x0.x) * (c.y - x0.y) - (c.x - x0.x) * (x1.y - x0.y)) / a2;
@@ -549,7 +574,8 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
           // whole triangle is its area times the mean of the corner values (a channel without a
           // finite one falls back to the triangle-area weights).
           const Rgb waveMean = (g[0] + g[1] + g[2]) / 3.0;
-          for (const Piece& pc : buf.pieces) {
+          for (size_t q2 = 0; q2 < nPieces; ++q2) {
+            const Piece& pc = pieces[q2];
             const Rgb pieceAtt = attenuating ? attenuationAt(pc.centroid) : Rgb(1.0);
             for (int ch = 0; ch < 3; ++ch)
               buf.wave[pc.index][ch] += pieceAtt[ch] * (waveMean[ch] > 0.0 && std::isfinite(waveMean[ch])
