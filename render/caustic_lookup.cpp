@@ -126,6 +126,8 @@ CausticLookup::CausticLookup(const std::string& path) : sourceName_(path) {
     throw;
   }
   file.close();
+  rgbLeaves_.build(*fluenceRgb_);
+  fluxLeaves_.build(*flux_);
 }
 
 CausticLookup::CausticLookup(openvdb::FloatGrid::ConstPtr fluence,
@@ -139,6 +141,27 @@ CausticLookup::CausticLookup(openvdb::FloatGrid::ConstPtr fluence,
     throw InputError(sourceName_ + ": caustics grids missing (need '" + grids::kFluence +
                      "', '" + grids::kFluenceRgb + "' and '" + grids::kFlux + "')");
   }
+  rgbLeaves_.build(*fluenceRgb_);
+  fluxLeaves_.build(*flux_);
+}
+
+void CausticLookup::LeafTable::build(const openvdb::Vec3fGrid& grid) {
+  using Leaf = openvdb::Vec3fGrid::TreeType::LeafNodeType;
+  static_assert(Leaf::LOG2DIM == 3, "LeafTable::at divides voxel coordinates by 8");
+  *this = LeafTable();
+  openvdb::CoordBBox box;  // in leaf coordinates
+  for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) box.expand(leaf->origin() >> 3);
+  if (box.empty()) return;
+  const openvdb::Coord dim = box.dim();
+  const double entries = double(dim.x()) * double(dim.y()) * double(dim.z());
+  if (entries > double(kMaxEntries)) return;
+  origin = box.min();
+  nx = dim.x(), ny = dim.y(), nz = dim.z();
+  leaves.assign(size_t(entries), nullptr);
+  for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
+    const openvdb::Coord c = (leaf->origin() >> 3) - origin;
+    leaves[(size_t(c.x()) * size_t(ny) + size_t(c.y())) * size_t(nz) + size_t(c.z())] = leaf->buffer().data();
+  }
 }
 
 // One ValueAccessor and trilinear sampler per grid. GridSampler keeps a pointer to its accessor,
@@ -147,6 +170,7 @@ struct CausticLookup::Sampler::Accessors {
   using FloatAcc = openvdb::FloatGrid::ConstAccessor;
   using Vec3Acc = openvdb::Vec3fGrid::ConstAccessor;
   using Vec3Leaf = openvdb::Vec3fGrid::TreeType::LeafNodeType;
+  const CausticLookup& lookup;
   FloatAcc fluenceAcc;
   Vec3Acc fluenceRgbAcc;
   Vec3Acc fluxAcc;
@@ -167,14 +191,22 @@ struct CausticLookup::Sampler::Accessors {
   // data[i][j][k] order flattened (index 4i + 2j + k): from `cache`'s leaf when the stencil lies
   // inside one leaf (7 of 8 positions per axis), otherwise through the accessor. Stored values,
   // active or not, as BoxSampler reads them.
-  static void stencil(const openvdb::Coord& ijk, Vec3Acc& acc, LeafCache& cache, openvdb::Vec3f (&data)[8]) {
+  // The values of the leaf at `origin` (a leaf's first voxel): from the table where there is one,
+  // else by the accessor; null where no leaf is stored there.
+  static const openvdb::Vec3f* leafValues(const openvdb::Coord& origin, Vec3Acc& acc, const LeafTable& table) {
+    if (!table.leaves.empty()) return table.at(origin);
+    const Vec3Leaf* leaf = acc.probeConstLeaf(origin);
+    return leaf ? leaf->buffer().data() : nullptr;
+  }
+
+  static void stencil(const openvdb::Coord& ijk, Vec3Acc& acc, const LeafTable& table, LeafCache& cache,
+                      openvdb::Vec3f (&data)[8]) {
     constexpr int kMask = int(Vec3Leaf::DIM) - 1;  // 7
     if ((ijk.x() & kMask) != kMask && (ijk.y() & kMask) != kMask && (ijk.z() & kMask) != kMask) {
       const openvdb::Coord origin(ijk.x() & ~kMask, ijk.y() & ~kMask, ijk.z() & ~kMask);
       if (origin != cache.origin) {
-        const Vec3Leaf* leaf = acc.probeConstLeaf(origin);
         cache.origin = origin;
-        cache.values = leaf ? leaf->buffer().data() : nullptr;
+        cache.values = leafValues(origin, acc, table);
       }
       if (cache.values) {
         // Leaf offsets: x << 6 | y << 3 | z (LeafNode::coordToOffset).
@@ -201,15 +233,15 @@ struct CausticLookup::Sampler::Accessors {
       const openvdb::Coord origin(c.x() & ~kMask, c.y() & ~kMask, c.z() & ~kMask);
       if (origin != lastOrigin) {
         lastOrigin = origin;
-        const Vec3Leaf* leaf = acc.probeConstLeaf(origin);
-        lastValues = leaf ? leaf->buffer().data() : nullptr;
+        lastValues = leafValues(origin, acc, table);
       }
       data[i] = lastValues ? lastValues[Vec3Leaf::coordToOffset(c)] : acc.getValue(c);
     }
   }
 
   explicit Accessors(const CausticLookup& l)
-      : fluenceAcc(l.fluence().getConstAccessor()),
+      : lookup(l),
+        fluenceAcc(l.fluence().getConstAccessor()),
         fluenceRgbAcc(l.fluenceRgb().getConstAccessor()),
         fluxAcc(l.flux().getConstAccessor()),
         fluence(fluenceAcc, l.fluence().transform()),
@@ -273,10 +305,10 @@ Rgb CausticLookup::Sampler::fluenceRgbAtIndex(const Vec3& pIndex, Vec3* flux) {
     return Vec3(x, y, z);
   };
   openvdb::Vec3f data[8];
-  Accessors::stencil(ijk, acc_->fluenceRgbAcc, acc_->rgbLeaf, data);
+  Accessors::stencil(ijk, acc_->fluenceRgbAcc, acc_->lookup.rgbLeaves_, acc_->rgbLeaf, data);
   const Rgb rgb = interpolate(data);
   if (flux) {
-    Accessors::stencil(ijk, acc_->fluxAcc, acc_->fluxLeaf, data);
+    Accessors::stencil(ijk, acc_->fluxAcc, acc_->lookup.fluxLeaves_, acc_->fluxLeaf, data);
     *flux = interpolate(data);
     if (!isFinite(*flux)) {
       ++nonFinite_;

@@ -26,6 +26,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace caustic::render {
 
@@ -74,8 +75,9 @@ class CausticLookup {
     // (render/volume_scattering.h), at index-space point pIndex of the grids' common transform:
     // the same trilinear values as fluenceRgbAt and fluxAt at the world point (BoxSampler's
     // interpolation of the same eight stored values), faster: where the 2x2x2 stencil lies inside
-    // one leaf node (7 of 8 points per axis) the values are read from that leaf's buffer through a
-    // cached leaf pointer per grid, the accessors only elsewhere. Requires sharedTransform().
+    // one leaf node (7 of 8 points per axis) the values are read from that leaf's buffer, found in
+    // the grid's LeafTable (below) and cached per grid; across leaves each corner from its own
+    // leaf; the accessors only where no leaf is stored. Requires sharedTransform().
     Rgb fluenceRgbAtIndex(const Vec3& pIndex, Vec3* flux);
     // Whether fluence_rgb and flux share one transform (fluenceRgbAtIndex may be used).
     bool sharedTransform() const;
@@ -92,6 +94,25 @@ class CausticLookup {
   Sampler sampler() const { return Sampler(*this); }
 
  private:
+  // Every leaf of a Vec3f grid by its position, in a dense array over the leaves' bounding box
+  // (fluenceRgbAtIndex: a march through a medium steps into a new leaf almost every lookup, and
+  // an array index replaces the accessor's descent). Empty when the box would hold more than
+  // kMaxEntries entries (a huge sparse grid): the accessor is used then.
+  struct LeafTable {
+    static constexpr size_t kMaxEntries = size_t(1) << 22;  // 32 MiB of pointers
+    openvdb::Coord origin;                  // leaf coordinates (voxel >> 3) of entry 0
+    int nx = 0, ny = 0, nz = 0;
+    std::vector<const openvdb::Vec3f*> leaves;  // the leaf's values, or null where none
+    void build(const openvdb::Vec3fGrid& grid);
+    // The values of the leaf holding voxel ijk, or null (no leaf there, or no table).
+    const openvdb::Vec3f* at(const openvdb::Coord& ijk) const {
+      const int x = (ijk.x() >> 3) - origin.x(), y = (ijk.y() >> 3) - origin.y(), z = (ijk.z() >> 3) - origin.z();
+      if (unsigned(x) >= unsigned(nx) || unsigned(y) >= unsigned(ny) || unsigned(z) >= unsigned(nz)) return nullptr;
+      return leaves[(size_t(x) * size_t(ny) + size_t(y)) * size_t(nz) + size_t(z)];
+    }
+  };
+  LeafTable rgbLeaves_, fluxLeaves_;
+
   openvdb::FloatGrid::ConstPtr fluence_;
   openvdb::Vec3fGrid::ConstPtr fluenceRgb_;
   openvdb::Vec3fGrid::ConstPtr flux_;
