@@ -8,6 +8,7 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
 #include <limits>
 #include <string>
 
@@ -133,9 +134,18 @@ double intersectTriangle(const Vec3& p0, const Vec3& p1, const Vec3& p2, const V
 
 }  // namespace
 
+// Contact: the smallest cosine between a ray and a dielectric's face by which the contact
+// distance is divided to give the window along the ray (a ray at 89.9 degrees to the normal looks
+// 1000 contact distances along itself).
+constexpr double kMinContactCosine = 1e-3;
+
 struct RayTracer::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
+  // Contact (ray_tracer.h): the opaque shapes that touch a dielectric, in a scene of their own,
+  // and per shape whether it is a dielectric touching one of them.
+  RTCScene contactScene = nullptr;
+  std::vector<char> touchesOpaque;
   std::vector<UserGeometry> userGeometries;
   double sceneScale = 1.0;
 };
@@ -145,8 +155,8 @@ RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique
   if (!impl_->device) throw ResourceError("cannot create the Embree device");
   impl_->scene = rtcNewScene(impl_->device);
   rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
-  impl_->userGeometries.reserve(scene.shapes.size());
-  for (size_t i = 0; i < scene.shapes.size(); ++i) {
+  impl_->userGeometries.reserve(2 * scene.shapes.size());  // stable addresses: Embree keeps pointers
+  auto attach = [&](RTCScene target, size_t i) {
     const Shape& shape = scene.shapes[i];
     RTCGeometry geom = nullptr;
     if (shape.kind == ShapeKind::TriangleMesh) {
@@ -170,15 +180,44 @@ RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique
       rtcSetGeometryOccludedFunction(geom, occludedFunction);
     }
     rtcCommitGeometry(geom);
-    rtcAttachGeometryByID(impl_->scene, geom, unsigned(i));
+    rtcAttachGeometryByID(target, geom, unsigned(i));
     rtcReleaseGeometry(geom);
-  }
+  };
+  for (size_t i = 0; i < scene.shapes.size(); ++i) attach(impl_->scene, i);
   rtcCommitScene(impl_->scene);
   const Bounds b = scene.geometryBounds();
   if (!b.empty()) impl_->sceneScale = std::max(1e-300, maxComponent(b.max - b.min));
+
+  // Contact candidates: a dielectric and an opaque shape (diffuse or mirror) whose bounding boxes
+  // meet, within the contact distance at the scene's scale.
+  const size_t n = scene.shapes.size();
+  auto dielectric = [&](size_t i) { return scene.materials[size_t(scene.shapes[i].material)].kind == MaterialKind::Dielectric; };
+  std::vector<Bounds> bounds(n);
+  for (size_t i = 0; i < n; ++i) bounds[i] = worldBounds(scene.shapes[i]);
+  const double slack = 1e-4 * impl_->sceneScale;
+  auto meet = [&](const Bounds& a, const Bounds& c) {
+    for (int k = 0; k < 3; ++k)
+      if (a.min[k] > c.max[k] + slack || c.min[k] > a.max[k] + slack) return false;
+    return true;
+  };
+  impl_->touchesOpaque.assign(n, 0);
+  std::vector<char> opaqueInContact(n, 0);
+  for (size_t d = 0; d < n; ++d) {
+    if (!dielectric(d)) continue;
+    for (size_t o = 0; o < n; ++o)
+      if (!dielectric(o) && meet(bounds[d], bounds[o])) impl_->touchesOpaque[d] = 1, opaqueInContact[o] = 1;
+  }
+  if (std::find(opaqueInContact.begin(), opaqueInContact.end(), 1) != opaqueInContact.end()) {
+    impl_->contactScene = rtcNewScene(impl_->device);
+    rtcSetSceneBuildQuality(impl_->contactScene, RTC_BUILD_QUALITY_HIGH);
+    for (size_t i = 0; i < n; ++i)
+      if (opaqueInContact[i]) attach(impl_->contactScene, i);
+    rtcCommitScene(impl_->contactScene);
+  }
 }
 
 RayTracer::~RayTracer() {
+  if (impl_->contactScene) rtcReleaseScene(impl_->contactScene);
   if (impl_->scene) rtcReleaseScene(impl_->scene);
   if (impl_->device) rtcReleaseDevice(impl_->device);
 }
@@ -190,11 +229,12 @@ double RayTracer::epsilonAt(const Vec3& p) const {
   return 1e-5 * std::max(magnitude, 1e-2 * impl_->sceneScale);
 }
 
-std::optional<Hit> RayTracer::intersect(const Vec3& origin, const Vec3& direction, double tMin,
-                                        double tMax) const {
+namespace {
+
+// Embree's closest hit on (tMin, tMax) in `scene`; false when there is none.
+bool closestHit(RTCScene scene, const Vec3& origin, const Vec3& direction, double tMin, double tMax, RTCRayHit& rh) {
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
-  RTCRayHit rh;
   rh.ray.org_x = float(origin.x());
   rh.ray.org_y = float(origin.y());
   rh.ray.org_z = float(origin.z());
@@ -210,13 +250,16 @@ std::optional<Hit> RayTracer::intersect(const Vec3& origin, const Vec3& directio
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-  rtcIntersect1(impl_->scene, &context, &rh);
-  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+  rtcIntersect1(scene, &context, &rh);
+  return rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+}
 
+// The hit Embree found, refined in double precision (ray_tracer.h).
+Hit refineHit(const Scene& scene, const RTCRayHit& rh, const Vec3& origin, const Vec3& direction, double tMin) {
   Hit hit;
   hit.shape = int(rh.hit.geomID);
   hit.primitive = int(rh.hit.primID);
-  const Shape& shape = scene_.shapes[hit.shape];
+  const Shape& shape = scene.shapes[hit.shape];
   double t = rh.ray.tfar;
   if (shape.kind == ShapeKind::TriangleMesh) {
     const auto& tri = shape.mesh.triangles[hit.primitive];
@@ -256,6 +299,31 @@ std::optional<Hit> RayTracer::intersect(const Vec3& origin, const Vec3& directio
   hit.position = origin + direction * t;
   return hit;
 }
+
+}  // namespace
+
+std::optional<Hit> RayTracer::intersect(const Vec3& origin, const Vec3& direction, double tMin,
+                                        double tMax) const {
+  RTCRayHit rh;
+  if (!closestHit(impl_->scene, origin, direction, tMin, tMax, rh)) return std::nullopt;
+  Hit hit = refineHit(scene_, rh, origin, direction, tMin);
+  // Contact: an opaque surface within the contact distance of a dielectric's face, measured
+  // along the face's normal (a grazing ray meets two nearly coplanar planes far apart along it),
+  // is the hit.
+  if (impl_->contactScene && impl_->touchesOpaque[size_t(hit.shape)]) {
+    const double delta = epsilonAt(hit.position);
+    const double window = delta / std::max(std::abs(direction.dot(hit.geometricNormal)), kMinContactCosine);
+    RTCRayHit contact;
+    if (closestHit(impl_->contactScene, origin, direction, std::max(tMin, hit.t - window),
+                   std::min(tMax, hit.t + window), contact)) {
+      const Hit opaque = refineHit(scene_, contact, origin, direction, tMin);
+      if (std::abs(opaque.t - hit.t) <= window) return opaque;
+    }
+  }
+  return hit;
+}
+
+
 
 bool RayTracer::occluded(const Vec3& origin, const Vec3& direction, double tMin, double tMax) const {
   RTCIntersectContext context;

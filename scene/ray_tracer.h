@@ -18,6 +18,14 @@ struct Hit {
   int primitive = -1;   // triangle index for meshes, 0 otherwise
 };
 
+// Contact. An object resting on a receiver has a face coplanar with it: a ray inside the glass
+// reaches the glass's base and the floor at the same distance, and Embree's traversal breaks the
+// tie differently from ray to ray. intersect() resolves it: where the closest hit is on a
+// dielectric and an opaque shape (diffuse or mirror) lies within the contact distance
+// (epsilonAt, measured along the face's normal), the opaque shape is the hit. The light through
+// the base then lands on the floor the glass stands on (or reflects off the mirror it stands
+// on), for every ray alike, so neighbouring supporting rays agree on their paths. Only
+// dielectrics whose bounding box meets an opaque shape's pay for the second, short query.
 class RayTracer {
  public:
   explicit RayTracer(const Scene& scene);

@@ -1,0 +1,139 @@
+// Objects resting on a receiver: a dielectric face coplanar with a diffuse or mirror surface.
+//
+// A ray inside the glass reaches the base and the floor at the same distance; which one Embree
+// reports is its traversal's tie-break, different from ray to ray. The tracer resolves the tie
+// (scene/ray_tracer.h, "Contact"): the surface in contact with the glass is the one hit, so every
+// ray through the base ends on the floor. Without it, neighbouring supporting rays disagree on
+// their paths and the light-image triangles between them turn incoherent (the crystal pyramid
+// resting on its floor: 1.9 W of 4.5 W by track length, and a bake 28 times slower).
+#include "bake/baker.h"
+#include "scene/ray_tracer.h"
+#include "scene/scene_json.h"
+
+#include "bake_quietly.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <random>
+#include <string>
+
+namespace caustic {
+namespace {
+
+using Json = nlohmann::json;
+
+Json vec3(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
+
+// Rotation by `degrees` about unit `axis` (Rodrigues).
+Vec3 rotate(const Vec3& v, const Vec3& axis, double degrees) {
+  const double a = degrees * M_PI / 180.0, c = std::cos(a), s = std::sin(a);
+  return v * c + axis.cross(v) * s + axis * (axis.dot(v) * (1.0 - c));
+}
+
+struct ContactSetup {
+  Vec3 axis{0.0, 0.0, 1.0};
+  double degrees = 0.0;
+  double scale = 1.0;
+  double lift = 0.0;  // the box's base above the floor, in units of the box's height
+  std::string floorMaterial = "floor";
+  Vec3 world(const Vec3& local) const { return rotate(local * scale, axis, degrees); }
+};
+
+// A glass box (0.4 x 0.4 x 0.3 before scaling) standing on a 2 x 2 floor, both turned by the
+// setup's rotation; a point light above it.
+Json contactScene(const ContactSetup& c) {
+  const double lift = c.lift * 0.3;
+  Json floor = {{"name", "floor"}, {"type", "quad"}, {"material", c.floorMaterial},
+                {"corner", vec3(c.world(Vec3(-1.0, -1.0, 0.0)))},
+                {"edge1", vec3(c.world(Vec3(2.0, 0.0, 0.0)))},
+                {"edge2", vec3(c.world(Vec3(0.0, 2.0, 0.0)))}};
+  Json box = {{"name", "block"}, {"type", "box"}, {"material", "glass"},
+              {"min", vec3(Vec3(-0.2, -0.2, lift) * c.scale)}, {"max", vec3(Vec3(0.2, 0.2, 0.3 + lift) * c.scale)},
+              {"transform", {{"rotate", {{"axis", vec3(c.axis)}, {"degrees", c.degrees}}}}}};
+  const Vec3 lo = c.world(Vec3(-1.0, -1.0, -0.05)), hi = c.world(Vec3(1.0, 1.0, 1.0));
+  Vec3 bmin(std::min(lo.x(), hi.x()), std::min(lo.y(), hi.y()), std::min(lo.z(), hi.z()));
+  Vec3 bmax(std::max(lo.x(), hi.x()), std::max(lo.y(), hi.y()), std::max(lo.z(), hi.z()));
+  for (const Vec3& corner : {Vec3(-1, -1, -0.05), Vec3(1, -1, -0.05), Vec3(-1, 1, -0.05), Vec3(1, 1, -0.05),
+                             Vec3(-1, -1, 1), Vec3(1, -1, 1), Vec3(-1, 1, 1), Vec3(1, 1, 1)}) {
+    const Vec3 w = c.world(corner);
+    for (int a = 0; a < 3; ++a) bmin[a] = std::min(bmin[a], w[a]), bmax[a] = std::max(bmax[a], w[a]);
+  }
+  return {{"version", 1},
+          {"lights", Json::array({{{"name", "key"}, {"type", "point"}, {"position", vec3(c.world(Vec3(0.05, 0.03, 1.2)))},
+                                   {"intensity", 10.0}}})},
+          {"materials", Json::array({{{"name", "floor"}, {"type", "diffuse"}, {"albedo", {0.8, 0.8, 0.8}}},
+                                     {{"name", "chrome"}, {"type", "mirror"}},
+                                     {{"name", "glass"}, {"type", "dielectric"}, {"ior", 1.5}}})},
+          {"shapes", Json::array({floor, box})},
+          {"camera", {{"eye", vec3(c.world(Vec3(0.0, -3.0, 1.5)))}, {"look_at", vec3(c.world(Vec3(0.0, 0.0, 0.1)))},
+                      {"up", vec3(c.world(Vec3(0.0, 0.0, 1.0)))}, {"fov_y_degrees", 40.0}, {"width", 64}, {"height", 48}}},
+          {"bake", {{"bounds", {{"min", vec3(bmin)}, {"max", vec3(bmax)}}},
+                    {"voxel_size", 0.02 * c.scale},
+                    {"light_image_resolution", 32},
+                    {"light_image_max_level", 1},
+                    {"max_specular_events", 4}}}};
+}
+
+ContactSetup randomSetup(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  ContactSetup c;
+  Vec3 axis(u(rng), u(rng), u(rng));
+  c.axis = axis / axis.length();
+  c.degrees = 180.0 * u(rng);
+  c.scale = std::pow(10.0, 1.5 * u(rng));  // 0.03 to 30
+  return c;
+}
+
+// Every ray from inside the glass through its base ends on the floor (shape 0), at every
+// rotation and scale drawn; the tie-break alone gets a share of them wrong.
+TEST(Contact, RaysThroughTheBaseEndOnTheFloor) {
+  std::mt19937_64 rng(20261221);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int scene = 0; scene < 6; ++scene) {
+    for (const char* floorMaterial : {"floor", "chrome"}) {
+      ContactSetup c = scene == 0 ? ContactSetup() : randomSetup(rng);
+      c.floorMaterial = floorMaterial;
+      const Scene s = parseScene(contactScene(c).dump(), "contact.json");
+      const RayTracer tracer(s);
+      int wrong = 0, rays = 0;
+      for (int i = 0; i < 2000; ++i) {
+        const Vec3 start = c.world(Vec3(-0.19 + 0.38 * u(rng), -0.19 + 0.38 * u(rng), 0.01 + 0.28 * u(rng)));
+        // To a point of the base, away from its edges.
+        const Vec3 target = c.world(Vec3(-0.19 + 0.38 * u(rng), -0.19 + 0.38 * u(rng), 0.0));
+        Vec3 d = target - start;
+        d /= d.length();
+        const auto hit = tracer.intersect(start, d, tracer.epsilonAt(start));
+        ASSERT_TRUE(hit.has_value());
+        ++rays;
+        if (hit->shape != 0) ++wrong;
+      }
+      EXPECT_EQ(wrong, 0) << "scene " << scene << " (" << floorMaterial << ", scale " << c.scale << "): " << wrong
+                          << " of " << rays << " rays through the base hit the glass instead of the floor";
+    }
+  }
+}
+
+// The bake of the box resting on the floor is as coherent as that of the box lifted off it by a
+// hair (0.1% of its height, far above the contact tolerance): the power that goes by track length
+// instead of beams differs by at most 1% of the light's power on the specular objects. Tie-broken
+// by Embree, the resting box sent 10-16% of it that way against 0.6-0.9% lifted (measured before
+// the contact rule, 3 scenes), and 18-75% of the rays through its base hit the glass.
+TEST(Contact, RestingBoxBakesAsCoherentlyAsALiftedOne) {
+  std::mt19937_64 rng(7);
+  for (int scene = 0; scene < 3; ++scene) {
+    ContactSetup c = scene == 0 ? ContactSetup() : randomSetup(rng);
+    const bake::BakeResult resting = test::bakeQuietly(parseScene(contactScene(c).dump(), "resting.json"));
+    c.lift = 1e-3;
+    const bake::BakeResult lifted = test::bakeQuietly(parseScene(contactScene(c).dump(), "lifted.json"));
+    const double power = resting.stats.specularPowerW;
+    ASSERT_GT(power, 0.0);
+    EXPECT_LE(std::abs(resting.stats.incoherentPowerW - lifted.stats.incoherentPowerW), 0.01 * power)
+        << "scene " << scene << ": incoherent " << resting.stats.incoherentPowerW << " W resting, "
+        << lifted.stats.incoherentPowerW << " W lifted, of " << power << " W on specular objects";
+  }
+}
+
+}  // namespace
+}  // namespace caustic
