@@ -119,7 +119,7 @@ TEST(Contact, RaysThroughTheBaseEndOnTheFloor) {
 // hair (0.1% of its height, far above the contact tolerance): the power that goes by track length
 // instead of beams differs by at most 1% of the light's power on the specular objects. Tie-broken
 // by Embree, the resting box sent 10-16% of it that way against 0.6-0.9% lifted (measured before
-// the contact rule, 3 scenes), and 18-75% of the rays through its base hit the glass.
+// the contact rule, 3 scenes), and 18-79% of the rays through its base hit the glass.
 TEST(Contact, RestingBoxBakesAsCoherentlyAsALiftedOne) {
   std::mt19937_64 rng(7);
   for (int scene = 0; scene < 3; ++scene) {
