@@ -187,10 +187,6 @@ struct CausticLookup::Sampler::Accessors {
   };
   LeafCache rgbLeaf, fluxLeaf;
 
-  // The eight values of a Vec3f grid around ijk (the stencil [ijk, ijk + 1]), in BoxSampler's
-  // data[i][j][k] order flattened (index 4i + 2j + k): from `cache`'s leaf when the stencil lies
-  // inside one leaf (7 of 8 positions per axis), otherwise through the accessor. Stored values,
-  // active or not, as BoxSampler reads them.
   // The values of the leaf at `origin` (a leaf's first voxel): from the table where there is one,
   // else by the accessor; null where no leaf is stored there.
   static const openvdb::Vec3f* leafValues(const openvdb::Coord& origin, Vec3Acc& acc, const LeafTable& table) {
@@ -199,6 +195,11 @@ struct CausticLookup::Sampler::Accessors {
     return leaf ? leaf->buffer().data() : nullptr;
   }
 
+  // The eight values of a Vec3f grid around ijk (the stencil [ijk, ijk + 1]), in BoxSampler's
+  // data[i][j][k] order flattened (index 4i + 2j + k): from `cache`'s leaf when the stencil lies
+  // inside one leaf (7 of 8 positions per axis), otherwise each corner from its own leaf (the
+  // accessor only where no leaf is stored). Stored values,
+  // active or not, as BoxSampler reads them.
   static void stencil(const openvdb::Coord& ijk, Vec3Acc& acc, const LeafTable& table, LeafCache& cache,
                       openvdb::Vec3f (&data)[8]) {
     constexpr int kMask = int(Vec3Leaf::DIM) - 1;  // 7
