@@ -175,10 +175,22 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
     grid.bandBounds = band->evalActiveVoxelBoundingBox();
     result.stats.bandVoxels = band->activeVoxelCount();
   }
+  // Where the air scatters, the sections inside clear glass (regions that do not scatter) need
+  // only what they need in a scene without media: the receiver band. Inside the glass sphere of
+  // glass_sphere_fog.json they were 22% of the bake's time (perf), all of it stored where nothing
+  // reads it (no surface and no medium to scatter inside clear glass).
+  openvdb::MaskGrid::Ptr clearBand;
+  RasterGrid clearGrid = grid;
+  if (settings.narrowBandVoxels > 0.0 && !grid.indexBounds.empty() && media.airScatters) {
+    clearBand = receiverBandMask(scene, h, settings.narrowBandVoxels, grid.indexBounds);
+    clearGrid.band = clearGrid.voxelBand = clearBand.get();
+    clearGrid.bandBounds = clearBand->evalActiveVoxelBoundingBox();
+  }
   auto contextOf = [&](size_t light, double cutoff, LightmapSplats* splats) {
     TriangleContext ctx{tracer, traceSettings, emitters[light], int(light),
                         emitters[light].emission(), grid, extension, settings.edgeRefineLevels,
                         settings.boundaryBisections, cutoff};
+    if (clearBand) ctx.clearRegionGrid = &clearGrid;
     if (!lightmapTargets.empty()) ctx.lightmaps = &lightmapTargets, ctx.splats = splats;
     if (!spectral.empty()) {
       ctx.wavelengthsNm = &traceSettings.wavelengthsNm;

@@ -33,7 +33,8 @@
 // moving at most s pixels per voxel of w, n sub-slices per voxel of depth err by at most s/(8 n^2)
 // of a fully lit voxel per kink crossed, and by (rho^2 / 12 n^2) relative on a smooth interior
 // where the slice area changes by the fraction rho per voxel; n = kSubslicesBase + kSubslicesPerSlope*s
-// keeps the kink term near 1e-4 at s ~ 1 (see kSubslicesPerSlope). The shares of one sub-slice sum to
+// keeps the kink term near 1e-4 at s ~ 1 (see kSubslicesPerSlope; inside media, where whole
+// volumes are rasterized, a coarser rate, kMediaSubslicesPerSlope). The shares of one sub-slice sum to
 // its power, so the rule never changes the power, only where inside a voxel layer it is put.
 // A layer the caps do not cut whose footprint lies in one pixel (a beam thinner than a voxel) is
 // not sliced at all: its whole share, the layer's depth, goes to that voxel, exactly.
@@ -47,6 +48,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <optional>
 #include <vector>
 
 namespace caustic::bake {
@@ -67,6 +69,18 @@ constexpr double kMinCapCosine = 1e-3;
 constexpr double kSubslicesBase = 2.0;
 constexpr double kSubslicesPerSlope = 11.0;
 constexpr int kMaxSubslices = 48;
+// Inside media (the attenuating rasterizer below) every section is rasterized over its whole
+// volume, and the rate above is far finer than a volume needs: n = kMediaSubslicesBase +
+// kMediaSubslicesPerSlope * s errs per kink by at most s / (8 (4 + s)^2) <= 1/128 of a fully lit
+// voxel (at s = 4), on the voxels a slice edge or corner crosses only (inside a beam, the edges
+// between its sections); the shares of a sub-slice still sum to its power, so nothing is gained
+// or lost. Measured: MediaBake.MirrorBeamInFog... worst voxel 0.30% against 0.23% at the clear
+// rate (base 2 gave 0.53%, over the test's 0.5%); glass_sphere_fog.json (light image 32 + 3
+// levels) outside the sphere: the fluence moves by 0.026% relative L1 against the clear rate
+// (99th percentile of the per-voxel change 0.17%, 99.9th 1.4%), its error against the reference
+// bake stays 2.60%, and the bake takes about half the time.
+constexpr double kMediaSubslicesBase = 4.0;
+constexpr double kMediaSubslicesPerSlope = 1.0;
 // Slice triangles smaller than this (pixels^2) are a focus point: their power goes to the pixel
 // of their centroid.
 constexpr double kPointSliceArea = 1e-18;
@@ -365,7 +379,9 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
   const Rgb phiArea(iOmega.x() * tMean.x(), iOmega.y() * tMean.y(), iOmega.z() * tMean.z());
   const bool useWave = grid.model == FluxModel::Wavefront || (grid.model == FluxModel::Auto && wavefrontWellConditioned(sec));
   const bool needWave = useWave || grid.modelErrorGrid;
-  const double perVoxel = std::min(double(kMaxSubslices), std::ceil(kSubslicesBase + kSubslicesPerSlope * speed));
+  const double perVoxel =
+      kAttenuating ? std::min(double(kMaxSubslices), std::ceil(kMediaSubslicesBase + kMediaSubslicesPerSlope * speed))
+                   : std::min(double(kMaxSubslices), std::ceil(kSubslicesBase + kSubslicesPerSlope * speed));
   // Attenuation inside the section (media, absorbing glass; paper 3.2: "its attenuation at the
   // beginning of this section is interpolated from the attenuations of the supporting light
   // rays"). Each ray i carries T_i exp(-sigma_t s_i(w)) to the slice at w, s_i its distance from its
@@ -392,6 +408,7 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
 
   LayerBuffers& buf = tlsBuffers;
   Polygon2 poly, scratch;
+  std::optional<openvdb::MaskGrid::ConstAccessor> voxelBand;  // grid.voxelBand's, made at the first deposit
   // Only the voxels of the narrow band's bounding box can be stored.
   openvdb::Coord vMin = gMin, vMax = gMax;
   if (grid.band) {
@@ -589,6 +606,7 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
 
     // Deposit: (1/h^3) Phi |u| int dw (the pixel's normalized share of the slice), per model.
     const double areaScale = lengthPerW / (h * h * h);
+    if (grid.voxelBand && !voxelBand) voxelBand.emplace(grid.voxelBand->getConstAccessor());
     openvdb::Coord ijk;
     ijk[f.axis] = k;
     for (int j = j0; j <= j1; ++j)
@@ -598,6 +616,7 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
         if (!(fr > 0.0)) continue;
         ijk[f.uAxis] = i;
         ijk[f.vAxis] = j;
+        if (voxelBand && !voxelBand->isValueOn(ijk)) continue;
         Rgb e = phiArea * (areaScale * fr);
         if (attenuating) {
           const Rgb& at = buf.attenuated[idx];

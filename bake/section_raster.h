@@ -48,6 +48,10 @@ struct RasterGrid {
   openvdb::CoordBBox indexBounds; // voxels that may be written
   const openvdb::MaskGrid* band = nullptr;  // narrow band: slabs that miss it are skipped
   openvdb::CoordBBox bandBounds;            // the band's active voxels' bounding box (with band)
+  // Voxels outside this mask are not deposited by the rasterizer itself (the accumulator does not
+  // hold it): the receiver band, for the sections of clear regions (clear glass) in a scene whose
+  // air scatters, where the accumulator stores everything (baker.cpp). Null: no such test.
+  const openvdb::MaskGrid* voxelBand = nullptr;
   Bounds worldBox;                 // the world region the voxels of indexBounds cover
   FluxModel model = FluxModel::TriangleArea;
   // Also deposit |E_wavefront - E_triangle-area| per voxel (the a-posteriori error estimate) into

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cmath>
+#include <optional>
 
 namespace caustic::bake {
 
@@ -65,12 +66,14 @@ void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& phi, const Ra
       tNext[axis] = tDelta[axis] = 1e300;
     }
   }
+  std::optional<openvdb::MaskGrid::ConstAccessor> voxelBand;  // RasterGrid::voxelBand
+  if (grid.voxelBand) voxelBand.emplace(grid.voxelBand->getConstAccessor());
   double t = t0;
   for (int guard = 0; guard < 1 << 20 && t < t1; ++guard) {
     const int axis = tNext[0] < tNext[1] ? (tNext[0] < tNext[2] ? 0 : 2) : (tNext[1] < tNext[2] ? 1 : 2);
     const double tExit = std::min(tNext[axis], t1);
     const double length = (tExit - t) * lengthWorld;
-    if (length > 0.0 && grid.indexBounds.isInside(ijk)) {
+    if (length > 0.0 && grid.indexBounds.isInside(ijk) && (!voxelBand || voxelBand->isValueOn(ijk))) {
       if (attenuating) {
         const Rgb l = attenuatedLength(extinction, t * lengthWorld, tExit * lengthWorld, depth);
         out.add(ijk, Rgb(perLength.x() * l.x(), perLength.y() * l.y(), perLength.z() * l.z()), dirWorld);

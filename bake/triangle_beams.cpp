@@ -173,7 +173,7 @@ void depositSection(BuiltSection& b, const Rgb& emission, const TriangleContext&
     sec.depth = &depthTables;
   }
   const Rgb iOmega = emission * b.omega;
-  rasterizeSection(sec, iOmega, ctx.grid, acc, tally.raster);
+  rasterizeSection(sec, iOmega, ctx.gridFor(b.region), acc, tally.raster);
   ++tally.sections;
   if (b.terminalDiffuse && ctx.splats) {  // the footprint on a lightmap's receiver (lightmap.h)
     // What arrives at the receiver: the terminal node's throughput (attenuated along the section
@@ -450,7 +450,7 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
           region.density->tabulate(from.position, (end - from.position) / len, len, region.densityStep, rayDepth);
           depth = &rayDepth;
         }
-        depositTrackLength(from.position, end, phi, ctx.grid, acc, tally.raster, region.extinction(), depth);
+        depositTrackLength(from.position, end, phi, ctx.gridFor(region), acc, tally.raster, region.extinction(), depth);
         if (ctx.splats && terminalDiffuse && k + 2 == p.nodes.size())
           splatPoint(ctx.tracer.scene(), *ctx.lightmaps, codeShape(p.objectPath.back()), p.receiverPrimitive, to.position,
                      w >= 0 ? spectralEmission(ctx, w, to.throughput) * (solidAngle / 3.0) : iOmegaThird * to.throughput,

@@ -10,6 +10,7 @@
 #include "section_raster.h"
 #include "spectral_response.h"
 
+#include "scene/medium.h"
 #include "scene/ray_tracer.h"
 
 #include <array>
@@ -84,6 +85,13 @@ struct TriangleContext {
   int edgeLevels = 0;  // subdivisions for triangles whose rays disagree (edge refinement)
   int boundaryBisections = 0;  // bisections of each edge for a boundary's crossing (clipAtBoundary)
   double cutoffFluxDensity = 0.0;  // W/m^2; sections past where the beam stays fainter are cut (0: off)
+  // Where the air scatters, the grid of the sections in regions that do not (clear glass): only
+  // the receiver band there (RasterGrid::voxelBand), as in a scene without media. Null: `grid`
+  // for every section.
+  const RasterGrid* clearRegionGrid = nullptr;
+  const RasterGrid& gridFor(const MediumProperties& region) const {
+    return clearRegionGrid && !region.scatters() ? *clearRegionGrid : grid;
+  }
   // Lightmaps (lightmap.h): the receivers, and where this tile's footprints go (null: none).
   const LightmapTargets* lightmaps = nullptr;
   LightmapSplats* splats = nullptr;

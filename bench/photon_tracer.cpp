@@ -196,6 +196,7 @@ struct PhotonTracer {
   const Scene& scene;
   const RayTracer& rt;
   const bake::RasterGrid& grid;
+  const bake::RasterGrid* clearGrid;  // GridLayout::clearGrid, or null
   const std::vector<LightEmission>& lights;
   uint64_t seed;
   double extension;       // receiver extension, world units
@@ -215,7 +216,8 @@ struct PhotonTracer {
       const double len = (p1 - p0).length();
       region.density->tabulate(p0, (p1 - p0) / len, len, region.densityStep, depth);
     }
-    bake::depositTrackLength(p0, p1, phi, grid, out.acc, out.counters, region.extinction(), tabulated ? &depth : nullptr);
+    const bake::RasterGrid& g = clearGrid && !region.scatters() ? *clearGrid : grid;
+    bake::depositTrackLength(p0, p1, phi, g, out.acc, out.counters, region.extinction(), tabulated ? &depth : nullptr);
     ++out.segments;
   }
 
@@ -344,6 +346,12 @@ GridLayout benchGridLayout(const Scene& scene) {
   }
   const openvdb::CoordBBox& ib = layout.grid.indexBounds;
   if (!ib.empty()) layout.grid.worldBox = bake::voxelCoverage(ib, h);
+  if (settings.narrowBandVoxels > 0.0 && !ib.empty() && regionMedium(scene, -1).scatters()) {
+    layout.clearBand = bake::receiverBandMask(scene, h, settings.narrowBandVoxels, ib);
+    layout.clearGrid = layout.grid;
+    layout.clearGrid->band = layout.clearGrid->voxelBand = layout.clearBand.get();
+    layout.clearGrid->bandBounds = layout.clearBand->evalActiveVoxelBoundingBox();
+  }
   return layout;
 }
 
@@ -436,7 +444,8 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
   ps.photons = photons;
   ps.blocks = photons ? blocks : 0;
 
-  PhotonTracer pt{scene, tracer, grid, lights, options.seed, extension, escapeDistance};
+  PhotonTracer pt{scene, tracer, grid, layout.clearGrid ? &*layout.clearGrid : nullptr, lights, options.seed, extension,
+                  escapeDistance};
   BlockRef merged;
   if (photons > 0 && !grid.indexBounds.empty()) {
     merged = tbb::parallel_deterministic_reduce(

@@ -41,6 +41,7 @@
 #include "scene/scene.h"
 
 #include <cstdint>
+#include <optional>
 
 namespace caustic::bench {
 
@@ -71,6 +72,10 @@ struct GridLayout {
   Bounds bounds;
   bake::RasterGrid grid;
   openvdb::MaskGrid::Ptr band;
+  // Where the air scatters: the receiver band, and the grid of the segments in regions that do
+  // not scatter (clear glass), as the baker's (TriangleContext::clearRegionGrid). Null otherwise.
+  openvdb::MaskGrid::Ptr clearBand;
+  std::optional<bake::RasterGrid> clearGrid;
 };
 GridLayout benchGridLayout(const Scene& scene);
 

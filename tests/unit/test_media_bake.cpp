@@ -232,5 +232,58 @@ TEST(MediaBake, LinearDensityIsClosedFormTransmittance) {
   EXPECT_NEAR(ext.getValue(probe), meanComponent(sigmaT) * rho(Vec3(5, -3, 20) * h), 1e-4);
 }
 
+// MediaBake.ClearGlassInFogStoresOnlyTheReceiverBand: where a fog fills the air, the sections
+// inside clear glass deposit only into the receiver band, as in a scene without media (baker.cpp,
+// TriangleContext::clearRegionGrid): a glass sphere of random radius and position over a floor,
+// the light off the axis. No voxel deeper than 3 voxels inside the sphere holds fluence (the
+// fog's sections end on the plane through their three rays' hits, which cuts into the sphere by
+// the triangle's sagitta: up to 2.2 voxels at this coarse light image, measured), while the
+// sphere's shell and the fog around it do.
+TEST(MediaBake, ClearGlassInFogStoresOnlyTheReceiverBand) {
+  for (uint64_t seed : {1u, 2u}) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const double h = 0.04, radius = 0.3 + 0.2 * u(rng);
+    const Vec3 centre(0.2 * (u(rng) - 0.5), 0.2 * (u(rng) - 0.5), 0.9 + 0.2 * u(rng));
+    const Vec3 light(0.8 * (u(rng) - 0.5), 0.8 * (u(rng) - 0.5), 2.4);
+    const Json j = {
+        {"version", 2},
+        {"lights", Json::array({{{"position", vec(light)}, {"intensity", 20.0}}})},
+        {"media", Json::array({{{"name", "fog"}, {"sigma_a", {0.05, 0.05, 0.05}}, {"sigma_s", {0.1, 0.1, 0.1}}}})},
+        {"medium", "fog"},
+        {"materials", Json::array({{{"name", "floor"}, {"type", "diffuse"}, {"albedo", {0.8, 0.8, 0.8}}},
+                                   {{"name", "glass"}, {"type", "dielectric"}, {"ior", 1.5}}})},
+        {"shapes", Json::array({{{"name", "floor"}, {"type", "quad"}, {"corner", {-1.5, -1.5, 0.0}}, {"edge1", {3.0, 0.0, 0.0}},
+                                 {"edge2", {0.0, 3.0, 0.0}}, {"material", "floor"}},
+                                {{"name", "ball"}, {"type", "sphere"}, {"center", vec(centre)}, {"radius", radius}, {"material", "glass"}}})},
+        {"camera", {{"eye", {0, -5, 2}}, {"look_at", {0, 0, 0}}, {"fov_y_degrees", 40}, {"width", 8}, {"height", 8}}},
+        {"bake",
+         {{"voxel_size", h}, {"light_image_resolution", 32}, {"light_image_max_level", 0}, {"max_specular_events", 4},
+          {"bounds", {{"min", {-1.2, -1.2, 0.0}}, {"max", {1.2, 1.2, 2.0}}}}}}};
+    const Scene scene = parseScene(j.dump(), "glass_in_fog.json");
+    const bake::BakeResult result = test::bakeQuietly(scene);
+    int inside = 0, insideLit = 0, shellLit = 0, fogLit = 0;
+    double deepest = 0.0;
+    for (auto it = result.fluence->cbeginValueOn(); it; ++it) {
+      const openvdb::Coord ijk = it.getCoord();
+      const Vec3 p(ijk.x() * h, ijk.y() * h, ijk.z() * h);
+      const double depth = radius - (p - centre).length();  // > 0 inside the sphere
+      const bool lit = *it > 0.0f;
+      if (depth > 3.0 * h) {
+        ++inside;
+        insideLit += lit;
+        if (lit) deepest = std::max(deepest, depth);
+      } else if (std::abs(depth) < 0.5 * h) {
+        shellLit += lit;
+      } else if (depth < -2.0 * h) {
+        fogLit += lit;
+      }
+    }
+    EXPECT_EQ(insideLit, 0) << "seed " << seed << ": voxels inside the clear glass hold fluence (of " << inside << " active there), the deepest " << deepest / h << " voxels";
+    EXPECT_GT(shellLit, 100) << "seed " << seed << ": the fog side of the sphere's shell";
+    EXPECT_GT(fogLit, 10000) << "seed " << seed << ": the fog around the sphere";
+  }
+}
+
 }  // namespace
 }  // namespace caustic
