@@ -126,8 +126,7 @@ CausticLookup::CausticLookup(const std::string& path) : sourceName_(path) {
     throw;
   }
   file.close();
-  rgbLeaves_.build(*fluenceRgb_);
-  fluxLeaves_.build(*flux_);
+  buildMarchTables();
 }
 
 CausticLookup::CausticLookup(openvdb::FloatGrid::ConstPtr fluence,
@@ -141,8 +140,13 @@ CausticLookup::CausticLookup(openvdb::FloatGrid::ConstPtr fluence,
     throw InputError(sourceName_ + ": caustics grids missing (need '" + grids::kFluence +
                      "', '" + grids::kFluenceRgb + "' and '" + grids::kFlux + "')");
   }
+  buildMarchTables();
+}
+
+void CausticLookup::buildMarchTables() {
   rgbLeaves_.build(*fluenceRgb_);
   fluxLeaves_.build(*flux_);
+  if (fluenceRgb_->transform() == flux_->transform()) marchBlocks_.build(*fluenceRgb_, *flux_);
 }
 
 void CausticLookup::LeafTable::build(const openvdb::Vec3fGrid& grid) {
@@ -305,16 +309,35 @@ Rgb CausticLookup::Sampler::fluenceRgbAtIndex(const Vec3& pIndex, Vec3* flux) {
     }
     return Vec3(x, y, z);
   };
-  openvdb::Vec3f data[8];
-  Accessors::stencil(ijk, acc_->fluenceRgbAcc, acc_->lookup.rgbLeaves_, acc_->rgbLeaf, data);
-  const Rgb rgb = interpolate(data);
-  if (flux) {
-    Accessors::stencil(ijk, acc_->fluxAcc, acc_->lookup.fluxLeaves_, acc_->fluxLeaf, data);
-    *flux = interpolate(data);
-    if (!isFinite(*flux)) {
-      ++nonFinite_;
-      *flux = Vec3(0.0);
+  Rgb rgb;
+  if (const float* v = acc_->lookup.marchBlocks_.at(ijk)) {
+    // The stencil from the leaf's block (march_blocks.h): the same eight stored values in the
+    // same order, so the same sums.
+    double x = 0.0, y = 0.0, z = 0.0, fx = 0.0, fy = 0.0, fz = 0.0;
+    for (int i = 0; i < 8; ++i) {
+      const float* c = v + ((i >> 2) * MarchBlocks::kStrideX + ((i >> 1) & 1) * MarchBlocks::kStrideY +
+                            (i & 1) * MarchBlocks::kStrideZ);
+      x += weight[i] * c[0];
+      y += weight[i] * c[1];
+      z += weight[i] * c[2];
+      fx += weight[i] * c[3];
+      fy += weight[i] * c[4];
+      fz += weight[i] * c[5];
     }
+    rgb = Rgb(x, y, z);
+    if (flux) *flux = Vec3(fx, fy, fz);
+  } else {
+    openvdb::Vec3f data[8];
+    Accessors::stencil(ijk, acc_->fluenceRgbAcc, acc_->lookup.rgbLeaves_, acc_->rgbLeaf, data);
+    rgb = interpolate(data);
+    if (flux) {
+      Accessors::stencil(ijk, acc_->fluxAcc, acc_->lookup.fluxLeaves_, acc_->fluxLeaf, data);
+      *flux = interpolate(data);
+    }
+  }
+  if (flux && !isFinite(*flux)) {
+    ++nonFinite_;
+    *flux = Vec3(0.0);
   }
   if (!isFinite(rgb)) {
     ++nonFinite_;

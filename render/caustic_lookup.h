@@ -19,6 +19,7 @@
 // band's fluence, an approximation the three grids cannot avoid.
 // Results are always finite and >= 0: non-finite samples read as 0 and are counted.
 #pragma once
+#include "render/march_blocks.h"
 #include "scene/vec.h"
 
 #include <openvdb/openvdb.h>
@@ -74,10 +75,12 @@ class CausticLookup {
     // The fluence_rgb and (when `flux` is not null) flux samples along a march through a medium
     // (render/volume_scattering.h), at index-space point pIndex of the grids' common transform:
     // the same trilinear values as fluenceRgbAt and fluxAt at the world point (BoxSampler's
-    // interpolation of the same eight stored values), faster: where the 2x2x2 stencil lies inside
-    // one leaf node (7 of 8 points per axis) the values are read from that leaf's buffer, found in
-    // the grid's LeafTable (below) and cached per grid; across leaves each corner from its own
-    // leaf; the accessors only where no leaf is stored. Requires sharedTransform().
+    // interpolation of the same eight stored values, summed in the same order), faster: from the
+    // block of the leaf holding the stencil's base voxel (MarchBlocks, march_blocks.h) where there
+    // is one; otherwise, where the 2x2x2 stencil lies inside one leaf node (7 of 8 points per
+    // axis), from that leaf's buffer, found in the grid's LeafTable (below) and cached per grid;
+    // across leaves each corner from its own leaf; the accessors only where no leaf is stored.
+    // Requires sharedTransform().
     Rgb fluenceRgbAtIndex(const Vec3& pIndex, Vec3* flux);
     // Whether fluence_rgb and flux share one transform (fluenceRgbAtIndex may be used).
     bool sharedTransform() const;
@@ -112,6 +115,8 @@ class CausticLookup {
     }
   };
   LeafTable rgbLeaves_, fluxLeaves_;
+  MarchBlocks marchBlocks_;  // empty where the grids do not share a transform, or too large
+  void buildMarchTables();  // the three above, from the grids
 
   openvdb::FloatGrid::ConstPtr fluence_;
   openvdb::Vec3fGrid::ConstPtr fluenceRgb_;
