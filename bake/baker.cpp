@@ -180,11 +180,10 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   // glass_sphere_fog.json they were 22% of the bake's time (perf), all of it stored where nothing
   // reads it (no surface and no medium to scatter inside clear glass).
   openvdb::MaskGrid::Ptr clearBand;
-  RasterGrid clearGrid = grid;
+  RasterGrid clearGrid;
   if (settings.narrowBandVoxels > 0.0 && !grid.indexBounds.empty() && media.airScatters) {
     clearBand = receiverBandMask(scene, h, settings.narrowBandVoxels, grid.indexBounds);
-    clearGrid.band = clearGrid.voxelBand = clearBand.get();
-    clearGrid.bandBounds = clearBand->evalActiveVoxelBoundingBox();
+    clearGrid = voxelBandGrid(grid, *clearBand);
   }
   auto contextOf = [&](size_t light, double cutoff, LightmapSplats* splats) {
     TriangleContext ctx{tracer, traceSettings, emitters[light], int(light),

@@ -89,6 +89,12 @@ openvdb::MaskGrid::Ptr receiverBandMask(const Scene& scene, double h, double ban
   return band;
 }
 
+RasterGrid voxelBandGrid(RasterGrid grid, const openvdb::MaskGrid& band) {
+  grid.band = grid.voxelBand = &band;
+  grid.bandBounds = band.evalActiveVoxelBoundingBox();
+  return grid;
+}
+
 bool bandTouches(const openvdb::MaskGrid& band, const openvdb::CoordBBox& box) {
   using Leaf = openvdb::MaskGrid::TreeType::LeafNodeType;
   const int dim = int(Leaf::DIM);

@@ -5,6 +5,7 @@
 // stored. Terminal sections extend past the receiver (paper Fig. 8), so the band holds the flux on
 // both sides of the surface and a trilinear lookup there is unbiased.
 #pragma once
+#include "section_raster.h"
 #include "scene/scene.h"
 
 #include <openvdb/openvdb.h>
@@ -17,6 +18,11 @@ namespace caustic::bake {
 // exact for similarity transforms.
 openvdb::MaskGrid::Ptr receiverBandMask(const Scene& scene, double h, double bandVoxels,
                                         const openvdb::CoordBBox& indexBounds);
+
+// `grid` restricted to `band` by the rasterizers themselves (RasterGrid::band, bandBounds and
+// voxelBand): for deposits the accumulator does not filter, such as clear glass in a fog filling
+// the air (TriangleContext::clearRegionGrid). `band` must outlive the result.
+RasterGrid voxelBandGrid(RasterGrid grid, const openvdb::MaskGrid& band);
 
 // True if any voxel of `box` may lie in the band (tested per 8^3 leaf; conservative).
 bool bandTouches(const openvdb::MaskGrid& band, const openvdb::CoordBBox& box);

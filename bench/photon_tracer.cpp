@@ -348,9 +348,7 @@ GridLayout benchGridLayout(const Scene& scene) {
   if (!ib.empty()) layout.grid.worldBox = bake::voxelCoverage(ib, h);
   if (settings.narrowBandVoxels > 0.0 && !ib.empty() && regionMedium(scene, -1).scatters()) {
     layout.clearBand = bake::receiverBandMask(scene, h, settings.narrowBandVoxels, ib);
-    layout.clearGrid = layout.grid;
-    layout.clearGrid->band = layout.clearGrid->voxelBand = layout.clearBand.get();
-    layout.clearGrid->bandBounds = layout.clearBand->evalActiveVoxelBoundingBox();
+    layout.clearGrid = bake::voxelBandGrid(layout.grid, *layout.clearBand);
   }
   return layout;
 }
