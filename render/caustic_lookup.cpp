@@ -8,8 +8,11 @@
 
 #include <openvdb/io/File.h>
 #include <openvdb/tools/Interpolation.h>
+#include <tbb/task_group.h>
 
 #include <cmath>
+#include <cstring>
+#include <exception>
 #include <limits>
 #include <sstream>
 #include <mutex>
@@ -100,13 +103,49 @@ CausticLookup::CausticLookup(const std::string& path) : sourceName_(path) {
     throw InputError(path + ": cannot open caustics file: " + e.what());
   }
   try {
-    if (auto meta = file.getMetadata()) {
-      checkFormatVersion(*meta, path);
-      fileMeta_ = *meta;
+    // Each grid is read through its own handle of the file, fluence_rgb on this thread and the
+    // other two as tasks beside it: reading is decompression-bound (Blosc; glass_sphere_fog's
+    // 57 MB took 0.3 s of one thread). Errors are reported in the grids' order.
+    std::exception_ptr errors[2];
+    auto readOther = [&](int slot, auto read) {
+      try {
+        openvdb::io::File other(path);
+        try {
+          other.open(/*delayLoad=*/false);
+        } catch (const std::exception& e) {
+          throw InputError(path + ": cannot open caustics file: " + e.what());
+        }
+        read(other);
+        other.close();
+      } catch (...) {
+        errors[slot] = std::current_exception();
+      }
+    };
+    tbb::task_group readers;
+    readers.run([&] {
+      readOther(0, [&](openvdb::io::File& f) { fluence_ = readTypedGrid<openvdb::FloatGrid>(f, path, grids::kFluence, "float"); });
+    });
+    readers.run([&] {
+      readOther(1, [&](openvdb::io::File& f) { flux_ = readTypedGrid<openvdb::Vec3fGrid>(f, path, grids::kFlux, "vec3s"); });
+    });
+    std::exception_ptr rgbError;
+    try {
+      if (auto meta = file.getMetadata()) {
+        checkFormatVersion(*meta, path);
+        fileMeta_ = *meta;
+      }
+    } catch (...) {
+      readers.wait();
+      throw;
     }
-    fluence_ = readTypedGrid<openvdb::FloatGrid>(file, path, grids::kFluence, "float");
-    fluenceRgb_ = readTypedGrid<openvdb::Vec3fGrid>(file, path, grids::kFluenceRgb, "vec3s");
-    flux_ = readTypedGrid<openvdb::Vec3fGrid>(file, path, grids::kFlux, "vec3s");
+    try {
+      fluenceRgb_ = readTypedGrid<openvdb::Vec3fGrid>(file, path, grids::kFluenceRgb, "vec3s");
+    } catch (...) {
+      rgbError = std::current_exception();
+    }
+    readers.wait();
+    for (const std::exception_ptr& e : {errors[0], rgbError, errors[1]})
+      if (e) std::rethrow_exception(e);
     double h = 0.0;
     for (const openvdb::GridBase* g : {static_cast<const openvdb::GridBase*>(fluence_.get()),
                                        static_cast<const openvdb::GridBase*>(fluenceRgb_.get()),
@@ -313,19 +352,24 @@ Rgb CausticLookup::Sampler::fluenceRgbAtIndex(const Vec3& pIndex, Vec3* flux) {
   if (const float* v = acc_->lookup.marchBlocks_.at(ijk)) {
     // The stencil from the leaf's block (march_blocks.h): the same eight stored values in the
     // same order, so the same sums.
-    double x = 0.0, y = 0.0, z = 0.0, fx = 0.0, fy = 0.0, fz = 0.0;
+    // Two channels per vector operation (the six channels of a corner are contiguous); each
+    // channel still sums its corners in order 0..7 in double, so the sums are bit for bit those
+    // of one channel at a time (scalar code, 27% of a fog render, was not vectorized by GCC).
+    typedef float Float2 __attribute__((vector_size(8)));
+    typedef double Double2 __attribute__((vector_size(16)));
+    Double2 acc[3] = {{0.0, 0.0}, {0.0, 0.0}, {0.0, 0.0}};
     for (int i = 0; i < 8; ++i) {
       const float* c = v + ((i >> 2) * MarchBlocks::kStrideX + ((i >> 1) & 1) * MarchBlocks::kStrideY +
                             (i & 1) * MarchBlocks::kStrideZ);
-      x += weight[i] * c[0];
-      y += weight[i] * c[1];
-      z += weight[i] * c[2];
-      fx += weight[i] * c[3];
-      fy += weight[i] * c[4];
-      fz += weight[i] * c[5];
+      const Double2 w = {weight[i], weight[i]};
+      for (int pair = 0; pair < 3; ++pair) {
+        Float2 f;
+        std::memcpy(&f, c + 2 * pair, sizeof f);
+        acc[pair] += w * __builtin_convertvector(f, Double2);
+      }
     }
-    rgb = Rgb(x, y, z);
-    if (flux) *flux = Vec3(fx, fy, fz);
+    rgb = Rgb(acc[0][0], acc[0][1], acc[1][0]);
+    if (flux) *flux = Vec3(acc[1][1], acc[2][0], acc[2][1]);
   } else {
     openvdb::Vec3f data[8];
     Accessors::stencil(ijk, acc_->fluenceRgbAcc, acc_->lookup.rgbLeaves_, acc_->rgbLeaf, data);

@@ -15,6 +15,8 @@
 // Memory: 17.5 KiB per leaf (about 1.5 times the two grids' leaves); not built (empty) beyond
 // kMaxBytes or when the leaves' bounding box would need more than kMaxEntries table entries.
 #pragma once
+#include "scene/huge_page_buffer.h"
+
 #include <openvdb/openvdb.h>
 
 #include <cstdint>
@@ -54,7 +56,10 @@ class MarchBlocks {
   openvdb::Coord origin_;  // leaf coordinates (voxel >> 3) of entry 0
   int nx_ = 0, ny_ = 0, nz_ = 0;
   std::vector<int32_t> index_;  // block of each leaf position, -1 where fluence_rgb has no leaf
-  std::vector<float> values_;
+  // Every float is written by build(), so the storage is left uninitialized (zero-filling 86 MB
+  // on one thread took 0.2 s of a 2.5 s render), in huge pages where the kernel gives them (the
+  // first touch of 4 KiB pages took another 0.13 s).
+  HugePageArray<float> values_;
 };
 
 }  // namespace caustic::render

@@ -133,7 +133,7 @@ Image renderImage(const Scene& scene, const RayTracer& tracer, const CausticLook
   std::unique_ptr<VolumeScattering> volume;
   if (options.media && sceneHasScatteringMedia(scene) && (options.direct || options.caustics))
     volume = std::make_unique<VolumeScattering>(scene, tracer, options.caustics ? lookup : nullptr,
-                                                VolumeOptions{options.direct, options.caustics});
+                                                VolumeOptions{options.direct, options.caustics, options.denseLeafFraction});
   const SurfaceShader shader(scene, tracer, ShadeOptions{options.direct, options.caustics, options.media},
                              volume.get());
 

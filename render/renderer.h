@@ -4,6 +4,7 @@
 #pragma once
 #include "render/caustic_lookup.h"
 #include "render/image_output.h"
+#include "render/volume_scattering.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene.h"
 
@@ -21,6 +22,8 @@ struct RenderOptions {
   int samplesPerPixel = 0;   // 0: the scene's render.samplesPerPixel
   int threads = 0;           // 0: all cores
   bool quiet = false;        // no progress line on stderr
+  // When the march through media skips the intersector (VolumeOptions::denseLeafFraction).
+  double denseLeafFraction = VolumeOptions{}.denseLeafFraction;
   // Throws InputError for negative samples or threads.
   void validate() const;
 };

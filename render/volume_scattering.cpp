@@ -120,7 +120,14 @@ using Intersector = openvdb::tools::VolumeRayIntersector<openvdb::Vec3fGrid, /*N
 
 struct VolumeScattering::Grid {
   Intersector master;
-  explicit Grid(const openvdb::Vec3fGrid& grid) : master(grid, kStencilDilation) {}
+  bool dense = false;  // march the clipped ray, not the intersector's spans (VolumeOptions::denseLeafFraction)
+  Grid(const openvdb::Vec3fGrid& grid, double denseLeafFraction) : master(grid, kStencilDilation) {
+    openvdb::CoordBBox leafBox;  // of the grid's leaf nodes, whole nodes
+    if (!grid.tree().evalLeafBoundingBox(leafBox)) return;
+    const openvdb::Coord lo = leafBox.min() >> 3, hi = leafBox.max() >> 3;
+    const double boxLeaves = double(hi.x() - lo.x() + 1) * double(hi.y() - lo.y() + 1) * double(hi.z() - lo.z() + 1);
+    dense = double(grid.tree().leafCount()) >= denseLeafFraction * boxLeaves;
+  }
 };
 
 struct VolumeScattering::Thread::Impl {
@@ -131,6 +138,7 @@ struct VolumeScattering::Thread::Impl {
   int marchStride = 1;       // voxels between this sample's march points
   int visibilityStrata = kLightSamples;
   std::vector<IndexRay::TimeSpan> spans;
+  bool dense = false;  // Grid::dense
 };
 
 VolumeScattering::VolumeScattering(const Scene& scene, const RayTracer& tracer,
@@ -139,7 +147,7 @@ VolumeScattering::VolumeScattering(const Scene& scene, const RayTracer& tracer,
       sceneBounds_(scene.geometryBounds()) {
   // VolumeRayIntersector refuses an empty grid; without data the baked term is 0.
   if (options_.caustics && lookup_ && !lookup_->fluenceRgb().empty())
-    grid_ = std::make_unique<Grid>(lookup_->fluenceRgb());
+    grid_ = std::make_unique<Grid>(lookup_->fluenceRgb(), options_.denseLeafFraction);
 }
 
 VolumeScattering::~VolumeScattering() = default;
@@ -147,7 +155,10 @@ VolumeScattering::~VolumeScattering() = default;
 VolumeScattering::Thread::Thread(const VolumeScattering& volume, CausticLookup::Sampler* caustics)
     : impl_(std::make_unique<Impl>()) {
   impl_->caustics = caustics;
-  if (volume.grid_) impl_->intersector = std::make_unique<Intersector>(volume.grid_->master);
+  if (volume.grid_) {
+    impl_->intersector = std::make_unique<Intersector>(volume.grid_->master);
+    impl_->dense = volume.grid_->dense;
+  }
 }
 VolumeScattering::Thread::Thread(Thread&&) noexcept = default;
 VolumeScattering::Thread& VolumeScattering::Thread::operator=(Thread&&) noexcept = default;
@@ -371,9 +382,15 @@ Rgb VolumeScattering::bakedInScattered(const Vec3& origin, const Vec3& d, double
   const Vec3 dirIndex = xform.worldToIndex(origin + d) - eyeIndex;
   const double indexPerWorld = dirIndex.length();  // 1/h for a uniform scale
   if (!(indexPerWorld > 0.0)) return Rgb(0.0);
-  if (!vri.setIndexRay(IndexRay(eyeIndex, dirIndex / indexPerWorld, 0.0, tEnd * indexPerWorld)))
-    return Rgb(0.0);  // misses the grid's box
-  vri.hits(th.spans);
+  const IndexRay indexRay(eyeIndex, dirIndex / indexPerWorld, 0.0, tEnd * indexPerWorld);
+  if (th.dense) {
+    IndexRay clipped = indexRay;
+    if (!clipped.clip(vri.bbox())) return Rgb(0.0);  // misses the grid's box
+    th.spans.assign(1, IndexRay::TimeSpan(clipped.t0(), clipped.t1()));
+  } else {
+    if (!vri.setIndexRay(indexRay)) return Rgb(0.0);  // misses the grid's box
+    vri.hits(th.spans);
+  }
   const double h = lookup_->fluenceRgb().voxelSize().x();
   const double toWorld = 1.0 / indexPerWorld;  // index-ray time -> world distance
   const Rgb sigmaT = medium.extinction();

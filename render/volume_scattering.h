@@ -90,6 +90,13 @@ int spotConeIntervals(const Light& light, const Vec3& p, const Vec3& d, double t
 struct VolumeOptions {
   bool direct = true;    // single scattering of the lights' direct light
   bool caustics = true;  // single scattering of the baked specular light (needs the grids)
+  // Where fluence_rgb's leaves fill at least this fraction of their bounding box (leaf count over
+  // the box's leaf positions), the march covers each ray's whole crossing of the box instead of
+  // the intersector's spans of leaves: the spans would be nearly the whole crossing, and finding
+  // them was 8% of a fog render (glass_sphere_fog.json: 99% of the box in leaves). Both visit the
+  // same march points wherever a stencil can hold a stored value, so they give the same sums
+  // (tests/unit/test_render_media.cpp). 0: always the whole crossing; above 1: always the spans.
+  double denseLeafFraction = 0.8;
 };
 
 class VolumeScattering {

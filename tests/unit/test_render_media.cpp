@@ -28,6 +28,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <random>
 #include <string>
 
 namespace caustic::render {
@@ -588,6 +589,77 @@ TEST(RenderMedia, NoNanOrInfReachesTheImage) {
         ASSERT_GE(image.rgb[i], 0.0f) << "sigma_s " << sigmaS << " g " << g << " value " << i;
       }
     }
+  }
+}
+
+// The march over each ray's whole crossing of the grid's box (VolumeOptions::denseLeafFraction,
+// taken where the leaves nearly fill their box) against the march over the intersector's spans of
+// leaves, on seeded random sparse grids of what the baker stores (active voxels only): clusters
+// with gaps of empty leaves between them, some stencils across leaf boundaries into empty
+// neighbours, negative coordinates. Cameras on random sides look through the clusters at a
+// random g. Both visit the same lattice of march points wherever a stencil can read a stored
+// value, so every pixel must agree to rounding (the transmittance is one product per span, so the
+// products differ in the last bits): tolerance 1e-9 of the image's largest value. A span clipped
+// short of a stencil's reach, or a box clipped wrongly, is off by whole voxels' worth.
+TEST(RenderMedia, DenseMarchEqualsTheIntersectorsSpans) {
+  openvdb::initialize();
+  for (const uint64_t seed : {11u, 12u, 13u}) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const double h = 0.05;
+    const auto xform = openvdb::math::Transform::createLinearTransform(h);
+    auto fluence = openvdb::FloatGrid::create(0.0f);
+    auto rgb = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
+    auto flux = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
+    for (auto g : {static_cast<openvdb::GridBase*>(fluence.get()), static_cast<openvdb::GridBase*>(rgb.get()),
+                   static_cast<openvdb::GridBase*>(flux.get())})
+      g->setTransform(xform->copy());
+    auto fluenceAcc = fluence->getAccessor();
+    auto rgbAcc = rgb->getAccessor();
+    auto fluxAcc = flux->getAccessor();
+    for (int cluster = 0; cluster < 8; ++cluster) {
+      const openvdb::Coord c(int(60 * u(rng)) - 30, int(60 * u(rng)) - 30, int(60 * u(rng)) - 30);
+      const int r = 1 + int(5 * u(rng));
+      for (int i = 0; i < 30 * r * r; ++i) {
+        const openvdb::Coord ijk = c.offsetBy(int(2 * r * u(rng)) - r, int(2 * r * u(rng)) - r, int(2 * r * u(rng)) - r);
+        const openvdb::Vec3f v(float(u(rng)), float(u(rng)), float(u(rng)));
+        rgbAcc.setValueOn(ijk, v);
+        fluenceAcc.setValueOn(ijk, (v.x() + v.y() + v.z()) / 3.0f);
+        fluxAcc.setValueOn(ijk, openvdb::Vec3f(float(u(rng) - 0.5), float(u(rng) - 0.5), float(u(rng) - 0.5)) * 0.5f);
+      }
+    }
+    openvdb::CoordBBox leafBox;
+    ASSERT_TRUE(rgb->tree().evalLeafBoundingBox(leafBox));
+    const double boxLeaves = double(leafBox.dim().x() / 8) * double(leafBox.dim().y() / 8) * double(leafBox.dim().z() / 8);
+    ASSERT_LT(double(rgb->tree().leafCount()), 0.5 * boxLeaves) << "seed " << seed << ": the grid must be sparse";
+    const CausticLookup lookup(fluence, rgb, flux, "random grids");
+
+    Scene scene;
+    scene.media.push_back(fog(Rgb(0.05, 0.1, 0.2), Rgb(0.4, 0.3, 0.2), 0.8 * u(rng) - 0.4));
+    scene.sceneMedium = 0;
+    const Vec3 side = normalized(Vec3(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5));
+    scene.camera.eye = side * 4.0;
+    scene.camera.lookAt = Vec3(0.0);
+    scene.camera.up = std::abs(side.z()) < 0.9 ? Vec3(0.0, 0.0, 1.0) : Vec3(1.0, 0.0, 0.0);
+    scene.camera.fovYDegrees = 45.0;
+    scene.camera.width = 40;
+    scene.camera.height = 30;
+    const RayTracer tracer(scene);
+    RenderOptions dense = options(false, true, 3), spans = options(false, true, 3);
+    dense.denseLeafFraction = 0.0;
+    spans.denseLeafFraction = 2.0;
+    const Image a = renderImage(scene, tracer, &lookup, dense);
+    const Image b = renderImage(scene, tracer, &lookup, spans);
+    ASSERT_EQ(a.rgb.size(), b.rgb.size());
+    double largest = 0.0, worst = 0.0;
+    for (size_t i = 0; i < a.rgb.size(); ++i) {
+      largest = std::max(largest, double(b.rgb[i]));
+      worst = std::max(worst, std::abs(double(a.rgb[i]) - double(b.rgb[i])));
+    }
+    ASSERT_GT(largest, 0.0) << "seed " << seed << ": the cameras must see the clusters";
+    EXPECT_LE(worst, 1e-9 * largest) << "seed " << seed;
+    std::printf("[ measured ] seed %llu: %zu of %.0f box leaves; largest difference %.3g of the largest value %.4g\n",
+                static_cast<unsigned long long>(seed), size_t(rgb->tree().leafCount()), boxLeaves, worst / largest, largest);
   }
 }
 
