@@ -21,6 +21,15 @@
 namespace caustic::bake {
 namespace {
 
+// Weak-branch coarsening of branches whose sections run through a medium that scatters: only
+// below this throughput (and below RefinementSettings::weakBranchThroughput). In a clear scene a
+// weak branch reaches receivers, where little of it shows; in fog it lights the whole volume it
+// crosses and is seen there in full: glass_sphere_fog.json's reflection off the sphere (R ~ 4%)
+// holds 7% of the fog's fluence. Measured there at 32 + 4 levels against a uniform 2048 light
+// image: relative L1 1.25% with coarse fans for every branch below 0.2, 0.69% with none in the
+// fog (bake 5.8 s -> 7.2 s), 0.73% with this threshold (6.1 s; 0.003 gave 0.70% in 6.3 s).
+constexpr double kMediaWeakBranchThroughput = 0.01;
+
 // Cells and vertices are addressed on the finest lattice R = base * 2^maxLevel.
 uint64_t cellKey(int level, int i, int j) { return (uint64_t(level) << 56) | (uint64_t(i) << 28) | uint64_t(j); }
 
@@ -599,14 +608,26 @@ class FaceBuilder {
         if (inBranches(claims, q, m)) continue;
         branch(inside[0], q, reference);
         bool ok = !reference.empty();
+        const double tauHere = ok && throughScatteringMedium(reference, m) ? std::min(tau, kMediaWeakBranchThroughput) : tau;
         for (size_t k = 0; ok && k < inside.size(); ++k) {
           branch(inside[k], q, other);
-          ok = other.size() == reference.size() && maxComponent(criterionThroughput(*other[0], m)) < tau;
+          ok = other.size() == reference.size() && maxComponent(criterionThroughput(*other[0], m)) < tauHere;
           for (size_t n = 0; ok && n < other.size(); ++n) ok = other[n]->objectPath == reference[n]->objectPath;
         }
         if (ok) claims.push_back(q);
       }
       return claims;
+    }
+
+    // Whether a section of the branch (the segments leaving nodes m and on of its paths) runs
+    // through a medium that scatters: such a branch is coarsened only below
+    // kMediaWeakBranchThroughput.
+    bool throughScatteringMedium(const std::vector<const LightPath*>& paths, size_t m) const {
+      const Scene& scene = f.tracer_.scene();
+      for (const LightPath* p : paths)
+        for (size_t k = m; k + 1 < p->nodes.size(); ++k)
+          if (nodeRegion(scene, *p, k).scatters()) return true;
+      return false;
     }
 
     // Whether the same-size cell (level, i, j) is a coarse fan of exactly the branches of `own`.

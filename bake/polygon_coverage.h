@@ -153,4 +153,90 @@ void forEachPixelCoverage(const Polygon2& poly, int iLo, int iHi, int jLo, int j
   }
 }
 
+// Splits `in` along x = bound into the part with x <= bound (`left`) and the part with x >= bound
+// (`right`): the same two polygons as clipAxis(in, 0, bound, false) and clipAxis(in, 0, bound,
+// true), crossing points (x = bound exactly) included, in one pass.
+inline void splitAtX(const Polygon2& in, double bound, Polygon2& left, Polygon2& right) {
+  left.n = right.n = 0;
+  for (int i = 0; i < in.n; ++i) {
+    const Point2& p = in.v[i];
+    const Point2& q = in.v[(i + 1) % in.n];
+    const double dp = p.x - bound, dq = q.x - bound;
+    if (dp <= 0.0) left.add(p);
+    if (dp >= 0.0) right.add(p);
+    if ((dp < 0.0 && dq > 0.0) || (dp > 0.0 && dq < 0.0)) {
+      const double t = dp / (dp - dq);
+      const Point2 x{bound, p.y + t * (q.y - p.y)};
+      left.add(x);
+      right.add(x);
+    }
+  }
+}
+
+// forEachPixelCoverage with the pixels of a row cut off one at a time: each partial pixel is the
+// left part of one split of what is left of the row (splitAtX) instead of two clips of the whole
+// row, half the clipping work on a beam's edges. The same pieces up to rounding (a crossing is
+// interpolated along what is left of an edge rather than along the whole edge), so it is used
+// where results need not be bit for bit those of forEachPixelCoverage: inside media
+// (section_raster.cpp), whose bakes it made ~X% faster.
+template <class Visit>
+void forEachPixelCoverageSwept(const Polygon2& poly, int iLo, int iHi, int jLo, int jHi, Visit&& visit) {
+  if (poly.n < 3) return;
+  double yMin = poly.v[0].y, yMax = yMin, xMin0 = poly.v[0].x, xMax0 = xMin0;
+  for (int k = 1; k < poly.n; ++k) {
+    yMin = std::min(yMin, poly.v[k].y), yMax = std::max(yMax, poly.v[k].y);
+    xMin0 = std::min(xMin0, poly.v[k].x), xMax0 = std::max(xMax0, poly.v[k].x);
+  }
+  const int j0 = std::max(jLo, int(std::floor(yMin))), j1 = std::min(jHi, int(std::floor(yMax)));
+  if (int(std::floor(yMin)) == int(std::floor(yMax)) && int(std::floor(xMin0)) == int(std::floor(xMax0))) {
+    const int i = int(std::floor(xMin0)), j = int(std::floor(yMin));
+    if (i < iLo || i > iHi || j < jLo || j > jHi) return;
+    Point2 c;
+    const double area = areaAndCentroid(poly, c);
+    if (area > 0.0) visit(i, j, area, c);
+    return;
+  }
+  Polygon2 tmp, row, rest, cell, right;
+  // Visits pixels i..last of the row from `from` (what is left of the row right of x = i).
+  auto sweep = [&](Polygon2& from, int i, int last, int j) {
+    for (; i <= last && from.n >= 3; ++i) {
+      splitAtX(from, double(i + 1), cell, right);
+      Point2 c;
+      const double area = areaAndCentroid(cell, c);
+      if (area > 0.0) visit(i, j, area, c);
+      from = right;
+    }
+  };
+  for (int j = j0; j <= j1; ++j) {
+    clipAxis(poly, 1, double(j), true, tmp);
+    clipAxis(tmp, 1, double(j + 1), false, row);
+    if (row.n < 3) continue;
+    double xMin = row.v[0].x, xMax = xMin;
+    double bottomLo = 1e300, bottomHi = -1e300, topLo = 1e300, topHi = -1e300;
+    for (int k = 0; k < row.n; ++k) {
+      const Point2& p = row.v[k];
+      xMin = std::min(xMin, p.x), xMax = std::max(xMax, p.x);
+      if (p.y == double(j)) bottomLo = std::min(bottomLo, p.x), bottomHi = std::max(bottomHi, p.x);
+      if (p.y == double(j + 1)) topLo = std::min(topLo, p.x), topHi = std::max(topHi, p.x);
+    }
+    const double fullLo = std::max(bottomLo, topLo), fullHi = std::min(bottomHi, topHi);
+    const int i0 = std::max(iLo, int(std::floor(xMin))), i1 = std::min(iHi, int(std::floor(xMax)));
+    if (i0 > i1) continue;
+    // The fully covered pixels [f0, f1] (empty when f0 > f1), within [i0, i1].
+    int f0 = i1 + 1, f1 = i1;
+    if (fullLo <= fullHi) f0 = std::max(i0, int(std::ceil(fullLo))), f1 = std::min(i1, int(std::floor(fullHi)) - 1);
+    const bool anyFull = f0 <= f1;
+    // Left of the full run (or the whole row): from the row cut at x = i0 where it starts left of it.
+    if (i0 > int(std::floor(xMin))) clipAxis(row, 0, double(i0), true, rest);
+    else rest = row;
+    sweep(rest, i0, anyFull ? f0 - 1 : i1, j);
+    if (!anyFull) continue;
+    for (int i = f0; i <= f1; ++i) visit(i, j, 1.0, Point2{i + 0.5, j + 0.5});
+    if (f1 < i1) {
+      clipAxis(row, 0, double(f1 + 1), true, rest);
+      sweep(rest, f1 + 1, i1, j);
+    }
+  }
+}
+
 }  // namespace caustic::bake

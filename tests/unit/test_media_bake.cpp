@@ -285,5 +285,59 @@ TEST(MediaBake, ClearGlassInFogStoresOnlyTheReceiverBand) {
   }
 }
 
+// MediaBake.WeakBranchesInFogAreCoarsenedOnlyBelowOnePercent: a branch whose sections run through
+// fog is rasterized over coarse fans only below 1% throughput (adaptive_light_image.cpp,
+// kMediaWeakBranchThroughput), since in fog it is seen over its whole volume: a glass sphere of
+// random radius and position in a fog filling the air, the light off the axis, an adaptive light
+// image. The sphere's outer reflection (about 4%) lights the fog above the sphere; there the bake
+// with the default weak_branch_throughput (0.2) must agree with a bake that coarsens nothing to
+// 1% relative L1 (measured 0.02%: only the inner reflections below 1% are coarse), while
+// coarsening every branch below 0.2, as in clear scenes, puts it 8.4% and 13% off (measured). Fans are still made (of the inner
+// reflections), so the rule is not simply off.
+TEST(MediaBake, WeakBranchesInFogAreCoarsenedOnlyBelowOnePercent) {
+  for (uint64_t seed : {3u, 4u}) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const double h = 0.04, radius = 0.3 + 0.2 * u(rng);
+    const Vec3 centre(0.2 * (u(rng) - 0.5), 0.2 * (u(rng) - 0.5), 0.9 + 0.2 * u(rng));
+    const Vec3 light(0.6 * (u(rng) - 0.5), 0.6 * (u(rng) - 0.5), 2.6);
+    auto sceneWith = [&](double weak) {
+      const Json j = {
+          {"version", 2},
+          {"lights", Json::array({{{"position", vec(light)}, {"intensity", 20.0}}})},
+          {"media", Json::array({{{"name", "fog"}, {"sigma_a", {0.05, 0.05, 0.05}}, {"sigma_s", {0.1, 0.1, 0.1}}}})},
+          {"medium", "fog"},
+          {"materials", Json::array({{{"name", "floor"}, {"type", "diffuse"}, {"albedo", {0.8, 0.8, 0.8}}},
+                                     {{"name", "glass"}, {"type", "dielectric"}, {"ior", 1.5}}})},
+          {"shapes", Json::array({{{"name", "floor"}, {"type", "quad"}, {"corner", {-1.5, -1.5, 0.0}}, {"edge1", {3.0, 0.0, 0.0}},
+                                   {"edge2", {0.0, 3.0, 0.0}}, {"material", "floor"}},
+                                  {{"name", "ball"}, {"type", "sphere"}, {"center", vec(centre)}, {"radius", radius}, {"material", "glass"}}})},
+          {"camera", {{"eye", {0, -5, 2}}, {"look_at", {0, 0, 0}}, {"fov_y_degrees", 40}, {"width", 8}, {"height", 8}}},
+          {"bake",
+           {{"voxel_size", h}, {"light_image_resolution", 8}, {"light_image_max_level", 3}, {"max_specular_events", 4},
+            {"weak_branch_throughput", weak}, {"bounds", {{"min", {-1.2, -1.2, 0.0}}, {"max", {1.2, 1.2, 2.0}}}}}}};
+      return parseScene(j.dump(), "weak_branches_in_fog.json");
+    };
+    const bake::BakeResult coarse = test::bakeQuietly(sceneWith(0.2));
+    const bake::BakeResult fine = test::bakeQuietly(sceneWith(0.0));
+    EXPECT_GT(coarse.stats.coarseBeams, 0u) << "seed " << seed << ": the inner reflections are still coarsened";
+    EXPECT_EQ(fine.stats.coarseBeams, 0u);
+    // Above the sphere, outside it: the outer reflection's fog.
+    double diff = 0.0, sum = 0.0;
+    auto acc = coarse.fluence->getConstAccessor();
+    for (auto it = fine.fluence->cbeginValueOn(); it; ++it) {
+      const openvdb::Coord ijk = it.getCoord();
+      const Vec3 p(ijk.x() * h, ijk.y() * h, ijk.z() * h);
+      if (p.z() < centre.z() + 0.2 * radius || (p - centre).length() < radius + 2.0 * h) continue;
+      sum += *it;
+      diff += std::abs(double(acc.getValue(ijk)) - double(*it));
+    }
+    ASSERT_GT(sum, 0.0) << "seed " << seed << ": the reflection lights the fog above the sphere";
+    EXPECT_LT(diff / sum, 0.01) << "seed " << seed;
+    std::printf("[ measured ] seed %llu: %llu coarse beams; above the sphere relative L1 %.3f%% against no coarsening\n",
+                static_cast<unsigned long long>(seed), static_cast<unsigned long long>(coarse.stats.coarseBeams), 100.0 * diff / sum);
+  }
+}
+
 }  // namespace
 }  // namespace caustic

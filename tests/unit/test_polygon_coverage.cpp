@@ -116,3 +116,53 @@ TEST(PolygonCoverage, RangeLimitsAndAxisAlignedEdges) {
   });
   EXPECT_EQ(count, 1);
 }
+
+// The swept scan (forEachPixelCoverageSwept: each partial pixel one split of what is left of its
+// row) reports the same pixels, areas and centroids as forEachPixelCoverage, up to rounding
+// (1e-10 of a pixel: at the offset 1234 a coordinate's ulp is 2.3e-13, and the two scans
+// interpolate crossings along different lengths of an edge), over seeded random convex polygons of every size from inside one pixel to
+// 60 pixels across, at offsets near and far from the origin, with pixel ranges that cut them
+// (including ranges that start or end inside a row's full run). A pixel missed or counted twice, or
+// a piece of the wrong side of a split, is off by a whole piece.
+TEST(PolygonCoverage, SweptScanEqualsTheClippingScan) {
+  std::mt19937_64 rng(20261222);
+  std::uniform_int_distribution<int> cut(-40, 40);
+  size_t compared = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const double scale = std::pow(10.0, -1.0 + 2.5 * double(rng() % 1000) / 1000.0);  // 0.1 to 30
+    const Polygon2 poly = randomConvexPolygon(rng, scale, trial % 3 == 0 ? 0.37 : trial % 3 == 1 ? -5.5 : 1234.25);
+    int iLo = -100000, iHi = 100000, jLo = -100000, jHi = 100000;
+    if (trial % 4 == 3) {  // a range cutting the polygon
+      const int ci = int(std::floor(poly.v[0].x)), cj = int(std::floor(poly.v[0].y));
+      iLo = ci + cut(rng) / 4, iHi = iLo + std::abs(cut(rng)) / 2;
+      jLo = cj + cut(rng) / 4, jHi = jLo + std::abs(cut(rng)) / 2;
+    }
+    std::map<std::pair<int, int>, std::pair<double, Point2>> clipped, swept;
+    forEachPixelCoverage(poly, iLo, iHi, jLo, jHi, [&](int i, int j, double a, const Point2& c) {
+      EXPECT_TRUE(clipped.insert({{i, j}, {a, c}}).second);
+    });
+    forEachPixelCoverageSwept(poly, iLo, iHi, jLo, jHi, [&](int i, int j, double a, const Point2& c) {
+      EXPECT_TRUE(swept.insert({{i, j}, {a, c}}).second) << "pixel (" << i << ", " << j << ") twice";
+    });
+    for (const auto& [ij, ac] : clipped) {
+      const auto it = swept.find(ij);
+      if (it == swept.end()) {
+        // Only a sliver may be missed (an area the other scan rounds to zero).
+        EXPECT_LE(ac.first, 1e-10) << "trial " << trial << " pixel (" << ij.first << ", " << ij.second << ") missed";
+        continue;
+      }
+      ++compared;
+      EXPECT_NEAR(it->second.first, ac.first, 1e-10) << "trial " << trial;
+      if (ac.first > 1e-6) {  // centroids of non-degenerate pieces
+        EXPECT_NEAR(it->second.second.x, ac.second.x, 1e-9) << "trial " << trial;
+        EXPECT_NEAR(it->second.second.y, ac.second.y, 1e-9) << "trial " << trial;
+      }
+    }
+    for (const auto& [ij, ac] : swept) {
+      if (!clipped.count(ij)) {
+        EXPECT_LE(ac.first, 1e-10) << "trial " << trial << " extra pixel";
+      }
+    }
+  }
+  EXPECT_GT(compared, 100000u);
+}
