@@ -531,7 +531,7 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
             return 1.0 / std::max(perpFloor, std::abs(perpArea[0] + tau * (perpArea[1] + tau * perpArea[2])));
           };
           double uniform = 0.0, weighted = 0.0;
-          auto addPiece = [&](int i, int j, double covered, const Point2& c) {
+          forEachPixelCoverage(poly, i0, i1, j0, j1, [&](int i, int j, double covered, const Point2& c) {
             const double wgt = covered * inversePerp(c);
             Piece& pc = pieces[nPieces++];  // at most one piece per pixel of the layer's footprint
             pc.index = size_t(j - j0) * nu + (i - i0);
@@ -540,11 +540,7 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
             pc.centroid = c;
             uniform += covered;
             weighted += wgt;
-          };
-          // Inside media the row's pixels are cut off one split at a time (polygon_coverage.h): the
-          // same pieces up to rounding, for less clipping; clear scenes keep their bits.
-          if constexpr (attenuating) forEachPixelCoverageSwept(poly, i0, i1, j0, j1, addPiece);
-          else forEachPixelCoverage(poly, i0, i1, j0, j1, addPiece);
+          });
           // The mean of 1 / A_perp over the whole slice triangle. Where the pieces are the whole
           // triangle (no cap or grid edge cuts it), their own sum: the slice then carries exactly
           // its power, whatever 1 / A_perp does inside a piece. Where it is cut, the 7-point
