@@ -71,15 +71,15 @@ constexpr double kSubslicesPerSlope = 11.0;
 constexpr int kMaxSubslices = 48;
 // Inside media (the attenuating rasterizer below) every section is rasterized over its whole
 // volume, and the rate above is far finer than a volume needs: n = kMediaSubslicesBase +
-// kMediaSubslicesPerSlope * s errs per kink by at most s / (8 (4 + s)^2) <= 1/128 of a fully lit
-// voxel (at s = 4), on the voxels a slice edge or corner crosses only (inside a beam, the edges
+// kMediaSubslicesPerSlope * s errs per kink by at most s / (8 (3 + s)^2) <= 1/96 of a fully lit
+// voxel (at s = 3), on the voxels a slice edge or corner crosses only (inside a beam, the edges
 // between its sections); the shares of a sub-slice still sum to its power, so nothing is gained
-// or lost. Measured: MediaBake.MirrorBeamInFog... worst voxel 0.30% against 0.23% at the clear
-// rate (base 2 gave 0.53%, over the test's 0.5%); glass_sphere_fog.json (light image 32 + 3
-// levels) outside the sphere: the fluence moves by 0.026% relative L1 against the clear rate
-// (99th percentile of the per-voxel change 0.17%, 99.9th 1.4%), its error against the reference
-// bake stays 2.60%, and the bake takes about half the time.
-constexpr double kMediaSubslicesBase = 4.0;
+// or lost. Measured: MediaBake.MirrorBeamInFog... worst voxel 0.35% against 0.23% at the clear
+// rate (base 4 gave 0.30%, base 2 0.53%, over the test's 0.5%); glass_sphere_fog.json at 32 + 4
+// levels against a uniform 2048 light image: relative L1 0.736% (base 4: 0.732%) in 5.2 s
+// instead of 6.1 s; at 32 + 3 levels base 4 moved the fluence by 0.026% relative L1 against the
+// clear rate (99th percentile of the per-voxel change 0.17%) for half the bake time.
+constexpr double kMediaSubslicesBase = 3.0;
 constexpr double kMediaSubslicesPerSlope = 1.0;
 // Slice triangles smaller than this (pixels^2) are a focus point: their power goes to the pixel
 // of their centroid.
@@ -401,9 +401,12 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
     }
   }
   // Ray r's attenuated throughput at the slice w, relative to the mean start throughput.
+  // A grey medium (the same sigma_t in every band) needs one exp per ray, not three: the same values.
+  const bool greyExtinction = sec.extinction.x() == sec.extinction.y() && sec.extinction.x() == sec.extinction.z();
   auto rayAttenuation = [&](int r, double w) {
     const double s = std::clamp((w - f.startW[r]) * f.sign * f.lengthPerW[r], 0.0, rayLength[r]);
-    return relativeStart[r] * beerLambert(sec.extinction, sec.depth ? (*sec.depth)[size_t(r)].at(s) : s);
+    const double depth = sec.depth ? (*sec.depth)[size_t(r)].at(s) : s;
+    return relativeStart[r] * (greyExtinction ? Rgb(std::exp(-sec.extinction.x() * depth)) : beerLambert(sec.extinction, depth));
   };
 
   LayerBuffers& buf = tlsBuffers;
