@@ -232,6 +232,27 @@ TEST(MediaBake, LinearDensityIsClosedFormTransmittance) {
   EXPECT_NEAR(ext.getValue(probe), meanComponent(sigmaT) * rho(Vec3(5, -3, 20) * h), 1e-4);
 }
 
+// A glass sphere (ior 1.5) of `radius` at `centre` over a 3 x 3 floor, in a grey fog (sigma_a 0.05,
+// sigma_s 0.1) filling the air, lit by a point light of intensity 20 at `light`; baked in the box
+// [-1.2, 1.2]^2 x [0, 2] with at most 4 specular events, and the keys of `bake` on top.
+Scene glassSphereInFog(const Vec3& light, const Vec3& centre, double radius, const Json& bake) {
+  Json settings = {{"max_specular_events", 4}, {"bounds", {{"min", {-1.2, -1.2, 0.0}}, {"max", {1.2, 1.2, 2.0}}}}};
+  settings.update(bake);
+  const Json j = {
+      {"version", 2},
+      {"lights", Json::array({{{"position", vec(light)}, {"intensity", 20.0}}})},
+      {"media", Json::array({{{"name", "fog"}, {"sigma_a", {0.05, 0.05, 0.05}}, {"sigma_s", {0.1, 0.1, 0.1}}}})},
+      {"medium", "fog"},
+      {"materials", Json::array({{{"name", "floor"}, {"type", "diffuse"}, {"albedo", {0.8, 0.8, 0.8}}},
+                                 {{"name", "glass"}, {"type", "dielectric"}, {"ior", 1.5}}})},
+      {"shapes", Json::array({{{"name", "floor"}, {"type", "quad"}, {"corner", {-1.5, -1.5, 0.0}}, {"edge1", {3.0, 0.0, 0.0}},
+                               {"edge2", {0.0, 3.0, 0.0}}, {"material", "floor"}},
+                              {{"name", "ball"}, {"type", "sphere"}, {"center", vec(centre)}, {"radius", radius}, {"material", "glass"}}})},
+      {"camera", {{"eye", {0, -5, 2}}, {"look_at", {0, 0, 0}}, {"fov_y_degrees", 40}, {"width", 8}, {"height", 8}}},
+      {"bake", settings}};
+  return parseScene(j.dump(), "glass_sphere_in_fog.json");
+}
+
 // MediaBake.ClearGlassInFogStoresOnlyTheReceiverBand: where a fog fills the air, the sections
 // inside clear glass deposit only into the receiver band, as in a scene without media (baker.cpp,
 // TriangleContext::clearRegionGrid): a glass sphere of random radius and position over a floor,
@@ -246,21 +267,8 @@ TEST(MediaBake, ClearGlassInFogStoresOnlyTheReceiverBand) {
     const double h = 0.04, radius = 0.3 + 0.2 * u(rng);
     const Vec3 centre(0.2 * (u(rng) - 0.5), 0.2 * (u(rng) - 0.5), 0.9 + 0.2 * u(rng));
     const Vec3 light(0.8 * (u(rng) - 0.5), 0.8 * (u(rng) - 0.5), 2.4);
-    const Json j = {
-        {"version", 2},
-        {"lights", Json::array({{{"position", vec(light)}, {"intensity", 20.0}}})},
-        {"media", Json::array({{{"name", "fog"}, {"sigma_a", {0.05, 0.05, 0.05}}, {"sigma_s", {0.1, 0.1, 0.1}}}})},
-        {"medium", "fog"},
-        {"materials", Json::array({{{"name", "floor"}, {"type", "diffuse"}, {"albedo", {0.8, 0.8, 0.8}}},
-                                   {{"name", "glass"}, {"type", "dielectric"}, {"ior", 1.5}}})},
-        {"shapes", Json::array({{{"name", "floor"}, {"type", "quad"}, {"corner", {-1.5, -1.5, 0.0}}, {"edge1", {3.0, 0.0, 0.0}},
-                                 {"edge2", {0.0, 3.0, 0.0}}, {"material", "floor"}},
-                                {{"name", "ball"}, {"type", "sphere"}, {"center", vec(centre)}, {"radius", radius}, {"material", "glass"}}})},
-        {"camera", {{"eye", {0, -5, 2}}, {"look_at", {0, 0, 0}}, {"fov_y_degrees", 40}, {"width", 8}, {"height", 8}}},
-        {"bake",
-         {{"voxel_size", h}, {"light_image_resolution", 32}, {"light_image_max_level", 0}, {"max_specular_events", 4},
-          {"bounds", {{"min", {-1.2, -1.2, 0.0}}, {"max", {1.2, 1.2, 2.0}}}}}}};
-    const Scene scene = parseScene(j.dump(), "glass_in_fog.json");
+    const Scene scene = glassSphereInFog(light, centre, radius,
+                                         {{"voxel_size", h}, {"light_image_resolution", 32}, {"light_image_max_level", 0}});
     const bake::BakeResult result = test::bakeQuietly(scene);
     int inside = 0, insideLit = 0, shellLit = 0, fogLit = 0;
     double deepest = 0.0;
@@ -302,21 +310,9 @@ TEST(MediaBake, WeakBranchesInFogAreCoarsenedOnlyBelowOnePercent) {
     const Vec3 centre(0.2 * (u(rng) - 0.5), 0.2 * (u(rng) - 0.5), 0.9 + 0.2 * u(rng));
     const Vec3 light(0.6 * (u(rng) - 0.5), 0.6 * (u(rng) - 0.5), 2.6);
     auto sceneWith = [&](double weak) {
-      const Json j = {
-          {"version", 2},
-          {"lights", Json::array({{{"position", vec(light)}, {"intensity", 20.0}}})},
-          {"media", Json::array({{{"name", "fog"}, {"sigma_a", {0.05, 0.05, 0.05}}, {"sigma_s", {0.1, 0.1, 0.1}}}})},
-          {"medium", "fog"},
-          {"materials", Json::array({{{"name", "floor"}, {"type", "diffuse"}, {"albedo", {0.8, 0.8, 0.8}}},
-                                     {{"name", "glass"}, {"type", "dielectric"}, {"ior", 1.5}}})},
-          {"shapes", Json::array({{{"name", "floor"}, {"type", "quad"}, {"corner", {-1.5, -1.5, 0.0}}, {"edge1", {3.0, 0.0, 0.0}},
-                                   {"edge2", {0.0, 3.0, 0.0}}, {"material", "floor"}},
-                                  {{"name", "ball"}, {"type", "sphere"}, {"center", vec(centre)}, {"radius", radius}, {"material", "glass"}}})},
-          {"camera", {{"eye", {0, -5, 2}}, {"look_at", {0, 0, 0}}, {"fov_y_degrees", 40}, {"width", 8}, {"height", 8}}},
-          {"bake",
-           {{"voxel_size", h}, {"light_image_resolution", 8}, {"light_image_max_level", 3}, {"max_specular_events", 4},
-            {"weak_branch_throughput", weak}, {"bounds", {{"min", {-1.2, -1.2, 0.0}}, {"max", {1.2, 1.2, 2.0}}}}}}};
-      return parseScene(j.dump(), "weak_branches_in_fog.json");
+      return glassSphereInFog(light, centre, radius,
+                              {{"voxel_size", h}, {"light_image_resolution", 8}, {"light_image_max_level", 3},
+                               {"weak_branch_throughput", weak}});
     };
     const bake::BakeResult coarse = test::bakeQuietly(sceneWith(0.2));
     const bake::BakeResult fine = test::bakeQuietly(sceneWith(0.0));
