@@ -3,6 +3,7 @@
 #include "adaptive_light_image.h"
 #include "beam_geometry.h"
 #include "process_memory.h"
+#include "weak_media_grid.h"
 
 #include "scene/atomic_write.h"
 #include "scene/errors.h"
@@ -21,14 +22,8 @@
 namespace caustic::bake {
 namespace {
 
-// Weak-branch coarsening of branches whose sections run through a medium that scatters: only
-// below this throughput (and below RefinementSettings::weakBranchThroughput). In a clear scene a
-// weak branch reaches receivers, where little of it shows; in fog it lights the whole volume it
-// crosses and is seen there in full: glass_sphere_fog.json's reflection off the sphere (R ~ 4%)
-// holds 7% of the fog's fluence. Measured there at 32 + 4 levels against a uniform 2048 light
-// image: relative L1 1.25% with coarse fans for every branch below 0.2, 0.69% with none in the
-// fog (bake 5.8 s -> 7.2 s), 0.73% with this threshold (6.1 s; 0.003 gave 0.70% in 6.3 s).
-constexpr double kMediaWeakBranchThroughput = 0.01;
+// Weak-branch coarsening in media that scatter: only below kMediaWeakBranchThroughput
+// (weak_media_grid.h).
 
 // Cells and vertices are addressed on the finest lattice R = base * 2^maxLevel.
 uint64_t cellKey(int level, int i, int j) { return (uint64_t(level) << 56) | (uint64_t(i) << 28) | uint64_t(j); }

@@ -18,6 +18,7 @@ nlohmann::json statsToJson(const BakeStats& s) {
   j["beams"] = s.beams;
   j["coarse_beams"] = s.coarseBeams;
   j["sections"] = s.sections;
+  j["weak_media_sections"] = s.weakMediaSections;
   j["voxel_samples"] = s.voxelSamples;
   j["degenerate_sections"] = s.degenerateSections;
   j["non_finite_samples"] = s.nonFiniteSamples;
@@ -75,6 +76,8 @@ std::string formatSummary(const BakeStats& s, uint64_t fileBytes) {
   if (s.coarseBeams)
     out += "weak branches: " + std::to_string(s.coarseBeams) + " of the beams over " +
            std::to_string(s.coarseTriangles) + " coarse light-image triangles\n";
+  if (s.weakMediaSections)
+    out += "weak sections in media: " + std::to_string(s.weakMediaSections) + " of the sections on the coarse grid\n";
   if (s.cutoffFluxDensity > 0.0) {
     std::snprintf(buf, sizeof buf, "flux cutoff %.4g W/m^2: %llu beams cut short, carrying %.4g W\n", s.cutoffFluxDensity,
                   (unsigned long long)s.cutBeams, s.cutPowerW);

@@ -34,6 +34,7 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <optional>
 
 namespace caustic::bake {
 namespace {
@@ -61,6 +62,7 @@ void rasterizeTile(const LightImage& tile, const TriangleContext& ctx, GridAccum
 // What one tile's rasterization hands to the ordered merge.
 struct TileRaster {
   GridAccumulator acc;
+  GridAccumulator weakMediaAcc;  // the weak sections in scattering media (weak_media_grid.h)
   BeamTally tally;
   LightmapSplats splats;  // the footprints on lightmap receivers (lightmap.h)
   TileRaster(const openvdb::MaskGrid* band, size_t lights) : acc(band) { tally.incoherentPerLight.assign(lights, 0.0); }
@@ -185,11 +187,16 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
     clearBand = receiverBandMask(scene, h, settings.narrowBandVoxels, grid.indexBounds);
     clearGrid = voxelBandGrid(grid, *clearBand);
   }
-  auto contextOf = [&](size_t light, double cutoff, LightmapSplats* splats) {
+  // Weak sections in scattering media on a coarser grid (weak_media_grid.h).
+  std::optional<WeakMediaGrid> weakMedia;
+  if (settings.weakMediaCoarsening > 1 && !grid.indexBounds.empty() && (media.airScatters || media.scattering))
+    weakMedia = weakMediaGrid(grid, settings.weakMediaCoarsening, kMediaWeakBranchThroughput);
+  auto contextOf = [&](size_t light, double cutoff, LightmapSplats* splats, GridAccumulator* weakAcc) {
     TriangleContext ctx{tracer, traceSettings, emitters[light], int(light),
                         emitters[light].emission(), grid, extension, settings.edgeRefineLevels,
                         settings.boundaryBisections, cutoff};
     if (clearBand) ctx.clearRegionGrid = &clearGrid;
+    if (weakMedia && weakAcc) ctx.weakMedia = &*weakMedia, ctx.weakMediaAcc = weakAcc;
     if (!lightmapTargets.empty()) ctx.lightmaps = &lightmapTargets, ctx.splats = splats;
     if (!spectral.empty()) {
       ctx.wavelengthsNm = &traceSettings.wavelengthsNm;
@@ -240,13 +247,14 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
                   checkWorkingSet(settings.memoryLimitGiB, "rasterizing");
                   auto raster = std::make_shared<TileRaster>(grid.band, scene.lights.size());
                   const LightImage tile = images[tasks[t][0]].tile(tasks[t][1]);
-                  rasterizeTile(tile, contextOf(tasks[t][0], cutoffFluxDensity, &raster->splats), raster->acc,
+                  rasterizeTile(tile, contextOf(tasks[t][0], cutoffFluxDensity, &raster->splats, &raster->weakMediaAcc), raster->acc,
                                 raster->tally);
                   return raster;
                 }) &
             tbb::make_filter<std::shared_ptr<TileRaster>, void>(tbb::filter_mode::serial_in_order,
                                                                 [&](std::shared_ptr<TileRaster> raster) {
                                                                   total.acc.addFrom(raster->acc);
+                                                                  total.weakMediaAcc.addFrom(raster->weakMediaAcc);
                                                                   addSplats(raster->splats, result.lightmaps);
                                                                   total.tally.add(raster->tally);
                                                                   progress.advance(1);
@@ -254,6 +262,9 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   }
   const BeamTally& tally = total.tally;
   finishLightmaps(scene, lightmapTargets, result.lightmaps);
+  // The weak sections in media, interpolated onto the voxels the grids keep (the band, if any), not
+  // into the clear glass in a fog (whose own sections store only the receiver band there).
+  if (weakMedia) total.acc.addProlongated(total.weakMediaAcc, weakMedia->factor, grid.indexBounds, grid.band, media.holes.get());
   AccumulatedGrids grids = total.acc.toGrids(options.modelErrorGrid);
   result.fluence = grids.fluence;
   result.fluenceRgb = grids.fluenceRgb;
@@ -262,6 +273,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   result.stats.beams = tally.beams;
   result.stats.coarseBeams = tally.coarseBeams;
   result.stats.sections = tally.sections;
+  result.stats.weakMediaSections = tally.weakMediaSections;
   result.stats.edgeRays = tally.edgeRays;
   result.stats.cutBeams = tally.cutBeams;
   result.stats.cutPowerW = tally.cutPower;

@@ -29,6 +29,7 @@ struct BakeStats {
                                // merged edge refinement and weak-branch fans count one for the triangle they cover
   uint64_t coarseBeams = 0;    // of those, weak-branch beams over coarse fans (bake.weak_branch_throughput)
   uint64_t sections = 0;       // beam sections rasterized
+  uint64_t weakMediaSections = 0;  // of those, weak ones in scattering media on the coarse grid (bake.weak_media_coarsening)
   uint64_t faces = 0;          // cube faces that see a specular object (others are skipped)
   uint64_t voxelSamples = 0;   // voxel-centre evaluations inside sections
   uint64_t degenerateSections = 0;  // skipped: rays too far from the mean direction

@@ -1,6 +1,11 @@
 // Accumulation blocks and their conversion to OpenVDB grids; see grid_accumulator.h.
 #include "grid_accumulator.h"
 
+#include <tbb/parallel_for.h>
+
+#include <optional>
+#include <vector>
+
 namespace caustic::bake {
 
 GridAccumulator::GridAccumulator(const openvdb::MaskGrid* band) {
@@ -34,6 +39,91 @@ void GridAccumulator::addFrom(GridAccumulator& other) {
   other.blocks_.clear();
   other.last_ = nullptr;
   last_ = nullptr;
+}
+
+void GridAccumulator::addProlongated(const GridAccumulator& coarse, int factor, const openvdb::CoordBBox& fineBounds,
+                                     const openvdb::MaskGrid* keep, const openvdb::MaskGrid* skip) {
+  if (coarse.blocks_.empty() || factor < 1) return;
+  // The coarse voxels, dense over their blocks' box plus one voxel on each side (zero there).
+  openvdb::Coord cMin = coarse.blocks_.begin()->first, cMax = cMin;
+  for (const auto& [origin, block] : coarse.blocks_) {
+    cMin = openvdb::Coord::minComponent(cMin, origin);
+    cMax = openvdb::Coord::maxComponent(cMax, origin + openvdb::Coord(7));
+  }
+  cMin -= openvdb::Coord(1);
+  cMax += openvdb::Coord(1);
+  const openvdb::Coord dims = cMax - cMin + openvdb::Coord(1);
+  struct Sample {
+    float fluence = 0.0f;
+    openvdb::Vec3f rgb{0.0f}, flux{0.0f};
+  };
+  std::vector<Sample> dense(size_t(dims.x()) * size_t(dims.y()) * size_t(dims.z()));
+  auto at = [&](int x, int y, int z) -> size_t {
+    return (size_t(x - cMin.x()) * size_t(dims.y()) + size_t(y - cMin.y())) * size_t(dims.z()) + size_t(z - cMin.z());
+  };
+  for (const auto& [origin, block] : coarse.blocks_)
+    for (auto o = block->on.beginOn(); o; ++o) {
+      const openvdb::Coord c = origin + openvdb::Coord(int(o.pos() >> 6), int((o.pos() >> 3) & 7), int(o.pos() & 7));
+      Sample& s = dense[at(c.x(), c.y(), c.z())];
+      s.fluence = block->fluence[o.pos()];
+      s.rgb = block->rgb[o.pos()];
+      s.flux = block->flux[o.pos()];
+    }
+  // Fine voxels whose stencil meets a coarse voxel: within factor - 1 of factor * I.
+  openvdb::CoordBBox fine(openvdb::Coord(cMin.x() * factor + 1, cMin.y() * factor + 1, cMin.z() * factor + 1),
+                          openvdb::Coord(cMax.x() * factor - 1, cMax.y() * factor - 1, cMax.z() * factor - 1));
+  fine.intersect(fineBounds);
+  if (fine.empty()) return;
+  // Every fine block first (serially), then each filled by one task: no two tasks share a block.
+  std::vector<std::pair<openvdb::Coord, Block*>> targets;
+  const openvdb::Coord bMin(fine.min().x() & ~7, fine.min().y() & ~7, fine.min().z() & ~7);
+  for (int x = bMin.x(); x <= fine.max().x(); x += 8)
+    for (int y = bMin.y(); y <= fine.max().y(); y += 8)
+      for (int z = bMin.z(); z <= fine.max().z(); z += 8) {
+        const openvdb::Coord origin(x, y, z);
+        if (keep && !keep->tree().probeConstLeaf(origin) && !keep->tree().isValueOn(origin)) continue;
+        if (skip && !skip->tree().probeConstLeaf(origin) && skip->tree().isValueOn(origin)) continue;  // a tile of it
+        auto& block = blocks_[origin];
+        if (!block) block = std::make_unique<Block>();
+        targets.push_back({origin, block.get()});
+      }
+  last_ = nullptr;
+  auto floorDiv = [factor](int i) { return i >= 0 ? i / factor : -((-i + factor - 1) / factor); };
+  tbb::parallel_for(size_t(0), targets.size(), [&](size_t t) {
+    const openvdb::Coord origin = targets[t].first;
+    Block& b = *targets[t].second;
+    std::optional<openvdb::MaskGrid::ConstAccessor> keepAcc, skipAcc;
+    if (keep) keepAcc.emplace(keep->getConstAccessor());
+    if (skip) skipAcc.emplace(skip->getConstAccessor());
+    for (uint32_t o = 0; o < Block::kSize; ++o) {
+      const openvdb::Coord ijk = origin + openvdb::Coord(int(o >> 6), int((o >> 3) & 7), int(o & 7));
+      if (!fine.isInside(ijk) || (keepAcc && !keepAcc->isValueOn(ijk)) || (skipAcc && skipAcc->isValueOn(ijk))) continue;
+      int base[3];
+      float wt[3][2];
+      for (int a = 0; a < 3; ++a) {
+        base[a] = floorDiv(ijk[a]);
+        const float fr = float(ijk[a] - base[a] * factor) / float(factor);
+        wt[a][0] = 1.0f - fr;
+        wt[a][1] = fr;
+      }
+      Sample sum;
+      for (int dx = 0; dx < 2; ++dx)
+        for (int dy = 0; dy < 2; ++dy)
+          for (int dz = 0; dz < 2; ++dz) {
+            const float w = wt[0][dx] * wt[1][dy] * wt[2][dz];
+            if (w == 0.0f) continue;
+            const Sample& s = dense[at(base[0] + dx, base[1] + dy, base[2] + dz)];
+            sum.fluence += w * s.fluence;
+            sum.rgb += w * s.rgb;
+            sum.flux += w * s.flux;
+          }
+      if (!(sum.fluence != 0.0f) && sum.rgb == openvdb::Vec3f(0.0f)) continue;
+      b.on.setOn(o);
+      b.fluence[o] += sum.fluence;
+      b.rgb[o] += sum.rgb;
+      b.flux[o] += sum.flux;
+    }
+  });
 }
 
 AccumulatedGrids GridAccumulator::toGrids(bool modelError) {

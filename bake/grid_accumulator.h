@@ -61,6 +61,14 @@ class GridAccumulator {
   // are summed into this one's where it has (one addition per voxel).
   void addFrom(GridAccumulator& other);
 
+  // this += the trilinear interpolation of `coarse`, an accumulator on voxels `factor` times
+  // larger (coarse voxel I centred at fine voxel factor * I), at the centres of the fine voxels of
+  // `fineBounds` that are in `keep` (all, when null) and not in `skip` (none, when null); coarse is
+  // left unchanged. The tent weights of one coarse voxel at the fine centres sum to factor^3, so
+  // the integral is kept where its fine voxels are stored (weak_media_grid.h).
+  void addProlongated(const GridAccumulator& coarse, int factor, const openvdb::CoordBBox& fineBounds,
+                      const openvdb::MaskGrid* keep, const openvdb::MaskGrid* skip);
+
   // The accumulated voxels as grids (the accumulator is left empty); modelError only if asked.
   AccumulatedGrids toGrids(bool modelError);
 

@@ -102,6 +102,12 @@ MediumVoxels mediumVoxels(const Scene& scene, const RayTracer& tracer, double h,
     }
   }
   openvdb::MaskGrid::Ptr scattering;
+  openvdb::MaskGrid::Ptr holes;
+  std::optional<openvdb::MaskGrid::Accessor> holeAcc;
+  if (v.airScatters) {
+    holes = openvdb::MaskGrid::create(false);
+    holeAcc.emplace(holes->getAccessor());
+  }
   for (int s : shapes) {
     const MediumProperties m = regionMedium(scene, s);
     const float sigma = float(meanComponent(m.extinction()));
@@ -114,11 +120,18 @@ MediumVoxels mediumVoxels(const Scene& scene, const RayTracer& tracer, double h,
       if (value > 0.0f) acc.setValueOn(ijk, value);
       else acc.setValueOff(ijk, 0.0f);
       if (mask) mask->setValueOn(ijk, true);
+      if (holeAcc) holeAcc->setValue(ijk, !m.scatters());  // a shape inside another overwrites it
     });
   }
   if (scattering) {
     openvdb::tools::dilateActiveValues(scattering->tree(), 1, openvdb::tools::NN_FACE_EDGE_VERTEX);
     v.scattering = scattering;
+  }
+  if (holes) {
+    holeAcc.reset();
+    openvdb::tools::erodeActiveValues(holes->tree(), 1, openvdb::tools::NN_FACE_EDGE_VERTEX);
+    holes->pruneGrid();
+    if (!holes->empty()) v.holes = holes;
   }
   v.extinction->pruneGrid();
   return v;

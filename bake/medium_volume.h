@@ -18,6 +18,10 @@ struct MediumVoxels {
   // Voxels touched by shape-bounded scattering regions (their insides, dilated by one voxel so
   // that every voxel a region overlaps is kept); null when there are none.
   openvdb::MaskGrid::Ptr scattering;
+  // Where the air scatters: the voxels whose centre lies inside a dielectric whose own region does
+  // not scatter (clear or absorbing glass, a hole in the fog), less the outermost layer of them
+  // (so the voxels a hole's surface crosses are not in it); null otherwise or when there is none.
+  openvdb::MaskGrid::Ptr holes;
   // sigma_t per voxel centre (band mean), active where some medium or absorbing glass is; null
   // when the scene has neither.
   openvdb::FloatGrid::Ptr extinction;

@@ -114,6 +114,9 @@ struct BuiltSection {
   std::array<int32_t, 3> primitives{-1, -1, -1};
   std::array<Vec3, 3> hits;
   std::array<Rgb, 3> arriving;  // the terminal nodes' throughputs, scaled (attenuated in media)
+  // The largest of the three rays' throughputs at the section's start without the attenuation of
+  // media (criterionThroughput, band mean): the weight of its branch (weak_media_grid.h).
+  double branchThroughput = 0.0;
 };
 
 // Whether every corner of triangle v has the section named by `prefix` (what building it needs).
@@ -135,9 +138,11 @@ bool buildMergedSection(const std::array<BeamCorner, 3>& v, const MergedSection&
   const LightPath& a = *rays[0];
   SectionGeometry& sec = out.sec;
   out.terminalDiffuse = k + 2 == a.nodes.size() && a.terminal() == PathEvent::DiffuseReceiver;
+  out.branchThroughput = 0.0;
   for (int r = 0; r < 3; ++r) {
     const PathNode& from = rays[r]->nodes[k];
     const PathNode& to = rays[r]->nodes[k + 1];
+    out.branchThroughput = std::max(out.branchThroughput, meanComponent(criterionThroughput(*rays[r], k)));
     sec.start[r] = from.position;
     sec.end[r] = out.terminalDiffuse ? to.position + from.direction * extensionAlongRay(ctx.extension, rays[r]->receiverCosine)
                                      : to.position;
@@ -173,7 +178,12 @@ void depositSection(BuiltSection& b, const Rgb& emission, const TriangleContext&
     sec.depth = &depthTables;
   }
   const Rgb iOmega = emission * b.omega;
-  rasterizeSection(sec, iOmega, ctx.gridFor(b.region), acc, tally.raster);
+  if (ctx.weakMedia && ctx.weakMedia->takes(b.branchThroughput, b.region)) {  // weak_media_grid.h
+    rasterizeSection(sec, iOmega, ctx.weakMedia->grid, *ctx.weakMediaAcc, tally.raster);
+    ++tally.weakMediaSections;
+  } else {
+    rasterizeSection(sec, iOmega, ctx.gridFor(b.region), acc, tally.raster);
+  }
   ++tally.sections;
   if (b.terminalDiffuse && ctx.splats) {  // the footprint on a lightmap's receiver (lightmap.h)
     // What arrives at the receiver: the terminal node's throughput (attenuated along the section

@@ -9,6 +9,7 @@
 #include "lightmap.h"
 #include "section_raster.h"
 #include "spectral_response.h"
+#include "weak_media_grid.h"
 
 #include "scene/medium.h"
 #include "scene/ray_tracer.h"
@@ -21,7 +22,7 @@ namespace caustic::bake {
 
 // Counts and power sums of rasterized beams, added over triangles and tiles.
 struct BeamTally {
-  uint64_t beams = 0, coarseBeams = 0, sections = 0, edgeRays = 0, cutBeams = 0;
+  uint64_t beams = 0, coarseBeams = 0, sections = 0, weakMediaSections = 0, edgeRays = 0, cutBeams = 0;
   double cutPower = 0.0;  // power of beams cut by the flux density cutoff (W)
   double specularPower = 0.0, incoherentPower = 0.0;
   double lostPower = 0.0;  // of the incoherent power, the slivers' (not deposited, kSliver)
@@ -34,6 +35,7 @@ struct BeamTally {
     beams += o.beams;
     coarseBeams += o.coarseBeams;
     sections += o.sections;
+    weakMediaSections += o.weakMediaSections;
     edgeRays += o.edgeRays;
     cutBeams += o.cutBeams;
     cutPower += o.cutPower;
@@ -92,6 +94,10 @@ struct TriangleContext {
   const RasterGrid& gridFor(const MediumProperties& region) const {
     return clearRegionGrid && !region.scatters() ? *clearRegionGrid : grid;
   }
+  // Weak sections in scattering media (weak_media_grid.h): those it takes are rasterized on its
+  // coarse grid into weakMediaAcc, this tile's coarse accumulator. Null: every section on grid.
+  const WeakMediaGrid* weakMedia = nullptr;
+  GridAccumulator* weakMediaAcc = nullptr;
   // Lightmaps (lightmap.h): the receivers, and where this tile's footprints go (null: none).
   const LightmapTargets* lightmaps = nullptr;
   LightmapSplats* splats = nullptr;

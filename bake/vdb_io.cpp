@@ -135,6 +135,7 @@ openvdb::MetaMap causticsMetadata(const BakeResult& result, const Scene& scene) 
   meta.insertMeta("caustic_refine_path_throughput", openvdb::DoubleMetadata(b.refinePathThroughput));
   meta.insertMeta("caustic_refine_flux_variation", openvdb::DoubleMetadata(b.refineFluxVariation));
   meta.insertMeta("caustic_weak_branch_throughput", openvdb::DoubleMetadata(b.weakBranchThroughput));
+  meta.insertMeta("caustic_weak_media_coarsening", openvdb::Int32Metadata(b.weakMediaCoarsening));
   meta.insertMeta("caustic_max_specular_events", openvdb::Int32Metadata(b.maxSpecularEvents));
   meta.insertMeta("caustic_receiver_extension_voxels", openvdb::DoubleMetadata(b.receiverExtension));
   meta.insertMeta("caustic_narrow_band_voxels", openvdb::DoubleMetadata(b.narrowBandVoxels));

@@ -227,6 +227,10 @@ struct BakeSettings {
   // Weak-branch coarsening (bake/adaptive_light_image.h): path-tree branches whose throughput
   // stays below this over a refined light-image cell are rasterized once over the cell (0: off).
   double weakBranchThroughput = 0.2;
+  // Inside media that scatter, the sections of branches carrying less than 1% of the light's power
+  // (bake/weak_media_grid.h) are rasterized on voxels this many times larger and interpolated
+  // trilinearly onto the grid (1: off, every section on the grid's own voxels).
+  int weakMediaCoarsening = 2;
   // The object-path criterion of the light image refines a cell only for paths that carry at
   // least this throughput at one of its corners (0: every path).
   double refinePathThroughput = 0.0;

@@ -955,7 +955,7 @@ Camera parseCamera(const Value& v) {
 BakeSettings parseBake(const Value& v) {
   v.object("the bake settings", {"bounds", "voxel_size", "light_image_resolution", "light_image_max_level",
                                  "refine_angle_degrees", "refine_flux_ratio", "refine_flux_variation", "max_beam_width_voxels", "min_beam_width_voxels",
-                                 "edge_refine_levels", "boundary_bisections", "refine_path_throughput", "flux_cutoff", "flux_model", "tolerance", "weak_branch_throughput",
+                                 "edge_refine_levels", "boundary_bisections", "refine_path_throughput", "flux_cutoff", "flux_model", "tolerance", "weak_branch_throughput", "weak_media_coarsening",
                                  "max_specular_events", "receiver_extension_voxels", "narrow_band_voxels",
                                  "memory_limit_gib", "wavelengths"});
   BakeSettings b;
@@ -1028,6 +1028,7 @@ BakeSettings parseBake(const Value& v) {
         "a number in [0, 1) (branch throughput below which a refined cell rasterizes it once; 0: off)",
         [](double x) { return x >= 0.0 && x < 1.0; });
   }
+  if (v["weak_media_coarsening"].present()) b.weakMediaCoarsening = v["weak_media_coarsening"].integer(1, 8);
   b.maxSpecularEvents = v["max_specular_events"].integer(0, kMaxSpecularEvents);
   if (v["receiver_extension_voxels"].present()) {
     b.receiverExtension = v["receiver_extension_voxels"].number("a number >= 0 (voxels)", nonNegative);

@@ -335,5 +335,62 @@ TEST(MediaBake, WeakBranchesInFogAreCoarsenedOnlyBelowOnePercent) {
   }
 }
 
+// MediaBake.WeakSectionsInFogGoToACoarserGrid: in a fog, the sections of branches below 1%
+// throughput are rasterized on voxels twice as large and interpolated onto the grid
+// (bake/weak_media_grid.h, bake.weak_media_coarsening): a glass sphere of random radius and
+// position in a fog filling the air, the light off the axis. Against the same bake with every
+// section on the grid's own voxels (weak_media_coarsening 1):
+//  * the stored power, sum of fluence times the voxel volume, agrees to 0.1% (the coarse box's
+//    edge, a voxel beyond the grid's, and the tents cut at the sphere's inside are all that move
+//    it; measured 0.001%);
+//  * the grids agree to 0.3% relative L1 (the inner reflections carry about 0.4% of the fog's
+//    fluence and are blurred over two voxels; measured 0.13% and 0.11%);
+//  * the voxel samples fall by at least a fourth (the point of it; measured 32% and 30%);
+//  * so does the flux vector (relative L1 of the vectors' differences, 0.3%).
+TEST(MediaBake, WeakSectionsInFogGoToACoarserGrid) {
+  for (uint64_t seed : {5u, 6u}) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const double h = 0.04, radius = 0.3 + 0.2 * u(rng);
+    const Vec3 centre(0.2 * (u(rng) - 0.5), 0.2 * (u(rng) - 0.5), 0.9 + 0.2 * u(rng));
+    const Vec3 light(0.6 * (u(rng) - 0.5), 0.6 * (u(rng) - 0.5), 2.6);
+    auto sceneWith = [&](int coarsening) {
+      return glassSphereInFog(light, centre, radius,
+                              {{"voxel_size", h}, {"light_image_resolution", 8}, {"light_image_max_level", 3},
+                               {"max_specular_events", 6}, {"weak_media_coarsening", coarsening}});
+    };
+    const bake::BakeResult coarse = test::bakeQuietly(sceneWith(2));
+    const bake::BakeResult fine = test::bakeQuietly(sceneWith(1));
+    EXPECT_GT(coarse.stats.weakMediaSections, 100u) << "seed " << seed;
+    EXPECT_EQ(fine.stats.weakMediaSections, 0u) << "seed " << seed;
+    double sumFine = 0.0, sumCoarse = 0.0, diff = 0.0;
+    double fluxSum = 0.0, fluxDiff = 0.0;
+    auto acc = coarse.fluence->getConstAccessor();
+    for (auto it = fine.fluence->cbeginValueOn(); it; ++it) {
+      sumFine += *it;
+      diff += std::abs(double(acc.getValue(it.getCoord())) - double(*it));
+    }
+    for (auto it = coarse.fluence->cbeginValueOn(); it; ++it) {
+      sumCoarse += *it;
+      if (!fine.fluence->tree().isValueOn(it.getCoord())) diff += std::abs(double(*it));
+    }
+    auto fluxAcc = coarse.flux->getConstAccessor();
+    for (auto it = fine.flux->cbeginValueOn(); it; ++it) {
+      fluxSum += it->length();
+      fluxDiff += (fluxAcc.getValue(it.getCoord()) - *it).length();
+    }
+    ASSERT_GT(sumFine, 0.0);
+    EXPECT_NEAR(sumCoarse / sumFine, 1.0, 1e-3) << "seed " << seed;
+    EXPECT_LT(diff / sumFine, 3e-3) << "seed " << seed;
+    EXPECT_LT(fluxDiff / fluxSum, 3e-3) << "seed " << seed;
+    EXPECT_LT(double(coarse.stats.voxelSamples), 0.75 * double(fine.stats.voxelSamples)) << "seed " << seed;
+    std::printf("[ measured ] seed %llu: %llu weak sections on the coarse grid; power ratio %.6f, relative L1 %.3f%%, "
+                "flux vector relative L1 %.3f%%, voxel samples %llu -> %llu\n",
+                static_cast<unsigned long long>(seed), static_cast<unsigned long long>(coarse.stats.weakMediaSections),
+                sumCoarse / sumFine, 100.0 * diff / sumFine, 100.0 * fluxDiff / fluxSum,
+                static_cast<unsigned long long>(fine.stats.voxelSamples), static_cast<unsigned long long>(coarse.stats.voxelSamples));
+  }
+}
+
 }  // namespace
 }  // namespace caustic
