@@ -29,6 +29,9 @@ find_package(tinyobjloader REQUIRED)
 # Debian's libtinygltf-dev: the shared library (with its own stb_image) and its CMake config.
 find_package(TinyGLTF CONFIG REQUIRED)
 find_package(OpenImageIO CONFIG REQUIRED)
+# The renderer's images and the read-back check (render/image_output.cpp, scene/image_check.cpp).
+find_package(OpenEXR CONFIG REQUIRED)
+find_package(PNG REQUIRED)
 # OpenImageIO's config lists /usr/include/opencv4, which does not exist without OpenCV's headers.
 foreach(_oiio_target OpenImageIO::OpenImageIO OpenImageIO::OpenImageIO_Util)
   if(TARGET ${_oiio_target})

@@ -1,6 +1,6 @@
-// Reading an image file back after writing it: an image library may not notice that its last
-// buffered writes failed (a full disk), so the image outputs are decoded once, row by row, before
-// they are renamed into place (scene/atomic_write.h).
+// Reading an image file (OpenEXR or PNG) back after writing it: an image library may not notice
+// that its last buffered writes failed (a full disk), so the image outputs are decoded once, a
+// band of rows at a time, before they are renamed into place (scene/atomic_write.h).
 #pragma once
 #include <string>
 

@@ -8,6 +8,7 @@
 #include "render/renderer.h"
 #include "scene/caustic_grids.h"
 #include "scene/errors.h"
+#include "scene/image_check.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene_json.h"
 
@@ -19,6 +20,9 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <random>
 #include <string>
 
 namespace caustic::render {
@@ -434,6 +438,43 @@ TEST(RenderImage, ExrRoundTripsAndPngIsEncoded) {
     EXPECT_EQ(entry.path().filename().string().find(".caustic_render_roundtrip.tmp"),
               std::string::npos) << "temporary file left behind: " << entry.path();
   }
+}
+
+// The read-back check every image output goes through before it is renamed into place
+// (scene/image_check.h, OpenEXR and libpng directly): a whole EXR (several zip chunks) and PNG pass
+// at their size; the wrong size, a file cut short (half of it, its first 40 bytes) and a file that
+// is neither format are refused with OutputError.
+TEST(RenderImage, ReadBackRefusesTruncatedAndForeignFiles) {
+  Image image(200, 130);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(0.0f, 4.0f);
+  for (float& v : image.rgb) v = u(rng);
+  const std::string dir = ::testing::TempDir();
+  const std::string exr = dir + "/caustic_readback.exr", png = dir + "/caustic_readback.png";
+  writeExr(image, exr);
+  writePng(image, png, 0.0);
+  for (const std::string& path : {exr, png}) {
+    EXPECT_NO_THROW(verifyImageFile(path, 200, 130)) << path;
+    EXPECT_THROW(verifyImageFile(path, 201, 130), OutputError) << path;
+    std::ifstream in(path, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    ASSERT_GT(bytes.size(), 1000u) << path;
+    for (size_t keep : {bytes.size() / 2, size_t(40)}) {
+      const std::string cut = path + ".cut";
+      std::ofstream(cut, std::ios::binary).write(bytes.data(), std::streamsize(keep));
+      try {
+        verifyImageFile(cut, 200, 130);
+        ADD_FAILURE() << path << " cut to " << keep << " bytes was accepted";
+      } catch (const OutputError& e) {
+        EXPECT_NE(std::string(e.what()).find("cannot be read back"), std::string::npos) << e.what();
+      }
+      std::filesystem::remove(cut);
+    }
+  }
+  const std::string text = dir + "/caustic_readback.txt";
+  std::ofstream(text) << "not an image at all\n";
+  EXPECT_THROW(verifyImageFile(text), OutputError);
+  std::filesystem::remove(text);
 }
 
 TEST(RenderImage, JitteredRenderIsDeterministicAcrossThreadCounts) {
