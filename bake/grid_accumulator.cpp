@@ -3,6 +3,8 @@
 
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -43,61 +45,75 @@ void GridAccumulator::addFrom(GridAccumulator& other) {
 
 void GridAccumulator::addProlongated(const GridAccumulator& coarse, int factor, const openvdb::CoordBBox& fineBounds,
                                      const openvdb::MaskGrid* keep, const openvdb::MaskGrid* skip) {
-  if (coarse.blocks_.empty() || factor < 1) return;
-  // The coarse voxels, dense over their blocks' box plus one voxel on each side (zero there).
-  openvdb::Coord cMin = coarse.blocks_.begin()->first, cMax = cMin;
+  if (coarse.blocks_.empty() || factor < 1 || fineBounds.empty()) return;
+  auto floorDiv = [factor](int i) { return i >= 0 ? i / factor : -((-i + factor - 1) / factor); };
+  // The fine blocks that some coarse voxel's tent reaches (the fine voxels within factor - 1 of
+  // factor * I), only those: a sparse coarse grid makes a sparse fine one.
+  std::vector<openvdb::Coord> origins;
   for (const auto& [origin, block] : coarse.blocks_) {
-    cMin = openvdb::Coord::minComponent(cMin, origin);
-    cMax = openvdb::Coord::maxComponent(cMax, origin + openvdb::Coord(7));
+    if (block->on.isOff()) continue;
+    openvdb::CoordBBox reach(openvdb::Coord(origin.x() * factor - (factor - 1), origin.y() * factor - (factor - 1),
+                                            origin.z() * factor - (factor - 1)),
+                             openvdb::Coord((origin.x() + 7) * factor + (factor - 1), (origin.y() + 7) * factor + (factor - 1),
+                                            (origin.z() + 7) * factor + (factor - 1)));
+    reach.intersect(fineBounds);
+    if (reach.empty()) continue;
+    for (int x = reach.min().x() & ~7; x <= reach.max().x(); x += 8)
+      for (int y = reach.min().y() & ~7; y <= reach.max().y(); y += 8)
+        for (int z = reach.min().z() & ~7; z <= reach.max().z(); z += 8) origins.emplace_back(x, y, z);
   }
-  cMin -= openvdb::Coord(1);
-  cMax += openvdb::Coord(1);
-  const openvdb::Coord dims = cMax - cMin + openvdb::Coord(1);
+  std::sort(origins.begin(), origins.end());
+  origins.erase(std::unique(origins.begin(), origins.end()), origins.end());
+  // Every target block first (serially), then each filled by one task: no two tasks share a block.
+  std::vector<std::pair<openvdb::Coord, Block*>> targets;
+  for (const openvdb::Coord& origin : origins) {
+    if (keep && !keep->tree().probeConstLeaf(origin) && !keep->tree().isValueOn(origin)) continue;
+    if (skip && !skip->tree().probeConstLeaf(origin) && skip->tree().isValueOn(origin)) continue;  // a tile of it
+    auto& block = blocks_[origin];
+    if (!block) block = std::make_unique<Block>();
+    targets.push_back({origin, block.get()});
+  }
+  last_ = nullptr;
   struct Sample {
     float fluence = 0.0f;
     openvdb::Vec3f rgb{0.0f}, flux{0.0f};
   };
-  std::vector<Sample> dense(size_t(dims.x()) * size_t(dims.y()) * size_t(dims.z()));
-  auto at = [&](int x, int y, int z) -> size_t {
-    return (size_t(x - cMin.x()) * size_t(dims.y()) + size_t(y - cMin.y())) * size_t(dims.z()) + size_t(z - cMin.z());
-  };
-  for (const auto& [origin, block] : coarse.blocks_)
-    for (auto o = block->on.beginOn(); o; ++o) {
-      const openvdb::Coord c = origin + openvdb::Coord(int(o.pos() >> 6), int((o.pos() >> 3) & 7), int(o.pos() & 7));
-      Sample& s = dense[at(c.x(), c.y(), c.z())];
-      s.fluence = block->fluence[o.pos()];
-      s.rgb = block->rgb[o.pos()];
-      s.flux = block->flux[o.pos()];
-    }
-  // Fine voxels whose stencil meets a coarse voxel: within factor - 1 of factor * I.
-  openvdb::CoordBBox fine(openvdb::Coord(cMin.x() * factor + 1, cMin.y() * factor + 1, cMin.z() * factor + 1),
-                          openvdb::Coord(cMax.x() * factor - 1, cMax.y() * factor - 1, cMax.z() * factor - 1));
-  fine.intersect(fineBounds);
-  if (fine.empty()) return;
-  // Every fine block first (serially), then each filled by one task: no two tasks share a block.
-  std::vector<std::pair<openvdb::Coord, Block*>> targets;
-  const openvdb::Coord bMin(fine.min().x() & ~7, fine.min().y() & ~7, fine.min().z() & ~7);
-  for (int x = bMin.x(); x <= fine.max().x(); x += 8)
-    for (int y = bMin.y(); y <= fine.max().y(); y += 8)
-      for (int z = bMin.z(); z <= fine.max().z(); z += 8) {
-        const openvdb::Coord origin(x, y, z);
-        if (keep && !keep->tree().probeConstLeaf(origin) && !keep->tree().isValueOn(origin)) continue;
-        if (skip && !skip->tree().probeConstLeaf(origin) && skip->tree().isValueOn(origin)) continue;  // a tile of it
-        auto& block = blocks_[origin];
-        if (!block) block = std::make_unique<Block>();
-        targets.push_back({origin, block.get()});
-      }
-  last_ = nullptr;
-  auto floorDiv = [factor](int i) { return i >= 0 ? i / factor : -((-i + factor - 1) / factor); };
   tbb::parallel_for(size_t(0), targets.size(), [&](size_t t) {
     const openvdb::Coord origin = targets[t].first;
     Block& b = *targets[t].second;
+    // The coarse voxels this block's stencils read, gathered once (zero where none is stored).
+    const openvdb::Coord lo(floorDiv(origin.x()), floorDiv(origin.y()), floorDiv(origin.z()));
+    const openvdb::Coord hi(floorDiv(origin.x() + 7) + 1, floorDiv(origin.y() + 7) + 1, floorDiv(origin.z() + 7) + 1);
+    const openvdb::Coord dims = hi - lo + openvdb::Coord(1);
+    std::vector<Sample> local(size_t(dims.x()) * size_t(dims.y()) * size_t(dims.z()));
+    auto at = [&](int x, int y, int z) -> size_t {
+      return (size_t(x - lo.x()) * size_t(dims.y()) + size_t(y - lo.y())) * size_t(dims.z()) + size_t(z - lo.z());
+    };
+    const Block* cached = nullptr;
+    openvdb::Coord cachedOrigin(std::numeric_limits<int>::min());
+    for (int x = lo.x(); x <= hi.x(); ++x)
+      for (int y = lo.y(); y <= hi.y(); ++y)
+        for (int z = lo.z(); z <= hi.z(); ++z) {
+          const openvdb::Coord c(x, y, z), cOrigin(x & ~7, y & ~7, z & ~7);
+          if (cOrigin != cachedOrigin) {
+            const auto it = coarse.blocks_.find(cOrigin);
+            cached = it == coarse.blocks_.end() ? nullptr : it->second.get();
+            cachedOrigin = cOrigin;
+          }
+          if (!cached) continue;
+          const uint32_t o = offset(c);
+          if (!cached->on.isOn(o)) continue;
+          Sample& s = local[at(x, y, z)];
+          s.fluence = cached->fluence[o];
+          s.rgb = cached->rgb[o];
+          s.flux = cached->flux[o];
+        }
     std::optional<openvdb::MaskGrid::ConstAccessor> keepAcc, skipAcc;
     if (keep) keepAcc.emplace(keep->getConstAccessor());
     if (skip) skipAcc.emplace(skip->getConstAccessor());
     for (uint32_t o = 0; o < Block::kSize; ++o) {
       const openvdb::Coord ijk = origin + openvdb::Coord(int(o >> 6), int((o >> 3) & 7), int(o & 7));
-      if (!fine.isInside(ijk) || (keepAcc && !keepAcc->isValueOn(ijk)) || (skipAcc && skipAcc->isValueOn(ijk))) continue;
+      if (!fineBounds.isInside(ijk) || (keepAcc && !keepAcc->isValueOn(ijk)) || (skipAcc && skipAcc->isValueOn(ijk))) continue;
       int base[3];
       float wt[3][2];
       for (int a = 0; a < 3; ++a) {
@@ -112,7 +128,7 @@ void GridAccumulator::addProlongated(const GridAccumulator& coarse, int factor, 
           for (int dz = 0; dz < 2; ++dz) {
             const float w = wt[0][dx] * wt[1][dy] * wt[2][dz];
             if (w == 0.0f) continue;
-            const Sample& s = dense[at(base[0] + dx, base[1] + dy, base[2] + dz)];
+            const Sample& s = local[at(base[0] + dx, base[1] + dy, base[2] + dz)];
             sum.fluence += w * s.fluence;
             sum.rgb += w * s.rgb;
             sum.flux += w * s.flux;

@@ -61,6 +61,7 @@ TEST(GridAccumulator, KeepsOnlyTheBand) {
 //  * The flux vector and the RGB fluence are interpolated with the same weights.
 //  * keep and skip: no fine voxel outside `keep` or inside `skip` is written, and what is written
 //    is what the unmasked prolongation writes there.
+//  * Sparse stays sparse: two coarse voxels 4000 fine voxels apart make at most 2 x 8 fine blocks.
 TEST(GridAccumulator, ProlongationKeepsPowerAndReproducesLinearFields) {
   openvdb::initialize();
   std::mt19937_64 rng(7);
@@ -126,5 +127,15 @@ TEST(GridAccumulator, ProlongationKeepsPowerAndReproducesLinearFields) {
       ++written;
     }
     EXPECT_GT(written, 100u);
+
+    bake::GridAccumulator twoVoxels, sparse;
+    twoVoxels.add({-1000, 0, 0}, Rgb(1.0), Vec3(0.0, 0.0, 1.0));
+    twoVoxels.add({1000, 0, 0}, Rgb(1.0), Vec3(0.0, 0.0, 1.0));
+    sparse.addProlongated(twoVoxels, factor, openvdb::CoordBBox({-10000, -100, -100}, {10000, 100, 100}), nullptr, nullptr);
+    EXPECT_LE(sparse.blockCount(), 16u) << "factor " << factor;
+    const bake::AccumulatedGrids two = sparse.toGrids(false);
+    double twoSum = 0.0;
+    for (auto it = two.fluence->cbeginValueOn(); it; ++it) twoSum += *it;
+    EXPECT_NEAR(twoSum, 2.0 * factor * factor * factor, 1e-4) << "factor " << factor;
   }
 }
