@@ -61,7 +61,8 @@ TEST(GridAccumulator, KeepsOnlyTheBand) {
 //  * The flux vector and the RGB fluence are interpolated with the same weights.
 //  * keep and skip: no fine voxel outside `keep` or inside `skip` is written, and what is written
 //    is what the unmasked prolongation writes there.
-//  * Sparse stays sparse: two coarse voxels 4000 fine voxels apart make at most 2 x 8 fine blocks.
+//  * Sparse stays sparse: two coarse voxels 2000 coarse voxels apart make at most 2 (factor + 2)^3
+//    fine blocks (the reach of their coarse blocks), not the ~250 x 3 x 3 of the box between them.
 TEST(GridAccumulator, ProlongationKeepsPowerAndReproducesLinearFields) {
   openvdb::initialize();
   std::mt19937_64 rng(7);
@@ -132,7 +133,7 @@ TEST(GridAccumulator, ProlongationKeepsPowerAndReproducesLinearFields) {
     twoVoxels.add({-1000, 0, 0}, Rgb(1.0), Vec3(0.0, 0.0, 1.0));
     twoVoxels.add({1000, 0, 0}, Rgb(1.0), Vec3(0.0, 0.0, 1.0));
     sparse.addProlongated(twoVoxels, factor, openvdb::CoordBBox({-10000, -100, -100}, {10000, 100, 100}), nullptr, nullptr);
-    EXPECT_LE(sparse.blockCount(), 16u) << "factor " << factor;
+    EXPECT_LE(sparse.blockCount(), size_t(2 * (factor + 2) * (factor + 2) * (factor + 2))) << "factor " << factor;
     const bake::AccumulatedGrids two = sparse.toGrids(false);
     double twoSum = 0.0;
     for (auto it = two.fluence->cbeginValueOn(); it; ++it) twoSum += *it;
