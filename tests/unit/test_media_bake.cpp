@@ -253,6 +253,23 @@ Scene glassSphereInFog(const Vec3& light, const Vec3& centre, double radius, con
   return parseScene(j.dump(), "glass_sphere_in_fog.json");
 }
 
+// A glass sphere of random radius (0.3..0.5) and centre (|x|, |y| <= 0.1, z in 0.9..1.1) under a
+// light at height lightHeight, off the axis by up to lightSpread / 2 in x and y: the seeded
+// random scenes of the fog tests below.
+struct RandomSphereInFog {
+  double radius;
+  Vec3 centre, light;
+};
+RandomSphereInFog randomSphereInFog(uint64_t seed, double lightSpread, double lightHeight) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  RandomSphereInFog r;
+  r.radius = 0.3 + 0.2 * u(rng);
+  r.centre = Vec3(0.2 * (u(rng) - 0.5), 0.2 * (u(rng) - 0.5), 0.9 + 0.2 * u(rng));
+  r.light = Vec3(lightSpread * (u(rng) - 0.5), lightSpread * (u(rng) - 0.5), lightHeight);
+  return r;
+}
+
 // MediaBake.ClearGlassInFogStoresOnlyTheReceiverBand: where a fog fills the air, the sections
 // inside clear glass deposit only into the receiver band, as in a scene without media (baker.cpp,
 // TriangleContext::clearRegionGrid): a glass sphere of random radius and position over a floor,
@@ -262,11 +279,10 @@ Scene glassSphereInFog(const Vec3& light, const Vec3& centre, double radius, con
 // sphere's shell and the fog around it do.
 TEST(MediaBake, ClearGlassInFogStoresOnlyTheReceiverBand) {
   for (uint64_t seed : {1u, 2u}) {
-    std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    const double h = 0.04, radius = 0.3 + 0.2 * u(rng);
-    const Vec3 centre(0.2 * (u(rng) - 0.5), 0.2 * (u(rng) - 0.5), 0.9 + 0.2 * u(rng));
-    const Vec3 light(0.8 * (u(rng) - 0.5), 0.8 * (u(rng) - 0.5), 2.4);
+    const RandomSphereInFog placed = randomSphereInFog(seed, 0.8, 2.4);
+    const double radius = placed.radius;
+    const Vec3 centre = placed.centre, light = placed.light;
+    const double h = 0.04;
     const Scene scene = glassSphereInFog(light, centre, radius,
                                          {{"voxel_size", h}, {"light_image_resolution", 32}, {"light_image_max_level", 0}});
     const bake::BakeResult result = test::bakeQuietly(scene);
@@ -304,11 +320,10 @@ TEST(MediaBake, ClearGlassInFogStoresOnlyTheReceiverBand) {
 // reflections), so the rule is not simply off.
 TEST(MediaBake, WeakBranchesInFogAreCoarsenedOnlyBelowOnePercent) {
   for (uint64_t seed : {3u, 4u}) {
-    std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    const double h = 0.04, radius = 0.3 + 0.2 * u(rng);
-    const Vec3 centre(0.2 * (u(rng) - 0.5), 0.2 * (u(rng) - 0.5), 0.9 + 0.2 * u(rng));
-    const Vec3 light(0.6 * (u(rng) - 0.5), 0.6 * (u(rng) - 0.5), 2.6);
+    const RandomSphereInFog placed = randomSphereInFog(seed, 0.6, 2.6);
+    const double radius = placed.radius;
+    const Vec3 centre = placed.centre, light = placed.light;
+    const double h = 0.04;
     auto sceneWith = [&](double weak) {
       return glassSphereInFog(light, centre, radius,
                               {{"voxel_size", h}, {"light_image_resolution", 8}, {"light_image_max_level", 3},
@@ -349,11 +364,10 @@ TEST(MediaBake, WeakBranchesInFogAreCoarsenedOnlyBelowOnePercent) {
 //  * so does the flux vector (relative L1 of the vectors' differences, 0.3%).
 TEST(MediaBake, WeakSectionsInFogGoToACoarserGrid) {
   for (uint64_t seed : {5u, 6u}) {
-    std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    const double h = 0.04, radius = 0.3 + 0.2 * u(rng);
-    const Vec3 centre(0.2 * (u(rng) - 0.5), 0.2 * (u(rng) - 0.5), 0.9 + 0.2 * u(rng));
-    const Vec3 light(0.6 * (u(rng) - 0.5), 0.6 * (u(rng) - 0.5), 2.6);
+    const RandomSphereInFog placed = randomSphereInFog(seed, 0.6, 2.6);
+    const double radius = placed.radius;
+    const Vec3 centre = placed.centre, light = placed.light;
+    const double h = 0.04;
     auto sceneWith = [&](int coarsening) {
       return glassSphereInFog(light, centre, radius,
                               {{"voxel_size", h}, {"light_image_resolution", 8}, {"light_image_max_level", 3},
