@@ -392,6 +392,16 @@ TEST(SceneJsonErrors, NewBakeSettings) {
   j["bake"]["edge_refine_levels"] = 13;
   EXPECT_CONTAINS(errorOf(j), "test.json: /bake/edge_refine_levels: expected an integer");
   j = baseScene();
+  j["bake"]["weak_media_coarsening"] = 0;
+  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/weak_media_coarsening: expected an integer");
+  j = baseScene();
+  j["bake"]["weak_media_coarsening"] = 1.5;
+  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/weak_media_coarsening: expected an integer");
+  j = baseScene();
+  EXPECT_EQ(parse(j, "test.json").bake.weakMediaCoarsening, 2);
+  j["bake"]["weak_media_coarsening"] = 1;
+  EXPECT_EQ(parse(j, "test.json").bake.weakMediaCoarsening, 1);
+  j = baseScene();
   j["bake"]["flux_model"] = "wavefront";
   j["bake"]["tolerance"] = 0.05;
   j["bake"]["flux_cutoff"] = 1e-5;
