@@ -22,9 +22,6 @@
 namespace caustic::bake {
 namespace {
 
-// Weak-branch coarsening in media that scatter: only below kMediaWeakBranchThroughput
-// (weak_media_grid.h).
-
 // Cells and vertices are addressed on the finest lattice R = base * 2^maxLevel.
 uint64_t cellKey(int level, int i, int j) { return (uint64_t(level) << 56) | (uint64_t(i) << 28) | uint64_t(j); }
 

@@ -42,7 +42,8 @@ struct WeakMediaGrid {
   // Whether a section in `region` whose rays carry at most `branchThroughput` of the light's
   // power (without the attenuation of media: criterionThroughput, light_paths.h) goes to the
   // coarse grid. Attenuation does not count: far from a light in thick fog every beam is faint,
-  // and there it is all the light there is.
+  // and there it is all the light there is. (The band mean of the largest ray; the light image's
+  // fan rule weighs the largest band instead: the same for a grey branch.)
   bool takes(double branchThroughput, const MediumProperties& region) const {
     return region.scatters() && branchThroughput < throughput;
   }
