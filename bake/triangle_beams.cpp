@@ -4,7 +4,6 @@
 
 #include "flux_cutoff.h"
 #include "light_image.h"
-#include "track_length.h"
 
 #include <algorithm>
 #include <cmath>
@@ -12,43 +11,6 @@
 
 namespace caustic::bake {
 namespace {
-
-// The parameters [t0, t1] of segment a -> b (t in [0, 1]) inside the box (slab clipping); t1 <= t0
-// when it misses.
-std::array<double, 2> segmentInBox(const Vec3& a, const Vec3& b, const Bounds& box) {
-  const Vec3 d = b - a;
-  double t0 = 0.0, t1 = 1.0;
-  for (int axis = 0; axis < 3; ++axis) {
-    if (d[axis] == 0.0) {
-      if (a[axis] < box.min[axis] || a[axis] > box.max[axis]) return {0.0, 0.0};
-      continue;
-    }
-    double ta = (box.min[axis] - a[axis]) / d[axis], tb = (box.max[axis] - a[axis]) / d[axis];
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
-  }
-  return {t0, t1};
-}
-
-// Power times the length of segment a -> b inside the box (W m, band average), the power falling
-// as exp(-sigma_t s) along it where the segment is in a medium: the track-length tally that the
-// grid's integral must match.
-double attenuatedTrackLengthPower(const Rgb& phi, const Vec3& a, const Vec3& b, const Rgb& extinction, const Bounds& box,
-                                  const OpticalDepthTable* depth = nullptr) {
-  const auto [t0, t1] = segmentInBox(a, b, box);
-  if (!(t1 > t0)) return 0.0;
-  const double length = (b - a).length();
-  if (extinction == Rgb(0.0)) return meanComponent(phi) * ((t1 - t0) * length);
-  Rgb l(0.0);
-  if (depth) {  // D linear over 64 pieces
-    for (int k = 0; k < 64; ++k)
-      l += attenuatedLength(extinction, (t0 + (t1 - t0) * k / 64.0) * length, (t0 + (t1 - t0) * (k + 1) / 64.0) * length, depth);
-  } else {
-    l = attenuatedLength(extinction, t0 * length, t1 * length);
-  }
-  return meanComponent(Rgb(phi.x() * l.x(), phi.y() * l.y(), phi.z() * l.z()));
-}
 
 // Edge refinement splits a triangle only when what it would drop is at least this fraction of the
 // power the light sends into it: the faint boundaries of weak inner-reflection branches (a few
@@ -89,16 +51,17 @@ const LightPath* pathWithSection(const std::vector<LightPath>& paths, const std:
 // what a dispersed path's power counts in the tallies and criteria, where each sample's path
 // carries the whole throughput and its colour map makes it a part.
 double spectralShare(const TriangleContext& ctx, int w) {
-  if (w < 0 || !ctx.wavelengthsNm) return 1.0;
-  const auto [lo, hi] = sampleCell(*ctx.wavelengthsNm, w);
-  return (hi - lo) / (ctx.wavelengthsNm->back() - ctx.wavelengthsNm->front());
+  if (w < 0 || !ctx.dispersion) return 1.0;
+  const std::vector<double>& nm = ctx.dispersion->wavelengthsNm;
+  const auto [lo, hi] = sampleCell(nm, w);
+  return (hi - lo) / (nm.back() - nm.front());
 }
 
 // The emission of a dispersed path's throughput t for the wavelengths sample w stands for alone,
 // per unit of the light-image measure.
 Rgb spectralEmission(const TriangleContext& ctx, int w, const Rgb& t) {
-  const auto [lo, hi] = sampleCell(*ctx.wavelengthsNm, w);
-  return ctx.spectral->between(lo, hi).apply(t) * ctx.lightScale;
+  const auto [lo, hi] = sampleCell(ctx.dispersion->wavelengthsNm, w);
+  return ctx.dispersion->response.between(lo, hi).apply(t) * ctx.dispersion->lightScale;
 }
 
 // One merged section over triangle v, ready to deposit: its geometry (section_raster.h) with the
@@ -106,17 +69,8 @@ Rgb spectralEmission(const TriangleContext& ctx, int w, const Rgb& t) {
 // the power budget of every leaf: the sum over its paths never exceeds what the light sends into
 // it), and, where it ends on a diffuse receiver, its footprint there for lightmaps.
 struct BuiltSection {
-  SectionGeometry sec;
-  MediumProperties region;  // what the section runs through (the three rays share it)
-  double omega = 0.0;       // the light-image triangle's measure
-  bool terminalDiffuse = false;
-  int receiverShape = -1;
-  std::array<int32_t, 3> primitives{-1, -1, -1};
-  std::array<Vec3, 3> hits;
-  std::array<Rgb, 3> arriving;  // the terminal nodes' throughputs, scaled (attenuated in media)
-  // The largest of the three rays' throughputs at the section's start without the attenuation of
-  // media (criterionThroughput, band mean): the weight of its branch (weak_media_grid.h).
-  double branchThroughput = 0.0;
+  Section section;     // section.h; its emission and attenuation tables are set when it is deposited
+  double omega = 0.0;  // the light-image triangle's measure
 };
 
 // Whether every corner of triangle v has the section named by `prefix` (what building it needs).
@@ -136,73 +90,60 @@ bool buildMergedSection(const std::array<BeamCorner, 3>& v, const MergedSection&
   Rgb scale(0.0);
   for (int c = 0; c < 3; ++c) scale[c] = out.omega * mean[c] > 0.0 ? m.power[c] / (out.omega * mean[c]) : 0.0;
   const LightPath& a = *rays[0];
-  SectionGeometry& sec = out.sec;
-  out.terminalDiffuse = k + 2 == a.nodes.size() && a.terminal() == PathEvent::DiffuseReceiver;
-  out.branchThroughput = 0.0;
+  Section& s = out.section;
+  SectionGeometry& sec = s.geometry;
+  s.endsOnReceiver = k + 2 == a.nodes.size() && a.terminal() == PathEvent::DiffuseReceiver;
+  s.branchThroughput = 0.0;
   for (int r = 0; r < 3; ++r) {
     const PathNode& from = rays[r]->nodes[k];
     const PathNode& to = rays[r]->nodes[k + 1];
-    out.branchThroughput = std::max(out.branchThroughput, meanComponent(criterionThroughput(*rays[r], k)));
+    s.branchThroughput = std::max(s.branchThroughput, meanComponent(criterionThroughput(*rays[r], k)));
     sec.start[r] = from.position;
-    sec.end[r] = out.terminalDiffuse ? to.position + from.direction * extensionAlongRay(ctx.extension, rays[r]->receiverCosine)
-                                     : to.position;
+    sec.end[r] = s.endsOnReceiver ? to.position + from.direction * extensionAlongRay(ctx.extension, rays[r]->receiverCosine)
+                                  : to.position;
     sec.throughput[r] = from.throughput * scale;
     sec.fluxFactor[r] = from.fluxFactor;
     sec.curvatureTrace[r] = from.curvatureTrace;
     sec.curvatureDet[r] = from.curvatureDet;
-    out.primitives[size_t(r)] = rays[r]->receiverPrimitive;
-    out.hits[size_t(r)] = to.position;
-    out.arriving[size_t(r)] = to.throughput * scale;
+    s.footprint.primitives[size_t(r)] = rays[r]->receiverPrimitive;
+    s.footprint.hits[size_t(r)] = to.position;
+    s.footprint.arriving[size_t(r)] = to.throughput * scale;
   }
-  out.receiverShape = codeShape(a.objectPath.back());
+  s.footprint.shape = codeShape(a.objectPath.back());
   sec.intensity = ctx.intensity;
-  out.region = nodeRegion(ctx.tracer.scene(), a, k);
-  sec.extinction = out.region.extinction();
+  s.region = nodeRegion(ctx.tracer.scene(), a, k);
+  sec.extinction = s.region.extinction();
   return true;
 }
 
-// Rasterizes a built section (section_raster.cpp) with emission `emission` (W/sr or W/m^2 per
-// channel), splats its footprint and tallies its track length.
-void depositSection(BuiltSection& b, const Rgb& emission, const TriangleContext& ctx, GridAccumulator& acc, BeamTally& tally) {
-  SectionGeometry& sec = b.sec;
+// Hands a built section with emission `emission` (W/sr or W/m^2 per channel) to the sinks, with
+// its optical-depth tables in a heterogeneous region.
+void depositSection(BuiltSection& b, const Rgb& emission, const TriangleContext& ctx, BeamTally& tally) {
+  Section& s = b.section;
+  SectionGeometry& sec = s.geometry;
   sec.intensity = emission;
   // A heterogeneous region: each ray's optical depth along the section, tabulated.
   thread_local std::array<OpticalDepthTable, 3> depthTables;
   sec.depth = nullptr;
-  if (b.region.density && b.region.attenuates()) {
+  if (s.region.density && s.region.attenuates()) {
     for (int r = 0; r < 3; ++r) {
       const Vec3 d = sec.end[r] - sec.start[r];
       const double len = d.length();
-      b.region.density->tabulate(sec.start[r], d / len, len, b.region.densityStep, depthTables[size_t(r)]);
+      s.region.density->tabulate(sec.start[r], d / len, len, s.region.densityStep, depthTables[size_t(r)]);
     }
     sec.depth = &depthTables;
   }
-  const Rgb iOmega = emission * b.omega;
-  if (ctx.weakMedia && ctx.weakMedia->takes(b.branchThroughput, b.region)) {  // weak_media_grid.h
-    rasterizeSection(sec, iOmega, ctx.weakMedia->grid, *ctx.weakMediaAcc, tally.raster);
-    ++tally.weakMediaSections;
-  } else {
-    rasterizeSection(sec, iOmega, ctx.gridFor(b.region), acc, tally.raster);
-  }
+  s.iOmega = emission * b.omega;
+  ctx.sink.add(s);
   ++tally.sections;
-  if (b.terminalDiffuse && ctx.splats) {  // the footprint on a lightmap's receiver (lightmap.h)
-    // What arrives at the receiver: the terminal node's throughput (attenuated along the section
-    // in media; the section's own start throughput elsewhere).
-    const Rgb t = (b.arriving[0] + b.arriving[1] + b.arriving[2]) / 3.0;
-    splatFootprint(ctx.tracer.scene(), *ctx.lightmaps, b.receiverShape, b.primitives, b.hits,
-                   Rgb(iOmega.x() * t.x(), iOmega.y() * t.y(), iOmega.z() * t.z()), *ctx.splats);
-  }
-  for (int r = 0; r < 3; ++r)
-    tally.trackLengthPower += attenuatedTrackLengthPower(iOmega / 3.0 * sec.throughput[r], sec.start[r], sec.end[r],
-                                                         sec.extinction, ctx.grid.worldBox, sec.depth ? &(*sec.depth)[size_t(r)] : nullptr);
 }
 
-// Rasterizes one merged section over triangle v.
+// Deposits one merged section over triangle v.
 void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const MergedSection& m, const TriangleContext& ctx,
-                            GridAccumulator& acc, BeamTally& tally) {
+                            BeamTally& tally) {
   BuiltSection b;
   if (!buildMergedSection(v, m, ctx, b)) return;
-  depositSection(b, ctx.intensity, ctx, acc, tally);
+  depositSection(b, ctx.intensity, ctx, tally);
 }
 
 // Sub-beams of a dispersed section pair are at most this far apart (voxels) at their ends: the
@@ -219,14 +160,14 @@ const Material* splitMaterial(const Scene& scene, const std::vector<uint32_t>& p
 }
 
 // Deposits section b for the wavelengths [lo, hi], colour-mapped (spectral_response.h).
-void depositSpectral(BuiltSection b, double lo, double hi, const TriangleContext& ctx, GridAccumulator& acc, BeamTally& tally) {
+void depositSpectral(BuiltSection b, double lo, double hi, const TriangleContext& ctx, BeamTally& tally) {
   if (!(hi > lo)) return;
-  const ColourMap map = ctx.spectral->between(lo, hi);
+  const ColourMap map = ctx.dispersion->response.between(lo, hi);
   for (int r = 0; r < 3; ++r) {
-    b.sec.throughput[r] = map.apply(b.sec.throughput[r]);
-    b.arriving[size_t(r)] = map.apply(b.arriving[size_t(r)]);
+    b.section.geometry.throughput[r] = map.apply(b.section.geometry.throughput[r]);
+    b.section.footprint.arriving[size_t(r)] = map.apply(b.section.footprint.arriving[size_t(r)]);
   }
-  depositSection(b, Rgb(ctx.lightScale), ctx, acc, tally);
+  depositSection(b, Rgb(ctx.dispersion->lightScale), ctx, tally);
 }
 
 // The dispersed sections of one triangle (issue 14, beyond paper 4.3: Shinya's dispersion image
@@ -240,8 +181,8 @@ void depositSpectral(BuiltSection b, double lo, double hi, const TriangleContext
 // own section for its half of the interval. Either way every wavelength of the range is
 // deposited exactly once, so the colour maps add up to the light's colour.
 void rasterizeSpectralSections(const std::array<BeamCorner, 3>& v, const std::vector<const MergedSection*>& list,
-                               const TriangleContext& ctx, GridAccumulator& acc, BeamTally& tally) {
-  const std::vector<double>& nm = *ctx.wavelengthsNm;
+                               const TriangleContext& ctx, BeamTally& tally) {
+  const std::vector<double>& nm = ctx.dispersion->wavelengthsNm;
   const int count = int(nm.size());
   auto find = [&](const std::vector<uint32_t>& prefix) -> const MergedSection* {
     for (const MergedSection* m : list)
@@ -254,20 +195,21 @@ void rasterizeSpectralSections(const std::array<BeamCorner, 3>& v, const std::ve
     if (!buildMergedSection(v, *m, ctx, a)) continue;
     // The half-interval below, unless sample w - 1 pairs with this one there.
     if (w > 0) {
-      const MergedSection* below = ctx.spreadWavelengths ? find(withWavelength(m->prefix, w - 1)) : nullptr;
-      if (!below || !coherentOver(v, below->prefix)) depositSpectral(a, 0.5 * (nm[size_t(w - 1)] + nm[size_t(w)]), nm[size_t(w)], ctx, acc, tally);
+      const MergedSection* below = ctx.dispersion->spreadWavelengths ? find(withWavelength(m->prefix, w - 1)) : nullptr;
+      if (!below || !coherentOver(v, below->prefix)) depositSpectral(a, 0.5 * (nm[size_t(w - 1)] + nm[size_t(w)]), nm[size_t(w)], ctx, tally);
     }
     if (w + 1 >= count) continue;
-    const MergedSection* above = ctx.spreadWavelengths ? find(withWavelength(m->prefix, w + 1)) : nullptr;
+    const MergedSection* above = ctx.dispersion->spreadWavelengths ? find(withWavelength(m->prefix, w + 1)) : nullptr;
     BuiltSection b;
     if (!above || !buildMergedSection(v, *above, ctx, b)) {
-      depositSpectral(a, nm[size_t(w)], 0.5 * (nm[size_t(w)] + nm[size_t(w + 1)]), ctx, acc, tally);
+      depositSpectral(a, nm[size_t(w)], 0.5 * (nm[size_t(w)] + nm[size_t(w + 1)]), ctx, tally);
       continue;
     }
     double spread = 0.0;  // voxels, the farthest the two sections' corners are apart
     for (int r = 0; r < 3; ++r)
-      spread = std::max({spread, (a.sec.start[r] - b.sec.start[r]).length(), (a.sec.end[r] - b.sec.end[r]).length()});
-    spread /= ctx.grid.voxelSize;
+      spread = std::max({spread, (a.section.geometry.start[r] - b.section.geometry.start[r]).length(),
+                         (a.section.geometry.end[r] - b.section.geometry.end[r]).length()});
+    spread /= ctx.voxelSize;
     const int subBeams = std::clamp(int(std::ceil(spread / kSubBeamSpacingVoxels)), 1, kMaxSubBeams);
     // The sections move almost linearly with the index of the glass where the beam split (a
     // prism's deviation is linear in n to first order; n is far from linear in the wavelength:
@@ -293,18 +235,22 @@ void rasterizeSpectralSections(const std::array<BeamCorner, 3>& v, const std::ve
     for (int j = 0; j < subBeams; ++j) {
       const double f = (j + 0.5) / subBeams;
       BuiltSection s = a;
+      SectionGeometry& g = s.section.geometry;
+      const SectionGeometry &ga = a.section.geometry, &gb = b.section.geometry;
+      ReceiverFootprint& fp = s.section.footprint;
+      const ReceiverFootprint &fa = a.section.footprint, &fb = b.section.footprint;
       for (int r = 0; r < 3; ++r) {
-        s.sec.start[r] = a.sec.start[r] * (1.0 - f) + b.sec.start[r] * f;
-        s.sec.end[r] = a.sec.end[r] * (1.0 - f) + b.sec.end[r] * f;
-        s.sec.throughput[r] = a.sec.throughput[r] * (1.0 - f) + b.sec.throughput[r] * f;
-        s.sec.fluxFactor[r] = a.sec.fluxFactor[r] * (1.0 - f) + b.sec.fluxFactor[r] * f;
-        s.sec.curvatureTrace[r] = a.sec.curvatureTrace[r] * (1.0 - f) + b.sec.curvatureTrace[r] * f;
-        s.sec.curvatureDet[r] = a.sec.curvatureDet[r] * (1.0 - f) + b.sec.curvatureDet[r] * f;
-        s.hits[size_t(r)] = a.hits[size_t(r)] * (1.0 - f) + b.hits[size_t(r)] * f;
-        s.arriving[size_t(r)] = a.arriving[size_t(r)] * (1.0 - f) + b.arriving[size_t(r)] * f;
+        g.start[r] = ga.start[r] * (1.0 - f) + gb.start[r] * f;
+        g.end[r] = ga.end[r] * (1.0 - f) + gb.end[r] * f;
+        g.throughput[r] = ga.throughput[r] * (1.0 - f) + gb.throughput[r] * f;
+        g.fluxFactor[r] = ga.fluxFactor[r] * (1.0 - f) + gb.fluxFactor[r] * f;
+        g.curvatureTrace[r] = ga.curvatureTrace[r] * (1.0 - f) + gb.curvatureTrace[r] * f;
+        g.curvatureDet[r] = ga.curvatureDet[r] * (1.0 - f) + gb.curvatureDet[r] * f;
+        fp.hits[size_t(r)] = fa.hits[size_t(r)] * (1.0 - f) + fb.hits[size_t(r)] * f;
+        fp.arriving[size_t(r)] = fa.arriving[size_t(r)] * (1.0 - f) + fb.arriving[size_t(r)] * f;
       }
       const double hi = wavelengthAt(double(j + 1) / subBeams);
-      depositSpectral(s, lo, hi, ctx, acc, tally);
+      depositSpectral(s, lo, hi, ctx, tally);
       lo = hi;
     }
   }
@@ -313,17 +259,17 @@ void rasterizeSpectralSections(const std::array<BeamCorner, 3>& v, const std::ve
 // Rasterizes merged sections over triangle v: the wavelength-blind ones one by one, the dispersed
 // ones together (rasterizeSpectralSections).
 void rasterizeSections(const std::array<BeamCorner, 3>& v, const std::vector<const MergedSection*>& list,
-                       const TriangleContext& ctx, GridAccumulator& acc, BeamTally& tally) {
+                       const TriangleContext& ctx, BeamTally& tally) {
   bool spectral = false;
   for (const MergedSection* m : list) {
-    if (ctx.spectral && prefixWavelength(m->prefix) >= 0) spectral = true;
-    else rasterizeMergedSection(v, *m, ctx, acc, tally);
+    if (ctx.dispersion && prefixWavelength(m->prefix) >= 0) spectral = true;
+    else rasterizeMergedSection(v, *m, ctx, tally);
   }
   if (!spectral) return;
   std::vector<const MergedSection*> dispersed;
   for (const MergedSection* m : list)
     if (prefixWavelength(m->prefix) >= 0) dispersed.push_back(m);
-  rasterizeSpectralSections(v, dispersed, ctx, acc, tally);
+  rasterizeSpectralSections(v, dispersed, ctx, tally);
 }
 
 // Whether two rays' trees hold the same owned object paths (the paths `filter` gives the
@@ -430,7 +376,7 @@ void clipAtBoundary(const std::array<BeamCorner, 3>& v, int odd, int steps, cons
 // lost, which matters little for the weak branches left incoherent. (Not used for the slivers of
 // clipAtBoundary, kSliver, whose power is reported as lost.)
 void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSections& coherent, const TriangleContext& ctx,
-                           const BranchFilter& filter, double solidAngle, GridAccumulator& acc, BeamTally& tally) {
+                           const BranchFilter& filter, double solidAngle, BeamTally& tally) {
   if (filter.coarse) return;
   const Rgb iOmegaThird = ctx.intensity * (solidAngle / 3.0);
   std::vector<std::vector<uint32_t>> done;
@@ -445,27 +391,29 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
         if (findSection(coherent, prefix) || std::find(done.begin(), done.end(), prefix) != done.end()) continue;
         const PathNode& from = p.nodes[k];
         const PathNode& to = p.nodes[k + 1];
-        const Vec3 end = terminalDiffuse && k + 2 == p.nodes.size()
-                             ? to.position + from.direction * extensionAlongRay(ctx.extension, p.receiverCosine)
-                             : to.position;
-        const int w = ctx.spectral ? prefixWavelength(prefix) : -1;
-        const Rgb phi = w >= 0 ? spectralEmission(ctx, w, from.throughput) * (solidAngle / 3.0)
-                               : Rgb(iOmegaThird.x() * from.throughput.x(), iOmegaThird.y() * from.throughput.y(),
-                                     iOmegaThird.z() * from.throughput.z());
-        const OpticalDepthTable* depth = nullptr;
+        RaySegment seg;
+        seg.endsOnReceiver = terminalDiffuse && k + 2 == p.nodes.size();
+        seg.from = from.position;
+        seg.to = seg.endsOnReceiver ? to.position + from.direction * extensionAlongRay(ctx.extension, p.receiverCosine) : to.position;
+        const int w = ctx.dispersion ? prefixWavelength(prefix) : -1;
+        seg.power = w >= 0 ? spectralEmission(ctx, w, from.throughput) * (solidAngle / 3.0)
+                           : Rgb(iOmegaThird.x() * from.throughput.x(), iOmegaThird.y() * from.throughput.y(),
+                                 iOmegaThird.z() * from.throughput.z());
         thread_local OpticalDepthTable rayDepth;
-        const MediumProperties region = nodeRegion(ctx.tracer.scene(), p, k);
-        if (region.density && region.attenuates()) {
-          const double len = (end - from.position).length();
-          region.density->tabulate(from.position, (end - from.position) / len, len, region.densityStep, rayDepth);
-          depth = &rayDepth;
+        seg.region = nodeRegion(ctx.tracer.scene(), p, k);
+        if (seg.region.density && seg.region.attenuates()) {
+          const double len = (seg.to - seg.from).length();
+          seg.region.density->tabulate(seg.from, (seg.to - seg.from) / len, len, seg.region.densityStep, rayDepth);
+          seg.depth = &rayDepth;
         }
-        depositTrackLength(from.position, end, phi, ctx.gridFor(region), acc, tally.raster, region.extinction(), depth);
-        if (ctx.splats && terminalDiffuse && k + 2 == p.nodes.size())
-          splatPoint(ctx.tracer.scene(), *ctx.lightmaps, codeShape(p.objectPath.back()), p.receiverPrimitive, to.position,
-                     w >= 0 ? spectralEmission(ctx, w, to.throughput) * (solidAngle / 3.0) : iOmegaThird * to.throughput,
-                     *ctx.splats);  // what arrives (attenuated in media)
-        tally.trackLengthPower += attenuatedTrackLengthPower(phi, from.position, end, region.extinction(), ctx.grid.worldBox, depth);
+        seg.branchThroughput = meanComponent(criterionThroughput(p, k));
+        if (seg.endsOnReceiver) {  // what arrives (attenuated in media)
+          seg.receiverShape = codeShape(p.objectPath.back());
+          seg.receiverPrimitive = p.receiverPrimitive;
+          seg.hit = to.position;
+          seg.arrivingPower = w >= 0 ? spectralEmission(ctx, w, to.throughput) * (solidAngle / 3.0) : iOmegaThird * to.throughput;
+        }
+        ctx.sink.add(seg);
         done.push_back(std::move(prefix));
       }
     }
@@ -496,14 +444,14 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
 // beam, not one per leaf). Returns the sections coherent over the whole triangle; the caller
 // rasterizes them.
 MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
-                              const BranchFilter& filter, GridAccumulator& acc, BeamTally& tally) {
+                              const BranchFilter& filter, BeamTally& tally) {
   const double solidAngle = ctx.emitter.measure(v[0].coordinate, v[1].coordinate, v[2].coordinate);
   const double iOmegaMean = meanComponent(ctx.intensity * solidAngle);
   // The power of a path's throughput t over the triangle (W). In dispersive scenes per channel
   // (the reflection shared by the wavelengths has a reflectance per channel, and the samples'
   // colour maps weigh channels differently), so that a split conserves the tallied power.
   auto powerOf = [&](const LightPath& p, const Rgb& t) {
-    if (!ctx.spectral) return iOmegaMean * meanComponent(t);
+    if (!ctx.dispersion) return iOmegaMean * meanComponent(t);
     const int w = prefixWavelength(p.objectPath);
     if (w >= 0) return solidAngle * meanComponent(spectralEmission(ctx, w, t));
     return solidAngle * meanComponent(Rgb(ctx.intensity.x() * t.x(), ctx.intensity.y() * t.y(), ctx.intensity.z() * t.z()));
@@ -518,11 +466,11 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
     for (const LightPath& p : *v[r].paths)
       if (filter.owns(p) && (!findSamePath(*v[(r + 1) % 3].paths, p) || !findSamePath(*v[(r + 2) % 3].paths, p))) {
         incoherentThroughput += meanComponent(criterionThroughputAtEnd(p)) *
-                                (ctx.spectral ? spectralShare(ctx, prefixWavelength(p.objectPath)) : 1.0);
-        if (ctx.spectral) incoherentSpectral += powerOf(p, criterionThroughputAtEnd(p));
+                                (ctx.dispersion ? spectralShare(ctx, prefixWavelength(p.objectPath)) : 1.0);
+        if (ctx.dispersion) incoherentSpectral += powerOf(p, criterionThroughputAtEnd(p));
       }
   // The incoherent power (W): a third of the triangle's for each such path.
-  const double incoherentW = ctx.spectral ? incoherentSpectral / 3.0 : iOmegaMean * incoherentThroughput / 3.0;
+  const double incoherentW = ctx.dispersion ? incoherentSpectral / 3.0 : iOmegaMean * incoherentThroughput / 3.0;
   MergedBeams merged;
   if (edgeLevels > 0 && incoherentThroughput / 3.0 >= kEdgeRefineMinThroughput) {
     SplitChildren split;
@@ -534,7 +482,7 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
     const size_t n = split.children.size();
     std::vector<MergedBeams> below(n);
     for (size_t c = 0; c < n; ++c)
-      below[c] = refineTriangle(split.children[c], ctx, split.levels[c], filter, acc, tally);
+      below[c] = refineTriangle(split.children[c], ctx, split.levels[c], filter, tally);
     auto has = [](const std::vector<std::vector<uint32_t>>& list, const std::vector<uint32_t>& q) {
       return std::find(list.begin(), list.end(), q) != list.end();
     };
@@ -554,14 +502,14 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
       if (everywhere) merged.beams.push_back(q);
     }
     for (size_t c = 0; c < n; ++c) {
-      if (!ctx.spectral) {  // no dispersion: section by section, as always
+      if (!ctx.dispersion) {  // no dispersion: section by section, as always
         for (const MergedSection& m : below[c].sections)
-          if (!findSection(merged.sections, m.prefix)) rasterizeMergedSection(split.children[c], m, ctx, acc, tally);
+          if (!findSection(merged.sections, m.prefix)) rasterizeMergedSection(split.children[c], m, ctx, tally);
       } else {
         std::vector<const MergedSection*> own;
         for (const MergedSection& m : below[c].sections)
           if (!findSection(merged.sections, m.prefix)) own.push_back(&m);
-        rasterizeSections(split.children[c], own, ctx, acc, tally);
+        rasterizeSections(split.children[c], own, ctx, tally);
       }
       for (const auto& q : below[c].beams)
         if (!has(merged.beams, q)) {
@@ -608,7 +556,7 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
     }
   }
   if (incoherentThroughput > 0.0 && edgeLevels != kSliver)
-    depositIncoherentRays(v, merged.sections, ctx, filter, solidAngle, acc, tally);
+    depositIncoherentRays(v, merged.sections, ctx, filter, solidAngle, tally);
   else if (incoherentThroughput > 0.0) {
     tally.lostPower += incoherentW;
   }
@@ -619,14 +567,14 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
 
 // Rasterizes every beam of one light-image triangle (refineTriangle).
 void rasterizeTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
-                       const BranchFilter& filter, GridAccumulator& acc, BeamTally& tally) {
-  const MergedBeams merged = refineTriangle(v, ctx, edgeLevels, filter, acc, tally);
-  if (!ctx.spectral) {  // no dispersion: section by section, as always
-    for (const MergedSection& m : merged.sections) rasterizeMergedSection(v, m, ctx, acc, tally);
+                       const BranchFilter& filter, BeamTally& tally) {
+  const MergedBeams merged = refineTriangle(v, ctx, edgeLevels, filter, tally);
+  if (!ctx.dispersion) {  // no dispersion: section by section, as always
+    for (const MergedSection& m : merged.sections) rasterizeMergedSection(v, m, ctx, tally);
   } else {
     std::vector<const MergedSection*> all;
     for (const MergedSection& m : merged.sections) all.push_back(&m);
-    rasterizeSections(v, all, ctx, acc, tally);
+    rasterizeSections(v, all, ctx, tally);
   }
   tally.beams += merged.beams.size();
   if (filter.coarse) tally.coarseBeams += merged.beams.size();

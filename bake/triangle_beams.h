@@ -5,11 +5,9 @@
 #pragma once
 #include "adaptive_light_image.h"
 #include "beam_geometry.h"
-#include "grid_accumulator.h"
-#include "lightmap.h"
 #include "section_raster.h"
+#include "section_sink.h"
 #include "spectral_response.h"
-#include "weak_media_grid.h"
 
 #include "scene/medium.h"
 #include "scene/ray_tracer.h"
@@ -22,31 +20,24 @@ namespace caustic::bake {
 
 // Counts and power sums of rasterized beams, added over triangles and tiles.
 struct BeamTally {
-  uint64_t beams = 0, coarseBeams = 0, sections = 0, weakMediaSections = 0, edgeRays = 0, cutBeams = 0;
+  uint64_t beams = 0, coarseBeams = 0, sections = 0, edgeRays = 0, cutBeams = 0;
   double cutPower = 0.0;  // power of beams cut by the flux density cutoff (W)
   double specularPower = 0.0, incoherentPower = 0.0;
   double lostPower = 0.0;  // of the incoherent power, the slivers' (not deposited, kSliver)
   std::vector<double> incoherentPerLight;
-  double trackLengthPower = 0.0;  // sum over sections of Phi * length inside the grid (W m)
-  RasterCounters raster;
   uint64_t triangles = 0, coarseTriangles = 0, tileRays = 0;  // of the light-image tiles
 
   void add(const BeamTally& o) {
     beams += o.beams;
     coarseBeams += o.coarseBeams;
     sections += o.sections;
-    weakMediaSections += o.weakMediaSections;
     edgeRays += o.edgeRays;
     cutBeams += o.cutBeams;
     cutPower += o.cutPower;
     specularPower += o.specularPower;
     incoherentPower += o.incoherentPower;
     lostPower += o.lostPower;
-    trackLengthPower += o.trackLengthPower;
     for (size_t l = 0; l < incoherentPerLight.size(); ++l) incoherentPerLight[l] += o.incoherentPerLight[l];
-    raster.voxelSamples += o.raster.voxelSamples;
-    raster.degenerateSections += o.raster.degenerateSections;
-    raster.nonFiniteSamples += o.raster.nonFiniteSamples;
     triangles += o.triangles;
     coarseTriangles += o.coarseTriangles;
     tileRays += o.tileRays;
@@ -74,46 +65,38 @@ struct BranchFilter {
   bool owns(const LightPath& p) const { return p.nodes.size() < 2 ? !coarse : rasterizes(p, p.nodes.size() - 2); }
 };
 
+// Dispersion (issue 14): the wavelength samples rays split into (PathTraceSettings) and the
+// light's deposit maps (spectral_response.h). A spectral section deposits lightScale (the light's
+// intensity or irradiance) times its map of the wavelengths it stands for, applied to its
+// throughput, instead of the light's emission times it.
+struct DispersionContext {
+  const std::vector<double>& wavelengthsNm;
+  const SpectralResponse& response;
+  double lightScale = 0.0;
+  bool spreadWavelengths = true;  // BakeSettings::spreadWavelengths
+};
+
 // What rasterizeTriangle needs besides the triangle: the light, the tracer for edge refinement,
-// the grid and the receiver extension.
+// and where its sections go.
 struct TriangleContext {
   const RayTracer& tracer;
   const PathTraceSettings& trace;
   const LightEmitter& emitter;
   int light = 0;
   Rgb intensity;  // emitter.emission(): W/sr, or W/m^2 for a directional light
-  const RasterGrid& grid;
+  double voxelSize = 0.0;  // h (the spacing of dispersed sub-beams)
   double extension = 0.0;
   int edgeLevels = 0;  // subdivisions for triangles whose rays disagree (edge refinement)
   int boundaryBisections = 0;  // bisections of each edge for a boundary's crossing (clipAtBoundary)
   double cutoffFluxDensity = 0.0;  // W/m^2; sections past where the beam stays fainter are cut (0: off)
-  // Where the air scatters, the grid of the sections in regions that do not (clear glass): only
-  // the receiver band there (RasterGrid::voxelBand), as in a scene without media. Null: `grid`
-  // for every section.
-  const RasterGrid* clearRegionGrid = nullptr;
-  const RasterGrid& gridFor(const MediumProperties& region) const {
-    return clearRegionGrid && !region.scatters() ? *clearRegionGrid : grid;
-  }
-  // Weak sections in scattering media (weak_media_grid.h): those it takes are rasterized on its
-  // coarse grid into weakMediaAcc, this tile's coarse accumulator. Null: every section on grid.
-  const WeakMediaGrid* weakMedia = nullptr;
-  GridAccumulator* weakMediaAcc = nullptr;
-  // Lightmaps (lightmap.h): the receivers, and where this tile's footprints go (null: none).
-  const LightmapTargets* lightmaps = nullptr;
-  LightmapSplats* splats = nullptr;
-  // Dispersion (issue 14): the wavelength samples rays split into (PathTraceSettings) and the
-  // light's deposit maps (spectral_response.h); empty / null in scenes without dispersion. A
-  // spectral section deposits lightScale (the light's intensity or irradiance) times its map of
-  // the wavelengths it stands for, applied to its throughput, instead of `intensity` times it.
-  const std::vector<double>* wavelengthsNm = nullptr;
-  const SpectralResponse* spectral = nullptr;
-  double lightScale = 0.0;
-  bool spreadWavelengths = true;  // BakeSettings::spreadWavelengths
+  SectionSink& sink;  // every section and incoherent ray segment (section_sink.h)
+  const DispersionContext* dispersion = nullptr;  // null in scenes without dispersion
 };
 
-// Rasterizes every beam of light-image triangle v into acc: its coherent object paths, with up
-// to `edgeLevels` levels of edge refinement where its rays disagree.
+// Hands every beam section of light-image triangle v to ctx.sink: its coherent object paths, with
+// up to `edgeLevels` levels of edge refinement where its rays disagree, and the incoherent rays
+// of its leaves.
 void rasterizeTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
-                       const BranchFilter& filter, GridAccumulator& acc, BeamTally& tally);
+                       const BranchFilter& filter, BeamTally& tally);
 
 }  // namespace caustic::bake

@@ -104,7 +104,7 @@ openvdb::FloatGrid::Ptr flatMirrorFluence(const Scene& scene, const RayTracer& t
   if (threads > 0)
     threadLimit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(threads));
 
-  const GridLayout layout = benchGridLayout(scene);
+  const bake::GridPlan layout = benchGridPlan(scene, tracer);
   const double h = scene.bake.voxelSize;
   const double extension = scene.bake.receiverExtension * h;
   const Vec3 light = scene.lights[0].position;
@@ -120,8 +120,8 @@ openvdb::FloatGrid::Ptr flatMirrorFluence(const Scene& scene, const RayTracer& t
       else
         for (auto c = it.getBoundingBox().begin(); c; ++c) voxels.push_back(*c);
     }
-  } else if (!layout.grid.indexBounds.empty()) {
-    for (auto c = layout.grid.indexBounds.begin(); c; ++c) voxels.push_back(*c);
+  } else if (!layout.fine.indexBounds.empty()) {
+    for (auto c = layout.fine.indexBounds.begin(); c; ++c) voxels.push_back(*c);
   }
 
   // phi at a point, 0 outside the reflected beam.

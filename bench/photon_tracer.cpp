@@ -3,7 +3,9 @@
 #include "photon_tracer.h"
 
 #include "bake/grid_accumulator.h"
+#include "bake/bake_lights.h"
 #include "bake/grid_bounds.h"
+#include "bake/volume_sink.h"
 #include "bake/light_paths.h"
 #include "bake/process_memory.h"
 #include "bake/light_emitter.h"
@@ -36,9 +38,6 @@ namespace {
 // cover a ring of the caustic rather than all of it, and merging costs about one grid, not B.
 constexpr uint64_t kMinPhotonsPerBlock = 4096;
 constexpr uint64_t kMaxBlocks = 64;
-// Automatic bounds: the geometry grown by the receiver extension and this many voxels (the baker
-// pads its beam bounds by two voxels).
-constexpr double kAutoBoundsPadVoxels = 2.0;
 // Bounding spheres are grown by this fraction so that rounding cannot clip a silhouette.
 constexpr double kConeMargin = 1e-6;
 
@@ -180,11 +179,10 @@ Bounds unionBounds(Bounds a, const Bounds& b) {
 // ---- tracing -----------------------------------------------------------------------------------
 
 struct Block {
-  bake::GridAccumulator acc;
-  bake::RasterCounters counters;
+  bake::VolumeSink volume;  // the baker's volume sink, on the same grid plan
   uint64_t specularPhotons = 0, segments = 0;
   double specularPower = 0.0;
-  explicit Block(const openvdb::MaskGrid* band) : acc(band) {}
+  explicit Block(const bake::GridPlan& plan) : volume(plan) {}
 };
 
 // The value reduced over blocks: null until a block has been traced.
@@ -195,8 +193,6 @@ struct BlockRef {
 struct PhotonTracer {
   const Scene& scene;
   const RayTracer& rt;
-  const bake::RasterGrid& grid;
-  const bake::RasterGrid* clearGrid;  // GridLayout::clearGrid, or null
   const std::vector<LightEmission>& lights;
   uint64_t seed;
   double extension;       // receiver extension, world units
@@ -211,13 +207,17 @@ struct PhotonTracer {
   void deposit(const Vec3& p0, const Vec3& p1, const Rgb& phi, const MediumProperties& region, Block& out) const {
     // A heterogeneous region: the density integral along the track, tabulated.
     thread_local OpticalDepthTable depth;
-    const bool tabulated = region.density && region.attenuates();
-    if (tabulated) {
+    bake::RaySegment segment;
+    segment.from = p0;
+    segment.to = p1;
+    segment.power = phi;
+    segment.region = region;
+    if (region.density && region.attenuates()) {
       const double len = (p1 - p0).length();
       region.density->tabulate(p0, (p1 - p0) / len, len, region.densityStep, depth);
+      segment.depth = &depth;
     }
-    const bake::RasterGrid& g = clearGrid && !region.scatters() ? *clearGrid : grid;
-    bake::depositTrackLength(p0, p1, phi, g, out.acc, out.counters, region.extinction(), tabulated ? &depth : nullptr);
+    out.volume.add(segment);
     ++out.segments;
   }
 
@@ -313,44 +313,13 @@ struct PhotonTracer {
 
 }  // namespace
 
-GridLayout benchGridLayout(const Scene& scene) {
-  const BakeSettings& settings = scene.bake;
-  const double h = settings.voxelSize;
-  GridLayout layout;
-  layout.bounds = settings.bounds;
-  if (settings.autoBounds) {
-    layout.bounds = scene.geometryBounds();
-    // A scattering medium filling the air is lit up to the lights, as the baker's grid covers it.
-    if (regionMedium(scene, -1).scatters())
-      for (const Light& l : scene.lights)
-        if (!l.isDirectional()) layout.bounds.grow(l.position);
-    const double pad = (settings.receiverExtension + kAutoBoundsPadVoxels) * h;
-    if (!layout.bounds.empty()) layout.bounds = {layout.bounds.min - Vec3(pad), layout.bounds.max + Vec3(pad)};
+bake::GridPlan benchGridPlan(const Scene& scene, const RayTracer& tracer) {
+  Bounds lit = Bounds::none();
+  if (scene.bake.autoBounds) {
+    const bake::BakeLights lights(scene, tracer);
+    lit = bake::beamBounds(bake::buildLightImages(scene, tracer, lights, nullptr));
   }
-  layout.grid.voxelSize = h;
-  if (!layout.bounds.empty()) {
-    layout.grid.indexBounds = bake::indexBoundsThatFit(
-        layout.bounds, h, settings.memoryLimitGiB,
-        scene.sourcePath + (settings.autoBounds ? ": /bake/bounds (auto)" : ": /bake/bounds"));
-  }
-  // In a scattering medium the fluence is wanted over the whole volume (the baker's
-  // medium_volume.h): the photons then store every voxel they cross.
-  if (settings.narrowBandVoxels > 0.0 && !layout.grid.indexBounds.empty() && !sceneHasScatteringMedia(scene)) {
-    layout.band = bake::receiverBandMask(scene, h, settings.narrowBandVoxels, layout.grid.indexBounds);
-    layout.grid.band = layout.band.get();
-    // Nothing outside the band is stored, so segments are clipped to the band's box before
-    // their voxel walk (exact, and what spares the baker its slabs that miss the band).
-    openvdb::CoordBBox bandBox = layout.band->evalActiveVoxelBoundingBox();
-    layout.grid.indexBounds.intersect(bandBox);
-    layout.grid.bandBounds = bandBox;
-  }
-  const openvdb::CoordBBox& ib = layout.grid.indexBounds;
-  if (!ib.empty()) layout.grid.worldBox = bake::voxelCoverage(ib, h);
-  if (settings.narrowBandVoxels > 0.0 && !ib.empty() && regionMedium(scene, -1).scatters()) {
-    layout.clearBand = bake::receiverBandMask(scene, h, settings.narrowBandVoxels, ib);
-    layout.clearGrid = bake::voxelBandGrid(layout.grid, *layout.clearBand);
-  }
-  return layout;
+  return bake::planGrids(scene, tracer, lit, {false, false});
 }
 
 bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const PhotonOptions& options,
@@ -365,14 +334,12 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
   const BakeSettings& settings = scene.bake;
   const double h = settings.voxelSize;
   const double extension = settings.receiverExtension * h;
-  GridLayout layout = benchGridLayout(scene);
-  const Bounds& bounds = layout.bounds;
-  const bake::RasterGrid& grid = layout.grid;
-  const openvdb::MaskGrid::Ptr& band = layout.band;
+  const bake::GridPlan plan = benchGridPlan(scene, tracer);
+  const Bounds& bounds = plan.bounds;
   bake::BakeResult result;
   result.stats.voxelSize = h;
   result.stats.gridBounds = bounds;
-  if (band) result.stats.bandVoxels = band->activeVoxelCount();
+  if (plan.band) result.stats.bandVoxels = plan.band->activeVoxelCount();
 
   // Lights: photons in proportion to the power they send toward specular objects.
   Bounds world = unionBounds(scene.geometryBounds(), bounds);
@@ -442,14 +409,13 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
   ps.photons = photons;
   ps.blocks = photons ? blocks : 0;
 
-  PhotonTracer pt{scene, tracer, grid, layout.clearGrid ? &*layout.clearGrid : nullptr, lights, options.seed, extension,
-                  escapeDistance};
+  PhotonTracer pt{scene, tracer, lights, options.seed, extension, escapeDistance};
   BlockRef merged;
-  if (photons > 0 && !grid.indexBounds.empty()) {
+  if (photons > 0 && !plan.empty()) {
     merged = tbb::parallel_deterministic_reduce(
         tbb::blocked_range<uint64_t>(0, blocks, 1), BlockRef{},
         [&](const tbb::blocked_range<uint64_t>& r, BlockRef value) {
-          if (!value.block) value.block = std::make_shared<Block>(band.get());
+          if (!value.block) value.block = std::make_shared<Block>(plan);
           Block& out = *value.block;
           for (uint64_t b = r.begin(); b != r.end(); ++b)
             for (const LightEmission& light : lights)
@@ -459,8 +425,7 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
         [](BlockRef a, BlockRef b) {
           if (!a.block) return b;
           if (!b.block) return a;
-          a.block->acc.addFrom(b.block->acc);
-          a.block->counters.voxelSamples += b.block->counters.voxelSamples;
+          a.block->volume.merge(b.block->volume);
           a.block->specularPhotons += b.block->specularPhotons;
           a.block->segments += b.block->segments;
           a.block->specularPower += b.block->specularPower;
@@ -470,13 +435,13 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
   }
 
   if (merged.block) {
-    const bake::AccumulatedGrids grids = merged.block->acc.toGrids(false);
+    const bake::AccumulatedGrids grids = merged.block->volume.finish();
     result.fluence = grids.fluence;
     result.fluenceRgb = grids.fluenceRgb;
     result.flux = grids.flux;
     ps.specularPhotons = merged.block->specularPhotons;
     ps.segments = merged.block->segments;
-    result.stats.voxelSamples = merged.block->counters.voxelSamples;
+    result.stats.voxelSamples = merged.block->volume.counters().voxelSamples;
     result.stats.specularPowerW = merged.block->specularPower;
     merged.block.reset();  // the grids live on in `result`
   } else {
@@ -484,10 +449,9 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
     result.fluenceRgb = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
     result.flux = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
   }
-  const auto transform = openvdb::math::Transform::createLinearTransform(h);
-  result.fluence->setTransform(transform);
-  result.fluenceRgb->setTransform(transform);
-  result.flux->setTransform(transform);
+  result.fluence->setTransform(plan.transform);
+  result.fluenceRgb->setTransform(plan.transform);
+  result.flux->setTransform(plan.transform);
   result.stats.vertexRays = ps.photons;
   result.stats.sections = ps.segments;
   result.stats.activeVoxels = result.fluence->activeVoxelCount();

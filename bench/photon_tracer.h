@@ -36,6 +36,7 @@
 // result is bit-identical for a given seed whatever the thread count.
 #pragma once
 #include "bake/baker.h"
+#include "bake/grid_plan.h"
 #include "bake/section_raster.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene.h"
@@ -62,22 +63,13 @@ struct PhotonStats {
   double emittedSolidAngleSr = 0.0;  // summed cone solid angle over lights
 };
 
-// The grid of the photon baseline and of the analytic references: voxel size scene.bake.voxelSize,
-// index bounds from scene.bake.bounds as the baker's (automatic bounds: the scene geometry padded
-// by the receiver extension and two voxels; the baker's come from where its beams go, which a
-// photon tracer does not know before tracing), and the narrow band of bake/receiver_band.h when
-// scene.bake.narrowBandVoxels > 0 (grid.band points into `band`). Throws ResourceError when the
-// dense grid could exceed bake.memory_limit_gib.
-struct GridLayout {
-  Bounds bounds;
-  bake::RasterGrid grid;
-  openvdb::MaskGrid::Ptr band;
-  // Where the air scatters: the receiver band, and the grid of the segments in regions that do
-  // not scatter (clear glass), as the baker's (TriangleContext::clearRegionGrid). Null otherwise.
-  openvdb::MaskGrid::Ptr clearBand;
-  std::optional<bake::RasterGrid> clearGrid;
-};
-GridLayout benchGridLayout(const Scene& scene);
+// The grid of the photon baseline and of the analytic references: the baker's grid plan
+// (bake/grid_plan.h), so that both estimators fill the same voxels on the same transform. With
+// automatic bounds the lit region is asked of the light images' first pass, as the baker does
+// (bake_lights.h); with explicit bounds nothing is traced. No coarse media grid: the photons are
+// the unbiased reference it is measured against. Throws ResourceError when the dense grid could
+// exceed bake.memory_limit_gib.
+bake::GridPlan benchGridPlan(const Scene& scene, const RayTracer& tracer);
 
 // Traces `options.photonCount` photons (see above) into grids laid out as the baker's: voxel size
 // scene.bake.voxelSize, index bounds from scene.bake.bounds (automatic bounds: the scene geometry

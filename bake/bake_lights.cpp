@@ -1,0 +1,71 @@
+// The lights as a bake traces them; see bake_lights.h.
+#include "bake_lights.h"
+
+#include "grid_plan.h"
+#include "light_image_budget.h"
+#include "progress.h"
+
+#include <cmath>
+
+namespace caustic::bake {
+
+BakeLights::BakeLights(const Scene& scene, const RayTracer& tracer) {
+  const BakeSettings& settings = scene.bake;
+  const Bounds world = sceneExtent(scene);
+  trace_.maxSpecularEvents = settings.maxSpecularEvents;
+  trace_.escapeDistance = 2.0 * std::max(1e-300, (world.max - world.min).length());
+  // Dispersion: wavelength samples and each light's deposit maps, only where a dielectric
+  // disperses (the others do no spectral work at all).
+  if (sceneIsDispersive(scene)) {
+    trace_.wavelengthsNm = wavelengthSamples(settings);
+    trace_.wavelengthShares = wavelengthShares(trace_.wavelengthsNm);
+    for (const Light& l : scene.lights) {
+      spectral_.emplace_back(l, settings.wavelengthMinNm, settings.wavelengthMaxNm);
+      shares_.push_back(wavelengthShares(trace_.wavelengthsNm, l));
+    }
+  }
+  for (const Light& light : scene.lights) emitters_.emplace_back(scene, light, &tracer);
+  for (size_t l = 0; l < shares_.size(); ++l) emitters_[l].setWavelengthShares(&shares_[l]);
+}
+
+double BakeLights::emittedPowerW() const {
+  double sum = 0.0;
+  for (const LightEmitter& e : emitters_) sum += e.emittedPowerW();
+  return sum;
+}
+
+RefinementSettings refinementSettings(const BakeSettings& settings) {
+  const double h = settings.voxelSize;
+  RefinementSettings refine;
+  refine.baseResolution = settings.lightImageResolution;
+  refine.maxLevel = settings.lightImageMaxLevel;
+  refine.maxAngleRadians = settings.refineAngleDegrees * M_PI / 180.0;
+  refine.maxFluxRatio = settings.refineFluxRatio;
+  refine.maxFluxVariation = settings.refineFluxVariation;
+  refine.maxBeamWidth = settings.maxBeamWidthVoxels * h;
+  refine.minBeamWidth = settings.minBeamWidthVoxels * h;
+  refine.tolerance = settings.tolerance;
+  refine.weakBranchThroughput = settings.weakBranchThroughput;
+  refine.pathThroughput = settings.refinePathThroughput;
+  refine.memoryLimitGiB = settings.memoryLimitGiB;
+  return refine;
+}
+
+std::vector<AdaptiveLightImage> buildLightImages(const Scene& scene, const RayTracer& tracer, const BakeLights& lights,
+                                                 Progress* progress) {
+  const RefinementSettings refine = refinementSettings(scene.bake);
+  const double extension = scene.bake.receiverExtension * scene.bake.voxelSize;
+  checkLightImagesFit(scene, tracer, refine, lights.trace(), scene.bake.memoryLimitGiB);  // before any tracing
+  std::vector<AdaptiveLightImage> images;
+  for (const LightEmitter& emitter : lights.emitters())
+    images.emplace_back(tracer, emitter, refine, lights.trace(), extension, progress);
+  return images;
+}
+
+Bounds beamBounds(const std::vector<AdaptiveLightImage>& images) {
+  Bounds beams = Bounds::none();
+  for (const AdaptiveLightImage& image : images) beams.grow(image.beamBounds());
+  return beams;
+}
+
+}  // namespace caustic::bake
