@@ -245,58 +245,68 @@ void depositFallback(const SectionGeometry& sec, const Rgb& iOmega, const Raster
                                                                    sec.depth ? &(*sec.depth)[0] : nullptr);
 }
 
-// The rasterizer, compiled twice: with attenuation inside the section (media, absorbing glass) and
-// without, so that a clear scene's sections run exactly the code they ran before media existed.
-template <bool kAttenuating>
-void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesSolidAngle,
-                          const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
+// Whether the box of the section's six points misses every voxel that can be stored (the narrow
+// band's box, or the grid): such a section deposits nothing and is dropped before any set-up (a
+// glass sphere's inner chords). NaN bounds fall through to the set-up's checks.
+bool missesStorableVoxels(const SectionGeometry& sec, const RasterGrid& grid) {
   const double h = grid.voxelSize;
-  // A section whose six points' box misses the voxels that can be stored (the narrow band's box,
-  // or the grid) deposits nothing: return before any set-up (a glass sphere's inner chords).
-  {
-    openvdb::CoordBBox box = grid.indexBounds;
-    if (grid.band) {
-      if (grid.bandBounds.empty()) return;
-      box.intersect(grid.bandBounds);
-    }
-    for (int a = 0; a < 3; ++a) {
-      double lo = 1e300, hi = -1e300;
-      for (int i = 0; i < 3; ++i) {
-        lo = std::min({lo, sec.start[i][a], sec.end[i][a]});
-        hi = std::max({hi, sec.start[i][a], sec.end[i][a]});
-      }
-      // Voxel k covers [(k - 1/2) h, (k + 1/2) h]; NaN bounds fall through to the checks below.
-      if (hi < (box.min()[a] - 0.5) * h || lo > (box.max()[a] + 0.5) * h) return;
-    }
+  openvdb::CoordBBox box = grid.indexBounds;
+  if (grid.band) {
+    if (grid.bandBounds.empty()) return true;
+    box.intersect(grid.bandBounds);
   }
-  std::array<Vec3, 3> edge, dir;
+  for (int a = 0; a < 3; ++a) {
+    double lo = 1e300, hi = -1e300;
+    for (int i = 0; i < 3; ++i) {
+      lo = std::min({lo, sec.start[i][a], sec.end[i][a]});
+      hi = std::max({hi, sec.start[i][a], sec.end[i][a]});
+    }
+    // Voxel k covers [(k - 1/2) h, (k + 1/2) h].
+    if (hi < (box.min()[a] - 0.5) * h || lo > (box.max()[a] + 0.5) * h) return true;
+  }
+  return false;
+}
+
+// How a section is sliced: its frame, its breakpoints in w and the quadratic of its perpendicular
+// cross-section (the per-section constants of the rasterizer).
+struct SectionSlicing {
+  SliceFrame f;
+  Vec3 n;                   // the rays' mean direction (unit): the perpendicular cross-section's normal
+  Vec3 d;                   // the centroid beamlet's direction (unit): the flux vector's direction
+  double lengthPerW = 0.0;  // |u|: the centroid beamlet's length per unit w
+  double speed = 0.0;       // the largest slice vertex speed, pixels per voxel of w
+  Breaks breaks;            // sorted
+  // Depths (times sign, so increasing along the beam) between which no cap cuts a slice.
+  double uncutLo = -1e300, uncutHi = 1e300;
+  std::array<double, 3> perpArea{};  // A_perp(tau) = perpArea[0] + tau perpArea[1] + tau^2 perpArea[2]
+  double wLo = 1e300, wHi = -1e300;  // the section's w range, clipped to the grid
+};
+
+enum class Slicing { Sliced, Degenerate, Fallback };
+
+// The slicing axis (the dominant axis of the rays' mean direction n) and the rays in pixel
+// coordinates (x = world / h + 1/2: pixel i is voxel i's footprint). Non-finite rays are
+// degenerate; rays too far from n or from the axis cannot be sliced (Fallback).
+Slicing sliceFrame(const SectionGeometry& sec, double h, SectionSlicing& s, std::array<Vec3, 3>& edge,
+                   std::array<Vec3, 3>& dir) {
   Vec3 meanDir(0.0);
   for (int i = 0; i < 3; ++i) {
     edge[i] = sec.end[i] - sec.start[i];
-    if (!isFinite(edge[i]) || !isFinite(sec.start[i])) {
-      ++counters.degenerateSections;
-      return;
-    }
+    if (!isFinite(edge[i]) || !isFinite(sec.start[i])) return Slicing::Degenerate;
     dir[i] = normalized(edge[i]);
     meanDir += dir[i];
   }
-  const Vec3 n = normalized(meanDir);
-  SliceFrame f;
+  s.n = normalized(meanDir);
+  SliceFrame& f = s.f;
   f.axis = 0;
   for (int a = 1; a < 3; ++a)
-    if (std::abs(n[a]) > std::abs(n[f.axis])) f.axis = a;
+    if (std::abs(s.n[a]) > std::abs(s.n[f.axis])) f.axis = a;
   f.uAxis = (f.axis + 1) % 3;
   f.vAxis = (f.axis + 2) % 3;
-  f.sign = n[f.axis] >= 0.0 ? 1.0 : -1.0;
+  f.sign = s.n[f.axis] >= 0.0 ? 1.0 : -1.0;
   for (int i = 0; i < 3; ++i)
-    if (dir[i].dot(n) < kMinCosToMean || f.sign * dir[i][f.axis] < kMinAxisCosine) {
-      depositFallback(sec, intensityTimesSolidAngle, grid, out, counters);
-      return;
-    }
-
-  // Rays in pixel coordinates (x = world / h + 1/2: pixel i is voxel i's footprint).
+    if (dir[i].dot(s.n) < kMinCosToMean || f.sign * dir[i][f.axis] < kMinAxisCosine) return Slicing::Fallback;
   Vec3 u(0.0);  // d(beamlet)/dw of the centroid beamlet, world units per unit w (u[axis] = sign)
-  double speed = 0.0;  // largest slice vertex speed, pixels per voxel of w
   for (int i = 0; i < 3; ++i) {
     const double ea = edge[i][f.axis];
     const Vec3 perW = edge[i] / ea;  // the ray's displacement per unit w
@@ -307,93 +317,96 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
     f.pv[i] = sec.start[i][f.vAxis] / h + 0.5 - f.qv[i] * f.startW[i];
     f.lengthPerW[i] = perW.length();
     u += perW * (f.sign / 3.0);
-    speed = std::max(speed, h * std::hypot(f.qu[i], f.qv[i]));
+    s.speed = std::max(s.speed, h * std::hypot(f.qu[i], f.qv[i]));
   }
-  const double lengthPerW = u.length();
-  const Vec3 d = u / lengthPerW;
+  s.lengthPerW = u.length();
+  s.d = u / s.lengthPerW;
+  return Slicing::Sliced;
+}
 
-  Breaks breaks;
-  for (int i = 0; i < 3; ++i) {
-    breaks.push_back(sec.start[i][f.axis]);
-    breaks.push_back(sec.end[i][f.axis]);
-  }
-  f.start = capLine(sec.start, dir, true, f, h, breaks);
-  f.end = capLine(sec.end, dir, false, f, h, breaks);
-  // Depths (times sign, so increasing along the beam) between which no cap cuts a slice: past
-  // every A_i and before every B_i (a planar cap is crossed forwards by every ray, so a slice past
-  // all its points lies wholly on the inner side; the fallback cap is the plane w = mean, between
-  // the points' extremes).
-  double uncutLo = -1e300, uncutHi = 1e300;
-  for (int i = 0; i < 3; ++i) {
-    uncutLo = std::max(uncutLo, f.sign * sec.start[i][f.axis]);
-    uncutHi = std::min(uncutHi, f.sign * sec.end[i][f.axis]);
-  }
-  {  // roots of the slice triangle's signed area, a quadratic in w: a focus or an inversion
-    const double d1u = f.pu[1] - f.pu[0], d1v = f.pv[1] - f.pv[0], e1u = f.qu[1] - f.qu[0], e1v = f.qv[1] - f.qv[0];
-    const double d2u = f.pu[2] - f.pu[0], d2v = f.pv[2] - f.pv[0], e2u = f.qu[2] - f.qu[0], e2v = f.qv[2] - f.qv[0];
-    const double c = d1u * d2v - d1v * d2u;
-    const double b = d1u * e2v - d1v * e2u + e1u * d2v - e1v * d2u;
-    const double a = e1u * e2v - e1v * e2u;
-    if (a != 0.0) {
-      const double disc = b * b - 4.0 * a * c;
-      if (disc >= 0.0) {
-        const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
-        breaks.push_back(q / a);
-        if (q != 0.0) breaks.push_back(c / q);
-      }
-    } else if (b != 0.0) {
-      breaks.push_back(-c / b);
+// The roots of the slice triangle's signed area, a quadratic in w: a focus or an inversion.
+void addSliceAreaRoots(const SliceFrame& f, Breaks& breaks) {
+  const double d1u = f.pu[1] - f.pu[0], d1v = f.pv[1] - f.pv[0], e1u = f.qu[1] - f.qu[0], e1v = f.qv[1] - f.qv[0];
+  const double d2u = f.pu[2] - f.pu[0], d2v = f.pv[2] - f.pv[0], e2u = f.qu[2] - f.qu[0], e2v = f.qv[2] - f.qv[0];
+  const double c = d1u * d2v - d1v * d2u;
+  const double b = d1u * e2v - d1v * e2u + e1u * d2v - e1v * d2u;
+  const double a = e1u * e2v - e1v * e2u;
+  if (a != 0.0) {
+    const double disc = b * b - 4.0 * a * c;
+    if (disc >= 0.0) {
+      const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
+      breaks.push_back(q / a);
+      if (q != 0.0) breaks.push_back(c / q);
     }
+  } else if (b != 0.0) {
+    breaks.push_back(-c / b);
   }
+}
 
-  // Area of the cross-section perpendicular to n at tau = P.n, a quadratic in tau: the rays meet
-  // that plane at A_i + e_i (tau - A_i.n) / (e_i.n).
-  std::array<double, 3> perpArea{};
-  {
-    std::array<Vec3, 3> p0, p1;  // P_i(tau) = p0_i + tau p1_i
-    for (int i = 0; i < 3; ++i) {
-      const double en = edge[i].dot(n);
-      p1[i] = edge[i] / en;
-      p0[i] = sec.start[i] - p1[i] * sec.start[i].dot(n);
-    }
-    const Vec3 d1 = p0[1] - p0[0], g1 = p1[1] - p1[0], d2 = p0[2] - p0[0], g2 = p1[2] - p1[0];
-    perpArea[0] = 0.5 * d1.cross(d2).dot(n);
-    perpArea[1] = 0.5 * (d1.cross(g2) + g1.cross(d2)).dot(n);
-    perpArea[2] = 0.5 * g1.cross(g2).dot(n);
+// Area of the cross-section perpendicular to n at tau = P.n, a quadratic in tau: the rays meet
+// that plane at A_i + e_i (tau - A_i.n) / (e_i.n).
+std::array<double, 3> perpendicularArea(const SectionGeometry& sec, const std::array<Vec3, 3>& edge, const Vec3& n) {
+  std::array<Vec3, 3> p0, p1;  // P_i(tau) = p0_i + tau p1_i
+  for (int i = 0; i < 3; ++i) {
+    const double en = edge[i].dot(n);
+    p1[i] = edge[i] / en;
+    p0[i] = sec.start[i] - p1[i] * sec.start[i].dot(n);
   }
+  const Vec3 d1 = p0[1] - p0[0], g1 = p1[1] - p1[0], d2 = p0[2] - p0[0], g2 = p1[2] - p1[0];
+  return {0.5 * d1.cross(d2).dot(n), 0.5 * (d1.cross(g2) + g1.cross(d2)).dot(n), 0.5 * g1.cross(g2).dot(n)};
+}
 
+// The whole slicing set-up of a section (sliceFrame, the caps, the breakpoints, the
+// perpendicular area and the w range clipped to the grid).
+Slicing setUpSlicing(const SectionGeometry& sec, const RasterGrid& grid, SectionSlicing& s) {
+  const double h = grid.voxelSize;
+  std::array<Vec3, 3> edge, dir;
+  const Slicing frame = sliceFrame(sec, h, s, edge, dir);
+  if (frame != Slicing::Sliced) return frame;
+  SliceFrame& f = s.f;
+  for (int i = 0; i < 3; ++i) {
+    s.breaks.push_back(sec.start[i][f.axis]);
+    s.breaks.push_back(sec.end[i][f.axis]);
+  }
+  f.start = capLine(sec.start, dir, true, f, h, s.breaks);
+  f.end = capLine(sec.end, dir, false, f, h, s.breaks);
+  // No cap cuts a slice past every A_i and before every B_i (a planar cap is crossed forwards by
+  // every ray, so a slice past all its points lies wholly on the inner side; the fallback cap is
+  // the plane w = mean, between the points' extremes).
+  for (int i = 0; i < 3; ++i) {
+    s.uncutLo = std::max(s.uncutLo, f.sign * sec.start[i][f.axis]);
+    s.uncutHi = std::min(s.uncutHi, f.sign * sec.end[i][f.axis]);
+  }
+  addSliceAreaRoots(f, s.breaks);
+  s.perpArea = perpendicularArea(sec, edge, s.n);
   // The w range of the section (every beamlet runs between the planes through the A_i and the
   // B_i, which each ray crosses forwards), clipped to the grid.
-  double wLo = 1e300, wHi = -1e300;
   for (int i = 0; i < 3; ++i)
-    for (double w : {sec.start[i][f.axis], sec.end[i][f.axis]}) wLo = std::min(wLo, w), wHi = std::max(wHi, w);
+    for (double w : {sec.start[i][f.axis], sec.end[i][f.axis]}) s.wLo = std::min(s.wLo, w), s.wHi = std::max(s.wHi, w);
   const openvdb::Coord& gMin = grid.indexBounds.min();
   const openvdb::Coord& gMax = grid.indexBounds.max();
-  wLo = std::max(wLo, (gMin[f.axis] - 0.5) * h);
-  wHi = std::min(wHi, (gMax[f.axis] + 0.5) * h);
-  if (!(wLo < wHi)) return;
-  std::sort(breaks.begin(), breaks.end());
+  s.wLo = std::max(s.wLo, (gMin[f.axis] - 0.5) * h);
+  s.wHi = std::min(s.wHi, (gMax[f.axis] + 0.5) * h);
+  std::sort(s.breaks.begin(), s.breaks.end());
+  return Slicing::Sliced;
+}
 
-  const Rgb tMean = (sec.throughput[0] + sec.throughput[1] + sec.throughput[2]) / 3.0;
-  const Rgb& iOmega = intensityTimesSolidAngle;
-  const Rgb phiArea(iOmega.x() * tMean.x(), iOmega.y() * tMean.y(), iOmega.z() * tMean.z());
-  const bool useWave = grid.model == FluxModel::Wavefront || (grid.model == FluxModel::Auto && wavefrontWellConditioned(sec));
-  const bool needWave = useWave || grid.modelErrorGrid;
-  const double perVoxel =
-      kAttenuating ? std::min(double(kMaxSubslices), std::ceil(kMediaSubslicesBase + kMediaSubslicesPerSlope * speed))
-                   : std::min(double(kMaxSubslices), std::ceil(kSubslicesBase + kSubslicesPerSlope * speed));
-  // Attenuation inside the section (media, absorbing glass; paper 3.2: "its attenuation at the
-  // beginning of this section is interpolated from the attenuations of the supporting light
-  // rays"). Each ray i carries T_i exp(-sigma_t s_i(w)) to the slice at w, s_i its distance from its
-  // start A_i, and a piece of the slice gets the barycentric interpolation of those at its
-  // centroid, relative to the section's mean start throughput (which phiArea carries): both the
-  // attenuation along the section and its variation across the beam (the rays' paths to their
-  // starts differ in length) are kept to first order in the beam's width. A focus point and a
-  // one-pixel layer take the rays' mean (the beam is inside one voxel there).
-  constexpr bool attenuating = kAttenuating;
+// Attenuation inside the section (media, absorbing glass; paper 3.2: "its attenuation at the
+// beginning of this section is interpolated from the attenuations of the supporting light
+// rays"). Each ray i carries T_i exp(-sigma_t s_i(w)) to the slice at w, s_i its distance from its
+// start A_i, and a piece of the slice gets the barycentric interpolation of those at its
+// centroid, relative to the section's mean start throughput (which phiArea carries): both the
+// attenuation along the section and its variation across the beam (the rays' paths to their
+// starts differ in length) are kept to first order in the beam's width. A focus point and a
+// one-pixel layer take the rays' mean (the beam is inside one voxel there).
+struct SectionAttenuation {
   std::array<Rgb, 3> relativeStart{};  // T_i / mean T, per band (0 where the mean is 0)
   std::array<double, 3> rayLength{};
-  if (attenuating) {
+  bool grey = false;  // the same sigma_t in every band: one exp per ray, not three (the same values)
+
+  SectionAttenuation(const SectionGeometry& sec, bool attenuating) {
+    grey = sec.extinction.x() == sec.extinction.y() && sec.extinction.x() == sec.extinction.z();
+    if (!attenuating) return;
     const Rgb tm = (sec.throughput[0] + sec.throughput[1] + sec.throughput[2]) / 3.0;
     for (int i = 0; i < 3; ++i) {
       for (int ch = 0; ch < 3; ++ch) relativeStart[i][ch] = tm[ch] > 0.0 ? sec.throughput[i][ch] / tm[ch] : 0.0;
@@ -401,252 +414,345 @@ void rasterizeSectionImpl(const SectionGeometry& sec, const Rgb& intensityTimesS
     }
   }
   // Ray r's attenuated throughput at the slice w, relative to the mean start throughput.
-  // A grey medium (the same sigma_t in every band) needs one exp per ray, not three: the same values.
-  const bool greyExtinction = sec.extinction.x() == sec.extinction.y() && sec.extinction.x() == sec.extinction.z();
-  auto rayAttenuation = [&](int r, double w) {
+  Rgb ray(const SectionGeometry& sec, const SliceFrame& f, int r, double w) const {
     const double s = std::clamp((w - f.startW[r]) * f.sign * f.lengthPerW[r], 0.0, rayLength[r]);
     const double depth = sec.depth ? (*sec.depth)[size_t(r)].at(s) : s;
-    return relativeStart[r] * (greyExtinction ? Rgb(std::exp(-sec.extinction.x() * depth)) : beerLambert(sec.extinction, depth));
-  };
-
-  LayerBuffers& buf = tlsBuffers;
-  Polygon2 poly, scratch;
-  std::optional<openvdb::MaskGrid::ConstAccessor> voxelBand;  // grid.voxelBand's, made at the first deposit
-  // Only the voxels of the narrow band's bounding box can be stored.
-  openvdb::Coord vMin = gMin, vMax = gMax;
-  if (grid.band) {
-    if (grid.bandBounds.empty()) return;
-    vMin = openvdb::Coord::maxComponent(vMin, grid.bandBounds.min());
-    vMax = openvdb::Coord::minComponent(vMax, grid.bandBounds.max());
+    return relativeStart[r] * (grey ? Rgb(std::exp(-sec.extinction.x() * depth)) : beerLambert(sec.extinction, depth));
   }
-  const int kLo = std::max(vMin[f.axis], int(std::floor(wLo / h + 0.5)));
-  const int kHi = std::min(vMax[f.axis], int(std::floor(wHi / h + 0.5)));
-  for (int k = kLo; k <= kHi; ++k) {
-    const double w0 = std::max(wLo, (k - 0.5) * h), w1 = std::min(wHi, (k + 0.5) * h);  // within the band box
-    if (!(w0 < w1)) continue;
-    // The layer's pixel footprint: the ray triangles at both ends bound the slices between (each
-    // vertex moves linearly), clipped to the grid.
-    double xMin = 1e300, xMax = -1e300, yMin = 1e300, yMax = -1e300;
+};
+
+// One voxel layer k of the section: its w range and the pixels its slices can reach.
+struct LayerFootprint {
+  int k = 0;
+  double w0 = 0.0, w1 = 0.0;
+  double xMin = 1e300, xMax = -1e300, yMin = 1e300, yMax = -1e300;  // the slices' pixel bounds
+  int i0 = 0, i1 = 0, j0 = 0, j1 = 0, nu = 0, nv = 0;               // clipped to the storable voxels
+  size_t index(int i, int j) const { return size_t(j - j0) * nu + (i - i0); }
+};
+
+// The rasterizer of one section, compiled twice: with attenuation inside the section (media,
+// absorbing glass) and without, so that a clear scene's sections run exactly the code they ran
+// before media existed. run() walks the voxel layers along the slicing axis; each layer's shares
+// are integrated (integrateThinLayer or integrateSlices, one sub-slice at a time) into the
+// thread's layer buffers and then deposited (depositLayer).
+template <bool kAttenuating>
+class SectionRasterizer {
+ public:
+  SectionRasterizer(const SectionGeometry& sec, const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out,
+                    RasterCounters& counters)
+      : sec_(sec), iOmega_(iOmega), grid_(grid), out_(out), counters_(counters), h_(grid.voxelSize), att_(sec, kAttenuating) {}
+
+  void run() {
+    if (missesStorableVoxels(sec_, grid_)) return;
+    const Slicing slicing = setUpSlicing(sec_, grid_, s_);
+    if (slicing == Slicing::Degenerate) {
+      ++counters_.degenerateSections;
+      return;
+    }
+    if (slicing == Slicing::Fallback) {
+      depositFallback(sec_, iOmega_, grid_, out_, counters_);
+      return;
+    }
+    if (!(s_.wLo < s_.wHi)) return;
+    const Rgb tMean = (sec_.throughput[0] + sec_.throughput[1] + sec_.throughput[2]) / 3.0;
+    phiArea_ = Rgb(iOmega_.x() * tMean.x(), iOmega_.y() * tMean.y(), iOmega_.z() * tMean.z());
+    useWave_ = grid_.model == FluxModel::Wavefront || (grid_.model == FluxModel::Auto && wavefrontWellConditioned(sec_));
+    needWave_ = useWave_ || grid_.modelErrorGrid;
+    perVoxel_ = kAttenuating ? std::min(double(kMaxSubslices), std::ceil(kMediaSubslicesBase + kMediaSubslicesPerSlope * s_.speed))
+                             : std::min(double(kMaxSubslices), std::ceil(kSubslicesBase + kSubslicesPerSlope * s_.speed));
+    // Only the voxels of the narrow band's bounding box can be stored.
+    vMin_ = grid_.indexBounds.min(), vMax_ = grid_.indexBounds.max();
+    if (grid_.band) {
+      if (grid_.bandBounds.empty()) return;
+      vMin_ = openvdb::Coord::maxComponent(vMin_, grid_.bandBounds.min());
+      vMax_ = openvdb::Coord::minComponent(vMax_, grid_.bandBounds.max());
+    }
+    const int axis = s_.f.axis;
+    const int kLo = std::max(vMin_[axis], int(std::floor(s_.wLo / h_ + 0.5)));
+    const int kHi = std::min(vMax_[axis], int(std::floor(s_.wHi / h_ + 0.5)));
+    for (int k = kLo; k <= kHi; ++k) {
+      LayerFootprint layer;
+      if (!footprint(k, layer)) continue;
+      clearBuffers(layer);
+      if (!integrateThinLayer(layer)) integrateSlices(layer);
+      depositLayer(layer);
+    }
+  }
+
+ private:
+  // Layer k's w range and pixel footprint: the ray triangles at both ends bound the slices between
+  // (each vertex moves linearly), clipped to the storable voxels. False when nothing can be stored.
+  bool footprint(int k, LayerFootprint& L) const {
+    const SliceFrame& f = s_.f;
+    L.k = k;
+    L.w0 = std::max(s_.wLo, (k - 0.5) * h_), L.w1 = std::min(s_.wHi, (k + 0.5) * h_);  // within the band box
+    if (!(L.w0 < L.w1)) return false;
     for (int i = 0; i < 3; ++i)
-      for (double w : {w0, w1}) {
+      for (double w : {L.w0, L.w1}) {
         const Point2 p = f.ray(i, w);
-        xMin = std::min(xMin, p.x), xMax = std::max(xMax, p.x), yMin = std::min(yMin, p.y), yMax = std::max(yMax, p.y);
+        L.xMin = std::min(L.xMin, p.x), L.xMax = std::max(L.xMax, p.x), L.yMin = std::min(L.yMin, p.y), L.yMax = std::max(L.yMax, p.y);
       }
-    const int i0 = std::max(vMin[f.uAxis], int(std::floor(xMin))), i1 = std::min(vMax[f.uAxis], int(std::floor(xMax)));
-    const int j0 = std::max(vMin[f.vAxis], int(std::floor(yMin))), j1 = std::min(vMax[f.vAxis], int(std::floor(yMax)));
-    if (i0 > i1 || j0 > j1) continue;
+    L.i0 = std::max(vMin_[f.uAxis], int(std::floor(L.xMin))), L.i1 = std::min(vMax_[f.uAxis], int(std::floor(L.xMax)));
+    L.j0 = std::max(vMin_[f.vAxis], int(std::floor(L.yMin))), L.j1 = std::min(vMax_[f.vAxis], int(std::floor(L.yMax)));
+    if (L.i0 > L.i1 || L.j0 > L.j1) return false;
     openvdb::Coord cMin, cMax;
     cMin[f.axis] = cMax[f.axis] = k;
-    cMin[f.uAxis] = i0, cMax[f.uAxis] = i1, cMin[f.vAxis] = j0, cMax[f.vAxis] = j1;
-    if (grid.band && !bandTouches(*grid.band, openvdb::CoordBBox(cMin, cMax))) continue;
+    cMin[f.uAxis] = L.i0, cMax[f.uAxis] = L.i1, cMin[f.vAxis] = L.j0, cMax[f.vAxis] = L.j1;
+    if (grid_.band && !bandTouches(*grid_.band, openvdb::CoordBBox(cMin, cMax))) return false;
+    L.nu = L.i1 - L.i0 + 1, L.nv = L.j1 - L.j0 + 1;
+    return true;
+  }
 
-    const int nu = i1 - i0 + 1, nv = j1 - j0 + 1;
-    buf.fraction.assign(size_t(nu) * size_t(nv), 0.0);
-    if (needWave) buf.wave.assign(size_t(nu) * size_t(nv), Rgb(0.0));
-    if (attenuating) buf.attenuated.assign(size_t(nu) * size_t(nv), Rgb(0.0));
-    if (buf.pieces.size() < size_t(nu) * size_t(nv)) buf.pieces.resize(size_t(nu) * size_t(nv));
+  void clearBuffers(const LayerFootprint& L) {
+    const size_t pixels = size_t(L.nu) * size_t(L.nv);
+    buf_.fraction.assign(pixels, 0.0);
+    if (needWave_) buf_.wave.assign(pixels, Rgb(0.0));
+    if (kAttenuating) buf_.attenuated.assign(pixels, Rgb(0.0));
+    if (buf_.pieces.size() < pixels) buf_.pieces.resize(pixels);
+  }
 
-    // A layer the caps do not cut, whose footprint lies in one pixel (a beam thinner than a voxel):
-    // every sub-slice puts its whole normalized share, dw, into that pixel under either model, so
-    // the integral is w1 - w0 exactly, without slicing.
-    const bool onePixel = nu == 1 && nv == 1 && int(std::floor(xMin)) == int(std::floor(xMax)) &&
-                          int(std::floor(yMin)) == int(std::floor(yMax));
-    if (onePixel && std::min(f.sign * w0, f.sign * w1) >= uncutLo && std::max(f.sign * w0, f.sign * w1) <= uncutHi) {
-      buf.fraction[0] = w1 - w0;
-      if (needWave) buf.wave[0] = Rgb(w1 - w0);
-      if (attenuating && sec.depth) {  // heterogeneous: Simpson's rule on the rays' mean
-        const double wm = 0.5 * (w0 + w1);
-        buf.attenuated[0] = Rgb(0.0);
-        for (int r = 0; r < 3; ++r)
-          buf.attenuated[0] += (rayAttenuation(r, w0) + rayAttenuation(r, wm) * 4.0 + rayAttenuation(r, w1)) * ((w1 - w0) / 18.0);
-        if (needWave) buf.wave[0] = buf.attenuated[0];
-      } else if (attenuating) {  // the rays' mean of int_w0^w1 T_r exp(-sigma s_r(w)) dw, s_r linear here (uncut)
-        buf.attenuated[0] = Rgb(0.0);
-        for (int r = 0; r < 3; ++r) {
-          const Rgb start = rayAttenuation(r, w0);
-          const double slope = f.sign * f.lengthPerW[r];
-          for (int ch = 0; ch < 3; ++ch) {
-            const double x = sec.extinction[ch] * slope * (w1 - w0);
-            buf.attenuated[0][ch] += start[ch] * (x != 0.0 ? -std::expm1(-x) / x : 1.0) * (w1 - w0) / 3.0;
-          }
+  // A layer the caps do not cut, whose footprint lies in one pixel (a beam thinner than a voxel):
+  // every sub-slice puts its whole normalized share, dw, into that pixel under either model, so the
+  // integral is w1 - w0 exactly, without slicing. False (nothing done) for any other layer.
+  bool integrateThinLayer(const LayerFootprint& L) {
+    const SliceFrame& f = s_.f;
+    const double w0 = L.w0, w1 = L.w1;
+    const bool onePixel = L.nu == 1 && L.nv == 1 && int(std::floor(L.xMin)) == int(std::floor(L.xMax)) &&
+                          int(std::floor(L.yMin)) == int(std::floor(L.yMax));
+    if (!(onePixel && std::min(f.sign * w0, f.sign * w1) >= s_.uncutLo && std::max(f.sign * w0, f.sign * w1) <= s_.uncutHi))
+      return false;
+    buf_.fraction[0] = w1 - w0;
+    if (needWave_) buf_.wave[0] = Rgb(w1 - w0);
+    if (kAttenuating && sec_.depth) {  // heterogeneous: Simpson's rule on the rays' mean
+      const double wm = 0.5 * (w0 + w1);
+      buf_.attenuated[0] = Rgb(0.0);
+      for (int r = 0; r < 3; ++r)
+        buf_.attenuated[0] += (att_.ray(sec_, f, r, w0) + att_.ray(sec_, f, r, wm) * 4.0 + att_.ray(sec_, f, r, w1)) * ((w1 - w0) / 18.0);
+      if (needWave_) buf_.wave[0] = buf_.attenuated[0];
+    } else if (kAttenuating) {  // the rays' mean of int_w0^w1 T_r exp(-sigma s_r(w)) dw, s_r linear here (uncut)
+      buf_.attenuated[0] = Rgb(0.0);
+      for (int r = 0; r < 3; ++r) {
+        const Rgb start = att_.ray(sec_, f, r, w0);
+        const double slope = f.sign * f.lengthPerW[r];
+        for (int ch = 0; ch < 3; ++ch) {
+          const double x = sec_.extinction[ch] * slope * (w1 - w0);
+          buf_.attenuated[0][ch] += start[ch] * (x != 0.0 ? -std::expm1(-x) / x : 1.0) * (w1 - w0) / 3.0;
         }
-        if (needWave) buf.wave[0] = buf.attenuated[0];
       }
-    } else {
+      if (needWave_) buf_.wave[0] = buf_.attenuated[0];
+    }
+    return true;
+  }
 
-      // Midpoint rule on the pieces between breakpoints inside [w0, w1].
-      double a = w0;
-      auto next = std::upper_bound(breaks.begin(), breaks.end(), a);
-      while (a < w1) {
-        const double b = (next != breaks.end() && *next < w1) ? *next : w1;
-        if (next != breaks.end() && *next < w1) ++next;
-        if (!(b > a)) continue;
-        const int m = std::max(1, int(std::ceil(perVoxel * (b - a) / h)));
-        const double dw = (b - a) / m;
-        for (int q = 0; q < m; ++q) {
-          const double w = a + (q + 0.5) * dw;
-          const double area = std::abs(slicePolygon(f, w, poly, scratch));
-          if (poly.n < 3) continue;
-          // Attenuation: the rays' attenuated throughputs at this slice, their mean (att) and their
-          // barycentric interpolation at a piece's centroid (attenuationAt).
-          // (Left uninitialized unless attenuating: this loop is the rasterizer's hottest, and
-          // zeroing them cost ~1% of a clear scene's bake.)
-          std::array<Rgb, 3> rayAtt;
-          Rgb att(1.0);
-          SliceBarycentrics bary;
-          if (attenuating) {
-            for (int r = 0; r < 3; ++r) rayAtt[r] = rayAttenuation(r, w);
-            att = (rayAtt[0] + rayAtt[1] + rayAtt[2]) / 3.0;
-            bary = SliceBarycentrics(f.ray(0, w), f.ray(1, w), f.ray(2, w));
-          }
-          auto attenuationAt = [&](const Point2& c) {
-            if (!bary.valid) return att;
-            double b1, b2;
-            bary.at(c, b1, b2);
-            return rayAtt[0] * (1.0 - b1 - b2) + rayAtt[1] * b1 + rayAtt[2] * b2;
-          };
-          if (!(area > kPointSliceArea)) {  // a focus point: the slice's whole flux in one pixel
-            Point2 c;
-            areaAndCentroid(poly, c);
-            const int i = int(std::floor(c.x)), j = int(std::floor(c.y));
-            if (i >= i0 && i <= i1 && j >= j0 && j <= j1) {
-              buf.fraction[size_t(j - j0) * nu + (i - i0)] += dw;
-              if (needWave) buf.wave[size_t(j - j0) * nu + (i - i0)] += Rgb(dw) * att;
-              if (attenuating) buf.attenuated[size_t(j - j0) * nu + (i - i0)] += att * dw;
-            }
-            continue;
-          }
-          // Triangle-area model: E = Phi / A_perp(tau) at each piece's centroid, tau its position
-          // along the mean direction n (the paper's plane through P along the beam, Fig. 5),
-          // normalized so the slice carries exactly Phi |u| dw (the pieces' share of the uniform
-          // b-weights): the track length is exact and the 1/A_perp variation across an oblique
-          // slice, first order in the beam width, is kept. A piece on a focus plane (A_perp -> 0)
-          // is floored at kMinPerpAreaRatio of the slice's mean, so the rule stays finite.
-          Piece* const pieces = buf.pieces.data();
-          size_t nPieces = 0;
-          const double perpFloor = kMinPerpAreaRatio * area * h * h / lengthPerW;
-          auto inversePerp = [&](const Point2& c) {
-            Vec3 x;
-            x[f.axis] = w;
-            x[f.uAxis] = h * (c.x - 0.5);
-            x[f.vAxis] = h * (c.y - 0.5);
-            const double tau = x.dot(n);
-            return 1.0 / std::max(perpFloor, std::abs(perpArea[0] + tau * (perpArea[1] + tau * perpArea[2])));
-          };
-          double uniform = 0.0, weighted = 0.0;
-          forEachPixelCoverage(poly, i0, i1, j0, j1, [&](int i, int j, double covered, const Point2& c) {
-            const double wgt = covered * inversePerp(c);
-            Piece& pc = pieces[nPieces++];  // at most one piece per pixel of the layer's footprint
-            pc.index = size_t(j - j0) * nu + (i - i0);
-            pc.weight = wgt;
-            pc.covered = covered;
-            pc.centroid = c;
-            uniform += covered;
-            weighted += wgt;
-          });
-          // The mean of 1 / A_perp over the whole slice triangle. Where the pieces are the whole
-          // triangle (no cap or grid edge cuts it), their own sum: the slice then carries exactly
-          // its power, whatever 1 / A_perp does inside a piece. Where it is cut, the 7-point
-          // degree-5 rule over the uncut triangle (1 / A_perp is smooth there unless a focal
-          // plane crosses the slice, where the pieces' own sum stands in again).
-          double meanInverse = weighted > 0.0 ? weighted / uniform : 0.0;
-          if (!(std::abs(uniform - area) <= 1e-9 * area)) {
-            double quadrature = 0.0, lo = 1e300, hi = 0.0;
-            const Point2 t0 = f.ray(0, w), t1 = f.ray(1, w), t2 = f.ray(2, w);
-            for (const auto& r : kTriangleRule) {
-              const double g = inversePerp({r[0] * t0.x + r[1] * t1.x + r[2] * t2.x, r[0] * t0.y + r[1] * t1.y + r[2] * t2.y});
-              quadrature += r[3] * g;
-              lo = std::min(lo, g), hi = std::max(hi, g);
-            }
-            if (hi <= kMaxInversePerpSpread * lo || !(weighted > 0.0)) meanInverse = quadrature;
-          }
-          const double norm = meanInverse > 0.0 && std::isfinite(meanInverse) ? dw / (area * meanInverse) : 0.0;
-          for (const Piece* pc = pieces; pc != pieces + nPieces; ++pc) {
-            const double share = norm > 0.0 ? norm * pc->weight : dw * pc->covered / area;
-            buf.fraction[pc->index] += share;
-            if (attenuating) buf.attenuated[pc->index] += attenuationAt(pc->centroid) * share;
-          }
-          if (!needWave) continue;
-          // Wavefront: each ray's flux factor carried to its point on this slice, interpolated
-          // barycentrically at the centroid of each pixel's piece (exact for the linear density).
-          std::array<Rgb, 3> g;
-          for (int r = 0; r < 3; ++r) {
-            const double t = (w - f.startW[r]) * f.sign * f.lengthPerW[r];  // distance from A_r
-            const double spread = 1.0 + t * sec.curvatureTrace[r] + t * t * sec.curvatureDet[r];
-            const double ff = std::abs(sec.fluxFactor[r] / spread);
-            g[r] = Rgb(sec.intensity.x() * sec.throughput[r].x() * ff, sec.intensity.y() * sec.throughput[r].y() * ff,
-                       sec.intensity.z() * sec.throughput[r].z() * ff);
-          }
-          const Point2 x0 = f.ray(0, w), x1 = f.ray(1, w), x2 = f.ray(2, w);
-          const double a2 = (x1.x - x0.x) * (x2.y - x0.y) - (x2.x - x0.x) * (x1.y - x0.y);
-          Rgb waveSum(0.0);
-          for (size_t q2 = 0; q2 < nPieces; ++q2) {
-            Piece& pc = pieces[q2];
-            const Point2& c = pc.centroid;
-            const double b1 = ((c.x - x0.x) * (x2.y - x0.y) - (x2.x - x0.x) * (c.y - x0.y)) / a2;
-            const double b2 = ((x1.x - x0.x) * (c.y - x0.y) - (c.x - x0.x) * (x1.y - x0.y)) / a2;
-            const Rgb e = (g[0] * (1.0 - b1 - b2) + g[1] * b1 + g[2] * b2) * pc.covered;
-            pc.wave = isFinite(e) ? e : Rgb(0.0);
-            waveSum += pc.wave;
-          }
-          // Normalized like the triangle-area weights: the slice carries exactly its power, the
-          // wavefronts give only its distribution. The integral of the linear density over the
-          // whole triangle is its area times the mean of the corner values (a channel without a
-          // finite one falls back to the triangle-area weights).
-          const Rgb waveMean = (g[0] + g[1] + g[2]) / 3.0;
-          for (size_t q2 = 0; q2 < nPieces; ++q2) {
-            const Piece& pc = pieces[q2];
-            const Rgb pieceAtt = attenuating ? attenuationAt(pc.centroid) : Rgb(1.0);
-            for (int ch = 0; ch < 3; ++ch)
-              buf.wave[pc.index][ch] += pieceAtt[ch] * (waveMean[ch] > 0.0 && std::isfinite(waveMean[ch])
+  // The midpoint rule on the pieces between breakpoints inside the layer's [w0, w1].
+  void integrateSlices(const LayerFootprint& L) {
+    const Breaks& breaks = s_.breaks;
+    double a = L.w0;
+    auto next = std::upper_bound(breaks.v.data(), breaks.v.data() + breaks.n, a);
+    const double* end = breaks.v.data() + breaks.n;
+    while (a < L.w1) {
+      const double b = (next != end && *next < L.w1) ? *next : L.w1;
+      if (next != end && *next < L.w1) ++next;
+      if (!(b > a)) continue;
+      const int m = std::max(1, int(std::ceil(perVoxel_ * (b - a) / h_)));
+      const double dw = (b - a) / m;
+      for (int q = 0; q < m; ++q) subSlice(L, a + (q + 0.5) * dw, dw);
+      a = b;
+    }
+  }
+
+  // The rays' attenuated throughputs at one slice: their mean and their barycentric interpolation
+  // at a piece's centroid (kAttenuating only; otherwise 1).
+  struct SliceAttenuation {
+    std::array<Rgb, 3> ray;  // (left uninitialized unless attenuating: the rasterizer's hottest loop)
+    Rgb mean{1.0};
+    SliceBarycentrics bary;
+    Rgb at(const Point2& c) const {
+      if (!bary.valid) return mean;
+      double b1, b2;
+      bary.at(c, b1, b2);
+      return ray[0] * (1.0 - b1 - b2) + ray[1] * b1 + ray[2] * b2;
+    }
+  };
+
+  // One sub-slice at w of thickness dw: its polygon's pixel shares under the triangle-area model
+  // (and the wavefront model where it is used), added to the layer buffers.
+  void subSlice(const LayerFootprint& L, double w, double dw) {
+    const SliceFrame& f = s_.f;
+    const double area = std::abs(slicePolygon(f, w, poly_, scratch_));
+    if (poly_.n < 3) return;
+    SliceAttenuation sa;
+    if (kAttenuating) {
+      for (int r = 0; r < 3; ++r) sa.ray[r] = att_.ray(sec_, f, r, w);
+      sa.mean = (sa.ray[0] + sa.ray[1] + sa.ray[2]) / 3.0;
+      sa.bary = SliceBarycentrics(f.ray(0, w), f.ray(1, w), f.ray(2, w));
+    }
+    if (!(area > kPointSliceArea)) {  // a focus point: the slice's whole flux in one pixel
+      Point2 c;
+      areaAndCentroid(poly_, c);
+      const int i = int(std::floor(c.x)), j = int(std::floor(c.y));
+      if (i >= L.i0 && i <= L.i1 && j >= L.j0 && j <= L.j1) {
+        buf_.fraction[L.index(i, j)] += dw;
+        if (needWave_) buf_.wave[L.index(i, j)] += Rgb(dw) * sa.mean;
+        if (kAttenuating) buf_.attenuated[L.index(i, j)] += sa.mean * dw;
+      }
+      return;
+    }
+    size_t nPieces = 0;
+    const double norm = areaModelShares(L, w, dw, area, sa, nPieces);
+    if (needWave_) wavefrontShares(w, dw, area, norm, sa, nPieces);
+  }
+
+  // Triangle-area model: E = Phi / A_perp(tau) at each piece's centroid, tau its position along
+  // the mean direction n (the paper's plane through P along the beam, Fig. 5), normalized so the
+  // slice carries exactly Phi |u| dw (the pieces' share of the uniform b-weights): the track
+  // length is exact and the 1/A_perp variation across an oblique slice, first order in the beam
+  // width, is kept. A piece on a focus plane (A_perp -> 0) is floored at kMinPerpAreaRatio of the
+  // slice's mean, so the rule stays finite. Returns the normalization (0: the uniform shares).
+  double areaModelShares(const LayerFootprint& L, double w, double dw, double area, const SliceAttenuation& sa, size_t& nPieces) {
+    const SliceFrame& f = s_.f;
+    Piece* const pieces = buf_.pieces.data();
+    const double perpFloor = kMinPerpAreaRatio * area * h_ * h_ / s_.lengthPerW;
+    auto inversePerp = [&](const Point2& c) {
+      Vec3 x;
+      x[f.axis] = w;
+      x[f.uAxis] = h_ * (c.x - 0.5);
+      x[f.vAxis] = h_ * (c.y - 0.5);
+      const double tau = x.dot(s_.n);
+      return 1.0 / std::max(perpFloor, std::abs(s_.perpArea[0] + tau * (s_.perpArea[1] + tau * s_.perpArea[2])));
+    };
+    double uniform = 0.0, weighted = 0.0;
+    forEachPixelCoverage(poly_, L.i0, L.i1, L.j0, L.j1, [&](int i, int j, double covered, const Point2& c) {
+      const double wgt = covered * inversePerp(c);
+      Piece& pc = pieces[nPieces++];  // at most one piece per pixel of the layer's footprint
+      pc.index = L.index(i, j);
+      pc.weight = wgt;
+      pc.covered = covered;
+      pc.centroid = c;
+      uniform += covered;
+      weighted += wgt;
+    });
+    // The mean of 1 / A_perp over the whole slice triangle. Where the pieces are the whole
+    // triangle (no cap or grid edge cuts it), their own sum: the slice then carries exactly its
+    // power, whatever 1 / A_perp does inside a piece. Where it is cut, the 7-point degree-5 rule
+    // over the uncut triangle (1 / A_perp is smooth there unless a focal plane crosses the slice,
+    // where the pieces' own sum stands in again).
+    double meanInverse = weighted > 0.0 ? weighted / uniform : 0.0;
+    if (!(std::abs(uniform - area) <= 1e-9 * area)) {
+      double quadrature = 0.0, lo = 1e300, hi = 0.0;
+      const Point2 t0 = f.ray(0, w), t1 = f.ray(1, w), t2 = f.ray(2, w);
+      for (const auto& r : kTriangleRule) {
+        const double g = inversePerp({r[0] * t0.x + r[1] * t1.x + r[2] * t2.x, r[0] * t0.y + r[1] * t1.y + r[2] * t2.y});
+        quadrature += r[3] * g;
+        lo = std::min(lo, g), hi = std::max(hi, g);
+      }
+      if (hi <= kMaxInversePerpSpread * lo || !(weighted > 0.0)) meanInverse = quadrature;
+    }
+    const double norm = meanInverse > 0.0 && std::isfinite(meanInverse) ? dw / (area * meanInverse) : 0.0;
+    for (const Piece* pc = pieces; pc != pieces + nPieces; ++pc) {
+      const double share = norm > 0.0 ? norm * pc->weight : dw * pc->covered / area;
+      buf_.fraction[pc->index] += share;
+      if (kAttenuating) buf_.attenuated[pc->index] += sa.at(pc->centroid) * share;
+    }
+    return norm;
+  }
+
+  // Wavefront model: each ray's flux factor carried to its point on this slice, interpolated
+  // barycentrically at the centroid of each pixel's piece (exact for the linear density), and
+  // normalized like the triangle-area weights: the slice carries exactly its power, the
+  // wavefronts give only its distribution. The integral of the linear density over the whole
+  // triangle is its area times the mean of the corner values (a channel without a finite one
+  // falls back to the triangle-area weights).
+  void wavefrontShares(double w, double dw, double area, double norm, const SliceAttenuation& sa, size_t nPieces) {
+    const SliceFrame& f = s_.f;
+    Piece* const pieces = buf_.pieces.data();
+    std::array<Rgb, 3> g;
+    for (int r = 0; r < 3; ++r) {
+      const double t = (w - f.startW[r]) * f.sign * f.lengthPerW[r];  // distance from A_r
+      const double spread = 1.0 + t * sec_.curvatureTrace[r] + t * t * sec_.curvatureDet[r];
+      const double ff = std::abs(sec_.fluxFactor[r] / spread);
+      g[r] = Rgb(sec_.intensity.x() * sec_.throughput[r].x() * ff, sec_.intensity.y() * sec_.throughput[r].y() * ff,
+                 sec_.intensity.z() * sec_.throughput[r].z() * ff);
+    }
+    const Point2 x0 = f.ray(0, w), x1 = f.ray(1, w), x2 = f.ray(2, w);
+    const double a2 = (x1.x - x0.x) * (x2.y - x0.y) - (x2.x - x0.x) * (x1.y - x0.y);
+    for (size_t q2 = 0; q2 < nPieces; ++q2) {
+      Piece& pc = pieces[q2];
+      const Point2& c = pc.centroid;
+      const double b1 = ((c.x - x0.x) * (x2.y - x0.y) - (x2.x - x0.x) * (c.y - x0.y)) / a2;
+      const double b2 = ((x1.x - x0.x) * (c.y - x0.y) - (c.x - x0.x) * (x1.y - x0.y)) / a2;
+      const Rgb e = (g[0] * (1.0 - b1 - b2) + g[1] * b1 + g[2] * b2) * pc.covered;
+      pc.wave = isFinite(e) ? e : Rgb(0.0);
+    }
+    const Rgb waveMean = (g[0] + g[1] + g[2]) / 3.0;
+    for (size_t q2 = 0; q2 < nPieces; ++q2) {
+      const Piece& pc = pieces[q2];
+      const Rgb pieceAtt = kAttenuating ? sa.at(pc.centroid) : Rgb(1.0);
+      for (int ch = 0; ch < 3; ++ch)
+        buf_.wave[pc.index][ch] += pieceAtt[ch] * (waveMean[ch] > 0.0 && std::isfinite(waveMean[ch])
                                                        ? dw / area * pc.wave[ch] / waveMean[ch]
                                                        : (norm > 0.0 ? norm * pc.weight : dw * pc.covered / area));
-          }
-        }
-        a = b;
-      }
     }
+  }
 
-    // Deposit: (1/h^3) Phi |u| int dw (the pixel's normalized share of the slice), per model.
-    const double areaScale = lengthPerW / (h * h * h);
-    if (grid.voxelBand && !voxelBand) voxelBand.emplace(grid.voxelBand->getConstAccessor());
+  // Deposit: (1/h^3) Phi |u| int dw (each pixel's normalized share of the slices), per model.
+  void depositLayer(const LayerFootprint& L) {
+    const SliceFrame& f = s_.f;
+    const double areaScale = s_.lengthPerW / (h_ * h_ * h_);
+    if (grid_.voxelBand && !voxelBand_) voxelBand_.emplace(grid_.voxelBand->getConstAccessor());
     openvdb::Coord ijk;
-    ijk[f.axis] = k;
-    for (int j = j0; j <= j1; ++j)
-      for (int i = i0; i <= i1; ++i) {
-        const size_t idx = size_t(j - j0) * nu + (i - i0);
-        const double fr = buf.fraction[idx];
+    ijk[f.axis] = L.k;
+    for (int j = L.j0; j <= L.j1; ++j)
+      for (int i = L.i0; i <= L.i1; ++i) {
+        const size_t idx = L.index(i, j);
+        const double fr = buf_.fraction[idx];
         if (!(fr > 0.0)) continue;
         ijk[f.uAxis] = i;
         ijk[f.vAxis] = j;
-        if (voxelBand && !voxelBand->isValueOn(ijk)) continue;
-        Rgb e = phiArea * (areaScale * fr);
-        if (attenuating) {
-          const Rgb& at = buf.attenuated[idx];
-          e = Rgb(phiArea.x() * areaScale * at.x(), phiArea.y() * areaScale * at.y(), phiArea.z() * areaScale * at.z());
+        if (voxelBand_ && !voxelBand_->isValueOn(ijk)) continue;
+        Rgb e = phiArea_ * (areaScale * fr);
+        if (kAttenuating) {
+          const Rgb& at = buf_.attenuated[idx];
+          e = Rgb(phiArea_.x() * areaScale * at.x(), phiArea_.y() * areaScale * at.y(), phiArea_.z() * areaScale * at.z());
         }
-        if (needWave) {
-          const Rgb& wf = buf.wave[idx];
-          const Rgb eWave(phiArea.x() * areaScale * wf.x(), phiArea.y() * areaScale * wf.y(), phiArea.z() * areaScale * wf.z());
-          if (grid.modelErrorGrid) out.addModelError(ijk, std::abs(meanComponent(eWave) - meanComponent(e)));
-          if (useWave) e = eWave;
+        if (needWave_) {
+          const Rgb& wf = buf_.wave[idx];
+          const Rgb eWave(phiArea_.x() * areaScale * wf.x(), phiArea_.y() * areaScale * wf.y(), phiArea_.z() * areaScale * wf.z());
+          if (grid_.modelErrorGrid) out_.addModelError(ijk, std::abs(meanComponent(eWave) - meanComponent(e)));
+          if (useWave_) e = eWave;
         }
         if (!isFinite(e)) {
-          ++counters.nonFiniteSamples;
+          ++counters_.nonFiniteSamples;
           continue;
         }
-        out.add(ijk, e, d);
-        ++counters.voxelSamples;
+        out_.add(ijk, e, s_.d);
+        ++counters_.voxelSamples;
       }
   }
-}
+
+  const SectionGeometry& sec_;
+  const Rgb& iOmega_;
+  const RasterGrid& grid_;
+  GridAccumulator& out_;
+  RasterCounters& counters_;
+  const double h_;
+  const SectionAttenuation att_;
+  SectionSlicing s_;
+  Rgb phiArea_{0.0};
+  bool useWave_ = false, needWave_ = false;
+  double perVoxel_ = 0.0;
+  openvdb::Coord vMin_, vMax_;  // the storable voxels' box
+  LayerBuffers& buf_ = tlsBuffers;
+  Polygon2 poly_, scratch_;
+  std::optional<openvdb::MaskGrid::ConstAccessor> voxelBand_;  // grid.voxelBand's, made at the first deposit
+};
 
 }  // namespace
 
 void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolidAngle,
                       const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
-  if (sec.extinction != Rgb(0.0)) rasterizeSectionImpl<true>(sec, intensityTimesSolidAngle, grid, out, counters);
-  else rasterizeSectionImpl<false>(sec, intensityTimesSolidAngle, grid, out, counters);
+  if (sec.extinction != Rgb(0.0)) SectionRasterizer<true>(sec, intensityTimesSolidAngle, grid, out, counters).run();
+  else SectionRasterizer<false>(sec, intensityTimesSolidAngle, grid, out, counters).run();
 }
 
 }  // namespace caustic::bake

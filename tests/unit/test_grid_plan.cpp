@@ -71,7 +71,7 @@ TEST(GridPlan, PhotonBaselineHasTheBakersLayoutOnEveryDataScene) {
     Scene scene = loadScene(entry.path().string());
     if (hasDirectionalLight(scene)) continue;  // the photon baseline emits from point and spot lights
     // Coarse light images: the layout, not the accuracy, is under test.
-    scene.bake.lightImageResolution = 8;
+    scene.bake.lightImageResolution = 32;
     scene.bake.lightImageMaxLevel = 0;
     expectSameLayout(scene, entry.path().filename().string());
     ++scenes;
@@ -96,7 +96,7 @@ TEST(GridPlan, AutomaticBoundsAreTheSameForBothEstimatorsOnRandomScenes) {
                                           {{"name", "floor"}, {"type", "quad"}, {"corner", {-2, -2, 0}}, {"edge1", {4, 0, 0}},
                                            {"edge2", {0, 4, 0}}, {"material", "floor"}}})},
         {"camera", {{"eye", {0, -5, 2}}, {"look_at", {0, 0, 0}}, {"fov_y_degrees", 40}, {"width", 8}, {"height", 8}}},
-        {"bake", {{"voxel_size", 0.04}, {"light_image_resolution", 8}, {"light_image_max_level", 1}}}};
+        {"bake", {{"voxel_size", 0.04}, {"light_image_resolution", 8}, {"light_image_max_level", 1}, {"max_specular_events", 4}}}};
     const Scene scene = parseScene(j.dump(), "random_sphere_" + std::to_string(i) + ".json");
     ASSERT_TRUE(scene.bake.autoBounds);
     expectSameLayout(scene, scene.sourcePath);
