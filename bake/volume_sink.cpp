@@ -17,7 +17,7 @@ void VolumeSink::add(const Section& s) {
 }
 
 void VolumeSink::add(const RaySegment& r) {
-  const bool weak = false && plan_.weakMedia && plan_.weakMedia->takes(r.branchThroughput, r.region);  // TEMP bit-identity check
+  const bool weak = plan_.weakMedia && plan_.weakMedia->takes(r.branchThroughput, r.region);
   depositTrackLength(r.from, r.to, r.power, weak ? plan_.weakMedia->grid : plan_.gridFor(r.region), weak ? weakMedia_ : fine_,
                      counters_, r.region.extinction(), r.depth);
 }
