@@ -34,8 +34,8 @@ Vec3 coneDirection(const DirectionCone& cone, int k, int count) {
   const double cosMax = std::cos(std::min(cone.halfAngle, M_PI));
   const double cosTheta = 1.0 - (1.0 - cosMax) * (k + 0.5) / count;
   const double sinTheta = std::sqrt(std::max(0.0, 1.0 - cosTheta * cosTheta));
-  const double phi = k * M_PI * (3.0 - std::sqrt(5.0));  // the golden angle
-  return normalized(w * cosTheta + (u * std::cos(phi) + v * std::sin(phi)) * sinTheta);
+  const double azimuth = k * M_PI * (3.0 - std::sqrt(5.0));  // the golden angle
+  return normalized(w * cosTheta + (u * std::cos(azimuth) + v * std::sin(azimuth)) * sinTheta);
 }
 
 }  // namespace
@@ -169,8 +169,8 @@ LightImageEstimate estimateLightImages(const Scene& scene, const RayTracer& trac
       e = directionalCellBound(emitter, settings);
       for (const LightEmitter::Disc& d : emitter.specularDiscs())
         for (int k = 0; k < kProbeRaysPerCone; ++k) {
-          const double r = d.radius * std::sqrt((k + 0.5) / kProbeRaysPerCone), phi = k * M_PI * (3.0 - std::sqrt(5.0));
-          probes.push_back(emitter.coordinate(0, d.u + r * std::cos(phi), d.v + r * std::sin(phi)));
+          const double r = d.radius * std::sqrt((k + 0.5) / kProbeRaysPerCone), azimuth = k * M_PI * (3.0 - std::sqrt(5.0));
+          probes.push_back(emitter.coordinate(0, d.u + r * std::cos(azimuth), d.v + r * std::sin(azimuth)));
         }
     } else {
       e = lightImageCellBound(scene, light.position, settings);

@@ -240,8 +240,8 @@ void depositFallback(const SectionGeometry& sec, const Rgb& iOmega, const Raster
   const Vec3 a = (sec.start[0] + sec.start[1] + sec.start[2]) / 3.0;
   const Vec3 b = (sec.end[0] + sec.end[1] + sec.end[2]) / 3.0;
   const Rgb t = (sec.throughput[0] + sec.throughput[1] + sec.throughput[2]) / 3.0;
-  const Rgb phi(iOmega.x() * t.x(), iOmega.y() * t.y(), iOmega.z() * t.z());
-  if (isFinite(a) && isFinite(b) && isFinite(phi)) depositTrackLength(a, b, phi, grid, out, counters, sec.extinction,
+  const Rgb power(iOmega.x() * t.x(), iOmega.y() * t.y(), iOmega.z() * t.z());
+  if (isFinite(a) && isFinite(b) && isFinite(power)) depositTrackLength(a, b, power, grid, out, counters, sec.extinction,
                                                                    sec.depth ? &(*sec.depth)[0] : nullptr);
 }
 
@@ -395,7 +395,7 @@ Slicing setUpSlicing(const SectionGeometry& sec, const RasterGrid& grid, Section
 // beginning of this section is interpolated from the attenuations of the supporting light
 // rays"). Each ray i carries T_i exp(-sigma_t s_i(w)) to the slice at w, s_i its distance from its
 // start A_i, and a piece of the slice gets the barycentric interpolation of those at its
-// centroid, relative to the section's mean start throughput (which phiArea carries): both the
+// centroid, relative to the section's mean start throughput (which the section power carries): both the
 // attenuation along the section and its variation across the beam (the rays' paths to their
 // starts differ in length) are kept to first order in the beam's width. A focus point and a
 // one-pixel layer take the rays' mean (the beam is inside one voxel there).
@@ -455,7 +455,7 @@ class SectionRasterizer {
     }
     if (!(s_.wLo < s_.wHi)) return;
     const Rgb tMean = (sec_.throughput[0] + sec_.throughput[1] + sec_.throughput[2]) / 3.0;
-    phiArea_ = Rgb(iOmega_.x() * tMean.x(), iOmega_.y() * tMean.y(), iOmega_.z() * tMean.z());
+    sectionPower_ = Rgb(iOmega_.x() * tMean.x(), iOmega_.y() * tMean.y(), iOmega_.z() * tMean.z());
     useWave_ = grid_.model == FluxModel::Wavefront || (grid_.model == FluxModel::Auto && wavefrontWellConditioned(sec_));
     needWave_ = useWave_ || grid_.modelErrorGrid;
     perVoxel_ = kAttenuating ? std::min(double(kMaxSubslices), std::ceil(kMediaSubslicesBase + kMediaSubslicesPerSlope * s_.speed))
@@ -710,14 +710,14 @@ class SectionRasterizer {
         ijk[f.uAxis] = i;
         ijk[f.vAxis] = j;
         if (voxelBand_ && !voxelBand_->isValueOn(ijk)) continue;
-        Rgb e = phiArea_ * (areaScale * fr);
+        Rgb e = sectionPower_ * (areaScale * fr);
         if (kAttenuating) {
           const Rgb& at = buf_.attenuated[idx];
-          e = Rgb(phiArea_.x() * areaScale * at.x(), phiArea_.y() * areaScale * at.y(), phiArea_.z() * areaScale * at.z());
+          e = Rgb(sectionPower_.x() * areaScale * at.x(), sectionPower_.y() * areaScale * at.y(), sectionPower_.z() * areaScale * at.z());
         }
         if (needWave_) {
           const Rgb& wf = buf_.wave[idx];
-          const Rgb eWave(phiArea_.x() * areaScale * wf.x(), phiArea_.y() * areaScale * wf.y(), phiArea_.z() * areaScale * wf.z());
+          const Rgb eWave(sectionPower_.x() * areaScale * wf.x(), sectionPower_.y() * areaScale * wf.y(), sectionPower_.z() * areaScale * wf.z());
           if (grid_.modelErrorGrid) out_.addModelError(ijk, std::abs(meanComponent(eWave) - meanComponent(e)));
           if (useWave_) e = eWave;
         }
@@ -738,7 +738,7 @@ class SectionRasterizer {
   const double h_;
   const SectionAttenuation att_;
   SectionSlicing s_;
-  Rgb phiArea_{0.0};
+  Rgb sectionPower_{0.0};
   bool useWave_ = false, needWave_ = false;
   double perVoxel_ = 0.0;
   openvdb::Coord vMin_, vMax_;  // the storable voxels' box

@@ -17,7 +17,7 @@ Rgb attenuatedLength(const Rgb& extinction, double s0, double s1, const OpticalD
   return r;
 }
 
-void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& phi, const RasterGrid& grid,
+void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& power, const RasterGrid& grid,
                         GridAccumulator& out, RasterCounters& counters, const Rgb& extinction,
                         const OpticalDepthTable* depth) {
   const bool attenuating = extinction != Rgb(0.0);
@@ -47,7 +47,7 @@ void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& phi, const Ra
   }
   if (!(t0 < t1)) return;
   const Vec3 dirWorld = (p1 - p0) / lengthWorld;
-  const Rgb perLength = phi / (h * h * h);  // W/m^2 per metre of track
+  const Rgb perLength = power / (h * h * h);  // W/m^2 per metre of track
   const Vec3 start = a + d * t0;
   openvdb::Coord ijk(int(std::floor(start.x())), int(std::floor(start.y())), int(std::floor(start.z())));
   std::array<int, 3> step;

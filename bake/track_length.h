@@ -8,14 +8,14 @@
 
 namespace caustic::bake {
 
-// Deposits power `phi` (W per RGB band) along the world segment p0 -> p1 into the voxels of
+// Deposits power `power` (W per RGB band) along the world segment p0 -> p1 into the voxels of
 // `grid` it crosses (voxel i spans [(i - 1/2) h, (i + 1/2) h]); the part outside the grid's
 // index bounds is dropped. With an extinction sigma_t (1/scene unit per band; media, absorbing
 // glass) the power falls as exp(-sigma_t s) along the segment, s the distance from p0, and each
 // voxel receives the exact integral of it over its piece of the segment.
 // In a heterogeneous region `depth` tabulates the density integral D(s) from p0 and the power
 // falls as exp(-sigma_t D(s)) (D linear inside each voxel's piece).
-void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& phi, const RasterGrid& grid,
+void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& power, const RasterGrid& grid,
                         GridAccumulator& out, RasterCounters& counters, const Rgb& extinction = Rgb(0.0),
                         const OpticalDepthTable* depth = nullptr);
 

@@ -28,12 +28,12 @@ std::array<double, 2> segmentInBox(const Vec3& a, const Vec3& b, const Bounds& b
 
 // Power times the length of segment a -> b inside the box (W m, band average), the power falling
 // as exp(-sigma_t s) along it where the segment is in a medium.
-double attenuatedTrackLengthPower(const Rgb& phi, const Vec3& a, const Vec3& b, const Rgb& extinction, const Bounds& box,
+double attenuatedTrackLengthPower(const Rgb& power, const Vec3& a, const Vec3& b, const Rgb& extinction, const Bounds& box,
                                   const OpticalDepthTable* depth) {
   const auto [t0, t1] = segmentInBox(a, b, box);
   if (!(t1 > t0)) return 0.0;
   const double length = (b - a).length();
-  if (extinction == Rgb(0.0)) return meanComponent(phi) * ((t1 - t0) * length);
+  if (extinction == Rgb(0.0)) return meanComponent(power) * ((t1 - t0) * length);
   Rgb l(0.0);
   if (depth) {  // D linear over 64 pieces
     for (int k = 0; k < 64; ++k)
@@ -41,7 +41,7 @@ double attenuatedTrackLengthPower(const Rgb& phi, const Vec3& a, const Vec3& b, 
   } else {
     l = attenuatedLength(extinction, t0 * length, t1 * length);
   }
-  return meanComponent(Rgb(phi.x() * l.x(), phi.y() * l.y(), phi.z() * l.z()));
+  return meanComponent(Rgb(power.x() * l.x(), power.y() * l.y(), power.z() * l.z()));
 }
 
 }  // namespace

@@ -204,13 +204,13 @@ struct PhotonTracer {
     return double(x >> 11) * (1.0 / 9007199254740992.0);
   }
 
-  void deposit(const Vec3& p0, const Vec3& p1, const Rgb& phi, const MediumProperties& region, Block& out) const {
+  void deposit(const Vec3& p0, const Vec3& p1, const Rgb& power, const MediumProperties& region, Block& out) const {
     // A heterogeneous region: the density integral along the track, tabulated.
     thread_local OpticalDepthTable depth;
     bake::RaySegment segment;
     segment.from = p0;
     segment.to = p1;
-    segment.power = phi;
+    segment.power = power;
     segment.region = region;
     if (region.density && region.attenuates()) {
       const double len = (p1 - p0).length();
@@ -233,8 +233,8 @@ struct PhotonTracer {
     const Cone& cone = light.cones[k];
     const double cosTheta = 1.0 - u0 * (1.0 - cone.cosHalfAngle);
     const double sinTheta = std::sqrt(std::max(0.0, 1.0 - cosTheta * cosTheta));
-    const double phi = 2.0 * M_PI * u1;
-    Vec3 dir = normalized(cone.t * (std::cos(phi) * sinTheta) + cone.b * (std::sin(phi) * sinTheta) +
+    const double azimuth = 2.0 * M_PI * u1;
+    Vec3 dir = normalized(cone.t * (std::cos(azimuth) * sinTheta) + cone.b * (std::sin(azimuth) * sinTheta) +
                           cone.axis * cosTheta);
     // A spot's falloff (glTF's, Light::spotFactor) weights the photon, as the baker's rays.
     const double photonWeight = light.light.spotFactor(dir) * light.solidAngle / (double(light.photonCount) * light.coneCount(dir));
