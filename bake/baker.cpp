@@ -92,7 +92,7 @@ void rasterizeTiles(const std::vector<AdaptiveLightImage>& images, const std::ve
                     SinkSet& sinks, BeamTally& tally, Progress& progress) {
   const size_t threads = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
   // Tiles finished out of order wait for the merge; with few tokens one slow tile stalls the other
-  // threads (docs/benchmarks.md, "Tile pipeline").
+  // threads (docs/design-measurements.md, "Tile pipeline tokens").
   const size_t tokens = 128 * std::max<size_t>(1, threads);
   const size_t lights = tally.incoherentPerLight.size();
   size_t next = 0;

@@ -5,9 +5,10 @@
 //
 // An accumulator holds dense 8^3 blocks keyed by their origin, the layout of OpenVDB's leaf nodes
 // (offset = 64 x + 8 y + z within the block), and nothing above them: a task that touches a few
-// voxels costs a few blocks, not the internal nodes of four trees (a tile of a uniform light image
-// touching one leaf allocated ~1 MB of internal nodes and page faults, measured as most of the
-// system time of a uniform ring bake).
+// voxels costs a few blocks, not the internal nodes of four trees (with trees, the internal nodes
+// a tile of a uniform light image allocated for even one leaf, and their page faults, were most
+// of a uniform bake's system time; measurements: docs/design-measurements.md, "Block
+// accumulator").
 #pragma once
 #include "scene/vec.h"
 

@@ -1,7 +1,7 @@
 // The memory a light image can need, estimated before it is built (issue 12, item 9), so that
-// settings the machine cannot satisfy (light_image_resolution 4096 with light_image_max_level 8
-// passed 13 GB before it was killed) are refused up front with the estimate, like the grid
-// estimate of grid_bounds.h.
+// settings the machine cannot satisfy (such as light_image_resolution 4096 with
+// light_image_max_level 8; measurements: docs/design-measurements.md, "Light image memory
+// estimate") are refused up front with the estimate, like the grid estimate of grid_bounds.h.
 //
 // The bound on the cells. A cell of the adaptive light image (adaptive_light_image.h) is refined
 // only when one of its corner rays has a specular path, or when a specular shape's cone meets it

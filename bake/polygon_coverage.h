@@ -17,8 +17,9 @@
 namespace caustic::bake {
 
 // Trivially default-constructible (no member initializers): the polygons' vertex arrays are
-// built per sub-slice and per pixel, and zeroing them cost about a tenth of the rasterizer's time
-// (perf, glass_sphere). Point2{} is still zero; a plain `Point2 p;` is uninitialized.
+// built per sub-slice and per pixel, and zeroing them was a noticeable part of the rasterizer's
+// time (measurements: docs/design-measurements.md, "Point2 without member initializers").
+// Point2{} is still zero; a plain `Point2 p;` is uninitialized.
 struct Point2 {
   double x, y;
 };

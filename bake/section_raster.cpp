@@ -74,11 +74,10 @@ constexpr int kMaxSubslices = 48;
 // kMediaSubslicesPerSlope * s errs per kink by at most s / (8 (3 + s)^2) <= 1/96 of a fully lit
 // voxel (at s = 3), on the voxels a slice edge or corner crosses only (inside a beam, the edges
 // between its sections); the shares of a sub-slice still sum to its power, so nothing is gained
-// or lost. Measured: MediaBake.MirrorBeamInFog... worst voxel 0.35% against 0.23% at the clear
-// rate (base 4 gave 0.30%, base 2 0.53%, over the test's 0.5%); glass_sphere_fog.json at 32 + 4
-// levels against a uniform 2048 light image: relative L1 0.736% (base 4: 0.732%) in 5.2 s
-// instead of 6.1 s; at 32 + 3 levels base 4 moved the fluence by 0.026% relative L1 against the
-// clear rate (99th percentile of the per-voxel change 0.17%) for half the bake time.
+// or lost. Base 3 is the lowest base at which the worst voxel of MediaBake.MirrorBeamInFog...
+// stays within the test's tolerance (base 2 does not); against a fine light image it leaves the
+// fog's error about where the clear rate does, for a fraction of the bake time (measurements:
+// docs/design-measurements.md, "Media sub-slice rate").
 constexpr double kMediaSubslicesBase = 3.0;
 constexpr double kMediaSubslicesPerSlope = 1.0;
 // Slice triangles smaller than this (pixels^2) are a focus point: their power goes to the pixel
@@ -210,12 +209,13 @@ struct SliceBarycentrics {
 // FluxModel::Auto: the wavefront model where the three rays' flux densities T_i |fluxFactor_i|
 // stay within kAutoWavefrontSpread of each other at both ends of the section, the triangle-area
 // model elsewhere. Near a point focus the interpolation of three nearly singular values misplaces
-// power (the glass sphere's central focus at w64: 0.095% of the fluence misplaced with the
-// wavefront model, 0.008% with the triangle-area model), while across smooth wide beams it
-// follows the gradient the triangle-area model flattens. Measured at the defaults against fine
-// bakes: ring 0.093% (triangle-area), 0.077% (auto), 0.068% (wavefront) relative L1; glass
-// sphere 0.345%, 0.347%, 0.359%. A stricter rule (factor 1.5, and no focus inside the section)
-// left the ring at 0.093%: its line foci are inside most sections and harmless there.
+// power (the glass sphere's central focus: far more of the fluence misplaced with the wavefront
+// model than with the triangle-area model), while across smooth wide beams it follows the
+// gradient the triangle-area model flattens. Against fine bakes at the defaults, auto takes most
+// of the wavefront model's gain on the ring and stays near the triangle-area model on the glass
+// sphere, where the wavefront model is worse. A stricter rule (factor 1.5, and no focus inside
+// the section) lost the ring's gain: its line foci are inside most sections and harmless there
+// (measurements: docs/design-measurements.md, "Auto flux model").
 constexpr double kAutoWavefrontSpread = 4.0;
 bool wavefrontWellConditioned(const SectionGeometry& sec) {
   for (int end = 0; end < 2; ++end) {

@@ -10,9 +10,10 @@
 // light's colour (integral r_L s_L = colour_L): a beam that splits and stays together deposits
 // the colour it had before splitting, and every channel's power is conserved through the split
 // whatever the throughput (reading an RGB throughput as a spectrum through the basis would mix
-// channels and create or lose up to 0.3% of the power in the stress suite's strongly dispersive
-// glass). SpectralResponse tabulates the cumulative integral of r_L s_L over the bake's range at
-// about 1 nm and returns it over any interval: sub-intervals always add up to the whole.
+// channels and create or lose power in strongly dispersive glass, as the stress suite found;
+// measurements: docs/design-measurements.md, "Channel-wise colour maps"). SpectralResponse
+// tabulates the cumulative integral of r_L s_L over the bake's range at about 1 nm and returns it
+// over any interval: sub-intervals always add up to the whole.
 #pragma once
 #include "scene/scene.h"
 

@@ -341,8 +341,8 @@ void bisectArc(const BeamCorner& from, const BeamCorner& to, int steps, const Tr
 // The edge-refinement level given to the two slivers of clipAtBoundary: leaves whose incoherent
 // power is reported as lost instead of going along their corner rays (depositIncoherentRays). A
 // sliver is 2^-boundary_bisections of an edge wide, so its power is negligible, but a ray would
-// put all of it in the voxels along one line at the outline (measured on the planar-mirror
-// property test at level 0: outline voxels 1.05e-3 -> 3.3e-3 of the local irradiance).
+// put all of it in the voxels along one line at the outline, where the planar-mirror property
+// test sees it (measurements: docs/design-measurements.md, "Boundary slivers").
 constexpr int kSliver = -1;
 
 // Boundary clipping: one path boundary crosses the triangle and cuts off corner `odd` (a). Both
@@ -429,12 +429,9 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
 // Where one boundary cuts off one corner (a silhouette, the common case) it is clipped along the
 // boundary (clipAtBoundary): the chord follows the boundary to second order, and only a sliver
 // 2^-edgeLevels of an edge wide is dropped. Elsewhere it is split into four (splitInFour), which
-// halves the dropped solid angle per level. Measured with 3 edge levels, splitting in four
-// everywhere -> clipping (and the bare shared edges of coarse fans, addCoarseFan): glass sphere
-// 32 + 4 levels 142,366 -> 82,540 beams at 1.56% -> 1.70% relative L1 (more of the
-// grazing-reflection sliver is kept, not all of it placed right; bisecting 6 times instead of 3
-// keeps more of it and is no better), 32 + 5 levels 368,078 -> 243,536 beams at 0.57% -> 0.63%;
-// ring (defaults, no fans) 204,473 -> 132,640 beams at 0.77% -> 0.73% (0.55% at 6 bisections).
+// halves the dropped solid angle per level. Clipping, against splitting in four everywhere, makes
+// far fewer beams at about the same error (measurements: docs/design-measurements.md, "Edge
+// refinement by clipping").
 //
 // Every power figure (beam power, incoherent and cut power) is taken at the leaves of that
 // subtree, as if each leaf were rasterized alone. The sections are merged upward instead: a

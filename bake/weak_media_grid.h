@@ -3,12 +3,12 @@
 //
 // Inside a medium that scatters every section is rasterized over its whole volume (section_raster.h),
 // and the faint inner-reflection branches of a glass object fill that volume as densely as the
-// strong beams do: in glass_sphere_fog.json at 32 + 4 levels the sections whose rays carry less
-// than 0.5% of the light's power (the sphere's second and later inner reflections) were 57% of
-// the voxel samples and about half of the bake, for 0.43% of the fluence. Their flux is smooth
-// (each such branch has been spread by three or more curved interfaces), so those sections go to a
-// grid `factor` times coarser, with the same exact rasterizer, and the coarse voxels are added to
-// the fine ones by trilinear interpolation at the fine voxels' centres (GridAccumulator::
+// strong beams do: in glass_sphere_fog.json the sphere's second and later inner reflections take
+// a large share of the voxel samples and of the bake for a tiny share of the fluence
+// (measurements: docs/design-measurements.md, "Weak sections on a coarser grid"). Their flux is
+// smooth (each such branch has been spread by three or more curved interfaces), so those sections
+// go to a grid `factor` times coarser, with the same exact rasterizer, and the coarse voxels are
+// added to the fine ones by trilinear interpolation at the fine voxels' centres (GridAccumulator::
 // addProlongated). The tent weights of one coarse voxel sampled at the fine centres sum to
 // factor^3 fine voxels' worth, so the power is kept exactly where the fine voxels around it are
 // stored; at the grid's and a bounded medium's edge the part of a tent outside is not stored.
@@ -26,12 +26,13 @@ namespace caustic::bake {
 //    RefinementSettings::weakBranchThroughput; adaptive_light_image.cpp). In a clear scene a weak
 //    branch reaches receivers, where little of it shows; in fog it lights the whole volume it
 //    crosses and is seen there in full: glass_sphere_fog.json's reflection off the sphere (R ~ 4%)
-//    holds 7% of the fog's fluence. Measured there at 32 + 4 levels against a uniform 2048 light
-//    image: relative L1 1.25% with coarse fans for every branch below 0.2, 0.69% with none in the
-//    fog (bake 5.8 s -> 7.2 s), 0.73% with this threshold (6.1 s; 0.003 gave 0.70% in 6.3 s);
-//  * its sections go to the coarse grid below (WeakMediaGrid::takes). Thresholds 0.005 and 0.01
-//    gave the same error there; 0.05, which takes the sphere's outer reflection too, left 12.5%
-//    relative L1 above the sphere (1.8% at 0.01): that reflection is sharp where it leaves the glass.
+//    holds a sizeable share of the fog's fluence. Coarse fans for every branch below 0.2 give the
+//    fog a much larger error; none in the fog gives barely less error than this threshold, for a
+//    longer bake;
+//  * its sections go to the coarse grid below (WeakMediaGrid::takes). A threshold that takes the
+//    sphere's outer reflection too (0.05) leaves a large error above the sphere: that reflection
+//    is sharp where it leaves the glass (measurements: docs/design-measurements.md, "Weak branch
+//    throughput in media").
 constexpr double kMediaWeakBranchThroughput = 0.01;
 
 struct WeakMediaGrid {

@@ -104,8 +104,9 @@ CausticLookup::CausticLookup(const std::string& path) : sourceName_(path) {
   }
   try {
     // Each grid is read through its own handle of the file, fluence_rgb on this thread and the
-    // other two as tasks beside it: reading is decompression-bound (Blosc; glass_sphere_fog's
-    // 57 MB took 0.3 s of one thread). Errors are reported in the grids' order.
+    // other two as tasks beside it: reading is decompression-bound (Blosc; measurements:
+    // docs/design-measurements.md, "Parallel grid reading"). Errors are reported in the grids'
+    // order.
     std::exception_ptr errors[2];
     auto readOther = [&](int slot, auto read) {
       try {
@@ -354,7 +355,8 @@ Rgb CausticLookup::Sampler::fluenceRgbAtIndex(const Vec3& pIndex, Vec3* flux) {
     // same order, so the same sums.
     // Two channels per vector operation (the six channels of a corner are contiguous); each
     // channel still sums its corners in order 0..7 in double, so the sums are bit for bit those
-    // of one channel at a time (scalar code, 27% of a fog render, was not vectorized by GCC).
+    // of one channel at a time (the scalar code, a large part of a fog render, was not vectorized
+    // by GCC; measurements: docs/design-measurements.md, "Block stencil two channels at a time").
     typedef float Float2 __attribute__((vector_size(8)));
     typedef double Double2 __attribute__((vector_size(16)));
     Double2 acc[3] = {{0.0, 0.0}, {0.0, 0.0}, {0.0, 0.0}};

@@ -1,8 +1,9 @@
 // Image files through OpenEXR and libpng directly: linear float EXR and 8-bit sRGB PNG, each
 // written to a temporary file in the destination folder, read back (an image library may miss a
 // failed last write on a full disk), fsync'ed and renamed into place. Every error is passed on
-// with the file name. (OpenImageIO, which the baker uses, costs the renderer 0.25 s of start-up:
-// its 260 libraries' relocations and static initializers, 12% of a fog render.)
+// with the file name. (OpenImageIO, which the baker uses, would cost the renderer a noticeable
+// start-up, its many libraries' relocations and static initializers, against the time of a fog
+// render; measurements: docs/design-measurements.md, "Image output without OpenImageIO".)
 #include "render/image_output.h"
 
 #include "scene/errors.h"

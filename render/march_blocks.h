@@ -6,9 +6,9 @@
 // Why: a march through fog steps into another leaf almost every lookup, and each trilinear lookup
 // reads a 2x2x2 stencil from two grids. From the leaves themselves that is 8 to 16 cache lines,
 // and for one stencil in three (those on a leaf's last voxel along some axis) a search of the
-// neighbouring leaves, which was the hottest part of a fog render (perf: 31% of the stencil's
-// samples on that path's loads). From a block every stencil whose base voxel lies in the leaf is
-// inside the block, and a pair of corners along z is 48 contiguous bytes.
+// neighbouring leaves, which was the hottest part of a fog render in the profile (measurements:
+// docs/design-measurements.md, "March blocks"). From a block every stencil whose base voxel lies
+// in the leaf is inside the block, and a pair of corners along z is 48 contiguous bytes.
 //
 // The values are the grids' stored values, active or not, exactly as a ValueAccessor (and so
 // BoxSampler) reads them, so a lookup from a block is the same number as from the grids.
@@ -56,9 +56,10 @@ class MarchBlocks {
   openvdb::Coord origin_;  // leaf coordinates (voxel >> 3) of entry 0
   int nx_ = 0, ny_ = 0, nz_ = 0;
   std::vector<int32_t> index_;  // block of each leaf position, -1 where fluence_rgb has no leaf
-  // Every float is written by build(), so the storage is left uninitialized (zero-filling 86 MB
-  // on one thread took 0.2 s of a 2.5 s render), in huge pages where the kernel gives them (the
-  // first touch of 4 KiB pages took another 0.13 s).
+  // Every float is written by build(), so the storage is left uninitialized (zero-filling it on
+  // one thread was a sizeable part of a fog render), in huge pages where the kernel gives them
+  // (the first touch of 4 KiB pages costs a fault each: scene/huge_page_buffer.h) (measurements:
+  // docs/design-measurements.md, "March block storage").
   HugePageArray<float> values_;
 };
 

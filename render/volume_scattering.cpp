@@ -38,8 +38,9 @@ Rgb finiteOrZero(const Rgb& v, uint64_t& nonFinite) {
   return Rgb(0.0);
 }
 
-// Light::spotFactor with the cone's cosines computed once (std::cos twice per call was 6% of a
-// fog render): the same expression, the same values.
+// Light::spotFactor with the cone's cosines computed once (std::cos twice per call was a
+// noticeable part of a fog render; measurements: docs/design-measurements.md, "Spot cone
+// cosines"): the same expression, the same values.
 struct SpotCone {
   bool spot;
   Vec3 axis;

@@ -30,10 +30,11 @@
 //   the parameter: no rays, exact for cubics), and multiplied by the visible fraction, estimated
 //   with one jittered point and shadow ray per stratum (kLightSamples strata), sum v_j V_j /
 //   sum v_j. Unshadowed fog is therefore noise-free, fully shadowed fog exactly dark, and only
-//   segments partly in shadow carry the jitter's noise, at shadow edges. Measured against a fine
-//   quadrature (test_render_media): within 0.2% for finite and most infinite rays; up to 0.7% on
-//   an infinite ray in thin fog behind the light (g = -0.4), where t = Delta + D tan(theta) packs
-//   the exponential tail into the last stratum (a smooth, deterministic error, not noise).
+//   segments partly in shadow carry the jitter's noise, at shadow edges. Checked against a fine
+//   quadrature (test_render_media); the largest error is on an infinite ray in thin fog behind the
+//   light (g < 0), where t = Delta + D tan(theta) packs the exponential tail into the last stratum
+//   (a smooth, deterministic error, not noise) (measurements: docs/design-measurements.md,
+//   "Direct light in media against a fine quadrature").
 //
 // * Specular light from the baked grids (paper 3.2: the light beams' fluence; the baker stores
 //   the attenuated fluence of specular paths inside scattering media). With the first-order
@@ -93,8 +94,9 @@ struct VolumeOptions {
   // Where fluence_rgb's leaves fill at least this fraction of their bounding box (leaf count over
   // the box's leaf positions), the march covers each ray's whole crossing of the box instead of
   // the intersector's spans of leaves: the spans would be nearly the whole crossing, and finding
-  // them was 8% of a fog render (glass_sphere_fog.json: 99% of the box in leaves). Both visit the
-  // same march points wherever a stencil can hold a stored value, so they give the same sums
+  // them was a noticeable part of a fog render, whose leaves fill nearly all of their box
+  // (measurements: docs/design-measurements.md, "Dense leaf march"). Both visit the same march
+  // points wherever a stencil can hold a stored value, so they give the same sums
   // (tests/unit/test_render_media.cpp). 0: always the whole crossing; above 1: always the spans.
   double denseLeafFraction = 0.8;
 };

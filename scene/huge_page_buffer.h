@@ -3,10 +3,11 @@
 //
 // Why: on the virtual machines this tool runs on, a page fault costs several microseconds, and a
 // fresh 4 KiB page faults once when first written. The renderer's march blocks
-// (render/march_blocks.h) are about 100 MB for glass_sphere_fog.json: 24 000 faults, 0.13 s of a
-// 2 s render, against a few dozen with 2 MiB pages. Where the kernel gives no huge pages (THP set
-// to "never") the mapping still works with small pages; where the mapping fails, operator new is
-// used. The contents are uninitialized: the owner writes every element before reading it.
+// (render/march_blocks.h) are large enough for a fog scene that their faults show in the render
+// time, and 2 MiB pages take 512 times fewer (measurements: docs/design-measurements.md, "Huge
+// pages"). Where the kernel gives no huge pages (THP set to "never") the mapping still works with
+// small pages; where the mapping fails, operator new is used. The contents are uninitialized: the
+// owner writes every element before reading it.
 #pragma once
 #include <cstddef>
 #include <type_traits>
