@@ -48,6 +48,13 @@ foreach(script ${CLI_TESTS})
 endforeach()
 set_tests_properties(cli.bench_smoke PROPERTIES LABELS slow)
 
+# tools/bench's own logic (tools/caustic_bench/tests: the exit status from the verdicts, time and
+# beams to error on the lower envelope, the ratios' text, the command line with the programs stubbed
+# out), with pytest on the system Python (tools/setup installs python3-pytest); runs no program.
+add_test(NAME bench.pytest
+  COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_SOURCE_DIR}/tools/caustic_bench/tests)
+set_tests_properties(bench.pytest PROPERTIES TIMEOUT 300 ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+
 # End to end with real Blender (tests/blender/blender_end_to_end.sh, the add-on
 # tools/blender/caustic_vdb.py): label "blender" (ctest -L blender / -LE blender); skipped (exit 77)
 # where blender is not installed. About 35 s on 2 cores.
