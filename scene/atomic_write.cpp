@@ -36,8 +36,31 @@ struct Slot {
 static_assert(std::atomic<int>::is_always_lock_free, "the signal handler needs lock-free atomics");
 Slot g_slots[kSlots];
 
+// While commitAll renames the outputs of a run into place (and, on a failure, puts the old files
+// back), a signal waits for it to finish: the outputs are then all new or all old.
+std::atomic<int> g_deferSignals{0};
+std::atomic<int> g_pendingSignal{0};
+static_assert(std::atomic<int>::is_always_lock_free, "the signal handler needs lock-free atomics");
+
+extern "C" void removeTemporariesAndReraise(int sig);
+
+void installHandler(int sig) {
+  struct sigaction action {};
+  action.sa_handler = removeTemporariesAndReraise;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = SA_RESETHAND | SA_RESTART;
+  ::sigaction(sig, &action, nullptr);  // async-signal-safe
+}
+
 extern "C" void removeTemporariesAndReraise(int sig) {
   const int savedErrno = errno;
+  if (g_deferSignals.load(std::memory_order_acquire) > 0) {
+    // SA_RESETHAND restored the default action: put the handler back for commitAll's raise().
+    g_pendingSignal.store(sig, std::memory_order_release);
+    installHandler(sig);
+    errno = savedErrno;
+    return;
+  }
   for (Slot& slot : g_slots)
     if (slot.state.load(std::memory_order_acquire) == 2) ::unlink(slot.path);  // async-signal-safe
   errno = savedErrno;
@@ -54,11 +77,7 @@ void installHandlers() {
       struct sigaction old {};
       if (::sigaction(sig, nullptr, &old) != 0) continue;
       if ((old.sa_flags & SA_SIGINFO) || old.sa_handler != SIG_DFL) continue;  // ignored, or someone else's
-      struct sigaction action {};
-      action.sa_handler = removeTemporariesAndReraise;
-      sigemptyset(&action.sa_mask);
-      action.sa_flags = SA_RESETHAND | SA_RESTART;
-      ::sigaction(sig, &action, nullptr);
+      installHandler(sig);
     }
     // Past a file-size limit (ulimit -f) a write fails with EFBIG, reported like a full disk,
     // instead of killing the process with SIGXFSZ and leaving the temporary file behind.
@@ -166,8 +185,16 @@ std::string folderOf(const fs::path& path) {
 std::string outputTarget(const std::string& path) {
   std::error_code ec;
   if (!fs::is_symlink(path, ec)) return path;
-  const fs::path target = fs::weakly_canonical(path, ec);
-  return ec ? path : target.string();
+  // Follow the links by hand: weakly_canonical stops at a dangling link (whose target does not
+  // exist yet), and the rename would then replace the link itself with a file.
+  fs::path p = path;
+  for (int hops = 0; hops < 40 && fs::is_symlink(p, ec); ++hops) {
+    const fs::path link = fs::read_symlink(p, ec);
+    if (ec) return path;
+    p = link.is_absolute() ? link : p.parent_path() / link;
+  }
+  const fs::path target = fs::weakly_canonical(p, ec);
+  return ec ? p.lexically_normal().string() : target.string();
 }
 
 void checkOutputPaths(const std::vector<PlannedOutput>& outputs, const std::vector<std::string>& inputs) {
@@ -269,6 +296,17 @@ void StagedOutput::fail(const std::string& message) const {
   throw OutputError(path_ + ": cannot write " + what_ + ": " + message + note);
 }
 
+void StagedOutput::checkCommit() const {
+  checkTarget();
+  const std::string folder = folderOf(fs::path(target_));
+  if (::access(folder.c_str(), W_OK | X_OK) != 0) fail("folder '" + folder + "' is not writable: " + std::strerror(errno));
+  struct stat st {};
+  if (::lstat(target_.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
+    fail("it is no longer a regular file (outputs are renamed into place)");
+  if (::lstat(temp_.c_str(), &st) != 0 || !S_ISREG(st.st_mode))
+    fail("temporary file '" + temp_ + "' is missing or not a regular file");
+}
+
 void StagedOutput::checkTarget() const {
   const std::string folder = folderOf(fs::path(target_));
   std::error_code ec;
@@ -337,9 +375,92 @@ void StagedOutput::commit() {
   }
 }
 
+namespace {
+
+// "dir/.name.old-PID-N.ext": where the file a rename replaces is kept until every rename is done.
+std::string backupPathFor(const std::string& target) {
+  static std::atomic<unsigned> counter{0};
+  const fs::path t(target);
+  return (fs::path(folderOf(t)) / ("." + t.stem().string() + ".old-" + std::to_string(::getpid()) + "-" +
+                                   std::to_string(counter++) + t.extension().string()))
+      .string();
+}
+
+}  // namespace
+
 void commitAll(const std::vector<StagedOutput*>& outputs) {
+  std::vector<StagedOutput*> pending;
   for (StagedOutput* o : outputs)
-    if (o) o->commit();
+    if (o && !o->committed()) pending.push_back(o);
+  // Every destination is checked before the first rename.
+  for (const StagedOutput* o : pending) o->checkCommit();
+
+  struct Replaced {
+    StagedOutput* output;
+    std::string backup;  // the old file, kept under a hidden name; empty: there was none
+  };
+  std::vector<Replaced> done;
+  // Keeps the file at `target` under a hidden name: a hard link (the target itself is untouched),
+  // or where the file system has none, the file renamed aside. Empty when there is no old file.
+  auto keepOld = [](const std::string& target, bool& movedAside) -> std::string {
+    movedAside = false;
+    struct stat st {};
+    if (::lstat(target.c_str(), &st) != 0) return {};
+    const std::string backup = backupPathFor(target);
+    if (::link(target.c_str(), backup.c_str()) == 0) return backup;
+    if (::rename(target.c_str(), backup.c_str()) == 0) {
+      movedAside = true;
+      return backup;
+    }
+    return "";  // cannot keep it: the commit of this output is refused below
+  };
+
+  g_deferSignals.fetch_add(1, std::memory_order_acq_rel);
+  auto finish = [] {
+    g_deferSignals.fetch_sub(1, std::memory_order_acq_rel);
+    if (const int sig = g_pendingSignal.exchange(0)) ::raise(sig);  // now: removes the temporaries, ends the process
+  };
+  std::string failure;
+  for (StagedOutput* o : pending) {
+    const std::string target = outputTarget(o->path());
+    bool movedAside = false;
+    struct stat st {};
+    const bool hadOld = ::lstat(target.c_str(), &st) == 0;
+    const std::string backup = keepOld(target, movedAside);
+    if (hadOld && backup.empty()) {
+      failure = o->path() + ": cannot keep the old file while the outputs are replaced: " + std::strerror(errno);
+      break;
+    }
+    try {
+      o->commit();
+      done.push_back({o, backup});
+    } catch (const OutputError& e) {
+      failure = e.what();
+      if (movedAside) ::rename(backup.c_str(), target.c_str());
+      else if (!backup.empty()) ::unlink(backup.c_str());
+      break;
+    }
+  }
+  if (failure.empty()) {
+    for (const Replaced& r : done)
+      if (!r.backup.empty()) ::unlink(r.backup.c_str());
+    finish();
+    return;
+  }
+  // Put back what the renames before the failure replaced, newest first.
+  std::string notRestored;
+  for (auto it = done.rbegin(); it != done.rend(); ++it) {
+    const std::string target = outputTarget(it->output->path());
+    const bool ok = it->backup.empty() ? ::unlink(target.c_str()) == 0 : ::rename(it->backup.c_str(), target.c_str()) == 0;
+    if (!ok)
+      notRestored += "; " + it->output->path() + " could not be restored" +
+                     (it->backup.empty() ? std::string() : " (the old file is " + it->backup + ")") + ": " +
+                     std::strerror(errno);
+  }
+  finish();
+  throw OutputError(failure + (done.empty() ? std::string()
+                                            : notRestored.empty() ? "; the outputs replaced before it were put back as they were"
+                                                                  : notRestored));
 }
 
 void writeAtomically(const std::string& path, const std::string& what,

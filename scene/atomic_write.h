@@ -8,9 +8,9 @@
 //   extension, so format-by-extension writers such as OpenImageIO pick the same format). Every
 //   write is checked through flush, fsync and close; only then is the file renamed into place.
 //   A failure leaves the old file untouched and names the path and the system's reason.
-// * Several outputs of one run are staged first and renamed together at the end (StagedOutput),
-//   so a failing side output never costs the main output; nothing the run did not create is ever
-//   removed.
+// * Several outputs of one run are staged first and renamed together at the end (StagedOutput,
+//   commitAll): every output is replaced or none, so a failing side output never costs the main
+//   output; nothing the run did not create is ever removed.
 // * A temporary file is registered for removal on SIGINT, SIGTERM and SIGHUP: the handler unlinks
 //   it (async-signal-safe) and re-raises the signal with its default action, so the exit status is
 //   the conventional one (130, 143, 129).
@@ -70,6 +70,10 @@ class StagedOutput {
   void adoptWritten();
   // Renames the temporary file onto the target. Throws OutputError.
   void commit();
+  // What commit() needs, checked before a run's first rename (commitAll): the folder exists and
+  // is writable, the target is not a folder or another non-regular file, the temporary file is
+  // there. Throws OutputError.
+  void checkCommit() const;
   bool committed() const { return committed_; }
 
   // "PATH: cannot write WHAT: <message>"
@@ -83,8 +87,11 @@ class StagedOutput {
   bool committed_ = false;
 };
 
-// Commits every staged output, in order; throws OutputError on the first that fails (those
-// committed before it stay: each is complete).
+// Commits every staged output, in order, all or none: every destination is checked first
+// (checkCommit), each file a rename replaces is kept under a hidden name (".NAME.old-PID-N.EXT",
+// a hard link) until every rename has succeeded, and on a failure the outputs renamed before it
+// are put back as they were (their old file, or none) before the OutputError is thrown. SIGINT,
+// SIGTERM and SIGHUP wait until it is done.
 void commitAll(const std::vector<StagedOutput*>& outputs);
 
 // A single output: writeFile() then commit().

@@ -248,5 +248,51 @@ TEST_F(OutputFiles, OutputPathsAreCheckedBeforeAnyWork) {
   EXPECT_EQ(read(a), "through the link");
 }
 
+// Issue 31, item 2: the outputs of a run are renamed into place all or none. A destination that
+// became a folder while the run wrote its temporary files is found before the first rename: the
+// old main output stays byte for byte, and neither a temporary nor a backup file is left.
+TEST_F(OutputFiles, EveryOutputIsReplacedOrNone) {
+  const std::string vdb = path("out.vdb"), lightmap = path("lm.exr");
+  put(vdb, "old grids");
+  {
+    StagedOutput a(vdb, "caustics grids"), b(lightmap, "lightmap of floor");
+    a.writeStream([](std::ostream& out) { out << "new grids"; });
+    b.writeStream([](std::ostream& out) { out << "new lightmap"; });
+    fs::create_directory(lightmap);  // while the bake ran
+    std::string message;
+    try {
+      commitAll({&a, &b});
+    } catch (const OutputError& e) {
+      message = e.what();
+    }
+    EXPECT_CONTAINS(message, lightmap + ": cannot write lightmap of floor: a folder of that name exists");
+    EXPECT_EQ(read(vdb), "old grids");
+  }
+  EXPECT_EQ(entries(), (std::set<std::string>{"out.vdb", "lm.exr"}));
+  fs::remove(lightmap);
+
+  // All succeed: both replaced, the old file's hidden backup removed.
+  StagedOutput a(vdb, "caustics grids"), b(lightmap, "lightmap of floor");
+  a.writeStream([](std::ostream& out) { out << "new grids"; });
+  b.writeStream([](std::ostream& out) { out << "new lightmap"; });
+  commitAll({&a, &b});
+  EXPECT_EQ(read(vdb), "new grids");
+  EXPECT_EQ(read(lightmap), "new lightmap");
+  EXPECT_EQ(entries(), (std::set<std::string>{"out.vdb", "lm.exr"}));
+}
+
+// The README: "An output path that is a symbolic link keeps the link and replaces its target", also
+// when the target does not exist yet (a dangling link used to be replaced by a file).
+TEST_F(OutputFiles, ADanglingSymbolicLinkIsKeptAndItsTargetWritten) {
+  fs::create_directory(path("real"));
+  fs::create_symlink("real/grids.nvdb", path("link.nvdb"));
+  EXPECT_EQ(outputTarget(path("link.nvdb")), path("real/grids.nvdb"));
+  EXPECT_NO_THROW(checkOutputPaths({{"--nanovdb", path("link.nvdb")}}));
+  writeStreamAtomically(path("link.nvdb"), "NanoVDB grids", [](std::ostream& out) { out << "nano"; });
+  EXPECT_TRUE(fs::is_symlink(path("link.nvdb")));
+  EXPECT_EQ(read(path("real/grids.nvdb")), "nano");
+  EXPECT_EQ(read(path("link.nvdb")), "nano");
+}
+
 }  // namespace
 }  // namespace caustic
