@@ -143,10 +143,14 @@ int main(int argc, char** argv) {
         throw caustic::InputError("--light-image: the picture must be a .png file, got '" + picturePath + "'");
       outputs.push_back({"--light-image", picturePath});
     }
-    const std::vector<std::string> inputs{scenePath, overrides.settingsPath};
+    std::vector<std::string> inputs{scenePath, overrides.settingsPath};
     caustic::checkOutputPaths(outputs, inputs);
     caustic::Scene scene = caustic::loadSceneFile(scenePath, "caustic-bake");
     caustic::applyBakeOverrides(scene, overrides);
+    // Every file the scene read (meshes, glTF buffers and images, density grids) is an input too:
+    // checked before any work, as the scene and settings files were above.
+    inputs = scene.inputFiles;
+    caustic::checkOutputPaths(outputs, inputs);
     if (tolerance >= 0.0) scene.bake.tolerance = tolerance;
     if (wavelengths > 0) scene.bake.wavelengthSamples = wavelengths;
     if (noSpread) scene.bake.spreadWavelengths = false;

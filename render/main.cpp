@@ -119,6 +119,10 @@ int run(const Args& a) {
   if (!a.pngPath.empty()) outputs.push_back({"--png", a.pngPath});
   checkOutputPaths(outputs, {a.scenePath, a.noCaustics ? std::string() : a.causticsPath});
   Scene scene = loadSceneFile(a.scenePath, "caustic-render");
+  // And against every file the scene read (meshes, glTF buffers and images, density grids).
+  std::vector<std::string> inputs = scene.inputFiles;
+  if (!a.noCaustics) inputs.push_back(a.causticsPath);
+  checkOutputPaths(outputs, inputs);
   applyImageSize(a, scene.camera);
   if (a.exposureGiven) scene.render.exposure = a.exposure;
 

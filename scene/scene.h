@@ -262,6 +262,10 @@ struct RenderSettings {
 
 struct Scene {
   std::string sourcePath;  // the file it was loaded from, for messages
+  // Every file the loaders read for this scene (the scene file, OBJ meshes, glTF buffers and images,
+  // density grids, a --settings file), as they were opened: no output may name one of them
+  // (checkOutputPaths, scene/atomic_write.h).
+  std::vector<std::string> inputFiles;
   std::vector<Light> lights;
   std::vector<Material> materials;
   std::vector<Shape> shapes;

@@ -44,6 +44,7 @@ void applyBakeOverrides(Scene& scene, const BakeOverrides& overrides) {
   std::string where;
   if (!overrides.settingsPath.empty()) {
     scene.bake = loadBakeSettings(overrides.settingsPath);
+    scene.inputFiles.push_back(overrides.settingsPath);
     scene.bakeSettingsFromScene = false;
     where = overrides.settingsPath + ": /voxel_size";
   }

@@ -652,6 +652,7 @@ struct ShapeContext {
   const std::map<std::string, int>& mediumIndex;
   const std::vector<Material>& materials;
   fs::path baseDir;  // mesh files are relative to the scene file's folder
+  std::vector<std::string>* inputFiles;  // each mesh file read is added
 };
 
 const std::vector<std::string> kShapeTypes = {"sphere", "disk", "quad", "box", "mesh"};
@@ -740,6 +741,7 @@ Shape parseShape(const Value& v, std::size_t index, const ShapeContext& context)
     fs::path resolved = fs::absolute(context.baseDir / name, ec);
     if (ec) resolved = context.baseDir / name;
     resolved = resolved.lexically_normal();
+    context.inputFiles->push_back(resolved.string());
     try {
       shape.mesh = loadObjMesh(resolved.string());
     } catch (const MeshError& e) {
@@ -1155,13 +1157,14 @@ Scene buildScene(const Json& doc, const JsonReader& reader, const fs::path& base
       if (!inserted)
         media[i]["name"].expected("a medium name not used before",
                                   "\"" + m.name + "\" (already the name of /media/" + std::to_string(it->second) + ")");
+      if (m.density) scene.inputFiles.push_back(m.density->source());
       scene.media.push_back(std::move(m));
     }
   }
   if (const Value medium = root["medium"]; medium.present()) scene.sceneMedium = lookupMedium(medium, mediumIndex);
 
   if (const Value shapes = root["shapes"]; shapes.present()) {
-    const ShapeContext context{materialIndex, mediumIndex, scene.materials, baseDir};
+    const ShapeContext context{materialIndex, mediumIndex, scene.materials, baseDir, &scene.inputFiles};
     const std::size_t count = shapes.array("an array of shapes");
     for (std::size_t i = 0; i < count; ++i) scene.shapes.push_back(parseShape(shapes[i], i, context));
   }
@@ -1181,6 +1184,7 @@ Scene parseScene(const std::string& text, const std::string& sourceName) {
   const fs::path folder = fs::path(sourceName).parent_path();
   Scene scene = buildScene(doc, reader, folder.empty() ? fs::path(".") : folder);
   scene.sourcePath = sourceName;
+  scene.inputFiles.insert(scene.inputFiles.begin(), sourceName);
   return scene;
 }
 
