@@ -114,7 +114,9 @@ int main(int argc, char** argv) {
   app.add_option("--lightmap-resolution", lightmapResolution, "texels per lightmap edge (default 512)")
       ->check(CLI::Range(1, caustic::bake::kMaxLightmapResolution));
   app.add_flag("-q,--quiet", options.quiet, "no progress line and no summary");
-  app.add_option("--threads", options.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
+  // A plain range: CLI::NonNegativeNumber's message prints its upper end, the largest double, in
+  // 309 digits.
+  app.add_option("--threads", options.threads, "worker threads (0: all cores; at most 4096)")->check(CLI::Range(0, 4096));
   app.footer("Exit status: 0 on success, 1 for bad input (options, scene, meshes, output paths), 2 when the bake "
              "cannot finish (a memory estimate or the working set over bake.memory_limit_gib, an output that cannot "
              "be written: existing files are left untouched), 128 + N when killed by signal N.");

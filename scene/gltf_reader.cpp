@@ -11,22 +11,97 @@
 #include <cstring>
 #include <fstream>
 
+#include <sys/stat.h>
+
 namespace caustic::gltf {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string percentDecoded(const std::string& uri) {
+// The uri as tinygltf decodes it before opening the file (dlib::urldecode in tiny_gltf.h: '+' is a
+// space, "%XY" a byte, a non-hex digit counting as 0), so that the checks here look at the file
+// tinygltf reads.
+unsigned char hexDigit(unsigned char c) {
+  if (c >= '0' && c <= '9') return static_cast<unsigned char>(c - '0');
+  if (c >= 'a' && c <= 'f') return static_cast<unsigned char>(c - 'a' + 10);
+  if (c >= 'A' && c <= 'F') return static_cast<unsigned char>(c - 'A' + 10);
+  return 0;
+}
+
+std::string uriDecoded(const std::string& uri) {
   std::string out;
   for (std::size_t i = 0; i < uri.size(); ++i) {
-    if (uri[i] == '%' && i + 2 < uri.size() && std::isxdigit(static_cast<unsigned char>(uri[i + 1])) &&
-        std::isxdigit(static_cast<unsigned char>(uri[i + 2]))) {
-      out += char(std::stoi(uri.substr(i + 1, 2), nullptr, 16));
+    if (uri[i] == '+') {
+      out += ' ';
+    } else if (uri[i] == '%' && uri.size() > i + 2) {
+      out += char((hexDigit(static_cast<unsigned char>(uri[i + 1])) << 4) | hexDigit(static_cast<unsigned char>(uri[i + 2])));
       i += 2;
     } else {
       out += uri[i];
     }
   }
+  return out;
+}
+
+// tinygltf's JoinPath.
+std::string joinPath(const std::string& folder, const std::string& name) {
+  if (folder.empty()) return name;
+  return folder.back() == '/' ? folder + name : folder + "/" + name;
+}
+
+// "~" and "/" in a JSON pointer token (RFC 6901).
+std::string pointerToken(const std::string& key) {
+  std::string out;
+  for (char c : key) out += c == '~' ? std::string("~0") : c == '/' ? std::string("~1") : std::string(1, c);
+  return out;
+}
+
+// Refuses arrays and objects nested deeper than kMaxGltfNestingDepth, naming the JSON pointer of
+// the first value too deep. A lexical scan: it needs no valid JSON (malformed text is left to
+// tinygltf's parser, which stops at the error) and no recursion.
+void checkNestingDepth(const std::string& text, const GltfReader& reader) {
+  struct Frame {
+    bool array;
+    std::size_t index = 0;
+    std::string key;
+  };
+  std::vector<Frame> frames;
+  bool expectKey = false;
+  const auto pointer = [&frames] {
+    std::string p;
+    for (const Frame& f : frames) p += "/" + (f.array ? std::to_string(f.index) : pointerToken(f.key));
+    return p.empty() ? std::string("/") : p;
+  };
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '"') {
+      std::string token;
+      for (++i; i < text.size() && text[i] != '"'; ++i) {
+        if (text[i] == '\\' && i + 1 < text.size()) ++i;
+        if (token.size() < 200) token += text[i];
+      }
+      if (expectKey && !frames.empty() && !frames.back().array) frames.back().key = token;
+    } else if (c == '{' || c == '[') {
+      if (frames.size() >= kMaxGltfNestingDepth)
+        reader.fail(pointer(), "arrays and objects nested deeper than " + std::to_string(kMaxGltfNestingDepth) +
+                                   " levels (glTF itself needs at most 8; extras are held to the same limit)");
+      frames.push_back({c == '[', 0, {}});
+      expectKey = c == '{';
+    } else if (c == '}' || c == ']') {
+      if (!frames.empty()) frames.pop_back();
+      expectKey = false;
+    } else if (c == ',') {
+      if (!frames.empty() && frames.back().array) ++frames.back().index;
+      expectKey = !frames.empty() && !frames.back().array;
+    } else if (c == ':') {
+      expectKey = false;
+    }
+  }
+}
+
+std::string listOf(const std::set<std::string>& names) {
+  std::string out;
+  for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
   return out;
 }
 
@@ -46,18 +121,42 @@ std::string jsonText(const std::string& bytes, bool binary) {
 
 // Checks made on the JSON itself before tinygltf loads the file, where tinygltf's messages would
 // not name the place (declared in gltf_reader.h).
-void precheckJson(const std::string& text, const fs::path& baseDir, const GltfReader& reader) {
+ExternalFiles precheckJson(const std::string& text, const fs::path& baseDir, const GltfReader& reader) {
+  ExternalFiles files;
+  checkNestingDepth(text, reader);
   const nlohmann::json doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (doc.is_discarded() || !doc.is_object()) return;  // tinygltf says what is wrong
+  if (doc.is_discarded() || !doc.is_object()) return files;  // tinygltf says what is wrong
   if (auto it = doc.find("extensionsRequired"); it != doc.end() && it->is_array()) {
     for (std::size_t i = 0; i < it->size(); ++i) {
       const auto& name = (*it)[i];
       if (name.is_string() && !kSupportedExtensions.count(name.get<std::string>()))
         reader.fail("/extensionsRequired/" + std::to_string(i),
-                    "the file requires the extension " + name.dump() + ", which is not supported (supported: "
-                    "KHR_lights_punctual, KHR_materials_transmission, KHR_materials_ior)");
+                    "the file requires the extension " + name.dump() + ", which is not supported (supported: " +
+                        listOf(kSupportedExtensions) + ")");
     }
   }
+  // Sizes, offsets and counts must be integers in [0, 2^64): tinygltf takes a negative number, a
+  // fraction or 2^64 and beyond (which the JSON parser holds as a double) for an absent optional
+  // member, so a "byteOffset" of 2^64 would silently read from byte 0.
+  const auto checkUnsigned = [&](const char* array, std::initializer_list<const char*> keys) {
+    const auto it = doc.find(array);
+    if (it == doc.end() || !it->is_array()) return;
+    for (std::size_t i = 0; i < it->size(); ++i) {
+      const auto& item = (*it)[i];
+      if (!item.is_object()) continue;
+      for (const char* key : keys) {
+        const auto v = item.find(key);
+        if (v == item.end() || v->is_number_unsigned() || (v->is_number_integer() && v->get<long long>() >= 0)) continue;
+        std::string got = v->dump();
+        if (got.size() > 40) got = got.substr(0, 40) + "...";
+        reader.fail(std::string("/") + array + "/" + std::to_string(i) + "/" + key,
+                    "expected an integer in [0, 2^64), got " + got);
+      }
+    }
+  };
+  checkUnsigned("accessors", {"bufferView", "byteOffset", "count"});
+  checkUnsigned("bufferViews", {"buffer", "byteOffset", "byteLength", "byteStride"});
+  checkUnsigned("buffers", {"byteLength"});
   // tinygltf refuses an out-of-range index accessor (or its buffer view) with a message that names
   // neither the primitive nor the accessor.
   const auto array = [&](const char* key) -> const nlohmann::json* {
@@ -90,6 +189,7 @@ void precheckJson(const std::string& text, const fs::path& baseDir, const GltfRe
                         std::to_string(m) + "/primitives/" + std::to_string(p));
     }
   }
+  const std::string folder = baseDir.string();
   if (auto it = doc.find("buffers"); it != doc.end() && it->is_array()) {
     for (std::size_t i = 0; i < it->size(); ++i) {
       const auto& buffer = (*it)[i];
@@ -98,19 +198,80 @@ void precheckJson(const std::string& text, const fs::path& baseDir, const GltfRe
       if (uri == buffer.end() || !uri->is_string()) continue;
       const std::string u = uri->get<std::string>();
       if (u.rfind("data:", 0) == 0) continue;
-      const fs::path file = baseDir / percentDecoded(u);
-      std::ifstream in(file, std::ios::binary);
-      if (!in)
-        reader.fail("/buffers/" + std::to_string(i) + "/uri",
-                    "cannot open buffer file '" + file.string() + "': " + std::strerror(errno));
-      std::error_code ec;
-      const auto size = fs::file_size(file, ec);
-      if (!ec && size > kMaxGltfFileBytes)
-        reader.fail("/buffers/" + std::to_string(i) + "/uri",
-                    "buffer file '" + file.string() + "' is " + describeBytes(size) + ", over the limit of " +
-                        describeBytes(kMaxGltfFileBytes));
+      const std::string file = joinPath(folder, uriDecoded(u));
+      const std::string at = "/buffers/" + std::to_string(i) + "/uri";
+      // stat, never open: opening a FIFO blocks until someone writes to it.
+      struct stat st {};
+      if (::stat(file.c_str(), &st) != 0)
+        reader.fail(at, "cannot open buffer file '" + file + "': " + std::strerror(errno));
+      if (S_ISDIR(st.st_mode)) reader.fail(at, "buffer file '" + file + "' is a folder, not a file");
+      if (!S_ISREG(st.st_mode))
+        reader.fail(at, "buffer file '" + file +
+                            "' is not a regular file (a FIFO, a device or a socket); only regular files are read");
+      if (std::uintmax_t(st.st_size) > kMaxGltfFileBytes)
+        reader.fail(at, "buffer file '" + file + "' is " + describeBytes(std::uintmax_t(st.st_size)) +
+                            ", over the limit of " + describeBytes(kMaxGltfFileBytes));
+      files.buffers.push_back(file);
     }
   }
+  if (auto it = doc.find("images"); it != doc.end() && it->is_array()) {
+    for (const auto& image : *it) {
+      if (!image.is_object()) continue;
+      const auto uri = image.find("uri");
+      if (uri == image.end() || !uri->is_string()) continue;
+      const std::string u = uri->get<std::string>();
+      if (u.rfind("data:", 0) == 0) continue;
+      files.images.push_back(joinPath(folder, uriDecoded(u)));
+    }
+  }
+  return files;
+}
+
+namespace {
+
+// The buffer files the precheck accepted, as tinygltf names them (the file's folder joined with
+// the decoded uri: the precheck made sure they are there, so tinygltf does not look in ".").
+struct FileSystem {
+  std::set<std::string> buffers;
+};
+
+bool fileExists(const std::string& path, void*) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0;
+}
+
+std::string expandFilePath(const std::string& path, void*) { return path; }  // no "~" or $VAR expansion
+
+bool readWholeFile(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
+  const FileSystem& fsys = *static_cast<const FileSystem*>(user);
+  if (!fsys.buffers.count(path)) {
+    // Not a buffer, so an image (in the file's folder or, where it is not there, in "."): never
+    // read, textures are ignored and the image loader skips it.
+    out->assign(1, 0);
+    return true;
+  }
+  try {
+    const std::string bytes = readInputFile(path, kMaxGltfFileBytes, "glTF buffers");
+    out->assign(bytes.begin(), bytes.end());
+    return true;
+  } catch (const InputFileError& e) {
+    if (err) *err = e.what();
+    return false;
+  }
+}
+
+bool refuseWrite(std::string* err, const std::string&, const std::vector<unsigned char>&, void*) {
+  if (err) *err = "writing is not supported";
+  return false;
+}
+
+}  // namespace
+
+tinygltf::FsCallbacks fileSystemCallbacks(const ExternalFiles& files) {
+  // Kept per thread until the next load on that thread (the callbacks only get a pointer).
+  thread_local FileSystem fsys;
+  fsys.buffers = std::set<std::string>(files.buffers.begin(), files.buffers.end());
+  return tinygltf::FsCallbacks{fileExists, expandFilePath, readWholeFile, refuseWrite, &fsys};
 }
 
 namespace {
@@ -209,15 +370,25 @@ class AccessorReader {
     if (stride < elementBytes)
       reader_.fail(viewAt + "/byteStride", "a stride of " + std::to_string(stride) + " bytes is less than an element (" +
                                                std::to_string(elementBytes) + " bytes)");
-    // Everything in 64-bit sizes: count and offsets are bounded by the buffer sizes checked here.
-    const uint64_t last = uint64_t(a.byteOffset) + uint64_t(stride) * (uint64_t(a.count) - 1) + elementBytes;
-    if (a.count > data.size() || last > uint64_t(view.byteLength))
-      reader_.fail(at, std::to_string(a.count) + " elements from byte " + std::to_string(a.byteOffset) +
-                           " do not fit in the buffer view's " + std::to_string(view.byteLength) + " bytes");
-    if (uint64_t(view.byteOffset) + uint64_t(view.byteLength) > data.size())
-      reader_.fail(viewAt, "the view (" + std::to_string(view.byteLength) + " bytes from byte " +
-                               std::to_string(view.byteOffset) + ") does not fit in buffer " + std::to_string(view.buffer) +
-                               " (" + std::to_string(data.size()) + " bytes)");
+    // Overflow-checked throughout (offsets and counts are 64-bit numbers from the file, up to
+    // 2^64 - 1): every comparison is of the form "offset > size || length > size - offset".
+    const uint64_t bufferBytes = data.size();
+    if (uint64_t(view.byteOffset) > bufferBytes)
+      reader_.fail(viewAt + "/byteOffset", "byte " + std::to_string(view.byteOffset) + " is past the end of buffer " +
+                                               std::to_string(view.buffer) + " (" + std::to_string(bufferBytes) + " bytes)");
+    if (uint64_t(view.byteLength) > bufferBytes - uint64_t(view.byteOffset))
+      reader_.fail(viewAt + "/byteLength", "the view (" + std::to_string(view.byteLength) + " bytes from byte " +
+                                               std::to_string(view.byteOffset) + ") does not fit in buffer " +
+                                               std::to_string(view.buffer) + " (" + std::to_string(bufferBytes) + " bytes)");
+    const uint64_t viewBytes = view.byteLength;
+    if (uint64_t(a.byteOffset) > viewBytes || uint64_t(elementBytes) > viewBytes - uint64_t(a.byteOffset))
+      reader_.fail(at + "/byteOffset", "an element at byte " + std::to_string(a.byteOffset) +
+                                           " does not fit in the buffer view's " + std::to_string(viewBytes) + " bytes");
+    // The last element starts (count - 1) strides after the first, and must end inside the view.
+    const uint64_t room = viewBytes - uint64_t(a.byteOffset) - uint64_t(elementBytes);
+    if (uint64_t(a.count) - 1 > room / uint64_t(stride))
+      reader_.fail(at + "/count", std::to_string(a.count) + " elements from byte " + std::to_string(a.byteOffset) +
+                                      " do not fit in the buffer view's " + std::to_string(viewBytes) + " bytes");
     return {data.data() + view.byteOffset + a.byteOffset, stride};
   }
 

@@ -45,10 +45,29 @@ class GltfReader {
 // it cannot be found.
 std::string jsonText(const std::string& bytes, bool binary);
 
-// Checks made on the JSON itself before tinygltf loads the file: extensionsRequired, the index
-// accessors of primitives and their buffer views, external buffer files that cannot be read or
-// are over kMaxGltfFileBytes. Malformed JSON is left to tinygltf to report.
-void precheckJson(const std::string& text, const std::filesystem::path& baseDir, const GltfReader& reader);
+// The external files a glTF names (glTF 2.0 spec 3.6.1 "Buffers", 3.8.2 "Images"), as tinygltf
+// opens them: the file's folder joined with the uri, percent-decoded as tinygltf decodes it.
+struct ExternalFiles {
+  std::vector<std::string> buffers;
+  std::vector<std::string> images;
+};
+
+// Arrays and objects nested deeper than this are refused before tinygltf reads the JSON (its
+// recursive conversion of extras overflows the stack at some 10^5 levels); the scene and settings
+// files have the same limit (scene_json.cpp).
+inline constexpr std::size_t kMaxGltfNestingDepth = 64;
+
+// Checks made on the JSON itself before tinygltf loads the file: the nesting depth,
+// extensionsRequired, the index accessors of primitives and their buffer views, external buffer
+// files that are missing, not regular files (a folder, a FIFO, a device) or over
+// kMaxGltfFileBytes. Malformed JSON is left to tinygltf to report. Returns the external files.
+ExternalFiles precheckJson(const std::string& text, const std::filesystem::path& baseDir, const GltfReader& reader);
+
+// tinygltf's file-system callbacks for a file whose external files are `files` (which must outlive
+// the load): whether a file exists is asked with stat, never by opening it (a FIFO would block);
+// buffers are read with readInputFile (regular files only, at most kMaxGltfFileBytes); images are
+// never read (textures are ignored): tinygltf is handed one placeholder byte for each.
+tinygltf::FsCallbacks fileSystemCallbacks(const ExternalFiles& files);
 
 // A float VEC3 accessor (POSITION, NORMAL), every component finite; `usedAt` is the pointer of
 // the reference to it.

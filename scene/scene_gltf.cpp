@@ -19,7 +19,7 @@
 //       cone angles as given), directional lights (lux / 683 = W/m^2), spot and directional
 //       shining along the node's -Z;
 //   the first camera met walking the scene's nodes [3.10] -> the render camera (perspective only).
-// Refused with "FILE: /json/pointer: ...": extensionsRequired other than the three above, other
+// Refused with "FILE: /json/pointer: ...": extensionsRequired other than the five above, other
 // primitive modes, accessors that are sparse, out of range, of the wrong type or non-finite,
 // buffer files that cannot be read, node graphs that are not trees, a scene without a triangle
 // or a light. Everything else that changes the look (textures, emission, alpha, partial
@@ -503,7 +503,8 @@ class SceneBuilder {
   bool cameraFound_ = false;
 };
 
-// Images are never used (textures are ignored): accept them without decoding.
+// Images are never used (textures are ignored): accept them without decoding (and, for files,
+// without reading them: gltf::fileSystemCallbacks hands tinygltf a placeholder byte).
 bool skipImage(tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int, void*) {
   return true;
 }
@@ -535,10 +536,11 @@ Scene parseGltfScene(const std::string& bytes, const std::string& sourceName, st
   const bool binary = bytes.size() >= 4 && bytes.compare(0, 4, "glTF") == 0;
   if (bytes.size() > std::numeric_limits<unsigned int>::max())
     throw InputError(sourceName + ": the file is too large for tinygltf (4 GiB)");
-  gltf::precheckJson(gltf::jsonText(bytes, binary), baseDir, reader);
+  const gltf::ExternalFiles external = gltf::precheckJson(gltf::jsonText(bytes, binary), baseDir, reader);
 
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(skipImage, nullptr);
+  loader.SetFsCallbacks(gltf::fileSystemCallbacks(external));
   tinygltf::Model model;
   std::string err, warn;
   const bool ok = binary ? loader.LoadBinaryFromMemory(&model, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
@@ -551,6 +553,9 @@ Scene parseGltfScene(const std::string& bytes, const std::string& sourceName, st
 
   Scene scene = SceneBuilder(model, reader).build();
   scene.sourcePath = sourceName;
+  scene.inputFiles = {sourceName};
+  for (const auto* files : {&external.buffers, &external.images})
+    scene.inputFiles.insert(scene.inputFiles.end(), files->begin(), files->end());
   scene.bake = defaultBakeSettings(scene.geometryBounds());
   scene.bakeSettingsFromScene = false;
   return scene;

@@ -15,7 +15,13 @@
 
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <thread>
 
 #include <cmath>
 #include <filesystem>
@@ -317,7 +323,7 @@ TEST(GltfErrors, NameTheFileAndTheJsonPointer) {
                   "/extensions/KHR_lights_punctual/lights/0/type: expected \"point\", \"spot\" or \"directional\", got \"area\"");
   EXPECT_CONTAINS(errorOf(twinWith("\"attributes\": {\"POSITION\": 1}", "\"attributes\": {\"POSITION\": 7}")),
                   "bad.gltf: /meshes/1/primitives/0/attributes/POSITION: accessor index 7 is out of range");
-  EXPECT_CONTAINS(errorOf(twinWith("\"count\": 6", "\"count\": 60")), "bad.gltf: /accessors/2: 60 elements");
+  EXPECT_CONTAINS(errorOf(twinWith("\"count\": 6", "\"count\": 60")), "bad.gltf: /accessors/2/count: 60 elements");
   EXPECT_CONTAINS(errorOf(twinWith("\"indices\": 2, \"material\": 1}", "\"indices\": 9, \"material\": 1}")),
                   "bad.gltf: /meshes/1/primitives/0/indices: accessor index 9 is out of range");
   EXPECT_CONTAINS(errorOf(twinWith("\"indices\": 2, \"material\": 1}", "\"indices\": 9, \"material\": 1}")),
@@ -358,6 +364,121 @@ TEST(GltfErrors, SettingsFileAndVoxelSizeOverrideTheDefaults) {
   } catch (const InputError& e) {
     EXPECT_CONTAINS(e.what(), settings.string() + ": /max_specular_event: unknown key \"max_specular_event\"");
   }
+  fs::remove_all(dir);
+}
+
+// Issue 31, item 3: offsets near 2^64 used to wrap around in the bound checks: 2^64 - 12000 read
+// before the buffer (SIGSEGV), 2^64 - 1 and a buffer view's 2^64 - 16 baked wrong geometry. Each is
+// refused naming the member.
+TEST(GltfErrors, OffsetsThatWrapAroundAreRefused) {
+  const std::string position0 = "{\"bufferView\": 0, \"componentType\": 5126, \"count\": 4,";
+  auto accessorWith = [&](const std::string& members) {
+    return twinWith(position0, "{\"bufferView\": 0, " + members + "\"componentType\": 5126, \"count\": 4,");
+  };
+  EXPECT_CONTAINS(errorOf(twinWith(position0, "{\"bufferView\": 0, \"byteOffset\": 18446744073709539616, \"componentType\": "
+                                              "5126, \"count\": 1000,")),
+                  "bad.gltf: /accessors/0/byteOffset: an element at byte 18446744073709539616 does not fit in the buffer "
+                  "view's 48 bytes");
+  EXPECT_CONTAINS(errorOf(accessorWith("\"byteOffset\": 18446744073709551615, ")), "bad.gltf: /accessors/0/byteOffset:");
+  EXPECT_CONTAINS(errorOf(accessorWith("\"byteOffset\": 40, ")), "bad.gltf: /accessors/0/byteOffset:");
+  EXPECT_CONTAINS(errorOf(accessorWith("\"byteOffset\": 4, ")), "bad.gltf: /accessors/0/count: 4 elements from byte 4");
+  EXPECT_CONTAINS(errorOf(twinWith("{\"buffer\": 0, \"byteOffset\": 0, \"byteLength\": 48}",
+                                   "{\"buffer\": 0, \"byteOffset\": 18446744073709551600, \"byteLength\": 48}")),
+                  "bad.gltf: /bufferViews/0/byteOffset: byte 18446744073709551600 is past the end of buffer 0 (108 bytes)");
+  EXPECT_CONTAINS(errorOf(twinWith("{\"buffer\": 0, \"byteOffset\": 0, \"byteLength\": 48}",
+                                   "{\"buffer\": 0, \"byteOffset\": 96, \"byteLength\": 18446744073709551600}")),
+                  "bad.gltf: /bufferViews/0/byteLength: the view (18446744073709551600 bytes from byte 96) does not fit");
+  // tinygltf takes 2^64 and beyond (a double to the JSON parser), a negative number or a fraction
+  // for an absent byteOffset, that is 0: refused before it.
+  EXPECT_CONTAINS(errorOf(accessorWith("\"byteOffset\": 18446744073709551616, ")),
+                  "bad.gltf: /accessors/0/byteOffset: expected an integer in [0, 2^64), got 1.8446744073709552e+19");
+  EXPECT_CONTAINS(errorOf(accessorWith("\"byteOffset\": -12, ")), "bad.gltf: /accessors/0/byteOffset: expected an integer in [0, 2^64), got -12");
+  EXPECT_CONTAINS(errorOf(twinWith("{\"buffer\": 0, \"byteOffset\": 0, \"byteLength\": 48}", "{\"buffer\": 0, \"byteOffset\": 0.5, \"byteLength\": 48}")),
+                  "bad.gltf: /bufferViews/0/byteOffset: expected an integer in [0, 2^64), got 0.5");
+  // Offsets that fit still load.
+  EXPECT_EQ(errorOf(twinGltf()), "");
+}
+
+// Issue 31, item 4: 10^5 nested arrays in asset.extras crashed tinygltf (stack overflow); the
+// glTF JSON (and a .glb's JSON chunk) is held to the scene file's 64 levels.
+TEST(GltfErrors, DeepNestingIsRefusedBeforeTinygltf) {
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  const std::string gltf = twinWith("\"asset\": {\"version\": \"2.0\"}", "\"asset\": {\"version\": \"2.0\", \"extras\": " + deep + "}");
+  const std::string message = errorOf(gltf);
+  EXPECT_CONTAINS(message, "bad.gltf: /asset/extras/0/0/0/");
+  EXPECT_CONTAINS(message, ": arrays and objects nested deeper than 64 levels");
+  EXPECT_CONTAINS(errorOf(test::glb(gltf, ""), "bad.glb"), "bad.glb: /asset/extras/0/0/0/");
+  // 64 levels in all are accepted (the document, asset and 62 arrays, extras the first of them).
+  const std::string fits = std::string(62, '[') + std::string(62, ']');
+  EXPECT_EQ(errorOf(twinWith("\"asset\": {\"version\": \"2.0\"}", "\"asset\": {\"version\": \"2.0\", \"extras\": " + fits + "}")), "");
+  const std::string over = std::string(63, '[') + std::string(63, ']');
+  EXPECT_CONTAINS(errorOf(twinWith("\"asset\": {\"version\": \"2.0\"}", "\"asset\": {\"version\": \"2.0\", \"extras\": " + over + "}")),
+                  "nested deeper than 64 levels");
+}
+
+TEST(GltfErrors, TheUnsupportedExtensionMessageListsEverySupportedOne) {
+  const std::string message =
+      errorOf(twinWith("\"extensionsUsed\"", "\"extensionsRequired\": [\"KHR_texture_basisu\"], \"extensionsUsed\""));
+  for (const char* e : {"KHR_lights_punctual", "KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_volume",
+                        "KHR_materials_dispersion"})
+    EXPECT_CONTAINS(message, e);
+}
+
+// Issue 31, items 7 and 8: external files. A buffer that is a FIFO or a folder is refused naming
+// the file and /buffers/i/uri (a FIFO used to hang, a folder gave "out of memory"); an image file
+// is never opened (textures are ignored): a FIFO there does not block, a huge file is not read.
+// Every external file is in Scene::inputFiles (outputs may not overwrite them).
+TEST(GltfErrors, ExternalFilesAreStatedNotOpened) {
+  const fs::path dir = fs::temp_directory_path() / ("caustic_gltf_external_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string bin = test::quadBuffer(kTwinQuads);
+  std::ofstream(dir / "scene.bin", std::ios::binary) << bin;
+  const std::string withFile = twinWith(test::dataUri(bin), "\"scene.bin\"");
+  const std::string withImage =
+      withFile.substr(0, withFile.size() - 1) + ", \"images\": [{\"uri\": \"tex%20fifo.png\"}, {\"uri\": \"huge.png\"}]}";
+  ASSERT_EQ(::mkfifo((dir / "tex fifo.png").c_str(), 0600), 0);
+  {
+    std::ofstream huge(dir / "huge.png", std::ios::binary);
+    huge.seekp((std::streamoff(3) << 30) - 1);  // 3 GiB, sparse
+    huge.put('\0');
+  }
+  // Whoever opens the FIFO for reading is let go after a while (so a regression fails, not hangs).
+  std::atomic<bool> done{false}, opened{false};
+  std::thread watchdog([&] {
+    for (int i = 0; i < 300 && !done; ++i) {
+      const int fd = ::open((dir / "tex fifo.png").c_str(), O_WRONLY | O_NONBLOCK);
+      if (fd >= 0) {
+        opened = true;
+        ::close(fd);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+  const std::string gltfPath = (dir / "scene.gltf").string();
+  std::ofstream(gltfPath) << withImage;
+  std::string error;
+  Scene scene;
+  try {
+    scene = loadGltfScene(gltfPath);
+  } catch (const InputError& e) {
+    error = e.what();
+  }
+  done = true;
+  watchdog.join();
+  EXPECT_EQ(error, "");
+  EXPECT_FALSE(opened) << "the image FIFO was opened";
+  EXPECT_EQ(scene.inputFiles, (std::vector<std::string>{gltfPath, (dir / "scene.bin").string(), (dir / "tex fifo.png").string(),
+                                                        (dir / "huge.png").string()}));
+
+  // Buffers: a FIFO, a folder.
+  fs::remove(dir / "scene.bin");
+  ASSERT_EQ(::mkfifo((dir / "scene.bin").c_str(), 0600), 0);
+  EXPECT_CONTAINS(errorOf(withFile, gltfPath), gltfPath + ": /buffers/0/uri: buffer file '" + (dir / "scene.bin").string() +
+                                                   "' is not a regular file (a FIFO, a device or a socket)");
+  fs::remove(dir / "scene.bin");
+  fs::create_directory(dir / "scene.bin");
+  EXPECT_CONTAINS(errorOf(withFile, gltfPath), gltfPath + ": /buffers/0/uri: buffer file '" + (dir / "scene.bin").string() +
+                                                   "' is a folder, not a file");
   fs::remove_all(dir);
 }
 
