@@ -5,6 +5,7 @@
 #include "scene/caustic_grids.h"
 #include "scene/scene.h"
 #include "scene/errors.h"
+#include "scene/vdb_file_check.h"
 
 #include <openvdb/io/File.h>
 #include <openvdb/tools/Interpolation.h>
@@ -96,11 +97,12 @@ bool finite3(const openvdb::Vec3f& v) {
 
 CausticLookup::CausticLookup(const std::string& path) : sourceName_(path) {
   initializeOpenVdbOnce();
+  checkVdbFile(path, "caustics file");  // a FIFO, a truncated file: refused before OpenVDB reads it
   openvdb::io::File file(path);
   try {
     file.open(/*delayLoad=*/false);
   } catch (const std::exception& e) {
-    throw InputError(path + ": cannot open caustics file: " + e.what());
+    throw InputError(path + ": cannot open caustics file: " + oneLine(e.what()));
   }
   try {
     // Each grid is read through its own handle of the file, fluence_rgb on this thread and the

@@ -2,11 +2,14 @@
 #include "density_field.h"
 
 #include "errors.h"
+#include "vdb_file_check.h"
 
 #include <openvdb/tools/Interpolation.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 namespace caustic {
 
@@ -28,7 +31,22 @@ DensityField::DensityField(openvdb::FloatGrid::Ptr grid, const Mat4& objectToWor
     voxelSize_ = std::max(voxelSize_, step.length());
   }
   float lo = 0.0f, hi = 0.0f;
-  for (auto it = grid_->cbeginValueOn(); it; ++it) hi = std::max(hi, *it), lo = std::min(lo, *it);
+  // FNV-1a over each voxel's coordinates and value bits, one 64-bit word at a time.
+  uint64_t h = 0xcbf29ce484222325ull;
+  const auto mix = [&h](uint64_t word) { h = (h ^ word) * 0x100000001b3ull; };
+  for (auto it = grid_->cbeginValueOn(); it; ++it) {
+    hi = std::max(hi, *it), lo = std::min(lo, *it);
+    const openvdb::Coord c = it.getCoord();
+    uint32_t bits = 0;
+    const float value = *it == 0.0f ? 0.0f : *it;  // -0 and +0 are the same density
+    std::memcpy(&bits, &value, 4);
+    mix((uint64_t(uint32_t(c.x())) << 32) | uint32_t(c.y()));
+    mix((uint64_t(uint32_t(c.z())) << 32) | bits);
+  }
+  uint64_t scaleBits = 0;
+  std::memcpy(&scaleBits, &scale_, 8);
+  mix(scaleBits);
+  valuesHash_ = h;
   maxDensity_ = double(hi) * scale_;
   master_ = std::make_unique<Intersector>(*grid_);
 }
@@ -92,6 +110,7 @@ void DensityField::tabulate(const Vec3& origin, const Vec3& dir, double length, 
 
 openvdb::FloatGrid::Ptr readDensityGrid(const std::string& path, const std::string& gridName) {
   openvdb::initialize();
+  checkVdbFile(path, "density grid file");  // a FIFO, a truncated file: refused before OpenVDB reads it
   try {
     openvdb::io::File file(path);
     file.open();
@@ -105,6 +124,9 @@ openvdb::FloatGrid::Ptr readDensityGrid(const std::string& path, const std::stri
     file.close();
     auto grid = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
     if (!grid) throw InputError(path + ": grid '" + gridName + "' is a " + base->valueType() + " grid, not a float grid");
+    if (grid->activeVoxelCount() == 0)
+      throw InputError(path + ": grid '" + gridName + "' has no active voxel (an empty density grid holds no medium; "
+                              "give it voxels, or leave out the medium's \"density\")");
     for (auto it = grid->cbeginValueOn(); it; ++it)
       if (!std::isfinite(*it) || *it < 0.0f)
         throw InputError(path + ": grid '" + gridName + "' holds a negative or non-finite density at voxel (" +
@@ -114,7 +136,7 @@ openvdb::FloatGrid::Ptr readDensityGrid(const std::string& path, const std::stri
   } catch (const InputError&) {
     throw;
   } catch (const std::exception& e) {
-    throw InputError(path + ": cannot read density grid: " + e.what());
+    throw InputError(path + ": cannot read density grid '" + gridName + "': " + oneLine(e.what()));
   }
 }
 

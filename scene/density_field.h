@@ -59,6 +59,9 @@ class DensityField {
   double voxelSize() const { return voxelSize_; }
   double maxDensity() const { return maxDensity_; }
   const std::string& source() const { return source_; }
+  // A hash of the grid's active voxels (coordinates and values, in the tree's order) and of
+  // `scale`: the scene hash covers what the density is, not only where it comes from.
+  uint64_t valuesHash() const { return valuesHash_; }
 
  private:
   openvdb::FloatGrid::Ptr grid_;
@@ -67,6 +70,7 @@ class DensityField {
   std::string source_;
   Vec3 min_, max_;
   double voxelSize_ = 0.0, maxDensity_ = 0.0;
+  uint64_t valuesHash_ = 0;
   using Intersector = openvdb::tools::VolumeRayIntersector<openvdb::FloatGrid>;
   std::unique_ptr<Intersector> master_;  // copied per query (the copies share its topology)
 };

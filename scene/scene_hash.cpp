@@ -95,6 +95,7 @@ std::string sceneContentHash(const Scene& scene) {
         h.vec(m.density->boundsMax());
         h.f64(m.density->maxDensity());
         h.f64(m.densityStep);
+        h.u64(m.density->valuesHash());  // another grid at the same path, bounds and maximum differs
       }
     }
     h.u64(uint64_t(int64_t(scene.sceneMedium)));

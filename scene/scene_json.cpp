@@ -604,6 +604,10 @@ int lookupMedium(const Value& v, const std::map<std::string, int>& mediumIndex) 
 bool coefficientRange(double x) { return x >= 0.0 && x <= 1e6; }
 bool anisotropyRange(double x) { return x > -1.0 && x < 1.0; }
 
+// The most quadrature steps a ray takes across a density grid's bounds (their diagonal / step):
+// the default step of half a voxel allows a grid of some 50000 voxels along its diagonal.
+constexpr double kMaxDensityStepsAcross = 1e5;
+
 // A heterogeneous medium's density grid (scene/density_field.h): {"file", "grid", "scale",
 // "transform", "step"}; the file relative to the scene file's folder.
 void parseDensity(const Value& v, const fs::path& baseDir, Medium& m) {
@@ -625,6 +629,20 @@ void parseDensity(const Value& v, const fs::path& baseDir, Medium& m) {
   m.densityStep = v["step"].present() ? v["step"].number("a quadrature step > 0 (scene units)", positive)
                                       : 0.5 * m.density->voxelSize();
   if (!(m.densityStep > 0.0) || !std::isfinite(m.densityStep)) v.expected("a density grid with a finite, non-zero voxel size");
+  // Every ray through the grid takes (its length inside) / step samples: a step of 1e-9 ran for
+  // minutes without progress. The grid's diagonal over the step is held to kMaxDensityStepsAcross.
+  const double across = (m.density->boundsMax() - m.density->boundsMin()).length();
+  if (std::isfinite(across) && across / m.densityStep > kMaxDensityStepsAcross) {
+    std::ostringstream msg;
+    msg.precision(6);
+    msg << "a step >= " << across / kMaxDensityStepsAcross << " (the density grid is " << across
+        << " across, and a ray through it may take at most " << kMaxDensityStepsAcross << " steps)";
+    std::ostringstream got;
+    got.precision(6);
+    got << m.densityStep;
+    v["step"].present() ? v["step"].expected(msg.str(), got.str())
+                        : v["file"].expected("a density grid whose default step (half a voxel) " + msg.str(), got.str());
+  }
 }
 
 Medium parseMedium(const Value& v, const fs::path& baseDir) {

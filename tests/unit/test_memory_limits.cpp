@@ -13,6 +13,7 @@
 #include "bake/vdb_io.h"
 #include "bake_quietly.h"
 #include "render/caustics_match.h"
+#include "scene/density_field.h"
 #include "scene/errors.h"
 #include "scene/input_file.h"
 #include "scene/scene_hash.h"
@@ -222,6 +223,33 @@ TEST(SceneHash, FollowsWhatChangesTheGridsOnly) {
   EXPECT_NE(h, sceneContentHash(parseScene(edited(kSceneText, "\"intensity\": 10.0", "\"intensity\": 11.0"), "a.json")));
   EXPECT_NE(h, sceneContentHash(parseScene(edited(kSceneText, "\"radius\": 0.5", "\"radius\": 0.51"), "a.json")));
   EXPECT_NE(h, sceneContentHash(parseScene(edited(kSceneText, "\"ior\": 1.5", "\"ior\": 1.33"), "a.json")));
+}
+
+// Issue 31, item 6: a density grid replaced by another with the same path, bounds and maximum
+// (a voxel inside changed) used to keep the hash, so caustic-render took caustics baked with the
+// other smoke. The values are hashed too; the same grid read twice hashes the same.
+TEST(SceneHash, CoversTheDensityGridsValues) {
+  openvdb::initialize();
+  auto densityScene = [](float inner) {
+    auto grid = openvdb::FloatGrid::create(0.0f);
+    grid->setTransform(openvdb::math::Transform::createLinearTransform(0.1));
+    grid->tree().setValue(openvdb::Coord(0, 0, 0), 2.0f);  // the maximum and the bounds' corners
+    grid->tree().setValue(openvdb::Coord(4, 4, 4), 1.0f);
+    grid->tree().setValue(openvdb::Coord(2, 2, 2), inner);
+    Scene scene = parseScene(kSceneText, "a.json");
+    Medium m;
+    m.name = "smoke";
+    m.scattering = Rgb(0.5);
+    m.density = std::make_shared<const DensityField>(grid, Mat4::identity(), 1.0, "smoke.vdb");
+    m.densityStep = 0.05;
+    scene.media.push_back(m);
+    return scene;
+  };
+  const Scene a = densityScene(0.5f), b = densityScene(0.25f);
+  ASSERT_EQ(a.media[0].density->maxDensity(), b.media[0].density->maxDensity());
+  ASSERT_EQ(a.media[0].density->boundsMax(), b.media[0].density->boundsMax());
+  EXPECT_NE(sceneContentHash(a), sceneContentHash(b));
+  EXPECT_EQ(sceneContentHash(a), sceneContentHash(densityScene(0.5f)));
 }
 
 TEST(CausticsMatch, NamesEachFieldWithBothValues) {
