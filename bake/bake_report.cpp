@@ -3,7 +3,9 @@
 #include "scene/atomic_write.h"
 #include "scene/errors.h"
 
+#include <cmath>
 #include <cstdio>
+#include <utility>
 #include <sstream>
 
 namespace caustic::bake {
@@ -49,6 +51,24 @@ nlohmann::json statsToJson(const BakeStats& s) {
   j["beams_per_second"] = s.seconds > 0 ? double(s.beams) / s.seconds : 0.0;
   j["voxel_samples_per_second"] = s.seconds > 0 ? double(s.voxelSamples) / s.seconds : 0.0;
   return j;
+}
+
+void checkFinitePower(const Scene& scene, const BakeStats& s) {
+  const std::pair<const char*, double> sums[] = {{"emitted power", s.emittedPowerW},
+                                                 {"beam power", s.specularPowerW},
+                                                 {"track-length power", s.trackLengthPowerWm},
+                                                 {"incoherent power", s.incoherentPowerW},
+                                                 {"lost power", s.lostPowerW},
+                                                 {"cut power", s.cutPowerW}};
+  for (const auto& [name, value] : sums) {
+    if (std::isfinite(value)) continue;
+    std::ostringstream msg;
+    msg.precision(6);
+    msg << scene.sourcePath << ": the bake's " << name << " is " << value << " (" << s.emittedPowerW
+        << " W emitted): a light or a material gives non-finite values (an index of refraction at a pole of its "
+           "dispersion, an intensity that overflows); nothing was written";
+    throw InputError(msg.str());
+  }
 }
 
 std::string formatSummary(const BakeStats& s, uint64_t fileBytes) {

@@ -4,6 +4,7 @@
 #include "baker.h"
 #include "nanovdb_io.h"
 #include "process_memory.h"
+#include "spectral_response.h"
 #include "vdb_io.h"
 
 #include "scene/atomic_write.h"
@@ -192,6 +193,8 @@ int main(int argc, char** argv) {
       }
     }
 
+    caustic::bake::checkDispersionAtSamples(scene);  // the settings are final: the very wavelengths sampled
+
     const caustic::RayTracer tracer(scene);
     caustic::bake::BakeResult result;
     try {
@@ -203,6 +206,7 @@ int main(int argc, char** argv) {
     } catch (const caustic::bake::WorkingSetError& e) {
       throw caustic::ResourceError(scenePath + ": " + e.what());
     }
+    caustic::bake::checkFinitePower(scene, result.stats);  // a NaN power is an error, never a skip
     for (auto& picture : pictures) {
       picture->adoptWritten();
       try {

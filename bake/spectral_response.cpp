@@ -1,6 +1,11 @@
 // Per-light spectral deposit maps; see spectral_response.h.
 #include "spectral_response.h"
 
+#include "scene/errors.h"
+
+#include <cmath>
+#include <sstream>
+
 #include <algorithm>
 #include <cmath>
 
@@ -18,6 +23,29 @@ std::vector<double> wavelengthSamples(const BakeSettings& settings) {
   for (int i = 0; i < n; ++i)
     nm[size_t(i)] = settings.wavelengthMinNm + (settings.wavelengthMaxNm - settings.wavelengthMinNm) * i / (n - 1);
   return nm;
+}
+
+void checkDispersionAtSamples(const Scene& scene) {
+  if (!sceneIsDispersive(scene)) return;
+  const std::vector<double> samples = wavelengthSamples(scene.bake);
+  const bool gltf = scene.sourcePath.size() >= 5 && (scene.sourcePath.rfind(".gltf") == scene.sourcePath.size() - 5 ||
+                                                     scene.sourcePath.rfind(".glb") == scene.sourcePath.size() - 4);
+  for (std::size_t i = 0; i < scene.materials.size(); ++i) {
+    const Material& m = scene.materials[i];
+    if (!m.dispersive()) continue;
+    for (const double nm : samples) {
+      const double n = m.dispersion.ior(nm);
+      if (std::isfinite(n) && n >= 1.0 && n <= 10.0) continue;
+      std::ostringstream msg;
+      msg.precision(9);
+      msg << scene.sourcePath << ": /materials/" << i
+          << (gltf ? "/extensions/KHR_materials_dispersion/dispersion" : "/dispersion") << ": the dispersion gives an index of "
+          << n << " at " << nm << " nm, a wavelength the bake samples (" << samples.size() << " samples over "
+          << scene.bake.wavelengthMinNm << ".." << scene.bake.wavelengthMaxNm
+          << " nm); it must be finite and in [1, 10]";
+      throw InputError(msg.str());
+    }
+  }
 }
 
 std::pair<double, double> sampleCell(const std::vector<double>& samplesNm, int w) {

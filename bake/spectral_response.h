@@ -35,6 +35,12 @@ bool sceneIsDispersive(const Scene& scene);
 // [wavelengthMinNm, wavelengthMaxNm], both ends included.
 std::vector<double> wavelengthSamples(const BakeSettings& settings);
 
+// Every dispersive dielectric's index at every wavelength the bake samples (wavelengthSamples of
+// scene.bake, after --settings and --wavelengths) must be finite and in [1, 10] (the loaders check
+// the models over 360..830 nm; this checks the very wavelengths used). Throws InputError
+// "SCENE: /materials/i/dispersion: ... at W nm" (glTF: .../KHR_materials_dispersion/dispersion).
+void checkDispersionAtSamples(const Scene& scene);
+
 // Each sample's share of each colour channel of a white light, over the interval it stands for
 // alone (sampleCell): the weights of the reflection shared by all wavelengths where a ray splits
 // (light_paths.cpp). Each channel's shares sum to 1.

@@ -896,8 +896,24 @@ void parseDispersion(const Value& v, const Value& ior, Material& m) {
     }
     m.ior = d.ior(kFraunhoferD);
   }
-  // Every wavelength a bake may sample (bake.wavelengths: 360..830 nm) gets a finite index >= 1.
-  for (int nm = 360; nm <= 830; nm += 5) {
+  // A Sellmeier term B l^2 / (l^2 - C) has a pole at l = sqrt(C) um: refused where a bake may
+  // sample it (bake.wavelengths: 360..830 nm), whatever B (a grid of wavelengths steps over it).
+  if (d.model == Dispersion::Model::Sellmeier)
+    for (int i = 0; i < 3; ++i) {
+      const double poleNm = 1e3 * std::sqrt(d.sellmeierC[size_t(i)]);
+      if (d.sellmeierB[size_t(i)] != 0.0 && poleNm >= 360.0 && poleNm <= 830.0) {
+        std::ostringstream msg;
+        msg.precision(9);
+        msg << "the Sellmeier term " << i + 1 << " (B = " << d.sellmeierB[size_t(i)] << ") has a pole at sqrt(C) = " << poleNm
+            << " nm, where the index is infinite; poles must lie outside the wavelengths a bake samples (360..830 nm)";
+        v["sellmeier"]["C"][size_t(i)].fail(msg.str());
+      }
+    }
+  // Every wavelength a bake may sample (bake.wavelengths: 360..830 nm) gets a finite index in
+  // [1, 10]: checked every nanometre here (without poles inside, the index is smooth there), and at
+  // the bake's own samples once its settings are known (bake/spectral_response.h,
+  // checkDispersionAtSamples).
+  for (int nm = 360; nm <= 830; ++nm) {
     const double n = d.ior(nm);
     if (!std::isfinite(n) || n < 1.0 || n > 10.0)
       v.fail("the dispersion gives an index of " + describe(Json(n)) + " at " + std::to_string(nm) +
