@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <limits>
+#include <mutex>
 #include <string>
 
 namespace caustic {
@@ -139,7 +140,54 @@ double intersectTriangle(const Vec3& p0, const Vec3& p1, const Vec3& p2, const V
 // 1000 contact distances along itself).
 constexpr double kMinContactCosine = 1e-3;
 
+namespace {
+
+// Embree reports errors through the device's error function (and returns null or does nothing):
+// the first one is kept here, and the constructor turns it into an exception after each step.
+struct EmbreeErrors {
+  std::mutex mutex;
+  RTCError code = RTC_ERROR_NONE;
+  std::string message;
+};
+
+const char* embreeErrorName(RTCError code) {
+  switch (code) {
+    case RTC_ERROR_NONE: return "RTC_ERROR_NONE";
+    case RTC_ERROR_UNKNOWN: return "RTC_ERROR_UNKNOWN";
+    case RTC_ERROR_INVALID_ARGUMENT: return "RTC_ERROR_INVALID_ARGUMENT";
+    case RTC_ERROR_INVALID_OPERATION: return "RTC_ERROR_INVALID_OPERATION";
+    case RTC_ERROR_OUT_OF_MEMORY: return "RTC_ERROR_OUT_OF_MEMORY";
+    case RTC_ERROR_UNSUPPORTED_CPU: return "RTC_ERROR_UNSUPPORTED_CPU";
+    case RTC_ERROR_CANCELLED: return "RTC_ERROR_CANCELLED";
+  }
+  return "an unknown Embree error";
+}
+
+extern "C" void recordEmbreeError(void* user, RTCError code, const char* message) {
+  auto* errors = static_cast<EmbreeErrors*>(user);
+  std::lock_guard<std::mutex> lock(errors->mutex);
+  if (errors->code != RTC_ERROR_NONE) return;  // the first one says what went wrong
+  errors->code = code;
+  errors->message = message ? message : "";
+}
+
+// Throws the first error Embree reported (ResourceError: out of memory is the one input can cause).
+void throwEmbreeError(EmbreeErrors& errors, const char* during) {
+  std::lock_guard<std::mutex> lock(errors.mutex);
+  if (errors.code == RTC_ERROR_NONE) return;
+  throw ResourceError(std::string("Embree failed while ") + during + ": " + embreeErrorName(errors.code) +
+                      (errors.message.empty() ? std::string() : ": " + errors.message));
+}
+
+}  // namespace
+
 struct RayTracer::Impl {
+  ~Impl() {
+    if (contactScene) rtcReleaseScene(contactScene);
+    if (scene) rtcReleaseScene(scene);
+    if (device) rtcReleaseDevice(device);
+  }
+  EmbreeErrors errors;
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
   // Contact (ray_tracer.h): the opaque shapes that touch a dielectric, in a scene of their own,
@@ -152,7 +200,9 @@ struct RayTracer::Impl {
 
 RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique<Impl>()) {
   impl_->device = rtcNewDevice(nullptr);
-  if (!impl_->device) throw ResourceError("cannot create the Embree device");
+  if (!impl_->device)
+    throw ResourceError(std::string("cannot create the Embree device: ") + embreeErrorName(rtcGetDeviceError(nullptr)));
+  rtcSetDeviceErrorFunction(impl_->device, recordEmbreeError, &impl_->errors);
   impl_->scene = rtcNewScene(impl_->device);
   rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
   impl_->userGeometries.reserve(2 * scene.shapes.size());  // stable addresses: Embree keeps pointers
@@ -164,10 +214,15 @@ RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique
       geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
       auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
           geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.positions.size()));
-      for (size_t v = 0; v < mesh.positions.size(); ++v)
-        for (int c = 0; c < 3; ++c) vertices[3 * v + c] = float(mesh.positions[v][c]);
       auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
           geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.triangles.size()));
+      if (!geom || !vertices || !indices) {
+        if (geom) rtcReleaseGeometry(geom);
+        throwEmbreeError(impl_->errors, ("allocating the mesh of shape '" + shape.name + "'").c_str());
+        throw ResourceError("Embree could not allocate the mesh of shape '" + shape.name + "'");
+      }
+      for (size_t v = 0; v < mesh.positions.size(); ++v)
+        for (int c = 0; c < 3; ++c) vertices[3 * v + c] = float(mesh.positions[v][c]);
       for (size_t t = 0; t < mesh.triangles.size(); ++t)
         for (int c = 0; c < 3; ++c) indices[3 * t + c] = mesh.triangles[t][c];
     } else {
@@ -185,6 +240,7 @@ RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique
   };
   for (size_t i = 0; i < scene.shapes.size(); ++i) attach(impl_->scene, i);
   rtcCommitScene(impl_->scene);
+  throwEmbreeError(impl_->errors, "building the scene's bounding volume hierarchy");
   const Bounds b = scene.geometryBounds();
   if (!b.empty()) impl_->sceneScale = std::max(1e-300, maxComponent(b.max - b.min));
 
@@ -213,14 +269,11 @@ RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique
     for (size_t i = 0; i < n; ++i)
       if (opaqueInContact[i]) attach(impl_->contactScene, i);
     rtcCommitScene(impl_->contactScene);
+    throwEmbreeError(impl_->errors, "building the contact shapes' bounding volume hierarchy");
   }
 }
 
-RayTracer::~RayTracer() {
-  if (impl_->contactScene) rtcReleaseScene(impl_->contactScene);
-  if (impl_->scene) rtcReleaseScene(impl_->scene);
-  if (impl_->device) rtcReleaseDevice(impl_->device);
-}
+RayTracer::~RayTracer() = default;  // Impl releases the scenes and the device
 
 double RayTracer::epsilonAt(const Vec3& p) const {
   // Embree traverses in float (relative precision ~6e-8); 1e-5 relative leaves a wide margin
