@@ -4,6 +4,7 @@
 #include "baker.h"
 #include "nanovdb_io.h"
 #include "process_memory.h"
+#include "spectral_response.h"
 #include "vdb_io.h"
 
 #include "scene/atomic_write.h"
@@ -114,7 +115,9 @@ int main(int argc, char** argv) {
   app.add_option("--lightmap-resolution", lightmapResolution, "texels per lightmap edge (default 512)")
       ->check(CLI::Range(1, caustic::bake::kMaxLightmapResolution));
   app.add_flag("-q,--quiet", options.quiet, "no progress line and no summary");
-  app.add_option("--threads", options.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
+  // A plain range: CLI::NonNegativeNumber's message prints its upper end, the largest double, in
+  // 309 digits.
+  app.add_option("--threads", options.threads, "worker threads (0: all cores; at most 4096)")->check(CLI::Range(0, 4096));
   app.footer("Exit status: 0 on success, 1 for bad input (options, scene, meshes, output paths), 2 when the bake "
              "cannot finish (a memory estimate or the working set over bake.memory_limit_gib, an output that cannot "
              "be written: existing files are left untouched), 128 + N when killed by signal N.");
@@ -143,10 +146,14 @@ int main(int argc, char** argv) {
         throw caustic::InputError("--light-image: the picture must be a .png file, got '" + picturePath + "'");
       outputs.push_back({"--light-image", picturePath});
     }
-    const std::vector<std::string> inputs{scenePath, overrides.settingsPath};
+    std::vector<std::string> inputs{scenePath, overrides.settingsPath};
     caustic::checkOutputPaths(outputs, inputs);
     caustic::Scene scene = caustic::loadSceneFile(scenePath, "caustic-bake");
     caustic::applyBakeOverrides(scene, overrides);
+    // Every file the scene read (meshes, glTF buffers and images, density grids) is an input too:
+    // checked before any work, as the scene and settings files were above.
+    inputs = scene.inputFiles;
+    caustic::checkOutputPaths(outputs, inputs);
     if (tolerance >= 0.0) scene.bake.tolerance = tolerance;
     if (wavelengths > 0) scene.bake.wavelengthSamples = wavelengths;
     if (noSpread) scene.bake.spreadWavelengths = false;
@@ -186,6 +193,8 @@ int main(int argc, char** argv) {
       }
     }
 
+    caustic::bake::checkDispersionAtSamples(scene);  // the settings are final: the very wavelengths sampled
+
     const caustic::RayTracer tracer(scene);
     caustic::bake::BakeResult result;
     try {
@@ -197,6 +206,7 @@ int main(int argc, char** argv) {
     } catch (const caustic::bake::WorkingSetError& e) {
       throw caustic::ResourceError(scenePath + ": " + e.what());
     }
+    caustic::bake::checkFinitePower(scene, result.stats);  // a NaN power is an error, never a skip
     for (auto& picture : pictures) {
       picture->adoptWritten();
       try {

@@ -604,6 +604,10 @@ int lookupMedium(const Value& v, const std::map<std::string, int>& mediumIndex) 
 bool coefficientRange(double x) { return x >= 0.0 && x <= 1e6; }
 bool anisotropyRange(double x) { return x > -1.0 && x < 1.0; }
 
+// The most quadrature steps a ray takes across a density grid's bounds (their diagonal / step):
+// the default step of half a voxel allows a grid of some 50000 voxels along its diagonal.
+constexpr double kMaxDensityStepsAcross = 1e5;
+
 // A heterogeneous medium's density grid (scene/density_field.h): {"file", "grid", "scale",
 // "transform", "step"}; the file relative to the scene file's folder.
 void parseDensity(const Value& v, const fs::path& baseDir, Medium& m) {
@@ -625,6 +629,20 @@ void parseDensity(const Value& v, const fs::path& baseDir, Medium& m) {
   m.densityStep = v["step"].present() ? v["step"].number("a quadrature step > 0 (scene units)", positive)
                                       : 0.5 * m.density->voxelSize();
   if (!(m.densityStep > 0.0) || !std::isfinite(m.densityStep)) v.expected("a density grid with a finite, non-zero voxel size");
+  // Every ray through the grid takes (its length inside) / step samples: a step of 1e-9 ran for
+  // minutes without progress. The grid's diagonal over the step is held to kMaxDensityStepsAcross.
+  const double across = (m.density->boundsMax() - m.density->boundsMin()).length();
+  if (std::isfinite(across) && across / m.densityStep > kMaxDensityStepsAcross) {
+    std::ostringstream msg;
+    msg.precision(6);
+    msg << "a step >= " << across / kMaxDensityStepsAcross << " (the density grid is " << across
+        << " across, and a ray through it may take at most " << kMaxDensityStepsAcross << " steps)";
+    std::ostringstream got;
+    got.precision(6);
+    got << m.densityStep;
+    v["step"].present() ? v["step"].expected(msg.str(), got.str())
+                        : v["file"].expected("a density grid whose default step (half a voxel) " + msg.str(), got.str());
+  }
 }
 
 Medium parseMedium(const Value& v, const fs::path& baseDir) {
@@ -652,6 +670,7 @@ struct ShapeContext {
   const std::map<std::string, int>& mediumIndex;
   const std::vector<Material>& materials;
   fs::path baseDir;  // mesh files are relative to the scene file's folder
+  std::vector<std::string>* inputFiles;  // each mesh file read is added
 };
 
 const std::vector<std::string> kShapeTypes = {"sphere", "disk", "quad", "box", "mesh"};
@@ -740,6 +759,7 @@ Shape parseShape(const Value& v, std::size_t index, const ShapeContext& context)
     fs::path resolved = fs::absolute(context.baseDir / name, ec);
     if (ec) resolved = context.baseDir / name;
     resolved = resolved.lexically_normal();
+    context.inputFiles->push_back(resolved.string());
     try {
       shape.mesh = loadObjMesh(resolved.string());
     } catch (const MeshError& e) {
@@ -876,8 +896,24 @@ void parseDispersion(const Value& v, const Value& ior, Material& m) {
     }
     m.ior = d.ior(kFraunhoferD);
   }
-  // Every wavelength a bake may sample (bake.wavelengths: 360..830 nm) gets a finite index >= 1.
-  for (int nm = 360; nm <= 830; nm += 5) {
+  // A Sellmeier term B l^2 / (l^2 - C) has a pole at l = sqrt(C) um: refused where a bake may
+  // sample it (bake.wavelengths: 360..830 nm), whatever B (a grid of wavelengths steps over it).
+  if (d.model == Dispersion::Model::Sellmeier)
+    for (int i = 0; i < 3; ++i) {
+      const double poleNm = 1e3 * std::sqrt(d.sellmeierC[size_t(i)]);
+      if (d.sellmeierB[size_t(i)] != 0.0 && poleNm >= 360.0 && poleNm <= 830.0) {
+        std::ostringstream msg;
+        msg.precision(9);
+        msg << "the Sellmeier term " << i + 1 << " (B = " << d.sellmeierB[size_t(i)] << ") has a pole at sqrt(C) = " << poleNm
+            << " nm, where the index is infinite; poles must lie outside the wavelengths a bake samples (360..830 nm)";
+        v["sellmeier"]["C"][size_t(i)].fail(msg.str());
+      }
+    }
+  // Every wavelength a bake may sample (bake.wavelengths: 360..830 nm) gets a finite index in
+  // [1, 10]: checked every nanometre here (without poles inside, the index is smooth there), and at
+  // the bake's own samples once its settings are known (bake/spectral_response.h,
+  // checkDispersionAtSamples).
+  for (int nm = 360; nm <= 830; ++nm) {
     const double n = d.ior(nm);
     if (!std::isfinite(n) || n < 1.0 || n > 10.0)
       v.fail("the dispersion gives an index of " + describe(Json(n)) + " at " + std::to_string(nm) +
@@ -1155,13 +1191,14 @@ Scene buildScene(const Json& doc, const JsonReader& reader, const fs::path& base
       if (!inserted)
         media[i]["name"].expected("a medium name not used before",
                                   "\"" + m.name + "\" (already the name of /media/" + std::to_string(it->second) + ")");
+      if (m.density) scene.inputFiles.push_back(m.density->source());
       scene.media.push_back(std::move(m));
     }
   }
   if (const Value medium = root["medium"]; medium.present()) scene.sceneMedium = lookupMedium(medium, mediumIndex);
 
   if (const Value shapes = root["shapes"]; shapes.present()) {
-    const ShapeContext context{materialIndex, mediumIndex, scene.materials, baseDir};
+    const ShapeContext context{materialIndex, mediumIndex, scene.materials, baseDir, &scene.inputFiles};
     const std::size_t count = shapes.array("an array of shapes");
     for (std::size_t i = 0; i < count; ++i) scene.shapes.push_back(parseShape(shapes[i], i, context));
   }
@@ -1181,6 +1218,7 @@ Scene parseScene(const std::string& text, const std::string& sourceName) {
   const fs::path folder = fs::path(sourceName).parent_path();
   Scene scene = buildScene(doc, reader, folder.empty() ? fs::path(".") : folder);
   scene.sourcePath = sourceName;
+  scene.inputFiles.insert(scene.inputFiles.begin(), sourceName);
   return scene;
 }
 
