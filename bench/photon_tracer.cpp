@@ -311,6 +311,63 @@ struct PhotonTracer {
   }
 };
 
+// Light l's emission: the cones of the specular shapes seen from it (a spot's own cone where it
+// is narrower), their sampling CDF and the light's scrambles.
+LightEmission emissionOf(const Scene& scene, const RayTracer& tracer, size_t l, uint64_t seed) {
+  const Light& pl = scene.lights[l];
+  LightEmission e;
+  e.light = pl;
+  e.position = pl.position;
+  e.intensity = pl.intensityRgb();
+  e.cones = specularCones(scene, pl.position);
+  // A spot narrower than a shape's cone emits only inside its own cone: that cone covers every
+  // direction both lit and toward the shape, so photons there are unbiased (their weight is the
+  // falloff over the cones holding them) and none is spent where the falloff is 0.
+  if (pl.type == LightType::Spot) {
+    Cone spot;
+    spot.axis = pl.direction;
+    spot.cosHalfAngle = std::cos(pl.outerConeRadians);
+    orthonormalBasis(spot.axis, spot.t, spot.b);
+    spot.solidAngle = 2.0 * M_PI * (1.0 - spot.cosHalfAngle);
+    for (Cone& c : e.cones)
+      if (spot.cosHalfAngle > c.cosHalfAngle) c = spot;
+  }
+  e.startMedia = mediumStackAt(tracer, pl.position);
+  if (bake::sceneIsDispersive(scene))
+    e.spectral = std::make_shared<const bake::SpectralResponse>(pl, scene.bake.wavelengthMinNm, scene.bake.wavelengthMaxNm);
+  for (const Cone& c : e.cones) e.solidAngle += c.solidAngle;
+  if (e.cones.empty() || !(e.solidAngle > 0.0)) return e;
+  double acc = 0.0;
+  for (const Cone& c : e.cones) e.cdf.push_back((acc += c.solidAngle) / e.solidAngle);
+  e.cdf.back() = 1.0;
+  const uint64_t s = splitmix64(seed * 0x9e3779b97f4a7c15ull + l);
+  e.scramble0 = uint32_t(splitmix64(s ^ 1));
+  e.scramble1 = uint32_t(splitmix64(s ^ 2));
+  return e;
+}
+
+// Shares the n photons among the lights in proportion to I * Omega (the last takes the rest) and
+// drops the lights that get none.
+void assignPhotons(std::vector<LightEmission>& lights, uint64_t n) {
+  double totalWeight = 0.0;
+  for (const LightEmission& e : lights) totalWeight += meanComponent(e.intensity) * e.solidAngle;
+  uint64_t assigned = 0;
+  for (size_t l = 0; l < lights.size(); ++l) {
+    LightEmission& e = lights[l];
+    uint64_t count = l + 1 == lights.size()
+        ? n - assigned
+        : uint64_t(std::llround(double(n) * meanComponent(e.intensity) * e.solidAngle / totalWeight));
+    count = std::min(count, n - assigned);
+    e.firstPhoton = assigned;
+    e.photonCount = count;
+    assigned += count;
+  }
+  std::vector<LightEmission> used;
+  for (LightEmission& e : lights)
+    if (e.photonCount > 0) used.push_back(std::move(e));
+  lights.swap(used);
+}
+
 }  // namespace
 
 bake::GridPlan benchGridPlan(const Scene& scene, const RayTracer& tracer) {
@@ -327,6 +384,7 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
   const auto t0 = std::chrono::steady_clock::now();
   if (options.photonCount == 0 || options.photonCount > kMaxPhotons)
     throw InputError("photon count must be between 1 and 2^32, got " + std::to_string(options.photonCount));
+  bake::checkDispersionAtSamples(scene);  // as the baker: the index at every sampled wavelength
   std::unique_ptr<tbb::global_control> threadLimit;
   if (options.threads > 0)
     threadLimit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
@@ -344,7 +402,6 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
   // Lights: photons in proportion to the power they send toward specular objects.
   Bounds world = unionBounds(scene.geometryBounds(), bounds);
   std::vector<LightEmission> lights;
-  double totalWeight = 0.0;
   for (size_t l = 0; l < scene.lights.size(); ++l) {
     const Light& pl = scene.lights[l];
     if (pl.isDirectional())
@@ -352,53 +409,12 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
                        ": the photon baseline emits from point and spot lights only (this light is directional)");
     world = unionBounds(world, {pl.position, pl.position});
     result.stats.emittedPowerW += bake::LightEmitter(scene, pl).emittedPowerW();
-    LightEmission e;
-    e.light = pl;
-    e.position = pl.position;
-    e.intensity = pl.intensityRgb();
-    e.cones = specularCones(scene, pl.position);
-    // A spot narrower than a shape's cone emits only inside its own cone: that cone covers every
-    // direction both lit and toward the shape, so photons there are unbiased (their weight is the
-    // falloff over the cones holding them) and none is spent where the falloff is 0.
-    if (pl.type == LightType::Spot) {
-      Cone spot;
-      spot.axis = pl.direction;
-      spot.cosHalfAngle = std::cos(pl.outerConeRadians);
-      orthonormalBasis(spot.axis, spot.t, spot.b);
-      spot.solidAngle = 2.0 * M_PI * (1.0 - spot.cosHalfAngle);
-      for (Cone& c : e.cones)
-        if (spot.cosHalfAngle > c.cosHalfAngle) c = spot;
-    }
-    e.startMedia = mediumStackAt(tracer, pl.position);
-    if (bake::sceneIsDispersive(scene))
-      e.spectral = std::make_shared<const bake::SpectralResponse>(pl, settings.wavelengthMinNm, settings.wavelengthMaxNm);
-    for (const Cone& c : e.cones) e.solidAngle += c.solidAngle;
+    LightEmission e = emissionOf(scene, tracer, l, options.seed);
     if (e.cones.empty() || !(e.solidAngle > 0.0) || !(meanComponent(e.intensity) > 0.0)) continue;
-    double acc = 0.0;
-    for (const Cone& c : e.cones) e.cdf.push_back((acc += c.solidAngle) / e.solidAngle);
-    e.cdf.back() = 1.0;
-    const uint64_t s = splitmix64(options.seed * 0x9e3779b97f4a7c15ull + l);
-    e.scramble0 = uint32_t(splitmix64(s ^ 1));
-    e.scramble1 = uint32_t(splitmix64(s ^ 2));
-    totalWeight += meanComponent(e.intensity) * e.solidAngle;
     lights.push_back(std::move(e));
   }
   const uint64_t n = options.photonCount;
-  uint64_t assigned = 0;
-  for (size_t l = 0; l < lights.size(); ++l) {
-    LightEmission& e = lights[l];
-    uint64_t count = l + 1 == lights.size()
-        ? n - assigned
-        : uint64_t(std::llround(double(n) * meanComponent(e.intensity) * e.solidAngle / totalWeight));
-    count = std::min(count, n - assigned);
-    e.firstPhoton = assigned;
-    e.photonCount = count;
-    assigned += count;
-  }
-  std::vector<LightEmission> used;
-  for (LightEmission& e : lights)
-    if (e.photonCount > 0) used.push_back(std::move(e));
-  lights.swap(used);
+  assignPhotons(lights, n);
   const double escapeDistance = 2.0 * std::max(1e-300, (world.max - world.min).length());
 
   PhotonStats ps;
