@@ -163,6 +163,9 @@ const Material* splitMaterial(const Scene& scene, const std::vector<uint32_t>& p
 void depositSpectral(BuiltSection b, double lo, double hi, const TriangleContext& ctx, BeamTally& tally) {
   if (!(hi > lo)) return;
   const ColourMap map = ctx.dispersion->response.between(lo, hi);
+  // Wavelengths the light does not emit (between the lines of a line spectrum) carry nothing:
+  // their sub-beams would only make voxels active at zero.
+  if (map.weight == Rgb(0.0)) return;
   for (int r = 0; r < 3; ++r) {
     b.section.geometry.throughput[r] = map.apply(b.section.geometry.throughput[r]);
     b.section.footprint.arriving[size_t(r)] = map.apply(b.section.footprint.arriving[size_t(r)]);
@@ -399,6 +402,10 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
         seg.power = w >= 0 ? spectralEmission(ctx, w, from.throughput) * (solidAngle / 3.0)
                            : Rgb(iOmegaThird.x() * from.throughput.x(), iOmegaThird.y() * from.throughput.y(),
                                  iOmegaThird.z() * from.throughput.z());
+        if (w >= 0 && seg.power == Rgb(0.0)) {  // a wavelength the light does not emit: nothing to deposit
+          done.push_back(std::move(prefix));
+          continue;
+        }
         thread_local OpticalDepthTable rayDepth;
         seg.region = nodeRegion(ctx.tracer.scene(), p, k);
         if (seg.region.density && seg.region.attenuates()) {

@@ -351,6 +351,11 @@ TEST(Dispersion, EachWavelengthsStripeLandsWhereGeometrySays) {
       for (auto it = result.fluence->cbeginValueOn(); it; ++it) integral += *it;
       integral *= voxel * voxel * voxel;
       EXPECT_NEAR(integral / s.trackLengthPowerWm, 1.0, 5e-3) << nm << " nm";
+      // The sub-beams of wavelengths the line does not reach carry nothing and are not
+      // rasterized (issue 31: 74% of such a bake's voxels held 0 when they were).
+      uint64_t zero = 0;
+      for (auto it = result.fluence->cbeginValueOn(); it; ++it) zero += *it == 0.0f;
+      EXPECT_LE(double(zero), 0.01 * double(result.fluence->activeVoxelCount())) << nm << " nm: " << zero << " voxels at 0";
     }
   }
 }
