@@ -1,5 +1,7 @@
 #include "bake_report.h"
 
+#include "light_paths.h"
+
 #include "scene/atomic_write.h"
 #include "scene/errors.h"
 
@@ -123,13 +125,18 @@ bool overlap(const Bounds& a, const Bounds& b) {
 
 std::string emptyGridReason(const Scene& scene, const BakeStats& stats) {
   if (stats.activeVoxels > 0) return "";
-  bool specular = false, diffuse = false;
+  bool specular = false, diffuse = false, interfaces = false;
   for (size_t s = 0; s < scene.shapes.size(); ++s) {
-    if (scene.materialOf(int(s)).isSpecular()) specular = true;
+    if (startsBeams(scene, int(s))) specular = true;
+    else if (scene.materialOf(int(s)).isSpecular()) interfaces = true;
     else diffuse = true;
   }
   const BakeSettings& b = scene.bake;
   if (scene.lights.empty()) return "the scene has no light (/lights)";
+  if (!specular && interfaces)
+    return "the scene's only specular shapes are index-matched boundaries (\"interface\"): crossing one is no "
+           "specular event, so the light in the media they bound is direct light, which the renderer adds itself "
+           "(set bake.store_direct_light_in_media to store it in the grids)";
   if (!specular)
     return "the scene has no mirror or dielectric shape: caustics are the light such a shape reflects or refracts "
            "(direct light is the renderer's job)";

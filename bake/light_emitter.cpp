@@ -1,6 +1,8 @@
 // Light emitters of the light image (paper section 2.2; issue 15, item 2). See light_emitter.h.
 #include "light_emitter.h"
 
+#include "light_paths.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -26,7 +28,7 @@ LightEmitter::LightEmitter(const Scene& scene, const Light& light, const RayTrac
   std::vector<Sphere> spheres;
   double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
   for (size_t s = 0; s < scene.shapes.size(); ++s) {
-    if (!scene.materialOf(int(s)).isSpecular()) continue;
+    if (!startsBeams(scene, int(s))) continue;  // interfaces start no beam (issue 32)
     const Bounds box = worldBounds(scene.shapes[s]);
     const Sphere sphere{(box.min + box.max) * 0.5, 0.5 * (box.max - box.min).length()};
     spheres.push_back(sphere);

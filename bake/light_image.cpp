@@ -2,6 +2,8 @@
 // that see specular objects (paper sections 2 and 2.2).
 #include "light_image.h"
 
+#include "light_paths.h"
+
 #include <cmath>
 
 namespace caustic::bake {
@@ -38,7 +40,7 @@ std::vector<DirectionCone> specularCones(const Scene& scene, const Vec3& lightPo
   // sphere is a cone of half-angle asin(radius / distance) (every direction if the light is inside).
   std::vector<DirectionCone> cones;
   for (size_t s = 0; s < scene.shapes.size(); ++s) {
-    if (!scene.materialOf(int(s)).isSpecular()) continue;
+    if (!startsBeams(scene, int(s))) continue;  // interfaces start no beam (issue 32)
     const Bounds b = worldBounds(scene.shapes[s]);
     const Vec3 centre = (b.min + b.max) * 0.5;
     const double radius = 0.5 * (b.max - b.min).length();

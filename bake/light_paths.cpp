@@ -32,6 +32,10 @@ NodeMedium makeNodeMedium(const Rgb& mediaTransmittance, int32_t region = NodeMe
   return m;
 }
 
+// Index-matched boundaries a direct ray may cross before it is dropped (nested fog volumes need a
+// handful; the bound only stops a degenerate scene from recursing without end).
+constexpr int kMaxDirectCrossings = 64;
+
 struct Tracer {
   const RayTracer& rt;
   const PathTraceSettings& settings;
@@ -61,8 +65,11 @@ struct Tracer {
   // the dielectric shapes `media` (scene/medium.h: the region is the innermost one's).
   // `leavingMedia`: the Beer-Lambert factors of scattering media so far (PathNode::mediaTransmittance).
   // `wavelength`: the sample the ray carries since its first dispersive refraction (-1: none).
+  // `directDistance`: before the first node, how far the straight ray from the light has come
+  // through index-matched boundaries (the distance of the spherical wave at its next hit).
   void follow(LightPath& path, const Vec3& origin, const Vec3& dir, const Rgb& leavingThroughput, const Wavefront& leaving,
-              int events, const MediumStack& media, const Rgb& leavingMedia, int wavelength) {
+              int events, const MediumStack& media, const Rgb& leavingMedia, int wavelength, double directDistance = 0.0,
+              int crossings = 0) {
     const double eps = rt.epsilonAt(origin);
     const auto hit = rt.intersect(origin, dir, eps);
     // Beer-Lambert over the segment (absorbing glass, participating media): what arrives at the
@@ -82,8 +89,21 @@ struct Tracer {
       return;
     }
     const Material& material = rt.scene().materialOf(hit->shape);
+    // Issue 32: a path becomes a beam at its first real specular event. Before it, crossing an
+    // index-matched boundary (an interface bounding a fog) changes the region, and so the
+    // attenuation the ray carries, but adds no node: light that has only crossed such boundaries
+    // is direct light, the renderer's (docs/rendering.md), and a path that ends so is not emitted.
+    // BakeSettings::storeDirectLightInMedia keeps the earlier behaviour (the crossing is a node).
+    if (path.nodes.empty() && material.indexMatched() && !rt.scene().bake.storeDirectLightInMedia) {
+      if (crossings >= kMaxDirectCrossings) return;  // a pathological stack of boundaries: dropped
+      MediumStack crossed = media;
+      crossed.cross(hit->shape, dir.dot(hit->geometricNormal) < 0.0);
+      follow(path, hit->position, dir, throughput, leaving, events, crossed, mediaT, wavelength, directDistance + hit->t,
+             crossings + 1);
+      return;
+    }
     const Wavefront arriving = !path.nodes.empty() ? propagate(leaving, hit->t)
-                               : planeWaveSource ? planeWave(dir) : wavefrontFromPointLight(dir, hit->t);
+                               : planeWaveSource ? planeWave(dir) : wavefrontFromPointLight(dir, directDistance + hit->t);
     auto terminate = [&](PathEvent event) {
       if (path.nodes.empty()) return;
       pushNode(path, makeNode(hit->position, dir, throughput, arriving), mediaT);

@@ -154,8 +154,18 @@ struct EmittedRay {
   const std::vector<Rgb>* wavelengthShares = nullptr;
 };
 
+// Whether a hit on `shape` can start a beam (a real specular event, issue 32): a mirror or a
+// dielectric, except an index-matched boundary (Material::indexMatched) unless the bake stores the
+// direct light in media (BakeSettings::storeDirectLightInMedia). What the light images aim at and
+// an empty bake's warning count.
+inline bool startsBeams(const Scene& scene, int shape) {
+  const Material& m = scene.materialOf(shape);
+  return m.isSpecular() && (!m.indexMatched() || scene.bake.storeDirectLightInMedia);
+}
+
 // Traces an emitted ray and appends every path that meets at least one specular surface to
-// `paths`. Branches are dropped below settings.minThroughput times the ray's weight (a weight
+// `paths` (crossing index-matched boundaries before the first such surface is no event: startsBeams).
+// Branches are dropped below settings.minThroughput times the ray's weight (a weight
 // of 0 keeps its paths, carrying no power: a spot's rays just outside its cone still tell the
 // light image where the objects are).
 void traceEmittedRay(const RayTracer& tracer, const EmittedRay& ray, const PathTraceSettings& settings,

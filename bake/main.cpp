@@ -93,6 +93,12 @@ int main(int argc, char** argv) {
   app.add_flag("--error-grid", options.modelErrorGrid,
                "also write the grid flux_model_error: |wavefront - triangle-area| flux density per voxel, "
                "the a-posteriori error estimate (W/m^2)");
+  bool storeDirect = false;
+  app.add_flag("--store-direct-light-in-media", storeDirect,
+               "also store the light that has only crossed index-matched boundaries (\"interface\" shapes): the "
+               "direct light inside bounded fog, for a DCC tool with no lamps (overrides "
+               "bake.store_direct_light_in_media; the file's caustic_direct_light_stored says so, and caustic-render "
+               "then adds none of it)");
   int wavelengths = 0;
   app.add_option("--wavelengths", wavelengths,
                  "wavelength samples where a beam splits at a dispersive dielectric (overrides "
@@ -150,6 +156,7 @@ int main(int argc, char** argv) {
     if (tolerance >= 0.0) scene.bake.tolerance = tolerance;
     if (wavelengths > 0) scene.bake.wavelengthSamples = wavelengths;
     if (noSpread) scene.bake.spreadWavelengths = false;
+    if (storeDirect) scene.bake.storeDirectLightInMedia = true;
     if (!fluxModel.empty())
       scene.bake.fluxModel = fluxModel == "wavefront" ? caustic::FluxModel::Wavefront
                              : fluxModel == "auto"    ? caustic::FluxModel::Auto

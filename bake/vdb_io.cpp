@@ -143,6 +143,9 @@ openvdb::MetaMap causticsMetadata(const BakeResult& result, const Scene& scene) 
                                             b.fluxModel == FluxModel::Wavefront ? "wavefront" : b.fluxModel == FluxModel::Auto ? "auto" : "triangle-area"));
   meta.insertMeta("caustic_tolerance", openvdb::DoubleMetadata(b.tolerance));
   meta.insertMeta("caustic_voxel_filter", openvdb::StringMetadata("box"));
+  // Issue 32: whether the grids carry the light that has only crossed index-matched boundaries
+  // (bake.store_direct_light_in_media); renderers add that direct light themselves when false.
+  meta.insertMeta(grids::kMetaDirectLightStored, openvdb::BoolMetadata(b.storeDirectLightInMedia));
   // Participating media (format version 2): caustic_medium_count, then per medium i its name,
   // sigma_a and sigma_s (per RGB band, 1/scene unit), g, and where it is ("air" or the shape).
   if (!scene.media.empty()) {

@@ -147,7 +147,7 @@ void boundingSphere(const Shape& shape, Vec3& centre, double& radius) {
 std::vector<Cone> specularCones(const Scene& scene, const Vec3& light) {
   std::vector<Cone> cones;
   for (size_t s = 0; s < scene.shapes.size(); ++s) {
-    if (!scene.materialOf(int(s)).isSpecular()) continue;
+    if (!bake::startsBeams(scene, int(s))) continue;  // interfaces start nothing (issue 32)
     const Shape& shape = scene.shapes[s];
     if (shape.kind == ShapeKind::TriangleMesh && shape.mesh.positions.empty()) continue;
     Vec3 centre;
@@ -255,6 +255,8 @@ struct PhotonTracer {
     }
     MediumStack media = light.startMedia;  // the dielectrics the photon is inside (scene/medium.h)
     const int maxEvents = scene.bake.maxSpecularEvents;
+    const bool skipInterfaces = !scene.bake.storeDirectLightInMedia;
+    int crossings = 0;
     for (int events = 0;; ++events) {
       const bool direct = events == 0;  // the segment from the light: direct light, not deposited
       const auto hit = rt.intersect(origin, dir, rt.epsilonAt(origin));
@@ -273,6 +275,16 @@ struct PhotonTracer {
           deposit(origin, hit->position + dir * bake::extensionAlongRay(extension, dir.dot(hit->geometricNormal)),
                   photonPower * throughput, region, out);
         return;
+      }
+      // Issue 32, as the baker's paths: before the first real specular event an index-matched
+      // boundary only changes the region (the photon stays direct light and deposits nothing).
+      if (direct && skipInterfaces && material.indexMatched()) {
+        if (++crossings > 64) return;  // as bake/light_paths.cpp's kMaxDirectCrossings
+        throughput = arriving;
+        media.cross(hit->shape, dir.dot(hit->geometricNormal) < 0.0);
+        origin = hit->position;
+        --events;  // not an event: the loop's ++events brings it back to 0
+        continue;
       }
       if (!direct) deposit(origin, hit->position, photonPower * throughput, region, out);
       throughput = arriving;

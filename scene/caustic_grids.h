@@ -27,5 +27,10 @@ inline constexpr const char* kMetaUnits = "caustic_units";
 inline constexpr const char* kMetaVersion = "caustic_program_version";
 inline constexpr const char* kMetaFormatVersion = "caustic_grid_format_version";
 inline constexpr int kGridFormatVersion = 1;
+// bool (issue 32): true when the bake stored the light that has only crossed index-matched
+// boundaries (bake.store_direct_light_in_media), i.e. the direct light inside bounded media; a
+// renderer that reads it adds no direct light through such boundaries. Absent or false: the grids
+// hold only light with a real specular event (a mirror or glass).
+inline constexpr const char* kMetaDirectLightStored = "caustic_direct_light_stored";
 
 }  // namespace caustic::grids

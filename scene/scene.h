@@ -86,6 +86,10 @@ struct Material {
   // The index at `nm` (nm <= 0: the d line, `ior`).
   double iorAt(double nm) const { return dispersive() && nm > 0.0 ? dispersion.ior(nm) : ior; }
   bool isSpecular() const { return kind != MaterialKind::Diffuse; }
+  // An index-matched boundary (the "interface" material, or any non-dispersive dielectric of
+  // index 1): light crosses it unbent and unreflected, so crossing it only changes the region
+  // (scene/medium.h) and is not a specular event (issue 32: it starts no beam).
+  bool indexMatched() const { return kind == MaterialKind::Dielectric && !dispersive() && ior == 1.0; }
   bool absorbs() const {
     return kind == MaterialKind::Dielectric && std::isfinite(attenuationDistance) && attenuationColour != Rgb(1.0);
   }
@@ -251,6 +255,11 @@ struct BakeSettings {
   // receiver are stored and rasterized; 0 stores the full volume.
   double narrowBandVoxels = 2.0;
   double memoryLimitGiB = 8.0;     // refuse bakes whose grid estimate exceeds this
+  // Issue 32: light that has only crossed index-matched boundaries (Material::indexMatched) is
+  // direct light, the renderer's, and is not stored; true keeps the earlier behaviour, where
+  // crossing such a boundary starts a beam, so the grids carry the direct light inside bounded
+  // media too (metadata caustic_direct_light_stored; the renderer then adds none of it itself).
+  bool storeDirectLightInMedia = false;
 };
 
 struct RenderSettings {

@@ -957,7 +957,7 @@ BakeSettings parseBake(const Value& v) {
                                  "refine_angle_degrees", "refine_flux_ratio", "refine_flux_variation", "max_beam_width_voxels", "min_beam_width_voxels",
                                  "edge_refine_levels", "boundary_bisections", "refine_path_throughput", "flux_cutoff", "flux_model", "tolerance", "weak_branch_throughput", "weak_media_coarsening",
                                  "max_specular_events", "receiver_extension_voxels", "narrow_band_voxels",
-                                 "memory_limit_gib", "wavelengths"});
+                                 "memory_limit_gib", "wavelengths", "store_direct_light_in_media"});
   BakeSettings b;
   if (const Value bounds = v["bounds"]; bounds.present()) {
     const std::string what = "\"auto\" or an object {\"min\": [x, y, z], \"max\": [x, y, z]}";
@@ -1041,6 +1041,12 @@ BakeSettings parseBake(const Value& v) {
   }
   if (v["memory_limit_gib"].present()) {
     b.memoryLimitGiB = v["memory_limit_gib"].number("a number > 0 (GiB)", positive);
+  }
+  // Issue 32: keep the light that has only crossed index-matched boundaries in the grids (any
+  // version: a file that leaves it out bakes as the program's default, which never needed a key).
+  if (const Value d = v["store_direct_light_in_media"]; d.present()) {
+    if (!d.json().is_boolean()) d.expected("true or false");
+    b.storeDirectLightInMedia = d.json().get<bool>();
   }
   if (const Value w = v["wavelengths"]; w.present()) {
     w.object("the wavelength samples of dispersion", {"samples", "min_nm", "max_nm", "spread"});
