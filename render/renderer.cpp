@@ -5,6 +5,7 @@
 #include "render/camera_rays.h"
 #include "render/shade.h"
 #include "render/volume_scattering.h"
+#include "scene/caustic_grids.h"
 #include "scene/errors.h"
 
 #include <tbb/blocked_range.h>
@@ -130,11 +131,23 @@ Image renderImage(const Scene& scene, const RayTracer& tracer, const CausticLook
   const int height = camera.height();
   // Single scattering only where some region scatters (scene/medium.h); attenuation alone needs
   // no VolumeScattering.
+  // Issue 32: the grids say whether they carry the direct light inside bounded media; then
+  // shadow rays stop at index-matched boundaries, so that light is not added twice.
+  bool directLightStored = options.directLightStored;
+  // A file from before the key (it has the baker's other metadata) stored that light.
+  if (options.caustics && lookup) {
+    const openvdb::MetaMap& meta = lookup->fileMetadata();
+    if (auto m = meta.getMetadata<openvdb::BoolMetadata>(grids::kMetaDirectLightStored))
+      directLightStored = directLightStored || m->value();
+    else if (meta.getMetadata<openvdb::Int32Metadata>(grids::kMetaFormatVersion))
+      directLightStored = true;
+  }
   std::unique_ptr<VolumeScattering> volume;
   if (options.media && sceneHasScatteringMedia(scene) && (options.direct || options.caustics))
-    volume = std::make_unique<VolumeScattering>(scene, tracer, options.caustics ? lookup : nullptr,
-                                                VolumeOptions{options.direct, options.caustics, options.denseLeafFraction});
-  const SurfaceShader shader(scene, tracer, ShadeOptions{options.direct, options.caustics, options.media},
+    volume = std::make_unique<VolumeScattering>(
+        scene, tracer, options.caustics ? lookup : nullptr,
+        VolumeOptions{options.direct, options.caustics, options.denseLeafFraction, !directLightStored});
+  const SurfaceShader shader(scene, tracer, ShadeOptions{options.direct, options.caustics, options.media, !directLightStored},
                              volume.get());
 
   Image image(width, height);

@@ -24,6 +24,11 @@ struct RenderOptions {
   bool quiet = false;        // no progress line on stderr
   // When the march through media skips the intersector (VolumeOptions::denseLeafFraction).
   double denseLeafFraction = VolumeOptions{}.denseLeafFraction;
+  // Issue 32: the grids carry the direct light inside bounded media (the bake's
+  // store_direct_light_in_media), so shadow rays stop at index-matched boundaries and the
+  // renderer adds no direct light through them. renderImage also sets it from the lookup's file
+  // metadata caustic_direct_light_stored (scene/caustic_grids.h) when it renders the caustics.
+  bool directLightStored = false;
   // Throws InputError for negative samples or threads.
   void validate() const;
 };

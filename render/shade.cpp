@@ -26,7 +26,8 @@ SurfaceShader::SurfaceShader(const Scene& scene, const RayTracer& tracer,
       options_(options),
       volume_(options.media ? volume : nullptr),
       cameraMedia_(mediumStackAt(tracer, scene.camera.eye)),
-      sceneBounds_(scene.geometryBounds()) {}
+      sceneBounds_(scene.geometryBounds()),
+      shadows_(scene, tracer, options.media, options.shadowsThroughInterfaces) {}
 
 MediumProperties SurfaceShader::region(int shape) const {
   if (!options_.media && (shape < 0 ? scene_.sceneMedium >= 0 : scene_.shapes[size_t(shape)].medium >= 0))
@@ -46,10 +47,12 @@ Rgb SurfaceShader::radiance(const Ray& ray, CausticLookup::Sampler* caustics,
 }
 
 Rgb SurfaceShader::directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng,
-                                    const MediumProperties& medium) const {
+                                    const MediumProperties& medium, const MediumStack* media) const {
   Rgb e(0.0);
   const double eps = tracer_.epsilonAt(p);
-  const bool attenuates = medium.attenuates();
+  // Issue 32: shadow rays through interfaces carry their own attenuation (ShadowTracer).
+  const bool walk = media && shadows_.active();
+  const bool attenuates = medium.attenuates() && !walk;
   for (const Light& light : scene_.lights) {
     // Direction to the light, the shadow ray's length and the irradiance on a plane facing it:
     // I * spotFactor / d^2 for point and spot lights, E for a directional light (at infinity).
@@ -83,8 +86,15 @@ Rgb SurfaceShader::directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng
     }
     const double cosTheta = n.dot(dir);
     if (cosTheta <= 0.0 || ng.dot(dir) <= 0.0) continue;  // light behind the surface
-    // Shadow ray from just off the surface; any surface on the way blocks (see shade.h).
-    if (tracer_.occluded(origin, shadowDir, 0.0, shadowLength)) continue;
+    // Shadow ray from just off the surface; any surface on the way blocks (see shade.h), but an
+    // index-matched boundary when the shadow rays pass through them.
+    if (walk) {
+      const ShadowRay shadow = shadows_.trace(origin, shadowDir, shadowLength, *media);
+      if (shadow.blocked) continue;
+      arriving = arriving * shadow.transmittance;
+    } else if (tracer_.occluded(origin, shadowDir, 0.0, shadowLength)) {
+      continue;
+    }
     e += arriving * cosTheta;
   }
   return e;
@@ -103,7 +113,7 @@ Rgb SurfaceShader::trace(const Vec3& origin, const Vec3& direction, int specular
   if (medium.attenuates()) {
     transmittance = medium.transmittance(origin, direction, length);
     if (medium.scatters() && state.volume)
-      scattered = volume_->inScattered(origin, direction, length, medium, *state.volume);
+      scattered = volume_->inScattered(origin, direction, length, medium, *state.volume, &media);
   }
   if (!hit) return transmittance * scene_.render.background + scattered;
   const double w = weight * maxComponent(transmittance);
@@ -124,7 +134,7 @@ Rgb SurfaceShader::shadeHit(const Hit& hit, const Vec3& direction, int specularD
 
   if (material.kind == MaterialKind::Diffuse) {
     Rgb e(0.0);
-    if (options_.direct) e += directIrradiance(p, n, ng, medium);
+    if (options_.direct) e += directIrradiance(p, n, ng, medium, &media);
     if (options_.caustics && state.caustics) e += state.caustics->irradiance(p, n);
     return material.albedo * kInvPi * e;
   }

@@ -5,7 +5,10 @@
 // At a diffuse point P with albedo rho:  L = rho / pi * (E_direct + E_caustic), where
 //   E_direct  = sum over lights of I_rgb * max(0, n.l) / d^2, if the segment P -> light is free.
 //             Every surface occludes, mirrors and glass included: light that reaches P through
-//             them is the caustic's part, so nothing is counted twice.
+//             them is the caustic's part, so nothing is counted twice. Index-matched boundaries
+//             ("interface") do not (issue 32, render/shadow_rays.h): the light that crosses them
+//             is direct light, attenuated by the media it crosses, unless the grids carry it
+//             (ShadeOptions::shadowsThroughInterfaces off).
 //   E_caustic = CausticLookup irradiance at P with the shading normal turned to the eye side.
 // A ray that leaves the scene returns RenderSettings::background.
 //
@@ -23,6 +26,7 @@
 #pragma once
 #include "render/camera_rays.h"
 #include "render/caustic_lookup.h"
+#include "render/shadow_rays.h"
 #include "render/volume_scattering.h"
 #include "scene/medium.h"
 #include "scene/ray_tracer.h"
@@ -36,6 +40,10 @@ struct ShadeOptions {
   bool direct = true;    // point lights, with shadow rays
   bool caustics = true;  // baked specular light (needs a sampler)
   bool media = true;     // participating media: attenuation and single scattering
+  // Issue 32 (render/shadow_rays.h): shadow rays pass through index-matched boundaries with the
+  // transmittance of the regions they cross. False when the grids carry that light
+  // (caustic_direct_light_stored): every surface occludes, as before.
+  bool shadowsThroughInterfaces = true;
 };
 
 // Per-thread tallies of what the shader had to guard against.
@@ -68,9 +76,11 @@ class SurfaceShader {
 
   // Direct irradiance at diffuse point p with unit shading normal n and geometric normal ng, both
   // on the side the light must come from, in a region holding `medium` (its attenuation along
-  // the shadow rays).
+  // the shadow rays). `media`: the dielectric shapes p's side lies inside, from which shadow rays
+  // through interfaces start (ShadeOptions::shadowsThroughInterfaces); null: every surface
+  // occludes and the attenuation is `medium`'s over the whole shadow ray.
   Rgb directIrradiance(const Vec3& p, const Vec3& n, const Vec3& ng,
-                       const MediumProperties& medium = {}) const;
+                       const MediumProperties& medium = {}, const MediumStack* media = nullptr) const;
 
   // What region `shape` (-1: the air) holds as the shader sees it: regionMedium, less the media
   // when ShadeOptions::media is off (absorbing glass stays).
@@ -95,6 +105,7 @@ class SurfaceShader {
   const VolumeScattering* volume_;
   MediumStack cameraMedia_;  // the dielectric shapes around the camera's eye
   Bounds sceneBounds_;       // where sunlight enters a fog filling the air
+  ShadowTracer shadows_;     // shadow rays through interfaces (issue 32)
 };
 
 }  // namespace caustic::render

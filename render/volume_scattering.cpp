@@ -144,7 +144,8 @@ struct VolumeScattering::Thread::Impl {
 VolumeScattering::VolumeScattering(const Scene& scene, const RayTracer& tracer,
                                    const CausticLookup* lookup, const VolumeOptions& options)
     : scene_(scene), tracer_(tracer), lookup_(lookup), options_(options),
-      sceneBounds_(scene.geometryBounds()) {
+      sceneBounds_(scene.geometryBounds()),
+      shadows_(scene, tracer, true, options.shadowsThroughInterfaces) {
   // VolumeRayIntersector refuses an empty grid; without data the baked term is 0.
   if (options_.caustics && lookup_ && !lookup_->fluenceRgb().empty())
     grid_ = std::make_unique<Grid>(lookup_->fluenceRgb(), options_.denseLeafFraction);
@@ -194,11 +195,11 @@ Rgb VolumeScattering::sunTransmittance(const Vec3& p, const Vec3& l, const Mediu
 }
 
 Rgb VolumeScattering::inScattered(const Vec3& origin, const Vec3& direction, double length,
-                                  const MediumProperties& medium, Thread& thread) const {
+                                  const MediumProperties& medium, Thread& thread, const MediumStack* media) const {
   if (!medium.scatters() || !(length > 0.0)) return Rgb(0.0);
-  if (medium.density) return heterogeneousInScattered(origin, direction, length, medium, thread);
+  if (medium.density) return heterogeneousInScattered(origin, direction, length, medium, thread, media);
   Rgb l(0.0);
-  if (options_.direct) l += directInScattered(origin, direction, length, medium, thread);
+  if (options_.direct) l += directInScattered(origin, direction, length, medium, thread, media);
   if (options_.caustics) l += bakedInScattered(origin, direction, length, medium, thread);
   return l;
 }
@@ -253,9 +254,12 @@ Rgb transmittance(const Rgb& sigma, bool grey, double length) {
 }  // namespace
 
 Rgb VolumeScattering::directInScattered(const Vec3& origin, const Vec3& d, double length,
-                                        const MediumProperties& medium, Thread& thread) const {
+                                        const MediumProperties& medium, Thread& thread, const MediumStack* media) const {
   const double tEnd = integrationLength(medium, length);
   if (!(tEnd > 0.0)) return Rgb(0.0);
+  // Issue 32: shadow rays through index-matched boundaries (render/shadow_rays.h), from the
+  // segment's own region.
+  const bool walk = media && shadows_.active();
   const Rgb sigmaT = medium.extinction();
   const Rgb& sigmaS = medium.scattering;
   const bool grey = sigmaT.x() == sigmaT.y() && sigmaT.x() == sigmaT.z();
@@ -291,10 +295,15 @@ Rgb VolumeScattering::directInScattered(const Vec3& origin, const Vec3& d, doubl
         p.x = origin + d * t;
         p.toLight = toLight;
         p.distance = RayTracer::kInfinity;
-        p.value = transmittance(sigmaT, grey, t) * sunTransmittance(p.x, toLight, medium) * invPdf;
+        const Rgb toSun = walk ? shadows_.trace(p.x, toLight, RayTracer::kInfinity, *media, true).transmittance
+                               : sunTransmittance(p.x, toLight, medium);
+        p.value = transmittance(sigmaT, grey, t) * toSun * invPdf;
         return p;
       };
-      auto visible = [&](const LightPoint& p) { return !tracer_.occluded(p.x, p.toLight, 0.0, RayTracer::kInfinity); };
+      auto visible = [&](const LightPoint& p) {
+        return walk ? !shadows_.trace(p.x, p.toLight, RayTracer::kInfinity, *media).blocked
+                    : !tracer_.occluded(p.x, p.toLight, 0.0, RayTracer::kInfinity);
+      };
       const Rgb unoccluded = gaussLegendre(pointAt, kUnoccludedStrata);
       if (unoccluded == Rgb(0.0)) continue;
       sum = unoccluded * visibleFraction(pointAt, visible, strata, rng) * sigmaS * light.intensityRgb() * phase;
@@ -331,8 +340,12 @@ Rgb VolumeScattering::directInScattered(const Vec3& origin, const Vec3& d, doubl
           if (!(spot > 0.0)) return p;  // outside a spot's cone
           // The light travels along -toLight, the scattered light along -d: cos = toLight . d.
           const double phase = henyeyGreenstein(medium.g, p.toLight.dot(d));
-          // I spot phase T(t + r) / r^2 dt = I spot phase T(t + r) (span / D) ds.
-          p.value = transmittance(sigmaT, grey, t + p.distance) * (spot * phase * span / lineDistance);
+          // I spot phase T(t + r) / r^2 dt = I spot phase T(t + r) (span / D) ds; through
+          // interfaces T(t) times the shadow ray's own transmittance.
+          const Rgb tr = walk ? transmittance(sigmaT, grey, t) *
+                                    shadows_.trace(p.x, p.toLight, p.distance - eps, *media, true).transmittance
+                              : transmittance(sigmaT, grey, t + p.distance);
+          p.value = tr * (spot * phase * span / lineDistance);
           return p;
         };
         // The unoccluded integral (gaussLegendre, specialized): the nodes theta_j = theta0 + j w
@@ -341,7 +354,10 @@ Rgb VolumeScattering::directInScattered(const Vec3& origin, const Vec3& d, doubl
         const double w = span / kUnoccludedStrata;
         const double cw = std::cos(w), sw = std::sin(w);
         Rgb unoccluded(0.0);
+        // Through interfaces the shadow rays leave the region: the generic rule on pointAt.
+        if (walk) unoccluded = gaussLegendre(pointAt, kUnoccludedStrata);
         for (const double offset : {0.5 - kGaussNode, 0.5 + kGaussNode}) {
+          if (walk) break;
           double c = std::cos(thetaA + offset * w), sn = std::sin(thetaA + offset * w);
           for (int j = 0; j < kUnoccludedStrata; ++j) {
             if (c > 0.0) {
@@ -356,9 +372,12 @@ Rgb VolumeScattering::directInScattered(const Vec3& origin, const Vec3& d, doubl
             c = cNext;
           }
         }
-        unoccluded = unoccluded * (span / (lineDistance * 2.0 * kUnoccludedStrata));
+        if (!walk) unoccluded = unoccluded * (span / (lineDistance * 2.0 * kUnoccludedStrata));
         if (unoccluded == Rgb(0.0)) continue;
-        auto visible = [&](const LightPoint& p) { return !tracer_.occluded(p.x, p.toLight, 0.0, p.distance - eps); };
+        auto visible = [&](const LightPoint& p) {
+          return walk ? !shadows_.trace(p.x, p.toLight, p.distance - eps, *media).blocked
+                      : !tracer_.occluded(p.x, p.toLight, 0.0, p.distance - eps);
+        };
         sum += unoccluded * visibleFraction(pointAt, visible, strata, rng) * sigmaS * light.intensityRgb();
       }
     }
@@ -443,8 +462,9 @@ Rgb VolumeScattering::bakedInScattered(const Vec3& origin, const Vec3& d, double
 }
 
 Rgb VolumeScattering::heterogeneousInScattered(const Vec3& origin, const Vec3& d, double length,
-                                               const MediumProperties& medium, Thread& thread) const {
+                                               const MediumProperties& medium, Thread& thread, const MediumStack* media) const {
   Thread::Impl& th = *thread.impl_;
+  const bool walk = media && shadows_.active();  // shadow rays through interfaces (issue 32)
   thread_local OpticalDepthTable table;
   medium.density->tabulate(origin, d, length, medium.densityStep, table);
   if (table.cumulative.size() < 2) return Rgb(0.0);
@@ -481,8 +501,14 @@ Rgb VolumeScattering::heterogeneousInScattered(const Vec3& origin, const Vec3& d
           if (!(spot > 0.0)) continue;
           arriving = light.intensityRgb() * (spot / (r * r));
         }
-        if (tracer_.occluded(x, l, 0.0, r)) continue;
-        arriving = arriving * medium.transmittance(x, l, r);
+        if (walk) {
+          const ShadowRay shadow = shadows_.trace(x, l, r, *media);
+          if (shadow.blocked) continue;
+          arriving = arriving * shadow.transmittance;
+        } else {
+          if (tracer_.occluded(x, l, 0.0, r)) continue;
+          arriving = arriving * medium.transmittance(x, l, r);
+        }
         ls += arriving * (henyeyGreenstein(medium.g, (-l).dot(wo)) * lightStride);
       }
     }

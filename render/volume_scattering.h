@@ -61,6 +61,7 @@
 // range. Results are finite and >= 0 (non-finite values become 0 and are counted).
 #pragma once
 #include "render/caustic_lookup.h"
+#include "render/shadow_rays.h"
 #include "scene/medium.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene.h"
@@ -97,6 +98,12 @@ struct VolumeOptions {
   // same march points wherever a stencil can hold a stored value, so they give the same sums
   // (tests/unit/test_render_media.cpp). 0: always the whole crossing; above 1: always the spans.
   double denseLeafFraction = 0.8;
+  // Issue 32 (render/shadow_rays.h): the direct term's shadow rays pass through index-matched
+  // boundaries with the transmittance of the regions they cross, so a fog bounded by an
+  // interface is lit by the lights outside it (and a fog filling the air by the lights inside
+  // such a volume). False when the grids carry that light (caustic_direct_light_stored): the
+  // shadow rays stop at every surface, interfaces included, as before.
+  bool shadowsThroughInterfaces = true;
 };
 
 class VolumeScattering {
@@ -158,11 +165,17 @@ class VolumeScattering {
   // (RayTracer::kInfinity: a ray that leaves the scene), by the homogeneous `medium`, already
   // multiplied by the transmittance to `origin`: the integral term of L(o) above. Both terms
   // (direct and baked), as the options ask.
+  // `media`: the dielectric shapes the segment runs inside (its region is the innermost's), where
+  // the direct term's shadow rays start (VolumeOptions::shadowsThroughInterfaces); null: shadow
+  // rays that every surface stops, their transmittance the segment's medium's over their length.
   Rgb inScattered(const Vec3& origin, const Vec3& direction, double length,
-                  const MediumProperties& medium, Thread& thread) const;
-  // The two terms alone.
+                  const MediumProperties& medium, Thread& thread, const MediumStack* media = nullptr) const;
+  // The two terms alone. With shadow rays through interfaces the unoccluded integral's
+  // Gauss-Legendre nodes each trace the shadow ray through every surface (ShadowTracer::trace
+  // throughOpaque) for its transmittance, instead of the closed form exp(-sigma_t (t + r)) that a
+  // shadow ray staying in the segment's region has; the visible fraction is as before.
   Rgb directInScattered(const Vec3& origin, const Vec3& direction, double length,
-                        const MediumProperties& medium, Thread& thread) const;
+                        const MediumProperties& medium, Thread& thread, const MediumStack* media = nullptr) const;
   Rgb bakedInScattered(const Vec3& origin, const Vec3& direction, double length,
                        const MediumProperties& medium, Thread& thread) const;
   // A heterogeneous medium (a density grid, scene/density_field.h): both terms by stepping along
@@ -173,7 +186,7 @@ class VolumeScattering {
   // the homogeneous case: noisier, and its cost grows with the density's extent.
   static constexpr int kHeterogeneousLightSamples = 8;
   Rgb heterogeneousInScattered(const Vec3& origin, const Vec3& direction, double length,
-                               const MediumProperties& medium, Thread& thread) const;
+                               const MediumProperties& medium, Thread& thread, const MediumStack* media = nullptr) const;
 
   // Transmittance of a shadow ray from p along unit l to a directional light, in `medium`: the
   // fog is taken to fill the scene's geometry bounds as far as sunlight is concerned (above).
@@ -190,6 +203,7 @@ class VolumeScattering {
   const CausticLookup* lookup_;
   VolumeOptions options_;
   Bounds sceneBounds_;
+  ShadowTracer shadows_;  // shadow rays through interfaces (VolumeOptions::shadowsThroughInterfaces)
   std::unique_ptr<Grid> grid_;
 };
 
