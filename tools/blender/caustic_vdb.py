@@ -746,9 +746,16 @@ def import_caustics(filepath, *, receivers=None, lightmaps=None, auto_lightmaps=
     obj["caustic_voxel_size"] = h
     obj["caustic_alignment"] = ("cycles: moved by -h/2 (%g)" % (-h / 2) if align == 'CYCLES'
                                 else "openvdb: not moved")
-    for key in ("caustic_scene_file", "caustic_scene_hash", "caustic_program_version"):
+    for key in ("caustic_scene_file", "caustic_scene_hash", "caustic_program_version",
+                "caustic_direct_light_stored"):
         if key in metadata:
             obj[key] = str(metadata[key])
+    # Issue 32: a bake with store_direct_light_in_media carries the direct light inside fog bounded
+    # by interface shapes; Blender's own lamps light that fog too, so it would be counted twice.
+    if str(metadata.get("caustic_direct_light_stored", "")).lower() in ("true", "1"):
+        result.warnings.append("%s: the grids carry the direct light in bounded media "
+                               "(caustic_direct_light_stored): keep Blender's lamps from lighting "
+                               "that fog, or rebake without store_direct_light_in_media" % filepath)
     grid = "fluence_rgb" if "fluence_rgb" in blender_names else "fluence"
     volume.materials.append(volume_material(name + ".fluence", grid, scattering))
     # The volume's emission must not light the receivers: their caustic is their own emission.
