@@ -78,7 +78,12 @@ TEST(MediaEnergy, AbsorbedPlusArrivingIsEntering) {
         // The grid covers the box only (the floor's band is not needed: its lightmap is).
         {"bake", {{"voxel_size", h}, {"light_image_resolution", 32}, {"light_image_max_level", 2}, {"max_specular_events", 4},
                   {"bounds", {{"min", {lo - 2.0 * h, lo - 2.0 * h, boxLo - 2.0 * h}}, {"max", {hi + 2.0 * h, hi + 2.0 * h, boxHi + 2.0 * h}}}}}}};
-    const Scene scene = parseScene(j.dump(), "box_fog.json");
+    // Issue 32: seed 4 bakes the default (the light's own rays crossing the box's interface are
+    // direct light, not stored), seed 5 with bake.store_direct_light_in_media (they are beams).
+    const bool storeDirect = seed == 5;
+    Json withOption = j;
+    withOption["bake"]["store_direct_light_in_media"] = storeDirect;
+    const Scene scene = parseScene(withOption.dump(), "box_fog.json");
     const RayTracer tracer(scene);
     bake::BakeOptions options;
     options.quiet = true;
@@ -99,14 +104,15 @@ TEST(MediaEnergy, AbsorbedPlusArrivingIsEntering) {
       const openvdb::Vec3f f = rgb.getValue(it.getCoord());
       lostRgb += (sigmaT.x() * f.x() + sigmaT.y() * f.y() + sigmaT.z() * f.z()) / 3.0 * h * h * h;
     }
-    // Every beam starts in clear air, at the mirror (I times its solid angle, reflectance 1) or
-    // where the light's rays enter the box's top face (an interface turns the light that crosses
-    // it into beams; the light sees no other face of the box); all of it ends on the floor or in
-    // the box.
+    // Every beam starts in clear air, at the mirror (I times its solid angle, reflectance 1) or,
+    // with the store-direct option, where the light's rays enter the box's top face (the option
+    // turns the light that crosses an interface into beams; the light sees no other face of the
+    // box); all of it ends on the floor or in the box.
     const Vec3 m0 = mirror.c - mirror.e1 - mirror.e2, m1 = mirror.c + mirror.e1 - mirror.e2, m2 = mirror.c + mirror.e1 + mirror.e2,
                m3 = mirror.c - mirror.e1 + mirror.e2;
     const Vec3 t0(lo, lo, boxHi), t1(hi, lo, boxHi), t2(hi, hi, boxHi), t3(lo, hi, boxHi);
-    const double entering = 10.0 * (quadSolidAngle(light, m0, m1, m2, m3) + quadSolidAngle(light, t0, t1, t2, t3));
+    const double entering =
+        10.0 * (quadSolidAngle(light, m0, m1, m2, m3) + (storeDirect ? quadSolidAngle(light, t0, t1, t2, t3) : 0.0));
     const double arriving = result.lightmaps[0].powerW;
     EXPECT_GT(lostRgb, 0.2 * entering) << "the box absorbs a good part";
     EXPECT_NEAR(lostRgb + arriving, entering, 5e-3 * entering)
