@@ -54,6 +54,15 @@
 //  * determinism: the 1-thread and 2-thread bakes are compared voxel by voxel (same active
 //    voxels, same bits). Bit equality is required (kRequireBitIdentical). Each family prints a
 //    summary line (scenes, bit-identical count, largest ratio to each bound, seconds).
+//
+// Seeds (issue 31, tools/soak): scene i of a family (i = 0, 1, ...) uses seed seedBase * 1000 + i
+// for i < 1000 and seedBase * 10^9 + i above (seedFor), so every family's scenes are distinct.
+// By default each family runs scenes 0 .. kScenesPerFamily - 1. The environment variable
+// CAUSTICS_STRESS_SEEDS=FIRST:COUNT runs scenes FIRST .. FIRST + COUNT - 1 instead, and then each
+// scene also prints a "stress-scene: begin ..." line before and a "stress-scene: end ... ok|FAILED"
+// line after it (family, index, seed, lights, fog, dispersion), which tools/soak reads. Scenes that
+// failed a soak are kept in tests/data/soak_regressions/ (one file each: family, index, seed) and
+// replayed by StressScenes.SoakRegressions on every run.
 #include "bake/baker.h"
 #include "bake/light_emitter.h"
 #include "bake/spectral_response.h"
@@ -61,19 +70,23 @@
 #include "scene/optics.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene.h"
+#include "scene/scene_gltf.h"
 #include "scene/scene_json.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <iostream>
+#include <map>
 #include <random>
 #include <sstream>
 #include <string>
@@ -983,8 +996,62 @@ class StressDir {
   bool keep_ = false;
 };
 
-void runCase(const FamilyInfo& family, int index, const fs::path& dir, Summary& summary) {
-  const uint64_t seed = family.seedBase * 1000 + uint64_t(index);
+// The seed of scene `index` of a family (see the header): the first 1000 as they always were,
+// then a range of their own per family.
+uint64_t seedFor(const FamilyInfo& family, uint64_t index) {
+  return index < 1000 ? family.seedBase * 1000 + index : family.seedBase * 1000000000ull + index;
+}
+
+// The scenes a family runs: CAUSTICS_STRESS_SEEDS=FIRST:COUNT, else 0:kScenesPerFamily.
+struct SceneRange {
+  uint64_t first = 0, count = kScenesPerFamily;
+  bool fromEnvironment = false;
+};
+
+SceneRange sceneRange() {
+  SceneRange r;
+  const char* env = std::getenv("CAUSTICS_STRESS_SEEDS");
+  if (!env || !*env) return r;
+  const std::string text(env);
+  const auto colon = text.find(':');
+  const auto number = [](const std::string& t, uint64_t& out) {
+    if (t.empty() || t.size() > 12 || t.find_first_not_of("0123456789") != std::string::npos) return false;
+    out = std::stoull(t);
+    return true;
+  };
+  if (colon == std::string::npos || !number(text.substr(0, colon), r.first) || !number(text.substr(colon + 1), r.count) ||
+      r.first + r.count > 999000000ull) {
+    ADD_FAILURE() << "CAUSTICS_STRESS_SEEDS='" << text << "': expected FIRST:COUNT, whole numbers, FIRST + COUNT < 999000000";
+    r.count = 0;
+  }
+  r.fromEnvironment = true;
+  return r;
+}
+
+// Failed assertions recorded so far in the running test (to tell which scene failed).
+int failuresSoFar() {
+  const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  if (!info) return 0;
+  const ::testing::TestResult* result = info->result();
+  int failed = 0;
+  for (int i = 0; i < result->total_part_count(); ++i) failed += result->GetTestPartResult(i).failed();
+  return failed;
+}
+
+// What a scene held, for tools/soak's summary ("rejected" when it was refused as documented).
+std::string sceneFeatures(const Scene* scene) {
+  if (!scene) return "rejected";
+  int point = 0, spot = 0, sun = 0;
+  for (const Light& l : scene->lights) (l.type == LightType::Point ? point : l.type == LightType::Spot ? spot : sun)++;
+  std::ostringstream s;
+  s << "point " << point << " spot " << spot << " sun " << sun << " fog " << (scene->media.empty() ? 0 : 1) << " dispersive "
+    << (bake::sceneIsDispersive(*scene) ? 1 : 0);
+  return s.str();
+}
+
+void runCase(const FamilyInfo& family, uint64_t index, const fs::path& dir, Summary& summary,
+             std::string* features = nullptr) {
+  const uint64_t seed = seedFor(family, index);
   Rng rng(seed);
   const double scale = index == 0 ? kMinScale : index == 1 ? kMaxScale : rng.logUniform(kMinScale, kMaxScale);
   const fs::path caseDir = dir / ("seed" + std::to_string(seed));
@@ -1008,6 +1075,7 @@ void runCase(const FamilyInfo& family, int index, const fs::path& dir, Summary& 
     scene = parseScene(text, sceneFile.string());
   } catch (const InputError& e) {
     EXPECT_TRUE(gen.expectInputError) << "unexpected InputError: " << e.what();
+    if (features) *features = "rejected";
     if (gen.expectInputError) {
       EXPECT_NE(std::string(e.what()).find("zero area"), std::string::npos) << e.what();
       ++summary.rejectedAsDocumented;
@@ -1016,6 +1084,7 @@ void runCase(const FamilyInfo& family, int index, const fs::path& dir, Summary& 
   }
   ASSERT_FALSE(gen.expectInputError) << "the scene should have been rejected with an InputError";
   if (gen.editModel) gen.editModel(scene);
+  if (features) *features = sceneFeatures(&scene);
 
   bake::BakeResult one, two;
   try {
@@ -1159,9 +1228,23 @@ void runCase(const FamilyInfo& family, int index, const fs::path& dir, Summary& 
 void runFamily(const FamilyInfo& family) {
   StressDir dir(family.name);
   Summary summary;
+  const SceneRange range = sceneRange();
   const auto t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < kScenesPerFamily; ++i) {
-    runCase(family, i, dir.path(), summary);
+  for (uint64_t i = range.first; i < range.first + range.count; ++i) {
+    if (!range.fromEnvironment) {
+      runCase(family, i, dir.path(), summary);
+    } else {
+      // One line before and one after each scene, flushed: tools/soak reads them (a scene that
+      // crashes the process is the one begun and not ended).
+      std::cout << "stress-scene: begin " << family.name << " index " << i << " seed " << seedFor(family, i) << std::endl;
+      const int before = failuresSoFar();
+      const auto tCase = std::chrono::steady_clock::now();
+      std::string features = "not run";
+      runCase(family, i, dir.path(), summary, &features);
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tCase).count();
+      std::cout << "stress-scene: end " << family.name << " index " << i << " seed " << seedFor(family, i) << " "
+                << (failuresSoFar() > before ? "FAILED" : "ok") << " (" << features << "; " << seconds << " s)" << std::endl;
+    }
     if (::testing::Test::HasFailure()) dir.keep();
   }
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -1202,6 +1285,59 @@ TEST(StressScenes, LightInsideGlass) { runFamily(kLightInsideGlass); }
 TEST(StressScenes, LightOnSurface) { runFamily(kLightOnSurface); }
 TEST(StressScenes, GrazingIncidence) { runFamily(kGrazing); }
 TEST(StressScenes, DegenerateAndNeedleTriangles) { runFamily(kDegenerate); }
+
+// Scenes that failed in a soak (tools/soak), kept as regression cases: every file in
+// tests/data/soak_regressions/ names a family, a scene index and its seed ("family NAME",
+// "index N", "seed S" lines; '#' starts a comment), and that scene is run again with every check
+// of its family. Passes when the folder holds no case.
+TEST(StressScenes, SoakRegressions) {
+  const std::map<std::string, const FamilyInfo*> families = {
+      {kSpheres.name, &kSpheres},       {kBoxes.name, &kBoxes},
+      {kMeshes.name, &kMeshes},         {kMirrors.name, &kMirrors},
+      {kNestedGlass.name, &kNestedGlass}, {kTouching.name, &kTouching},
+      {kLightInsideGlass.name, &kLightInsideGlass}, {kLightOnSurface.name, &kLightOnSurface},
+      {kGrazing.name, &kGrazing},       {kDegenerate.name, &kDegenerate}};
+  const fs::path folder = fs::path(CAUSTICS_TEST_DATA_DIR) / "soak_regressions";
+  std::vector<fs::path> files;
+  std::error_code ec;
+  if (fs::is_directory(folder, ec))
+    for (const auto& entry : fs::directory_iterator(folder))
+      if (entry.is_regular_file() && entry.path().extension() == ".txt") files.push_back(entry.path());
+  std::sort(files.begin(), files.end());
+  StressDir dir("soak_regressions");
+  Summary summary;
+  for (const fs::path& file : files) {
+    std::ifstream in(file);
+    std::string line, familyName;
+    uint64_t index = 0, seed = 0;
+    bool haveIndex = false, haveSeed = false;
+    while (std::getline(in, line)) {
+      if (const auto hash = line.find('#'); hash != std::string::npos) line.erase(hash);
+      std::istringstream words(line);
+      std::string key;
+      if (!(words >> key)) continue;
+      if (key == "family") words >> familyName;
+      else if (key == "index") haveIndex = bool(words >> index);
+      else if (key == "seed") haveSeed = bool(words >> seed);
+    }
+    const auto family = families.find(familyName);
+    if (family == families.end() || !haveIndex) {
+      ADD_FAILURE() << file << ": expected a line 'family NAME' (a stress family) and a line 'index N'";
+      continue;
+    }
+    if (haveSeed && seed != seedFor(*family->second, index)) {
+      ADD_FAILURE() << file << ": seed " << seed << " is not the seed of " << familyName << " scene " << index << " ("
+                    << seedFor(*family->second, index) << ")";
+      continue;
+    }
+    std::cout << "soak regression " << file.filename().string() << ": " << familyName << " index " << index << " seed "
+              << seedFor(*family->second, index) << std::endl;
+    runCase(*family->second, index, dir.path(), summary);
+    if (::testing::Test::HasFailure()) dir.keep();
+  }
+  RecordProperty("soak_regressions", int(files.size()));
+  std::cout << "soak regressions: " << files.size() << " case(s) in " << folder << std::endl;
+}
 
 // Regression case of the first finding of this suite (fixed in the baker, commit 18610ec): every
 // path of a vertex ray's tree rasterized all its sections from the first, so a section shared by
@@ -1273,6 +1409,38 @@ TEST(FuzzRegressions, EveryFileParsesOrThrowsInputError) {
   }
   RecordProperty("regression_files", files);
   std::cout << "fuzz regressions: " << files << " file(s) in " << dir << std::endl;
+}
+
+// The glTF fuzzer's findings (tools/fuzz, fuzz/gltf_fuzzer.cpp): every file in
+// fuzz/regressions/gltf/ must load or throw InputError, nothing else. A file starting with the
+// .glb magic is read as a .glb; buffer uris resolve in fuzz/gltf_files/, as in the fuzzer.
+// Passes when the folder is empty or absent.
+TEST(FuzzRegressions, EveryGltfFileLoadsOrThrowsInputError) {
+  const fs::path root = fs::path(CAUSTICS_DATA_DIR).parent_path() / "fuzz";
+  const fs::path dir = root / "regressions" / "gltf";
+  int files = 0;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) GTEST_SKIP() << "no " << dir;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (!entry.is_regular_file() || entry.path().filename().string().front() == '.') continue;
+    if (entry.path().filename() == "README.md") continue;
+    std::ifstream in(entry.path(), std::ios::binary);
+    std::ostringstream bytes;
+    bytes << in.rdbuf();
+    const bool binary = bytes.str().compare(0, 4, "glTF") == 0;
+    ++files;
+    try {
+      parseGltfScene(bytes.str(), (root / "gltf_files" / (binary ? "fuzz.glb" : "fuzz.gltf")).string());
+    } catch (const InputError&) {
+      // the documented outcome for bad input
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << entry.path() << ": parseGltfScene threw something other than InputError: " << e.what();
+    } catch (...) {
+      ADD_FAILURE() << entry.path() << ": parseGltfScene threw a non-std exception";
+    }
+  }
+  RecordProperty("regression_files", files);
+  std::cout << "fuzz regressions (glTF): " << files << " file(s) in " << dir << std::endl;
 }
 
 }  // namespace caustic
