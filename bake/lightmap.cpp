@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 namespace caustic::bake {
 
@@ -40,6 +41,17 @@ LightmapTargets::LightmapTargets(const Scene& scene, const std::vector<LightmapR
       throw InputError(at + "the resolution must be in [1, " + std::to_string(kMaxLightmapResolution) + "]");
     shapes_.push_back(found);
     requests_.push_back(r);
+  }
+  // Memory, before any tracing (issue 31: 4 receivers at 8192^2 reached 13.7 GiB before the
+  // working-set check stopped them): each texel holds its power, area and irradiance.
+  double bytes = 0.0;
+  for (const LightmapRequest& r : requests_) bytes += double(r.width) * double(r.height) * kLightmapBytesPerTexel;
+  if (bytes > scene.bake.memoryLimitGiB * double(1ull << 30)) {
+    std::ostringstream msg;
+    msg << "--lightmap: " << requests_.size() << " lightmap(s) need " << bytes / double(1ull << 30) << " GiB ("
+        << kLightmapBytesPerTexel << " bytes per texel), over the limit of " << scene.bake.memoryLimitGiB
+        << " GiB (" << scene.sourcePath << ": /bake/memory_limit_gib); lower --lightmap-resolution";
+    throw ResourceError(msg.str());
   }
 }
 
@@ -134,10 +146,14 @@ void finishLightmaps(const Scene& scene, const LightmapTargets& targets, std::ve
     m.irradiance.assign(3 * m.power.size(), 0.0f);
     m.powerW = 0.0;
     m.surfaceArea = 0.0;
+    m.uncoveredPowerW = 0.0;
     for (size_t k = 0; k < m.power.size(); ++k) {
       m.powerW += meanComponent(m.power[k]);
       m.surfaceArea += m.area[k];
-      if (!(m.area[k] > 0.0)) continue;  // no surface here (outside a disk, between UV islands)
+      if (!(m.area[k] > 0.0)) {  // no surface here (outside a disk, between UV islands)
+        m.uncoveredPowerW += meanComponent(m.power[k]);
+        continue;
+      }
       for (int c = 0; c < 3; ++c) {
         const double e = m.power[k][c] / m.area[k];
         if (!std::isfinite(e) || e > 3e38)
@@ -147,6 +163,16 @@ void finishLightmaps(const Scene& scene, const LightmapTargets& targets, std::ve
       }
     }
   }
+}
+
+std::string lightmapWarning(const Lightmap& m) {
+  if (!(m.powerW > 0.0) || m.uncoveredPowerW <= kMaxUncoveredPowerFraction * m.powerW) return "";
+  std::ostringstream why;
+  why << "the lightmap of " << m.receiver << " shows only " << std::lround(100.0 * (1.0 - m.uncoveredPowerW / m.powerW))
+      << "% of the " << m.powerW << " W that reached it: the rest landed where its texture coordinates cover no texel"
+      << (m.surfaceArea > 0.0 ? "" : " (its UV triangles have no area)")
+      << "; check the mesh's UVs (degenerate, or outside [0, 1])";
+  return why.str();
 }
 
 void writeLightmapExr(const Lightmap& map, StagedOutput& out) {

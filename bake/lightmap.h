@@ -31,6 +31,9 @@ namespace caustic::bake {
 
 inline constexpr int kMaxLightmapResolution = 8192;
 
+// Memory per texel while baking: power (3 doubles), area (a double), irradiance (3 floats).
+constexpr double kLightmapBytesPerTexel = 3 * 8 + 8 + 3 * 4;
+
 struct LightmapRequest {
   std::string receiver;  // the shape's name
   std::string path;      // the .exr to write
@@ -83,7 +86,15 @@ struct Lightmap {
   std::vector<float> irradiance;  // RGB, W/m^2 (power / area; 0 where the texel holds no surface)
   double powerW = 0.0;          // sum of the texels' power, mean over bands
   double surfaceArea = 0.0;     // the receiver's area, m^2 (sum of area)
+  // Of powerW, what landed on texels no UV triangle covers (degenerate or out-of-range texture
+  // coordinates): it is in no texel's irradiance (lightmapWarning).
+  double uncoveredPowerW = 0.0;
 };
+
+// Why lightmap `m` does not show the power that reached its receiver, in words for a warning (""
+// when at most kMaxUncoveredPowerFraction of it is on uncovered texels).
+constexpr double kMaxUncoveredPowerFraction = 0.01;
+std::string lightmapWarning(const Lightmap& m);
 
 // The lightmaps' power images (empty), one per target.
 std::vector<Lightmap> makeLightmaps(const Scene& scene, const LightmapTargets& targets);

@@ -240,6 +240,9 @@ int main(int argc, char** argv) {
     // An empty bake is not an error (a scene can be lit only directly), but it is never silent.
     if (const std::string why = caustic::bake::emptyGridReason(scene, result.stats); !why.empty())
       std::cerr << "caustic-bake: warning: " << scenePath << ": the grids are empty: " << why << "\n";
+    for (const auto& m : result.lightmaps)
+      if (const std::string why = caustic::bake::lightmapWarning(m); !why.empty())
+        std::cerr << "caustic-bake: warning: " << m.path << ": " << why << "\n";
     if (!options.quiet) {
       std::error_code ec;
       const auto bytes = std::filesystem::file_size(outPath, ec);

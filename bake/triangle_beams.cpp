@@ -170,6 +170,9 @@ void depositSpectral(BuiltSection b, double lo, double hi, const TriangleContext
     b.section.geometry.throughput[r] = map.apply(b.section.geometry.throughput[r]);
     b.section.footprint.arriving[size_t(r)] = map.apply(b.section.footprint.arriving[size_t(r)]);
   }
+  // Nor do they where the sample's throughput holds none of the map's channels.
+  const std::array<Rgb, 3>& t = b.section.geometry.throughput;
+  if (t[0] == Rgb(0.0) && t[1] == Rgb(0.0) && t[2] == Rgb(0.0)) return;
   depositSection(b, Rgb(ctx.dispersion->lightScale), ctx, tally);
 }
 

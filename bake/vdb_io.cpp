@@ -164,6 +164,21 @@ openvdb::MetaMap causticsMetadata(const BakeResult& result, const Scene& scene) 
       meta.insertMeta(key + "fills", openvdb::StringMetadata(where));
     }
   }
+  // Absorbing glass (issue 31: the extinction grid holds only the band mean): per absorbing
+  // dielectric material i its name, sigma_a per RGB band (1/scene unit) and the shapes made of it.
+  int absorbing = 0;
+  for (size_t m = 0; m < scene.materials.size(); ++m) {
+    const Material& mat = scene.materials[m];
+    if (!mat.absorbs()) continue;
+    const std::string key = "caustic_absorbing_glass" + std::to_string(absorbing++) + "_";
+    meta.insertMeta(key + "material", openvdb::StringMetadata(mat.name));
+    meta.insertMeta(key + "sigma_a", openvdb::Vec3DMetadata(mat.absorption()));
+    std::string shapes;
+    for (const Shape& sh : scene.shapes)
+      if (sh.material == int(m)) shapes += (shapes.empty() ? "" : ", ") + sh.name;
+    meta.insertMeta(key + "shapes", openvdb::StringMetadata(shapes));
+  }
+  if (absorbing > 0) meta.insertMeta("caustic_absorbing_glass_count", openvdb::Int32Metadata(absorbing));
 
   return meta;
 }

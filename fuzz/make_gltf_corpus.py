@@ -110,8 +110,7 @@ def main():
     write("twin_data_uri.gltf", twin())
     write("twin_external.gltf", twin(uri="quad.bin"))
     write("twin_short_buffer.gltf", twin(uri="short.bin"))
-    # twin(uri="folder"), a buffer uri naming a folder, crashes the reader today (issue: folders as
-    # buffer uris; kept out of the corpus until it is fixed, then: write("twin_buffer_is_folder.gltf", ...)).
+    write("twin_buffer_is_folder.gltf", twin(uri="folder"))  # a buffer uri naming a folder: InputError
     write("twin_missing_buffer.gltf", twin(uri="missing.bin"))
     write("twin.glb", glb(twin(uri=None), twin_bin))
     write("twin_glb_external.glb", glb(twin(uri="quad.bin"), b""))

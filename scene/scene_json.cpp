@@ -662,6 +662,20 @@ Medium parseMedium(const Value& v, const fs::path& baseDir) {
   if (v["density"].present()) parseDensity(v["density"], baseDir, m);
   if (m.absorption == Rgb(0.0) && m.scattering == Rgb(0.0))
     v.expected("a medium with sigma_a or sigma_s > 0 in some band", "neither given, or both zero");
+  if (m.density) {
+    // The extinction the bake meets is sigma_t times the density: held to sigma_t's own range
+    // before any work (issue 31: a scale of 1e300 was refused only after the bake, naming the
+    // light intensities).
+    const Rgb sigmaT = m.absorption + m.scattering;
+    const double peak = std::max({sigmaT.x(), sigmaT.y(), sigmaT.z()}) * m.density->maxDensity();
+    if (!(peak <= 1e6)) {
+      std::ostringstream got;
+      got << "a largest extinction sigma_t x density of " << peak << " (density up to " << m.density->maxDensity()
+          << " after the scale)";
+      v["density"]["scale"].present() ? v["density"]["scale"].expected("a scale that keeps sigma_t x density " + range, got.str())
+                                      : v["density"].expected("a density grid that keeps sigma_t x density " + range, got.str());
+    }
+  }
   return m;
 }
 

@@ -309,7 +309,9 @@ TEST(BoundedFog, RandomScenesRenderTheSameWithAndWithoutStoredDirectLight) {
     EXPECT_GT(sumb, 0.0);
     EXPECT_NEAR(suma, sumb, 0.03 * sumb) << "seed " << seed;
     EXPECT_LE(fa, fb * (1.0 + 1e-3)) << "seed " << seed;
-    if (!lightInside) EXPECT_LT(fa, 0.9 * fb) << "seed " << seed;
+    if (!lightInside) {
+      EXPECT_LT(fa, 0.9 * fb) << "seed " << seed;
+    }
   }
 }
 

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <random>
 
@@ -70,8 +71,10 @@ TEST(GridPlan, PhotonBaselineHasTheBakersLayoutOnEveryDataScene) {
     if (entry.path().extension() != ".json") continue;
     Scene scene = loadScene(entry.path().string());
     if (hasDirectionalLight(scene)) continue;  // the photon baseline emits from point and spot lights
-    // Coarse light images: the layout, not the accuracy, is under test.
-    scene.bake.lightImageResolution = 32;
+    // Coarse light images: the layout, not the accuracy, is under test. A scene that bakes a
+    // uniform light image (prism.json: 2048, for a narrow spot) keeps 256 cells, enough for some
+    // beams to reach its receiver with light in them.
+    scene.bake.lightImageResolution = std::min(scene.bake.lightImageResolution, scene.bake.lightImageMaxLevel == 0 ? 256 : 32);
     scene.bake.lightImageMaxLevel = 0;
     expectSameLayout(scene, entry.path().filename().string());
     ++scenes;

@@ -117,6 +117,18 @@ TEST_F(HostileInput, DensityStepsThatNeedTooManySamplesAreRefused) {
   EXPECT_EQ(errorOf(fogScene(R"({"file": "whole.vdb", "step": 1.4e-5})")), "");
 }
 
+// A density scale of 1e300 was refused only after the bake, blaming the light intensities. The
+// extinction the bake meets, sigma_t x density, is held to sigma_t's own range [0, 1e6] at load:
+// here sigma_s 0.5 x density 0.5 x scale.
+TEST_F(HostileInput, DensityScalesBeyondTheExtinctionRangeAreRefusedAtLoad) {
+  writeDensity("whole.vdb");
+  const std::string message = errorOf(fogScene(R"({"file": "whole.vdb", "scale": 1e300})"));
+  EXPECT_CONTAINS(message, "/media/0/density/scale: expected a scale that keeps sigma_t x density in [0, 1e6]");
+  EXPECT_CONTAINS(message, "2.5e+299");
+  EXPECT_EQ(errorOf(fogScene(R"({"file": "whole.vdb", "scale": 4e6})")), "");  // 0.5 x 0.5 x 4e6 = 1e6: the edge
+  EXPECT_NE(errorOf(fogScene(R"({"file": "whole.vdb", "scale": 4.1e6})")), "");
+}
+
 // Item 5: the index was checked every 5 nm, so a Sellmeier pole between the check points passed
 // (the issue's B = [1.25, 1e-6, 0], C = [0, 0.191..., 0] puts it at 437.142857 nm) and the bake's
 // beam power came out NaN with exit 0. Poles are found analytically; the bake's own wavelengths

@@ -28,6 +28,7 @@
 // would put the patch elsewhere and fail. And the power: E rho A |d.n| within 1e-3.
 #include "bake/baker.h"
 #include "bake/light_paths.h"
+#include "scene/errors.h"
 #include "scene/mesh_obj.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene_gltf.h"
@@ -178,6 +179,8 @@ TEST(Lightmap, SunPatchIsExactAndWhereTheUvsSay) {
   EXPECT_LT(worst, 1e-3);
   const double power = rho * E * e1.cross(e2).length() * std::abs(d.dot(n));
   EXPECT_NEAR(map.powerW, power, 1e-3 * power);
+  EXPECT_EQ(map.uncoveredPowerW, 0.0) << "a quad's UVs cover every texel";
+  EXPECT_EQ(bake::lightmapWarning(map), "");
 }
 
 TEST(Lightmap, ReceiversAreChecked) {
@@ -203,6 +206,18 @@ TEST(Lightmap, ReceiversAreChecked) {
   } catch (const std::exception& e) {
     EXPECT_CONTAINS(e.what(), "the shape has no texture coordinates");
   }
+  // Memory is checked before any tracing: 8192^2 texels at 44 bytes each is 2.75 GiB, over a
+  // 2 GiB limit; 2048^2 (0.17 GiB) fits.
+  Scene big = scene;
+  big.bake.memoryLimitGiB = 2.0;
+  try {
+    bake::LightmapTargets(big, {{"floor", "x.exr", 8192, 8192}});
+    ADD_FAILURE() << "2.75 GiB of lightmaps fit in 2";
+  } catch (const ResourceError& e) {
+    EXPECT_CONTAINS(e.what(), "1 lightmap(s) need 2.75 GiB (44 bytes per texel), over the limit of 2 GiB");
+    EXPECT_CONTAINS(e.what(), "lower --lightmap-resolution");
+  }
+  EXPECT_NO_THROW(bake::LightmapTargets(big, {{"floor", "x.exr", 2048, 2048}}));
 }
 
 // Texture coordinates: glTF TEXCOORD_0 as given (the scene keeps glTF's convention), OBJ vt with
@@ -265,5 +280,29 @@ TEST(LightmapUvs, GltfObjAndQuadsCarryTheirTextureCoordinates) {
   EXPECT_NEAR(q[1], 0.25, 1e-12);
 }
 
+// Power on texels that no UV triangle covers is in no texel's irradiance: the user is told
+// (issue 31: an all-zero lightmap from degenerate UVs exited 0 without a word while its header
+// said 1.58 W). At most kMaxUncoveredPowerFraction of it uncovered is rounding at UV seams, no warning.
+TEST(Lightmap, PowerOutsideTheUvsIsWarnedAbout) {
+  bake::Lightmap m;
+  m.receiver = "Floor/0";
+  m.powerW = 1.58;
+  m.uncoveredPowerW = 1.58;
+  m.surfaceArea = 0.0;
+  const std::string all = bake::lightmapWarning(m);
+  EXPECT_NE(all.find("Floor/0"), std::string::npos) << all;
+  EXPECT_NE(all.find("0%"), std::string::npos) << all;
+  EXPECT_NE(all.find("no area"), std::string::npos) << all;
+  m.surfaceArea = 4.0;
+  m.uncoveredPowerW = 0.79;
+  EXPECT_NE(bake::lightmapWarning(m).find("50%"), std::string::npos) << bake::lightmapWarning(m);
+  m.uncoveredPowerW = 0.5 * bake::kMaxUncoveredPowerFraction * m.powerW;
+  EXPECT_EQ(bake::lightmapWarning(m), "");
+  m.powerW = 0.0;
+  m.uncoveredPowerW = 0.0;
+  EXPECT_EQ(bake::lightmapWarning(m), "") << "an unlit receiver is not a UV problem";
+}
+
 }  // namespace
 }  // namespace caustic
+

@@ -114,7 +114,9 @@ TEST(MediaEnergy, AbsorbedPlusArrivingIsEntering) {
     const double entering =
         10.0 * (quadSolidAngle(light, m0, m1, m2, m3) + (storeDirect ? quadSolidAngle(light, t0, t1, t2, t3) : 0.0));
     const double arriving = result.lightmaps[0].powerW;
-    EXPECT_GT(lostRgb, 0.2 * entering) << "the box absorbs a good part";
+    // The box absorbs a good part: sigma_t >= 0.22 (sigma_a >= 0.2, sigma_s >= 0.02) over at least its
+    // 0.4 thickness takes at least 1 - exp(-0.088) = 8.4% of what crosses it.
+    EXPECT_GT(lostRgb, 0.08 * entering) << "the box absorbs a good part";
     EXPECT_NEAR(lostRgb + arriving, entering, 5e-3 * entering)
         << "seed " << seed << ": lost in the box " << lostRgb << " W + on the floor " << arriving << " W vs leaving the mirror "
         << entering << " W";
