@@ -4,7 +4,7 @@
 #   CXX=clang++ cmake -S fuzz -B build-fuzz -G Ninja && cmake --build build-fuzz
 #
 # It compiles the parser's sources (scene/scene_json.cpp, mesh_obj.cpp, scene.cpp, and
-# density_field.cpp for heterogeneous media, spectrum.cpp for light spectra) directly, all instrumented with
+# density_field.cpp and vdb_file_check.cpp for heterogeneous media, spectrum.cpp for light spectra) directly, all instrumented with
 # -fsanitize=fuzzer,address,undefined; of the project's libraries only OpenVDB's (which reads a
 # medium's density grid) and TBB are linked, uninstrumented (no Embree).
 #
@@ -37,6 +37,7 @@ add_executable(scene_parser_fuzzer
   ${CAUSTICS_ROOT}/scene/input_file.cpp
   ${CAUSTICS_ROOT}/scene/scene.cpp
   ${CAUSTICS_ROOT}/scene/density_field.cpp
+  ${CAUSTICS_ROOT}/scene/vdb_file_check.cpp
   ${CAUSTICS_ROOT}/scene/spectrum.cpp)
 target_include_directories(scene_parser_fuzzer PRIVATE ${CAUSTICS_ROOT})
 target_include_directories(scene_parser_fuzzer SYSTEM PRIVATE /usr/include/Imath)
@@ -55,6 +56,7 @@ add_executable(gltf_fuzzer
   ${CAUSTICS_ROOT}/scene/input_file.cpp
   ${CAUSTICS_ROOT}/scene/scene.cpp
   ${CAUSTICS_ROOT}/scene/density_field.cpp
+  ${CAUSTICS_ROOT}/scene/vdb_file_check.cpp
   ${CAUSTICS_ROOT}/scene/spectrum.cpp)
 target_include_directories(gltf_fuzzer PRIVATE ${CAUSTICS_ROOT} ${CAUSTICS_ROOT}/scene)
 target_include_directories(gltf_fuzzer SYSTEM PRIVATE /usr/include/Imath)
