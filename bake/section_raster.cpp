@@ -442,8 +442,8 @@ class SectionRasterizer {
                     RasterCounters& counters)
       : sec_(sec), iOmega_(iOmega), grid_(grid), out_(out), counters_(counters), h_(grid.voxelSize), att_(sec, kAttenuating) {}
 
+  // The section must touch the storable voxels (missesStorableVoxels, tested before the set-up).
   void run() {
-    if (missesStorableVoxels(sec_, grid_)) return;
     const Slicing slicing = setUpSlicing(sec_, grid_, s_);
     if (slicing == Slicing::Degenerate) {
       ++counters_.degenerateSections;
@@ -751,6 +751,7 @@ class SectionRasterizer {
 
 void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolidAngle,
                       const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
+  if (missesStorableVoxels(sec, grid)) return;  // before any set-up, the attenuation's included
   if (sec.extinction != Rgb(0.0)) SectionRasterizer<true>(sec, intensityTimesSolidAngle, grid, out, counters).run();
   else SectionRasterizer<false>(sec, intensityTimesSolidAngle, grid, out, counters).run();
 }

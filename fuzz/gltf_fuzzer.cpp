@@ -26,6 +26,8 @@
 #include "scene/gltf_reader.h"
 #include "scene/scene_gltf.h"
 
+#include "fuzz_sandbox.h"
+
 #include <nlohmann/json.hpp>
 
 #include <cstddef>
@@ -43,44 +45,17 @@ namespace {
 // structure of the format (and small data-URI buffers) many times over.
 constexpr size_t kMaxInputBytes = 256 * 1024;
 
-bool plainName(const std::string& name) {
-  if (name.empty() || name.size() > 255) return false;
-  for (size_t i = 0; i < name.size(); ++i) {
-    const char c = name[i];
-    const bool alnum = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_';
-    if (!(alnum || (i > 0 && (c == '.' || c == '-')))) return false;
-  }
-  return true;
-}
-
 bool sandboxedUri(const std::string& uri) {
   static const std::string kData = "data:", kFolder = "folder/";
   if (uri.compare(0, kData.size(), kData) == 0) return true;
-  if (uri.compare(0, kFolder.size(), kFolder) == 0) return plainName(uri.substr(kFolder.size()));
-  return plainName(uri);
+  if (uri.compare(0, kFolder.size(), kFolder) == 0) return caustic::fuzz::plainName(uri.substr(kFolder.size()));
+  return caustic::fuzz::plainName(uri);
 }
 
-// True unless some string value that follows a "uri" key (at any depth) is not sandboxed. Text
-// that is not JSON is fine: neither the reader's precheck nor tinygltf opens a file for it.
+// True unless some "uri" value (at any depth, in the .gltf text or the .glb's JSON chunk) is not
+// sandboxed.
 bool urisAreSandboxed(const std::string& text) {
-  bool ok = true;
-  bool afterUriKey = false;
-  try {
-    (void)nlohmann::json::parse(
-        text,
-        [&](int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
-          if (event == nlohmann::json::parse_event_t::key) {
-            afterUriKey = parsed.is_string() && parsed.get_ref<const std::string&>() == "uri";
-          } else if (event == nlohmann::json::parse_event_t::value && afterUriKey) {
-            if (parsed.is_string() && !sandboxedUri(parsed.get_ref<const std::string&>())) ok = false;
-          }
-          return true;
-        },
-        /*allow_exceptions=*/true);
-  } catch (const nlohmann::json::exception&) {
-    return true;
-  }
-  return ok;
+  return caustic::fuzz::valuesOfKeyAreSandboxed(text, "uri", sandboxedUri);
 }
 
 }  // namespace

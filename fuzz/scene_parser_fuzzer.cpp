@@ -17,6 +17,8 @@
 #include "scene/errors.h"
 #include "scene/scene_json.h"
 
+#include "fuzz_sandbox.h"
+
 #include <nlohmann/json.hpp>
 
 #include <cstddef>
@@ -33,44 +35,15 @@ namespace {
 // structure of the format many times over.
 constexpr size_t kMaxInputBytes = 64 * 1024;
 
-bool plainName(const std::string& name) {
-  if (name.empty() || name.size() > 255) return false;
-  for (size_t i = 0; i < name.size(); ++i) {
-    const char c = name[i];
-    const bool alnum = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_';
-    if (!(alnum || (i > 0 && (c == '.' || c == '-')))) return false;
-  }
-  return true;
-}
-
 bool sandboxedMeshPath(const std::string& path) {
   static const std::string kBack = "../meshes/";
-  if (path.compare(0, kBack.size(), kBack) == 0) return plainName(path.substr(kBack.size()));
-  return plainName(path);
+  if (path.compare(0, kBack.size(), kBack) == 0) return caustic::fuzz::plainName(path.substr(kBack.size()));
+  return caustic::fuzz::plainName(path);
 }
 
-// True unless some string value that follows a "file" key (at any depth, duplicates included)
-// is not a sandboxed path. Text that is not JSON is fine: parseScene rejects it before it could
-// read a mesh (the same nlohmann parser decides).
+// True unless some "file" value (at any depth, duplicates included) is not a sandboxed path.
 bool meshPathsAreSandboxed(const std::string& text) {
-  bool ok = true;
-  bool afterFileKey = false;
-  try {
-    (void)nlohmann::json::parse(
-        text,
-        [&](int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
-          if (event == nlohmann::json::parse_event_t::key) {
-            afterFileKey = parsed.is_string() && parsed.get_ref<const std::string&>() == "file";
-          } else if (event == nlohmann::json::parse_event_t::value && afterFileKey) {
-            if (parsed.is_string() && !sandboxedMeshPath(parsed.get_ref<const std::string&>())) ok = false;
-          }
-          return true;
-        },
-        /*allow_exceptions=*/true);
-  } catch (const nlohmann::json::exception&) {
-    return true;
-  }
-  return ok;
+  return caustic::fuzz::valuesOfKeyAreSandboxed(text, "file", sandboxedMeshPath);
 }
 
 }  // namespace
