@@ -5,10 +5,8 @@
 #include "process_memory.h"
 #include "weak_media_grid.h"
 
-#include "scene/atomic_write.h"
 #include "scene/errors.h"
 
-#include <OpenImageIO/imageio.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 
@@ -758,37 +756,6 @@ LightImage buildLightImage(const Scene& scene, const RayTracer& tracer, const Ve
   Light light;
   light.position = lightPosition;
   return AdaptiveLightImage(tracer, LightEmitter(scene, light, &tracer), settings, traceSettings, 0.0, progress).whole();
-}
-
-void writeLightImagePicture(const LightImage& image, const std::string& path, int facePixels) {
-  const int width = 3 * facePixels, height = 2 * facePixels;
-  std::vector<uint8_t> pixels(size_t(width) * height * 3, 0);
-  const int maxLevel = std::max(1, image.settings.maxLevel);
-  for (const LightImageCell& cell : image.leaves) {
-    const int ox = (cell.face % 3) * facePixels, oy = (cell.face / 3) * facePixels;
-    const double cells = double(image.settings.baseResolution << cell.level);
-    const int x0 = int(cell.i * facePixels / cells), x1 = int((cell.i + 1) * facePixels / cells);
-    const int y0 = int(cell.j * facePixels / cells), y1 = int((cell.j + 1) * facePixels / cells);
-    const double t = double(cell.level) / maxLevel;
-    const uint8_t fill[3] = {uint8_t(60 + 195 * t), uint8_t(90 + 120 * (1 - t)), uint8_t(cell.atMaxLevelIncoherent ? 40 : 200 - 150 * t)};
-    for (int y = y0; y < std::max(y1, y0 + 1) && y < facePixels; ++y)
-      for (int x = x0; x < std::max(x1, x0 + 1) && x < facePixels; ++x) {
-        const bool edge = x == x0 || y == y0;
-        uint8_t* p = &pixels[3 * (size_t(oy + facePixels - 1 - y) * width + ox + x)];
-        for (int c = 0; c < 3; ++c) p[c] = edge ? uint8_t(fill[c] / 3) : fill[c];
-      }
-  }
-  writeAtomically(path, "light-image picture", [&](const std::string& temp) {
-    auto out = OIIO::ImageOutput::create(temp);
-    if (!out) throw OutputError("no OpenImageIO writer for this format: " + OIIO::geterror());
-    const OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
-    if (!out->open(temp, spec) || !out->write_image(OIIO::TypeDesc::UINT8, pixels.data())) {
-      const std::string message = out->geterror();
-      out->close();
-      throw OutputError(message);
-    }
-    if (!out->close()) throw OutputError(out->geterror());
-  });
 }
 
 }  // namespace caustic::bake

@@ -176,9 +176,5 @@ LightImage buildLightImage(const Scene& scene, const RayTracer& tracer, const Ve
                            const RefinementSettings& settings, const PathTraceSettings& traceSettings,
                            Progress* progress);
 
-// Writes the six faces of the light image as one picture (a 3x2 atlas of faces, +x -x +y / -y +z
-// -z): cells shaded by level, cell edges drawn, cells whose rays see no specular path dark.
-// Throws OutputError.
-void writeLightImagePicture(const LightImage& image, const std::string& path, int facePixels = 512);
 
 }  // namespace caustic::bake

@@ -18,6 +18,7 @@
 #include "flux_cutoff.h"
 #include "grid_plan.h"
 #include "light_image.h"
+#include "light_image_picture.h"
 #include "lightmap_sink.h"
 #include "process_memory.h"
 #include "progress.h"
@@ -154,18 +155,6 @@ void recordStats(const BeamTally& tally, const VolumeSink& volume, const TrackLe
   }
 }
 
-// The subdivided light images as pictures (--light-image): NAME_light<i>.png with several lights.
-void writeLightImagePictures(const std::vector<AdaptiveLightImage>& images, const std::string& picture) {
-  for (size_t l = 0; l < images.size(); ++l) {
-    std::string path = picture;
-    if (images.size() > 1) {
-      const auto dot = path.rfind('.');
-      path = path.substr(0, dot) + "_light" + std::to_string(l) + (dot == std::string::npos ? "" : path.substr(dot));
-    }
-    writeLightImagePicture(images[l].structure(), path);
-  }
-}
-
 }  // namespace
 
 BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeOptions& options) {
@@ -241,7 +230,8 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   if (options.modelErrorGrid) result.modelError = grids.modelError;
   result.stats.cutoffFluxDensity = cutoff;
   recordStats(tally, volume, trackLength, images, result.stats);
-  if (!options.lightImagePicture.empty()) writeLightImagePictures(images, options.lightImagePicture);
+  if (options.keepLightImagePictures)
+    for (const AdaptiveLightImage& image : images) result.lightImagePictures.push_back(pictureOf(image.structure()));
 
   result.stats.activeVoxels = result.fluence->activeVoxelCount();
   result.stats.gridBytes = result.fluence->memUsage() + result.fluenceRgb->memUsage() + result.flux->memUsage() +

@@ -1,6 +1,7 @@
 // The baker's entry point: for every point light, build the light image, trace its vertex rays,
 // form beams and rasterize their sections into sparse VDB grids (paper sections 2 and 3).
 #pragma once
+#include "light_image_picture.h"
 #include "lightmap.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene.h"
@@ -16,7 +17,7 @@ namespace caustic::bake {
 struct BakeOptions {
   bool quiet = false;   // no progress line on stderr
   int threads = 0;      // 0: all cores
-  std::string lightImagePicture;  // if set, write the subdivided light image(s) here (PNG)
+  bool keepLightImagePictures = false;  // keep what --light-image shows (BakeResult::lightImagePictures)
   bool modelErrorGrid = false;    // also bake the flux-model error estimate (grids::kFluxModelError)
   std::vector<LightmapRequest> lightmaps;  // also compute these receivers' lightmaps (lightmap.h)
 };
@@ -65,6 +66,7 @@ struct BakeResult {
   openvdb::FloatGrid::Ptr modelError;  // grids::kFluxModelError; null unless BakeOptions::modelErrorGrid
   openvdb::FloatGrid::Ptr extinction;  // grids::kExtinction; null when the scene has no media (medium_volume.h)
   std::vector<Lightmap> lightmaps;     // one per BakeOptions::lightmaps, in order
+  std::vector<LightImagePicture> lightImagePictures;  // one per light, if BakeOptions::keepLightImagePictures
   BakeStats stats;
 };
 

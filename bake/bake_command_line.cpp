@@ -1,0 +1,133 @@
+#include "bake_command_line.h"
+
+#include "lightmap.h"
+
+#include "scene/errors.h"
+
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+
+namespace caustic::bake {
+namespace {
+
+// True if `path` ends with `ext` (".png"), in any case.
+bool endsWith(const std::string& path, const std::string& ext) {
+  if (path.size() < ext.size()) return false;
+  std::string tail = path.substr(path.size() - ext.size());
+  std::transform(tail.begin(), tail.end(), tail.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return tail == ext;
+}
+
+// OUT_STEM.lightmap.NAME.exr beside OUT, NAME's characters outside [A-Za-z0-9_-] replaced by '_'
+// (glTF shape names hold a '/').
+std::string defaultLightmapPath(const std::string& outPath, const std::string& receiver) {
+  std::string name = receiver;
+  for (char& c : name)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) c = '_';
+  const std::filesystem::path out(outPath);
+  return (out.parent_path() / (out.stem().string() + ".lightmap." + name + ".exr")).string();
+}
+
+}  // namespace
+
+std::string lightPicturePath(const std::string& path, size_t l) {
+  const auto dot = path.rfind('.');
+  return path.substr(0, dot) + "_light" + std::to_string(l) + (dot == std::string::npos ? "" : path.substr(dot));
+}
+
+void BakeCommandLine::addOptions(CLI::App& app) {
+  app.add_option("scene", scenePath, "scene description (native JSON, or glTF 2.0 .gltf/.glb)")->required();
+  app.add_option("-o,--output", outPath, "output .vdb file")->required();
+  app.add_option("--nanovdb", nanovdbPath, "also write the grids as a NanoVDB file (.nvdb; names and classes, no metadata)");
+  app.add_option("--settings", overrides.settingsPath,
+                 "bake settings file: a JSON object with the keys of a scene's \"bake\" object (docs/scene-format.md); "
+                 "replaces the scene's (a glTF scene's default from its size)");
+  app.add_option("--voxel-size", overrides.voxelSize,
+                 "voxel size in scene units (overrides the scene's, the settings file's or the glTF default: "
+                 "the largest extent of the geometry / 256)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--stats", statsPath, "also write the bake statistics as JSON to this file");
+  app.add_option("--light-image", picturePath,
+                 "also write the subdivided light image as a PNG (cube faces +x -x +y / -y +z -z; "
+                 "brighter: finer cells; dark edges: cell borders)");
+  app.add_option("--tolerance", tolerance,
+                 "refine the light image until the triangle-area and wavefront flux densities agree to this "
+                 "fraction at every beam's receiver, or the maximum level is reached (overrides bake.tolerance; "
+                 "the summary says which)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--flux-model", fluxModel, "flux density of smooth beams (overrides bake.flux_model)")
+      ->check(CLI::IsMember({"triangle-area", "wavefront", "auto"}));
+  app.add_flag("--error-grid", options.modelErrorGrid,
+               "also write the grid flux_model_error: |wavefront - triangle-area| flux density per voxel, "
+               "the a-posteriori error estimate (W/m^2)");
+  app.add_flag("--store-direct-light-in-media", storeDirectLight,
+               "also store the light that has only crossed index-matched boundaries (\"interface\" shapes): the "
+               "direct light inside bounded fog, for a DCC tool with no lamps (overrides "
+               "bake.store_direct_light_in_media; the file's caustic_direct_light_stored says so, and caustic-render "
+               "then adds none of it)");
+  app.add_option("--wavelengths", wavelengths,
+                 "wavelength samples where a beam splits at a dispersive dielectric (overrides "
+                 "bake.wavelengths.samples, default 8; scenes without dispersion ignore it)")
+      ->check(CLI::Range(2, 64));
+  app.add_flag("--no-wavelength-spread", noWavelengthSpread,
+               "deposit each wavelength sample alone instead of spreading the flux between neighbouring samples "
+               "(shows the bands the spread removes; for comparison)");
+  app.add_option("--lightmap", lightmapArgs,
+                 "also write the caustic irradiance on receiver NAME (a diffuse shape with texture coordinates: a quad, a "
+                 "disk, a glTF/OBJ mesh with UVs) as a float RGB EXR in its UV space (W/m^2, glTF's UV convention), from "
+                 "the beams' footprints on it; NAME=FILE.exr names the file, else OUT_STEM.lightmap.NAME.exr beside -o. "
+                 "Repeat for several receivers")
+      ->allow_extra_args(false)  // one NAME[=FILE] per --lightmap (SCENE may follow it)
+      ->take_all();              // every occurrence kept
+  app.add_option("--lightmap-resolution", lightmapResolution, "texels per lightmap edge (default 512)")
+      ->check(CLI::Range(1, kMaxLightmapResolution));
+  app.add_flag("-q,--quiet", options.quiet, "no progress line and no summary");
+  // A plain range: CLI::NonNegativeNumber's message prints its upper end, the largest double, in
+  // 309 digits.
+  app.add_option("--threads", options.threads, "worker threads (0: all cores; at most 4096)")->check(CLI::Range(0, 4096));
+  app.footer("Exit status: 0 on success, 1 for bad input (options, scene, meshes, output paths), 2 when the bake "
+             "cannot finish (a memory estimate or the working set over bake.memory_limit_gib, an output that cannot "
+             "be written: existing files are left untouched), 128 + N when killed by signal N.");
+}
+
+std::vector<PlannedOutput> BakeCommandLine::validate() {
+  std::vector<PlannedOutput> outputs{{"-o", outPath}};
+  if (!statsPath.empty()) outputs.push_back({"--stats", statsPath});
+  if (!nanovdbPath.empty()) outputs.push_back({"--nanovdb", nanovdbPath});
+  options.lightmaps.clear();
+  for (const std::string& arg : lightmapArgs) {
+    LightmapRequest r;
+    const auto eq = arg.find('=');
+    r.receiver = arg.substr(0, eq);
+    r.path = eq == std::string::npos ? defaultLightmapPath(outPath, r.receiver) : arg.substr(eq + 1);
+    if (r.receiver.empty()) throw InputError("--lightmap '" + arg + "': expected NAME or NAME=FILE.exr");
+    if (!endsWith(r.path, ".exr"))
+      throw InputError("--lightmap " + r.receiver + ": the lightmap must be an .exr file, got '" + r.path + "'");
+    r.width = r.height = lightmapResolution;
+    options.lightmaps.push_back(r);
+    outputs.push_back({"--lightmap " + r.receiver, r.path});
+  }
+  if (!picturePath.empty()) {
+    if (!endsWith(picturePath, ".png"))
+      throw InputError("--light-image: the picture must be a .png file, got '" + picturePath + "'");
+    outputs.push_back({"--light-image", picturePath});
+  }
+  options.keepLightImagePictures = !picturePath.empty();
+  return outputs;
+}
+
+void BakeCommandLine::applyTo(Scene& scene) const {
+  if (tolerance >= 0.0) scene.bake.tolerance = tolerance;
+  if (wavelengths > 0) scene.bake.wavelengthSamples = wavelengths;
+  if (noWavelengthSpread) scene.bake.spreadWavelengths = false;
+  if (storeDirectLight) scene.bake.storeDirectLightInMedia = true;
+  if (!fluxModel.empty())
+    scene.bake.fluxModel = fluxModel == "wavefront" ? FluxModel::Wavefront
+                           : fluxModel == "auto"    ? FluxModel::Auto
+                                                    : FluxModel::TriangleArea;
+}
+
+}  // namespace caustic::bake

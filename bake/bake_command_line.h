@@ -1,0 +1,46 @@
+// What caustic-bake's command line asks for, as one value: the options, the checks on them before
+// any work, and how they change the scene's bake settings. main.cpp only wires them together.
+#pragma once
+#include "baker.h"
+
+#include "scene/atomic_write.h"
+#include "scene/scene.h"
+#include "scene/scene_file.h"
+
+#include <string>
+#include <vector>
+
+namespace CLI {
+class App;
+}
+
+namespace caustic::bake {
+
+struct BakeCommandLine {
+  std::string scenePath, outPath, statsPath, nanovdbPath;
+  std::string picturePath;  // --light-image
+  BakeOverrides overrides;  // --settings, --voxel-size
+  BakeOptions options;      // --quiet, --threads, --error-grid; the lightmaps after validate()
+  double tolerance = -1.0;  // < 0: the scene's
+  std::string fluxModel;    // empty: the scene's
+  bool storeDirectLight = false;
+  int wavelengths = 0;  // 0: the scene's
+  bool noWavelengthSpread = false;
+  std::vector<std::string> lightmapArgs;  // NAME or NAME=FILE.exr
+  int lightmapResolution = 512;
+
+  // Declares every option on `app` (with its help text) bound to the members above.
+  void addOptions(CLI::App& app);
+
+  // Resolves the lightmap requests into options.lightmaps and checks each output's kind (.exr,
+  // .png). Returns every output the run will write, for checkOutputPaths. Throws InputError.
+  std::vector<PlannedOutput> validate();
+
+  // The command line's settings over the scene's (after --settings and --voxel-size).
+  void applyTo(Scene& scene) const;
+};
+
+// The picture of light `l` when a scene has several lights: "NAME_light<l>.png".
+std::string lightPicturePath(const std::string& path, size_t l);
+
+}  // namespace caustic::bake
