@@ -1,5 +1,7 @@
 #include "grid_bounds.h"
 
+#include "index_space.h"
+
 #include "scene/errors.h"
 
 #include <cmath>
@@ -8,7 +10,8 @@
 namespace caustic::bake {
 
 openvdb::CoordBBox indexBoundsThatFit(const Bounds& b, double h, double limitGiB, const std::string& where) {
-  const Vec3 lo = b.min / h, hi = b.max / h;
+  const IndexSpace index(h);
+  const Vec3 lo = index.toIndex(b.min), hi = index.toIndex(b.max);
   const double range = double(1 << 30);
   for (int axis = 0; axis < 3; ++axis)
     if (std::abs(lo[axis]) > range || std::abs(hi[axis]) > range)
@@ -24,14 +27,13 @@ openvdb::CoordBBox indexBoundsThatFit(const Bounds& b, double h, double limitGiB
         << limitGiB << " GiB (bake.memory_limit_gib); increase bake.voxel_size or shrink bake.bounds";
     throw ResourceError(msg.str());
   }
-  return openvdb::CoordBBox(
-      openvdb::Coord(int(std::ceil(lo.x())), int(std::ceil(lo.y())), int(std::ceil(lo.z()))),
-      openvdb::Coord(int(std::floor(hi.x())), int(std::floor(hi.y())), int(std::floor(hi.z()))));
+  return index.voxelsCentredIn(b.min, b.max);
 }
 
 Bounds voxelCoverage(const openvdb::CoordBBox& ib, double h) {
-  return {Vec3(ib.min().x() - 0.5, ib.min().y() - 0.5, ib.min().z() - 0.5) * h,
-          Vec3(ib.max().x() + 0.5, ib.max().y() + 0.5, ib.max().z() + 0.5) * h};
+  const IndexSpace index(h);
+  return {index.toWorld(Vec3(ib.min().x() - 0.5, ib.min().y() - 0.5, ib.min().z() - 0.5)),
+          index.toWorld(Vec3(ib.max().x() + 0.5, ib.max().y() + 0.5, ib.max().z() + 0.5))};
 }
 
 }  // namespace caustic::bake

@@ -47,6 +47,7 @@ struct GridPlan {
   // bounds: nothing can be stored (an empty bake).
   RasterGrid fine;
   openvdb::math::Transform::Ptr transform;  // the fine grid's, and every output grid's
+  IndexSpace indexSpace() const { return IndexSpace(*transform); }  // world <-> index through it
   MediumVoxels media;
   // The accumulator's band: voxels outside are not stored; null stores every voxel (a medium
   // filling the air, or bake.narrow_band_voxels 0).

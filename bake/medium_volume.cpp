@@ -1,6 +1,8 @@
 // The scene's media on the bake's voxels (medium_volume.h).
 #include "medium_volume.h"
 
+#include "index_space.h"
+
 #include "scene/medium.h"
 
 #include <openvdb/tools/Morphology.h>
@@ -20,8 +22,8 @@ template <typename F>
 void forEachVoxelInside(const Scene& scene, const RayTracer& tracer, int s, double h, const openvdb::CoordBBox& indexBounds,
                         F&& inside) {
   const Bounds b = worldBounds(scene.shapes[size_t(s)]);
-  openvdb::CoordBBox box(openvdb::Coord(int(std::floor(b.min.x() / h)), int(std::floor(b.min.y() / h)), int(std::floor(b.min.z() / h))),
-                         openvdb::Coord(int(std::ceil(b.max.x() / h)), int(std::ceil(b.max.y() / h)), int(std::ceil(b.max.z() / h))));
+  const IndexSpace index(h);
+  openvdb::CoordBBox box = index.voxelsAround(b.min, b.max);
   box.intersect(indexBounds);
   if (box.empty()) return;
   // Columns just off the voxel centres' lines, so that a column does not run inside an
@@ -33,7 +35,7 @@ void forEachVoxelInside(const Scene& scene, const RayTracer& tracer, int s, doub
   for (int i = box.min().x(); i <= box.max().x(); ++i)
     for (int j = box.min().y(); j <= box.max().y(); ++j) {
       crossings.clear();
-      Vec3 origin(i * h + offX, j * h + offY, z0);
+      Vec3 origin(index.toWorld(i) + offX, index.toWorld(j) + offY, z0);
       double travelled = 0.0;
       for (int guard = 0; guard < 1 << 16; ++guard) {
         const auto hit = tracer.intersect(origin, up, tracer.epsilonAt(origin));
@@ -44,8 +46,8 @@ void forEachVoxelInside(const Scene& scene, const RayTracer& tracer, int s, doub
         if (origin.z() > b.max.z() + h) break;
       }
       for (size_t c = 0; c + 1 < crossings.size(); c += 2) {
-        const int k0 = std::max(box.min().z(), int(std::ceil(crossings[c] / h)));
-        const int k1 = std::min(box.max().z(), int(std::floor(crossings[c + 1] / h)));
+        const int k0 = std::max(box.min().z(), int(std::ceil(index.toIndex(crossings[c]))));
+        const int k1 = std::min(box.max().z(), int(std::floor(index.toIndex(crossings[c + 1]))));
         for (int k = k0; k <= k1; ++k) inside(openvdb::Coord(i, j, k));
       }
     }
@@ -88,15 +90,12 @@ MediumVoxels mediumVoxels(const Scene& scene, const RayTracer& tracer, double h,
     if (!air.density) {
       v.extinction->tree().fill(indexBounds, float(meanComponent(air.extinction())), true);
     } else {  // heterogeneous: sigma_t times the density at the voxel centres of its bounds
-      openvdb::CoordBBox box(openvdb::Coord(int(std::floor(air.density->boundsMin().x() / h)), int(std::floor(air.density->boundsMin().y() / h)),
-                                            int(std::floor(air.density->boundsMin().z() / h))),
-                             openvdb::Coord(int(std::ceil(air.density->boundsMax().x() / h)), int(std::ceil(air.density->boundsMax().y() / h)),
-                                            int(std::ceil(air.density->boundsMax().z() / h))));
+      openvdb::CoordBBox box = IndexSpace(h).voxelsAround(air.density->boundsMin(), air.density->boundsMax());
       box.intersect(indexBounds);
       const float sigma = float(meanComponent(air.extinction()));
       if (!box.empty())
         for (auto ijk = box.begin(); ijk; ++ijk) {
-          const double rho = air.density->density(Vec3((*ijk).x() * h, (*ijk).y() * h, (*ijk).z() * h));
+          const double rho = air.density->density(IndexSpace(h).centre(*ijk));
           if (rho > 0.0) acc.setValueOn(*ijk, float(sigma * rho));
         }
     }
@@ -116,7 +115,7 @@ MediumVoxels mediumVoxels(const Scene& scene, const RayTracer& tracer, double h,
     std::optional<openvdb::MaskGrid::Accessor> maskAcc;
     if (m.scatters()) mask = &maskAcc.emplace(scattering->getAccessor());
     forEachVoxelInside(scene, tracer, s, h, indexBounds, [&](const openvdb::Coord& ijk) {
-      const float value = m.density ? float(sigma * m.density->density(Vec3(ijk.x() * h, ijk.y() * h, ijk.z() * h))) : sigma;
+      const float value = m.density ? float(sigma * m.density->density(IndexSpace(h).centre(ijk))) : sigma;
       if (value > 0.0f) acc.setValueOn(ijk, value);
       else acc.setValueOff(ijk, 0.0f);
       if (mask) mask->setValueOn(ijk, true);

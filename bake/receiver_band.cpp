@@ -1,5 +1,7 @@
 #include "receiver_band.h"
 
+#include "index_space.h"
+
 #include <openvdb/math/Proximity.h>
 #include <openvdb/tools/Composite.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -12,10 +14,7 @@ namespace {
 
 openvdb::CoordBBox voxelsAround(const Vec3& lo, const Vec3& hi, double radius, double h,
                                 const openvdb::CoordBBox& indexBounds) {
-  openvdb::CoordBBox box(openvdb::Coord(int(std::ceil((lo.x() - radius) / h)), int(std::ceil((lo.y() - radius) / h)),
-                                        int(std::ceil((lo.z() - radius) / h))),
-                         openvdb::Coord(int(std::floor((hi.x() + radius) / h)), int(std::floor((hi.y() + radius) / h)),
-                                        int(std::floor((hi.z() + radius) / h))));
+  openvdb::CoordBBox box = IndexSpace(h).voxelsCentredIn(lo - Vec3(radius), hi + Vec3(radius));
   box.intersect(indexBounds);
   return box;
 }
@@ -25,10 +24,11 @@ template <typename DistanceFn>
 void markBox(const openvdb::CoordBBox& box, double h, double radius, DistanceFn distance,
              openvdb::MaskGrid::Accessor& acc) {
   if (box.empty()) return;
+  const IndexSpace index(h);
   for (int x = box.min().x(); x <= box.max().x(); ++x)
     for (int y = box.min().y(); y <= box.max().y(); ++y)
       for (int z = box.min().z(); z <= box.max().z(); ++z)
-        if (distance(Vec3(x * h, y * h, z * h)) <= radius) acc.setValueOn(openvdb::Coord(x, y, z));
+        if (distance(index.centre(x, y, z)) <= radius) acc.setValueOn(openvdb::Coord(x, y, z));
 }
 
 }  // namespace

@@ -249,7 +249,7 @@ void depositFallback(const SectionGeometry& sec, const Rgb& iOmega, const Raster
 // band's box, or the grid): such a section deposits nothing and is dropped before any set-up (a
 // glass sphere's inner chords). NaN bounds fall through to the set-up's checks.
 bool missesStorableVoxels(const SectionGeometry& sec, const RasterGrid& grid) {
-  const double h = grid.voxelSize;
+  const IndexSpace index = grid.indexSpace();
   openvdb::CoordBBox box = grid.indexBounds;
   if (grid.band) {
     if (grid.bandBounds.empty()) return true;
@@ -262,7 +262,7 @@ bool missesStorableVoxels(const SectionGeometry& sec, const RasterGrid& grid) {
       hi = std::max({hi, sec.start[i][a], sec.end[i][a]});
     }
     // Voxel k covers [(k - 1/2) h, (k + 1/2) h].
-    if (hi < (box.min()[a] - 0.5) * h || lo > (box.max()[a] + 0.5) * h) return true;
+    if (hi < index.toWorld(box.min()[a] - 0.5) || lo > index.toWorld(box.max()[a] + 0.5)) return true;
   }
   return false;
 }
@@ -287,7 +287,7 @@ enum class Slicing { Sliced, Degenerate, Fallback };
 // The slicing axis (the dominant axis of the rays' mean direction n) and the rays in pixel
 // coordinates (x = world / h + 1/2: pixel i is voxel i's footprint). Non-finite rays are
 // degenerate; rays too far from n or from the axis cannot be sliced (Fallback).
-Slicing sliceFrame(const SectionGeometry& sec, double h, SectionSlicing& s, std::array<Vec3, 3>& edge,
+Slicing sliceFrame(const SectionGeometry& sec, const IndexSpace& index, SectionSlicing& s, std::array<Vec3, 3>& edge,
                    std::array<Vec3, 3>& dir) {
   Vec3 meanDir(0.0);
   for (int i = 0; i < 3; ++i) {
@@ -310,14 +310,14 @@ Slicing sliceFrame(const SectionGeometry& sec, double h, SectionSlicing& s, std:
   for (int i = 0; i < 3; ++i) {
     const double ea = edge[i][f.axis];
     const Vec3 perW = edge[i] / ea;  // the ray's displacement per unit w
-    f.qu[i] = perW[f.uAxis] / h;
-    f.qv[i] = perW[f.vAxis] / h;
+    f.qu[i] = index.toIndex(perW[f.uAxis]);
+    f.qv[i] = index.toIndex(perW[f.vAxis]);
     f.startW[i] = sec.start[i][f.axis];
-    f.pu[i] = sec.start[i][f.uAxis] / h + 0.5 - f.qu[i] * f.startW[i];
-    f.pv[i] = sec.start[i][f.vAxis] / h + 0.5 - f.qv[i] * f.startW[i];
+    f.pu[i] = index.toIndex(sec.start[i][f.uAxis]) + 0.5 - f.qu[i] * f.startW[i];
+    f.pv[i] = index.toIndex(sec.start[i][f.vAxis]) + 0.5 - f.qv[i] * f.startW[i];
     f.lengthPerW[i] = perW.length();
     u += perW * (f.sign / 3.0);
-    s.speed = std::max(s.speed, h * std::hypot(f.qu[i], f.qv[i]));
+    s.speed = std::max(s.speed, index.toWorld(std::hypot(f.qu[i], f.qv[i])));
   }
   s.lengthPerW = u.length();
   s.d = u / s.lengthPerW;
@@ -359,9 +359,10 @@ std::array<double, 3> perpendicularArea(const SectionGeometry& sec, const std::a
 // The whole slicing set-up of a section (sliceFrame, the caps, the breakpoints, the
 // perpendicular area and the w range clipped to the grid).
 Slicing setUpSlicing(const SectionGeometry& sec, const RasterGrid& grid, SectionSlicing& s) {
-  const double h = grid.voxelSize;
+  const IndexSpace index = grid.indexSpace();
+  const double h = index.voxelSize();
   std::array<Vec3, 3> edge, dir;
-  const Slicing frame = sliceFrame(sec, h, s, edge, dir);
+  const Slicing frame = sliceFrame(sec, index, s, edge, dir);
   if (frame != Slicing::Sliced) return frame;
   SliceFrame& f = s.f;
   for (int i = 0; i < 3; ++i) {
@@ -385,8 +386,8 @@ Slicing setUpSlicing(const SectionGeometry& sec, const RasterGrid& grid, Section
     for (double w : {sec.start[i][f.axis], sec.end[i][f.axis]}) s.wLo = std::min(s.wLo, w), s.wHi = std::max(s.wHi, w);
   const openvdb::Coord& gMin = grid.indexBounds.min();
   const openvdb::Coord& gMax = grid.indexBounds.max();
-  s.wLo = std::max(s.wLo, (gMin[f.axis] - 0.5) * h);
-  s.wHi = std::min(s.wHi, (gMax[f.axis] + 0.5) * h);
+  s.wLo = std::max(s.wLo, index.toWorld(gMin[f.axis] - 0.5));
+  s.wHi = std::min(s.wHi, index.toWorld(gMax[f.axis] + 0.5));
   std::sort(s.breaks.begin(), s.breaks.end());
   return Slicing::Sliced;
 }

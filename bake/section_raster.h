@@ -9,6 +9,7 @@
 // receives the exact average of E over its cube.
 #pragma once
 #include "grid_accumulator.h"
+#include "index_space.h"
 
 #include "scene/density_field.h"
 #include "scene/scene.h"
@@ -45,6 +46,7 @@ struct SectionGeometry {
 
 struct RasterGrid {
   double voxelSize = 0.0;         // h; voxel (i,j,k) is centred at (i,j,k) * h
+  IndexSpace indexSpace() const { return IndexSpace(voxelSize); }
   openvdb::CoordBBox indexBounds; // voxels that may be written
   const openvdb::MaskGrid* band = nullptr;  // narrow band: slabs that miss it are skipped
   openvdb::CoordBBox bandBounds;            // the band's active voxels' bounding box (with band)

@@ -1,6 +1,8 @@
 // Track-length deposition (Amanatides and Woo 1987 voxel traversal), see track_length.h.
 #include "track_length.h"
 
+#include "index_space.h"
+
 #include <array>
 #include <cmath>
 #include <optional>
@@ -22,7 +24,8 @@ void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& power, const 
                         const OpticalDepthTable* depth) {
   const bool attenuating = extinction != Rgb(0.0);
   const double h = grid.voxelSize;
-  const Vec3 a = p0 / h + Vec3(0.5), b = p1 / h + Vec3(0.5);  // index space, voxel i = [i, i+1)
+  const IndexSpace index(h);
+  const Vec3 a = index.toIndex(p0) + Vec3(0.5), b = index.toIndex(p1) + Vec3(0.5);  // index space, voxel i = [i, i+1)
   const Vec3 d = b - a;
   const double lengthWorld = (p1 - p0).length();
   if (!(lengthWorld > 0.0)) return;

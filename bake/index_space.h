@@ -1,0 +1,54 @@
+// World space <-> index space of the baker's grids (DESIGN.md, grid conventions): voxel (i, j, k)
+// is centred at (i, j, k) * h, which is OpenVDB's linear transform of voxel size h with no
+// translation (openvdb::math::Transform::createLinearTransform(h)); the grid plan attaches that
+// Transform to every grid (grid_plan.h), and every conversion in bake/ goes through this class,
+// built from the same Transform.
+//
+// World to index divides by h. OpenVDB's ScaleMap multiplies by a stored 1/h instead, which differs
+// in the last bit for most coordinates; the division is what the grids were always built with
+// (their bits are kept), and i * h / h == i holds exactly for the voxel centres.
+#pragma once
+#include "scene/vec.h"
+
+#include <openvdb/math/Coord.h>
+#include <openvdb/math/Transform.h>
+
+#include <cmath>
+
+namespace caustic::bake {
+
+class IndexSpace {
+ public:
+  explicit IndexSpace(double voxelSize) : h_(voxelSize) {}
+  // The transform must be linear with a uniform voxel size and no translation (std::invalid_argument otherwise).
+  explicit IndexSpace(const openvdb::math::Transform& transform);
+
+  double voxelSize() const { return h_; }
+  openvdb::math::Transform::Ptr transform() const { return openvdb::math::Transform::createLinearTransform(h_); }
+
+  double toIndex(double world) const { return world / h_; }
+  Vec3 toIndex(const Vec3& world) const { return world / h_; }
+  double toWorld(double index) const { return index * h_; }
+  Vec3 toWorld(const Vec3& index) const { return index * h_; }
+  // The centre of voxel ijk.
+  Vec3 centre(const openvdb::Coord& ijk) const { return Vec3(ijk.x() * h_, ijk.y() * h_, ijk.z() * h_); }
+  Vec3 centre(int i, int j, int k) const { return Vec3(i * h_, j * h_, k * h_); }
+
+  // The voxels whose centres lie in the world box [lo, hi] (ceil of lo, floor of hi).
+  openvdb::CoordBBox voxelsCentredIn(const Vec3& lo, const Vec3& hi) const {
+    return {openvdb::Coord(int(std::ceil(lo.x() / h_)), int(std::ceil(lo.y() / h_)), int(std::ceil(lo.z() / h_))),
+            openvdb::Coord(int(std::floor(hi.x() / h_)), int(std::floor(hi.y() / h_)), int(std::floor(hi.z() / h_)))};
+  }
+  // The voxels whose centres lie in the index box [lo, hi] rounded outwards by less than a voxel
+  // (floor of lo, ceil of hi): every voxel a world box [lo, hi] touches, and the one beyond each
+  // side whose centre is within a voxel of it.
+  openvdb::CoordBBox voxelsAround(const Vec3& lo, const Vec3& hi) const {
+    return {openvdb::Coord(int(std::floor(lo.x() / h_)), int(std::floor(lo.y() / h_)), int(std::floor(lo.z() / h_))),
+            openvdb::Coord(int(std::ceil(hi.x() / h_)), int(std::ceil(hi.y() / h_)), int(std::ceil(hi.z() / h_)))};
+  }
+
+ private:
+  double h_;
+};
+
+}  // namespace caustic::bake
