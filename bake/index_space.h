@@ -6,7 +6,8 @@
 //
 // World to index divides by h. OpenVDB's ScaleMap multiplies by a stored 1/h instead, which differs
 // in the last bit for most coordinates; the division is what the grids were always built with
-// (their bits are kept), and i * h / h == i holds exactly for the voxel centres.
+// (their bits are kept). Neither is exact: a voxel centre i * h maps back to i within an ulp
+// (tests/unit/test_index_space.cpp), so code that needs a voxel's own index rounds.
 #pragma once
 #include "scene/vec.h"
 
