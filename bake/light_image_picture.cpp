@@ -1,8 +1,6 @@
 #include "light_image_picture.h"
 
-#include "scene/errors.h"
-
-#include <OpenImageIO/imageio.h>
+#include "scene/image_files.h"
 
 #include <algorithm>
 #include <cstdint>
@@ -31,17 +29,7 @@ void writeLightImagePicture(const LightImagePicture& picture, StagedOutput& outp
         for (int c = 0; c < 3; ++c) p[c] = edge ? uint8_t(fill[c] / 3) : fill[c];
       }
   }
-  output.writeFile([&](const std::string& temp) {
-    auto out = OIIO::ImageOutput::create(temp);
-    if (!out) throw OutputError("no OpenImageIO writer for this format: " + OIIO::geterror());
-    const OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
-    if (!out->open(temp, spec) || !out->write_image(OIIO::TypeDesc::UINT8, pixels.data())) {
-      const std::string message = out->geterror();
-      out->close();
-      throw OutputError(message);
-    }
-    if (!out->close()) throw OutputError(out->geterror());
-  });
+  output.writeFile([&](const std::string& temp) { writeRgb8Png(temp, width, height, pixels.data()); });
 }
 
 }  // namespace caustic::bake

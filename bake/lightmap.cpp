@@ -5,9 +5,8 @@
 
 #include "scene/atomic_write.h"
 #include "scene/errors.h"
+#include "scene/image_files.h"
 #include "scene/surface_uv.h"
-
-#include <OpenImageIO/imageio.h>
 
 #include <algorithm>
 #include <cmath>
@@ -176,22 +175,15 @@ std::string lightmapWarning(const Lightmap& m) {
 }
 
 void writeLightmapExr(const Lightmap& map, StagedOutput& out) {
+  ExrAttributes attributes;
+  attributes.strings = {{"Software", "caustic-bake"},
+                        {"caustic_receiver", map.receiver},
+                        {"caustic_unit_irradiance", "W/m2"},
+                        {"caustic_uv_convention", "glTF: u right, v down; row 0 is v in [0, 1/height]"},
+                        {"caustic_quantity", "caustic irradiance on the surface (specular light only), texel box average"}};
+  attributes.floats = {{"caustic_power_w", float(map.powerW)}};
   out.writeFile([&](const std::string& temp) {
-    auto image = OIIO::ImageOutput::create(temp);
-    if (!image) throw OutputError("no OpenImageIO writer for this format: " + OIIO::geterror());
-    OIIO::ImageSpec spec(map.width, map.height, 3, OIIO::TypeDesc::FLOAT);
-    spec.attribute("compression", "zip");
-    spec.attribute("caustic_receiver", map.receiver);
-    spec.attribute("caustic_unit_irradiance", "W/m2");
-    spec.attribute("caustic_uv_convention", "glTF: u right, v down; row 0 is v in [0, 1/height]");
-    spec.attribute("caustic_power_w", float(map.powerW));
-    spec.attribute("caustic_quantity", "caustic irradiance on the surface (specular light only), texel box average");
-    if (!image->open(temp, spec) || !image->write_image(OIIO::TypeDesc::FLOAT, map.irradiance.data())) {
-      const std::string message = image->geterror();
-      image->close();
-      throw OutputError(message);
-    }
-    if (!image->close()) throw OutputError(image->geterror());
+    writeRgbFloatExr(temp, map.width, map.height, map.irradiance.data(), attributes);
   });
 }
 
