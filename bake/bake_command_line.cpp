@@ -42,6 +42,15 @@ void BakeCommandLine::addOptions(CLI::App& app) {
   app.add_option("scene", scenePath, "scene description (native JSON, or glTF 2.0 .gltf/.glb)")->required();
   app.add_option("-o,--output", outPath, "output .vdb file")->required();
   app.add_option("--nanovdb", nanovdbPath, "also write the grids as a NanoVDB file (.nvdb; names and classes, no metadata)");
+  app.add_option("--nanovdb-codec", nanovdbCodec,
+                 "values of the NanoVDB file's float grids: float (the .vdb's exactly, default), fp16 (16 bits between "
+                 "each leaf's extremes), fpN (the fewest bits per leaf that keep every voxel within 0.1% of the grid's "
+                 "peak); fluence_rgb and flux stay float (NanoVDB has no quantized vectors)")
+      ->check(CLI::IsMember({"float", "fp16", "fpN"}));
+  app.add_option("--nanovdb-compression", nanovdbCompression,
+                 "compression of the NanoVDB file: none (default; any NanoVDB reader), zip or blosc (readers built "
+                 "with that codec)")
+      ->check(CLI::IsMember({"none", "zip", "blosc"}));
   app.add_option("--settings", overrides.settingsPath,
                  "bake settings file: a JSON object with the keys of a scene's \"bake\" object (docs/scene-format.md); "
                  "replaces the scene's (a glTF scene's default from its size)");
@@ -116,6 +125,8 @@ std::vector<PlannedOutput> BakeCommandLine::validate() {
     outputs.push_back({"--light-image", picturePath});
   }
   options.keepLightImagePictures = !picturePath.empty();
+  nanovdb.values = nanoVdbValuesNamed(nanovdbCodec);
+  nanovdb.compression = nanoVdbCompressionNamed(nanovdbCompression);
   return outputs;
 }
 

@@ -2,6 +2,7 @@
 // any work, and how they change the scene's bake settings. main.cpp only wires them together.
 #pragma once
 #include "baker.h"
+#include "nanovdb_io.h"
 
 #include "scene/atomic_write.h"
 #include "scene/scene.h"
@@ -28,6 +29,8 @@ struct BakeCommandLine {
   bool noWavelengthSpread = false;
   std::vector<std::string> lightmapArgs;  // NAME or NAME=FILE.exr
   int lightmapResolution = 512;
+  std::string nanovdbCodec = "float", nanovdbCompression = "none";
+  NanoVdbOptions nanovdb;  // after validate()
 
   // Declares every option on `app` (with its help text) bound to the members above.
   void addOptions(CLI::App& app);

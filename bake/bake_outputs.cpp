@@ -10,7 +10,7 @@ namespace caustic::bake {
 
 BakeOutputs::BakeOutputs(const BakeCommandLine& command, size_t lights, std::vector<PlannedOutput>& planned,
                          const std::vector<std::string>& inputs)
-    : vdb_(command.outPath, "caustics grids") {
+    : vdb_(command.outPath, "caustics grids"), nanovdbOptions_(command.nanovdb) {
   if (!command.statsPath.empty()) stats_ = std::make_unique<StagedOutput>(command.statsPath, "statistics");
   if (!command.nanovdbPath.empty()) nanovdb_ = std::make_unique<StagedOutput>(command.nanovdbPath, "NanoVDB grids");
   for (const LightmapRequest& r : command.options.lightmaps)
@@ -33,11 +33,20 @@ void BakeOutputs::write(const BakeResult& result, const Scene& scene) {
     writeLightImagePicture(result.lightImagePictures[l], *pictures_[l]);  // read back
   }
   writeCausticsVdb(result, scene, vdb_);  // checks the grids are finite first
-  if (nanovdb_) writeNanoVdb(*nanovdb_, describedCausticGrids(result));
+  if (nanovdb_) writeNanoVdb(*nanovdb_, describedCausticGrids(result), nanovdbOptions_);
   if (stats_) writeJsonFile(statsToJson(result.stats), *stats_);
   for (size_t m = 0; m < lightmaps_.size(); ++m) {
     writeLightmapExr(result.lightmaps[m], *lightmaps_[m]);  // read back
   }
+}
+
+std::vector<std::string> BakeOutputs::paths() const {
+  std::vector<std::string> all{vdb_.path()};
+  for (const StagedOutput* o : {stats_.get(), nanovdb_.get()})
+    if (o) all.push_back(o->path());
+  for (const auto* list : {&lightmaps_, &pictures_})
+    for (const auto& o : *list) all.push_back(o->path());
+  return all;
 }
 
 void BakeOutputs::commit() {

@@ -4,6 +4,7 @@
 #pragma once
 #include "bake_command_line.h"
 #include "baker.h"
+#include "nanovdb_io.h"
 
 #include "scene/atomic_write.h"
 
@@ -29,8 +30,13 @@ class BakeOutputs {
   // Renames every output into place, all or none.
   void commit();
 
+  // Every file the run writes, in the order of the summary: the .vdb, the statistics, the NanoVDB
+  // file, the lightmaps, the light-image pictures.
+  std::vector<std::string> paths() const;
+
  private:
   StagedOutput vdb_;
+  NanoVdbOptions nanovdbOptions_;
   std::unique_ptr<StagedOutput> stats_, nanovdb_;
   std::vector<std::unique_ptr<StagedOutput>> lightmaps_, pictures_;
 };

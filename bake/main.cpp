@@ -21,7 +21,7 @@ namespace {
 
 // What a run prints when it succeeded: warnings always, the summary unless --quiet.
 void report(const caustic::bake::BakeCommandLine& command, const caustic::Scene& scene,
-            const caustic::bake::BakeResult& result) {
+            const caustic::bake::BakeResult& result, const std::vector<std::string>& written) {
   // An empty bake is not an error (a scene can be lit only directly), but it is never silent.
   if (const std::string why = caustic::bake::emptyGridReason(scene, result.stats); !why.empty())
     std::cerr << "caustic-bake: warning: " << command.scenePath << ": the grids are empty: " << why << "\n";
@@ -34,8 +34,7 @@ void report(const caustic::bake::BakeCommandLine& command, const caustic::Scene&
   std::cerr << caustic::bake::formatSummary(result.stats, ec ? 0 : bytes);
   for (const auto& m : result.lightmaps)
     std::cerr << "lightmap of " << m.receiver << ": " << m.powerW << " W on " << m.surfaceArea << " m^2\n";
-  std::cerr << "wrote " << command.outPath << "\n";
-  for (const auto& m : result.lightmaps) std::cerr << "wrote " << m.path << "\n";
+  for (const std::string& path : written) std::cerr << "wrote " << path << "\n";
 }
 
 }  // namespace
@@ -74,7 +73,7 @@ int main(int argc, char** argv) {
     caustic::bake::checkFinitePower(scene, result.stats);  // a NaN power is an error, never a skip
     staged.write(result, scene);
     staged.commit();
-    report(command, scene, result);
+    report(command, scene, result, staged.paths());
     return caustic::kExitOk;
   });
 }

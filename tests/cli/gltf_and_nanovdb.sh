@@ -121,6 +121,31 @@ if command -v nanovdb_validate >/dev/null 2>&1; then
   else
     pass "nanovdb_validate scene.nvdb"
   fi
+  # Issue 30: every quantization (--nanovdb-codec) and file compression (--nanovdb-compression)
+  # validates, and the summary names the .nvdb among the files written.
+  for codec in fp16 fpN; do
+    for compression in zip blosc; do
+      q="$good/scene.$codec.$compression.nvdb"
+      rc=0
+      "$CAUSTIC_BAKE" "$scenes/scene.gltf" -o "$good/q.vdb" --nanovdb "$q" --nanovdb-codec "$codec" \
+        --nanovdb-compression "$compression" >"$logs/stdout" 2>"$logs/stderr" || rc=$?
+      if [ "$rc" -ne 0 ] || ! grep -q "^wrote $q\$" "$logs/stderr"; then
+        fail "bake --nanovdb-codec $codec --nanovdb-compression $compression" "exit status $rc, or no 'wrote $q' line"
+        continue
+      fi
+      rc=0
+      nanovdb_validate -v "$q" >"$logs/stdout" 2>"$logs/stderr" || rc=$?
+      if [ "$rc" -ne 0 ] || grep -qi "fail\|invalid\|error" "$logs/stdout" "$logs/stderr" ||
+        [ "$(grep -ci "passed" "$logs/stdout")" -lt 3 ]; then
+        cat "$logs/stdout" >>"$logs/stderr"
+        fail "nanovdb_validate $codec $compression" "exit status $rc, or a grid not reported as passed"
+      elif [ "$(stat -c %s "$q")" -ge "$(stat -c %s "$nvdb")" ]; then
+        fail "nanovdb $codec $compression" "$(stat -c %s "$q") bytes, not smaller than the uncompressed $(stat -c %s "$nvdb")"
+      else
+        pass "nanovdb_validate scene.nvdb ($codec, $compression: $(stat -c %s "$q") of $(stat -c %s "$nvdb") bytes)"
+      fi
+    done
+  done
 else
   skip "nanovdb_validate: not installed (libnanovdb-tools)"
 fi

@@ -94,5 +94,66 @@ TEST(NanoVdb, ExportHoldsTheVdbValuesAndPassesTheValidator) {
   fs::remove_all(dir);
 }
 
+// Issue 30: the float grids quantized (fp16, fpN) and the file compressed (zip, blosc). Every
+// combination passes NanoVDB's validator and holds the .vdb's active voxels; the values are exact
+// for float, within half a 16-bit step of each leaf's range for fp16 (the range is at most the
+// grid's peak, since fluence is >= 0: peak / 131070, taken as peak * 1e-5), and within the oracle's
+// bound for fpN (kFpNPeakFraction of the peak, plus float rounding); the vector grids stay exact;
+// compression makes the file smaller than the uncompressed one.
+TEST(NanoVdb, QuantizedAndCompressedFilesHoldTheValuesWithinTheirBounds) {
+  const Scene scene = parseScene(kScene, "nanovdb_scene.json");
+  const bake::BakeResult result = test::bakeQuietly(scene);
+  const fs::path dir = fs::temp_directory_path() / ("caustic_nanovdb_q_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  float peak = 0.0f;
+  for (auto it = result.fluence->cbeginValueOn(); it; ++it) peak = std::max(peak, *it);
+  ASSERT_GT(peak, 0.0f);
+  struct Case {
+    bake::NanoVdbValues values;
+    bake::NanoVdbCompression compression;
+    const char* name;
+  };
+  const Case cases[] = {{bake::NanoVdbValues::Float, bake::NanoVdbCompression::None, "float-none"},
+                        {bake::NanoVdbValues::Float, bake::NanoVdbCompression::Zip, "float-zip"},
+                        {bake::NanoVdbValues::Float, bake::NanoVdbCompression::Blosc, "float-blosc"},
+                        {bake::NanoVdbValues::Fp16, bake::NanoVdbCompression::Zip, "fp16-zip"},
+                        {bake::NanoVdbValues::FpN, bake::NanoVdbCompression::None, "fpN-none"}};
+  uintmax_t uncompressed = 0;
+  for (const Case& c : cases) {
+    const std::string path = (dir / (std::string(c.name) + ".nvdb")).string();
+    {
+      StagedOutput out(path, "NanoVDB grids");
+      bake::writeNanoVdb(out, bake::describedCausticGrids(result), {c.values, c.compression});
+      out.commit();
+    }
+    const uintmax_t bytes = fs::file_size(path);
+    if (c.values == bake::NanoVdbValues::Float && c.compression == bake::NanoVdbCompression::None) uncompressed = bytes;
+    else if (c.compression != bake::NanoVdbCompression::None) EXPECT_LT(bytes, uncompressed) << c.name;
+    const auto fluence = nanovdb::io::readGrid(path, grids::kFluence);
+    const double bound = c.values == bake::NanoVdbValues::Float  ? 0.0
+                         : c.values == bake::NanoVdbValues::Fp16 ? 1e-5 * peak
+                                                                 : bake::kFpNPeakFraction * peak * (1.0 + 1e-6);
+    auto check = [&](const auto* nano) {
+      ASSERT_NE(nano, nullptr) << c.name << ": wrong NanoVDB value type";
+      EXPECT_TRUE(nanovdb::isValid(*nano, /*detailed=*/true, /*verbose=*/true)) << c.name;
+      EXPECT_EQ(nano->activeVoxelCount(), result.fluence->activeVoxelCount()) << c.name;
+      auto acc = nano->getAccessor();
+      double worst = 0.0;
+      for (auto it = result.fluence->cbeginValueOn(); it; ++it) {
+        const nanovdb::Coord ijk(it.getCoord().x(), it.getCoord().y(), it.getCoord().z());
+        worst = std::max(worst, std::abs(double(*it) - double(acc.getValue(ijk))));
+      }
+      EXPECT_LE(worst, bound) << c.name << ": peak " << peak;
+    };
+    if (c.values == bake::NanoVdbValues::Float) check(fluence.grid<float>());
+    else if (c.values == bake::NanoVdbValues::Fp16) check(fluence.grid<nanovdb::Fp16>());
+    else check(fluence.grid<nanovdb::FpN>());
+    const auto rgb = nanovdb::io::readGrid(path, grids::kFluenceRgb);
+    ASSERT_NE(rgb.grid<nanovdb::Vec3f>(), nullptr) << c.name;
+    EXPECT_TRUE(nanovdb::isValid(*rgb.grid<nanovdb::Vec3f>(), true, true)) << c.name;
+  }
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace caustic
