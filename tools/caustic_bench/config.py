@@ -46,7 +46,10 @@ BEAM_GOALS = {"glass_sphere": Goal("rel_l1", 0.01, 5.0), "ring": Goal("rel_l1", 
 # The baker against the photons in time to equal error (issue 13: at least 10x faster at 1% in
 # fog; fog size only; an unmet goal makes the run exit with status 4, goals.EXIT_SPEED_GOAL):
 # least photon time / baker time.
-SPEED_GOALS = {"glass_sphere_fog": Goal("rel_l1", 0.01, 10.0)}
+SPEED_GOALS = {"glass_sphere_fog": Goal("rel_l1", 0.01, 10.0),
+               # Issue 32: a glass sphere inside a bounded fog ball (an "interface" shape), where only
+               # light with a specular event is baked (tools/bench --size fog --scenes fog_ball_glass).
+               "fog_ball_glass": Goal("rel_l1", 0.01, 10.0)}
 
 
 def ladder(**axes: List[Any]) -> List[Dict[str, Any]]:
@@ -118,6 +121,20 @@ SIZES: Dict[str, Dict[str, Any]] = {
         "tolerance": 0.06,
         "beam_goals": {},
         "speed_goals": SPEED_GOALS,
+        "scenes": {
+            # Issue 32: the glass sphere in a fog ball of radius 1.2 (data/scenes/fog_ball_glass.json).
+            # Its light image covers the glass from 32 cells per face edge; the reference is a uniform
+            # 1024 (about 200 x 200 cells over the sphere), finer than the ladder's 32 * 2^4 = 512.
+            "fog_ball_glass": {
+                "baker": {
+                    "adaptive": ladder(light_image_resolution=[32], light_image_max_level=[0, 1, 2, 3, 4]),
+                },
+                "photons": [10**5, 3 * 10**5, 10**6, 3 * 10**6, 10**7],
+                "reference_bake": {"light_image_resolution": 1024, "light_image_max_level": 0,
+                                   "edge_refine_levels": 4, "weak_media_coarsening": 1},
+                "reference_photons": 10**7,
+            },
+        },
     },
     # Dispersion (issue 14): the BK7 prism (data/scenes/prism.json: a 0.35-degree spot through the
     # prism onto a wall) and the crystal pyramid (data/scenes/crystal_pyramid.json, Fig. 11 right:

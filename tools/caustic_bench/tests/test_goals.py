@@ -104,7 +104,9 @@ def test_speed_met(baker, photons, met):
 
 def test_the_sizes_carry_the_issues_goals():
     assert SIZES["full"]["beam_goals"] == {"glass_sphere": Goal("rel_l1", 0.01, 5.0), "ring": Goal("rel_l1", 0.01, 5.0)}
-    assert SIZES["fog"]["speed_goals"] == {"glass_sphere_fog": Goal("rel_l1", 0.01, 10.0)}
+    assert SIZES["fog"]["speed_goals"] == {"glass_sphere_fog": Goal("rel_l1", 0.01, 10.0),
+                                           "fog_ball_glass": Goal("rel_l1", 0.01, 10.0)}
+    assert "fog_ball_glass" in SIZES["fog"]["scenes"]
     assert not SIZES["smoke"]["beam_goals"] and "speed_goals" not in SIZES["smoke"]
 
 
