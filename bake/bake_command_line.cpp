@@ -86,7 +86,8 @@ void BakeCommandLine::addOptions(CLI::App& app) {
                "(shows the bands the spread removes; for comparison)");
   app.add_option("--lightmap", lightmapArgs,
                  "also write the caustic irradiance on receiver NAME (a diffuse shape with texture coordinates: a quad, a "
-                 "disk, a glTF/OBJ mesh with UVs) as a float RGB EXR in its UV space (W/m^2, glTF's UV convention), from "
+                 "disk, a glTF/OBJ mesh with UVs; glTF: MESH/PRIMITIVE, or the object (node) name, OBJECT or OBJECT/PRIMITIVE) "
+                 "as a float RGB EXR in its UV space (W/m^2, glTF's UV convention), from "
                  "the beams' footprints on it; NAME=FILE.exr names the file, else OUT_STEM.lightmap.NAME.exr beside -o. "
                  "Repeat for several receivers")
       ->allow_extra_args(false)  // one NAME[=FILE] per --lightmap (SCENE may follow it)

@@ -9,27 +9,65 @@
 #include "scene/surface_uv.h"
 
 #include <algorithm>
+#include <map>
 #include <cmath>
 #include <sstream>
 
 namespace caustic::bake {
 
+namespace {
+
+// The shapes `name` names (issue 30: the names a user sees): a shape's own name (native, or glTF's
+// MESH/PRIMITIVE), or a glTF object (node) name, alone when the node places one primitive, or as
+// OBJECT/PRIMITIVE. Several matches are an error the caller reports.
+std::vector<int> shapesNamed(const Scene& scene, const std::string& name) {
+  std::vector<int> byShape, byObject;
+  std::map<std::string, std::vector<int>> perObject;  // node name -> its shapes, in order
+  for (size_t s = 0; s < scene.shapes.size(); ++s)
+    if (!scene.shapes[s].objectName.empty()) perObject[scene.shapes[s].objectName].push_back(int(s));
+  for (size_t s = 0; s < scene.shapes.size(); ++s)
+    if (scene.shapes[s].name == name) byShape.push_back(int(s));
+  if (!byShape.empty()) return byShape;
+  if (auto it = perObject.find(name); it != perObject.end()) return it->second;
+  const auto slash = name.rfind('/');
+  if (slash != std::string::npos)
+    if (auto it = perObject.find(name.substr(0, slash)); it != perObject.end()) {
+      const std::string p = name.substr(slash + 1);
+      for (int s : it->second) {
+        const std::string& own = scene.shapes[size_t(s)].name;
+        if (own.size() > p.size() && own.compare(own.size() - p.size(), p.size(), p) == 0 &&
+            own[own.size() - p.size() - 1] == '/')
+          byObject.push_back(s);
+      }
+    }
+  return byObject;
+}
+
+// "Plane/0" or "Plane/0 (object Floor)".
+std::string bothNames(const Shape& shape) {
+  return shape.objectName.empty() ? shape.name : shape.name + " (object " + shape.objectName + ")";
+}
+
+}  // namespace
+
 LightmapTargets::LightmapTargets(const Scene& scene, const std::vector<LightmapRequest>& requests) {
   for (const LightmapRequest& r : requests) {
     const std::string at = "--lightmap " + r.receiver + ": ";
-    int found = -1;
-    for (size_t s = 0; s < scene.shapes.size(); ++s)
-      if (scene.shapes[s].name == r.receiver) {
-        if (found >= 0) throw InputError(at + "several shapes of " + scene.sourcePath + " have this name");
-        found = int(s);
-      }
-    if (found < 0) {
+    const std::vector<int> named = shapesNamed(scene, r.receiver);
+    if (named.size() > 1) {
+      std::string which;
+      for (int s : named) which += (which.empty() ? "" : ", ") + bothNames(scene.shapes[size_t(s)]);
+      throw InputError(at + "several shapes of " + scene.sourcePath + " have this name (" + which +
+                       "): name one as MESH/PRIMITIVE or OBJECT/PRIMITIVE");
+    }
+    if (named.empty()) {
       std::string names;
       for (size_t s = 0; s < scene.shapes.size(); ++s)
-        if (!scene.materialOf(int(s)).isSpecular()) names += (names.empty() ? "" : ", ") + scene.shapes[s].name;
+        if (!scene.materialOf(int(s)).isSpecular()) names += (names.empty() ? "" : ", ") + bothNames(scene.shapes[s]);
       throw InputError(at + "no shape of " + scene.sourcePath + " has this name (its diffuse shapes: " +
                        (names.empty() ? "none" : names) + ")");
     }
+    const int found = named.front();
     if (scene.materialOf(found).isSpecular())
       throw InputError(at + "the shape is a mirror or glass; only diffuse shapes receive caustics");
     if (!hasSurfaceUv(scene.shapes[size_t(found)]))

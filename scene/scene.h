@@ -149,6 +149,9 @@ bool dropDegenerateTriangles(TriangleMesh& mesh);
 // objectToWorld may be any invertible affine transform.
 struct Shape {
   std::string name;
+  // glTF: the name of the node that places the shape (Blender's object name, as the outliner shows
+  // it; the shape's own name is MESH/PRIMITIVE); empty for native shapes and unnamed nodes.
+  std::string objectName;
   ShapeKind kind = ShapeKind::Sphere;
   int material = 0;  // index into Scene::materials
   int medium = -1;   // index into Scene::media: what fills the inside of this dielectric (-1: its material's own absorption)

@@ -402,6 +402,7 @@ class SceneBuilder {
       }
       Shape shape;
       shape.name = (mesh.name.empty() ? "mesh" + std::to_string(node.mesh) : mesh.name) + "/" + std::to_string(p);
+      shape.objectName = node.name;
       shape.kind = ShapeKind::TriangleMesh;
       shape.material = materialIndex(prim.material, at + "/material");
       shape.objectToWorld = toScene;

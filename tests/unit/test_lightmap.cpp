@@ -220,6 +220,52 @@ TEST(Lightmap, ReceiversAreChecked) {
   EXPECT_NO_THROW(bake::LightmapTargets(big, {{"floor", "x.exr", 2048, 2048}}));
 }
 
+// Issue 30: --lightmap takes the names a Blender user sees. A mesh placed by two named nodes (two
+// objects sharing one mesh): its MESH/PRIMITIVE name is ambiguous and the error lists both forms;
+// each object's name alone, or OBJECT/PRIMITIVE, names one shape; an unknown name lists both forms.
+TEST(Lightmap, ReceiversAreNamedByObjectOrByMeshAndPrimitive) {
+  std::string bytes;
+  const float pos[12] = {0, 0, 0, 2, 0, 0, 2, 0, -1, 0, 0, -1};
+  const float uv[8] = {0.1f, 0.9f, 0.6f, 0.9f, 0.6f, 0.4f, 0.1f, 0.4f};
+  const uint16_t idx[6] = {0, 1, 2, 0, 2, 3};
+  bytes.append(reinterpret_cast<const char*>(pos), sizeof pos);
+  bytes.append(reinterpret_cast<const char*>(uv), sizeof uv);
+  bytes.append(reinterpret_cast<const char*>(idx), sizeof idx);
+  const std::string json = std::string(R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0, 1, 2]}],
+      "nodes": [{"mesh": 0, "name": "FloorA"}, {"mesh": 0, "name": "FloorB", "translation": [0, 0, 3]},
+                {"translation": [1, 2, 0], "extensions": {"KHR_lights_punctual": {"light": 0}}}],
+      "extensionsUsed": ["KHR_lights_punctual"],
+      "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 683}]}},
+      "meshes": [{"name": "Plane", "primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2}]}],
+      "buffers": [{"byteLength": 92, "uri": )") + test::dataUri(bytes) + R"(}],
+      "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 48}, {"buffer": 0, "byteOffset": 48, "byteLength": 32},
+                      {"buffer": 0, "byteOffset": 80, "byteLength": 12}],
+      "accessors": [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3"},
+                    {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
+                    {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}]})";
+  const Scene scene = parseGltfScene(json, "objects.gltf");
+  ASSERT_EQ(scene.shapes.size(), 2u);
+  EXPECT_EQ(scene.shapes[0].name, "Plane/0");
+  EXPECT_EQ(scene.shapes[0].objectName, "FloorA");
+  EXPECT_EQ(scene.shapes[1].objectName, "FloorB");
+  auto target = [&](const std::string& name) { return bake::LightmapTargets(scene, {{name, "x.exr", 8, 8}}).shape(0); };
+  EXPECT_EQ(target("FloorA"), 0);
+  EXPECT_EQ(target("FloorB"), 1);
+  EXPECT_EQ(target("FloorB/0"), 1);
+  auto errorOf = [&](const std::string& name) {
+    try {
+      bake::LightmapTargets(scene, {{name, "x.exr", 8, 8}});
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_CONTAINS(errorOf("Plane/0"), "several shapes of objects.gltf have this name (Plane/0 (object FloorA), "
+                                      "Plane/0 (object FloorB)): name one as MESH/PRIMITIVE or OBJECT/PRIMITIVE");
+  EXPECT_CONTAINS(errorOf("Floor"), "its diffuse shapes: Plane/0 (object FloorA), Plane/0 (object FloorB)");
+  EXPECT_CONTAINS(errorOf("FloorA/1"), "no shape of objects.gltf has this name");
+}
+
 // Texture coordinates: glTF TEXCOORD_0 as given (the scene keeps glTF's convention), OBJ vt with
 // v flipped, quads (a, b); surfaceUv interpolates them.
 TEST(LightmapUvs, GltfObjAndQuadsCarryTheirTextureCoordinates) {
