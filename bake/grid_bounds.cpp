@@ -3,6 +3,7 @@
 #include "index_space.h"
 
 #include "scene/errors.h"
+#include "scene/voxel_index_range.h"
 
 #include <cmath>
 #include <sstream>
@@ -12,10 +13,8 @@ namespace caustic::bake {
 openvdb::CoordBBox indexBoundsThatFit(const Bounds& b, double h, double limitGiB, const std::string& where) {
   const IndexSpace index(h);
   const Vec3 lo = index.toIndex(b.min), hi = index.toIndex(b.max);
-  const double range = double(1 << 30);
-  for (int axis = 0; axis < 3; ++axis)
-    if (std::abs(lo[axis]) > range || std::abs(hi[axis]) > range)
-      throw ResourceError(where + ": grid bounds / voxel size exceed OpenVDB's index range (2^30 voxels per axis)");
+  if (!voxelIndicesFit(b, h))
+    throw ResourceError(where + ": grid bounds / voxel size exceed OpenVDB's index range (2^30 voxels per axis)");
   const Vec3 extent = hi - lo;
   const double voxels = std::max(1.0, extent.x()) * std::max(1.0, extent.y()) * std::max(1.0, extent.z());
   const double bytes = voxels * kBytesPerVoxel;

@@ -300,14 +300,14 @@ BakeResult readCausticsVdb(const std::string& path) {
     if (file.hasGrid(grids::kExtinction))
       result.extinction = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(grids::kExtinction));
     file.close();
-    if (!fluence || !rgb || !flux) throw InputError(path + ": a caustics grid has the wrong value type");
+    if (!fluence || !rgb || !flux) throw InputError(FileLoc(path), "a caustics grid has the wrong value type");
     result.fluence = fluence;
     result.fluenceRgb = rgb;
     result.flux = flux;
   } catch (const InputError&) {
     throw;
   } catch (const std::exception& e) {
-    throw InputError(path + ": cannot read caustics grids: " + e.what());
+    throw InputError(FileLoc(path), std::string("cannot read caustics grids: ") + e.what());
   }
   result.stats.voxelSize = result.fluence->voxelSize()[0];
   result.stats.activeVoxels = result.fluence->activeVoxelCount();

@@ -86,16 +86,16 @@ openvdb::FloatGrid::Ptr readFluenceGrid(const std::string& path) {
   try {
     openvdb::io::File file(path);
     file.open();
-    if (!file.hasGrid("fluence")) throw InputError(path + ": no grid named 'fluence'");
+    if (!file.hasGrid("fluence")) throw InputError(FileLoc(path), "no grid named 'fluence'");
     base = file.readGrid("fluence");
     file.close();
   } catch (const InputError&) {
     throw;
   } catch (const std::exception& e) {
-    throw InputError(path + ": cannot read the fluence grid: " + e.what());
+    throw InputError(FileLoc(path), std::string("cannot read the fluence grid: ") + e.what());
   }
   auto grid = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
-  if (!grid) throw InputError(path + ": the grid 'fluence' is not a float grid");
+  if (!grid) throw InputError(FileLoc(path), "the grid 'fluence' is not a float grid");
   return grid;
 }
 

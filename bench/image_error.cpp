@@ -18,22 +18,22 @@ struct Image {
 
 Image readRgb(const std::string& path) {
   auto in = OIIO::ImageInput::open(path);
-  if (!in) throw InputError(path + ": cannot read the image: " + OIIO::geterror());
+  if (!in) throw InputError(FileLoc(path), "cannot read the image: " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
   if (spec.nchannels < 3)
-    throw InputError(path + ": has " + std::to_string(spec.nchannels) + " channel(s); an RGB image is needed");
+    throw InputError(FileLoc(path), "has " + std::to_string(spec.nchannels) + " channel(s); an RGB image is needed");
   Image img;
   img.width = spec.width;
   img.height = spec.height;
   std::vector<float> all(size_t(spec.width) * spec.height * spec.nchannels);
   if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, all.data()))
-    throw InputError(path + ": cannot read the pixels: " + in->geterror());
+    throw InputError(FileLoc(path), "cannot read the pixels: " + in->geterror());
   img.rgb.resize(size_t(spec.width) * spec.height * 3);
   for (size_t p = 0; p < size_t(spec.width) * spec.height; ++p)
     for (int c = 0; c < 3; ++c) {
       const float v = all[p * spec.nchannels + c];
       if (!std::isfinite(v))
-        throw InputError(path + ": pixel (" + std::to_string(p % spec.width) + ", " + std::to_string(p / spec.width) +
+        throw InputError(FileLoc(path), "pixel (" + std::to_string(p % spec.width) + ", " + std::to_string(p / spec.width) +
                          ") channel " + std::to_string(c) + " is not finite");
       img.rgb[p * 3 + c] = v;
     }
@@ -45,7 +45,7 @@ Image readRgb(const std::string& path) {
 ImageError compareImages(const std::string& testPath, const std::string& referencePath) {
   const Image a = readRgb(testPath), b = readRgb(referencePath);
   if (a.width != b.width || a.height != b.height)
-    throw InputError(testPath + ": is " + std::to_string(a.width) + "x" + std::to_string(a.height) + " but " +
+    throw InputError(FileLoc(testPath), "is " + std::to_string(a.width) + "x" + std::to_string(a.height) + " but " +
                      referencePath + " is " + std::to_string(b.width) + "x" + std::to_string(b.height));
   ImageError e;
   e.pixels = uint64_t(a.width) * a.height;

@@ -98,7 +98,7 @@ openvdb::FloatGrid::Ptr flatMirrorFluence(const Scene& scene, const RayTracer& t
   FlatMirror mirror;
   std::string why;
   if (!findMirror(scene, mirror, why))
-    throw InputError(scene.sourcePath + ": no analytic flat-mirror reference: " + why);
+    throw InputError(FileLoc(scene.sourcePath), "no analytic flat-mirror reference: " + why);
   if (samplesPerAxis < 1) throw InputError("samples per axis must be >= 1");
   std::unique_ptr<tbb::global_control> threadLimit;
   if (threads > 0)

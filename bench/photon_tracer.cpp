@@ -417,8 +417,8 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
   for (size_t l = 0; l < scene.lights.size(); ++l) {
     const Light& pl = scene.lights[l];
     if (pl.isDirectional())
-      throw InputError(scene.sourcePath + ": /lights/" + std::to_string(l) +
-                       ": the photon baseline emits from point and spot lights only (this light is directional)");
+      throw InputError(FileLoc(scene.sourcePath, "/lights/" + std::to_string(l)),
+                       "the photon baseline emits from point and spot lights only (this light is directional)");
     world = unionBounds(world, {pl.position, pl.position});
     result.stats.emittedPowerW += bake::LightEmitter(scene, pl).emittedPowerW();
     LightEmission e = emissionOf(scene, tracer, l, options.seed);

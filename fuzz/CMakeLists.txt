@@ -3,7 +3,7 @@
 #
 #   CXX=clang++ cmake -S fuzz -B build-fuzz -G Ninja && cmake --build build-fuzz
 #
-# It compiles the parser's sources (scene/scene_json.cpp, mesh_obj.cpp, scene.cpp, and
+# It compiles the parser's sources (scene/scene_json.cpp, mesh_obj.cpp, scene.cpp, errors.cpp, and
 # density_field.cpp and vdb_file_check.cpp for heterogeneous media, spectrum.cpp for light spectra) directly, all instrumented with
 # -fsanitize=fuzzer,address,undefined; of the project's libraries only OpenVDB's (which reads a
 # medium's density grid) and TBB are linked, uninstrumented (no Embree).
@@ -35,6 +35,7 @@ add_executable(scene_parser_fuzzer
   ${CAUSTICS_ROOT}/scene/scene_json.cpp
   ${CAUSTICS_ROOT}/scene/mesh_obj.cpp
   ${CAUSTICS_ROOT}/scene/input_file.cpp
+  ${CAUSTICS_ROOT}/scene/errors.cpp
   ${CAUSTICS_ROOT}/scene/scene.cpp
   ${CAUSTICS_ROOT}/scene/density_field.cpp
   ${CAUSTICS_ROOT}/scene/vdb_file_check.cpp
@@ -54,6 +55,7 @@ add_executable(gltf_fuzzer
   ${CAUSTICS_ROOT}/scene/scene_gltf.cpp
   ${CAUSTICS_ROOT}/scene/gltf_reader.cpp
   ${CAUSTICS_ROOT}/scene/input_file.cpp
+  ${CAUSTICS_ROOT}/scene/errors.cpp
   ${CAUSTICS_ROOT}/scene/scene.cpp
   ${CAUSTICS_ROOT}/scene/density_field.cpp
   ${CAUSTICS_ROOT}/scene/vdb_file_check.cpp

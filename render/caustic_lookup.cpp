@@ -32,18 +32,18 @@ template <typename GridT>
 typename GridT::ConstPtr readTypedGrid(openvdb::io::File& file, const std::string& path,
                                        const char* name, const char* expectedType) {
   if (!file.hasGrid(name)) {
-    throw InputError(path + ": no grid named '" + name + "' (expected a " + expectedType +
+    throw InputError(FileLoc(path), std::string("no grid named '") + name + "' (expected a " + expectedType +
                      " grid; is this a caustics file written by caustic-bake?)");
   }
   openvdb::GridBase::Ptr base;
   try {
     base = file.readGrid(name);
   } catch (const std::exception& e) {  // OpenVDB errors, and bad_alloc from a corrupt size field
-    throw InputError(path + ": cannot read grid '" + name + "': " + e.what());
+    throw InputError(FileLoc(path), std::string("cannot read grid '") + name + "': " + e.what());
   }
   auto typed = openvdb::gridPtrCast<GridT>(base);
   if (!typed) {
-    throw InputError(path + ": grid '" + name + "' has type " + base->type() + ", expected " +
+    throw InputError(FileLoc(path), std::string("grid '") + name + "' has type " + base->type() + ", expected " +
                      expectedType);
   }
   return typed;
@@ -58,7 +58,7 @@ void checkFormatVersion(const openvdb::MetaMap& meta, const std::string& path) {
     version = m64->value();
   }
   if (version > grids::kGridFormatVersion) {
-    throw InputError(path + ": caustics grid format version " + std::to_string(version) +
+    throw InputError(FileLoc(path), "caustics grid format version " + std::to_string(version) +
                      " is newer than this program supports (" +
                      std::to_string(grids::kGridFormatVersion) + ")");
   }
@@ -75,7 +75,7 @@ void checkVoxelSize(const openvdb::GridBase& grid, const std::string& path, doub
   const bool finite = std::isfinite(h.x()) && std::isfinite(h.y()) && std::isfinite(h.z());
   const bool uniform = finite && std::abs(h.x() - h.y()) <= 1e-9 * h.x() && std::abs(h.x() - h.z()) <= 1e-9 * h.x();
   if (!grid.transform().isLinear() || !finite || !uniform || !(h.x() >= kMinVoxelSize)) {
-    throw InputError(path + ": grid '" + grid.getName() + "' has voxel size " + got.str() +
+    throw InputError(FileLoc(path), "grid '" + grid.getName() + "' has voxel size " + got.str() +
                      ": expected a linear transform with a finite, uniform voxel size >= 1.5e-05 (what caustic-bake "
                      "writes); the file is damaged or does not hold caustics grids");
   }
@@ -102,7 +102,7 @@ CausticLookup::CausticLookup(const std::string& path) : sourceName_(path) {
   try {
     file.open(/*delayLoad=*/false);
   } catch (const std::exception& e) {
-    throw InputError(path + ": cannot open caustics file: " + oneLine(e.what()));
+    throw InputError(FileLoc(path), "cannot open caustics file: " + oneLine(e.what()));
   }
   try {
     // Each grid is read through its own handle of the file, fluence_rgb on this thread and the
@@ -116,7 +116,7 @@ CausticLookup::CausticLookup(const std::string& path) : sourceName_(path) {
         try {
           other.open(/*delayLoad=*/false);
         } catch (const std::exception& e) {
-          throw InputError(path + ": cannot open caustics file: " + e.what());
+          throw InputError(FileLoc(path), std::string("cannot open caustics file: ") + e.what());
         }
         read(other);
         other.close();
@@ -179,7 +179,7 @@ CausticLookup::CausticLookup(openvdb::FloatGrid::ConstPtr fluence,
       flux_(std::move(flux)),
       sourceName_(std::move(sourceName)) {
   if (!fluence_ || !fluenceRgb_ || !flux_) {
-    throw InputError(sourceName_ + ": caustics grids missing (need '" + grids::kFluence +
+    throw InputError(FileLoc(sourceName_), std::string("caustics grids missing (need '") + grids::kFluence +
                      "', '" + grids::kFluenceRgb + "' and '" + grids::kFlux + "')");
   }
   buildMarchTables();

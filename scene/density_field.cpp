@@ -108,9 +108,10 @@ void DensityField::tabulate(const Vec3& origin, const Vec3& dir, double length, 
   }
 }
 
-openvdb::FloatGrid::Ptr readDensityGrid(const std::string& path, const std::string& gridName) {
+openvdb::FloatGrid::Ptr readDensityGrid(const std::string& path, const std::string& gridName, const FileLoc& namedAt) {
   openvdb::initialize();
-  checkVdbFile(path, "density grid file");  // a FIFO, a truncated file: refused before OpenVDB reads it
+  checkVdbFile(path, "density grid file", namedAt);  // a FIFO, a truncated file: refused before OpenVDB reads it
+  auto fail = [&](const std::string& message) { return InputError(namedAt, {}, FileLoc{path}, message); };
   try {
     openvdb::io::File file(path);
     file.open();
@@ -118,25 +119,25 @@ openvdb::FloatGrid::Ptr readDensityGrid(const std::string& path, const std::stri
       std::string names;
       for (auto it = file.beginName(); it != file.endName(); ++it) names += (names.empty() ? "" : ", ") + it.gridName();
       file.close();
-      throw InputError(path + ": no grid named '" + gridName + "' (the file has: " + (names.empty() ? "none" : names) + ")");
+      throw fail("no grid named '" + gridName + "' (the file has: " + (names.empty() ? "none" : names) + ")");
     }
     auto base = file.readGrid(gridName);
     file.close();
     auto grid = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
-    if (!grid) throw InputError(path + ": grid '" + gridName + "' is a " + base->valueType() + " grid, not a float grid");
+    if (!grid) throw fail("grid '" + gridName + "' is a " + base->valueType() + " grid, not a float grid");
     if (grid->activeVoxelCount() == 0)
-      throw InputError(path + ": grid '" + gridName + "' has no active voxel (an empty density grid holds no medium; "
-                              "give it voxels, or leave out the medium's \"density\")");
+      throw fail("grid '" + gridName + "' has no active voxel (an empty density grid holds no medium; "
+                 "give it voxels, or leave out the medium's \"density\")");
     for (auto it = grid->cbeginValueOn(); it; ++it)
       if (!std::isfinite(*it) || *it < 0.0f)
-        throw InputError(path + ": grid '" + gridName + "' holds a negative or non-finite density at voxel (" +
+        throw fail("grid '" + gridName + "' holds a negative or non-finite density at voxel (" +
                          std::to_string(it.getCoord().x()) + ", " + std::to_string(it.getCoord().y()) + ", " +
                          std::to_string(it.getCoord().z()) + ")");
     return grid;
   } catch (const InputError&) {
     throw;
-  } catch (const std::exception& e) {
-    throw InputError(path + ": cannot read density grid '" + gridName + "': " + oneLine(e.what()));
+  } catch (const std::exception& e) {  // OpenVDB's exceptions (and std::bad_alloc) name no file: translated here
+    throw fail("cannot read density grid '" + gridName + "': " + oneLine(e.what()));
   }
 }
 

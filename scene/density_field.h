@@ -10,6 +10,7 @@
 // interpolation is inside each voxel; the kinks at voxel faces add at most step^2 / 8 times the
 // jump of the slope per face crossed).
 #pragma once
+#include "errors.h"
 #include "vec.h"
 
 #include <openvdb/openvdb.h>
@@ -75,7 +76,8 @@ class DensityField {
   std::unique_ptr<Intersector> master_;  // copied per query (the copies share its topology)
 };
 
-// Reads the float grid `gridName` from the .vdb `path` (throws InputError naming the file).
-openvdb::FloatGrid::Ptr readDensityGrid(const std::string& path, const std::string& gridName);
+// Reads the float grid `gridName` from the .vdb `path`. Throws InputError at the file, and at
+// `namedAt` (the key that names it) when that is given: "SCENE: /media/0/density/file: PATH: ...".
+openvdb::FloatGrid::Ptr readDensityGrid(const std::string& path, const std::string& gridName, const FileLoc& namedAt = {});
 
 }  // namespace caustic

@@ -254,8 +254,8 @@ bool readWholeFile(std::vector<unsigned char>* out, std::string* err, const std:
     const std::string bytes = readInputFile(path, kMaxGltfFileBytes, "glTF buffers");
     out->assign(bytes.begin(), bytes.end());
     return true;
-  } catch (const InputFileError& e) {
-    if (err) *err = e.what();
+  } catch (const InputError& e) {  // tinygltf's callbacks report by return value: the reason goes in *err
+    if (err) *err = e.message();
     return false;
   }
 }

@@ -26,13 +26,15 @@ class GltfReader {
  public:
   GltfReader(std::string file, std::vector<std::string>* warnings) : file_(std::move(file)), warnings_(warnings) {}
 
+  // `pointer`: the JSON pointer into the glTF ("/meshes/0/primitives/1/indices").
+  FileLoc loc(const std::string& pointer) const { return FileLoc{file_, pointer}; }
   [[noreturn]] void fail(const std::string& pointer, const std::string& message) const {
-    throw InputError(file_ + ": " + pointer + ": " + message);
+    throw InputError(loc(pointer), message);
   }
   // One warning per kind.
   void warn(const std::string& kind, const std::string& pointer, const std::string& message) {
     if (!warnings_ || !warned_.insert(kind).second) return;
-    warnings_->push_back(file_ + ": " + pointer + ": " + message);
+    warnings_->push_back(toString(loc(pointer)) + ": " + message);
   }
 
  private:

@@ -21,17 +21,20 @@ std::string describeBytes(std::uintmax_t bytes) {
   return text;
 }
 
-std::string readInputFile(const std::string& path, std::uintmax_t maxBytes, const char* kind) {
+std::string readInputFile(const std::string& path, std::uintmax_t maxBytes, const char* kind, const InputFileNaming& naming) {
+  auto fail = [&](bool cannotOpen, const std::string& reason) {
+    throw InputError(naming.namedAt, cannotOpen ? naming.cannotOpen : naming.refused, FileLoc{path}, reason);
+  };
   struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) throw InputFileError(true, std::strerror(errno));
-  if (S_ISDIR(st.st_mode)) throw InputFileError(true, "is a directory");
+  if (::stat(path.c_str(), &st) != 0) fail(true, std::strerror(errno));
+  if (S_ISDIR(st.st_mode)) fail(true, "is a directory");
   if (!S_ISREG(st.st_mode))
-    throw InputFileError(true, std::string("is not a regular file (a device, a FIFO or a socket); only regular files are read as ") + kind);
+    fail(true, std::string("is not a regular file (a device, a FIFO or a socket); only regular files are read as ") + kind);
   const std::string limit = "over the " + describeBytes(maxBytes) + " limit for " + kind;
   if (std::uintmax_t(st.st_size) > maxBytes)
-    throw InputFileError(false, "is " + describeBytes(std::uintmax_t(st.st_size)) + ", " + limit);
+    fail(false, "is " + describeBytes(std::uintmax_t(st.st_size)) + ", " + limit);
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputFileError(true, std::strerror(errno));
+  if (!in) fail(true, std::strerror(errno));
   // Read at most maxBytes + 1, whatever the size said (a file can grow, /proc files say 0).
   std::string text;
   text.resize(std::min<std::uintmax_t>(std::uintmax_t(st.st_size), maxBytes) + 1);
@@ -44,8 +47,8 @@ std::string readInputFile(const std::string& path, std::uintmax_t maxBytes, cons
     in.read(&text[used], std::streamsize(text.size() - used));
     used += size_t(in.gcount());
   }
-  if (in.bad()) throw InputFileError(true, "read error");
-  if (used > maxBytes) throw InputFileError(false, "holds more than " + describeBytes(maxBytes) + ", " + limit);
+  if (in.bad()) fail(true, "read error");
+  if (used > maxBytes) fail(false, "holds more than " + describeBytes(maxBytes) + ", " + limit);
   text.resize(used);
   return text;
 }

@@ -21,6 +21,26 @@ namespace caustic {
 
 namespace {
 
+// Throws the errors of one OBJ file, placed as its ObjNaming says.
+class ObjErrors {
+ public:
+  ObjErrors(const std::string& path, const ObjNaming& naming) : path_(path), naming_(naming) {}
+  // "cannot open mesh 'NAME' (resolved to PATH)", or nothing when no scene names the file.
+  std::string heading(const char* verb) const {
+    if (naming_.namedAt.empty()) return {};
+    return std::string(verb) + " mesh '" + naming_.name + "' (resolved to " + path_ + ")";
+  }
+  InputFileNaming fileNaming() const { return {naming_.namedAt, heading("cannot open"), heading("cannot read")}; }
+  // `line` 0: not on one line.
+  [[noreturn]] void fail(const std::string& message, int line = 0) const {
+    throw InputError(naming_.namedAt, heading("cannot read"), FileLoc{path_, "", line}, message);
+  }
+
+ private:
+  const std::string& path_;
+  const ObjNaming& naming_;
+};
+
 // tinyobjloader reports indices past the end of the vertex arrays only as a warning.
 bool warnsOutOfBounds(const std::string& warning) {
   return warning.find("out of bounds") != std::string::npos;
@@ -66,8 +86,8 @@ bool objNumber(const char* begin, const char* end, double* value) {
 // tinyobjloader reads a coordinate it cannot parse ("nan", "inf", "0x1p3", "1,5") as 0, one with
 // trailing garbage ("1.5abc") as its prefix and a missing coordinate as 0, without a warning; so
 // the "v", "vn" and "vt" lines are checked first: every value a finite decimal number within the
-// single precision tinyobjloader stores, and the right count of them. Throws MeshError "line N: ...".
-void checkCoordinateLines(const std::string& text) {
+// single precision tinyobjloader stores, and the right count of them. Throws at the line.
+void checkCoordinateLines(const std::string& text, const ObjErrors& errors) {
   std::size_t lineNumber = 0;
   std::size_t at = 0;
   while (at <= text.size()) {
@@ -92,7 +112,7 @@ void checkCoordinateLines(const std::string& text) {
     } else {
       continue;
     }
-    const std::string place = "line " + std::to_string(lineNumber) + ": ";
+    const int line = int(lineNumber);
     int count = 0;
     while (true) {
       while (p < end && (*p == ' ' || *p == '\t')) ++p;
@@ -103,37 +123,30 @@ void checkCoordinateLines(const std::string& text) {
       if (token.size() > 40) token = token.substr(0, 37) + "...";
       double value = 0.0;
       if (!objNumber(p, tokenEnd, &value))
-        throw MeshError(MeshError::Kind::Invalid, place + std::string(what) + " coordinate '" + token +
-                                                      "' is not a finite decimal number (such as 0.5 or -1.2e3)");
+        errors.fail(std::string(what) + " coordinate '" + token + "' is not a finite decimal number (such as 0.5 or -1.2e3)",
+                    line);
       if (!(std::abs(value) <= double(std::numeric_limits<float>::max())))
-        throw MeshError(MeshError::Kind::Invalid, place + std::string(what) + " coordinate '" + token +
-                                                      "' is outside the single-precision range the OBJ reader "
-                                                      "stores (|x| <= 3.4e38)");
+        errors.fail(std::string(what) + " coordinate '" + token +
+                        "' is outside the single-precision range the OBJ reader stores (|x| <= 3.4e38)",
+                    line);
       ++count;
       p = tokenEnd;
     }
     if (count < minCount || count > maxCount) {
       std::ostringstream msg;
-      msg << place << "a " << what << " needs " << minCount;
+      msg << "a " << what << " needs " << minCount;
       if (maxCount > minCount) msg << " to " << maxCount;
       msg << " numbers, got " << count;
-      throw MeshError(MeshError::Kind::Invalid, msg.str());
+      errors.fail(msg.str(), line);
     }
   }
 }
 
 }  // namespace
 
-TriangleMesh loadObjMesh(const std::string& path) {
-  {
-    std::string text;
-    try {
-      text = readInputFile(path, kMaxObjFileBytes, "OBJ files");
-    } catch (const InputFileError& e) {
-      throw MeshError(e.cannotOpen() ? MeshError::Kind::CannotOpen : MeshError::Kind::Invalid, e.what());
-    }
-    checkCoordinateLines(text);
-  }
+TriangleMesh loadObjMesh(const std::string& path, const ObjNaming& naming) {
+  const ObjErrors errors(path, naming);
+  checkCoordinateLines(readInputFile(path, kMaxObjFileBytes, "OBJ files", errors.fileNaming()), errors);
 
   tinyobj::ObjReaderConfig config;
   config.triangulate = true;
@@ -141,10 +154,10 @@ TriangleMesh loadObjMesh(const std::string& path) {
   tinyobj::ObjReader reader;
   if (!reader.ParseFromFile(path, config)) {
     const std::string why = reader.Error().empty() ? "the OBJ parser failed" : reader.Error();
-    throw MeshError(MeshError::Kind::Invalid, firstLine(why));
+    errors.fail(firstLine(why));
   }
   if (warnsOutOfBounds(reader.Warning())) {
-    throw MeshError(MeshError::Kind::Invalid, "index out of range: " + firstLine(reader.Warning()));
+    errors.fail("index out of range: " + firstLine(reader.Warning()));
   }
 
   const tinyobj::attrib_t& attrib = reader.GetAttrib();
@@ -163,7 +176,7 @@ TriangleMesh loadObjMesh(const std::string& path) {
     }
     faceCount += shape.mesh.num_face_vertices.size();
   }
-  if (faceCount == 0) throw MeshError(MeshError::Kind::Invalid, "the file has no faces");
+  if (faceCount == 0) errors.fail("the file has no faces");
 
   TriangleMesh mesh;
   std::map<std::array<long, 3>, uint32_t> vertexOf;  // (position, normal or -1, texcoord or -1) -> vertex
@@ -172,32 +185,29 @@ TriangleMesh loadObjMesh(const std::string& path) {
     const long n = hasNormals ? corner.normal_index : -1;
     const long t = hasUvs ? corner.texcoord_index : -1;
     if (hasUvs && t >= numTexcoords) {
-      throw MeshError(MeshError::Kind::Invalid,
-                      "texture coordinate index " + std::to_string(t + 1) + " out of range (the file has " +
+      errors.fail("texture coordinate index " + std::to_string(t + 1) + " out of range (the file has " +
                           std::to_string(numTexcoords) + " texture coordinates)");
     }
     if (p < 0 || p >= numPositions) {
-      throw MeshError(MeshError::Kind::Invalid,
-                      "position index " + std::to_string(p + 1) + " out of range (the file has " +
+      errors.fail("position index " + std::to_string(p + 1) + " out of range (the file has " +
                           std::to_string(numPositions) + " vertices)");
     }
     if (hasNormals && n >= numNormals) {
-      throw MeshError(MeshError::Kind::Invalid,
-                      "normal index " + std::to_string(n + 1) + " out of range (the file has " +
+      errors.fail("normal index " + std::to_string(n + 1) + " out of range (the file has " +
                           std::to_string(numNormals) + " normals)");
     }
     const auto [it, inserted] = vertexOf.emplace(std::array<long, 3>{p, n, t}, uint32_t(mesh.positions.size()));
     if (inserted) {
       const Vec3 position(attrib.vertices[3 * p], attrib.vertices[3 * p + 1], attrib.vertices[3 * p + 2]);
       if (!isFinite(position)) {
-        throw MeshError(MeshError::Kind::Invalid, "vertex " + std::to_string(p + 1) + " is not finite");
+        errors.fail("vertex " + std::to_string(p + 1) + " is not finite");
       }
       mesh.positions.push_back(position);
       if (hasNormals) {
         const Vec3 normal(attrib.normals[3 * n], attrib.normals[3 * n + 1], attrib.normals[3 * n + 2]);
         const double length = normal.length();
         if (!(length > 0.0) || !std::isfinite(length)) {
-          throw MeshError(MeshError::Kind::Invalid, "vertex normal " + std::to_string(n + 1) +
+          errors.fail("vertex normal " + std::to_string(n + 1) +
                                                         " has zero or non-finite length");
         }
         mesh.normals.push_back(normal / length);
@@ -205,7 +215,7 @@ TriangleMesh loadObjMesh(const std::string& path) {
       if (hasUvs) {
         const double u = attrib.texcoords[2 * t], v = attrib.texcoords[2 * t + 1];
         if (!std::isfinite(u) || !std::isfinite(v))
-          throw MeshError(MeshError::Kind::Invalid, "texture coordinate " + std::to_string(t + 1) + " is not finite");
+          errors.fail("texture coordinate " + std::to_string(t + 1) + " is not finite");
         mesh.uvs.push_back({u, 1.0 - v});  // OBJ's v points up, glTF's (the scene's) down
       }
     }
@@ -216,8 +226,7 @@ TriangleMesh loadObjMesh(const std::string& path) {
     std::size_t offset = 0;
     for (const auto cornerCount : shape.mesh.num_face_vertices) {
       if (cornerCount != 3) {
-        throw MeshError(MeshError::Kind::Invalid,
-                        "a face with " + std::to_string(int(cornerCount)) + " corners was not triangulated");
+        errors.fail("a face with " + std::to_string(int(cornerCount)) + " corners was not triangulated");
       }
       const auto& corners = shape.mesh.indices;
       mesh.triangles.push_back({vertex(corners[offset]), vertex(corners[offset + 1]),

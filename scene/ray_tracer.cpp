@@ -140,15 +140,14 @@ double intersectTriangle(const Vec3& p0, const Vec3& p1, const Vec3& p2, const V
 // 1000 contact distances along itself).
 constexpr double kMinContactCosine = 1e-3;
 
-namespace {
-
-// Embree reports errors through the device's error function (and returns null or does nothing):
-// the first one is kept here, and the constructor turns it into an exception after each step.
-struct EmbreeErrors {
+// The errors Embree reported on an EmbreeDevice: the first one is kept.
+struct EmbreeDevice::Errors {
   std::mutex mutex;
   RTCError code = RTC_ERROR_NONE;
   std::string message;
 };
+
+namespace {
 
 const char* embreeErrorName(RTCError code) {
   switch (code) {
@@ -164,31 +163,39 @@ const char* embreeErrorName(RTCError code) {
 }
 
 extern "C" void recordEmbreeError(void* user, RTCError code, const char* message) {
-  auto* errors = static_cast<EmbreeErrors*>(user);
+  auto* errors = static_cast<EmbreeDevice::Errors*>(user);
   std::lock_guard<std::mutex> lock(errors->mutex);
   if (errors->code != RTC_ERROR_NONE) return;  // the first one says what went wrong
   errors->code = code;
   errors->message = message ? message : "";
 }
 
-// Throws the first error Embree reported (ResourceError: out of memory is the one input can cause).
-void throwEmbreeError(EmbreeErrors& errors, const char* during) {
-  std::lock_guard<std::mutex> lock(errors.mutex);
-  if (errors.code == RTC_ERROR_NONE) return;
-  throw ResourceError(std::string("Embree failed while ") + during + ": " + embreeErrorName(errors.code) +
-                      (errors.message.empty() ? std::string() : ": " + errors.message));
+}  // namespace
+
+EmbreeDevice::EmbreeDevice() : errors_(std::make_unique<Errors>()) {
+  device_ = rtcNewDevice(nullptr);
+  if (!device_)
+    throw ResourceError(std::string("cannot create the Embree device: ") + embreeErrorName(rtcGetDeviceError(nullptr)));
+  rtcSetDeviceErrorFunction(device_, recordEmbreeError, errors_.get());
 }
 
-}  // namespace
+EmbreeDevice::~EmbreeDevice() {
+  if (device_) rtcReleaseDevice(device_);
+}
+
+void EmbreeDevice::throwIfFailed(const std::string& during) const {
+  std::lock_guard<std::mutex> lock(errors_->mutex);
+  if (errors_->code == RTC_ERROR_NONE) return;
+  throw ResourceError("Embree failed while " + during + ": " + embreeErrorName(errors_->code) +
+                      (errors_->message.empty() ? std::string() : ": " + errors_->message));
+}
 
 struct RayTracer::Impl {
   ~Impl() {
     if (contactScene) rtcReleaseScene(contactScene);
     if (scene) rtcReleaseScene(scene);
-    if (device) rtcReleaseDevice(device);
-  }
-  EmbreeErrors errors;
-  RTCDevice device = nullptr;
+  }  // then the device
+  EmbreeDevice device;
   RTCScene scene = nullptr;
   // Contact (ray_tracer.h): the opaque shapes that touch a dielectric, in a scene of their own,
   // and per shape whether it is a dielectric touching one of them.
@@ -199,11 +206,7 @@ struct RayTracer::Impl {
 };
 
 RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique<Impl>()) {
-  impl_->device = rtcNewDevice(nullptr);
-  if (!impl_->device)
-    throw ResourceError(std::string("cannot create the Embree device: ") + embreeErrorName(rtcGetDeviceError(nullptr)));
-  rtcSetDeviceErrorFunction(impl_->device, recordEmbreeError, &impl_->errors);
-  impl_->scene = rtcNewScene(impl_->device);
+  impl_->scene = rtcNewScene(impl_->device.get());
   rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
   impl_->userGeometries.reserve(2 * scene.shapes.size());  // stable addresses: Embree keeps pointers
   auto attach = [&](RTCScene target, size_t i) {
@@ -211,14 +214,14 @@ RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique
     RTCGeometry geom = nullptr;
     if (shape.kind == ShapeKind::TriangleMesh) {
       const TriangleMesh& mesh = shape.mesh;
-      geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+      geom = rtcNewGeometry(impl_->device.get(), RTC_GEOMETRY_TYPE_TRIANGLE);
       auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
           geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.positions.size()));
       auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
           geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.triangles.size()));
       if (!geom || !vertices || !indices) {
         if (geom) rtcReleaseGeometry(geom);
-        throwEmbreeError(impl_->errors, ("allocating the mesh of shape '" + shape.name + "'").c_str());
+        impl_->device.throwIfFailed("allocating the mesh of shape '" + shape.name + "'");
         throw ResourceError("Embree could not allocate the mesh of shape '" + shape.name + "'");
       }
       for (size_t v = 0; v < mesh.positions.size(); ++v)
@@ -227,7 +230,7 @@ RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique
         for (int c = 0; c < 3; ++c) indices[3 * t + c] = mesh.triangles[t][c];
     } else {
       impl_->userGeometries.push_back({&shape});
-      geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_USER);
+      geom = rtcNewGeometry(impl_->device.get(), RTC_GEOMETRY_TYPE_USER);
       rtcSetGeometryUserPrimitiveCount(geom, 1);
       rtcSetGeometryUserData(geom, &impl_->userGeometries.back());
       rtcSetGeometryBoundsFunction(geom, boundsFunction, nullptr);
@@ -240,7 +243,7 @@ RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique
   };
   for (size_t i = 0; i < scene.shapes.size(); ++i) attach(impl_->scene, i);
   rtcCommitScene(impl_->scene);
-  throwEmbreeError(impl_->errors, "building the scene's bounding volume hierarchy");
+  impl_->device.throwIfFailed("building the scene's bounding volume hierarchy");
   const Bounds b = scene.geometryBounds();
   if (!b.empty()) impl_->sceneScale = std::max(1e-300, maxComponent(b.max - b.min));
 
@@ -264,12 +267,12 @@ RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique
       if (!dielectric(o) && meet(bounds[d], bounds[o])) impl_->touchesOpaque[d] = 1, opaqueInContact[o] = 1;
   }
   if (std::find(opaqueInContact.begin(), opaqueInContact.end(), 1) != opaqueInContact.end()) {
-    impl_->contactScene = rtcNewScene(impl_->device);
+    impl_->contactScene = rtcNewScene(impl_->device.get());
     rtcSetSceneBuildQuality(impl_->contactScene, RTC_BUILD_QUALITY_HIGH);
     for (size_t i = 0; i < n; ++i)
       if (opaqueInContact[i]) attach(impl_->contactScene, i);
     rtcCommitScene(impl_->contactScene);
-    throwEmbreeError(impl_->errors, "building the contact shapes' bounding volume hierarchy");
+    impl_->device.throwIfFailed("building the contact shapes' bounding volume hierarchy");
   }
 }
 

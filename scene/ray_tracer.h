@@ -7,7 +7,32 @@
 #include <memory>
 #include <optional>
 
+struct RTCDeviceTy;  // Embree 3's device (embree3/rtcore_device.h: typedef struct RTCDeviceTy* RTCDevice)
+
 namespace caustic {
+
+// An Embree device with its error function installed: Embree reports an error only through that
+// function (and a null result, or nothing done). The first error is kept, and throwIfFailed turns
+// it into a ResourceError "Embree failed while DURING: RTC_ERROR_...: MESSAGE" (out of memory is
+// the one input can cause). RayTracer builds its scenes on one and checks after each step.
+class EmbreeDevice {
+ public:
+  EmbreeDevice();  // throws ResourceError when Embree cannot create a device
+  ~EmbreeDevice();
+  EmbreeDevice(const EmbreeDevice&) = delete;
+  EmbreeDevice& operator=(const EmbreeDevice&) = delete;
+
+  RTCDeviceTy* get() const { return device_; }
+  // Throws the first error Embree reported on this device since it was made, if any; `during`
+  // names the step ("building the scene's bounding volume hierarchy").
+  void throwIfFailed(const std::string& during) const;
+
+  struct Errors;  // what the error function records (ray_tracer.cpp)
+
+ private:
+  std::unique_ptr<Errors> errors_;
+  RTCDeviceTy* device_ = nullptr;
+};
 
 struct Hit {
   double t = 0.0;       // distance along the (unit) ray direction

@@ -3,6 +3,7 @@
 #include "errors.h"
 #include "scene_gltf.h"
 #include "scene_json.h"
+#include "voxel_index_range.h"
 
 #include <algorithm>
 #include <cctype>
@@ -12,9 +13,6 @@
 
 namespace caustic {
 namespace {
-
-// As scene_json.cpp: voxel indices must stay within OpenVDB's index range.
-constexpr double kMaxVoxelIndex = double(1 << 30);
 
 std::string lowerExtension(const std::string& path) {
   const auto slash = path.find_last_of('/');
@@ -41,34 +39,33 @@ Scene loadSceneFile(const std::string& path, const char* program) {
 }
 
 void applyBakeOverrides(Scene& scene, const BakeOverrides& overrides) {
-  std::string where;
+  FileLoc where;
+  std::string what;  // what the place holds, when it is not the voxel size's own key
   if (!overrides.settingsPath.empty()) {
     scene.bake = loadBakeSettings(overrides.settingsPath);
     scene.inputFiles.push_back(overrides.settingsPath);
     scene.bakeSettingsFromScene = false;
-    where = overrides.settingsPath + ": /voxel_size";
+    where = FileLoc{overrides.settingsPath, "/voxel_size"};
   }
   if (overrides.voxelSize != 0.0) {
     if (!(overrides.voxelSize >= kMinVoxelSize) || !std::isfinite(overrides.voxelSize))
-      throw InputError("--voxel-size: expected a number >= 1.5e-05 (world units; OpenVDB's grid transform needs voxel_size^3 >= 3e-15)");
+      throw InputError(FileLoc{"", "--voxel-size"},
+                       "expected a number >= 1.5e-05 (world units; OpenVDB's grid transform needs voxel_size^3 >= 3e-15)");
     scene.bake.voxelSize = overrides.voxelSize;
     scene.bakeSettingsFromScene = false;
-    where = "--voxel-size";
+    where = FileLoc{"", "--voxel-size"};
   }
-  if (where.empty()) where = scene.sourcePath + ": the voxel size derived from the scene's size";
+  if (where.empty()) where = FileLoc{scene.sourcePath}, what = "the voxel size derived from the scene's size: ";
   const BakeSettings& b = scene.bake;
   const Bounds region = b.autoBounds ? scene.geometryBounds() : b.bounds;
-  if (!region.hasPoints()) return;
-  double reach = 0.0;
-  for (int axis = 0; axis < 3; ++axis) reach = std::max({reach, std::abs(region.min[axis]), std::abs(region.max[axis])});
-  if (!(reach / b.voxelSize <= kMaxVoxelIndex)) {
-    std::ostringstream msg;
-    msg.precision(6);
-    msg << where << ": the voxel size " << b.voxelSize << " puts voxel indices outside OpenVDB's range (the "
-        << (b.autoBounds ? "geometry" : "bounds") << " reach " << reach << " from the origin, " << reach / b.voxelSize
-        << " voxels; at most 2^30)";
-    throw InputError(msg.str());
-  }
+  if (!region.hasPoints() || voxelIndicesFit(region, b.voxelSize)) return;
+  const double reach = voxelIndexReach(region);
+  std::ostringstream msg;
+  msg.precision(6);
+  msg << what << "the voxel size " << b.voxelSize << " puts voxel indices outside OpenVDB's range (the "
+      << (b.autoBounds ? "geometry" : "bounds") << " reach " << reach << " from the origin, " << reach / b.voxelSize
+      << " voxels; at most 2^30)";
+  throw InputError(where, msg.str());
 }
 
 }  // namespace caustic

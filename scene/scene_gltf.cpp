@@ -535,7 +535,7 @@ Scene parseGltfScene(const std::string& bytes, const std::string& sourceName, st
   const fs::path baseDir = folder.empty() ? fs::path(".") : folder;
   const bool binary = bytes.size() >= 4 && bytes.compare(0, 4, "glTF") == 0;
   if (bytes.size() > std::numeric_limits<unsigned int>::max())
-    throw InputError(sourceName + ": the file is too large for tinygltf (4 GiB)");
+    throw InputError(FileLoc{sourceName}, "the file is too large for tinygltf (4 GiB)");
   const gltf::ExternalFiles external = gltf::precheckJson(gltf::jsonText(bytes, binary), baseDir, reader);
 
   tinygltf::TinyGLTF loader;
@@ -547,7 +547,7 @@ Scene parseGltfScene(const std::string& bytes, const std::string& sourceName, st
                                                        unsigned(bytes.size()), baseDir.string())
                          : loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(), unsigned(bytes.size()), baseDir.string());
   if (!ok || !err.empty())
-    throw InputError(sourceName + ": not a valid glTF 2.0 " + (binary ? "binary (.glb)" : "file") + ": " +
+    throw InputError(FileLoc{sourceName}, std::string("not a valid glTF 2.0 ") + (binary ? "binary (.glb)" : "file") + ": " +
                      (err.empty() ? std::string("tinygltf could not load it") : firstLines(err)));
   if (!warn.empty()) reader.warn("tinygltf", "/", "tinygltf: " + firstLines(warn));
 
@@ -562,12 +562,7 @@ Scene parseGltfScene(const std::string& bytes, const std::string& sourceName, st
 }
 
 Scene loadGltfScene(const std::string& path, std::vector<std::string>* warnings) {
-  std::string bytes;
-  try {
-    bytes = readInputFile(path, kMaxGltfFileBytes, "glTF files");
-  } catch (const InputFileError& e) {
-    throw InputError(path + (e.cannotOpen() ? ": cannot open glTF file: " : ": glTF file refused: ") + e.what());
-  }
+  const std::string bytes = readInputFile(path, kMaxGltfFileBytes, "glTF files", {{}, "cannot open glTF file", "glTF file refused"});
   return parseGltfScene(bytes, path, warnings);
 }
 

@@ -15,6 +15,7 @@
 
 #include "errors.h"
 #include "mesh_obj.h"
+#include "voxel_index_range.h"
 
 #include <nlohmann/json.hpp>
 
@@ -59,8 +60,7 @@ constexpr std::size_t kMaxNestingDepth = 64;
 // magnitude of room before a stored value overflows to infinity.
 constexpr double kMaxRadiometric = 1e30;
 // kMinVoxelSize (scene.h): OpenVDB's transform refuses smaller voxels.
-// Voxel indices must stay within OpenVDB's index range (also bake/grid_bounds.cpp).
-constexpr double kMaxVoxelIndex = double(1 << 30);
+// Voxel indices must stay within OpenVDB's index range: voxel_index_range.h.
 // Distances given in voxels (narrow band, receiver extension): beyond this they only overflow
 // the voxel index arithmetic.
 constexpr double kMaxVoxelsSetting = 1e6;
@@ -159,9 +159,10 @@ class JsonReader {
  public:
   explicit JsonReader(std::string file) : file_(std::move(file)) {}
   const std::string& file() const { return file_; }
+  FileLoc loc(const Pointer& at) const { return FileLoc{file_, pointerText(at)}; }
 
   [[noreturn]] void fail(const Pointer& at, const std::string& message) const {
-    throw InputError(file_ + ": " + pointerText(at) + ": " + cutText(message, 2000));
+    throw InputError(loc(at), cutText(message, 2000));
   }
   [[noreturn]] void expected(const Pointer& at, const std::string& what, const std::string& got) const {
     fail(at, "expected " + what + ", got " + got);
@@ -181,6 +182,7 @@ class Value {
   bool present() const { return json_ != nullptr; }
   const Json& json() const { return *json_; }
   const Pointer& pointer() const { return pointer_; }
+  FileLoc loc() const { return reader_->loc(pointer_); }
 
   [[noreturn]] void fail(const std::string& message) const { reader_->fail(pointer_, message); }
   [[noreturn]] void expected(const std::string& what) const {
@@ -372,9 +374,8 @@ Json parseJson(const std::string& text, const JsonReader& reader) {
   // nlohmann's lexer takes a NUL byte for the end of the input ("unexpected end of input"): name it.
   if (const std::size_t nul = text.find('\0'); nul != std::string::npos) {
     const auto [line, column] = lineAndColumn(text, nul + 1);  // as the parser counts: bytes read
-    throw InputError(reader.file() + ":" + std::to_string(line) + ":" + std::to_string(column) +
-                     ": malformed JSON: a NUL byte (\\0) at byte offset " + std::to_string(nul) +
-                     "; a scene file is UTF-8 text");
+    throw InputError(FileLoc{reader.file(), "", int(line), int(column)},
+                     "malformed JSON: a NUL byte (\\0) at byte offset " + std::to_string(nul) + "; a scene file is UTF-8 text");
   }
   ParseTracker tracker;
   try {
@@ -383,8 +384,7 @@ Json parseJson(const std::string& text, const JsonReader& reader) {
     });
   } catch (const Json::parse_error& e) {
     const auto [line, column] = lineAndColumn(text, e.byte);
-    throw InputError(reader.file() + ":" + std::to_string(line) + ":" + std::to_string(column) +
-                     ": malformed JSON: " + parseErrorDetail(e.what()));
+    throw InputError(FileLoc{reader.file(), "", int(line), int(column)}, "malformed JSON: " + parseErrorDetail(e.what()));
   } catch (const ParseTracker::DuplicateKey& d) {
     reader.fail(d.at, "duplicate key \"" + cutText(d.key, kMaxNamedChars) + "\" (each key may appear once per object)");
   } catch (const ParseTracker::TooDeep& d) {
@@ -396,7 +396,7 @@ Json parseJson(const std::string& text, const JsonReader& reader) {
     const std::string token = open < close ? cutText(what.substr(open + 1, close - open - 1), kMaxNamedChars) : "a number";
     reader.expected(tracker.current(), "a finite number", token + " (too large for a double)");
   } catch (const Json::exception& e) {
-    throw InputError(reader.file() + ": malformed JSON: " + parseErrorDetail(e.what()));
+    throw InputError(FileLoc{reader.file()}, "malformed JSON: " + parseErrorDetail(e.what()));
   }
 }
 
@@ -619,12 +619,7 @@ void parseDensity(const Value& v, const fs::path& baseDir, Medium& m) {
   const double scale = v["scale"].present() ? v["scale"].number("a number > 0 (density multiplier)", positive) : 1.0;
   const Transform xf = v["transform"].present() ? parseTransform(v["transform"]) : Transform{};
   const fs::path resolved = (baseDir / name).lexically_normal();
-  openvdb::FloatGrid::Ptr grid;
-  try {
-    grid = readDensityGrid(resolved.string(), gridName);
-  } catch (const InputError& e) {
-    v["file"].fail(e.what());
-  }
+  const openvdb::FloatGrid::Ptr grid = readDensityGrid(resolved.string(), gridName, v["file"].loc());
   m.density = std::make_shared<const DensityField>(grid, xf.objectToWorld, scale, resolved.string());
   m.densityStep = v["step"].present() ? v["step"].number("a quadrature step > 0 (scene units)", positive)
                                       : 0.5 * m.density->voxelSize();
@@ -774,12 +769,7 @@ Shape parseShape(const Value& v, std::size_t index, const ShapeContext& context)
     if (ec) resolved = context.baseDir / name;
     resolved = resolved.lexically_normal();
     context.inputFiles->push_back(resolved.string());
-    try {
-      shape.mesh = loadObjMesh(resolved.string());
-    } catch (const MeshError& e) {
-      file.fail(std::string(e.kind() == MeshError::Kind::CannotOpen ? "cannot open" : "cannot read") + " mesh '" +
-                name + "' (resolved to " + resolved.string() + "): " + e.what());
-    }
+    shape.mesh = loadObjMesh(resolved.string(), ObjNaming{file.loc(), name});
   }
   const std::size_t loaded = shape.mesh.triangles.size();
   meshToWorld(shape.mesh, xf, v);
@@ -1135,18 +1125,15 @@ RenderSettings parseRender(const Value& v) {
 void checkIndexRange(const Scene& scene, const Value& bake) {
   const BakeSettings& b = scene.bake;
   const Bounds region = b.autoBounds ? scene.geometryBounds() : b.bounds;
-  if (!region.hasPoints()) return;
-  double reach = 0.0;
-  for (int axis = 0; axis < 3; ++axis) reach = std::max({reach, std::abs(region.min[axis]), std::abs(region.max[axis])});
-  if (!(reach / b.voxelSize <= kMaxVoxelIndex)) {
-    std::ostringstream got;
-    got.precision(6);
-    got << b.voxelSize << ", with the " << (b.autoBounds ? "geometry (automatic bounds)" : "bounds") << " reaching "
-        << reach << " from the origin (" << reach / b.voxelSize << " voxels)";
-    bake["voxel_size"].expected("a voxel size that keeps voxel indices within OpenVDB's range "
-                                "(|coordinate| / voxel_size <= 2^30 along every axis)",
-                                got.str());
-  }
+  if (!region.hasPoints() || voxelIndicesFit(region, b.voxelSize)) return;
+  const double reach = voxelIndexReach(region);
+  std::ostringstream got;
+  got.precision(6);
+  got << b.voxelSize << ", with the " << (b.autoBounds ? "geometry (automatic bounds)" : "bounds") << " reaching "
+      << reach << " from the origin (" << reach / b.voxelSize << " voxels)";
+  bake["voxel_size"].expected("a voxel size that keeps voxel indices within OpenVDB's range "
+                              "(|coordinate| / voxel_size <= 2^30 along every axis)",
+                              got.str());
 }
 
 Scene buildScene(const Json& doc, const JsonReader& reader, const fs::path& baseDir) {
@@ -1249,22 +1236,13 @@ BakeSettings parseBakeSettings(const std::string& text, const std::string& sourc
 }
 
 BakeSettings loadBakeSettings(const std::string& path) {
-  std::string text;
-  try {
-    text = readInputFile(path, kMaxSceneFileBytes, "settings files");
-  } catch (const InputFileError& e) {
-    throw InputError(path + (e.cannotOpen() ? ": cannot open settings file: " : ": settings file refused: ") + e.what());
-  }
+  const std::string text =
+      readInputFile(path, kMaxSceneFileBytes, "settings files", {{}, "cannot open settings file", "settings file refused"});
   return parseBakeSettings(text, path);
 }
 
 Scene loadScene(const std::string& path) {
-  std::string text;
-  try {
-    text = readInputFile(path, kMaxSceneFileBytes, "scene files");
-  } catch (const InputFileError& e) {
-    throw InputError(path + (e.cannotOpen() ? ": cannot open scene file: " : ": scene file refused: ") + e.what());
-  }
+  const std::string text = readInputFile(path, kMaxSceneFileBytes, "scene files", {{}, "cannot open scene file", "scene file refused"});
   return parseScene(text, path);
 }
 

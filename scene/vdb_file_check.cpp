@@ -81,20 +81,21 @@ std::string oneLine(const std::string& message) {
   return out;
 }
 
-void checkVdbFile(const std::string& path, const std::string& kind) {
+void checkVdbFile(const std::string& path, const std::string& kind, const FileLoc& namedAt) {
+  auto fail = [&](const std::string& message) { return InputError(namedAt, {}, FileLoc{path}, message); };
   struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) throw InputError(path + ": cannot open " + kind + ": " + std::strerror(errno));
-  if (S_ISDIR(st.st_mode)) throw InputError(path + ": cannot open " + kind + ": is a directory");
+  if (::stat(path.c_str(), &st) != 0) throw fail("cannot open " + kind + ": " + std::strerror(errno));
+  if (S_ISDIR(st.st_mode)) throw fail("cannot open " + kind + ": is a directory");
   if (!S_ISREG(st.st_mode))
-    throw InputError(path + ": cannot open " + kind + ": is not a regular file (a device, a FIFO or a socket); only regular "
-                            "files are read");
+    throw fail("cannot open " + kind + ": is not a regular file (a device, a FIFO or a socket); only regular "
+               "files are read");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open " + kind + ": " + std::strerror(errno));
+  if (!in) throw fail("cannot open " + kind + ": " + std::strerror(errno));
   const uint64_t size = uint64_t(st.st_size);
   Reader r(in, size);
-  const std::string truncated = path + ": " + kind + " is truncated or not an OpenVDB file (" + std::to_string(size) + " bytes)";
+  const std::string truncated = kind + " is truncated or not an OpenVDB file (" + std::to_string(size) + " bytes)";
   if (r.number<int64_t>() != kVdbMagic || !r.ok())
-    throw InputError(path + ": cannot open " + kind + ": not an OpenVDB file (no VDB magic number at the start)");
+    throw fail("cannot open " + kind + ": not an OpenVDB file (no VDB magic number at the start)");
   const uint32_t version = r.number<uint32_t>();
   if (version < kFirstCheckedVersion) return;  // older layouts: OpenVDB reads them itself
   r.skip(8);  // library major, minor
@@ -102,26 +103,26 @@ void checkVdbFile(const std::string& path, const std::string& kind) {
   if (!hasGridOffsets) return;  // a stream without offsets: nothing to compare
   r.skip(36);  // the UUID, as text
   const int32_t metaCount = r.number<int32_t>();
-  if (!r.ok() || metaCount < 0) throw InputError(truncated + ": the file's metadata is cut short");
+  if (!r.ok() || metaCount < 0) throw fail(truncated + ": the file's metadata is cut short");
   for (int32_t i = 0; i < metaCount && r.ok(); ++i) {
     r.skip(r.number<uint32_t>());  // name
     r.skip(r.number<uint32_t>());  // type
     r.skip(r.number<uint32_t>());  // value
   }
   const int32_t gridCount = r.number<int32_t>();
-  if (!r.ok() || gridCount < 0) throw InputError(truncated + ": the file's metadata is cut short");
+  if (!r.ok() || gridCount < 0) throw fail(truncated + ": the file's metadata is cut short");
   for (int32_t g = 0; g < gridCount; ++g) {
     const std::string name = r.string();
     r.skip(r.number<uint32_t>());                                     // type
     if (version >= kGridInstancingVersion) r.skip(r.number<uint32_t>());  // instance parent
     const int64_t gridPos = r.number<int64_t>(), blockPos = r.number<int64_t>(), endPos = r.number<int64_t>();
-    if (!r.ok()) throw InputError(truncated + ": the description of grid " + std::to_string(g) + " is cut short");
+    if (!r.ok()) throw fail(truncated + ": the description of grid " + std::to_string(g) + " is cut short");
     const std::string grid = "grid '" + name.substr(0, 200) + "'";
     if (gridPos < 0 || blockPos < gridPos || endPos < blockPos || uint64_t(gridPos) < r.at())
-      throw InputError(path + ": " + kind + " is damaged: " + grid + " has impossible byte offsets");
+      throw fail(kind + " is damaged: " + grid + " has impossible byte offsets");
     if (uint64_t(endPos) > size)
-      throw InputError(path + ": " + kind + " is truncated: " + grid + " ends at byte " + std::to_string(endPos) +
-                       ", but the file has " + std::to_string(size) + " bytes");
+      throw fail(kind + " is truncated: " + grid + " ends at byte " + std::to_string(endPos) +
+                 ", but the file has " + std::to_string(size) + " bytes");
     r.seek(uint64_t(endPos));
   }
 }

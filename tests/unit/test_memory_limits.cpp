@@ -170,7 +170,7 @@ TEST_F(InputFiles, RefusesDevicesAndFilesOverTheCap) {
   const fs::path small = dir_ / "small.txt";
   { std::ofstream(small.string()) << "0123456789"; }
   EXPECT_EQ(readInputFile(small.string(), 10, "test files"), "0123456789");
-  EXPECT_THROW(readInputFile(small.string(), 9, "test files"), InputFileError);
+  EXPECT_THROW(readInputFile(small.string(), 9, "test files"), InputError);
 }
 
 TEST(SceneJson, NulByteIsReportedWithItsPlace) {
