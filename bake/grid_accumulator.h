@@ -43,7 +43,7 @@ class GridAccumulator {
     const double eMean = meanComponent(e);
     b.on.setOn(o);
     b.fluence[o] += float(eMean);
-    b.rgb[o] += openvdb::Vec3f(float(e.x()), float(e.y()), float(e.z()));
+    b.rgb[o] += toVec3f(e);
     b.flux[o] += openvdb::Vec3f(float(eMean * d.x()), float(eMean * d.y()), float(eMean * d.z()));
   }
 

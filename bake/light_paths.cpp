@@ -28,7 +28,7 @@ PathNode makeNode(const Vec3& position, const Vec3& direction, const Rgb& throug
 NodeMedium makeNodeMedium(const Rgb& mediaTransmittance, int32_t region = NodeMedium::kClearRegion) {
   NodeMedium m;
   m.region = region;
-  m.mediaTransmittance = {float(mediaTransmittance.x()), float(mediaTransmittance.y()), float(mediaTransmittance.z())};
+  m.mediaTransmittance = {float(mediaTransmittance.r()), float(mediaTransmittance.g()), float(mediaTransmittance.b())};
   return m;
 }
 

@@ -108,7 +108,7 @@ inline Rgb criterionThroughput(const LightPath& path, size_t k) {
   if (path.media.empty()) return t;
   const auto& m = path.media[k].mediaTransmittance;
   if (m[0] == 1.0f && m[1] == 1.0f && m[2] == 1.0f) return t;
-  return Rgb(t.x() / std::max(1e-30, double(m[0])), t.y() / std::max(1e-30, double(m[1])), t.z() / std::max(1e-30, double(m[2])));
+  return Rgb(t.r() / std::max(1e-30, double(m[0])), t.g() / std::max(1e-30, double(m[1])), t.b() / std::max(1e-30, double(m[2])));
 }
 inline Rgb criterionThroughputAtEnd(const LightPath& path) { return criterionThroughput(path, path.nodes.size() - 1); }
 

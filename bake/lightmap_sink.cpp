@@ -9,8 +9,7 @@ void LightmapSink::add(const Section& s) {
   // media; the section's own start throughput elsewhere).
   const ReceiverFootprint& f = s.footprint;
   const Rgb t = (f.arriving[0] + f.arriving[1] + f.arriving[2]) / 3.0;
-  splatFootprint(scene_, targets_, f.shape, f.primitives, f.hits, Rgb(s.iOmega.x() * t.x(), s.iOmega.y() * t.y(), s.iOmega.z() * t.z()),
-                 splats_);
+  splatFootprint(scene_, targets_, f.shape, f.primitives, f.hits, s.iOmega * t, splats_);
 }
 
 void LightmapSink::add(const RaySegment& r) {

@@ -240,7 +240,7 @@ void depositFallback(const SectionGeometry& sec, const Rgb& iOmega, const Raster
   const Vec3 a = (sec.start[0] + sec.start[1] + sec.start[2]) / 3.0;
   const Vec3 b = (sec.end[0] + sec.end[1] + sec.end[2]) / 3.0;
   const Rgb t = (sec.throughput[0] + sec.throughput[1] + sec.throughput[2]) / 3.0;
-  const Rgb power(iOmega.x() * t.x(), iOmega.y() * t.y(), iOmega.z() * t.z());
+  const Rgb power = iOmega * t;
   if (isFinite(a) && isFinite(b) && isFinite(power)) depositTrackLength(a, b, power, grid, out, counters, sec.extinction,
                                                                    sec.depth ? &(*sec.depth)[0] : nullptr);
 }
@@ -405,7 +405,7 @@ struct SectionAttenuation {
   bool grey = false;  // the same sigma_t in every band: one exp per ray, not three (the same values)
 
   SectionAttenuation(const SectionGeometry& sec, bool attenuating) {
-    grey = sec.extinction.x() == sec.extinction.y() && sec.extinction.x() == sec.extinction.z();
+    grey = sec.extinction.r() == sec.extinction.g() && sec.extinction.r() == sec.extinction.b();
     if (!attenuating) return;
     const Rgb tm = (sec.throughput[0] + sec.throughput[1] + sec.throughput[2]) / 3.0;
     for (int i = 0; i < 3; ++i) {
@@ -417,7 +417,7 @@ struct SectionAttenuation {
   Rgb ray(const SectionGeometry& sec, const SliceFrame& f, int r, double w) const {
     const double s = std::clamp((w - f.startW[r]) * f.sign * f.lengthPerW[r], 0.0, rayLength[r]);
     const double depth = sec.depth ? (*sec.depth)[size_t(r)].at(s) : s;
-    return relativeStart[r] * (grey ? Rgb(std::exp(-sec.extinction.x() * depth)) : beerLambert(sec.extinction, depth));
+    return relativeStart[r] * (grey ? Rgb(std::exp(-sec.extinction.r() * depth)) : beerLambert(sec.extinction, depth));
   }
 };
 
@@ -455,7 +455,7 @@ class SectionRasterizer {
     }
     if (!(s_.wLo < s_.wHi)) return;
     const Rgb tMean = (sec_.throughput[0] + sec_.throughput[1] + sec_.throughput[2]) / 3.0;
-    sectionPower_ = Rgb(iOmega_.x() * tMean.x(), iOmega_.y() * tMean.y(), iOmega_.z() * tMean.z());
+    sectionPower_ = iOmega_ * tMean;
     useWave_ = grid_.model == FluxModel::Wavefront || (grid_.model == FluxModel::Auto && wavefrontWellConditioned(sec_));
     needWave_ = useWave_ || grid_.modelErrorGrid;
     perVoxel_ = kAttenuating ? std::min(double(kMaxSubslices), std::ceil(kMediaSubslicesBase + kMediaSubslicesPerSlope * s_.speed))
@@ -671,8 +671,7 @@ class SectionRasterizer {
       const double t = (w - f.startW[r]) * f.sign * f.lengthPerW[r];  // distance from A_r
       const double spread = 1.0 + t * sec_.curvatureTrace[r] + t * t * sec_.curvatureDet[r];
       const double ff = std::abs(sec_.fluxFactor[r] / spread);
-      g[r] = Rgb(sec_.intensity.x() * sec_.throughput[r].x() * ff, sec_.intensity.y() * sec_.throughput[r].y() * ff,
-                 sec_.intensity.z() * sec_.throughput[r].z() * ff);
+      g[r] = sec_.intensity * sec_.throughput[r] * ff;
     }
     const Point2 x0 = f.ray(0, w), x1 = f.ray(1, w), x2 = f.ray(2, w);
     const double a2 = (x1.x - x0.x) * (x2.y - x0.y) - (x2.x - x0.x) * (x1.y - x0.y);
@@ -713,11 +712,11 @@ class SectionRasterizer {
         Rgb e = sectionPower_ * (areaScale * fr);
         if (kAttenuating) {
           const Rgb& at = buf_.attenuated[idx];
-          e = Rgb(sectionPower_.x() * areaScale * at.x(), sectionPower_.y() * areaScale * at.y(), sectionPower_.z() * areaScale * at.z());
+          e = sectionPower_ * areaScale * at;
         }
         if (needWave_) {
           const Rgb& wf = buf_.wave[idx];
-          const Rgb eWave(sectionPower_.x() * areaScale * wf.x(), sectionPower_.y() * areaScale * wf.y(), sectionPower_.z() * areaScale * wf.z());
+          const Rgb eWave = sectionPower_ * areaScale * wf;
           if (grid_.modelErrorGrid) out_.addModelError(ijk, std::abs(meanComponent(eWave) - meanComponent(e)));
           if (useWave_) e = eWave;
         }

@@ -85,7 +85,7 @@ SpectralResponse::SpectralResponse(const Light& light, double minNm, double maxN
   for (int c = 0; c < 3; ++c) balance[c] = total[c] > 0.0 ? light.colour[c] / total[c] : 0.0;
   auto integrand = [&](double nm) {
     const Rgb r = srgbResponse(nm) * s(nm);
-    return Rgb(r.x() * balance.x(), r.y() * balance.y(), r.z() * balance.z());
+    return r * balance;
   };
   cumulative_.resize(size_t(n) + 1);
   Rgb previous = integrand(minNm);

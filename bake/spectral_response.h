@@ -26,7 +26,7 @@ namespace caustic::bake {
 // The map RGB throughput -> RGB deposit of a wavelength interval: a weight per channel.
 struct ColourMap {
   Rgb weight{0.0};
-  Rgb apply(const Rgb& t) const { return Rgb(weight.x() * t.x(), weight.y() * t.y(), weight.z() * t.z()); }
+  Rgb apply(const Rgb& t) const { return weight * t; }
 };
 
 // Whether any dielectric of the scene disperses (else a bake does no spectral work at all).

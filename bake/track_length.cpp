@@ -76,7 +76,7 @@ void depositTrackLength(const Vec3& p0, const Vec3& p1, const Rgb& power, const 
     if (length > 0.0 && grid.indexBounds.isInside(ijk) && (!voxelBand || voxelBand->isValueOn(ijk))) {
       if (attenuating) {
         const Rgb l = attenuatedLength(extinction, t * lengthWorld, tExit * lengthWorld, depth);
-        out.add(ijk, Rgb(perLength.x() * l.x(), perLength.y() * l.y(), perLength.z() * l.z()), dirWorld);
+        out.add(ijk, perLength * l, dirWorld);
       } else {
         out.add(ijk, perLength * length, dirWorld);
       }

@@ -41,7 +41,7 @@ double attenuatedTrackLengthPower(const Rgb& power, const Vec3& a, const Vec3& b
   } else {
     l = attenuatedLength(extinction, t0 * length, t1 * length);
   }
-  return meanComponent(Rgb(power.x() * l.x(), power.y() * l.y(), power.z() * l.z()));
+  return meanComponent(power * l);
 }
 
 }  // namespace

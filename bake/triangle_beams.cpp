@@ -403,8 +403,7 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
         seg.to = seg.endsOnReceiver ? to.position + from.direction * extensionAlongRay(ctx.extension, p.receiverCosine) : to.position;
         const int w = ctx.dispersion ? prefixWavelength(prefix) : -1;
         seg.power = w >= 0 ? spectralEmission(ctx, w, from.throughput) * (solidAngle / 3.0)
-                           : Rgb(iOmegaThird.x() * from.throughput.x(), iOmegaThird.y() * from.throughput.y(),
-                                 iOmegaThird.z() * from.throughput.z());
+                           : iOmegaThird * from.throughput;
         if (w >= 0 && seg.power == Rgb(0.0)) {  // a wavelength the light does not emit: nothing to deposit
           done.push_back(std::move(prefix));
           continue;
@@ -461,7 +460,7 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
     if (!ctx.dispersion) return iOmegaMean * meanComponent(t);
     const int w = prefixWavelength(p.objectPath);
     if (w >= 0) return solidAngle * meanComponent(spectralEmission(ctx, w, t));
-    return solidAngle * meanComponent(Rgb(ctx.intensity.x() * t.x(), ctx.intensity.y() * t.y(), ctx.intensity.z() * t.z()));
+    return solidAngle * meanComponent(ctx.intensity * t);
   };
   auto power = [&](const LightPath& p) { return powerOf(p, p.nodes.back().throughput); };
 

@@ -94,8 +94,8 @@ void insertLightMetadata(openvdb::MetaMap& meta, const Scene& scene) {
       meta.insertMeta(key + "inner_cone_angle", openvdb::DoubleMetadata(l.innerConeRadians * 180.0 / M_PI));
       meta.insertMeta(key + "outer_cone_angle", openvdb::DoubleMetadata(l.outerConeRadians * 180.0 / M_PI));
     }
-    meta.insertMeta(key + "intensity", openvdb::Vec3DMetadata(l.intensityRgb()));
-    meta.insertMeta(key + "colour", openvdb::Vec3DMetadata(l.colour));
+    meta.insertMeta(key + "intensity", openvdb::Vec3DMetadata(toVec3d(l.intensityRgb())));
+    meta.insertMeta(key + "colour", openvdb::Vec3DMetadata(toVec3d(l.colour)));
   }
 }
 
@@ -154,8 +154,8 @@ openvdb::MetaMap causticsMetadata(const BakeResult& result, const Scene& scene) 
       const Medium& m = scene.media[i];
       const std::string key = "caustic_medium" + std::to_string(i) + "_";
       meta.insertMeta(key + "name", openvdb::StringMetadata(m.name));
-      meta.insertMeta(key + "sigma_a", openvdb::Vec3DMetadata(m.absorption));
-      meta.insertMeta(key + "sigma_s", openvdb::Vec3DMetadata(m.scattering));
+      meta.insertMeta(key + "sigma_a", openvdb::Vec3DMetadata(toVec3d(m.absorption)));
+      meta.insertMeta(key + "sigma_s", openvdb::Vec3DMetadata(toVec3d(m.scattering)));
       meta.insertMeta(key + "g", openvdb::DoubleMetadata(m.g));
       std::string where;
       if (scene.sceneMedium == int(i)) where = "air";
@@ -172,7 +172,7 @@ openvdb::MetaMap causticsMetadata(const BakeResult& result, const Scene& scene) 
     if (!mat.absorbs()) continue;
     const std::string key = "caustic_absorbing_glass" + std::to_string(absorbing++) + "_";
     meta.insertMeta(key + "material", openvdb::StringMetadata(mat.name));
-    meta.insertMeta(key + "sigma_a", openvdb::Vec3DMetadata(mat.absorption()));
+    meta.insertMeta(key + "sigma_a", openvdb::Vec3DMetadata(toVec3d(mat.absorption())));
     std::string shapes;
     for (const Shape& sh : scene.shapes)
       if (sh.material == int(m)) shapes += (shapes.empty() ? "" : ", ") + sh.name;

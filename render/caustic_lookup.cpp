@@ -328,7 +328,7 @@ Rgb CausticLookup::Sampler::fluenceRgbAt(const Vec3& pWorld) {
     ++nonFinite_;
     return Rgb(0.0);
   }
-  return Rgb(v.x(), v.y(), v.z());
+  return rgbFromVec3(v);
 }
 
 bool CausticLookup::Sampler::sharedTransform() const { return acc_->shared; }
@@ -377,7 +377,7 @@ Rgb CausticLookup::Sampler::fluenceRgbAtIndex(const Vec3& pIndex, Vec3* flux) {
   } else {
     openvdb::Vec3f data[8];
     Accessors::stencil(ijk, acc_->fluenceRgbAcc, acc_->lookup.rgbLeaves_, acc_->rgbLeaf, data);
-    rgb = interpolate(data);
+    rgb = rgbFromVec3(interpolate(data));
     if (flux) {
       Accessors::stencil(ijk, acc_->fluxAcc, acc_->lookup.fluxLeaves_, acc_->fluxLeaf, data);
       *flux = interpolate(data);
@@ -401,8 +401,7 @@ Rgb CausticLookup::Sampler::irradiance(const Vec3& pWorld, const Vec3& nWorld) {
   if (!(phi > kMinFluence)) return Rgb(0.0);
   const Rgb phiRgb = fluenceRgbAt(pWorld);
   const double scale = eScalar / phi;
-  Rgb e(std::max(0.0, phiRgb.x() * scale), std::max(0.0, phiRgb.y() * scale),
-        std::max(0.0, phiRgb.z() * scale));
+  Rgb e = bandwiseMax(0.0, phiRgb * scale);
   if (!isFinite(e)) {  // overflow of a huge focus value divided by a tiny fluence
     ++nonFinite_;
     return Rgb(0.0);

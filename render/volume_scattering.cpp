@@ -249,7 +249,7 @@ Rgb visibleFraction(const PointAt& pointAt, const Visible& visible, int strata, 
 
 // exp(-sigma length) per band, one exp when the bands share sigma (a grey medium).
 Rgb transmittance(const Rgb& sigma, bool grey, double length) {
-  return grey ? Rgb(std::exp(-sigma.x() * length)) : beerLambert(sigma, length);
+  return grey ? Rgb(std::exp(-sigma.r() * length)) : beerLambert(sigma, length);
 }
 
 }  // namespace
@@ -263,7 +263,7 @@ Rgb VolumeScattering::directInScattered(const Vec3& origin, const Vec3& d, doubl
   const bool walk = media && shadows_.active();
   const Rgb sigmaT = medium.extinction();
   const Rgb& sigmaS = medium.scattering;
-  const bool grey = sigmaT.x() == sigmaT.y() && sigmaT.x() == sigmaT.z();
+  const bool grey = sigmaT.r() == sigmaT.g() && sigmaT.r() == sigmaT.b();
   uint64_t& rng = thread.impl_->rng;
   const int strata = thread.impl_->visibilityStrata;
   Rgb total(0.0);
@@ -416,7 +416,7 @@ Rgb VolumeScattering::bakedInScattered(const Vec3& origin, const Vec3& d, double
   const Rgb sigmaT = medium.extinction();
   const Vec3 wo = -d;  // towards the camera
   const bool anisotropic = medium.g != 0.0;
-  const bool grey = sigmaT.x() == sigmaT.y() && sigmaT.x() == sigmaT.z();
+  const bool grey = sigmaT.r() == sigmaT.g() && sigmaT.r() == sigmaT.b();
   const double u = th.marchOffset;
   const double stride = th.marchStride;
   CausticLookup::Sampler& sampler = *th.caustics;
@@ -454,7 +454,7 @@ Rgb VolumeScattering::bakedInScattered(const Vec3& origin, const Vec3& d, double
         if (!(phi > CausticLookup::kMinFluence)) continue;
         scale = std::max(0.0, 1.0 + 3.0 * medium.g * flux.dot(wo) / phi);
       }
-      const Rgb ls(std::max(0.0, phiRgb.x()), std::max(0.0, phiRgb.y()), std::max(0.0, phiRgb.z()));
+      const Rgb ls = bandwiseMax(0.0, phiRgb);
       sum += tr * ls * scale;
     }
   }
@@ -519,7 +519,7 @@ Rgb VolumeScattering::heterogeneousInScattered(const Vec3& origin, const Vec3& d
         double scale = 1.0;  // max(0, phi + 3 g F . w_o) / phi, as bakedInScattered
         const double phi = meanComponent(phiRgb);
         if (anisotropic && phi > CausticLookup::kMinFluence) scale = std::max(0.0, 1.0 + 3.0 * medium.g * th.caustics->fluxAt(x).dot(wo) / phi);
-        ls += Rgb(std::max(0.0, phiRgb.x()), std::max(0.0, phiRgb.y()), std::max(0.0, phiRgb.z())) * (scale * kInv4Pi);
+        ls += bandwiseMax(0.0, phiRgb) * (scale * kInv4Pi);
       }
     }
     sum += tr * ls * rhoSpacing;

@@ -22,7 +22,7 @@ class RayTracer;
 
 // Per-band exp(-sigma length).
 inline Rgb beerLambert(const Rgb& sigma, double length) {
-  return Rgb(std::exp(-sigma.x() * length), std::exp(-sigma.y() * length), std::exp(-sigma.z() * length));
+  return Rgb(std::exp(-sigma.r() * length), std::exp(-sigma.g() * length), std::exp(-sigma.b() * length));
 }
 
 // The Henyey-Greenstein phase function (1/sr) for the cosine between the light's propagation

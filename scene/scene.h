@@ -96,14 +96,14 @@ struct Material {
   // sigma_a per band, 1/scene unit (0 for clear glass).
   Rgb absorption() const {
     if (!absorbs()) return Rgb(0.0);
-    return Rgb(-std::log(attenuationColour.x()), -std::log(attenuationColour.y()), -std::log(attenuationColour.z())) /
+    return Rgb(-std::log(attenuationColour.r()), -std::log(attenuationColour.g()), -std::log(attenuationColour.b())) /
            attenuationDistance;
   }
   // exp(-sigma_a length) per band: what a path of that length inside keeps.
   Rgb transmittance(double length) const {
     if (!absorbs()) return Rgb(1.0);
     const Rgb s = absorption();
-    return Rgb(std::exp(-s.x() * length), std::exp(-s.y() * length), std::exp(-s.z() * length));
+    return Rgb(std::exp(-s.r() * length), std::exp(-s.g() * length), std::exp(-s.b() * length));
   }
 };
 

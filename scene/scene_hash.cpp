@@ -21,6 +21,7 @@ class Fnv1a64 {
     bytes(&v, sizeof v);
   }
   void vec(const Vec3& v) { f64(v.x()), f64(v.y()), f64(v.z()); }
+  void colour(const Rgb& c) { f64(c.r()), f64(c.g()), f64(c.b()); }  // the same bytes as vec's
   uint64_t value() const { return h_; }
 
  private:
@@ -34,7 +35,7 @@ std::string sceneContentHash(const Scene& scene) {
   h.u64(scene.lights.size());
   for (const Light& l : scene.lights) {
     h.vec(l.position);
-    h.vec(l.intensityRgb());
+    h.colour(l.intensityRgb());
     // Point lights hash as they always did (files baked before spot and directional lights match).
     if (l.type != LightType::Point) {
       h.u64(uint64_t(l.type));
@@ -50,11 +51,11 @@ std::string sceneContentHash(const Scene& scene) {
   h.u64(scene.materials.size());
   for (const Material& m : scene.materials) {
     h.u64(uint64_t(m.kind));
-    h.vec(m.albedo);
-    h.vec(m.reflectance);
+    h.colour(m.albedo);
+    h.colour(m.reflectance);
     h.f64(m.ior);
     if (m.absorbs()) {  // clear materials hash as they always did
-      h.vec(m.attenuationColour);
+      h.colour(m.attenuationColour);
       h.f64(m.attenuationDistance);
     }
     if (m.dispersive()) {  // format version 3; non-dispersive materials hash as before
@@ -86,8 +87,8 @@ std::string sceneContentHash(const Scene& scene) {
   if (!scene.media.empty()) {
     h.u64(scene.media.size());
     for (const Medium& m : scene.media) {
-      h.vec(m.absorption);
-      h.vec(m.scattering);
+      h.colour(m.absorption);
+      h.colour(m.scattering);
       h.f64(m.g);
       if (m.density) {  // heterogeneous: the grid's file, its placement and values, the step
         h.bytes(m.density->source().data(), m.density->source().size());

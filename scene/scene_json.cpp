@@ -265,7 +265,7 @@ class Value {
     return v;
   }
   Rgb colour(Check ok, const std::string& range) const {
-    return vec3("an [r, g, b] array of 3 numbers " + range, "a number " + range, ok);
+    return rgbFromVec3(vec3("an [r, g, b] array of 3 numbers " + range, "a number " + range, ok));
   }
 
  private:
@@ -667,7 +667,7 @@ Medium parseMedium(const Value& v, const fs::path& baseDir) {
     // before any work (issue 31: a scale of 1e300 was refused only after the bake, naming the
     // light intensities).
     const Rgb sigmaT = m.absorption + m.scattering;
-    const double peak = std::max({sigmaT.x(), sigmaT.y(), sigmaT.z()}) * m.density->maxDensity();
+    const double peak = maxComponent(sigmaT) * m.density->maxDensity();
     if (!(peak <= 1e6)) {
       std::ostringstream got;
       got << "a largest extinction sigma_t x density of " << peak << " (density up to " << m.density->maxDensity()

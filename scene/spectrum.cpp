@@ -49,7 +49,7 @@ double planck(double nm, double kelvin) {
 
 double LightSpectrum::at(double nm, const Rgb& colour) const {
   switch (kind) {
-    case Kind::Rgb: return spectralBasis(nm).dot(colour);
+    case Kind::Rgb: return dot(spectralBasis(nm), colour);
     case Kind::Blackbody: return planck(nm, kelvin);
     case Kind::Table: {
       if (table.empty() || nm < table.front()[0] || nm > table.back()[0]) return 0.0;
@@ -72,8 +72,8 @@ Rgb spectrumColour(const LightSpectrum& spectrum) {
     sum += r * (w * spectrum.at(nm, Rgb(1.0)));
     flat += r * w;
   }
-  Rgb colour(sum.x() / flat.x(), sum.y() / flat.y(), sum.z() / flat.z());
-  const double mean = (colour.x() + colour.y() + colour.z()) / 3.0;
+  const Rgb colour = sum / flat;
+  const double mean = meanComponent(colour);
   return mean > 0.0 ? colour / mean : Rgb(0.0);
 }
 

@@ -5,13 +5,14 @@
 #include <openvdb/math/Mat4.h>
 #include <openvdb/math/Vec3.h>
 
+#include "rgb.h"  // colours: a type of their own (issue 27)
+
 #include <algorithm>
 #include <cmath>
 
 namespace caustic {
 
 using Vec3 = openvdb::math::Vec3d;  // points and directions, world space unless named otherwise
-using Rgb = openvdb::math::Vec3d;   // per-channel radiometric weight or quantity
 using Mat4 = openvdb::math::Mat4d;  // row-vector convention of OpenVDB: p' = p * M
 
 inline Vec3 normalized(const Vec3& v) {
@@ -24,7 +25,6 @@ inline bool isFinite(const Vec3& v) {
 }
 
 inline double maxComponent(const Vec3& v) { return std::max({v.x(), v.y(), v.z()}); }
-inline double meanComponent(const Rgb& c) { return (c.x() + c.y() + c.z()) / 3.0; }
 
 // An orthonormal basis (t, b, n) around unit vector n (Duff et al. 2017, branchless).
 inline void orthonormalBasis(const Vec3& n, Vec3& t, Vec3& b) {
