@@ -14,6 +14,7 @@ namespace caustic::test {
 using Json = nlohmann::json;
 
 inline Json vec(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
+inline Json rgb(const Rgb& c) { return Json::array({c.r(), c.g(), c.b()}); }
 
 inline Rgb randomRgb(std::mt19937_64& rng, double lo, double hi) {
   std::uniform_real_distribution<double> u(lo, hi);

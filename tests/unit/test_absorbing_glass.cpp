@@ -47,7 +47,7 @@ const Rgb kColour(0.9, 0.7, 0.5);
 
 Scene scene(bool absorbing) {
   Json glass = {{"name", "glass"}, {"type", "dielectric"}, {"ior", kIor}};
-  if (absorbing) glass["attenuation_colour"] = {kColour.x(), kColour.y(), kColour.z()}, glass["attenuation_distance"] = kDistance;
+  if (absorbing) glass["attenuation_colour"] = {kColour.r(), kColour.g(), kColour.b()}, glass["attenuation_distance"] = kDistance;
   const Json j = {
       {"version", 1},
       {"lights", Json::array({{{"position", {0, 0, kLightZ}}, {"intensity", kI}}})},
@@ -74,7 +74,7 @@ double exitDistance(const Vec3& o, const Vec3& d) {
 }
 
 Rgb quadratureFloorPower(bool absorbing) {
-  const Rgb sigma = absorbing ? Rgb(-std::log(kColour.x()), -std::log(kColour.y()), -std::log(kColour.z())) / kDistance : Rgb(0.0);
+  const Rgb sigma = absorbing ? Rgb(-std::log(kColour.r()), -std::log(kColour.g()), -std::log(kColour.b())) / kDistance : Rgb(0.0);
   const double distance = kLightZ - kCentreZ, alphaMax = std::asin(kR / distance);
   const int n = 20000;
   const Vec3 light(0, 0, kLightZ), centre(0, 0, kCentreZ);
@@ -98,7 +98,7 @@ Rgb quadratureFloorPower(bool absorbing) {
       const DielectricSplit out = splitAtDielectric(t, normalized(q - centre), kIor);
       if (out.refracted && meetsFloor(q, *out.refracted)) {
         const double tt = (1.0 - in.reflectance) * (1.0 - out.reflectance);
-        reaching += Rgb(tt * std::exp(-sigma.x() * chord), tt * std::exp(-sigma.y() * chord), tt * std::exp(-sigma.z() * chord));
+        reaching += Rgb(tt * std::exp(-sigma.r() * chord), tt * std::exp(-sigma.g() * chord), tt * std::exp(-sigma.b() * chord));
       }
     }
     power += reaching * (kI * 2.0 * M_PI * std::sin(alpha) * alphaMax / n);
@@ -120,13 +120,13 @@ Rgb bakedFloorPower(const Scene& s) {
 TEST(AbsorbingGlass, FloorPowerIsTheQuadratureOfFresnelAndBeerLambert) {
   const Scene absorbing = scene(true);
   EXPECT_TRUE(absorbing.materials[1].absorbs());
-  EXPECT_NEAR(absorbing.materials[1].transmittance(kDistance).z(), 0.5, 1e-15);
+  EXPECT_NEAR(absorbing.materials[1].transmittance(kDistance).b(), 0.5, 1e-15);
   const Rgb baked = bakedFloorPower(absorbing), expected = quadratureFloorPower(true);
   for (int c = 0; c < 3; ++c) EXPECT_NEAR(baked[c], expected[c], 5e-3 * expected[c]) << "band " << c;
   // Clear glass: the same quadrature without absorption, and the baker with it.
   const Rgb clear = bakedFloorPower(scene(false)), clearExpected = quadratureFloorPower(false);
   for (int c = 0; c < 3; ++c) EXPECT_NEAR(clear[c], clearExpected[c], 5e-3 * clearExpected[c]) << "clear, band " << c;
-  EXPECT_LT(expected.z(), 0.5 * clearExpected.z());  // the blue band loses most of its power
+  EXPECT_LT(expected.b(), 0.5 * clearExpected.b());  // the blue band loses most of its power
 }
 
 TEST(AbsorbingGlass, SceneKeysAreChecked) {
@@ -173,7 +173,7 @@ TEST(AbsorbingGlass, GltfVolumeExtensionMapsOneToOne) {
   EXPECT_EQ(s.materials[0].kind, MaterialKind::Dielectric);
   EXPECT_EQ(s.materials[0].attenuationColour, Rgb(0.9, 0.5, 0.25));
   EXPECT_EQ(s.materials[0].attenuationDistance, 0.2);
-  EXPECT_NEAR(s.materials[0].absorption().z(), std::log(4.0) / 0.2, 1e-12);
+  EXPECT_NEAR(s.materials[0].absorption().b(), std::log(4.0) / 0.2, 1e-12);
   try {
     parseGltfScene(gltfWith(R"({"attenuationColor": [0.9, 0.5, 0.25], "attenuationDistance": -1})"), "v.gltf");
     ADD_FAILURE() << "a negative distance must be refused";

@@ -274,7 +274,7 @@ TEST(BoundedFog, RandomScenesRenderTheSameWithAndWithoutStoredDirectLight) {
     const Json j = {
         {"version", 2},
         {"lights", Json::array({{{"position", vec(light)}, {"intensity", 8.0}}})},
-        {"media", Json::array({{{"name", "fog"}, {"sigma_a", vec(test::randomRgb(rng, 0.05, 0.3))}, {"sigma_s", vec(test::randomRgb(rng, 0.2, 0.8))}, {"g", 0.6 * (u(rng) - 0.5)}},
+        {"media", Json::array({{{"name", "fog"}, {"sigma_a", test::rgb(test::randomRgb(rng, 0.05, 0.3))}, {"sigma_s", test::rgb(test::randomRgb(rng, 0.2, 0.8))}, {"g", 0.6 * (u(rng) - 0.5)}},
                                {{"name", "smoke"}, {"sigma_a", 0.3}, {"sigma_s", 0.9}, {"g", -0.2}}})},
         {"materials", Json::array({{{"name", "boundary"}, {"type", "interface"}},
                                    {{"name", "glass"}, {"type", "dielectric"}, {"ior", 1.5}},

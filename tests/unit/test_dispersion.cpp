@@ -84,7 +84,7 @@ TEST(Dispersion, SpectraAndColourMapsAreExact) {
   for (double nm = 370.0; nm <= 790.0; nm += 0.7) {
     const Rgb b = spectralBasis(nm);
     for (int c = 0; c < 3; ++c) EXPECT_TRUE(b[c] >= 0.0 && b[c] <= 1.0) << nm;
-    EXPECT_NEAR(b.x() + b.y() + b.z(), 1.0, 1e-9) << nm;
+    EXPECT_NEAR(b.r() + b.g() + b.b(), 1.0, 1e-9) << nm;
   }
   // A flat table is white; blackbodies go from red to blue.
   LightSpectrum flat;
@@ -96,11 +96,11 @@ TEST(Dispersion, SpectraAndColourMapsAreExact) {
   warm.kind = LightSpectrum::Kind::Blackbody;
   warm.kelvin = 2700.0;
   const Rgb w = spectrumColour(warm);
-  EXPECT_GT(w.x(), w.y());
-  EXPECT_GT(w.y(), w.z());
+  EXPECT_GT(w.r(), w.g());
+  EXPECT_GT(w.g(), w.b());
   warm.kelvin = 20000.0;
   const Rgb b = spectrumColour(warm);
-  EXPECT_GT(b.z(), b.x());
+  EXPECT_GT(b.b(), b.r());
 
   // Deposit maps: over the whole range, grey throughput gives exactly the light's colour, for
   // RGB and spectral lights; any partition adds up to the whole (cumulative table).
@@ -402,7 +402,7 @@ TEST(Dispersion, PhotonsAgreeWithBeamsOnThePrism) {
       for (int c = 0; c < 3; ++c) mean[i][c] += x[i][c] / seeds, square[i][c] += x[i][c] * x[i][c] / seeds;
   }
   double total = 0.0;
-  for (const Rgb& v : beams) total += v.x() + v.y() + v.z();
+  for (const Rgb& v : beams) total += v.r() + v.g() + v.b();
   for (size_t i = 0; i < 6; ++i)
     for (int c = 0; c < 3; ++c) {
       const double sigma = std::sqrt(std::max(0.0, square[i][c] - mean[i][c] * mean[i][c]) / (seeds - 1));  // of the mean

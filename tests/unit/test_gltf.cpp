@@ -140,9 +140,9 @@ TEST(GltfUnits, CandelaToWattsPerSteradianUses683LumensPerWatt) {
                                                     test::dataUri(test::quadBuffer({kTwinQuads[0]}))),
                                  "light.gltf");
   ASSERT_EQ(s.lights.size(), 1u);
-  EXPECT_DOUBLE_EQ(s.lights[0].intensityRgb().x(), 2.0);
-  EXPECT_DOUBLE_EQ(s.lights[0].intensityRgb().y(), 1.0);
-  EXPECT_DOUBLE_EQ(s.lights[0].intensityRgb().z(), 0.5);
+  EXPECT_DOUBLE_EQ(s.lights[0].intensityRgb().r(), 2.0);
+  EXPECT_DOUBLE_EQ(s.lights[0].intensityRgb().g(), 1.0);
+  EXPECT_DOUBLE_EQ(s.lights[0].intensityRgb().b(), 0.5);
 }
 
 TEST(GltfUnits, YUpBecomesZUpByARotationAboutX) {

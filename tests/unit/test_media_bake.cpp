@@ -53,7 +53,7 @@ TEST(MediaBake, MirrorBeamInFogIsImageSourceTimesBeerLambert) {
     const Json j = {
         {"version", 2},
         {"lights", Json::array({{{"position", vec(light)}, {"intensity", intensity}}})},
-        {"media", Json::array({{{"name", "fog"}, {"sigma_a", vec(sigmaA)}, {"sigma_s", vec(sigmaS)}, {"g", 0.4}}})},
+        {"media", Json::array({{{"name", "fog"}, {"sigma_a", test::rgb(sigmaA)}, {"sigma_s", test::rgb(sigmaS)}, {"g", 0.4}}})},
         {"medium", "fog"},
         {"materials", Json::array({{{"name", "chrome"}, {"type", "mirror"}, {"reflectance", {rho, rho, rho}}}})},
         {"shapes", Json::array({quadOf(mirror, "chrome")})},
@@ -77,7 +77,7 @@ TEST(MediaBake, MirrorBeamInFogIsImageSourceTimesBeerLambert) {
     };
     auto phi = [&](const Vec3& p) {
       const double r = (p - imageSource).length();
-      return Rgb(std::exp(-sigmaT.x() * r), std::exp(-sigmaT.y() * r), std::exp(-sigmaT.z() * r)) * (rho * intensity / (r * r));
+      return Rgb(std::exp(-sigmaT.r() * r), std::exp(-sigmaT.g() * r), std::exp(-sigmaT.b() * r)) * (rho * intensity / (r * r));
     };
     const double gauss[3][2] = {{-0.7745966692414834, 5.0 / 18.0}, {0.0, 8.0 / 18.0}, {0.7745966692414834, 5.0 / 18.0}};
     const auto rgb = result.fluenceRgb->getConstAccessor();
@@ -159,7 +159,7 @@ TEST(MediaBake, LinearDensityIsClosedFormTransmittance) {
   const Json j = {
       {"version", 2},
       {"lights", Json::array({{{"position", vec(light)}, {"intensity", intensity}}})},
-      {"media", Json::array({{{"name", "smoke"}, {"sigma_a", vec(sigmaA)}, {"sigma_s", vec(sigmaS)},
+      {"media", Json::array({{{"name", "smoke"}, {"sigma_a", test::rgb(sigmaA)}, {"sigma_s", test::rgb(sigmaS)},
                               {"density", {{"file", file}, {"grid", "density"}}}}})},
       {"medium", "smoke"},
       {"materials", Json::array({{{"name", "chrome"}, {"type", "mirror"}, {"reflectance", {rhoM, rhoM, rhoM}}}})},
@@ -187,7 +187,7 @@ TEST(MediaBake, LinearDensityIsClosedFormTransmittance) {
     mirrorPoint(p, m);
     const double depth = (m - light).length() * rho((light + m) * 0.5) + (p - m).length() * rho((m + p) * 0.5);
     const double r = (p - imageSource).length();
-    return Rgb(std::exp(-sigmaT.x() * depth), std::exp(-sigmaT.y() * depth), std::exp(-sigmaT.z() * depth)) * (rhoM * intensity / (r * r));
+    return Rgb(std::exp(-sigmaT.r() * depth), std::exp(-sigmaT.g() * depth), std::exp(-sigmaT.b() * depth)) * (rhoM * intensity / (r * r));
   };
   const double gauss[3][2] = {{-0.7745966692414834, 5.0 / 18.0}, {0.0, 8.0 / 18.0}, {0.7745966692414834, 5.0 / 18.0}};
   const auto rgb = result.fluenceRgb->getConstAccessor();

@@ -67,7 +67,7 @@ TEST(MediaEnergy, AbsorbedPlusArrivingIsEntering) {
     const Json j = {
         {"version", 2},
         {"lights", Json::array({{{"position", vec(light)}, {"intensity", 10.0}}})},
-        {"media", Json::array({{{"name", "ink"}, {"sigma_a", vec(sigmaA)}, {"sigma_s", vec(sigmaS)}}})},
+        {"media", Json::array({{{"name", "ink"}, {"sigma_a", test::rgb(sigmaA)}, {"sigma_s", test::rgb(sigmaS)}}})},
         {"materials", Json::array({{{"name", "chrome"}, {"type", "mirror"}},
                                    {{"name", "floor"}, {"type", "diffuse"}},
                                    {{"name", "boundary"}, {"type", "interface"}}})},
@@ -102,7 +102,7 @@ TEST(MediaEnergy, AbsorbedPlusArrivingIsEntering) {
     for (auto it = result.fluence->cbeginValueOn(); it; ++it) {
       if (!sigma.isValueOn(it.getCoord())) continue;  // the box's voxels (active tiles or voxels)
       const openvdb::Vec3f f = rgb.getValue(it.getCoord());
-      lostRgb += (sigmaT.x() * f.x() + sigmaT.y() * f.y() + sigmaT.z() * f.z()) / 3.0 * h * h * h;
+      lostRgb += (sigmaT.r() * f.x() + sigmaT.g() * f.y() + sigmaT.b() * f.z()) / 3.0 * h * h * h;
     }
     // Every beam starts in clear air, at the mirror (I times its solid angle, reflectance 1) or,
     // with the store-direct option, where the light's rays enter the box's top face (the option

@@ -251,6 +251,12 @@ std::string vec(const Vec3& v) {
   s << "[" << v.x() << ", " << v.y() << ", " << v.z() << "]";
   return s.str();
 }
+std::string rgb(const Rgb& c) {
+  std::ostringstream s;
+  s.precision(17);
+  s << "[" << c.r() << ", " << c.g() << ", " << c.b() << "]";
+  return s.str();
+}
 
 std::string sceneJson(const MirrorCase& c, int level) {
   std::ostringstream s;
@@ -259,7 +265,7 @@ std::string sceneJson(const MirrorCase& c, int level) {
   s << "{\"version\": 1,\n"
     << " \"lights\": [{\"name\": \"light\", \"position\": " << vec(c.light) << ", \"intensity\": " << c.intensity << "}],\n"
     << " \"materials\": [{\"name\": \"floor\", \"type\": \"diffuse\"},\n"
-    << "               {\"name\": \"mirror\", \"type\": \"mirror\", \"reflectance\": " << vec(c.reflectance) << "}],\n"
+    << "               {\"name\": \"mirror\", \"type\": \"mirror\", \"reflectance\": " << rgb(c.reflectance) << "}],\n"
     << " \"shapes\": [{\"name\": \"floor\", \"type\": \"quad\", \"material\": \"floor\", \"corner\": " << vec(floorCorner)
     << ", \"edge1\": " << vec(Vec3(2 * kFloorHalfSize, 0, 0)) << ", \"edge2\": " << vec(Vec3(0, 2 * kFloorHalfSize, 0)) << "},\n"
     << "            {\"name\": \"mirror\", \"type\": \"quad\", \"material\": \"mirror\", \"corner\": " << vec(c.quad[0])

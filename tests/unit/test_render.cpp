@@ -258,7 +258,7 @@ TEST(RenderShade, MirrorBlocksDirectLight) {
   const Vec3 atMirrorHeight = r.origin + r.direction * ((1.4 - r.origin.z()) / r.direction.z());
   ASSERT_FALSE(atMirrorHeight.x() > 0.25 && atMirrorHeight.x() < 0.35 &&
                atMirrorHeight.y() > -0.25 && atMirrorHeight.y() < -0.15);
-  ASSERT_GT(closedFormDirect(scene, shadowed).x(), 0.1);  // lit without the mirror
+  ASSERT_GT(closedFormDirect(scene, shadowed).r(), 0.1);  // lit without the mirror
   for (int c = 0; c < 3; ++c) EXPECT_EQ(image.pixel(sx, sy)[c], 0.0f) << "channel " << c;
 
   const auto [lx, ly] = pixelOf(camera, Vec3(-1.0, 0.8, 0.0));  // outside the shadow
@@ -347,7 +347,7 @@ TEST(RenderCaustics, ConstantGridGivesAlbedoOverPiTimesE0) {
   const Image caustic = renderImage(scene, tracer, &lookup, quietOptions(false, true));
   const Image both = renderImage(scene, tracer, &lookup, quietOptions(true, true));
   const Rgb albedo = scene.materials[0].albedo;
-  const Rgb expected = albedo / kPi * Rgb(colour.x(), colour.y(), colour.z()) * double(e0);
+  const Rgb expected = albedo / kPi * rgbFromVec3(colour) * double(e0);
   for (const Vec3& p : {Vec3(0.0, 0.0, 0.0), Vec3(0.3, -0.2, 0.0), Vec3(1.2, 1.2, 0.0)}) {
     const auto [x, y] = pixelOf(camera, p);
     expectRelativeNear(caustic.pixel(x, y), expected, 1e-5, "caustic");
@@ -361,7 +361,7 @@ TEST(RenderCaustics, ConstantGridGivesAlbedoOverPiTimesE0) {
   // fluence and flux alike: the colour ratio survives, the irradiance halves.
   auto sampler = lookup.sampler();
   const Rgb edge = sampler.irradiance(Vec3(30.5 * 0.05, 0.0, 0.0), Vec3(0.0, 0.0, 1.0));
-  EXPECT_NEAR(edge.x(), 0.5 * e0 * colour.x(), 1e-5 * e0);
+  EXPECT_NEAR(edge.r(), 0.5 * e0 * colour.x(), 1e-5 * e0);
   EXPECT_EQ(sampler.nonFiniteCount(), 0u);
 }
 
@@ -373,10 +373,10 @@ TEST(RenderCaustics, LightFromBelowDoesNotReachTheTopSide) {
   const Rgb top = sampler.irradiance(Vec3(0.1, 0.2, 0.0), Vec3(0.0, 0.0, 1.0));
   const Rgb bottom = sampler.irradiance(Vec3(0.1, 0.2, 0.0), Vec3(0.0, 0.0, -1.0));
   EXPECT_EQ(top, Rgb(0.0));
-  EXPECT_NEAR(bottom.y(), e0, 1e-6 * e0);
+  EXPECT_NEAR(bottom.g(), e0, 1e-6 * e0);
   // Oblique normal: the cosine factor of -F.n.
   const Vec3 n = normalized(Vec3(1.0, 0.0, -1.0));
-  EXPECT_NEAR(sampler.irradiance(Vec3(0.0), n).x(), e0 * std::sqrt(0.5), 1e-6 * e0);
+  EXPECT_NEAR(sampler.irradiance(Vec3(0.0), n).r(), e0 * std::sqrt(0.5), 1e-6 * e0);
 }
 
 TEST(RenderCaustics, MissingFileOrGridIsAnInputErrorNamingTheFile) {

@@ -49,7 +49,7 @@ std::unique_ptr<CausticLookup> beamGrids(double h, const openvdb::CoordBBox& box
   auto rgb = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
   rgb->setName(grids::kFluenceRgb);
   rgb->setTransform(xform);
-  rgb->denseFill(box, openvdb::Vec3f(float(e * colour.x()), float(e * colour.y()), float(e * colour.z())), true);
+  rgb->denseFill(box, openvdb::Vec3f(float(e * colour.r()), float(e * colour.g()), float(e * colour.b())), true);
   auto flux = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
   flux->setName(grids::kFlux);
   flux->setTransform(xform);

@@ -71,6 +71,11 @@ void expectNear(const Vec3& actual, const Vec3& expected, double tol = kTol) {
   EXPECT_NEAR(actual.y(), expected.y(), tol);
   EXPECT_NEAR(actual.z(), expected.z(), tol);
 }
+void expectNear(const Rgb& actual, const Rgb& expected, double tol = kTol) {
+  EXPECT_NEAR(actual.r(), expected.r(), tol);
+  EXPECT_NEAR(actual.g(), expected.g(), tol);
+  EXPECT_NEAR(actual.b(), expected.b(), tol);
+}
 
 // A fresh folder for OBJ and scene files, removed afterwards.
 class SceneFiles : public ::testing::Test {
@@ -109,16 +114,16 @@ TEST(SceneJson, ValidSceneHasTheGivenValues) {
   EXPECT_EQ(s.lights[0].name, "key");
   expectNear(s.lights[0].position, Vec3(0, 0, 5));
   EXPECT_EQ(s.lights[0].intensity, 100.0);
-  expectNear(s.lights[0].colour, Vec3(1.0));  // default
+  expectNear(s.lights[0].colour, Rgb(1.0));  // default
   EXPECT_EQ(s.lights[1].name, "light1");      // default name
   EXPECT_EQ(s.lights[1].intensity, 0.0);
-  expectNear(s.lights[1].colour, Vec3(1, 0.5, 0));  // "color" synonym
+  expectNear(s.lights[1].colour, Rgb(1, 0.5, 0));  // "color" synonym
 
   ASSERT_EQ(s.materials.size(), 3u);
   EXPECT_EQ(s.materials[0].kind, MaterialKind::Diffuse);
-  expectNear(s.materials[0].albedo, Vec3(0.5, 0.6, 0.7));
+  expectNear(s.materials[0].albedo, Rgb(0.5, 0.6, 0.7));
   EXPECT_EQ(s.materials[1].kind, MaterialKind::Mirror);
-  expectNear(s.materials[1].reflectance, Vec3(0.9));
+  expectNear(s.materials[1].reflectance, Rgb(0.9));
   EXPECT_EQ(s.materials[2].kind, MaterialKind::Dielectric);
   EXPECT_EQ(s.materials[2].ior, 1.33);
 
@@ -150,7 +155,7 @@ TEST(SceneJson, ValidSceneHasTheGivenValues) {
   EXPECT_EQ(s.render.maxEyeDepth, 3);
   EXPECT_EQ(s.render.samplesPerPixel, 4);
   EXPECT_EQ(s.render.exposure, -1.5);
-  expectNear(s.render.background, Vec3(0.1, 0.2, 0.3));
+  expectNear(s.render.background, Rgb(0.1, 0.2, 0.3));
 }
 
 TEST(SceneJson, DefaultsWhenOptionalKeysAreOmitted) {
