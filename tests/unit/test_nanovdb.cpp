@@ -127,8 +127,11 @@ TEST(NanoVdb, QuantizedAndCompressedFilesHoldTheValuesWithinTheirBounds) {
       out.commit();
     }
     const uintmax_t bytes = fs::file_size(path);
-    if (c.values == bake::NanoVdbValues::Float && c.compression == bake::NanoVdbCompression::None) uncompressed = bytes;
-    else if (c.compression != bake::NanoVdbCompression::None) EXPECT_LT(bytes, uncompressed) << c.name;
+    if (c.values == bake::NanoVdbValues::Float && c.compression == bake::NanoVdbCompression::None) {
+      uncompressed = bytes;
+    } else if (c.compression != bake::NanoVdbCompression::None) {
+      EXPECT_LT(bytes, uncompressed) << c.name;
+    }
     const auto fluence = nanovdb::io::readGrid(path, grids::kFluence);
     const double bound = c.values == bake::NanoVdbValues::Float  ? 0.0
                          : c.values == bake::NanoVdbValues::Fp16 ? 1e-5 * peak
