@@ -4,8 +4,11 @@
 
 #include "scene/atomic_write.h"
 #include "scene/errors.h"
+#include "scene/medium.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <utility>
 #include <sstream>
@@ -143,6 +146,55 @@ bool overlap(const Bounds& a, const Bounds& b) {
 
 }  // namespace
 
+namespace {
+
+std::string formatNumber(double v) {
+  std::ostringstream out;
+  out.precision(3);
+  out << v;
+  return out.str();
+}
+
+// Issue 31: the air's medium so dense that every path from a light falls below the tracer's
+// throughput floor (PathTraceSettings::minThroughput) before it reaches a mirror or glass. The
+// optical depth is taken along the straight line from each point or spot light to the nearest
+// point of each specular shape's bounding box, in the band that attenuates least; "" when some
+// light reaches some specular shape through less than the floor's depth (or the air is clear).
+std::string opaqueAirReason(const Scene& scene) {
+  if (scene.sceneMedium < 0) return "";
+  const MediumProperties air = regionMedium(scene, -1);
+  const Rgb sigma = air.extinction();
+  const double leastSigma = std::min({sigma.r(), sigma.g(), sigma.b()});
+  if (!(leastSigma > 0.0)) return "";
+  const double floorDepth = -std::log(PathTraceSettings{}.minThroughput);
+  double least = std::numeric_limits<double>::infinity();
+  std::string which;
+  for (const Light& light : scene.lights) {
+    if (light.isDirectional()) return "";  // a sun's path through the air is not one segment
+    for (size_t s = 0; s < scene.shapes.size(); ++s) {
+      if (!startsBeams(scene, int(s))) continue;
+      const Bounds b = worldBounds(scene.shapes[s]);
+      Vec3 nearest = light.position;
+      for (int a = 0; a < 3; ++a) nearest[a] = std::clamp(nearest[a], b.min[a], b.max[a]);
+      const double length = (nearest - light.position).length();
+      const double depth = length > 0.0 ? leastSigma * air.depth(light.position, (nearest - light.position) / length, length) : 0.0;
+      if (depth < least) {
+        least = depth;
+        which = "light '" + light.name + "' to '" + scene.shapes[s].name + "', " + formatNumber(length) + " scene units";
+      }
+    }
+  }
+  if (!(least > floorDepth)) return "";
+  const Medium& m = scene.media[size_t(scene.sceneMedium)];
+  return "the medium '" + m.name + "' that fills the air is opaque to the lights: the least optical depth from a light "
+         "to a mirror or glass shape is " + formatNumber(least) + " (" + which + "), so every path falls below the "
+         "throughput floor of " + formatNumber(PathTraceSettings{}.minThroughput) + " (optical depth " +
+         formatNumber(floorDepth) + ") before its first specular event; lower the medium's sigma_a and sigma_s " +
+         "(/media) or bring the lights closer";
+}
+
+}  // namespace
+
 std::string emptyGridReason(const Scene& scene, const BakeStats& stats) {
   if (stats.activeVoxels > 0) return "";
   bool specular = false, diffuse = false, interfaces = false;
@@ -163,6 +215,8 @@ std::string emptyGridReason(const Scene& scene, const BakeStats& stats) {
   if (!b.autoBounds && !overlap(b.bounds, scene.geometryBounds()))
     return "bake.bounds " + showBounds(b.bounds) + " do not meet the scene's shapes, which lie in " +
            showBounds(scene.geometryBounds());
+  if (stats.beams == 0)
+    if (const std::string why = opaqueAirReason(scene); !why.empty()) return why;
   if (b.narrowBandVoxels > 0.0 && stats.bandVoxels == 0)
     return std::string(diffuse ? "no diffuse surface lies inside the grid bounds"
                                : "the scene has no diffuse surface to receive the caustics") +

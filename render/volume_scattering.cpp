@@ -254,137 +254,176 @@ Rgb transmittance(const Rgb& sigma, bool grey, double length) {
 
 }  // namespace
 
+// The segment of one directInScattered call: what both kinds of light need.
+struct VolumeScattering::DirectSegment {
+  const Vec3& origin;
+  const Vec3& d;
+  double tEnd;
+  const MediumProperties& medium;
+  const MediumStack* media;
+  bool walk;  // shadow rays through interfaces (issue 32, render/shadow_rays.h)
+  Rgb sigmaT;
+  const Rgb& sigmaS;
+  bool grey;
+  uint64_t& rng;
+  int strata;
+};
+
 Rgb VolumeScattering::directInScattered(const Vec3& origin, const Vec3& d, double length,
                                         const MediumProperties& medium, Thread& thread, const MediumStack* media) const {
   const double tEnd = integrationLength(medium, length);
   if (!(tEnd > 0.0)) return Rgb(0.0);
   // Issue 32: shadow rays through index-matched boundaries (render/shadow_rays.h), from the
   // segment's own region.
-  const bool walk = media && shadows_.active();
   const Rgb sigmaT = medium.extinction();
-  const Rgb& sigmaS = medium.scattering;
-  const bool grey = sigmaT.r() == sigmaT.g() && sigmaT.r() == sigmaT.b();
-  uint64_t& rng = thread.impl_->rng;
-  const int strata = thread.impl_->visibilityStrata;
+  const DirectSegment seg{origin, d, tEnd, medium, media, media && shadows_.active(), sigmaT, medium.scattering,
+                          sigmaT.r() == sigmaT.g() && sigmaT.r() == sigmaT.b(), thread.impl_->rng,
+                          thread.impl_->visibilityStrata};
   Rgb total(0.0);
   for (const Light& light : scene_.lights) {
-    Rgb sum(0.0);
-    if (light.isDirectional()) {
-      // The phase angle is the same all along the segment: the light travels along
-      // light.direction, the scattered light along w_o = -d.
-      const Vec3 toLight = -light.direction;
-      const double phase = henyeyGreenstein(medium.g, toLight.dot(d));
-      // s in [0, 1] is the cumulative of the density sigma exp(-sigma t) / (1 - exp(-sigma tEnd))
-      // on [0, tEnd], sigma the smallest extinction of the scattering bands (that of tEnd), so
-      // that exp(-sigma_t,c t) / density decays in every band (uniform in t when sigma tEnd is
-      // negligible).
-      double sigma = std::numeric_limits<double>::infinity();
-      for (int c = 0; c < 3; ++c)
-        if (sigmaS[c] > 0.0) sigma = std::min(sigma, sigmaT[c]);
-      const double mass = -std::expm1(-sigma * tEnd);  // 1 - exp(-sigma tEnd)
-      const bool uniform = !(sigma * tEnd > 1e-9);
-      auto pointAt = [&](double s) {
-        double t, invPdf;
-        if (uniform) {
-          t = s * tEnd;
-          invPdf = tEnd;
-        } else {
-          t = std::min(tEnd, -std::log1p(-s * mass) / sigma);
-          invPdf = mass / (sigma * std::exp(-sigma * t));
-        }
-        LightPoint p;
-        p.x = origin + d * t;
-        p.toLight = toLight;
-        p.distance = RayTracer::kInfinity;
-        const Rgb toSun = walk ? shadows_.trace(p.x, toLight, RayTracer::kInfinity, *media, true).transmittance
-                               : sunTransmittance(p.x, toLight, medium);
-        p.value = transmittance(sigmaT, grey, t) * toSun * invPdf;
-        return p;
-      };
-      auto visible = [&](const LightPoint& p) {
-        return walk ? !shadows_.trace(p.x, p.toLight, RayTracer::kInfinity, *media).blocked
-                    : !tracer_.occluded(p.x, p.toLight, 0.0, RayTracer::kInfinity);
-      };
-      const Rgb unoccluded = gaussLegendre(pointAt, kUnoccludedStrata);
-      if (unoccluded == Rgb(0.0)) continue;
-      sum = unoccluded * visibleFraction(pointAt, visible, strata, rng) * sigmaS * light.intensityRgb() * phase;
-    } else {
-      // Only where the light reaches (inside a spot's outer cone: spotConeIntervals) are the
-      // Gauss-Legendre nodes and the jittered shadow rays placed; each such interval [t0, t1] is
-      // integrated on its own.
-      const SpotCone cone(light);
-      std::array<TimeInterval, 2> lit;
-      const int litCount = spotConeIntervals(light, origin, d, 0.0, tEnd, lit);
-      // Equiangular sampling (Kulla and Fajardo 2012): Delta the light's foot on the ray's line,
-      // D its distance from the line; t = Delta + D tan(theta), theta = thetaA + s (thetaB -
-      // thetaA); dt / r^2 = dtheta / D cancels the 1 / r^2 of the light's falloff.
-      const Vec3 rel = light.position - origin;
-      const double delta = rel.dot(d);
-      const double eps = tracer_.epsilonAt(light.position);
-      // A ray through the light itself: seen at the tracer's offset distance (finite).
-      const double lineDistance = std::max((rel - d * delta).length(), eps);
-      for (int interval = 0; interval < litCount; ++interval) {
-        const double t0 = lit[size_t(interval)].first, t1 = lit[size_t(interval)].second;
-        const double thetaA = std::atan2(t0 - delta, lineDistance);
-        const double thetaB = std::atan2(t1 - delta, lineDistance);
-        const double span = thetaB - thetaA;
-        if (!(span > 0.0)) continue;
-        auto pointAt = [&](double s) {
-          const double t = std::clamp(delta + lineDistance * std::tan(thetaA + s * span), t0, t1);
-          LightPoint p;
-          p.x = origin + d * t;
-          const Vec3 toLight = light.position - p.x;
-          p.distance = toLight.length();
-          if (!(p.distance > eps)) return p;
-          p.toLight = toLight / p.distance;
-          const double spot = cone.factor(-p.toLight);
-          if (!(spot > 0.0)) return p;  // outside a spot's cone
-          // The light travels along -toLight, the scattered light along -d: cos = toLight . d.
-          const double phase = henyeyGreenstein(medium.g, p.toLight.dot(d));
-          // I spot phase T(t + r) / r^2 dt = I spot phase T(t + r) (span / D) ds; through
-          // interfaces T(t) times the shadow ray's own transmittance.
-          const Rgb tr = walk ? transmittance(sigmaT, grey, t) *
-                                    shadows_.trace(p.x, p.toLight, p.distance - eps, *media, true).transmittance
-                              : transmittance(sigmaT, grey, t + p.distance);
-          p.value = tr * (spot * phase * span / lineDistance);
-          return p;
-        };
-        // The unoccluded integral (gaussLegendre, specialized): the nodes theta_j = theta0 + j w
-        // of each Gauss-Legendre offset follow by rotation (cos, sin), and on the line l . d =
-        // -sin theta, r = D / cos theta.
-        const double w = span / kUnoccludedStrata;
-        const double cw = std::cos(w), sw = std::sin(w);
-        Rgb unoccluded(0.0);
-        // Through interfaces the shadow rays leave the region: the generic rule on pointAt.
-        if (walk) unoccluded = gaussLegendre(pointAt, kUnoccludedStrata);
-        for (const double offset : {0.5 - kGaussNode, 0.5 + kGaussNode}) {
-          if (walk) break;
-          double c = std::cos(thetaA + offset * w), sn = std::sin(thetaA + offset * w);
-          for (int j = 0; j < kUnoccludedStrata; ++j) {
-            if (c > 0.0) {
-              const double t = std::clamp(delta + lineDistance * sn / c, t0, t1);
-              const double r = lineDistance / c;
-              double weight = henyeyGreenstein(medium.g, -sn);
-              if (cone.spot) weight *= cone.factor(normalized(origin + d * t - light.position));
-              if (weight > 0.0) unoccluded += transmittance(sigmaT, grey, t + r) * weight;
-            }
-            const double cNext = c * cw - sn * sw;
-            sn = sn * cw + c * sw;
-            c = cNext;
-          }
-        }
-        if (!walk) unoccluded = unoccluded * (span / (lineDistance * 2.0 * kUnoccludedStrata));
-        if (unoccluded == Rgb(0.0)) continue;
-        auto visible = [&](const LightPoint& p) {
-          return walk ? !shadows_.trace(p.x, p.toLight, p.distance - eps, *media).blocked
-                      : !tracer_.occluded(p.x, p.toLight, 0.0, p.distance - eps);
-        };
-        sum += unoccluded * visibleFraction(pointAt, visible, strata, rng) * sigmaS * light.intensityRgb();
-      }
-    }
+    const Rgb sum = light.isDirectional() ? sunInScattered(light, seg) : localLightInScattered(light, seg);
     total += finiteOrZero(sum, thread.nonFinite_);
   }
   return total;
+}
+
+// A sun: the phase angle is the same all along the segment.
+Rgb VolumeScattering::sunInScattered(const Light& light, const DirectSegment& seg) const {
+  const Vec3& origin = seg.origin;
+  const Vec3& d = seg.d;
+  const double tEnd = seg.tEnd;
+  const MediumProperties& medium = seg.medium;
+  const Rgb& sigmaT = seg.sigmaT;
+  const Rgb& sigmaS = seg.sigmaS;
+  const bool walk = seg.walk, grey = seg.grey;
+  const MediumStack* media = seg.media;
+  uint64_t& rng = seg.rng;
+  const int strata = seg.strata;
+  // The light travels along light.direction, the scattered light along w_o = -d.
+  const Vec3 toLight = -light.direction;
+  const double phase = henyeyGreenstein(medium.g, toLight.dot(d));
+  // s in [0, 1] is the cumulative of the density sigma exp(-sigma t) / (1 - exp(-sigma tEnd))
+  // on [0, tEnd], sigma the smallest extinction of the scattering bands (that of tEnd), so
+  // that exp(-sigma_t,c t) / density decays in every band (uniform in t when sigma tEnd is
+  // negligible).
+  double sigma = std::numeric_limits<double>::infinity();
+  for (int c = 0; c < 3; ++c)
+    if (sigmaS[c] > 0.0) sigma = std::min(sigma, sigmaT[c]);
+  const double mass = -std::expm1(-sigma * tEnd);  // 1 - exp(-sigma tEnd)
+  const bool uniform = !(sigma * tEnd > 1e-9);
+  auto pointAt = [&](double s) {
+    double t, invPdf;
+    if (uniform) {
+      t = s * tEnd;
+      invPdf = tEnd;
+    } else {
+      t = std::min(tEnd, -std::log1p(-s * mass) / sigma);
+      invPdf = mass / (sigma * std::exp(-sigma * t));
+    }
+    LightPoint p;
+    p.x = origin + d * t;
+    p.toLight = toLight;
+    p.distance = RayTracer::kInfinity;
+    const Rgb toSun = walk ? shadows_.trace(p.x, toLight, RayTracer::kInfinity, *media, true).transmittance
+                           : sunTransmittance(p.x, toLight, medium);
+    p.value = transmittance(sigmaT, grey, t) * toSun * invPdf;
+    return p;
+  };
+  auto visible = [&](const LightPoint& p) {
+    return walk ? !shadows_.trace(p.x, p.toLight, RayTracer::kInfinity, *media).blocked
+                : !tracer_.occluded(p.x, p.toLight, 0.0, RayTracer::kInfinity);
+  };
+  const Rgb unoccluded = gaussLegendre(pointAt, kUnoccludedStrata);
+  if (unoccluded == Rgb(0.0)) return Rgb(0.0);
+  return unoccluded * visibleFraction(pointAt, visible, strata, rng) * sigmaS * light.intensityRgb() * phase;
+}
+
+// A point or spot light: equiangular sampling over the parts of the segment the light reaches.
+Rgb VolumeScattering::localLightInScattered(const Light& light, const DirectSegment& seg) const {
+  const Vec3& origin = seg.origin;
+  const Vec3& d = seg.d;
+  const double tEnd = seg.tEnd;
+  const MediumProperties& medium = seg.medium;
+  const Rgb& sigmaT = seg.sigmaT;
+  const Rgb& sigmaS = seg.sigmaS;
+  const bool walk = seg.walk, grey = seg.grey;
+  const MediumStack* media = seg.media;
+  uint64_t& rng = seg.rng;
+  const int strata = seg.strata;
+  Rgb sum(0.0);
+  // Only where the light reaches (inside a spot's outer cone: spotConeIntervals) are the
+  // Gauss-Legendre nodes and the jittered shadow rays placed; each such interval [t0, t1] is
+  // integrated on its own.
+  const SpotCone cone(light);
+  std::array<TimeInterval, 2> lit;
+  const int litCount = spotConeIntervals(light, origin, d, 0.0, tEnd, lit);
+  // Equiangular sampling (Kulla and Fajardo 2012): Delta the light's foot on the ray's line,
+  // D its distance from the line; t = Delta + D tan(theta), theta = thetaA + s (thetaB -
+  // thetaA); dt / r^2 = dtheta / D cancels the 1 / r^2 of the light's falloff.
+  const Vec3 rel = light.position - origin;
+  const double delta = rel.dot(d);
+  const double eps = tracer_.epsilonAt(light.position);
+  // A ray through the light itself: seen at the tracer's offset distance (finite).
+  const double lineDistance = std::max((rel - d * delta).length(), eps);
+  for (int interval = 0; interval < litCount; ++interval) {
+    const double t0 = lit[size_t(interval)].first, t1 = lit[size_t(interval)].second;
+    const double thetaA = std::atan2(t0 - delta, lineDistance);
+    const double thetaB = std::atan2(t1 - delta, lineDistance);
+    const double span = thetaB - thetaA;
+    if (!(span > 0.0)) continue;
+    auto pointAt = [&](double s) {
+      const double t = std::clamp(delta + lineDistance * std::tan(thetaA + s * span), t0, t1);
+      LightPoint p;
+      p.x = origin + d * t;
+      const Vec3 toLight = light.position - p.x;
+      p.distance = toLight.length();
+      if (!(p.distance > eps)) return p;
+      p.toLight = toLight / p.distance;
+      const double spot = cone.factor(-p.toLight);
+      if (!(spot > 0.0)) return p;  // outside a spot's cone
+      // The light travels along -toLight, the scattered light along -d: cos = toLight . d.
+      const double phase = henyeyGreenstein(medium.g, p.toLight.dot(d));
+      // I spot phase T(t + r) / r^2 dt = I spot phase T(t + r) (span / D) ds; through
+      // interfaces T(t) times the shadow ray's own transmittance.
+      const Rgb tr = walk ? transmittance(sigmaT, grey, t) *
+                                shadows_.trace(p.x, p.toLight, p.distance - eps, *media, true).transmittance
+                          : transmittance(sigmaT, grey, t + p.distance);
+      p.value = tr * (spot * phase * span / lineDistance);
+      return p;
+    };
+    // The unoccluded integral (gaussLegendre, specialized): the nodes theta_j = theta0 + j w
+    // of each Gauss-Legendre offset follow by rotation (cos, sin), and on the line l . d =
+    // -sin theta, r = D / cos theta.
+    const double w = span / kUnoccludedStrata;
+    const double cw = std::cos(w), sw = std::sin(w);
+    Rgb unoccluded(0.0);
+    // Through interfaces the shadow rays leave the region: the generic rule on pointAt.
+    if (walk) unoccluded = gaussLegendre(pointAt, kUnoccludedStrata);
+    for (const double offset : {0.5 - kGaussNode, 0.5 + kGaussNode}) {
+      if (walk) break;
+      double c = std::cos(thetaA + offset * w), sn = std::sin(thetaA + offset * w);
+      for (int j = 0; j < kUnoccludedStrata; ++j) {
+        if (c > 0.0) {
+          const double t = std::clamp(delta + lineDistance * sn / c, t0, t1);
+          const double r = lineDistance / c;
+          double weight = henyeyGreenstein(medium.g, -sn);
+          if (cone.spot) weight *= cone.factor(normalized(origin + d * t - light.position));
+          if (weight > 0.0) unoccluded += transmittance(sigmaT, grey, t + r) * weight;
+        }
+        const double cNext = c * cw - sn * sw;
+        sn = sn * cw + c * sw;
+        c = cNext;
+      }
+    }
+    if (!walk) unoccluded = unoccluded * (span / (lineDistance * 2.0 * kUnoccludedStrata));
+    if (unoccluded == Rgb(0.0)) continue;
+    auto visible = [&](const LightPoint& p) {
+      return walk ? !shadows_.trace(p.x, p.toLight, p.distance - eps, *media).blocked
+                  : !tracer_.occluded(p.x, p.toLight, 0.0, p.distance - eps);
+    };
+    sum += unoccluded * visibleFraction(pointAt, visible, strata, rng) * sigmaS * light.intensityRgb();
+  }
+  return sum;
 }
 
 Rgb VolumeScattering::bakedInScattered(const Vec3& origin, const Vec3& d, double length,

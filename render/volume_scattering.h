@@ -199,6 +199,10 @@ class VolumeScattering {
   static double integrationLength(const MediumProperties& medium, double length);
 
  private:
+  struct DirectSegment;  // one directInScattered segment and its medium
+  Rgb sunInScattered(const Light& light, const DirectSegment& segment) const;
+  Rgb localLightInScattered(const Light& light, const DirectSegment& segment) const;
+
   struct Grid;  // the master VolumeRayIntersector (null without data)
   const Scene& scene_;
   const RayTracer& tracer_;

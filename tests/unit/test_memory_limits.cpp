@@ -302,5 +302,25 @@ TEST(EmptyBake, SaysWhyTheGridIsEmpty) {
   EXPECT_CONTAINS(bake::emptyGridReason(noSpecular, result.stats), "no mirror or dielectric shape");
 }
 
+// Issue 31: fog so dense that no path reaches the glass is named as the reason (it was blamed on
+// the receivers). The light is 1.5 units above the ball's box: at sigma_t = 250 the optical depth is
+// 375, far past the throughput floor 1e-6 (13.8); at sigma_t = 0.15 (depth 0.23) the fog bakes.
+TEST(EmptyBake, OpaqueFogIsTheReasonNotTheReceivers) {
+  auto fog = [&](const std::string& sigmaA, const std::string& sigmaS) {
+    std::string text = edited(kSceneText, "\"version\": 1,", "\"version\": 2, \"media\": [{\"name\": \"murk\", \"sigma_a\": " +
+                                                                  sigmaA + ", \"sigma_s\": " + sigmaS + "}], \"medium\": \"murk\",");
+    return parseScene(text, "fog.json");
+  };
+  const Scene opaque = fog("50", "200");
+  const auto dark = test::bakeQuietly(opaque);
+  EXPECT_EQ(dark.stats.activeVoxels, 0u);
+  const std::string why = bake::emptyGridReason(opaque, dark.stats);
+  EXPECT_CONTAINS(why, "the medium 'murk' that fills the air is opaque to the lights");
+  EXPECT_CONTAINS(why, "optical depth from a light to a mirror or glass shape is 375 (light 'key' to 'ball', 1.5 scene units)");
+  EXPECT_EQ(why.find("diffuse"), std::string::npos) << why;
+  const Scene thin = fog("0.03", "0.12");
+  EXPECT_GT(test::bakeQuietly(thin).stats.activeVoxels, 0u);
+}
+
 }  // namespace
 }  // namespace caustic
