@@ -144,10 +144,6 @@ bool overlap(const Bounds& a, const Bounds& b) {
   return true;
 }
 
-}  // namespace
-
-namespace {
-
 std::string formatNumber(double v) {
   std::ostringstream out;
   out.precision(3);

@@ -220,10 +220,11 @@ TEST(Lightmap, ReceiversAreChecked) {
   EXPECT_NO_THROW(bake::LightmapTargets(big, {{"floor", "x.exr", 2048, 2048}}));
 }
 
-// Issue 30: --lightmap takes the names a Blender user sees. A mesh placed by two named nodes (two
-// objects sharing one mesh): its MESH/PRIMITIVE name is ambiguous and the error lists both forms;
-// each object's name alone, or OBJECT/PRIMITIVE, names one shape; an unknown name lists both forms.
-TEST(Lightmap, ReceiversAreNamedByObjectOrByMeshAndPrimitive) {
+// A glTF of one UV-mapped quad, mesh `meshName` (4 positions on glTF's y = 0 plane, 4 UVs of
+// accessor type `uvType`, 6 indices), placed by the `count` node objects `meshNodes` (JSON text),
+// with a point light on the node after them.
+std::string uvQuadGltf(const std::string& meshNodes, int count, const std::string& meshName,
+                       const std::string& uvType = "VEC2") {
   std::string bytes;
   const float pos[12] = {0, 0, 0, 2, 0, 0, 2, 0, -1, 0, 0, -1};
   const float uv[8] = {0.1f, 0.9f, 0.6f, 0.9f, 0.6f, 0.4f, 0.1f, 0.4f};
@@ -231,18 +232,27 @@ TEST(Lightmap, ReceiversAreNamedByObjectOrByMeshAndPrimitive) {
   bytes.append(reinterpret_cast<const char*>(pos), sizeof pos);
   bytes.append(reinterpret_cast<const char*>(uv), sizeof uv);
   bytes.append(reinterpret_cast<const char*>(idx), sizeof idx);
-  const std::string json = std::string(R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0, 1, 2]}],
-      "nodes": [{"mesh": 0, "name": "FloorA"}, {"mesh": 0, "name": "FloorB", "translation": [0, 0, 3]},
-                {"translation": [1, 2, 0], "extensions": {"KHR_lights_punctual": {"light": 0}}}],
+  std::string sceneNodes;
+  for (int n = 0; n <= count; ++n) sceneNodes += (n ? ", " : "") + std::to_string(n);
+  return std::string(R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [)") + sceneNodes + R"(]}],
+      "nodes": [)" + meshNodes + R"(, {"translation": [1, 2, 0], "extensions": {"KHR_lights_punctual": {"light": 0}}}],
       "extensionsUsed": ["KHR_lights_punctual"],
       "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 683}]}},
-      "meshes": [{"name": "Plane", "primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2}]}],
-      "buffers": [{"byteLength": 92, "uri": )") + test::dataUri(bytes) + R"(}],
+      "meshes": [{"name": ")" + meshName + R"(", "primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2}]}],
+      "buffers": [{"byteLength": 92, "uri": )" + test::dataUri(bytes) + R"(}],
       "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 48}, {"buffer": 0, "byteOffset": 48, "byteLength": 32},
                       {"buffer": 0, "byteOffset": 80, "byteLength": 12}],
       "accessors": [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3"},
-                    {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
+                    {"bufferView": 1, "componentType": 5126, "count": 4, "type": ")" + uvType + R"("},
                     {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}]})";
+}
+
+// Issue 30: --lightmap takes the names a Blender user sees. A mesh placed by two named nodes (two
+// objects sharing one mesh): its MESH/PRIMITIVE name is ambiguous and the error lists both forms;
+// each object's name alone, or OBJECT/PRIMITIVE, names one shape; an unknown name lists both forms.
+TEST(Lightmap, ReceiversAreNamedByObjectOrByMeshAndPrimitive) {
+  const std::string json = uvQuadGltf(
+      R"({"mesh": 0, "name": "FloorA"}, {"mesh": 0, "name": "FloorB", "translation": [0, 0, 3]})", 2, "Plane");
   const Scene scene = parseGltfScene(json, "objects.gltf");
   ASSERT_EQ(scene.shapes.size(), 2u);
   EXPECT_EQ(scene.shapes[0].name, "Plane/0");
@@ -270,26 +280,7 @@ TEST(Lightmap, ReceiversAreNamedByObjectOrByMeshAndPrimitive) {
 // v flipped, quads (a, b); surfaceUv interpolates them.
 TEST(LightmapUvs, GltfObjAndQuadsCarryTheirTextureCoordinates) {
   // One quad (4 positions, 4 UVs, 6 indices) on the glTF's y = 0 plane.
-  std::string bytes;
-  const float pos[12] = {0, 0, 0, 2, 0, 0, 2, 0, -1, 0, 0, -1};
-  const float uv[8] = {0.1f, 0.9f, 0.6f, 0.9f, 0.6f, 0.4f, 0.1f, 0.4f};
-  const uint16_t idx[6] = {0, 1, 2, 0, 2, 3};
-  bytes.append(reinterpret_cast<const char*>(pos), sizeof pos);
-  bytes.append(reinterpret_cast<const char*>(uv), sizeof uv);
-  bytes.append(reinterpret_cast<const char*>(idx), sizeof idx);
-  auto gltf = [&](const std::string& uvAccessorType) {
-    return std::string(R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0, 1]}],
-      "nodes": [{"mesh": 0}, {"translation": [1, 2, 0], "extensions": {"KHR_lights_punctual": {"light": 0}}}],
-      "extensionsUsed": ["KHR_lights_punctual"],
-      "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 683}]}},
-      "meshes": [{"name": "Floor", "primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2}]}],
-      "buffers": [{"byteLength": 92, "uri": )") + test::dataUri(bytes) + R"(}],
-      "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 48}, {"buffer": 0, "byteOffset": 48, "byteLength": 32},
-                      {"buffer": 0, "byteOffset": 80, "byteLength": 12}],
-      "accessors": [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3"},
-                    {"bufferView": 1, "componentType": 5126, "count": 4, "type": ")" + uvAccessorType + R"("},
-                    {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}]})";
-  };
+  auto gltf = [&](const std::string& uvAccessorType) { return uvQuadGltf(R"({"mesh": 0})", 1, "Floor", uvAccessorType); };
   const Scene scene = parseGltfScene(gltf("VEC2"), "uv.gltf");
   ASSERT_EQ(scene.shapes.size(), 1u);
   const Shape& floor = scene.shapes[0];
