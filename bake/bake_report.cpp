@@ -21,6 +21,7 @@ nlohmann::json statsToJson(const BakeStats& s) {
   j["vertex_rays"] = s.vertexRays;
   j["tile_rays"] = s.tileRays;
   j["edge_rays"] = s.edgeRays;
+  j["quadrature_rays"] = s.quadratureRays;
   j["faces"] = s.faces;
   j["beams"] = s.beams;
   j["coarse_beams"] = s.coarseBeams;
@@ -98,6 +99,7 @@ std::string formatSummary(const BakeStats& s, uint64_t fileBytes) {
     out += buf;
   }
   if (s.edgeRays) out += "edge refinement: " + std::to_string(s.edgeRays) + " extra rays\n";
+  if (s.quadratureRays) out += "beam power integration: " + std::to_string(s.quadratureRays) + " extra rays\n";
   if (s.coarseBeams)
     out += "weak branches: " + std::to_string(s.coarseBeams) + " of the beams over " +
            std::to_string(s.coarseTriangles) + " coarse light-image triangles\n";

@@ -132,6 +132,7 @@ void recordStats(const BeamTally& tally, const VolumeSink& volume, const TrackLe
   stats.sections = tally.sections;
   stats.weakMediaSections = volume.weakMediaSections();
   stats.edgeRays = tally.edgeRays;
+  stats.quadratureRays = tally.quadratureRays;
   stats.cutBeams = tally.cutBeams;
   stats.cutPowerW = tally.cutPower;
   stats.voxelSamples = volume.counters().voxelSamples;
@@ -214,7 +215,8 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
                            settings.boundaryBisections,
                            cutoff,
                            sink,
-                           dispersion.empty() ? nullptr : &dispersion[light]};
+                           dispersion.empty() ? nullptr : &dispersion[light],
+                           options.powerQuadrature};
   };
   BeamTally tally;
   tally.incoherentPerLight.assign(scene.lights.size(), 0.0);

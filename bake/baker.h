@@ -3,6 +3,7 @@
 #pragma once
 #include "light_image_picture.h"
 #include "lightmap.h"
+#include "throughput_quadrature.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene.h"
 
@@ -20,12 +21,16 @@ struct BakeOptions {
   bool keepLightImagePictures = false;  // keep what --light-image shows (BakeResult::lightImagePictures)
   bool modelErrorGrid = false;    // also bake the flux-model error estimate (grids::kFluxModelError)
   std::vector<LightmapRequest> lightmaps;  // also compute these receivers' lightmaps (lightmap.h)
+  // Beam power by integration (throughput_quadrature.h); maxDepth 0: the corners' mean, as the
+  // baker did before issue 28.
+  ThroughputQuadratureSettings powerQuadrature;
 };
 
 struct BakeStats {
   uint64_t vertexRays = 0;     // light-image vertices (lattice directions; their rays are traced while refining)
   uint64_t tileRays = 0;       // the vertex rays traced again per tile (adaptive_light_image.h, pass 2)
   uint64_t edgeRays = 0;       // extra rays of edge refinement (bake.edge_refine_levels)
+  uint64_t quadratureRays = 0;  // rays integrating beam power where the throughput varies (throughput_quadrature.h)
   uint64_t beams = 0;          // beams rasterized: one per object path and light-image triangle, where
                                // merged edge refinement and weak-branch fans count one for the triangle they cover
   uint64_t coarseBeams = 0;    // of those, weak-branch beams over coarse fans (bake.weak_branch_throughput)

@@ -450,7 +450,7 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
 // beam, not one per leaf). Returns the sections coherent over the whole triangle; the caller
 // rasterizes them.
 MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
-                              const BranchFilter& filter, BeamTally& tally) {
+                           const BranchFilter& filter, double imageMeasure, BeamTally& tally) {
   const double solidAngle = ctx.emitter.measure(v[0].coordinate, v[1].coordinate, v[2].coordinate);
   const double iOmegaMean = meanComponent(ctx.intensity * solidAngle);
   // The power of a path's throughput t over the triangle (W). In dispersive scenes per channel
@@ -488,7 +488,7 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
     const size_t n = split.children.size();
     std::vector<MergedBeams> below(n);
     for (size_t c = 0; c < n; ++c)
-      below[c] = refineTriangle(split.children[c], ctx, split.levels[c], filter, tally);
+      below[c] = refineTriangle(split.children[c], ctx, split.levels[c], filter, imageMeasure, tally);
     auto has = [](const std::vector<std::vector<uint32_t>>& list, const std::vector<uint32_t>& q) {
       return std::find(list.begin(), list.end(), q) != list.end();
     };
@@ -528,6 +528,8 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
   tally.incoherentPower += incoherentW;
   tally.incoherentPerLight[ctx.light] += incoherentW;
 
+  std::vector<size_t> integrated;  // the sections whose power is integrated, and their prefixes
+  std::vector<SectionPrefix> integratedPrefixes;
   // A leaf. The paths of one ray form a tree: paths that share an object-path prefix share its
   // sections (the chord inside a glass sphere is the prefix of both the refract-out and the
   // reflect-inside paths); each section is listed once.
@@ -557,9 +559,22 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
       std::vector<uint32_t> prefix(a.objectPath.begin(), a.objectPath.begin() + k + 1);
       if (findSection(merged.sections, prefix)) continue;
       const Rgb scale = filter.coarse ? filter.scale(prefix) : Rgb(1.0);
+      if (!filter.coarse && ctx.quadrature.maxDepth > 0 &&
+          needsIntegration({a.nodes[k].throughput, b->nodes[k].throughput, c->nodes[k].throughput},
+                           solidAngle / imageMeasure, ctx.quadrature)) {
+        integrated.push_back(merged.sections.size());
+        integratedPrefixes.push_back(prefix);
+      }
       merged.sections.push_back({std::move(prefix), (a.nodes[k].throughput + b->nodes[k].throughput + c->nodes[k].throughput) *
                                                (solidAngle / 3.0) * scale});
     }
+  }
+  // Beam power by integration where the throughput varies across the triangle
+  // (throughput_quadrature.h): the sections keep their rays, and carry I * integral of T.
+  if (!integrated.empty()) {
+    const std::vector<Rgb> power = integrateThroughput(v, integratedPrefixes, imageMeasure, ctx.emitter, ctx.tracer,
+                                                       ctx.trace, ctx.quadrature, tally.quadratureRays);
+    for (size_t n = 0; n < integrated.size(); ++n) merged.sections[integrated[n]].power = power[n];
   }
   if (incoherentThroughput > 0.0 && edgeLevels != kSliver)
     depositIncoherentRays(v, merged.sections, ctx, filter, solidAngle, tally);
@@ -574,7 +589,8 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
 // Rasterizes every beam of one light-image triangle (refineTriangle).
 void rasterizeTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext& ctx, int edgeLevels,
                        const BranchFilter& filter, BeamTally& tally) {
-  const MergedBeams merged = refineTriangle(v, ctx, edgeLevels, filter, tally);
+  const double imageMeasure = ctx.emitter.measure(v[0].coordinate, v[1].coordinate, v[2].coordinate);
+  const MergedBeams merged = refineTriangle(v, ctx, edgeLevels, filter, imageMeasure, tally);
   if (!ctx.dispersion) {  // no dispersion: section by section, as always
     for (const MergedSection& m : merged.sections) rasterizeMergedSection(v, m, ctx, tally);
   } else {

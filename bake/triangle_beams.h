@@ -8,6 +8,7 @@
 #include "section_raster.h"
 #include "section_sink.h"
 #include "spectral_response.h"
+#include "throughput_quadrature.h"
 
 #include "scene/medium.h"
 #include "scene/ray_tracer.h"
@@ -26,6 +27,7 @@ struct BeamTally {
   double lostPower = 0.0;  // of the incoherent power, the slivers' (not deposited, kSliver)
   std::vector<double> incoherentPerLight;
   uint64_t triangles = 0, coarseTriangles = 0, tileRays = 0;  // of the light-image tiles
+  uint64_t quadratureRays = 0;  // rays of the throughput quadrature (throughput_quadrature.h)
 
   void add(const BeamTally& o) {
     beams += o.beams;
@@ -41,6 +43,7 @@ struct BeamTally {
     triangles += o.triangles;
     coarseTriangles += o.coarseTriangles;
     tileRays += o.tileRays;
+    quadratureRays += o.quadratureRays;
   }
 };
 
@@ -91,6 +94,8 @@ struct TriangleContext {
   double cutoffFluxDensity = 0.0;  // W/m^2; sections past where the beam stays fainter are cut (0: off)
   SectionSink& sink;  // every section and incoherent ray segment (section_sink.h)
   const DispersionContext* dispersion = nullptr;  // null in scenes without dispersion
+  // Beam power by integration over the leaf triangles (maxDepth 0: the corners' mean).
+  ThroughputQuadratureSettings quadrature;
 };
 
 // Hands every beam section of light-image triangle v to ctx.sink: its coherent object paths, with

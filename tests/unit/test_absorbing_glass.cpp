@@ -17,13 +17,17 @@
 // the beams): within 0.5% (the issue's). A clear-glass twin must differ by the absorption (the
 // blue band loses most), so a baker that ignored it fails.
 //
-// What limits it is not the absorption but the outer reflection near the sphere's silhouette,
-// where the Fresnel reflectance climbs to 1 within a sliver of the light image: a beam carries the
-// mean of its corners' throughputs, above the average of that convex rise. Measured on this scene
-// with the glass black (colour 1e-6: the reflection alone, 0.0898 W by quadrature), the baked
-// reflection is 5.7%, 2.2% and 0.9% high at 32 + 4, 5 and 6 levels (first order in the cell
-// size). Hence 32 + 6 levels here, and colours (0.9, 0.7, 0.5) over 0.5 m so that the
-// reflection's 0.9% stays below 0.5% of every band's total (0.53 W in the darkest band).
+// What limited it was not the absorption but the outer reflection near the sphere's silhouette,
+// where the Fresnel reflectance climbs to 1 within a sliver of the light image: a beam that
+// carried the mean of its corners' throughputs was above the average of that convex rise.
+// AbsorbingGlass.BlackGlassReflectionIsTheQuadratureOfFresnel holds the reflection alone (the
+// glass black: colour 1e-6 over 0.5 m, sigma 27.6 per metre, so what enters is gone within 0.2 m):
+// 0.089787 W by quadrature; with the corners' mean the bake was 5.7%, 2.2% and 0.9% high at
+// 32 + 4, 5 and 6 levels (first order in the cell size); with beam power by integration
+// (bake/throughput_quadrature.h, issue 28) 0.17%, 0.10% and 0.07%. The issue's bound is 0.5%
+// at 32 + 4; the test also holds that the corners' mean is more than 3% high there, so it sees
+// what the integration fixes. The absorbing and clear bakes run at 32 + 4 too (they needed 32 + 6
+// with the corners' mean): measured +0.05%, +0.08%, +0.14% per band (absorbing).
 #include "bake/baker.h"
 #include "scene/optics.h"
 #include "scene/ray_tracer.h"
@@ -45,9 +49,9 @@ using Json = nlohmann::json;
 constexpr double kR = 0.5, kCentreZ = 0.9, kLightZ = 3.0, kIor = 1.5, kDistance = 0.5, kFloorRadius = 3.0, kI = 10.0;
 const Rgb kColour(0.9, 0.7, 0.5);
 
-Scene scene(bool absorbing) {
+Scene scene(bool absorbing, const Rgb& colour = kColour, int maxLevel = 4) {
   Json glass = {{"name", "glass"}, {"type", "dielectric"}, {"ior", kIor}};
-  if (absorbing) glass["attenuation_colour"] = {kColour.r(), kColour.g(), kColour.b()}, glass["attenuation_distance"] = kDistance;
+  if (absorbing) glass["attenuation_colour"] = {colour.r(), colour.g(), colour.b()}, glass["attenuation_distance"] = kDistance;
   const Json j = {
       {"version", 1},
       {"lights", Json::array({{{"position", {0, 0, kLightZ}}, {"intensity", kI}}})},
@@ -55,7 +59,7 @@ Scene scene(bool absorbing) {
       {"shapes", Json::array({{{"name", "floor"}, {"type", "disk"}, {"center", {0, 0, 0}}, {"normal", {0, 0, 1}}, {"radius", kFloorRadius}, {"material", "floor"}},
                               {{"name", "sphere"}, {"type", "sphere"}, {"center", {0, 0, kCentreZ}}, {"radius", kR}, {"material", "glass"}}})},
       {"camera", {{"eye", {0, -5, 2}}, {"look_at", {0, 0, 0}}, {"fov_y_degrees", 40}, {"width", 64}, {"height", 48}}},
-      {"bake", {{"voxel_size", 0.02}, {"light_image_resolution", 32}, {"light_image_max_level", 6}, {"max_specular_events", 2}}}};
+      {"bake", {{"voxel_size", 0.02}, {"light_image_resolution", 32}, {"light_image_max_level", maxLevel}, {"max_specular_events", 2}}}};
   return parseScene(j.dump(), absorbing ? "absorbing.json" : "clear.json");
 }
 
@@ -73,8 +77,8 @@ double exitDistance(const Vec3& o, const Vec3& d) {
   return -b + std::sqrt(std::max(0.0, b * b - c));
 }
 
-Rgb quadratureFloorPower(bool absorbing) {
-  const Rgb sigma = absorbing ? Rgb(-std::log(kColour.r()), -std::log(kColour.g()), -std::log(kColour.b())) / kDistance : Rgb(0.0);
+Rgb quadratureFloorPower(bool absorbing, const Rgb& colour = kColour) {
+  const Rgb sigma = absorbing ? Rgb(-std::log(colour.r()), -std::log(colour.g()), -std::log(colour.b())) / kDistance : Rgb(0.0);
   const double distance = kLightZ - kCentreZ, alphaMax = std::asin(kR / distance);
   const int n = 20000;
   const Vec3 light(0, 0, kLightZ), centre(0, 0, kCentreZ);
@@ -106,10 +110,11 @@ Rgb quadratureFloorPower(bool absorbing) {
   return power;
 }
 
-Rgb bakedFloorPower(const Scene& s) {
+Rgb bakedFloorPower(const Scene& s, int quadratureDepth = bake::ThroughputQuadratureSettings{}.maxDepth) {
   const RayTracer tracer(s);
   bake::BakeOptions options;
   options.quiet = true;
+  options.powerQuadrature.maxDepth = quadratureDepth;
   options.lightmaps.push_back({"floor", "unused.exr", 128, 128});
   const bake::BakeResult result = bake::bakeCaustics(s, tracer, options);
   Rgb sum(0.0);
@@ -127,6 +132,17 @@ TEST(AbsorbingGlass, FloorPowerIsTheQuadratureOfFresnelAndBeerLambert) {
   const Rgb clear = bakedFloorPower(scene(false)), clearExpected = quadratureFloorPower(false);
   for (int c = 0; c < 3; ++c) EXPECT_NEAR(clear[c], clearExpected[c], 5e-3 * clearExpected[c]) << "clear, band " << c;
   EXPECT_LT(expected.b(), 0.5 * clearExpected.b());  // the blue band loses most of its power
+}
+
+TEST(AbsorbingGlass, BlackGlassReflectionIsTheQuadratureOfFresnel) {
+  const Rgb black(1e-6, 1e-6, 1e-6);
+  const Scene s = scene(true, black, 4);
+  const double expected = meanComponent(quadratureFloorPower(true, black));
+  EXPECT_NEAR(expected, 0.089787, 1e-5);  // the reflection alone (the transmitted part is < 1e-9 W)
+  const double integrated = meanComponent(bakedFloorPower(s));
+  EXPECT_NEAR(integrated, expected, 5e-3 * expected);
+  const double cornerMean = meanComponent(bakedFloorPower(s, 0));
+  EXPECT_GT(cornerMean, 1.03 * expected);
 }
 
 TEST(AbsorbingGlass, SceneKeysAreChecked) {
