@@ -52,8 +52,9 @@ void BakeCommandLine::addOptions(CLI::App& app) {
                  "with that codec)")
       ->check(CLI::IsMember({"none", "zip", "blosc"}));
   app.add_option("--settings", overrides.settingsPath,
-                 "bake settings file: a JSON object with the keys of a scene's \"bake\" object (docs/scene-format.md); "
-                 "replaces the scene's (a glTF scene's default from its size)");
+                 "bake settings file: a JSON object with any of the keys of a scene's \"bake\" object "
+                 "(docs/scene-format.md); each key given replaces the scene's setting (a glTF scene's default), "
+                 "the others stay; the options below override it in turn");
   app.add_option("--voxel-size", overrides.voxelSize,
                  "voxel size in scene units (overrides the scene's, the settings file's or the glTF default: "
                  "the largest extent of the geometry / 256)")

@@ -39,7 +39,8 @@ struct BakeCommandLine {
   // .png). Returns every output the run will write, for checkOutputPaths. Throws InputError.
   std::vector<PlannedOutput> validate();
 
-  // The command line's settings over the scene's (after --settings and --voxel-size).
+  // The command line's settings over the scene's, called after applyBakeOverrides (--settings,
+  // --voxel-size): scene's bake < settings file < these options.
   void applyTo(Scene& scene) const;
 };
 

@@ -23,6 +23,14 @@ std::string lowerExtension(const std::string& path) {
   return ext;
 }
 
+// The same grid region: automatic in both, or the same explicit bounds.
+bool sameRegion(const BakeSettings& a, const BakeSettings& b) {
+  if (a.autoBounds || b.autoBounds) return a.autoBounds == b.autoBounds;
+  for (int i = 0; i < 3; ++i)
+    if (a.bounds.min[i] != b.bounds.min[i] || a.bounds.max[i] != b.bounds.max[i]) return false;
+  return true;
+}
+
 }  // namespace
 
 bool isGltfPath(const std::string& path) {
@@ -42,10 +50,18 @@ void applyBakeOverrides(Scene& scene, const BakeOverrides& overrides) {
   FileLoc where;
   std::string what;  // what the place holds, when it is not the voxel size's own key
   if (!overrides.settingsPath.empty()) {
-    scene.bake = loadBakeSettings(overrides.settingsPath);
+    const BakeSettings before = scene.bake;
+    scene.bake = loadBakeSettings(overrides.settingsPath, before);
     scene.inputFiles.push_back(overrides.settingsPath);
     scene.bakeSettingsFromScene = false;
-    where = FileLoc{overrides.settingsPath, "/voxel_size"};
+    // The index range below depends on the voxel size and the bounds: the file is the place only
+    // where it changed one of them (else the scene's own settings, already checked, or a glTF
+    // scene's derived voxel size are).
+    const BakeSettings& after = scene.bake;
+    if (after.voxelSize != before.voxelSize)
+      where = FileLoc{overrides.settingsPath, "/voxel_size"};
+    else if (!sameRegion(after, before))
+      where = FileLoc{overrides.settingsPath, "/bounds"};
   }
   if (overrides.voxelSize != 0.0) {
     if (!(overrides.voxelSize >= kMinVoxelSize) || !std::isfinite(overrides.voxelSize))

@@ -14,9 +14,11 @@ bool isGltfPath(const std::string& path);
 // Loads the scene; warnings about ignored glTF features go to stderr as "PROGRAM: warning: ...".
 Scene loadSceneFile(const std::string& path, const char* program);
 
-// Bake settings given on caustic-bake's command line: a settings file (a JSON object with the keys
-// of a scene's "bake" object, docs/scene-format.md) replaces the scene's bake settings, then a
-// voxel size (> 0) replaces theirs. Either clears Scene::bakeSettingsFromScene.
+// Bake settings given on caustic-bake's command line: a settings file (a JSON object with any of
+// the keys of a scene's "bake" object, docs/scene-format.md) replaces the keys it gives, over the
+// scene's bake settings (a glTF scene's defaults), then a voxel size (> 0) replaces theirs. Either
+// clears Scene::bakeSettingsFromScene. The other options of caustic-bake (--tolerance, ...) apply
+// after these (bake/bake_command_line.h: BakeCommandLine::applyTo).
 struct BakeOverrides {
   std::string settingsPath;
   double voxelSize = 0.0;  // 0: not given

@@ -992,13 +992,20 @@ Camera parseCamera(const Value& v) {
   return c;
 }
 
-BakeSettings parseBake(const Value& v) {
+// The bake settings of `v` over `base`: each key given replaces base's value. In a scene's own
+// "bake" object (`overlay` false) voxel_size, light_image_resolution and max_specular_events are
+// required; a settings file (`overlay` true) may give any keys, the rest stay base's. The checks
+// that tie two keys together (light_image_resolution and light_image_max_level, min_nm and max_nm)
+// are made on the merged values and name a key the file gives.
+BakeSettings parseBake(const Value& v, const BakeSettings& base, bool overlay) {
   v.object("the bake settings", {"bounds", "voxel_size", "light_image_resolution", "light_image_max_level",
                                  "refine_angle_degrees", "refine_flux_ratio", "refine_flux_variation", "max_beam_width_voxels", "min_beam_width_voxels",
                                  "edge_refine_levels", "boundary_bisections", "refine_path_throughput", "flux_cutoff", "flux_model", "tolerance", "weak_branch_throughput", "weak_media_coarsening",
                                  "max_specular_events", "receiver_extension_voxels", "narrow_band_voxels",
                                  "memory_limit_gib", "wavelengths", "store_direct_light_in_media"});
-  BakeSettings b;
+  BakeSettings b = base;
+  // A required key of the scene's bake object; in a settings file, only when given.
+  auto given = [&](const char* key) { return !overlay || v[key].present(); };
   if (const Value bounds = v["bounds"]; bounds.present()) {
     const std::string what = "\"auto\" or an object {\"min\": [x, y, z], \"max\": [x, y, z]}";
     if (bounds.json().is_string()) {
@@ -1016,15 +1023,23 @@ BakeSettings parseBake(const Value& v) {
       b.autoBounds = false;
     }
   }
-  b.voxelSize = v["voxel_size"].number("a number > 0 (world units)", positive);
-  if (b.voxelSize < kMinVoxelSize)
-    v["voxel_size"].expected("a number >= 1.5e-05 (world units; OpenVDB's grid transform needs voxel_size^3 >= 3e-15)");
-  b.lightImageResolution = v["light_image_resolution"].integer(1, kMaxLightImageResolution);
-  if (v["light_image_max_level"].present()) {
-    b.lightImageMaxLevel = v["light_image_max_level"].integer(0, 20);
-    if ((int64_t(b.lightImageResolution) << b.lightImageMaxLevel) > (int64_t(1) << 20))
+  if (given("voxel_size")) {
+    b.voxelSize = v["voxel_size"].number("a number > 0 (world units)", positive);
+    if (b.voxelSize < kMinVoxelSize)
+      v["voxel_size"].expected("a number >= 1.5e-05 (world units; OpenVDB's grid transform needs voxel_size^3 >= 3e-15)");
+  }
+  if (given("light_image_resolution"))
+    b.lightImageResolution = v["light_image_resolution"].integer(1, kMaxLightImageResolution);
+  if (v["light_image_max_level"].present()) b.lightImageMaxLevel = v["light_image_max_level"].integer(0, 20);
+  if ((int64_t(b.lightImageResolution) << b.lightImageMaxLevel) > (int64_t(1) << 20)) {
+    if (v["light_image_max_level"].present())
       v["light_image_max_level"].expected("a level with light_image_resolution * 2^level <= 2^20",
                                           std::to_string(b.lightImageMaxLevel));
+    // Only in a settings file: the resolution it gives, with the level it leaves as it was.
+    v["light_image_resolution"].expected("a resolution with light_image_resolution * 2^light_image_max_level <= 2^20 "
+                                         "(light_image_max_level " + std::to_string(b.lightImageMaxLevel) +
+                                             ", not given here)",
+                                         std::to_string(b.lightImageResolution));
   }
   if (v["refine_angle_degrees"].present()) {
     b.refineAngleDegrees = v["refine_angle_degrees"].number("a number > 0 (degrees)", positive);
@@ -1069,7 +1084,7 @@ BakeSettings parseBake(const Value& v) {
         [](double x) { return x >= 0.0 && x < 1.0; });
   }
   if (v["weak_media_coarsening"].present()) b.weakMediaCoarsening = v["weak_media_coarsening"].integer(1, 8);
-  b.maxSpecularEvents = v["max_specular_events"].integer(0, kMaxSpecularEvents);
+  if (given("max_specular_events")) b.maxSpecularEvents = v["max_specular_events"].integer(0, kMaxSpecularEvents);
   if (v["receiver_extension_voxels"].present()) {
     b.receiverExtension = v["receiver_extension_voxels"].number("a number >= 0 (voxels)", nonNegative);
     if (b.receiverExtension > kMaxVoxelsSetting) v["receiver_extension_voxels"].expected("a number in [0, 1e6] (voxels)");
@@ -1098,6 +1113,9 @@ BakeSettings parseBake(const Value& v) {
     auto visible = [](double x) { return x >= 360.0 && x <= 830.0; };
     if (w["min_nm"].present()) b.wavelengthMinNm = w["min_nm"].number("a wavelength in [360, 830] (nm)", visible);
     if (w["max_nm"].present()) b.wavelengthMaxNm = w["max_nm"].number("a wavelength in [360, 830] (nm)", visible);
+    if (!(b.wavelengthMaxNm > b.wavelengthMinNm) && overlay && !w["max_nm"].present())
+      w["min_nm"].expected("a wavelength less than max_nm (" + describe(Json(b.wavelengthMaxNm)) + " nm, not given here)",
+                           describe(Json(b.wavelengthMinNm)));
     if (!(b.wavelengthMaxNm > b.wavelengthMinNm))
       w["max_nm"].expected("a wavelength greater than min_nm (" + describe(Json(b.wavelengthMinNm)) + " nm)",
                            describe(Json(b.wavelengthMaxNm)));
@@ -1211,7 +1229,7 @@ Scene buildScene(const Json& doc, const JsonReader& reader, const fs::path& base
   }
 
   scene.camera = parseCamera(root["camera"]);
-  scene.bake = parseBake(root["bake"]);
+  scene.bake = parseBake(root["bake"], BakeSettings{}, false);
   checkIndexRange(scene, root["bake"]);
   if (root["render"].present()) scene.render = parseRender(root["render"]);
   return scene;
@@ -1229,16 +1247,16 @@ Scene parseScene(const std::string& text, const std::string& sourceName) {
   return scene;
 }
 
-BakeSettings parseBakeSettings(const std::string& text, const std::string& sourceName) {
+BakeSettings parseBakeSettings(const std::string& text, const std::string& sourceName, const BakeSettings& base) {
   const JsonReader reader(sourceName);
   const Json doc = parseJson(text, reader);
-  return parseBake(Value(reader, &doc, Pointer()));
+  return parseBake(Value(reader, &doc, Pointer()), base, true);
 }
 
-BakeSettings loadBakeSettings(const std::string& path) {
+BakeSettings loadBakeSettings(const std::string& path, const BakeSettings& base) {
   const std::string text =
       readInputFile(path, kMaxSceneFileBytes, "settings files", {{}, "cannot open settings file", "settings file refused"});
-  return parseBakeSettings(text, path);
+  return parseBakeSettings(text, path, base);
 }
 
 Scene loadScene(const std::string& path) {

@@ -13,9 +13,12 @@ Scene loadScene(const std::string& path);
 // Same, from text; `sourceName` names the text in messages and resolves relative mesh paths.
 Scene parseScene(const std::string& text, const std::string& sourceName);
 
-// A bake settings file: one JSON object with the keys (and the same rules and messages) of a
-// scene's "bake" object; errors name the file and the JSON pointer inside it. Throws InputError.
-BakeSettings loadBakeSettings(const std::string& path);
-BakeSettings parseBakeSettings(const std::string& text, const std::string& sourceName);
+// A bake settings file over `base` (the scene's settings): one JSON object with any of the keys
+// (and the same rules and messages) of a scene's "bake" object, none required; each key given
+// replaces base's value (inside "wavelengths" too), every other stays base's. Checks that tie two
+// keys together are made on the merged values. Errors name the file and the JSON pointer inside
+// it. Throws InputError.
+BakeSettings loadBakeSettings(const std::string& path, const BakeSettings& base);
+BakeSettings parseBakeSettings(const std::string& text, const std::string& sourceName, const BakeSettings& base);
 
 }  // namespace caustic
