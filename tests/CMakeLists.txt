@@ -30,7 +30,7 @@ foreach(target ${UNIT_TEST_TARGETS})
   else()
     add_executable(${target} ${SLOW_UNIT_TESTS})
   endif()
-  target_link_libraries(${target} PRIVATE caustic_bake caustic_render caustic_benchlib GTest::gtest GTest::gtest_main)
+  target_link_libraries(${target} PRIVATE caustic_bake caustic_render caustic_benchlib CLI11::CLI11 GTest::gtest GTest::gtest_main)
   target_compile_definitions(${target} PRIVATE CAUSTICS_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
                                                CAUSTICS_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data")
 endforeach()

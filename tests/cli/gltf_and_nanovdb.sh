@@ -227,6 +227,38 @@ else
   skip "native scene with --voxel-size: CAUSTICS_DATA_DIR is not set"
 fi
 
+# --settings is a partial overlay (issue 30, item 2): a file with a few keys bakes, every other
+# setting stays the scene's (a glTF scene's derived voxel size: its 4 m floor / 256; a native
+# scene's own), and an option beats the file (--tolerance over its 0.05). Read from --stats.
+printf '{"light_image_max_level": 1, "tolerance": 0.05}' >"$scenes/partial.json"
+stats_of() {  # STATS.json: "voxel_size tolerance"
+  "$PYTHON" -c 'import json, sys; s = json.load(open(sys.argv[1])); print(s["voxel_size"], s["tolerance"])' "$1"
+}
+rc=0
+"$CAUSTIC_BAKE" "$scenes/scene.gltf" -o "$good/partial.vdb" --settings "$scenes/partial.json" --tolerance 0.1 \
+  --stats "$good/partial.json" -q >"$logs/stdout" 2>"$logs/stderr" || rc=$?
+if [ "$rc" -ne 0 ]; then
+  fail "glTF scene with a partial settings file" "exit status $rc"
+elif [ "$(stats_of "$good/partial.json")" != "0.015625 0.1" ]; then
+  fail "glTF scene with a partial settings file" "voxel size and tolerance $(stats_of "$good/partial.json"), expected 0.015625 0.1"
+else
+  pass "glTF scene with a partial settings file (derived voxel size kept, --tolerance over the file)"
+fi
+if [ -f "$native" ]; then
+  rc=0
+  "$CAUSTIC_BAKE" "$native" -o "$good/native_partial.vdb" --settings "$scenes/partial.json" \
+    --stats "$good/native_partial.json" -q >"$logs/stdout" 2>"$logs/stderr" || rc=$?
+  if [ "$rc" -ne 0 ]; then
+    fail "native scene with a partial settings file" "exit status $rc"
+  elif [ "$(stats_of "$good/native_partial.json")" != "0.02 0.05" ]; then
+    fail "native scene with a partial settings file" "voxel size and tolerance $(stats_of "$good/native_partial.json"), expected 0.02 0.05"
+  else
+    pass "native scene with a partial settings file (the scene's voxel size kept, the file's tolerance)"
+  fi
+else
+  skip "native scene with a partial settings file: CAUSTICS_DATA_DIR is not set"
+fi
+
 # ---------------------------------------------------------------------------------------------
 # Bad input: exit 1, the message on stderr, no output.
 expect_error() {  # NAME MESSAGE-FRAGMENT ARGS...
@@ -256,6 +288,8 @@ expect_error "not JSON" "not_json.gltf: not a valid glTF 2.0 file" "$scenes/not_
 expect_error "missing glTF file" "nothing.glb: cannot open glTF file" "$scenes/nothing.glb"
 printf '{"voxel_size": 0.05, "light_image_resolution": 8, "max_specular_events": 2, "flux_cutof": 0.1}' >"$scenes/settings.json"
 expect_error "settings file with a misspelt key" "settings.json: /flux_cutof: unknown key \"flux_cutof\"" "$scenes/scene.gltf" --settings "$scenes/settings.json"
+printf '{"light_image_max_levle": 2}' >"$scenes/partial_typo.json"
+expect_error "partial settings file with a misspelt key" "partial_typo.json: /light_image_max_levle: unknown key \"light_image_max_levle\"" "$scenes/scene.gltf" --settings "$scenes/partial_typo.json"
 expect_error "voxel size too small" "--voxel-size: expected a number >= 1.5e-05" "$scenes/scene.gltf" --voxel-size 1e-9
 
 echo "$((cases - failures)) of $cases glTF / NanoVDB cases passed"
