@@ -75,8 +75,8 @@ void GridAccumulator::addProlongated(const GridAccumulator& coarse, int factor, 
   }
   last_ = nullptr;
   struct Sample {
-    float fluence = 0.0f;
-    openvdb::Vec3f rgb{0.0f}, flux{0.0f};
+    double fluence = 0.0;
+    openvdb::Vec3d rgb{0.0}, flux{0.0};
   };
   tbb::parallel_for(size_t(0), targets.size(), [&](size_t t) {
     const openvdb::Coord origin = targets[t].first;
@@ -115,25 +115,25 @@ void GridAccumulator::addProlongated(const GridAccumulator& coarse, int factor, 
       const openvdb::Coord ijk = origin + openvdb::Coord(int(o >> 6), int((o >> 3) & 7), int(o & 7));
       if (!fineBounds.isInside(ijk) || (keepAcc && !keepAcc->isValueOn(ijk)) || (skipAcc && skipAcc->isValueOn(ijk))) continue;
       int base[3];
-      float wt[3][2];
+      double wt[3][2];
       for (int a = 0; a < 3; ++a) {
         base[a] = floorDiv(ijk[a]);
-        const float fr = float(ijk[a] - base[a] * factor) / float(factor);
-        wt[a][0] = 1.0f - fr;
+        const double fr = double(ijk[a] - base[a] * factor) / double(factor);
+        wt[a][0] = 1.0 - fr;
         wt[a][1] = fr;
       }
       Sample sum;
       for (int dx = 0; dx < 2; ++dx)
         for (int dy = 0; dy < 2; ++dy)
           for (int dz = 0; dz < 2; ++dz) {
-            const float w = wt[0][dx] * wt[1][dy] * wt[2][dz];
-            if (w == 0.0f) continue;
+            const double w = wt[0][dx] * wt[1][dy] * wt[2][dz];
+            if (w == 0.0) continue;
             const Sample& s = local[at(base[0] + dx, base[1] + dy, base[2] + dz)];
             sum.fluence += w * s.fluence;
             sum.rgb += w * s.rgb;
             sum.flux += w * s.flux;
           }
-      if (!(sum.fluence != 0.0f) && sum.rgb == openvdb::Vec3f(0.0f)) continue;
+      if (!(sum.fluence != 0.0) && sum.rgb == openvdb::Vec3d(0.0)) continue;
       b.on.setOn(o);
       b.fluence[o] += sum.fluence;
       b.rgb[o] += sum.rgb;
@@ -152,9 +152,9 @@ AccumulatedGrids GridAccumulator::toGrids(bool modelError) {
     auto* rgb = new openvdb::Vec3fTree::LeafNodeType(origin, openvdb::Vec3f(0.0f), false);
     auto* flux = new openvdb::Vec3fTree::LeafNodeType(origin, openvdb::Vec3f(0.0f), false);
     for (auto o = b.on.beginOn(); o; ++o) {
-      fluence->setValueOn(o.pos(), b.fluence[o.pos()]);
-      rgb->setValueOn(o.pos(), b.rgb[o.pos()]);
-      flux->setValueOn(o.pos(), b.flux[o.pos()]);
+      fluence->setValueOn(o.pos(), float(b.fluence[o.pos()]));
+      rgb->setValueOn(o.pos(), openvdb::Vec3f(b.rgb[o.pos()]));
+      flux->setValueOn(o.pos(), openvdb::Vec3f(b.flux[o.pos()]));
     }
     g.fluence->tree().addLeaf(fluence);
     g.fluenceRgb->tree().addLeaf(rgb);

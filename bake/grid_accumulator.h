@@ -42,9 +42,9 @@ class GridAccumulator {
     const uint32_t o = offset(ijk);
     const double eMean = meanComponent(e);
     b.on.setOn(o);
-    b.fluence[o] += float(eMean);
-    b.rgb[o] += toVec3f(e);
-    b.flux[o] += openvdb::Vec3f(float(eMean * d.x()), float(eMean * d.y()), float(eMean * d.z()));
+    b.fluence[o] += eMean;
+    b.rgb[o] += toVec3d(e);
+    b.flux[o] += openvdb::Vec3d(eMean * d.x(), eMean * d.y(), eMean * d.z());
   }
 
   // The flux-model error estimate |E_wavefront - E_triangle-area| (W/m^2), summed over beams; only
@@ -79,12 +79,15 @@ class GridAccumulator {
   struct Block {
     static constexpr uint32_t kSize = 512;
     openvdb::util::NodeMask<3> on, modelErrorOn;
-    float fluence[kSize] = {};
-    openvdb::Vec3f rgb[kSize];
-    openvdb::Vec3f flux[kSize];
+    // Sums in double (the grids are float): channels that receive equal deposits stay equal to
+    // the last float bit however many deposits a voxel takes (white stays white at a focus), and
+    // the order-fixed sums lose nothing to float rounding on the way (issue 31).
+    double fluence[kSize] = {};
+    openvdb::Vec3d rgb[kSize];
+    openvdb::Vec3d flux[kSize];
     std::vector<float> modelError;  // allocated on its first use
     Block() {
-      for (uint32_t k = 0; k < kSize; ++k) rgb[k] = flux[k] = openvdb::Vec3f(0.0f);
+      for (uint32_t k = 0; k < kSize; ++k) rgb[k] = flux[k] = openvdb::Vec3d(0.0);
     }
   };
 

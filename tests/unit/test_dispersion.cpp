@@ -442,6 +442,46 @@ TEST(Dispersion, WhiteThroughNonDispersiveGlassStaysWhite) {
   EXPECT_LT(worst / peak, 1e-5) << "the split beams add up to the unsplit one";
 }
 
+// White stays white where many deposits meet (issue 31): at a glass sphere's focus a voxel sums
+// thousands of sub-beams, each coloured by its own wavelength's map (only their sum is white).
+// Summed in float, the channels drifted apart with the number of deposits (hold-out: 9e-7 at 2
+// samples, 4e-6 at 8, 2e-5 at 128 + 1 levels); the accumulator sums in double
+// (grid_accumulator.h), so the channels of every voxel above 1e-3 of the peak agree to 1e-6 and
+// the focus voxel's to float rounding (the grids are float: 1.2e-7 relative per channel).
+TEST(Dispersion, WhiteStaysWhiteAtAFocus) {
+  const Json j = {
+      {"version", 3},
+      {"lights", Json::array({{{"position", {0, 0, 3.0}}, {"intensity", 10.0}}})},
+      {"materials", Json::array({{{"name", "floor"}, {"type", "diffuse"}},
+                                 {{"name", "glass"}, {"type", "dielectric"}, {"dispersion", {{"cauchy", {{"A", 1.5}, {"B", 0.0}}}}}}})},
+      {"shapes", Json::array({{{"type", "quad"}, {"corner", {-1, -1, 0}}, {"edge1", {2, 0, 0}}, {"edge2", {0, 2, 0}}, {"material", "floor"}},
+                              {{"type", "sphere"}, {"center", {0, 0, 0.9}}, {"radius", 0.5}, {"material", "glass"}}})},
+      {"camera", {{"eye", {0, -5, 2}}, {"look_at", {0, 0, 0}}, {"fov_y_degrees", 40}, {"width", 8}, {"height", 8}}},
+      {"bake", {{"voxel_size", 0.02},
+                {"light_image_resolution", 128},
+                {"light_image_max_level", 1},
+                {"max_specular_events", 2},
+                {"wavelengths", {{"samples", 16}}},
+                {"bounds", {{"min", {-0.6, -0.6, -0.05}}, {"max", {0.6, 0.6, 0.45}}}}}}};
+  const bake::BakeResult r = test::bakeQuietly(parseScene(j.dump(), "white_sphere.json"));
+  ASSERT_TRUE(r.fluenceRgb);
+  double peak = 0.0;
+  openvdb::Vec3f atPeak(0.0f);
+  for (auto it = r.fluenceRgb->cbeginValueOn(); it; ++it)
+    if ((*it)[0] > peak) peak = (*it)[0], atPeak = *it;
+  ASSERT_GT(peak, 0.0);
+  double worst = 0.0;
+  for (auto it = r.fluenceRgb->cbeginValueOn(); it; ++it) {
+    const openvdb::Vec3f v = *it;
+    if (v[0] < 1e-3 * peak) continue;
+    worst = std::max({worst, std::abs(double(v[1]) / v[0] - 1.0), std::abs(double(v[2]) / v[0] - 1.0)});
+  }
+  std::printf("white at the focus: peak %.6g, worst channel ratio off 1 by %.3g\n", peak, worst);
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_NEAR(double(atPeak[1]) / atPeak[0], 1.0, 3e-7);
+  EXPECT_NEAR(double(atPeak[2]) / atPeak[0], 1.0, 3e-7);
+}
+
 // The hue angle of an RGB colour in the r-g chromaticity plane around white (radians).
 double hue(const openvdb::Vec3f& c) {
   const double s = double(c[0]) + c[1] + c[2];
