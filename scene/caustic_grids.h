@@ -32,5 +32,11 @@ inline constexpr int kGridFormatVersion = 1;
 // renderer that reads it adds no direct light through such boundaries. Absent or false: the grids
 // hold only light with a real specular event (a mirror or glass).
 inline constexpr const char* kMetaDirectLightStored = "caustic_direct_light_stored";
+// Frames of a sequence (caustic-bake --frames, issue 29), only in their files: the frame number
+// (int), the time it stands for (double, seconds: number / rate, where a glTF file's animations
+// were sampled) and the frame rate (double, frames per second).
+inline constexpr const char* kMetaFrame = "caustic_frame";
+inline constexpr const char* kMetaFrameTime = "caustic_frame_time";
+inline constexpr const char* kMetaFrameRate = "caustic_frame_rate";
 
 }  // namespace caustic::grids

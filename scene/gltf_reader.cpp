@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -299,6 +300,47 @@ class AccessorReader {
     return out;
   }
 
+  // A float SCALAR accessor (an animation sampler's key times), every element finite.
+  std::vector<double> scalars(int index, const std::string& usedAt) const {
+    const std::vector<float> f = floats(index, usedAt, TINYGLTF_TYPE_SCALAR, 1, "SCALAR", "(key times in seconds)");
+    return std::vector<double>(f.begin(), f.end());
+  }
+
+  // A VEC4 accessor of rotations (x, y, z, w): FLOAT, or normalized BYTE, UNSIGNED_BYTE, SHORT or
+  // UNSIGNED_SHORT decoded as the glTF 2.0 spec's table of animation sampler outputs (3.11) and
+  // 3.6.2.3 "Data Types" say: c / 127 (at least -1), c / 255, c / 32767 (at least -1), c / 65535.
+  std::vector<std::array<double, 4>> rotations(int index, const std::string& usedAt) const {
+    const std::string at = checkIndex(index, usedAt);
+    const tinygltf::Accessor& a = model_.accessors[std::size_t(index)];
+    const int type = a.componentType;
+    if (a.type != TINYGLTF_TYPE_VEC4 ||
+        !(type == TINYGLTF_COMPONENT_TYPE_FLOAT ||
+          (a.normalized && (type == TINYGLTF_COMPONENT_TYPE_BYTE || type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
+                            type == TINYGLTF_COMPONENT_TYPE_SHORT || type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT))))
+      reader_.fail(at, "expected a VEC4 accessor of FLOAT, or of normalized BYTE, UNSIGNED_BYTE, SHORT or UNSIGNED_SHORT, "
+                       "as " + usedAt + " needs (rotations as quaternions x, y, z, w)");
+    std::vector<std::array<double, 4>> out(a.count);
+    if (type == TINYGLTF_COMPONENT_TYPE_FLOAT) {
+      const std::vector<float> f = floats(index, usedAt, TINYGLTF_TYPE_VEC4, 4, "VEC4", "(rotations as quaternions)");
+      for (std::size_t i = 0; i < a.count; ++i) out[i] = {f[4 * i], f[4 * i + 1], f[4 * i + 2], f[4 * i + 3]};
+      return out;
+    }
+    const std::size_t size = type == TINYGLTF_COMPONENT_TYPE_BYTE || type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ? 1 : 2;
+    const Span s = span(a, at, 4 * size);
+    for (std::size_t i = 0; i < a.count; ++i) {
+      for (std::size_t c = 0; c < 4; ++c) {
+        const unsigned char* p = s.data + i * s.stride + c * size;
+        double v = 0.0;
+        if (type == TINYGLTF_COMPONENT_TYPE_BYTE) v = std::max(double(int8_t(p[0])) / 127.0, -1.0);
+        else if (type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE) v = double(p[0]) / 255.0;
+        else if (type == TINYGLTF_COMPONENT_TYPE_SHORT) { int16_t x; std::memcpy(&x, p, 2); v = std::max(double(x) / 32767.0, -1.0); }
+        else { uint16_t x; std::memcpy(&x, p, 2); v = double(x) / 65535.0; }
+        out[i][c] = v;
+      }
+    }
+    return out;
+  }
+
   // An index accessor: SCALAR of UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT (3.7.2.1).
   std::vector<uint32_t> indices(int index, const std::string& usedAt) const {
     const std::string at = checkIndex(index, usedAt);
@@ -410,6 +452,15 @@ std::vector<std::array<double, 2>> readVec2Accessor(const tinygltf::Model& model
 std::vector<uint32_t> readIndexAccessor(const tinygltf::Model& model, int index, const std::string& usedAt,
                                         const GltfReader& reader) {
   return AccessorReader(model, reader).indices(index, usedAt);
+}
+
+std::vector<double> readScalarAccessor(const tinygltf::Model& model, int index, const std::string& usedAt, const GltfReader& reader) {
+  return AccessorReader(model, reader).scalars(index, usedAt);
+}
+
+std::vector<std::array<double, 4>> readRotationAccessor(const tinygltf::Model& model, int index, const std::string& usedAt,
+                                                        const GltfReader& reader) {
+  return AccessorReader(model, reader).rotations(index, usedAt);
 }
 
 }  // namespace caustic::gltf

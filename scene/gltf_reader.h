@@ -9,6 +9,7 @@
 
 #include <tiny_gltf.h>
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <set>
@@ -80,5 +81,12 @@ std::vector<std::array<double, 2>> readVec2Accessor(const tinygltf::Model& model
 // An index accessor: SCALAR of UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT (3.7.2.1).
 std::vector<uint32_t> readIndexAccessor(const tinygltf::Model& model, int index, const std::string& usedAt,
                                         const GltfReader& reader);
+// A float SCALAR accessor (an animation sampler's input: key times in seconds), every element
+// finite.
+std::vector<double> readScalarAccessor(const tinygltf::Model& model, int index, const std::string& usedAt, const GltfReader& reader);
+// A VEC4 accessor of rotation quaternions (x, y, z, w), an animation sampler's output: FLOAT, or
+// normalized BYTE, UNSIGNED_BYTE, SHORT, UNSIGNED_SHORT (glTF 2.0 spec 3.11), decoded to doubles.
+std::vector<std::array<double, 4>> readRotationAccessor(const tinygltf::Model& model, int index, const std::string& usedAt,
+                                                        const GltfReader& reader);
 
 }  // namespace caustic::gltf

@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -272,6 +273,17 @@ struct RenderSettings {
   Rgb background{0.0};
 };
 
+// The frame of an animation a scene was loaded at (caustic-bake --frames, bake/frames.h): the
+// frame number and the time it stands for, timeSeconds = number / framesPerSecond, the time at
+// which a glTF file's animations are sampled (scene/gltf_animation.h). Grid metadata caustic_frame,
+// caustic_frame_time, caustic_frame_rate.
+struct SceneFrame {
+  int number = 0;
+  double framesPerSecond = 24.0;
+  double timeSeconds = 0.0;
+  static SceneFrame at(int number, double framesPerSecond) { return {number, framesPerSecond, double(number) / framesPerSecond}; }
+};
+
 struct Scene {
   std::string sourcePath;  // the file it was loaded from, for messages
   // Every file the loaders read for this scene (the scene file, OBJ meshes, glTF buffers and images,
@@ -295,6 +307,8 @@ struct Scene {
   // replaced by caustic-bake's --settings/--voxel-size. caustic-render then takes the voxel size
   // and bounds from the caustics file instead of comparing them (the scene hash is still compared).
   bool bakeSettingsFromScene = true;
+  // Set when the scene is one frame of a sequence (caustic-bake --frames); empty for a still.
+  std::optional<SceneFrame> frame;
 
   const Material& materialOf(int shapeIndex) const { return materials[shapes[shapeIndex].material]; }
   Bounds geometryBounds() const;  // world bounds of all shapes

@@ -30,11 +30,17 @@ bool isGltfPath(const std::string& path) {
   return ext == ".gltf" || ext == ".glb";
 }
 
-Scene loadSceneFile(const std::string& path, const char* program) {
-  if (!isGltfPath(path)) return loadScene(path);
+Scene loadSceneFile(const std::string& path, const char* program, const SceneFrame* frame,
+                    std::set<std::string>* printedWarnings) {
+  if (!isGltfPath(path)) {
+    Scene scene = loadScene(path);
+    if (frame) scene.frame = *frame;
+    return scene;
+  }
   std::vector<std::string> warnings;
-  Scene scene = loadGltfScene(path, &warnings);
-  for (const std::string& w : warnings) std::cerr << program << ": warning: " << w << "\n";
+  Scene scene = loadGltfScene(path, &warnings, frame);
+  for (const std::string& w : warnings)
+    if (!printedWarnings || printedWarnings->insert(w).second) std::cerr << program << ": warning: " << w << "\n";
   return scene;
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 #include "scene.h"
 
+#include <set>
 #include <string>
 #include <vector>
 
@@ -11,8 +12,13 @@ namespace caustic {
 
 bool isGltfPath(const std::string& path);
 
-// Loads the scene; warnings about ignored glTF features go to stderr as "PROGRAM: warning: ...".
-Scene loadSceneFile(const std::string& path, const char* program);
+// Loads the scene; warnings about ignored glTF features go to stderr as "PROGRAM: warning: ...",
+// each once: those already in `printedWarnings` (when given) are not printed again, and the
+// printed ones are added to it (the frames of a sequence warn once). With a `frame`
+// (caustic-bake --frames) the scene is that frame: a glTF file's animations are sampled at its
+// time (scene_gltf.h), and Scene::frame is set for either kind of file.
+Scene loadSceneFile(const std::string& path, const char* program, const SceneFrame* frame = nullptr,
+                    std::set<std::string>* printedWarnings = nullptr);
 
 // Bake settings given on caustic-bake's command line: a settings file (a JSON object with the keys
 // of a scene's "bake" object, docs/scene-format.md) replaces the scene's bake settings, then a

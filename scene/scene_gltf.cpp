@@ -23,11 +23,14 @@
 // primitive modes, accessors that are sparse, out of range, of the wrong type or non-finite,
 // buffer files that cannot be read, node graphs that are not trees, a scene without a triangle
 // or a light. Everything else that changes the look (textures, emission, alpha, partial
-// metallic, rough transmission, other extensions, skins, morph targets, animations) is ignored
-// with one warning per kind.
+// metallic, rough transmission, other extensions, skins, morph targets) is ignored with one
+// warning per kind. Animations of node translation, rotation and scale are sampled at the
+// scene's frame time when one is given (caustic-bake --frames; gltf_animation.h), and ignored
+// with a warning (the rest pose) otherwise.
 #include "scene_gltf.h"
 
 #include "errors.h"
+#include "gltf_animation.h"
 #include "gltf_reader.h"
 #include "gltf_units.h"
 #include "input_file.h"
@@ -177,7 +180,8 @@ Material defaultMaterial() {
   return m;
 }
 
-Mat4 localMatrix(const tinygltf::Node& node, const std::string& at, const GltfReader& reader) {
+// The node's local matrix; `pose` replaces the translation, rotation or scale it animates.
+Mat4 localMatrix(const tinygltf::Node& node, const std::string& at, const GltfReader& reader, const gltf::AnimatedTrs* pose) {
   if (!node.matrix.empty()) {
     if (node.matrix.size() != 16) reader.fail(at + "/matrix", "expected 16 numbers");
     std::array<double, 16> m;
@@ -204,7 +208,11 @@ Mat4 localMatrix(const tinygltf::Node& node, const std::string& at, const GltfRe
   if (node.rotation.empty()) r[3] = 1.0;
   if (!(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3] > 0.0)) reader.fail(at + "/rotation", "expected a unit quaternion");
   const auto s = vec(node.scale, 3, "scale", 1.0);
-  return gltf::matrixFromTrs(Vec3(t[0], t[1], t[2]), r, Vec3(s[0], s[1], s[2]));
+  Vec3 translation(t[0], t[1], t[2]), scale(s[0], s[1], s[2]);
+  if (pose && pose->translation) translation = *pose->translation;
+  if (pose && pose->rotation) r = *pose->rotation;
+  if (pose && pose->scale) scale = *pose->scale;
+  return gltf::matrixFromTrs(translation, r, scale);
 }
 
 // Triangles of a primitive (3.7.2.1, "mode"), as vertex indices.
@@ -250,7 +258,9 @@ void meshToScene(TriangleMesh& mesh, const Mat4& toScene, const std::string& at,
 
 class SceneBuilder {
  public:
-  SceneBuilder(const tinygltf::Model& model, GltfReader& reader) : model_(model), reader_(reader) {}
+  // `poses`: the animated nodes' translation, rotation and scale at the frame (null: the rest pose).
+  SceneBuilder(const tinygltf::Model& model, GltfReader& reader, const gltf::NodePoses* poses)
+      : model_(model), reader_(reader), poses_(poses) {}
 
   Scene build() {
     checkLights();
@@ -319,7 +329,9 @@ class SceneBuilder {
       if (!kSupportedExtensions.count(e))
         reader_.warn("extension " + e, "/extensionsUsed/" + std::to_string(i), "the extension " + e + " is ignored");
     }
-    if (!model_.animations.empty()) reader_.warn("animation", "/animations", "animations are ignored (the rest pose is used)");
+    if (!model_.animations.empty() && !poses_)
+      reader_.warn("animation", "/animations",
+                   "animations are ignored here (the rest pose is used; caustic-bake --frames bakes them)");
     if (!model_.skins.empty()) reader_.warn("skin", "/skins", "skins are ignored (the rest pose is used)");
   }
 
@@ -334,7 +346,10 @@ class SceneBuilder {
     if (depth > kMaxNodeDepth) reader_.fail(at, "the node tree is deeper than " + std::to_string(kMaxNodeDepth) + " levels");
     visited_[std::size_t(index)] = true;
     const tinygltf::Node& node = model_.nodes[std::size_t(index)];
-    const Mat4 global = gltf::composeNode(parent, localMatrix(node, at, reader_));
+    const gltf::AnimatedTrs* pose = nullptr;
+    if (poses_)
+      if (const auto it = poses_->find(index); it != poses_->end()) pose = &it->second;
+    const Mat4 global = gltf::composeNode(parent, localMatrix(node, at, reader_, pose));
     const Mat4 toScene = global * gltf::yUpToZUp();
 
     if (node.mesh >= 0) addMesh(node, toScene, at);
@@ -498,6 +513,7 @@ class SceneBuilder {
 
   const tinygltf::Model& model_;
   GltfReader& reader_;
+  const gltf::NodePoses* poses_;
   Scene scene_;
   std::vector<bool> visited_;
   int defaultMaterial_ = -1;
@@ -530,7 +546,8 @@ BakeSettings defaultBakeSettings(const Bounds& geometry) {
   return b;
 }
 
-Scene parseGltfScene(const std::string& bytes, const std::string& sourceName, std::vector<std::string>* warnings) {
+Scene parseGltfScene(const std::string& bytes, const std::string& sourceName, std::vector<std::string>* warnings,
+                     const SceneFrame* frame) {
   GltfReader reader(sourceName, warnings);
   const fs::path folder = fs::path(sourceName).parent_path();
   const fs::path baseDir = folder.empty() ? fs::path(".") : folder;
@@ -552,19 +569,33 @@ Scene parseGltfScene(const std::string& bytes, const std::string& sourceName, st
                      (err.empty() ? std::string("tinygltf could not load it") : firstLines(err)));
   if (!warn.empty()) reader.warn("tinygltf", "/", "tinygltf: " + firstLines(warn));
 
-  Scene scene = SceneBuilder(model, reader).build();
+  Scene scene;
+  if (frame && !model.animations.empty()) {
+    const gltf::NodePoses poses = gltf::sampleAnimations(gltf::readAnimationChannels(model, reader), frame->timeSeconds);
+    scene = SceneBuilder(model, reader, &poses).build();
+  } else {
+    scene = SceneBuilder(model, reader, nullptr).build();
+  }
+  // The default voxel size comes from the rest pose (the nodes' own transforms), the same at every
+  // frame: the frames of a sequence share one voxel lattice.
+  Bounds restBounds = scene.geometryBounds();
+  if (frame && !model.animations.empty()) {
+    GltfReader quiet(sourceName, nullptr);
+    restBounds = SceneBuilder(model, quiet, nullptr).build().geometryBounds();
+  }
+  scene.frame = frame ? std::optional<SceneFrame>(*frame) : std::nullopt;
   scene.sourcePath = sourceName;
   scene.inputFiles = {sourceName};
   for (const auto* files : {&external.buffers, &external.images})
     scene.inputFiles.insert(scene.inputFiles.end(), files->begin(), files->end());
-  scene.bake = defaultBakeSettings(scene.geometryBounds());
+  scene.bake = defaultBakeSettings(restBounds);
   scene.bakeSettingsFromScene = false;
   return scene;
 }
 
-Scene loadGltfScene(const std::string& path, std::vector<std::string>* warnings) {
+Scene loadGltfScene(const std::string& path, std::vector<std::string>* warnings, const SceneFrame* frame) {
   const std::string bytes = readInputFile(path, kMaxGltfFileBytes, "glTF files", {{}, "cannot open glTF file", "glTF file refused"});
-  return parseGltfScene(bytes, path, warnings);
+  return parseGltfScene(bytes, path, warnings, frame);
 }
 
 }  // namespace caustic
