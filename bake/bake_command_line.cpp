@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <filesystem>
 
 namespace caustic::bake {
@@ -22,13 +23,16 @@ bool endsWith(const std::string& path, const std::string& ext) {
 }
 
 // OUT_STEM.lightmap.NAME.exr beside OUT, NAME's characters outside [A-Za-z0-9_-] replaced by '_'
-// (glTF shape names hold a '/').
+// (glTF shape names hold a '/'). Where OUT has a frame token, the token goes last, where image
+// sequence imports look for the frame number: OUT.####.vdb -> OUT.lightmap.NAME.####.exr.
 std::string defaultLightmapPath(const std::string& outPath, const std::string& receiver) {
   std::string name = receiver;
   for (char& c : name)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) c = '_';
   const std::filesystem::path out(outPath);
-  return (out.parent_path() / (out.stem().string() + ".lightmap." + name + ".exr")).string();
+  const SplitStem split = splitFrameToken(out.stem().string());
+  const std::string stem = split.stem.empty() ? "" : split.stem + ".";
+  return (out.parent_path() / (stem + "lightmap." + name + (split.token.empty() ? "" : "." + split.token) + ".exr")).string();
 }
 
 }  // namespace
@@ -94,6 +98,18 @@ void BakeCommandLine::addOptions(CLI::App& app) {
       ->take_all();              // every occurrence kept
   app.add_option("--lightmap-resolution", lightmapResolution, "texels per lightmap edge (default 512)")
       ->check(CLI::Range(1, kMaxLightmapResolution));
+  CLI::Option* framesOption =
+      app.add_option("--frames", framesArg,
+                     "bake frames A to B (every STEP-th): one bake per frame, each the same as baking that frame alone "
+                     "(--frames 12-12). A glTF SCENE's animations (node translation, rotation, scale; LINEAR or STEP) are "
+                     "sampled at time frame / fps; a native SCENE is a numbered sequence of files, scene.####.json. Every "
+                     "output path needs the token #### (the frame number, zero-padded to four digits): -o OUT.####.vdb. "
+                     "Each frame's outputs are written together like a single bake's; a failure at a frame leaves that "
+                     "frame's files as they were, and the frames written before it stay written")
+          ->type_name("A-B[:STEP]");
+  app.add_option("--fps", framesPerSecond, "frames per second of --frames (default 24): frame f is at time f / fps seconds")
+      ->check(CLI::PositiveNumber)
+      ->needs(framesOption);
   app.add_flag("-q,--quiet", options.quiet, "no progress line and no summary");
   // A plain range: CLI::NonNegativeNumber's message prints its upper end, the largest double, in
   // 309 digits.
@@ -103,10 +119,23 @@ void BakeCommandLine::addOptions(CLI::App& app) {
              "be written: existing files are left untouched), 128 + N when killed by signal N.");
 }
 
-std::vector<PlannedOutput> BakeCommandLine::validate() {
+std::vector<PlannedOutput> BakeCommandLine::plannedOutputs() const {
   std::vector<PlannedOutput> outputs{{"-o", outPath}};
   if (!statsPath.empty()) outputs.push_back({"--stats", statsPath});
   if (!nanovdbPath.empty()) outputs.push_back({"--nanovdb", nanovdbPath});
+  for (const LightmapRequest& r : options.lightmaps) outputs.push_back({"--lightmap " + r.receiver, r.path});
+  if (!picturePath.empty()) outputs.push_back({"--light-image", picturePath});
+  return outputs;
+}
+
+BakeCommandLine BakeCommandLine::atFrame(int frame) const {
+  BakeCommandLine c = *this;
+  for (std::string* path : {&c.scenePath, &c.outPath, &c.statsPath, &c.nanovdbPath, &c.picturePath}) *path = framePath(*path, frame);
+  for (LightmapRequest& r : c.options.lightmaps) r.path = framePath(r.path, frame);
+  return c;
+}
+
+std::vector<PlannedOutput> BakeCommandLine::validate() {
   options.lightmaps.clear();
   for (const std::string& arg : lightmapArgs) {
     LightmapRequest r;
@@ -118,16 +147,26 @@ std::vector<PlannedOutput> BakeCommandLine::validate() {
       throw InputError("--lightmap " + r.receiver + ": the lightmap must be an .exr file, got '" + r.path + "'");
     r.width = r.height = lightmapResolution;
     options.lightmaps.push_back(r);
-    outputs.push_back({"--lightmap " + r.receiver, r.path});
   }
-  if (!picturePath.empty()) {
-    if (!endsWith(picturePath, ".png"))
-      throw InputError("--light-image: the picture must be a .png file, got '" + picturePath + "'");
-    outputs.push_back({"--light-image", picturePath});
-  }
+  if (!picturePath.empty() && !endsWith(picturePath, ".png"))
+    throw InputError("--light-image: the picture must be a .png file, got '" + picturePath + "'");
   options.keepLightImagePictures = !picturePath.empty();
   nanovdb.values = nanoVdbValuesNamed(nanovdbCodec);
   nanovdb.compression = nanoVdbCompressionNamed(nanovdbCompression);
+  std::vector<PlannedOutput> outputs = plannedOutputs();
+  frames.reset();
+  if (framesArg.empty()) return outputs;
+  frames = parseFrameRange(framesArg);
+  if (!(framesPerSecond > 0.0) || !std::isfinite(framesPerSecond))
+    throw InputError("--fps: expected a number of frames per second > 0");
+  for (const PlannedOutput& o : outputs) checkFramePattern(o.option, o.path);
+  if (hasFrameToken(scenePath)) {
+    checkFramePattern("SCENE", scenePath);
+  } else if (!isGltfPath(scenePath)) {
+    throw InputError("--frames: SCENE '" + scenePath + "' is a native scene, which has no animation; name a numbered "
+                     "sequence of scene files instead, with #### for the frame number (scene.####.json: frame 12 is "
+                     "scene.0012.json), or a glTF file with animations");
+  }
   return outputs;
 }
 

@@ -2,12 +2,14 @@
 // any work, and how they change the scene's bake settings. main.cpp only wires them together.
 #pragma once
 #include "baker.h"
+#include "frames.h"
 #include "nanovdb_io.h"
 
 #include "scene/atomic_write.h"
 #include "scene/scene.h"
 #include "scene/scene_file.h"
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,13 +33,26 @@ struct BakeCommandLine {
   int lightmapResolution = 512;
   std::string nanovdbCodec = "float", nanovdbCompression = "none";
   NanoVdbOptions nanovdb;  // after validate()
+  std::string framesArg;   // --frames A-B[:STEP]
+  double framesPerSecond = kDefaultFramesPerSecond;  // --fps
+  std::optional<FrameRange> frames;  // after validate(), with --frames
 
   // Declares every option on `app` (with its help text) bound to the members above.
   void addOptions(CLI::App& app);
 
   // Resolves the lightmap requests into options.lightmaps and checks each output's kind (.exr,
-  // .png). Returns every output the run will write, for checkOutputPaths. Throws InputError.
+  // .png); with --frames, parses the range and checks that every output path has the frame token
+  // (frames.h) and that the scene is a glTF file or a numbered sequence. Returns every output the
+  // run will write (plannedOutputs()), for checkOutputPaths. Throws InputError.
   std::vector<PlannedOutput> validate();
+
+  // Every output of one bake, after validate(): -o, --stats, --nanovdb, the lightmaps, the
+  // light-image picture (as paths with the token under --frames).
+  std::vector<PlannedOutput> plannedOutputs() const;
+
+  // The command line of one frame of a sequence, after validate(): the scene path (a numbered
+  // sequence) and every output path with the frame token replaced by `frame` (frames.h).
+  BakeCommandLine atFrame(int frame) const;
 
   // The command line's settings over the scene's (after --settings and --voxel-size).
   void applyTo(Scene& scene) const;

@@ -173,7 +173,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   // 1. Pass 1 of every light's adaptive light image: its structure (the paths come per tile).
   std::vector<AdaptiveLightImage> images;
   {
-    Progress progress("caustic-bake: light image", uint64_t(scene.lights.size()) * 6, !options.quiet);
+    Progress progress(options.progressLabel + ": light image", uint64_t(scene.lights.size()) * 6, !options.quiet);
     images = buildLightImages(scene, tracer, lights, &progress);
   }
 
@@ -219,7 +219,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   BeamTally tally;
   tally.incoherentPerLight.assign(scene.lights.size(), 0.0);
   {
-    Progress progress("caustic-bake: rasterizing", tasks.size(), !options.quiet && !plan.empty());
+    Progress progress(options.progressLabel + ": rasterizing", tasks.size(), !options.quiet && !plan.empty());
     if (!plan.empty()) rasterizeTiles(images, tasks, contextOf, settings.memoryLimitGiB, sinks, tally, progress);
   }
   finishLightmaps(scene, lightmapTargets, result.lightmaps);

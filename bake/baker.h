@@ -20,6 +20,8 @@ struct BakeOptions {
   bool keepLightImagePictures = false;  // keep what --light-image shows (BakeResult::lightImagePictures)
   bool modelErrorGrid = false;    // also bake the flux-model error estimate (grids::kFluxModelError)
   std::vector<LightmapRequest> lightmaps;  // also compute these receivers' lightmaps (lightmap.h)
+  // What the progress lines start with ("caustic-bake: frame 3/10 (12)" in a sequence).
+  std::string progressLabel = "caustic-bake";
 };
 
 struct BakeStats {

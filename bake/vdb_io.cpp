@@ -121,6 +121,11 @@ openvdb::MetaMap causticsMetadata(const BakeResult& result, const Scene& scene) 
   if (!scene.axisConversion.empty())
     meta.insertMeta("caustic_axis_conversion", openvdb::StringMetadata(scene.axisConversion));
   meta.insertMeta("caustic_bake_settings", openvdb::StringMetadata(scene.bakeSettingsFromScene ? "scene" : "derived or command line"));
+  if (scene.frame) {  // one frame of a sequence (caustic-bake --frames)
+    meta.insertMeta(grids::kMetaFrame, openvdb::Int32Metadata(scene.frame->number));
+    meta.insertMeta(grids::kMetaFrameTime, openvdb::DoubleMetadata(scene.frame->timeSeconds));
+    meta.insertMeta(grids::kMetaFrameRate, openvdb::DoubleMetadata(scene.frame->framesPerSecond));
+  }
   insertLightMetadata(meta, scene);
   meta.insertMeta("caustic_scene_hash", openvdb::StringMetadata(sceneContentHash(scene)));
   meta.insertMeta("caustic_voxel_size", openvdb::DoubleMetadata(b.voxelSize));

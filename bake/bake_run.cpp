@@ -1,0 +1,66 @@
+#include "bake_run.h"
+
+#include "bake_outputs.h"
+#include "bake_report.h"
+#include "baker.h"
+#include "process_memory.h"
+#include "spectral_response.h"
+
+#include "scene/errors.h"
+#include "scene/scene_file.h"
+
+#include <filesystem>
+#include <iostream>
+
+namespace caustic::bake {
+namespace {
+
+// What a run prints when it succeeded: warnings always, the summary unless --quiet.
+void report(const BakeCommandLine& command, const Scene& scene, const BakeResult& result,
+            const std::vector<std::string>& written) {
+  // An empty bake is not an error (a scene can be lit only directly), but it is never silent.
+  if (const std::string why = emptyGridReason(scene, result.stats); !why.empty())
+    std::cerr << "caustic-bake: warning: " << command.scenePath << ": the grids are empty: " << why << "\n";
+  for (const auto& m : result.lightmaps)
+    if (const std::string why = lightmapWarning(m); !why.empty())
+      std::cerr << "caustic-bake: warning: " << m.path << ": " << why << "\n";
+  if (command.options.quiet) return;
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(command.outPath, ec);
+  std::cerr << formatSummary(result.stats, ec ? 0 : bytes);
+  for (const auto& m : result.lightmaps)
+    std::cerr << "lightmap of " << m.receiver << ": " << m.powerW << " W on " << m.surfaceArea << " m^2\n";
+  for (const std::string& path : written) std::cerr << "wrote " << path << "\n";
+}
+
+}  // namespace
+
+void bakeAndWrite(const BakeCommandLine& command, const SceneFrame* frame, std::set<std::string>* printedWarnings) {
+  // Every output path is checked before any work, against the scene and settings files first and
+  // then against every file the scene read (meshes, glTF buffers and images, density grids): a
+  // bake never fails late on an output, nor writes over one of its inputs.
+  std::vector<PlannedOutput> outputs = command.plannedOutputs();
+  checkOutputPaths(outputs, {command.scenePath, command.overrides.settingsPath});
+  Scene scene = loadSceneFile(command.scenePath, "caustic-bake", frame, printedWarnings);
+  applyBakeOverrides(scene, command.overrides);
+  checkOutputPaths(outputs, scene.inputFiles);
+  command.applyTo(scene);
+  // Every output goes to a temporary file beside it; all are renamed into place together at the
+  // end, so a failure (a full disk, a signal) leaves every existing file as it was.
+  BakeOutputs staged(command, scene.lights.size(), outputs, scene.inputFiles);
+  checkDispersionAtSamples(scene);  // the settings are final: the very wavelengths sampled
+
+  const RayTracer tracer(scene);
+  BakeResult result;
+  try {
+    result = bakeCaustics(scene, tracer, command.options);
+  } catch (const WorkingSetError& e) {
+    throw ResourceError(command.scenePath + ": " + e.what());
+  }
+  checkFinitePower(scene, result.stats);  // a NaN power is an error, never a skip
+  staged.write(result, scene);
+  staged.commit();
+  report(command, scene, result, staged.paths());
+}
+
+}  // namespace caustic::bake

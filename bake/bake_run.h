@@ -1,0 +1,19 @@
+// One caustic-bake run from its command line: the checks of every output before any work, the
+// scene, the bake, the outputs written and committed together (bake_outputs.h), and what is
+// reported on stderr. A still is one run; a frame sequence (frame_sequence.h) is one run per frame.
+#pragma once
+#include "bake_command_line.h"
+
+#include <set>
+#include <string>
+
+namespace caustic::bake {
+
+// Bakes `command` (validated; under --frames, the command of one frame: BakeCommandLine::atFrame)
+// and commits its outputs, all or none. With a `frame` the scene is loaded at that frame
+// (scene_file.h) and the grids carry its number and time. glTF warnings already in
+// `printedWarnings` are not printed again. Throws what the library throws (main reports it).
+void bakeAndWrite(const BakeCommandLine& command, const SceneFrame* frame = nullptr,
+                  std::set<std::string>* printedWarnings = nullptr);
+
+}  // namespace caustic::bake
