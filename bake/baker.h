@@ -24,6 +24,8 @@ struct BakeOptions {
   // Beam power by integration (throughput_quadrature.h); maxDepth 0: the corners' mean, as the
   // baker did before issue 28.
   ThroughputQuadratureSettings powerQuadrature;
+  // What the progress lines start with ("caustic-bake: frame 3/10 (12)" in a sequence).
+  std::string progressLabel = "caustic-bake";
 };
 
 struct BakeStats {
