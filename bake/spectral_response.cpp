@@ -110,6 +110,22 @@ ColourMap SpectralResponse::density(double nm) const {
   return m;
 }
 
+double SpectralResponse::fluxWeightedMean(double a, double b, const std::function<double(double)>& g) const {
+  a = std::clamp(a, min_, max_);
+  b = std::clamp(b, min_, max_);
+  if (!(b > a)) return g(0.5 * (a + b));
+  double weight = 0.0, weighted = 0.0;
+  for (double x = a; x < b;) {
+    double next = std::min(b, min_ + (std::floor((x - min_) / step_) + 1.0) * step_);  // the next table node
+    if (!(next > x)) next = std::min(b, next + step_);
+    const double w = meanComponent(between(x, next).weight);
+    weight += w;
+    weighted += w * g(0.5 * (x + next));
+    x = next;
+  }
+  return weight > 0.0 ? weighted / weight : g(0.5 * (a + b));
+}
+
 ColourMap SpectralResponse::between(double a, double b) const {
   const ColourMap hi = cumulative(b), lo = cumulative(a);
   ColourMap m;

@@ -18,6 +18,7 @@
 #include "scene/scene.h"
 
 #include <array>
+#include <functional>
 #include <utility>
 #include <vector>
 
@@ -61,6 +62,11 @@ class SpectralResponse {
   // The map per nanometre at `nm` (the derivative of the cumulative map; the photon baseline's
   // wavelength-per-photon deposits, which average to `between` over the range).
   ColourMap density(double nm) const;
+  // The mean over [a, b] of g(wavelength) weighted by what each wavelength deposits (band mean),
+  // by the table's ~1 nm pieces, each piece's g at its centre: where in [a, b] a sub-beam's flux
+  // sits (triangle_beams.cpp places it there, so a narrow line between two samples lands where
+  // its own wavelength goes). g at the middle where [a, b] carries nothing.
+  double fluxWeightedMean(double a, double b, const std::function<double(double)>& g) const;
   double minNm() const { return min_; }
   double maxNm() const { return max_; }
 

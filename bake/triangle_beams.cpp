@@ -180,9 +180,10 @@ void depositSpectral(BuiltSection b, double lo, double hi, const TriangleContext
 // solid, wavelength as one more beam parameter). Sample w's section and sample w + 1's, where
 // both are coherent over the triangle, bound a beam over (light-image point, wavelength): the
 // wavelengths between them are deposited by sub-beams interpolated linearly between the two
-// sections (positions, throughputs, wavefronts) at evenly spaced wavelengths, each with the
-// colour map of its own wavelength interval, as many as keep neighbouring sub-beams within
-// kSubBeamSpacingVoxels. Where a neighbour is missing (a boundary between the two samples'
+// sections (positions, throughputs, wavefronts) over intervals evenly spaced in the index, each
+// with the colour map of its own wavelength interval and placed at the flux-weighted index of
+// that interval (a narrow line lands at its own index, not at the interval's middle), as many as
+// keep neighbouring sub-beams within kSubBeamSpacingVoxels. Where a neighbour is missing (a boundary between the two samples'
 // paths: total internal reflection of some wavelengths, a silhouette), each sample deposits its
 // own section for its half of the interval. Either way every wavelength of the range is
 // deposited exactly once, so the colour maps add up to the light's colour.
@@ -237,25 +238,38 @@ void rasterizeSpectralSections(const std::array<BeamCorner, 3>& v, const std::ve
       }
       return 0.5 * (a + b);
     };
+    auto fractionAt = [&](double nm) {  // where wavelength nm lies in the index step, 0..1
+      return byIndex ? (glass->iorAt(nm) - n0) / (n1 - n0) : (nm - l0) / (l1 - l0);
+    };
     double lo = l0;  // the sub-beam's wavelengths [lo, hi]
     for (int j = 0; j < subBeams; ++j) {
-      const double f = (j + 0.5) / subBeams;
+      const double hi = wavelengthAt(double(j + 1) / subBeams);
+      // The sub-beam sits where its wavelengths' flux does (issue 31): the middle of its index
+      // interval for a flat spectrum, a narrow line's own index where one falls inside it.
+      const double f = std::clamp(ctx.dispersion->response.fluxWeightedMean(lo, hi, fractionAt), double(j) / subBeams,
+                                  double(j + 1) / subBeams);
+      // Its throughputs stay those of the interval's middle, as the samples' wavelength shares
+      // were made for (a white light's sub-beams add up to white).
+      const double fm = (j + 0.5) / subBeams;
       BuiltSection s = a;
       SectionGeometry& g = s.section.geometry;
       const SectionGeometry &ga = a.section.geometry, &gb = b.section.geometry;
       ReceiverFootprint& fp = s.section.footprint;
       const ReceiverFootprint &fa = a.section.footprint, &fb = b.section.footprint;
+      // a + (b - a) f: where the two samples' sections coincide (glass that splits the rays but
+      // does not disperse) every sub-beam is exactly on them, so equal deposits land in equal
+      // voxels whatever f is (a + (b - a) f is a in every bit when b == a; a (1 - f) + b f is not).
+      auto lerp = [f](const auto& x, const auto& y) { return x + (y - x) * f; };
       for (int r = 0; r < 3; ++r) {
-        g.start[r] = ga.start[r] * (1.0 - f) + gb.start[r] * f;
-        g.end[r] = ga.end[r] * (1.0 - f) + gb.end[r] * f;
-        g.throughput[r] = ga.throughput[r] * (1.0 - f) + gb.throughput[r] * f;
-        g.fluxFactor[r] = ga.fluxFactor[r] * (1.0 - f) + gb.fluxFactor[r] * f;
-        g.curvatureTrace[r] = ga.curvatureTrace[r] * (1.0 - f) + gb.curvatureTrace[r] * f;
-        g.curvatureDet[r] = ga.curvatureDet[r] * (1.0 - f) + gb.curvatureDet[r] * f;
-        fp.hits[size_t(r)] = fa.hits[size_t(r)] * (1.0 - f) + fb.hits[size_t(r)] * f;
-        fp.arriving[size_t(r)] = fa.arriving[size_t(r)] * (1.0 - f) + fb.arriving[size_t(r)] * f;
+        g.start[r] = lerp(ga.start[r], gb.start[r]);
+        g.end[r] = lerp(ga.end[r], gb.end[r]);
+        g.throughput[r] = ga.throughput[r] * (1.0 - fm) + gb.throughput[r] * fm;
+        g.fluxFactor[r] = lerp(ga.fluxFactor[r], gb.fluxFactor[r]);
+        g.curvatureTrace[r] = lerp(ga.curvatureTrace[r], gb.curvatureTrace[r]);
+        g.curvatureDet[r] = lerp(ga.curvatureDet[r], gb.curvatureDet[r]);
+        fp.hits[size_t(r)] = lerp(fa.hits[size_t(r)], fb.hits[size_t(r)]);
+        fp.arriving[size_t(r)] = fa.arriving[size_t(r)] * (1.0 - fm) + fb.arriving[size_t(r)] * fm;
       }
-      const double hi = wavelengthAt(double(j + 1) / subBeams);
       depositSpectral(s, lo, hi, ctx, tally);
       lo = hi;
     }

@@ -93,6 +93,7 @@ void insertLightMetadata(openvdb::MetaMap& meta, const Scene& scene) {
     if (l.type == LightType::Spot) {
       meta.insertMeta(key + "inner_cone_angle", openvdb::DoubleMetadata(l.innerConeRadians * 180.0 / M_PI));
       meta.insertMeta(key + "outer_cone_angle", openvdb::DoubleMetadata(l.outerConeRadians * 180.0 / M_PI));
+      meta.insertMeta(key + "cone_width_floor", openvdb::DoubleMetadata(l.coneWidthFloor));
     }
     meta.insertMeta(key + "intensity", openvdb::Vec3DMetadata(toVec3d(l.intensityRgb())));
     meta.insertMeta(key + "colour", openvdb::Vec3DMetadata(toVec3d(l.colour)));

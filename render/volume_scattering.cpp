@@ -49,7 +49,7 @@ struct SpotCone {
       : spot(light.type == LightType::Spot),
         axis(light.direction),
         cosOuter(std::cos(light.outerConeRadians)),
-        scale(1.0 / std::max(0.001, std::cos(light.innerConeRadians) - cosOuter)) {}
+        scale(light.spotRampScale()) {}
   // `d`: unit, from the light.
   double factor(const Vec3& d) const {
     if (!spot) return 1.0;

@@ -50,18 +50,30 @@ struct Light {
   LightSpectrum spectrum;
   double innerConeRadians = 0.0;    // spot: full intensity within this angle of the axis
   double outerConeRadians = 0.25 * 3.14159265358979323846;  // spot: no light beyond this angle
+  // Spot: the least cos(inner) - cos(outer) the falloff's ramp is given. glTF KHR_lights_punctual's
+  // recommended implementation clamps it at 0.001 (kGltfConeWidthFloor), so a cone narrower than
+  // about 2.6 degrees never reaches its intensity, even on its axis; glTF scenes keep that. Native
+  // scenes do not clamp (0): the on-axis intensity is `intensity` for any cone (issue 30, item 6).
+  double coneWidthFloor = 0.0;
   Rgb intensityRgb() const { return colour * intensity; }
   bool isDirectional() const { return type == LightType::Directional; }
 
-  // The spot's angular attenuation towards unit direction `d` from the light, as glTF
-  // KHR_lights_punctual recommends (its README, "Inner and Outer Cone Angles"):
-  //   s = 1 / max(0.001, cos(inner) - cos(outer)),  t = clamp((d.axis - cos(outer)) s, 0, 1),  t^2.
+  static constexpr double kGltfConeWidthFloor = 0.001;
+
+  // The spot's falloff ramp, 1 / max(floor, cos(inner) - cos(outer)) (a width of 1e-12 at least,
+  // so a cone whose two angles round to one cosine is a hard edge, never 0 * infinity).
+  double spotRampScale() const {
+    const double width = std::cos(innerConeRadians) - std::cos(outerConeRadians);
+    return 1.0 / std::max({coneWidthFloor, width, 1e-12});
+  }
+  // The spot's angular attenuation towards unit direction `d` from the light, glTF
+  // KHR_lights_punctual's smooth falloff (its README, "Inner and Outer Cone Angles"):
+  //   s = spotRampScale(),  t = clamp((d.axis - cos(outer)) s, 0, 1),  t^2.
   // 1 for point and directional lights.
   double spotFactor(const Vec3& d) const {
     if (type != LightType::Spot) return 1.0;
     const double cosOuter = std::cos(outerConeRadians);
-    const double scale = 1.0 / std::max(0.001, std::cos(innerConeRadians) - cosOuter);
-    const double t = std::clamp((d.dot(direction) - cosOuter) * scale, 0.0, 1.0);
+    const double t = std::clamp((d.dot(direction) - cosOuter) * spotRampScale(), 0.0, 1.0);
     return t * t;
   }
 };

@@ -493,6 +493,7 @@ class SceneBuilder {
     if (light.type == LightType::Spot) {
       light.innerConeRadians = l.spot.innerConeAngle;
       light.outerConeRadians = l.spot.outerConeAngle;
+      light.coneWidthFloor = Light::kGltfConeWidthFloor;  // the extension's falloff, clamp included
     }
     light.colour = rgbOf(l.color, Rgb(1.0));
     scene_.lights.push_back(light);

@@ -40,7 +40,7 @@ std::string sceneContentHash(const Scene& scene) {
     if (l.type != LightType::Point) {
       h.u64(uint64_t(l.type));
       h.vec(l.direction);
-      h.vec(Vec3(l.innerConeRadians, l.outerConeRadians, 0.0));
+      h.vec(Vec3(l.innerConeRadians, l.outerConeRadians, l.coneWidthFloor));
     }
     if (l.spectrum.kind != LightSpectrum::Kind::Rgb) {  // format version 3; RGB lights hash as before
       h.u64(uint64_t(l.spectrum.kind) + 100);

@@ -135,6 +135,7 @@ TEST(SunAndSpotFormat, GltfLightsMapToTheScene) {
   EXPECT_NEAR(s.lights[0].intensity, 1.0, 1e-15);
   EXPECT_EQ(s.lights[0].innerConeRadians, 0.25);
   EXPECT_EQ(s.lights[0].outerConeRadians, 0.5);
+  EXPECT_EQ(s.lights[0].coneWidthFloor, Light::kGltfConeWidthFloor);  // the extension's falloff, clamp included
   EXPECT_NEAR((s.lights[0].position - Vec3(0.0, -1.5, 1.25)).length(), 0.0, 1e-6);
   EXPECT_EQ(gltf::luxToWattsPerSquareMetre(683.0), 1.0);
 }
@@ -156,6 +157,36 @@ TEST(SpotLight, EmittedPowerIsTheFalloffIntegral) {
   const double cmid = 0.5 * (ci + co);
   EXPECT_NEAR(l.spotFactor(l.direction * cmid + t * std::sqrt(1 - cmid * cmid)), 0.25, 1e-12);
   EXPECT_EQ(l.spotFactor(l.direction * 0.5 + t * std::sqrt(0.75)), 0.0);
+}
+
+// Spot lights that mean what they say (issue 30, item 6): a native spot reaches `intensity` on
+// its axis for any cone (prism.json's 0.3-0.6 degree cone was 3000x dimmer there under glTF's
+// clamp), and its power is the unclamped closed form; a glTF spot keeps the extension's clamp
+// max(0.001, cos inner - cos outer): on the axis ((1 - cos outer) / 0.001)^2, power
+// 2 pi I (1 - cos outer)^3 / (3 * 0.001^2) (docs/scene-format.md, "Lights"). Power to 1e-6
+// (emittedPowerW's midpoint rule on 4096 intervals of a quadratic: ~1e-8).
+TEST(SpotLight, NativeConesReachTheirIntensityGltfConesKeepTheClamp) {
+  Scene scene = parseScene(sceneWith({{"type", "spot"}, {"position", {0, 0, 1}}, {"direction", {0.2, -0.1, -1}}, {"intensity", 5},
+                                      {"inner_cone_angle", 0.3}, {"outer_cone_angle", 0.6}}).dump(), "narrow.json");
+  Light& l = scene.lights[0];
+  EXPECT_EQ(l.coneWidthFloor, 0.0);
+  EXPECT_NEAR(l.spotFactor(l.direction), 1.0, 1e-12);
+  const double ci = std::cos(0.3 * M_PI / 180.0), co = std::cos(0.6 * M_PI / 180.0);
+  const double native = 2.0 * M_PI * 5.0 * ((1.0 - ci) + (ci - co) / 3.0);
+  EXPECT_NEAR(bake::LightEmitter(scene, l).emittedPowerW(), native, 1e-6 * native);
+  l.coneWidthFloor = Light::kGltfConeWidthFloor;
+  const double w = Light::kGltfConeWidthFloor;
+  EXPECT_NEAR(l.spotFactor(l.direction), std::pow((1.0 - co) / w, 2), 1e-9);
+  const double gltf = 2.0 * M_PI * 5.0 * std::pow(1.0 - co, 3) / (3.0 * w * w);
+  EXPECT_NEAR(bake::LightEmitter(scene, l).emittedPowerW(), gltf, 1e-6 * gltf);
+  EXPECT_LT(gltf, 1e-2 * native);
+  // A wide cone is the same either way: the clamp only bites below 0.001 in cosine.
+  Scene wide = parseScene(sceneWith({{"type", "spot"}, {"position", {0, 0, 1}}, {"direction", {0, 0, -1}}, {"intensity", 5},
+                                     {"inner_cone_angle", 12}, {"outer_cone_angle", 35}}).dump(), "wide.json");
+  const Vec3 d = normalized(Vec3(0.3, 0.0, -1.0));
+  const double before = wide.lights[0].spotFactor(d);
+  wide.lights[0].coneWidthFloor = Light::kGltfConeWidthFloor;
+  EXPECT_EQ(wide.lights[0].spotFactor(d), before);
 }
 
 // A random unit vector within `maxAngle` of `axis`.
