@@ -8,7 +8,7 @@
 # -fsanitize=fuzzer,address,undefined; of the project's libraries only OpenVDB's (which reads a
 # medium's density grid) and TBB are linked, uninstrumented (no Embree).
 #
-# gltf_fuzzer compiles the glTF reader (scene/scene_gltf.cpp, gltf_reader.cpp) and tinygltf's
+# gltf_fuzzer compiles the glTF reader (scene/scene_gltf.cpp, gltf_reader.cpp, gltf_animation.cpp) and tinygltf's
 # implementation itself (gltf_fuzzer_tinygltf.cpp: Debian's header, without stb_image, which the
 # reader never calls), all instrumented; it does not link Debian's libtinygltf.so.
 cmake_minimum_required(VERSION 3.20)
@@ -54,6 +54,7 @@ add_executable(gltf_fuzzer
   gltf_fuzzer_tinygltf.cpp
   ${CAUSTICS_ROOT}/scene/scene_gltf.cpp
   ${CAUSTICS_ROOT}/scene/gltf_reader.cpp
+  ${CAUSTICS_ROOT}/scene/gltf_animation.cpp
   ${CAUSTICS_ROOT}/scene/input_file.cpp
   ${CAUSTICS_ROOT}/scene/errors.cpp
   ${CAUSTICS_ROOT}/scene/scene.cpp

@@ -1,6 +1,7 @@
 // libFuzzer target for the glTF 2.0 reader (issue 31): caustic::parseGltfScene on arbitrary bytes,
 // a .gltf (JSON text) or a .glb (binary: the input starts with the "glTF" magic, which is how
-// parseGltfScene itself tells them apart, so no mode byte is needed and mutations can cross over).
+// parseGltfScene itself tells them apart, so no mode byte is needed and mutations can cross over),
+// as a still and as a frame of a sequence (its animations sampled, issue 29).
 //
 // The contract (docs/scene-format.md, "glTF 2.0 scenes"): any input either loads or throws
 // caustic::InputError. Anything else escaping (another exception type, including tinygltf's
@@ -67,9 +68,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!urisAreSandboxed(caustic::gltf::jsonText(bytes, binary))) return -1;
   try {
     std::vector<std::string> warnings;
-    const caustic::Scene scene =
-        caustic::parseGltfScene(bytes, CAUSTIC_FUZZ_GLTF_DIR + std::string(binary ? "/fuzz.glb" : "/fuzz.gltf"), &warnings);
+    const std::string name = CAUSTIC_FUZZ_GLTF_DIR + std::string(binary ? "/fuzz.glb" : "/fuzz.gltf");
+    const caustic::Scene scene = caustic::parseGltfScene(bytes, name, &warnings);
     (void)scene;
+    // The same file as a frame of a sequence (--frames): its animations read and sampled, at a
+    // time the input chooses (scene/gltf_animation.h).
+    const caustic::SceneFrame frame = caustic::SceneFrame::at(int(size % 97) - 8, 24.0);
+    const caustic::Scene animated = caustic::parseGltfScene(bytes, name, &warnings, &frame);
+    (void)animated;
   } catch (const caustic::InputError&) {
     // the documented outcome for bad input
   }

@@ -184,8 +184,8 @@ Vec3 refract2(const Vec3& d, const Vec3& n, double eta) {
   return d * eta + n * (eta * cosI - std::sqrt(k));
 }
 
-// Where the light's axis ray at index n lands on the wall (local frame), and its direction there.
-std::pair<Vec3, Vec3> predictedHit(const PrismSetup& p, double n) {
+// Where the light's axis ray at index n leaves the prism (local frame), and its direction then.
+std::pair<Vec3, Vec3> predictedExit(const PrismSetup& p, double n) {
   const Vec3 d0 = p.axis();
   const Vec3 p1 = p.entryCentre();
   const Vec3 d1 = refract2(d0, p.entryNormal(), 1.0 / n);
@@ -193,8 +193,12 @@ std::pair<Vec3, Vec3> predictedHit(const PrismSetup& p, double n) {
   const double h = p.side * std::sqrt(3.0) / 2.0;
   const Vec3 apex(0, 0, 2 * h / 3);
   const double t = (apex - p1).dot(p.exitNormal()) / d1.dot(p.exitNormal());
-  const Vec3 p2 = p1 + d1 * t;
-  const Vec3 d2 = refract2(d1, -p.exitNormal(), n);
+  return {p1 + d1 * t, refract2(d1, -p.exitNormal(), n)};
+}
+
+// Where the light's axis ray at index n lands on the wall (local frame), and its direction there.
+std::pair<Vec3, Vec3> predictedHit(const PrismSetup& p, double n) {
+  const auto [p2, d2] = predictedExit(p, n);
   const double s = (p.wallX - p2.x()) / d2.x();
   return {p2 + d2 * s, d2};
 }
@@ -345,6 +349,22 @@ TEST(Dispersion, EachWavelengthsStripeLandsWhereGeometrySays) {
       ASSERT_GT(total, 0.0) << nm << " nm";
       const Vec3 onWall = c - dir * ((c - hit).dot(normal) / dir.dot(normal));
       EXPECT_LT((onWall - hit).length(), voxel) << "seed " << seed << ", " << nm << " nm: stripe at " << onWall << ", expected " << hit;
+      // And within 0.01 degrees, seen from the prism's exit, of where the same line lands when a
+      // wavelength sample sits on it (3 samples over [nm - 1, nm + 1]: the line's own section,
+      // no sub-beam placement at all): each sub-beam sits at its wavelengths' flux-weighted
+      // index (issue 31). Measured on these six lines: 0.00003-0.00030 degrees; with each sub-beam
+      // at the middle of its index interval, as before, 0.016-0.054 degrees. (Against the axis ray itself the stripe's centroid is off by
+      // up to 0.02 degrees either way: the prism maps the spot's cone asymmetrically.)
+      Json onSample = j;
+      onSample["bake"]["wavelengths"] = {{"samples", 3}, {"min_nm", nm - 1.0}, {"max_nm", nm + 1.0}};
+      const bake::BakeResult exact = test::bakeQuietly(parseScene(onSample.dump(), "prism.json"));
+      const Vec3 ce = centroid(*exact.fluence).first;
+      const Vec3 exactOnWall = ce - dir * ((ce - hit).dot(normal) / dir.dot(normal));
+      const double distance = (hit - p.rotation(predictedExit(p, bk7().ior(nm)).first)).length();
+      const double offDegrees = std::atan((onWall - exactOnWall).length() / distance) / kDeg;
+      std::printf("seed %llu, %.1f nm: stripe %.4f voxel from the axis ray, %.5f degrees from the line's own section\n",
+                  (unsigned long long)seed, nm, (onWall - hit).length() / voxel, offDegrees);
+      EXPECT_LT(offDegrees, 0.01) << "seed " << seed << ", " << nm << " nm";
       const auto& s = result.stats;
       EXPECT_NEAR(s.specularPowerW / s.emittedPowerW, 1.0, 2e-3) << nm << " nm";
       double integral = 0.0;
