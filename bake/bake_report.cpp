@@ -52,6 +52,9 @@ nlohmann::json statsToJson(const BakeStats& s) {
   j["peak_rss_bytes"] = s.peakRssBytes;
   j["grid_bytes"] = s.gridBytes;
   j["voxel_size"] = s.voxelSize;
+  j["light_image_resolution"] = s.lightImageResolution;
+  j["light_image_max_level"] = s.lightImageMaxLevel;
+  j["light_image_level_reached"] = s.leavesPerLevel.empty() ? 0 : int(s.leavesPerLevel.size()) - 1;
   j["grid_bounds"] = {{"min", {s.gridBounds.min.x(), s.gridBounds.min.y(), s.gridBounds.min.z()}},
                       {"max", {s.gridBounds.max.x(), s.gridBounds.max.y(), s.gridBounds.max.z()}}};
   j["beams_per_second"] = s.seconds > 0 ? double(s.beams) / s.seconds : 0.0;
@@ -88,6 +91,13 @@ std::string formatSummary(const BakeStats& s, uint64_t fileBytes) {
                 s.emittedPowerW, s.incoherentPowerW, s.lostPowerW, s.seconds, s.peakRssBytes / 1048576.0,
                 fileBytes / 1048576.0);
   std::string out = buf;
+  // What the bake was asked for and what it reached (issue 30: nothing said why a default bake
+  // looked faceted).
+  const int reached = s.leavesPerLevel.empty() ? 0 : int(s.leavesPerLevel.size()) - 1;
+  std::snprintf(buf, sizeof buf, "voxel size %.4g, light image %d + %d levels (finest leaves at level %d)%s\n", s.voxelSize,
+                s.lightImageResolution, s.lightImageMaxLevel, reached,
+                s.lightImageMaxLevel == 0 ? ": no refinement (raise bake.light_image_max_level for sharper caustics)" : "");
+  out += buf;
   if (s.tolerance > 0.0) {
     if (s.toleranceCappedLeaves == 0)
       std::snprintf(buf, sizeof buf, "tolerance %.4g: met (the flux models agree within it at every receiver)\n", s.tolerance);

@@ -182,6 +182,8 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   const GridPlan plan = planGrids(scene, tracer, beamBounds(images), {options.modelErrorGrid, true});
   BakeResult result;
   result.stats.voxelSize = settings.voxelSize;
+  result.stats.lightImageResolution = settings.lightImageResolution;
+  result.stats.lightImageMaxLevel = settings.lightImageMaxLevel;
   result.stats.tolerance = settings.tolerance;
   result.stats.gridBounds = plan.bounds;
   result.stats.emittedPowerW = lights.emittedPowerW();

@@ -64,6 +64,8 @@ struct BakeStats {
   uint64_t gridBytes = 0;      // memory of the grids in the result (openvdb memUsage)
   Bounds gridBounds;
   double voxelSize = 0.0;
+  int lightImageResolution = 0;  // bake.light_image_resolution (the base cells per face edge)
+  int lightImageMaxLevel = 0;    // bake.light_image_max_level (leavesPerLevel says which were reached)
 };
 
 struct BakeResult {
