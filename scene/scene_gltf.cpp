@@ -290,7 +290,7 @@ class SceneBuilder {
     if (scene_.shapes.empty())
       reader_.fail(sceneAt, "the scene has no triangle mesh with a triangle of non-zero area (a node with a mesh is needed)");
     if (scene_.lights.empty())
-      reader_.fail(sceneAt, "the scene has no light (a node with a KHR_lights_punctual light is needed)");
+      reader_.fail(sceneAt, "the scene has no light (a node with a KHR_lights_punctual light is needed; from Blender, tick Include > Data > Punctual Lights in the glTF exporter)");
     if (!cameraFound_) scene_.camera = defaultCamera(scene_.geometryBounds());
     scene_.sourceUpAxis = "y";
     scene_.axisConversion = "(x, y, z)_gltf -> (x, -z, y)";

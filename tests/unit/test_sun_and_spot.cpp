@@ -138,6 +138,14 @@ TEST(SunAndSpotFormat, GltfLightsMapToTheScene) {
   EXPECT_EQ(s.lights[0].coneWidthFloor, Light::kGltfConeWidthFloor);  // the extension's falloff, clamp included
   EXPECT_NEAR((s.lights[0].position - Vec3(0.0, -1.5, 1.25)).length(), 0.0, 1e-6);
   EXPECT_EQ(gltf::luxToWattsPerSquareMetre(683.0), 1.0);
+  // No light at all: the error names the exporter's checkbox a Blender user has to tick (issue 30).
+  try {
+    parseGltfScene(test::quadGltfJson(quads, material, "", "", test::dataUri(test::quadBuffer(quads))), "dark.gltf");
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_CONTAINS(e.what(), "the scene has no light");
+    EXPECT_CONTAINS(e.what(), "Punctual Lights");
+  }
 }
 
 // The spot's emitted power: 2 pi I integral of f over cos(theta), in closed form for glTF's
