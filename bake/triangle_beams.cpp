@@ -183,10 +183,11 @@ void depositSpectral(BuiltSection b, double lo, double hi, const TriangleContext
 // sections (positions, throughputs, wavefronts) over intervals evenly spaced in the index, each
 // with the colour map of its own wavelength interval and placed at the flux-weighted index of
 // that interval (a narrow line lands at its own index, not at the interval's middle), as many as
-// keep neighbouring sub-beams within kSubBeamSpacingVoxels. Where a neighbour is missing (a boundary between the two samples'
-// paths: total internal reflection of some wavelengths, a silhouette), each sample deposits its
-// own section for its half of the interval. Either way every wavelength of the range is
-// deposited exactly once, so the colour maps add up to the light's colour.
+// keep neighbouring sub-beams within kSubBeamSpacingVoxels. Where a neighbour is missing (a
+// boundary between the two samples' paths: total internal reflection of some wavelengths, a
+// silhouette), each sample deposits its own section for its half of the interval. Either way
+// every wavelength of the range is deposited exactly once, so the colour maps add up to the
+// light's colour.
 void rasterizeSpectralSections(const std::array<BeamCorner, 3>& v, const std::vector<const MergedSection*>& list,
                                const TriangleContext& ctx, BeamTally& tally) {
   const std::vector<double>& nm = ctx.dispersion->wavelengthsNm;
