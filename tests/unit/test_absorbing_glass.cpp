@@ -34,6 +34,7 @@
 #include "scene/scene_gltf.h"
 #include "scene/scene_json.h"
 
+#include "bake_quietly.h"
 #include "gltf_test_scene.h"
 
 #include <gtest/gtest.h>
@@ -111,15 +112,7 @@ Rgb quadratureFloorPower(bool absorbing, const Rgb& colour = kColour) {
 }
 
 Rgb bakedFloorPower(const Scene& s, int quadratureDepth = bake::ThroughputQuadratureSettings{}.maxDepth) {
-  const RayTracer tracer(s);
-  bake::BakeOptions options;
-  options.quiet = true;
-  options.powerQuadrature.maxDepth = quadratureDepth;
-  options.lightmaps.push_back({"floor", "unused.exr", 128, 128});
-  const bake::BakeResult result = bake::bakeCaustics(s, tracer, options);
-  Rgb sum(0.0);
-  for (const Rgb& p : result.lightmaps.at(0).power) sum += p;
-  return sum;
+  return test::lightmapPower(s, "floor", 128, quadratureDepth);
 }
 
 TEST(AbsorbingGlass, FloorPowerIsTheQuadratureOfFresnelAndBeerLambert) {

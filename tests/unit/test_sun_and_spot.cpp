@@ -240,18 +240,7 @@ TEST(SpotLight, BeamPowerIsTheFalloffIntegral) {
     const Scene s = parseScene(j.dump(), "spot.json");
     const double ci = std::cos(cone.inner * M_PI / 180.0), co = std::cos(cone.outer * M_PI / 180.0);
     const double expected = rho * 2.0 * M_PI * I * ((1.0 - ci) + (ci - co) / 3.0);
-    auto ceilingPower = [&](int quadratureDepth) {
-      const RayTracer tracer(s);
-      bake::BakeOptions options;
-      options.quiet = true;
-      options.powerQuadrature.maxDepth = quadratureDepth;
-      options.lightmaps.push_back({"ceiling", "unused.exr", 64, 64});
-      const bake::BakeResult result = bake::bakeCaustics(s, tracer, options);
-      Rgb sum(0.0);
-      for (const Rgb& p : result.lightmaps.at(0).power) sum += p;
-      return meanComponent(sum);
-    };
-    const double integrated = ceilingPower(bake::ThroughputQuadratureSettings{}.maxDepth);
+    const double integrated = meanComponent(test::lightmapPower(s, "ceiling", 64));
     EXPECT_NEAR(integrated, expected, 1e-3 * expected);
   }
 }
