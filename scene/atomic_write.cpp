@@ -388,7 +388,7 @@ std::string backupPathFor(const std::string& target) {
 
 }  // namespace
 
-void commitAll(const std::vector<StagedOutput*>& outputs) {
+void commitAll(const std::vector<StagedOutput*>& outputs, const std::function<void(size_t index)>& beforeRename) {
   std::vector<StagedOutput*> pending;
   for (StagedOutput* o : outputs)
     if (o && !o->committed()) pending.push_back(o);
@@ -406,6 +406,10 @@ void commitAll(const std::vector<StagedOutput*>& outputs) {
     movedAside = false;
     struct stat st {};
     if (::lstat(target.c_str(), &st) != 0) return {};
+    if (!S_ISREG(st.st_mode)) {  // only a file is kept aside (checkCommit refuses anything else)
+      errno = EISDIR;
+      return "";
+    }
     const std::string backup = backupPathFor(target);
     if (::link(target.c_str(), backup.c_str()) == 0) return backup;
     if (::rename(target.c_str(), backup.c_str()) == 0) {
@@ -421,7 +425,17 @@ void commitAll(const std::vector<StagedOutput*>& outputs) {
     if (const int sig = g_pendingSignal.exchange(0)) ::raise(sig);  // now: removes the temporaries, ends the process
   };
   std::string failure;
-  for (StagedOutput* o : pending) {
+  for (size_t index = 0; index < pending.size(); ++index) {
+    StagedOutput* o = pending[index];
+    if (beforeRename) beforeRename(index);
+    // Checked again just before the rename: a destination that became a folder (or anything but
+    // a file) since the checks above fails here, and is never moved aside in place of a file.
+    try {
+      o->checkCommit();
+    } catch (const OutputError& e) {
+      failure = e.what();
+      break;
+    }
     const std::string target = outputTarget(o->path());
     bool movedAside = false;
     struct stat st {};

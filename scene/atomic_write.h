@@ -92,7 +92,11 @@ class StagedOutput {
 // a hard link) until every rename has succeeded, and on a failure the outputs renamed before it
 // are put back as they were (their old file, or none) before the OutputError is thrown. SIGINT,
 // SIGTERM and SIGHUP wait until it is done.
-void commitAll(const std::vector<StagedOutput*>& outputs);
+// `beforeRename`, where given, is called with the index of each output still to commit, just
+// before its rename (after the checks): the tests' seam for a destination that changes between the
+// checks and the renames, the one failure the checks cannot see in advance.
+void commitAll(const std::vector<StagedOutput*>& outputs,
+               const std::function<void(size_t index)>& beforeRename = {});
 
 // A single output: writeFile() then commit().
 void writeAtomically(const std::string& path, const std::string& what,

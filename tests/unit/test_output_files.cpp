@@ -281,6 +281,42 @@ TEST_F(OutputFiles, EveryOutputIsReplacedOrNone) {
   EXPECT_EQ(entries(), (std::set<std::string>{"out.vdb", "lm.exr"}));
 }
 
+// Issue 31, item 2, the rollback itself: a destination that changes after the checks (here: the
+// second output's path becomes a folder once the first output has been renamed into place) makes
+// the second rename fail, and the first output is put back as it was: its old file where it had
+// one, no file where it had none; no backup or temporary file is left, and the error says so.
+TEST_F(OutputFiles, AFailedRenamePutsBackTheOutputsRenamedBeforeIt) {
+  const std::string vdb = path("out.vdb"), fresh = path("new.nvdb"), lightmap = path("lm.exr");
+  put(vdb, "old grids");
+  {
+    StagedOutput a(vdb, "caustics grids"), n(fresh, "NanoVDB grids"), b(lightmap, "lightmap of floor");
+    a.writeStream([](std::ostream& out) { out << "new grids"; });
+    n.writeStream([](std::ostream& out) { out << "new nano"; });
+    b.writeStream([](std::ostream& out) { out << "new lightmap"; });
+    std::vector<std::string> seen;
+    std::string message;
+    try {
+      commitAll({&a, &n, &b}, [&](size_t index) {
+        if (index == 2) {
+          seen.push_back(read(vdb));
+          seen.push_back(read(fresh));
+          fs::create_directory(lightmap);  // between the checks and its rename
+        }
+      });
+    } catch (const OutputError& e) {
+      message = e.what();
+    }
+    // The first two were renamed into place before the failure ...
+    EXPECT_EQ(seen, (std::vector<std::string>{"new grids", "new nano"}));
+    EXPECT_CONTAINS(message, lightmap);
+    EXPECT_CONTAINS(message, "the outputs replaced before it were put back as they were");
+    // ... and put back: the old file, and no file where there was none.
+    EXPECT_EQ(read(vdb), "old grids");
+    EXPECT_FALSE(fs::exists(fresh));
+  }
+  EXPECT_EQ(entries(), (std::set<std::string>{"out.vdb", "lm.exr"}));
+}
+
 // The README: "An output path that is a symbolic link keeps the link and replaces its target", also
 // when the target does not exist yet (a dangling link used to be replaced by a file).
 TEST_F(OutputFiles, ADanglingSymbolicLinkIsKeptAndItsTargetWritten) {
