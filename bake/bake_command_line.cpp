@@ -72,6 +72,12 @@ void BakeCommandLine::addOptions(CLI::App& app) {
                  "fraction at every beam's receiver, or the maximum level is reached (overrides bake.tolerance; "
                  "the summary says which)")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--quality", quality,
+                 "light-image refinement from the voxel size: each light's maximum level is the least at which a "
+                 "finest light-image cell, at its farthest specular shape, spans at most 2 (draft), 1 (default) or "
+                 "1/4 (final) voxels (overrides bake.quality and bake.light_image_max_level; a glTF scene's "
+                 "default is 'default'; docs/scene-format.md)")
+      ->check(CLI::IsMember({"draft", "default", "final"}));
   app.add_option("--flux-model", fluxModel, "flux density of smooth beams (overrides bake.flux_model)")
       ->check(CLI::IsMember({"triangle-area", "wavefront", "auto"}));
   app.add_flag("--error-grid", options.modelErrorGrid,
@@ -175,6 +181,10 @@ void BakeCommandLine::applyTo(Scene& scene) const {
   if (tolerance >= 0.0) scene.bake.tolerance = tolerance;
   if (wavelengths > 0) scene.bake.wavelengthSamples = wavelengths;
   if (noWavelengthSpread) scene.bake.spreadWavelengths = false;
+  if (!quality.empty())
+    scene.bake.quality = quality == "draft"   ? LightImageQuality::Draft
+                         : quality == "final" ? LightImageQuality::Final
+                                              : LightImageQuality::Default;
   if (storeDirectLight) scene.bake.storeDirectLightInMedia = true;
   if (!fluxModel.empty())
     scene.bake.fluxModel = fluxModel == "wavefront" ? FluxModel::Wavefront

@@ -25,6 +25,7 @@ struct BakeCommandLine {
   BakeOverrides overrides;  // --settings, --voxel-size
   BakeOptions options;      // --quiet, --threads, --error-grid; the lightmaps after validate()
   double tolerance = -1.0;  // < 0: the scene's
+  std::string quality;      // empty: the scene's (bake.quality)
   std::string fluxModel;    // empty: the scene's
   bool storeDirectLight = false;
   int wavelengths = 0;  // 0: the scene's

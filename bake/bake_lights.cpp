@@ -3,6 +3,7 @@
 
 #include "grid_plan.h"
 #include "light_image_budget.h"
+#include "light_image_levels.h"
 #include "progress.h"
 
 #include <cmath>
@@ -52,13 +53,17 @@ RefinementSettings refinementSettings(const BakeSettings& settings) {
 }
 
 std::vector<AdaptiveLightImage> buildLightImages(const Scene& scene, const RayTracer& tracer, const BakeLights& lights,
-                                                 Progress* progress) {
+                                                 Progress* progress, LightImageLevels* chosen) {
   const RefinementSettings refine = refinementSettings(scene.bake);
   const double extension = scene.bake.receiverExtension * scene.bake.voxelSize;
-  checkLightImagesFit(scene, tracer, refine, lights.trace(), scene.bake.memoryLimitGiB);  // before any tracing
+  const LightImageLevels levels = chooseLightImageLevels(scene, tracer, lights, refine);  // before any tracing
   std::vector<AdaptiveLightImage> images;
-  for (const LightEmitter& emitter : lights.emitters())
-    images.emplace_back(tracer, emitter, refine, lights.trace(), extension, progress);
+  for (size_t l = 0; l < lights.emitters().size(); ++l) {
+    RefinementSettings light = refine;
+    light.maxLevel = levels.maxLevel[l];
+    images.emplace_back(tracer, lights.emitters()[l], light, lights.trace(), extension, progress);
+  }
+  if (chosen) *chosen = levels;
   return images;
 }
 

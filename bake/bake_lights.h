@@ -39,10 +39,14 @@ class BakeLights {
 // The adaptive light image's refinement settings from the bake settings.
 RefinementSettings refinementSettings(const BakeSettings& settings);
 
-// Pass 1 of every light's adaptive light image (its structure; adaptive_light_image.h), checked
-// against the memory limit before any tracing. `progress` may be null.
+struct LightImageLevels;
+
+// Pass 1 of every light's adaptive light image (its structure; adaptive_light_image.h), each to
+// its maximum level (light_image_levels.h: bake.light_image_max_level, or from bake.quality),
+// checked against the memory limit before any tracing. `progress` and `levels` (the levels
+// chosen) may be null.
 std::vector<AdaptiveLightImage> buildLightImages(const Scene& scene, const RayTracer& tracer, const BakeLights& lights,
-                                                 Progress* progress);
+                                                 Progress* progress, LightImageLevels* levels = nullptr);
 
 // Where the light images' beams go (AdaptiveLightImage::beamBounds over every light).
 Bounds beamBounds(const std::vector<AdaptiveLightImage>& images);

@@ -54,6 +54,9 @@ nlohmann::json statsToJson(const BakeStats& s) {
   j["voxel_size"] = s.voxelSize;
   j["light_image_resolution"] = s.lightImageResolution;
   j["light_image_max_level"] = s.lightImageMaxLevel;
+  j["quality"] = s.quality;
+  j["light_max_levels"] = s.lightMaxLevels;
+  j["light_levels_asked"] = s.lightLevelsAsked;
   j["light_image_level_reached"] = s.leavesPerLevel.empty() ? 0 : int(s.leavesPerLevel.size()) - 1;
   j["grid_bounds"] = {{"min", {s.gridBounds.min.x(), s.gridBounds.min.y(), s.gridBounds.min.z()}},
                       {"max", {s.gridBounds.max.x(), s.gridBounds.max.y(), s.gridBounds.max.z()}}};
@@ -94,10 +97,29 @@ std::string formatSummary(const BakeStats& s, uint64_t fileBytes) {
   // What the bake was asked for and what it reached (issue 30: nothing said why a default bake
   // looked faceted).
   const int reached = s.leavesPerLevel.empty() ? 0 : int(s.leavesPerLevel.size()) - 1;
-  std::snprintf(buf, sizeof buf, "voxel size %.4g, light image %d + %d levels (finest leaves at level %d)%s\n", s.voxelSize,
-                s.lightImageResolution, s.lightImageMaxLevel, reached,
-                s.lightImageMaxLevel == 0 ? ": no refinement (raise bake.light_image_max_level for sharper caustics)" : "");
-  out += buf;
+  if (s.quality == "fixed" || s.lightMaxLevels.empty()) {
+    std::snprintf(buf, sizeof buf, "voxel size %.4g, light image %d + %d levels (finest leaves at level %d)%s\n", s.voxelSize,
+                  s.lightImageResolution, s.lightImageMaxLevel, reached,
+                  s.lightImageMaxLevel == 0
+                      ? ": no refinement (raise bake.light_image_max_level, or --quality default, for sharper caustics)"
+                      : "");
+    out += buf;
+  } else {
+    auto list = [](const std::vector<int>& levels) {
+      std::string t;
+      for (size_t l = 0; l < levels.size(); ++l) t += (l ? ", " : "") + std::to_string(levels[l]);
+      return t;
+    };
+    std::snprintf(buf, sizeof buf,
+                  "voxel size %.4g, light image %d + %s levels (per light; quality %s: finest cells at most %.3g voxels "
+                  "wide at the specular shapes; finest leaves at level %d)\n",
+                  s.voxelSize, s.lightImageResolution, list(s.lightMaxLevels).c_str(), s.quality.c_str(),
+                  s.quality == "draft" ? 2.0 : s.quality == "final" ? 0.25 : 1.0, reached);
+    out += buf;
+    if (s.lightMaxLevels != s.lightLevelsAsked)
+      out += "light image levels lowered from " + list(s.lightLevelsAsked) +
+             " to fit bake.memory_limit_gib (the light-image estimate is an upper bound; raise the limit for the levels asked)\n";
+  }
   if (s.tolerance > 0.0) {
     if (s.toleranceCappedLeaves == 0)
       std::snprintf(buf, sizeof buf, "tolerance %.4g: met (the flux models agree within it at every receiver)\n", s.tolerance);

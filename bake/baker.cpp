@@ -15,6 +15,7 @@
 #include "baker.h"
 
 #include "bake_lights.h"
+#include "light_image_levels.h"
 #include "flux_cutoff.h"
 #include "grid_plan.h"
 #include "light_image.h"
@@ -173,9 +174,10 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
 
   // 1. Pass 1 of every light's adaptive light image: its structure (the paths come per tile).
   std::vector<AdaptiveLightImage> images;
+  LightImageLevels levels;
   {
     Progress progress(options.progressLabel + ": light image", uint64_t(scene.lights.size()) * 6, !options.quiet);
-    images = buildLightImages(scene, tracer, lights, &progress);
+    images = buildLightImages(scene, tracer, lights, &progress, &levels);
   }
 
   // 2. The grid plan: bounds, media, band, coarse media grid, transforms.
@@ -183,7 +185,10 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   BakeResult result;
   result.stats.voxelSize = settings.voxelSize;
   result.stats.lightImageResolution = settings.lightImageResolution;
-  result.stats.lightImageMaxLevel = settings.lightImageMaxLevel;
+  result.stats.lightImageMaxLevel = levels.highest();
+  result.stats.quality = qualityName(settings.quality);
+  result.stats.lightMaxLevels = levels.maxLevel;
+  result.stats.lightLevelsAsked = levels.asked;
   result.stats.tolerance = settings.tolerance;
   result.stats.gridBounds = plan.bounds;
   result.stats.emittedPowerW = lights.emittedPowerW();

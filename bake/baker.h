@@ -65,7 +65,11 @@ struct BakeStats {
   Bounds gridBounds;
   double voxelSize = 0.0;
   int lightImageResolution = 0;  // bake.light_image_resolution (the base cells per face edge)
-  int lightImageMaxLevel = 0;    // bake.light_image_max_level (leavesPerLevel says which were reached)
+  int lightImageMaxLevel = 0;    // the highest light's maximum level (leavesPerLevel says which were reached)
+  // bake.quality ("fixed": bake.light_image_max_level for every light), and per light the maximum
+  // level used and the one asked for before fitting the memory limit (light_image_levels.h).
+  std::string quality = "fixed";
+  std::vector<int> lightMaxLevels, lightLevelsAsked;
 };
 
 struct BakeResult {

@@ -134,7 +134,15 @@ openvdb::MetaMap causticsMetadata(const BakeResult& result, const Scene& scene) 
   meta.insertMeta("caustic_bounds_min", openvdb::Vec3DMetadata(result.stats.gridBounds.min));
   meta.insertMeta("caustic_bounds_max", openvdb::Vec3DMetadata(result.stats.gridBounds.max));
   meta.insertMeta("caustic_light_image_resolution", openvdb::Int32Metadata(b.lightImageResolution));
-  meta.insertMeta("caustic_light_image_max_level", openvdb::Int32Metadata(b.lightImageMaxLevel));
+  // The highest light's maximum level (bake.quality: per light, caustic_light_image_max_levels).
+  meta.insertMeta("caustic_light_image_max_level", openvdb::Int32Metadata(result.stats.lightImageMaxLevel));
+  meta.insertMeta("caustic_quality", openvdb::StringMetadata(result.stats.quality));
+  {
+    std::string levels;
+    for (size_t l = 0; l < result.stats.lightMaxLevels.size(); ++l)
+      levels += (l ? " " : "") + std::to_string(result.stats.lightMaxLevels[l]);
+    meta.insertMeta("caustic_light_image_max_levels", openvdb::StringMetadata(levels));
+  }
   meta.insertMeta("caustic_flux_cutoff", openvdb::DoubleMetadata(b.fluxCutoff));
   meta.insertMeta("caustic_edge_refine_levels", openvdb::Int32Metadata(b.edgeRefineLevels));
   meta.insertMeta("caustic_boundary_bisections", openvdb::Int32Metadata(b.boundaryBisections));

@@ -215,12 +215,39 @@ Bounds worldBounds(const Shape& shape);
 // (section_raster.cpp).
 enum class FluxModel { TriangleArea, Wavefront, Auto };
 
+// Issue 30, item 1: bake.quality (caustic-bake --quality). Fixed: the light image refines to
+// bake.light_image_max_level. The others choose each light's maximum level from the voxel size
+// (bake/light_image_levels.h): the least level at which a finest light-image cell, at the
+// distance of the farthest specular shape it lights, is at most qualityCellVoxels voxels wide.
+enum class LightImageQuality { Fixed, Draft, Default, Final };
+// Finest-cell width in voxels per quality (0 for Fixed); measured error and time per quality:
+// docs/design-measurements.md, "Quality presets".
+inline double qualityCellVoxels(LightImageQuality q) {
+  switch (q) {
+    case LightImageQuality::Draft: return 2.0;
+    case LightImageQuality::Default: return 1.0;
+    case LightImageQuality::Final: return 0.25;
+    default: return 0.0;
+  }
+}
+inline const char* qualityName(LightImageQuality q) {
+  switch (q) {
+    case LightImageQuality::Draft: return "draft";
+    case LightImageQuality::Default: return "default";
+    case LightImageQuality::Final: return "final";
+    default: return "fixed";
+  }
+}
+
 struct BakeSettings {
   bool autoBounds = true;
   Bounds bounds;              // used when autoBounds is false
   double voxelSize = 0.02;    // world units
   int lightImageResolution = 64;  // base cells per cube-face edge (level 0 of the quadtree)
   int lightImageMaxLevel = 0;     // refinement levels beyond the base (paper 2.1); 0: uniform
+  // Not Fixed: each light's maximum level comes from the voxel size instead (LightImageQuality);
+  // the glTF default is Default, a native scene's Fixed unless its bake object gives "quality".
+  LightImageQuality quality = LightImageQuality::Fixed;
   double refineAngleDegrees = 10.0;  // refine while directions after an event differ more
   double refineFluxRatio = 0.5;     // refine while a cell's two triangles' flux densities differ more
   // Refine while a path's throughput times the relative variation of its flux density over a

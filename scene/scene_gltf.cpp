@@ -544,6 +544,9 @@ BakeSettings defaultBakeSettings(const Bounds& geometry) {
   if (geometry.hasPoints())
     for (int a = 0; a < 3; ++a) extent = std::max(extent, geometry.max[a] - geometry.min[a]);
   b.voxelSize = std::max(extent / kDefaultVoxelsAcross, kMinVoxelSize);
+  // Each light's maximum light-image level from the voxel size (issue 30, item 1): a uniform
+  // light image (level 0) left a Blender sphere's caustic 26% off a fine bake, faceted.
+  b.quality = LightImageQuality::Default;
   return b;
 }
 

@@ -1002,7 +1002,7 @@ BakeSettings parseBake(const Value& v, const BakeSettings& base, bool overlay) {
                                  "refine_angle_degrees", "refine_flux_ratio", "refine_flux_variation", "max_beam_width_voxels", "min_beam_width_voxels",
                                  "edge_refine_levels", "boundary_bisections", "refine_path_throughput", "flux_cutoff", "flux_model", "tolerance", "weak_branch_throughput", "weak_media_coarsening",
                                  "max_specular_events", "receiver_extension_voxels", "narrow_band_voxels",
-                                 "memory_limit_gib", "wavelengths", "store_direct_light_in_media"});
+                                 "memory_limit_gib", "wavelengths", "store_direct_light_in_media", "quality"});
   BakeSettings b = base;
   // A required key of the scene's bake object; in a settings file, only when given.
   auto given = [&](const char* key) { return !overlay || v[key].present(); };
@@ -1030,7 +1030,22 @@ BakeSettings parseBake(const Value& v, const BakeSettings& base, bool overlay) {
   }
   if (given("light_image_resolution"))
     b.lightImageResolution = v["light_image_resolution"].integer(1, kMaxLightImageResolution);
-  if (v["light_image_max_level"].present()) b.lightImageMaxLevel = v["light_image_max_level"].integer(0, 20);
+  if (v["light_image_max_level"].present()) {
+    b.lightImageMaxLevel = v["light_image_max_level"].integer(0, 20);
+    b.quality = LightImageQuality::Fixed;  // a level given is the level used (over a glTF's quality too)
+  }
+  if (const Value quality = v["quality"]; quality.present()) {
+    const std::string what = "\"draft\", \"default\" or \"final\"";
+    if (!quality.json().is_string()) quality.expected(what);
+    const std::string name = quality.json().get<std::string>();
+    if (name == "draft") b.quality = LightImageQuality::Draft;
+    else if (name == "default") b.quality = LightImageQuality::Default;
+    else if (name == "final") b.quality = LightImageQuality::Final;
+    else quality.expected(what);
+    if (v["light_image_max_level"].present())
+      quality.expected("either \"quality\" (each light's maximum level from the voxel size) or \"light_image_max_level\", "
+                       "not both", name);
+  }
   if ((int64_t(b.lightImageResolution) << b.lightImageMaxLevel) > (int64_t(1) << 20)) {
     if (v["light_image_max_level"].present())
       v["light_image_max_level"].expected("a level with light_image_resolution * 2^level <= 2^20",

@@ -15,7 +15,8 @@ set(SLOW_UNIT_TESTS
     ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_weak_branches_accuracy.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_bounded_memory.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_absorbing_glass.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_media_energy.cpp)
+    ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_media_energy.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_default_quality_accuracy.cpp)
 file(GLOB UNIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 list(REMOVE_ITEM UNIT_TEST_SOURCES ${SLOW_UNIT_TESTS})
 

@@ -45,6 +45,7 @@ std::vector<std::string> differences(const BakeSettings& a, const BakeSettings& 
   check(a.voxelSize == b.voxelSize, "voxel_size");
   check(a.lightImageResolution == b.lightImageResolution, "light_image_resolution");
   check(a.lightImageMaxLevel == b.lightImageMaxLevel, "light_image_max_level");
+  check(a.quality == b.quality, "quality");
   check(a.refineAngleDegrees == b.refineAngleDegrees, "refine_angle_degrees");
   check(a.refineFluxRatio == b.refineFluxRatio, "refine_flux_ratio");
   check(a.refineFluxVariation == b.refineFluxVariation, "refine_flux_variation");
@@ -147,12 +148,13 @@ TEST_F(BakeSettingsFile, OneKeyOverAGltfSceneKeepsTheDerivedDefaults) {
   Scene s = original;
   applyBakeOverrides(s, {settings(R"({"light_image_max_level": 5})"), 0.0});
   EXPECT_EQ(s.bake.lightImageMaxLevel, 5);
-  EXPECT_EQ(differences(s.bake, defaults), Keys{"light_image_max_level"});  // the voxel size still from the size
+  // The voxel size still from the size; the level given turns the glTF's quality off.
+  EXPECT_EQ(differences(s.bake, defaults), (Keys{"light_image_max_level", "quality"}));
   // The same with --voxel-size: only the two keys given change.
   Scene v = original;
   applyBakeOverrides(v, {settings(R"({"light_image_max_level": 5})"), 0.03});
   EXPECT_DOUBLE_EQ(v.bake.voxelSize, 0.03);
-  EXPECT_EQ(differences(v.bake, defaults), (Keys{"voxel_size", "light_image_max_level"}));
+  EXPECT_EQ(differences(v.bake, defaults), (Keys{"voxel_size", "light_image_max_level", "quality"}));
 }
 
 TEST_F(BakeSettingsFile, BadKeysAndValuesNameTheFileAndThePlace) {
