@@ -111,10 +111,10 @@ std::string formatSummary(const BakeStats& s, uint64_t fileBytes) {
       return t;
     };
     std::snprintf(buf, sizeof buf,
-                  "voxel size %.4g, light image %d + %s levels (per light; quality %s: finest cells at most %.3g voxels "
+                  "voxel size %.4g, light image %d + %s levels (per light; quality %s: finest cells at most %s "
                   "wide at the specular shapes; finest leaves at level %d)\n",
                   s.voxelSize, s.lightImageResolution, list(s.lightMaxLevels).c_str(), s.quality.c_str(),
-                  s.quality == "draft" ? 2.0 : s.quality == "final" ? 0.25 : 1.0, reached);
+                  s.quality == "draft" ? "2 voxels" : s.quality == "final" ? "1/4 voxel" : "1 voxel", reached);
     out += buf;
     if (s.lightMaxLevels != s.lightLevelsAsked)
       out += "light image levels lowered from " + list(s.lightLevelsAsked) +

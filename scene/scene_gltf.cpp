@@ -114,7 +114,8 @@ Material mapMaterial(const tinygltf::Material& g, std::size_t index, GltfReader&
   if (!g.alphaMode.empty() && g.alphaMode != "OPAQUE") reader.warn("alpha", at + "/alphaMode", "alpha modes are ignored (opaque)");
   for (const auto& [name, value] : g.extensions)
     if (!kSupportedExtensions.count(name))
-      reader.warn("material extension " + name, at + "/extensions/" + name, "the material extension " + name + " is ignored");
+      // The same kind as the extensionsUsed entry below: one line per ignored extension, not two.
+      reader.warn("extension " + name, at + "/extensions/" + name, "the material extension " + name + " is ignored");
 
   if (transmission > 0.0) {
     m.kind = MaterialKind::Dielectric;
