@@ -8,29 +8,32 @@
 namespace caustic::bake {
 namespace {
 
-// The parameters [t0, t1] of segment a -> b (t in [0, 1]) inside the box (slab clipping); t1 <= t0
-// when it misses.
-std::array<double, 2> segmentInBox(const Vec3& a, const Vec3& b, const Bounds& box) {
+BoxClip clipToBox(const Vec3& a, const Vec3& b, const Bounds& box) {
   const Vec3 d = b - a;
-  double t0 = 0.0, t1 = 1.0;
+  BoxClip c;
   for (int axis = 0; axis < 3; ++axis) {
     if (d[axis] == 0.0) {
-      if (a[axis] < box.min[axis] || a[axis] > box.max[axis]) return {0.0, 0.0};
+      if (a[axis] < box.min[axis] || a[axis] > box.max[axis]) c.t1 = c.t0 = 0.0, c.face0 = c.face1 = 2 * axis;
       continue;
     }
     double ta = (box.min[axis] - a[axis]) / d[axis], tb = (box.max[axis] - a[axis]) / d[axis];
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
+    int fa = 2 * axis, fb = 2 * axis + 1;
+    if (ta > tb) std::swap(ta, tb), std::swap(fa, fb);
+    if (ta > c.t0) c.t0 = ta, c.face0 = fa;
+    if (tb < c.t1) c.t1 = tb, c.face1 = fb;
   }
-  return {t0, t1};
+  return c;
 }
 
-// Power times the length of segment a -> b inside the box (W m, band average), the power falling
-// as exp(-sigma_t s) along it where the segment is in a medium.
-double attenuatedTrackLengthPower(const Rgb& power, const Vec3& a, const Vec3& b, const Rgb& extinction, const Bounds& box,
+std::array<double, 2> segmentInBox(const Vec3& a, const Vec3& b, const Bounds& box) {
+  const BoxClip c = clipToBox(a, b, box);
+  return {c.t0, c.t1};
+}
+
+// Power times the length of the part [t0, t1] of segment a -> b (W m, band average), the power
+// falling as exp(-sigma_t s) along it where the segment is in a medium.
+double attenuatedTrackLengthPower(const Rgb& power, const Vec3& a, const Vec3& b, const Rgb& extinction, double t0, double t1,
                                   const OpticalDepthTable* depth) {
-  const auto [t0, t1] = segmentInBox(a, b, box);
   if (!(t1 > t0)) return 0.0;
   const double length = (b - a).length();
   if (extinction == Rgb(0.0)) return meanComponent(power) * ((t1 - t0) * length);
@@ -44,10 +47,64 @@ double attenuatedTrackLengthPower(const Rgb& power, const Vec3& a, const Vec3& b
   return meanComponent(power * l);
 }
 
+// The same for the part inside the box.
+double attenuatedTrackLengthPower(const Rgb& power, const Vec3& a, const Vec3& b, const Rgb& extinction, const Bounds& box,
+                                  const OpticalDepthTable* depth) {
+  const auto [t0, t1] = segmentInBox(a, b, box);
+  return attenuatedTrackLengthPower(power, a, b, extinction, t0, t1, depth);
+}
+
 }  // namespace
+
+// One beamlet of a section at barycentrics `bary`: how it meets the box, and its power times its
+// length inside.
+TrackLengthSink::Beamlet TrackLengthSink::beamlet(const SectionGeometry& g, const Rgb& iOmega, const Vec3& bary) const {
+  Vec3 a(0.0), e(0.0);
+  Rgb t(0.0);
+  for (int r = 0; r < 3; ++r) a += g.start[r] * bary[r], e += g.end[r] * bary[r], t += g.throughput[r] * bary[r];
+  Beamlet out{bary, clipToBox(a, e, worldBox_), 0.0};
+  out.powerLength = attenuatedTrackLengthPower(iOmega / 3.0 * t, a, e, g.extinction, out.clip.t0, out.clip.t1, nullptr);
+  return out;
+}
+
+// Power times the clipped length of the section's beamlets over the barycentric sub-triangle of
+// corners `c` (`share`: its fraction of the section): the corners' mean where they meet the box
+// through the same faces (the clipped length is then linear in the barycentrics to first order in
+// the beam's spread), else split in four, down to kMaxClipDepth, where a box face or edge cuts the
+// beamlets between the corners (a wide section across the grid's edge: its rays may all miss the
+// box while the beamlets between them cross it, which tools/soak found putting the voxels'
+// integral at 1.6-1.8x the rays' mean).
+double TrackLengthSink::clippedBeamlets(const SectionGeometry& g, const Rgb& iOmega, const std::array<Beamlet, 3>& c,
+                                        double share, int depth) const {
+  if ((c[0].clip.sameAs(c[1].clip) && c[0].clip.sameAs(c[2].clip)) || depth == kMaxClipDepth)
+    return share * (c[0].powerLength + c[1].powerLength + c[2].powerLength);
+  const Beamlet m01 = beamlet(g, iOmega, (c[0].bary + c[1].bary) * 0.5), m12 = beamlet(g, iOmega, (c[1].bary + c[2].bary) * 0.5),
+                m20 = beamlet(g, iOmega, (c[2].bary + c[0].bary) * 0.5);
+  const double quarter = share * 0.25;
+  return clippedBeamlets(g, iOmega, {c[0], m01, m20}, quarter, depth + 1) +
+         clippedBeamlets(g, iOmega, {m01, c[1], m12}, quarter, depth + 1) +
+         clippedBeamlets(g, iOmega, {m20, m12, c[2]}, quarter, depth + 1) +
+         clippedBeamlets(g, iOmega, {m01, m12, m20}, quarter, depth + 1);
+}
 
 void TrackLengthSink::add(const Section& s) {
   const SectionGeometry& g = s.geometry;
+  // The section's beamlets (the barycentric combinations of its three rays, section_raster.cpp)
+  // clipped to the box (clippedBeamlets); in a heterogeneous medium (optical-depth tables per ray)
+  // the three rays' mean.
+  if (!g.depth) {
+    // The beamlets lie in the convex hull of the six end points: none of them in the box, none
+    // of the section either.
+    Bounds hull = Bounds::none();
+    for (int r = 0; r < 3; ++r) hull.grow(g.start[r]), hull.grow(g.end[r]);
+    for (int axis = 0; axis < 3; ++axis)
+      if (hull.max[axis] < worldBox_.min[axis] || hull.min[axis] > worldBox_.max[axis]) return;
+    sum_ += clippedBeamlets(g, s.iOmega,
+                            {beamlet(g, s.iOmega, Vec3(1, 0, 0)), beamlet(g, s.iOmega, Vec3(0, 1, 0)),
+                             beamlet(g, s.iOmega, Vec3(0, 0, 1))},
+                            1.0, 0);
+    return;
+  }
   for (int r = 0; r < 3; ++r)
     sum_ += attenuatedTrackLengthPower(s.iOmega / 3.0 * g.throughput[r], g.start[r], g.end[r], g.extinction, worldBox_,
                                        g.depth ? &(*g.depth)[size_t(r)] : nullptr);

@@ -5,7 +5,21 @@
 #pragma once
 #include "section_sink.h"
 
+#include <array>
+
 namespace caustic::bake {
+
+// How segment a -> b (t in [0, 1]) meets the box (slab clipping): the parameters [t0, t1] inside
+// it (t1 <= t0 when it misses) and the box faces (2 axis + side) that set them, -1 where the
+// segment's own end does.
+struct BoxClip {
+  double t0 = 0.0, t1 = 1.0;
+  int face0 = -1, face1 = -1;
+  bool misses() const { return !(t1 > t0); }
+  // Both meet the box through the same faces (a segment that misses it is like none: the
+  // beamlets between two that miss may still cross it).
+  bool sameAs(const BoxClip& o) const { return !misses() && !o.misses() && face0 == o.face0 && face1 == o.face1; }
+};
 
 class TrackLengthSink final : public SectionSink {
  public:
@@ -19,6 +33,15 @@ class TrackLengthSink final : public SectionSink {
   double powerTimesLength() const { return sum_; }  // W m, band average
 
  private:
+  static constexpr int kMaxClipDepth = 4;  // splits of a section cut between its rays by the box (1/16 of an edge)
+  struct Beamlet {
+    Vec3 bary;
+    BoxClip clip;
+    double powerLength = 0.0;  // W m inside the box
+  };
+  Beamlet beamlet(const SectionGeometry& g, const Rgb& iOmega, const Vec3& bary) const;
+  double clippedBeamlets(const SectionGeometry& g, const Rgb& iOmega, const std::array<Beamlet, 3>& corners, double share,
+                         int depth) const;
   Bounds worldBox_;
   double sum_ = 0.0;
 };
