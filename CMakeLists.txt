@@ -50,6 +50,7 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 add_subdirectory(scene)
 add_subdirectory(bake)
 add_subdirectory(render)
+add_subdirectory(merge)
 add_subdirectory(bench)
 
 include(CTest)

@@ -59,10 +59,9 @@ class FaceBuilder {
     // coarse light image is still rasterized in parallel).
     tileSide_ = std::min(1 << std::max(0, kTileLevels - settings_.maxLevel),
                          std::max(1, settings_.baseResolution / kMinTilesPerEdge));
-    std::map<std::array<int, 2>, size_t> block;  // (j, i) of the block -> tile
     for (const auto& cell : baseCells_) {
       const std::array<int, 2> b = {cell[1] / tileSide_, cell[0] / tileSide_};
-      auto [it, inserted] = block.try_emplace(b, tiles_.size());
+      auto [it, inserted] = tileOfBlock_.try_emplace(b, tiles_.size());
       if (inserted) tiles_.push_back({b[1] * tileSide_, b[0] * tileSide_, {}});
       tiles_[it->second].baseCells.push_back(cell);
     }
@@ -97,8 +96,11 @@ class FaceBuilder {
     std::sort(cappedCells_.begin(), cappedCells_.end());
     vertexKeys_ = traced;
     std::vector<uint64_t> loop;
+    tileLeaves_.assign(tiles_.size(), 0);
     for (const auto& cell : leaves) {
       const uint64_t key = cellKey(cell[0], cell[1], cell[2]);
+      const std::array<int, 2> block = {(cell[2] >> cell[0]) / tileSide_, (cell[1] >> cell[0]) / tileSide_};
+      if (const auto it = tileOfBlock_.find(block); it != tileOfBlock_.end()) ++tileLeaves_[it->second];
       structure.leaves.push_back({faceIndex_, cell[0], cell[1], cell[2],
                                   std::binary_search(cappedCells_.begin(), cappedCells_.end(), key)});
       if (structure.leavesPerLevel.size() <= size_t(cell[0])) structure.leavesPerLevel.resize(cell[0] + 1, 0);
@@ -132,6 +134,7 @@ class FaceBuilder {
   }
 
   size_t tileCount() const { return tiles_.size(); }
+  uint64_t tileLeaves(size_t k) const { return tileLeaves_.at(k); }
 
   // Pass 2: tile k as a LightImage of its own; `keys` receives each vertex's lattice key.
   LightImage tile(size_t k, std::vector<uint64_t>& keys) const {
@@ -670,6 +673,8 @@ class FaceBuilder {
   std::vector<std::array<int, 2>> baseCells_;   // the active base cells, in a fixed order
   int tileSide_ = 1;                             // base cells per tile edge
   std::vector<TileCells> tiles_;
+  std::map<std::array<int, 2>, size_t> tileOfBlock_;  // (j, i) of a block of base cells -> its tile
+  std::vector<uint64_t> tileLeaves_;                   // leaves per tile (pass 1)
   std::unordered_map<uint64_t, bool> nodes_;     // cell key -> is leaf
   std::vector<uint64_t> vertexKeys_;             // the lattice vertices, sorted
   std::vector<uint64_t> cappedCells_;
@@ -712,6 +717,11 @@ AdaptiveLightImage::AdaptiveLightImage(AdaptiveLightImage&&) noexcept = default;
 AdaptiveLightImage& AdaptiveLightImage::operator=(AdaptiveLightImage&&) noexcept = default;
 
 size_t AdaptiveLightImage::tileCount() const { return faces_->tiles.size(); }
+
+uint64_t AdaptiveLightImage::tileLeaves(size_t k) const {
+  const auto [face, t] = faces_->tiles.at(k);
+  return faces_->faces[face]->tileLeaves(t);
+}
 
 LightImage AdaptiveLightImage::tile(size_t k) const {
   std::vector<uint64_t> keys;

@@ -154,6 +154,8 @@ class AdaptiveLightImage {
   AdaptiveLightImage& operator=(AdaptiveLightImage&&) noexcept;
 
   size_t tileCount() const;
+  // The leaves of tile k (pass 1): the measure of its cost that shards are balanced by (shard.h).
+  uint64_t tileLeaves(size_t k) const;
   // Tile k (0 <= k < tileCount(), in a fixed order): its vertices with their traced paths, its
   // leaf triangles and coarse fans. Thread-safe; leaves, leavesPerLevel and the capped counts are
   // left empty (they describe the whole image: structure()).

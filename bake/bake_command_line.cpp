@@ -117,6 +117,12 @@ void BakeCommandLine::addOptions(CLI::App& app) {
   app.add_option("--fps", framesPerSecond, "frames per second of --frames (default 24): frame f is at time f / fps seconds")
       ->check(CLI::PositiveNumber)
       ->needs(framesOption);
+  app.add_option("--shard", shardArg,
+                 "bake only shard K of N, for a render farm: the K-th of N runs of the light-image tiles (balanced by "
+                 "their refinement), written to -o as a partial file of exact sums; caustic-merge adds the N shard files "
+                 "into the caustics file a whole bake writes, byte for byte. Every shard needs the same scene, settings "
+                 "and program. With --frames, every frame's shard K. Not with --lightmap, --nanovdb, --light-image")
+      ->type_name("K/N");
   app.add_flag("-q,--quiet", options.quiet, "no progress line and no summary");
   // A plain range: CLI::NonNegativeNumber's message prints its upper end, the largest double, in
   // 309 digits.
@@ -160,6 +166,18 @@ std::vector<PlannedOutput> BakeCommandLine::validate() {
   options.keepLightImagePictures = !picturePath.empty();
   nanovdb.values = nanoVdbValuesNamed(nanovdbCodec);
   nanovdb.compression = nanoVdbCompressionNamed(nanovdbCompression);
+  options.shard.reset();
+  if (!shardArg.empty()) {
+    options.shard = parseShardSpec(shardArg, "--shard");
+    const auto refuse = [&](bool given, const char* option, const char* why) {
+      if (given)
+        throw InputError(std::string("--shard with ") + option + ": " + why +
+                         "; bake it without --shard, or merge the shards (caustic-merge) and take it from the whole bake");
+    };
+    refuse(!options.lightmaps.empty(), "--lightmap", "a shard holds the sums of the volume grids only");
+    refuse(!nanovdbPath.empty(), "--nanovdb", "a shard file is not a caustics file");
+    refuse(!picturePath.empty(), "--light-image", "the light image is the same in every shard");
+  }
   std::vector<PlannedOutput> outputs = plannedOutputs();
   frames.reset();
   if (framesArg.empty()) return outputs;

@@ -3,6 +3,7 @@
 #include "bake_report.h"
 #include "light_image_picture.h"
 #include "nanovdb_io.h"
+#include "shard_file.h"
 #include "vdb_io.h"
 
 
@@ -10,7 +11,7 @@ namespace caustic::bake {
 
 BakeOutputs::BakeOutputs(const BakeCommandLine& command, size_t lights, std::vector<PlannedOutput>& planned,
                          const std::vector<std::string>& inputs)
-    : vdb_(command.outPath, "caustics grids"), nanovdbOptions_(command.nanovdb) {
+    : vdb_(command.outPath, command.options.shard ? "shard sums" : "caustics grids"), nanovdbOptions_(command.nanovdb) {
   if (!command.statsPath.empty()) stats_ = std::make_unique<StagedOutput>(command.statsPath, "statistics");
   if (!command.nanovdbPath.empty()) nanovdb_ = std::make_unique<StagedOutput>(command.nanovdbPath, "NanoVDB grids");
   for (const LightmapRequest& r : command.options.lightmaps)
@@ -32,7 +33,10 @@ void BakeOutputs::write(const BakeResult& result, const Scene& scene) {
   for (size_t l = 0; l < pictures_.size() && l < result.lightImagePictures.size(); ++l) {
     writeLightImagePicture(result.lightImagePictures[l], *pictures_[l]);  // read back
   }
-  writeCausticsVdb(result, scene, vdb_);  // checks the grids are finite first
+  if (result.shard)
+    writeShardVdb(result, scene, vdb_);
+  else
+    writeCausticsVdb(result, scene, vdb_);  // checks the grids are finite first
   if (nanovdb_) writeNanoVdb(*nanovdb_, describedCausticGrids(result), nanovdbOptions_);
   if (stats_) writeJsonFile(statsToJson(result.stats), *stats_);
   for (size_t m = 0; m < lightmaps_.size(); ++m) {

@@ -19,7 +19,7 @@ namespace {
 void report(const BakeCommandLine& command, const Scene& scene, const BakeResult& result,
             const std::vector<std::string>& written) {
   // An empty bake is not an error (a scene can be lit only directly), but it is never silent.
-  if (const std::string why = emptyGridReason(scene, result.stats); !why.empty())
+  if (const std::string why = result.shard ? std::string() : emptyGridReason(scene, result.stats); !why.empty())
     std::cerr << "caustic-bake: warning: " << command.scenePath << ": the grids are empty: " << why << "\n";
   for (const auto& m : result.lightmaps)
     if (const std::string why = lightmapWarning(m); !why.empty())
@@ -28,6 +28,10 @@ void report(const BakeCommandLine& command, const Scene& scene, const BakeResult
   std::error_code ec;
   const auto bytes = std::filesystem::file_size(command.outPath, ec);
   std::cerr << formatSummary(result.stats, ec ? 0 : bytes);
+  if (const ShardSums* s = result.shard.get())
+    std::cerr << "shard " << s->spec.index << " of " << s->spec.count << ": light-image tiles " << s->tasks.begin << " to "
+              << s->tasks.end << " of " << s->taskCount << " (" << result.stats.activeVoxels
+              << " voxels with sums); caustic-merge adds the " << s->spec.count << " shard files into the caustics file\n";
   for (const auto& m : result.lightmaps)
     std::cerr << "lightmap of " << m.receiver << ": " << m.powerW << " W on " << m.surfaceArea << " m^2\n";
   for (const std::string& path : written) std::cerr << "wrote " << path << "\n";

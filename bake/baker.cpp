@@ -199,8 +199,20 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   std::vector<Task> tasks;
   for (size_t l = 0; l < images.size(); ++l)
     for (size_t t = 0; t < images[l].tileCount(); ++t) tasks.push_back({l, t});
+  // A shard rasterizes its run of the tiles (shard.h); the rest of the bake is the same.
+  std::optional<TaskRange> shardRange;
+  if (options.shard) {
+    if (!options.lightmaps.empty()) throw std::logic_error("bakeCaustics: a shard bakes no lightmaps");
+    std::vector<uint64_t> weights;
+    for (const Task& task : tasks) weights.push_back(images[task[0]].tileLeaves(task[1]));
+    shardRange = shardTaskRange(weights, *options.shard);
+  }
+  const std::vector<Task> rasterTasks =
+      shardRange ? std::vector<Task>(tasks.begin() + std::ptrdiff_t(shardRange->begin), tasks.begin() + std::ptrdiff_t(shardRange->end))
+                 : tasks;
   SinkSet sinks;
-  VolumeSink& volume = sinks.add(std::make_unique<VolumeSink>(plan));
+  VolumeSink& volume =
+      sinks.add(std::make_unique<VolumeSink>(plan, FixedPointScale::forFluxDensity(lights.emittedPowerW(), settings.voxelSize)));
   result.lightmaps = makeLightmaps(scene, lightmapTargets);
   if (!lightmapTargets.empty()) sinks.add(std::make_unique<LightmapSink>(scene, lightmapTargets, &result.lightmaps));
   TrackLengthSink& trackLength = sinks.add(std::make_unique<TrackLengthSink>(plan.fine.worldBox));
@@ -228,11 +240,27 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   BeamTally tally;
   tally.incoherentPerLight.assign(scene.lights.size(), 0.0);
   {
-    Progress progress(options.progressLabel + ": rasterizing", tasks.size(), !options.quiet && !plan.empty());
-    if (!plan.empty()) rasterizeTiles(images, tasks, contextOf, settings.memoryLimitGiB, sinks, tally, progress);
+    Progress progress(options.progressLabel + ": rasterizing", rasterTasks.size(), !options.quiet && !plan.empty());
+    if (!plan.empty()) rasterizeTiles(images, rasterTasks, contextOf, settings.memoryLimitGiB, sinks, tally, progress);
   }
   finishLightmaps(scene, lightmapTargets, result.lightmaps);
-  AccumulatedGrids grids = volume.finish();
+  AccumulatedGrids grids;
+  if (shardRange) {
+    auto shard = std::make_shared<ShardSums>();
+    shard->spec = *options.shard;
+    shard->tasks = *shardRange;
+    shard->taskCount = tasks.size();
+    shard->fine = volume.takeFineSum();
+    shard->weakMedia = volume.takeWeakMediaSum();
+    shard->keep = plan.band;
+    shard->skip = plan.media.holes;
+    shard->finish = VolumeFinish::of(plan);
+    result.stats.activeVoxels = shard->fine.activeVoxelCount();
+    result.shard = shard;
+    grids = finishVolumeGrids(ExactGridSum(), ExactGridSum(), shard->finish);  // empty grids
+  } else {
+    grids = volume.finish();
+  }
   result.fluence = grids.fluence;
   result.fluenceRgb = grids.fluenceRgb;
   result.flux = grids.flux;
@@ -242,7 +270,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   if (options.keepLightImagePictures)
     for (const AdaptiveLightImage& image : images) result.lightImagePictures.push_back(pictureOf(image.structure()));
 
-  result.stats.activeVoxels = result.fluence->activeVoxelCount();
+  if (!result.shard) result.stats.activeVoxels = result.fluence->activeVoxelCount();
   result.stats.gridBytes = result.fluence->memUsage() + result.fluenceRgb->memUsage() + result.flux->memUsage() +
                            (result.modelError ? result.modelError->memUsage() : 0);
   result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

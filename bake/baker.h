@@ -3,6 +3,7 @@
 #pragma once
 #include "light_image_picture.h"
 #include "lightmap.h"
+#include "shard.h"
 #include "throughput_quadrature.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene.h"
@@ -10,6 +11,8 @@
 #include <openvdb/openvdb.h>
 
 #include <cstdint>
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,6 +27,9 @@ struct BakeOptions {
   // Beam power by integration (throughput_quadrature.h); maxDepth 0: the corners' mean, as the
   // baker did before issue 28.
   ThroughputQuadratureSettings powerQuadrature;
+  // Bake only this shard of the light-image tiles (shard.h): BakeResult::shard holds its exact
+  // sums, and the grids are empty. No lightmaps.
+  std::optional<ShardSpec> shard;
   // What the progress lines start with ("caustic-bake: frame 3/10 (12)" in a sequence).
   std::string progressLabel = "caustic-bake";
 };
@@ -80,6 +86,7 @@ struct BakeResult {
   openvdb::FloatGrid::Ptr extinction;  // grids::kExtinction; null when the scene has no media (medium_volume.h)
   std::vector<Lightmap> lightmaps;     // one per BakeOptions::lightmaps, in order
   std::vector<LightImagePicture> lightImagePictures;  // one per light, if BakeOptions::keepLightImagePictures
+  std::shared_ptr<ShardSums> shard;    // with BakeOptions::shard: its sums (the grids above are empty)
   BakeStats stats;
 };
 

@@ -75,9 +75,20 @@ class GridAccumulator {
 
   size_t blockCount() const { return blocks_.size(); }
 
+  static constexpr uint32_t kBlockSize = 512;  // voxels of a block (an 8^3 leaf)
+  // Any voxel index OpenVDB takes (the scene loader allows |index| up to 2^30).
+  struct OriginHash {
+    size_t operator()(const openvdb::Coord& c) const {
+      const uint64_t h = uint64_t(uint32_t(c.x())) * 0x9E3779B97F4A7C15ull ^ uint64_t(uint32_t(c.y())) * 0xC2B2AE3D27D4EB4Full ^
+                         uint64_t(uint32_t(c.z())) * 0x165667B19E3779F9ull;
+      return size_t(h ^ (h >> 29));
+    }
+  };
+
  private:
+  friend class ExactGridSum;  // reads and writes blocks (exact_grid_sum.h)
   struct Block {
-    static constexpr uint32_t kSize = 512;
+    static constexpr uint32_t kSize = kBlockSize;
     openvdb::util::NodeMask<3> on, modelErrorOn;
     // Sums in double (the grids are float): channels that receive equal deposits stay equal to
     // the last float bit however many deposits a voxel takes (white stays white at a focus), and
@@ -104,14 +115,6 @@ class GridAccumulator {
     return *last_;
   }
 
-  // Any voxel index OpenVDB takes (the scene loader allows |index| up to 2^30).
-  struct OriginHash {
-    size_t operator()(const openvdb::Coord& c) const {
-      const uint64_t h = uint64_t(uint32_t(c.x())) * 0x9E3779B97F4A7C15ull ^ uint64_t(uint32_t(c.y())) * 0xC2B2AE3D27D4EB4Full ^
-                         uint64_t(uint32_t(c.z())) * 0x165667B19E3779F9ull;
-      return size_t(h ^ (h >> 29));
-    }
-  };
   std::unordered_map<openvdb::Coord, std::unique_ptr<Block>, OriginHash> blocks_;
   Block* last_ = nullptr;
   openvdb::Coord lastOrigin_;

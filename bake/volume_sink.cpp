@@ -5,7 +5,34 @@
 
 namespace caustic::bake {
 
-VolumeSink::VolumeSink(const GridPlan& plan) : plan_(plan), fine_(plan.band.get()) {}
+VolumeFinish VolumeFinish::of(const GridPlan& plan) {
+  VolumeFinish f;
+  if (plan.weakMedia) f.weakMediaFactor = plan.weakMedia->factor;
+  f.fineBounds = plan.fine.indexBounds;
+  f.keep = plan.fine.band;
+  f.skip = plan.media.holes.get();
+  f.modelErrorGrid = plan.fine.modelErrorGrid;
+  f.transform = plan.transform;
+  return f;
+}
+
+AccumulatedGrids finishVolumeGrids(ExactGridSum fine, ExactGridSum weakMedia, const VolumeFinish& finish) {
+  GridAccumulator grid = fine.toAccumulator();
+  // The weak sections in media, interpolated onto the voxels the grids keep (the band, if any),
+  // not into the clear glass in a fog (whose own sections store only the receiver band there).
+  if (finish.weakMediaFactor > 0) {
+    GridAccumulator coarse = weakMedia.toAccumulator();
+    grid.addProlongated(coarse, finish.weakMediaFactor, finish.fineBounds, finish.keep, finish.skip);
+  }
+  AccumulatedGrids grids = grid.toGrids(finish.modelErrorGrid);
+  for (openvdb::GridBase::Ptr g : {openvdb::GridBase::Ptr(grids.fluence), openvdb::GridBase::Ptr(grids.fluenceRgb),
+                                   openvdb::GridBase::Ptr(grids.flux), openvdb::GridBase::Ptr(grids.modelError)})
+    if (g && finish.transform) g->setTransform(finish.transform);
+  return grids;
+}
+
+VolumeSink::VolumeSink(const GridPlan& plan, FixedPointScale scale)
+    : plan_(plan), fine_(plan.band.get()), fineSum_(scale), weakMediaSum_(scale) {}
 
 void VolumeSink::add(const Section& s) {
   if (plan_.weakMedia && plan_.weakMedia->takes(s.branchThroughput, s.region)) {
@@ -24,8 +51,10 @@ void VolumeSink::add(const RaySegment& r) {
 
 void VolumeSink::merge(SectionSink& task) {
   auto& o = static_cast<VolumeSink&>(task);
-  fine_.addFrom(o.fine_);
-  weakMedia_.addFrom(o.weakMedia_);
+  fineSum_.add(o.fine_);
+  weakMediaSum_.add(o.weakMedia_);
+  fineSum_.add(o.fineSum_);  // a sink that has merged others (the photon baseline's tree of blocks)
+  weakMediaSum_.add(o.weakMediaSum_);
   counters_.voxelSamples += o.counters_.voxelSamples;
   counters_.degenerateSections += o.counters_.degenerateSections;
   counters_.nonFiniteSamples += o.counters_.nonFiniteSamples;
@@ -35,15 +64,9 @@ void VolumeSink::merge(SectionSink& task) {
 }
 
 AccumulatedGrids VolumeSink::finish() {
-  // The weak sections in media, interpolated onto the voxels the grids keep (the band, if any),
-  // not into the clear glass in a fog (whose own sections store only the receiver band there).
-  if (plan_.weakMedia)
-    fine_.addProlongated(weakMedia_, plan_.weakMedia->factor, plan_.fine.indexBounds, plan_.fine.band, plan_.media.holes.get());
-  AccumulatedGrids grids = fine_.toGrids(plan_.fine.modelErrorGrid);
-  for (openvdb::GridBase::Ptr g : {openvdb::GridBase::Ptr(grids.fluence), openvdb::GridBase::Ptr(grids.fluenceRgb),
-                                   openvdb::GridBase::Ptr(grids.flux), openvdb::GridBase::Ptr(grids.modelError)})
-    if (g) g->setTransform(plan_.transform);
-  return grids;
+  fineSum_.add(fine_);  // its own deposits, if it has any (a photon block; the bake's sink has none)
+  weakMediaSum_.add(weakMedia_);
+  return finishVolumeGrids(std::move(fineSum_), std::move(weakMediaSum_), VolumeFinish::of(plan_));
 }
 
 }  // namespace caustic::bake

@@ -182,7 +182,7 @@ struct Block {
   bake::VolumeSink volume;  // the baker's volume sink, on the same grid plan
   uint64_t specularPhotons = 0, segments = 0;
   double specularPower = 0.0;
-  explicit Block(const bake::GridPlan& plan) : volume(plan) {}
+  Block(const bake::GridPlan& plan, bake::FixedPointScale scale) : volume(plan, scale) {}
 };
 
 // The value reduced over blocks: null until a block has been traced.
@@ -438,12 +438,14 @@ bake::BakeResult bakePhotons(const Scene& scene, const RayTracer& tracer, const 
   ps.blocks = photons ? blocks : 0;
 
   PhotonTracer pt{scene, tracer, lights, options.seed, extension, escapeDistance};
+  // The baker's exact sums (bake/exact_grid_sum.h): the blocks' tree adds up the same whatever its shape.
+  const bake::FixedPointScale scale = bake::FixedPointScale::forFluxDensity(result.stats.emittedPowerW, plan.voxelSize);
   BlockRef merged;
   if (photons > 0 && !plan.empty()) {
     merged = tbb::parallel_deterministic_reduce(
         tbb::blocked_range<uint64_t>(0, blocks, 1), BlockRef{},
         [&](const tbb::blocked_range<uint64_t>& r, BlockRef value) {
-          if (!value.block) value.block = std::make_shared<Block>(plan);
+          if (!value.block) value.block = std::make_shared<Block>(plan, scale);
           Block& out = *value.block;
           for (uint64_t b = r.begin(); b != r.end(); ++b)
             for (const LightEmission& light : lights)

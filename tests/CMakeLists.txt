@@ -45,7 +45,7 @@ foreach(script ${CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME cli.${name} COMMAND bash ${script})
   set_tests_properties(cli.${name} PROPERTIES ENVIRONMENT
-    "CAUSTIC_BAKE=$<TARGET_FILE:caustic-bake>;CAUSTIC_RENDER=$<TARGET_FILE:caustic-render>;CAUSTICS_DATA_DIR=${CMAKE_SOURCE_DIR}/data")
+    "CAUSTIC_BAKE=$<TARGET_FILE:caustic-bake>;CAUSTIC_RENDER=$<TARGET_FILE:caustic-render>;CAUSTIC_MERGE=$<TARGET_FILE:caustic-merge>;CAUSTICS_DATA_DIR=${CMAKE_SOURCE_DIR}/data")
 endforeach()
 set_tests_properties(cli.bench_smoke PROPERTIES LABELS slow)
 

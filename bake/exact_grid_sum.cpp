@@ -1,0 +1,174 @@
+// Exact fixed-point sums of the tasks' accumulators; see exact_grid_sum.h.
+#include "exact_grid_sum.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace caustic::bake {
+namespace {
+
+using UFixedPoint = unsigned __int128;
+
+// The largest magnitude a value may have (in units): sums of up to 2^7 such values stay in range.
+constexpr double kMaxUnits = 0x1p120;
+
+void addChecked(FixedPoint& sum, FixedPoint value) {
+  if (__builtin_add_overflow(sum, value, &sum))
+    throw std::overflow_error("a voxel's flux density sum left the range of the exact (128-bit fixed-point) sums");
+}
+
+}  // namespace
+
+FixedPointScale FixedPointScale::forFluxDensity(double emittedPowerW, double voxelSize) {
+  double bound = emittedPowerW / (voxelSize * voxelSize);
+  if (!(bound > 0.0) || !std::isfinite(bound)) bound = 1.0;
+  return FixedPointScale{std::ilogb(bound) - 96};
+}
+
+// `units` is a value divided by the unit (a multiplication by a power of two: exact).
+static inline FixedPoint unitsToFixed(double units) {
+  if (!(std::fabs(units) < kMaxUnits))
+    throw std::overflow_error("a flux density is outside the range of the exact (128-bit fixed-point) sums");
+  // Below 2^62 units the value may have a fraction: rounded to the nearest integer (ties to even,
+  // the default rounding mode). Above it, a double's 53 bits are an integer already.
+  if (std::fabs(units) < 0x1p62) return FixedPoint(std::llrint(units));
+  return FixedPoint(units);
+}
+
+FixedPoint FixedPointScale::toFixed(double value) const { return unitsToFixed(std::ldexp(value, -exponent)); }
+
+double FixedPointScale::toDouble(FixedPoint value) const { return std::ldexp(double(value), exponent); }
+
+const std::array<const char*, ExactGridSum::kChannels>& ExactGridSum::channelNames() {
+  static const std::array<const char*, kChannels> names = {"fluence", "rgb.x",  "rgb.y",  "rgb.z",
+                                                           "flux.x",  "flux.y", "flux.z", "model_error"};
+  return names;
+}
+
+ExactGridSum::Block& ExactGridSum::blockAt(const openvdb::Coord& origin) {
+  auto& block = blocks_[origin];
+  if (!block) block = std::make_unique<Block>();
+  return *block;
+}
+
+void ExactGridSum::add(GridAccumulator& task) {
+  const double toUnits = std::ldexp(1.0, -scale_.exponent);
+  const auto fixed = [toUnits](double value) { return unitsToFixed(value * toUnits); };
+  for (auto& [origin, theirs] : task.blocks_) {
+    const GridAccumulator::Block& b = *theirs;
+    if (b.on.isOff() && b.modelErrorOn.isOff()) continue;
+    Block& a = blockAt(origin);
+    for (auto o = b.on.beginOn(); o; ++o) {
+      const uint32_t v = o.pos();
+      a.on.setOn(v);
+      addChecked(a.v[0][v], fixed(b.fluence[v]));
+      for (int k = 0; k < 3; ++k) {
+        addChecked(a.v[1 + k][v], fixed(b.rgb[v][k]));
+        addChecked(a.v[4 + k][v], fixed(b.flux[v][k]));
+      }
+    }
+    if (!b.modelError.empty())
+      for (auto o = b.modelErrorOn.beginOn(); o; ++o) {
+        a.modelErrorOn.setOn(o.pos());
+        addChecked(a.v[7][o.pos()], fixed(double(b.modelError[o.pos()])));
+      }
+  }
+  task.blocks_.clear();
+  task.last_ = nullptr;
+}
+
+void ExactGridSum::add(ExactGridSum& other) {
+  if (other.scale_.exponent != scale_.exponent) throw std::logic_error("ExactGridSum::add: different fixed-point units");
+  for (auto& [origin, theirs] : other.blocks_) {
+    auto [it, inserted] = blocks_.try_emplace(origin);
+    if (inserted) {
+      it->second = std::move(theirs);
+      continue;
+    }
+    Block& a = *it->second;
+    const Block& b = *theirs;
+    a.on |= b.on;
+    a.modelErrorOn |= b.modelErrorOn;
+    for (int c = 0; c < kChannels; ++c)
+      for (uint32_t v = 0; v < GridAccumulator::kBlockSize; ++v) addChecked(a.v[c][v], b.v[c][v]);
+  }
+  other.blocks_.clear();
+}
+
+uint64_t ExactGridSum::activeVoxelCount() const {
+  uint64_t n = 0;
+  for (const auto& [origin, block] : blocks_) n += block->on.countOn();
+  return n;
+}
+
+GridAccumulator ExactGridSum::toAccumulator() {
+  GridAccumulator out;
+  for (auto& [origin, block] : blocks_) {
+    const Block& a = *block;
+    auto b = std::make_unique<GridAccumulator::Block>();
+    b->on = a.on;
+    for (auto o = a.on.beginOn(); o; ++o) {
+      const uint32_t v = o.pos();
+      b->fluence[v] = scale_.toDouble(a.v[0][v]);
+      for (int k = 0; k < 3; ++k) {
+        b->rgb[v][k] = scale_.toDouble(a.v[1 + k][v]);
+        b->flux[v][k] = scale_.toDouble(a.v[4 + k][v]);
+      }
+    }
+    if (!a.modelErrorOn.isOff()) {
+      b->modelErrorOn = a.modelErrorOn;
+      b->modelError.assign(GridAccumulator::kBlockSize, 0.0f);
+      for (auto o = a.modelErrorOn.beginOn(); o; ++o) b->modelError[o.pos()] = float(scale_.toDouble(a.v[7][o.pos()]));
+    }
+    out.blocks_.emplace(origin, std::move(b));
+  }
+  blocks_.clear();
+  return out;
+}
+
+void ExactGridSum::appendGrids(openvdb::GridPtrVec& out, const std::string& prefix) const {
+  for (int c = 0; c < kChannels; ++c) {
+    auto hi = openvdb::Int64Grid::create(0), lo = openvdb::Int64Grid::create(0);
+    for (const auto& [origin, block] : blocks_) {
+      const Block& a = *block;
+      const openvdb::util::NodeMask<3>& on = c == 7 ? a.modelErrorOn : a.on;
+      if (on.isOff()) continue;
+      auto* hiLeaf = new openvdb::Int64Tree::LeafNodeType(origin, 0, false);
+      auto* loLeaf = new openvdb::Int64Tree::LeafNodeType(origin, 0, false);
+      for (auto o = on.beginOn(); o; ++o) {
+        const UFixedPoint bits = UFixedPoint(a.v[c][o.pos()]);
+        hiLeaf->setValueOn(o.pos(), int64_t(uint64_t(bits >> 64)));
+        loLeaf->setValueOn(o.pos(), int64_t(uint64_t(bits)));
+      }
+      hi->tree().addLeaf(hiLeaf);
+      lo->tree().addLeaf(loLeaf);
+    }
+    const std::string name = prefix + "." + channelNames()[size_t(c)];
+    hi->setName(name + ".hi");
+    lo->setName(name + ".lo");
+    hi->insertMeta("caustic_fixed_point_exponent", openvdb::Int32Metadata(scale_.exponent));
+    out.push_back(hi);
+    out.push_back(lo);
+  }
+}
+
+void ExactGridSum::addGridPair(int channel, const openvdb::Int64Grid& hi, const openvdb::Int64Grid& lo) {
+  if (hi.tree().activeTileCount() != 0 || lo.tree().activeTileCount() != 0 ||
+      hi.tree().activeVoxelCount() != lo.tree().activeVoxelCount())
+    throw std::runtime_error("the grids " + hi.getName() + " and its .lo do not have the same voxels");
+  for (auto leaf = hi.tree().cbeginLeaf(); leaf; ++leaf) {
+    const auto* loLeaf = lo.tree().probeConstLeaf(leaf->origin());
+    if (!loLeaf || loLeaf->getValueMask() != leaf->getValueMask())
+      throw std::runtime_error("the grids " + hi.getName() + " and its .lo do not have the same voxels");
+    if (leaf->getValueMask().isOff()) continue;
+    Block& a = blockAt(leaf->origin());
+    for (auto it = leaf->cbeginValueOn(); it; ++it) {
+      const uint32_t v = uint32_t(it.pos());
+      (channel == 7 ? a.modelErrorOn : a.on).setOn(v);
+      const UFixedPoint bits = (UFixedPoint(uint64_t(it.getValue())) << 64) | UFixedPoint(uint64_t(loLeaf->getValue(v)));
+      addChecked(a.v[channel][v], FixedPoint(bits));
+    }
+  }
+}
+
+}  // namespace caustic::bake

@@ -1,0 +1,98 @@
+// Exact sums of the tasks' accumulators (issue 29, item 4: shards whose merge is the one-machine
+// bake bit for bit). A task (a light-image tile) still accumulates its deposits in double
+// (grid_accumulator.h); its per-voxel totals are then rounded once to fixed point, a 128-bit
+// integer count of 2^exponent W/m^2, and summed as integers. Integer addition is associative, so
+// the sum of every tile does not depend on how the tiles are grouped: one machine adding them one
+// after another, or N shards each adding theirs and caustic-merge adding the shards, give the same
+// integers, and so the same floats in the grids.
+//
+// The unit (FixedPointScale::forFluxDensity) is fixed before any tracing from the scene alone: 2^-96
+// of the lights' power spread over one voxel face, P / h^2. No voxel can exceed (1 + specular
+// events) sqrt(3) P / h^2 (each generation of a path carries at most the emitted power P across a
+// voxel at most sqrt(3) h deep), so sums stay 2^31 below the range of the integers (2^127); values
+// keep the 24 bits of a float down to 2^-72 P / h^2. An overflow is an error, never a wrap.
+#pragma once
+#include "grid_accumulator.h"
+
+#include <openvdb/openvdb.h>
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+namespace caustic::bake {
+
+using FixedPoint = __int128;
+
+// Values are integers times 2^exponent.
+struct FixedPointScale {
+  int exponent = 0;
+  // The unit of flux density sums for a bake whose lights emit `emittedPowerW` (band mean) on voxels
+  // `voxelSize` wide (see above); a non-positive or non-finite power gives the unit of 1 W/m^2.
+  static FixedPointScale forFluxDensity(double emittedPowerW, double voxelSize);
+  FixedPoint toFixed(double value) const;  // nearest (ties to even); throws std::overflow_error
+  double toDouble(FixedPoint value) const;
+};
+
+class ExactGridSum {
+ public:
+  explicit ExactGridSum(FixedPointScale scale = {}) : scale_(scale) {}
+  ExactGridSum(ExactGridSum&&) noexcept = default;
+  ExactGridSum& operator=(ExactGridSum&&) noexcept = default;
+
+  // this += task, each voxel's double total rounded to fixed point; the task is left empty.
+  void add(GridAccumulator& task);
+  // this += other (same scale); other is left empty.
+  void add(ExactGridSum& other);
+
+  // The sums rounded to double, as an accumulator (its band: none; the values were stored only
+  // where the tasks' bands let them); this is left empty.
+  GridAccumulator toAccumulator();
+
+  // The sums as OpenVDB Int64 grids, two per channel (the high and low 64 bits), named
+  // "<prefix>.<channel>.hi" / ".lo" for the channels fluence, rgb.x/y/z, flux.x/y/z and
+  // model_error; the fixed-point exponent is in each grid's metadata "caustic_fixed_point_exponent".
+  void appendGrids(openvdb::GridPtrVec& out, const std::string& prefix) const;
+  // Reads what appendGrids wrote (through `readGrid(name)`, which returns null for a missing grid)
+  // and adds it to this. Throws std::runtime_error if a grid is missing or of the wrong type, or
+  // if the scale differs.
+  template <class ReadGrid>
+  void addGrids(const std::string& prefix, ReadGrid&& readGrid);
+
+  size_t blockCount() const { return blocks_.size(); }
+  uint64_t activeVoxelCount() const;  // voxels holding a fluence sum
+  const FixedPointScale& scale() const { return scale_; }
+
+  static constexpr int kChannels = 8;  // fluence, rgb (3), flux (3), model error
+  static const std::array<const char*, kChannels>& channelNames();
+
+ private:
+  struct Block {
+    openvdb::util::NodeMask<3> on, modelErrorOn;
+    FixedPoint v[kChannels][GridAccumulator::kBlockSize] = {};
+  };
+  Block& blockAt(const openvdb::Coord& origin);
+  void addGridPair(int channel, const openvdb::Int64Grid& hi, const openvdb::Int64Grid& lo);
+
+  FixedPointScale scale_;
+  std::unordered_map<openvdb::Coord, std::unique_ptr<Block>, GridAccumulator::OriginHash> blocks_;
+};
+
+template <class ReadGrid>
+void ExactGridSum::addGrids(const std::string& prefix, ReadGrid&& readGrid) {
+  for (int c = 0; c < kChannels; ++c) {
+    const std::string name = prefix + "." + channelNames()[size_t(c)];
+    auto hi = openvdb::gridPtrCast<openvdb::Int64Grid>(readGrid(name + ".hi"));
+    auto lo = openvdb::gridPtrCast<openvdb::Int64Grid>(readGrid(name + ".lo"));
+    if (!hi || !lo) throw std::runtime_error("the grids " + name + ".hi and .lo are missing or not Int64 grids");
+    const auto e = hi->template getMetadata<openvdb::Int32Metadata>("caustic_fixed_point_exponent");
+    if (!e || e->value() != scale_.exponent)
+      throw std::runtime_error("the grid " + name + ".hi has another fixed-point unit than the bake's");
+    addGridPair(c, *hi, *lo);
+  }
+}
+
+}  // namespace caustic::bake
