@@ -22,7 +22,7 @@ void addChecked(FixedPoint& sum, FixedPoint value) {
 FixedPointScale FixedPointScale::forFluxDensity(double emittedPowerW, double voxelSize) {
   double bound = emittedPowerW / (voxelSize * voxelSize);
   if (!(bound > 0.0) || !std::isfinite(bound)) bound = 1.0;
-  return FixedPointScale{std::ilogb(bound) - 96};
+  return FixedPointScale{std::ilogb(bound) - 64};
 }
 
 // `units` is a value divided by the unit (a multiplication by a power of two: exact).
@@ -70,7 +70,7 @@ void ExactGridSum::add(GridAccumulator& task) {
     if (!b.modelError.empty())
       for (auto o = b.modelErrorOn.beginOn(); o; ++o) {
         a.modelErrorOn.setOn(o.pos());
-        addChecked(a.v[7][o.pos()], fixed(double(b.modelError[o.pos()])));
+        addChecked(a.channel(7)[o.pos()], fixed(double(b.modelError[o.pos()])));
       }
   }
   task.blocks_.clear();
@@ -86,11 +86,15 @@ void ExactGridSum::add(ExactGridSum& other) {
       continue;
     }
     Block& a = *it->second;
-    const Block& b = *theirs;
+    Block& b = *theirs;
     a.on |= b.on;
     a.modelErrorOn |= b.modelErrorOn;
-    for (int c = 0; c < kChannels; ++c)
-      for (uint32_t v = 0; v < GridAccumulator::kBlockSize; ++v) addChecked(a.v[c][v], b.v[c][v]);
+    for (int c = 0; c < kChannels; ++c) {
+      if (c == 7 && !b.modelError) continue;
+      FixedPoint* x = a.channel(c);
+      const FixedPoint* y = b.channel(c);
+      for (uint32_t v = 0; v < GridAccumulator::kBlockSize; ++v) addChecked(x[v], y[v]);
+    }
   }
   other.blocks_.clear();
 }
@@ -103,8 +107,9 @@ uint64_t ExactGridSum::activeVoxelCount() const {
 
 GridAccumulator ExactGridSum::toAccumulator() {
   GridAccumulator out;
-  for (auto& [origin, block] : blocks_) {
-    const Block& a = *block;
+  for (auto it = blocks_.begin(); it != blocks_.end(); it = blocks_.erase(it)) {  // each block freed once converted
+    const openvdb::Coord origin = it->first;
+    Block& a = *it->second;
     auto b = std::make_unique<GridAccumulator::Block>();
     b->on = a.on;
     for (auto o = a.on.beginOn(); o; ++o) {
@@ -118,55 +123,71 @@ GridAccumulator ExactGridSum::toAccumulator() {
     if (!a.modelErrorOn.isOff()) {
       b->modelErrorOn = a.modelErrorOn;
       b->modelError.assign(GridAccumulator::kBlockSize, 0.0f);
-      for (auto o = a.modelErrorOn.beginOn(); o; ++o) b->modelError[o.pos()] = float(scale_.toDouble(a.v[7][o.pos()]));
+      for (auto o = a.modelErrorOn.beginOn(); o; ++o) b->modelError[o.pos()] = float(scale_.toDouble(a.channel(7)[o.pos()]));
     }
     out.blocks_.emplace(origin, std::move(b));
   }
-  blocks_.clear();
   return out;
 }
 
-void ExactGridSum::appendGrids(openvdb::GridPtrVec& out, const std::string& prefix) const {
+void ExactGridSum::moveIntoGrids(openvdb::GridPtrVec& out, const std::string& prefix) {
+  std::array<openvdb::Int64Grid::Ptr, kChannels> hi, lo;
   for (int c = 0; c < kChannels; ++c) {
-    auto hi = openvdb::Int64Grid::create(0), lo = openvdb::Int64Grid::create(0);
-    for (const auto& [origin, block] : blocks_) {
-      const Block& a = *block;
+    hi[size_t(c)] = openvdb::Int64Grid::create(0);
+    lo[size_t(c)] = openvdb::Int64Grid::create(0);
+  }
+  for (auto it = blocks_.begin(); it != blocks_.end(); it = blocks_.erase(it)) {  // each block freed once written
+    Block& a = *it->second;
+    for (int c = 0; c < kChannels; ++c) {
       const openvdb::util::NodeMask<3>& on = c == 7 ? a.modelErrorOn : a.on;
       if (on.isOff()) continue;
-      auto* hiLeaf = new openvdb::Int64Tree::LeafNodeType(origin, 0, false);
-      auto* loLeaf = new openvdb::Int64Tree::LeafNodeType(origin, 0, false);
+      const FixedPoint* values = a.channel(c);
+      auto* loLeaf = new openvdb::Int64Tree::LeafNodeType(it->first, 0, false);
+      openvdb::Int64Tree::LeafNodeType* hiLeaf = nullptr;  // only where a sum does not fit in 64 bits
       for (auto o = on.beginOn(); o; ++o) {
-        const UFixedPoint bits = UFixedPoint(a.v[c][o.pos()]);
-        hiLeaf->setValueOn(o.pos(), int64_t(uint64_t(bits >> 64)));
-        loLeaf->setValueOn(o.pos(), int64_t(uint64_t(bits)));
+        const FixedPoint v = values[o.pos()];
+        const int64_t low = int64_t(uint64_t(UFixedPoint(v)));
+        loLeaf->setValueOn(o.pos(), low);
+        if (FixedPoint(low) == v) continue;
+        if (!hiLeaf) hiLeaf = new openvdb::Int64Tree::LeafNodeType(it->first, 0, false);
+        hiLeaf->setValueOn(o.pos(), int64_t(uint64_t(UFixedPoint(v) >> 64)));
       }
-      hi->tree().addLeaf(hiLeaf);
-      lo->tree().addLeaf(loLeaf);
+      lo[size_t(c)]->tree().addLeaf(loLeaf);
+      if (hiLeaf) hi[size_t(c)]->tree().addLeaf(hiLeaf);
     }
+  }
+  for (int c = 0; c < kChannels; ++c) {
     const std::string name = prefix + "." + channelNames()[size_t(c)];
-    hi->setName(name + ".hi");
-    lo->setName(name + ".lo");
-    hi->insertMeta("caustic_fixed_point_exponent", openvdb::Int32Metadata(scale_.exponent));
-    out.push_back(hi);
-    out.push_back(lo);
+    hi[size_t(c)]->setName(name + ".hi");
+    lo[size_t(c)]->setName(name + ".lo");
+    hi[size_t(c)]->insertMeta("caustic_fixed_point_exponent", openvdb::Int32Metadata(scale_.exponent));
+    out.push_back(hi[size_t(c)]);
+    out.push_back(lo[size_t(c)]);
   }
 }
 
 void ExactGridSum::addGridPair(int channel, const openvdb::Int64Grid& hi, const openvdb::Int64Grid& lo) {
-  if (hi.tree().activeTileCount() != 0 || lo.tree().activeTileCount() != 0 ||
-      hi.tree().activeVoxelCount() != lo.tree().activeVoxelCount())
-    throw std::runtime_error("the grids " + hi.getName() + " and its .lo do not have the same voxels");
-  for (auto leaf = hi.tree().cbeginLeaf(); leaf; ++leaf) {
+  const auto mismatch = [&]() {
+    return std::runtime_error("the grid " + hi.getName() + " has voxels that its .lo grid does not have");
+  };
+  if (hi.tree().activeTileCount() != 0 || lo.tree().activeTileCount() != 0) throw mismatch();
+  for (auto leaf = hi.tree().cbeginLeaf(); leaf; ++leaf) {  // every high word has its low word
     const auto* loLeaf = lo.tree().probeConstLeaf(leaf->origin());
-    if (!loLeaf || loLeaf->getValueMask() != leaf->getValueMask())
-      throw std::runtime_error("the grids " + hi.getName() + " and its .lo do not have the same voxels");
+    if (!leaf->getValueMask().isOff() && (!loLeaf || !((loLeaf->getValueMask() & leaf->getValueMask()) == leaf->getValueMask())))
+      throw mismatch();
+  }
+  for (auto leaf = lo.tree().cbeginLeaf(); leaf; ++leaf) {
     if (leaf->getValueMask().isOff()) continue;
+    const auto* hiLeaf = hi.tree().probeConstLeaf(leaf->origin());
     Block& a = blockAt(leaf->origin());
+    FixedPoint* values = a.channel(channel);
     for (auto it = leaf->cbeginValueOn(); it; ++it) {
       const uint32_t v = uint32_t(it.pos());
       (channel == 7 ? a.modelErrorOn : a.on).setOn(v);
-      const UFixedPoint bits = (UFixedPoint(uint64_t(it.getValue())) << 64) | UFixedPoint(uint64_t(loLeaf->getValue(v)));
-      addChecked(a.v[channel][v], FixedPoint(bits));
+      FixedPoint value = FixedPoint(it.getValue());  // sign-extended: the sum fits in 64 bits
+      if (hiLeaf && hiLeaf->isValueOn(v))
+        value = FixedPoint((UFixedPoint(uint64_t(hiLeaf->getValue(v))) << 64) | UFixedPoint(uint64_t(it.getValue())));
+      addChecked(values[v], value);
     }
   }
 }

@@ -6,11 +6,14 @@
 // after another, or N shards each adding theirs and caustic-merge adding the shards, give the same
 // integers, and so the same floats in the grids.
 //
-// The unit (FixedPointScale::forFluxDensity) is fixed before any tracing from the scene alone: 2^-96
+// The unit (FixedPointScale::forFluxDensity) is fixed before any tracing from the scene alone: 2^-64
 // of the lights' power spread over one voxel face, P / h^2. No voxel can exceed (1 + specular
 // events) sqrt(3) P / h^2 (each generation of a path carries at most the emitted power P across a
-// voxel at most sqrt(3) h deep), so sums stay 2^31 below the range of the integers (2^127); values
-// keep the 24 bits of a float down to 2^-72 P / h^2. An overflow is an error, never a wrap.
+// voxel at most sqrt(3) h deep), so sums stay far below the range of the integers (2^63 P / h^2);
+// values keep the 24 bits of a float down to 2^-40 P / h^2 (and each tile's sum is within half a
+// unit, 2^-65 P / h^2, of its double). Sums below P / (2 h^2), nearly all, fit in 64 bits: a shard
+// file stores the low 64 bits of every sum and the high ones only where they are needed. An
+// overflow is an error, never a wrap.
 #pragma once
 #include "grid_accumulator.h"
 
@@ -52,10 +55,13 @@ class ExactGridSum {
   // where the tasks' bands let them); this is left empty.
   GridAccumulator toAccumulator();
 
-  // The sums as OpenVDB Int64 grids, two per channel (the high and low 64 bits), named
-  // "<prefix>.<channel>.hi" / ".lo" for the channels fluence, rgb.x/y/z, flux.x/y/z and
+  // The sums as OpenVDB Int64 grids, two per channel, named "<prefix>.<channel>.lo" (the low 64
+  // bits of every sum, which is the sum where it fits in 64 bits: read as signed) and ".hi" (the
+  // high 64 bits, only where it does not), for the channels fluence, rgb.x/y/z, flux.x/y/z and
   // model_error; the fixed-point exponent is in each grid's metadata "caustic_fixed_point_exponent".
-  void appendGrids(openvdb::GridPtrVec& out, const std::string& prefix) const;
+  // This is left empty (each block is freed once its leaves are made: the sums and the grids are
+  // not held twice).
+  void moveIntoGrids(openvdb::GridPtrVec& out, const std::string& prefix);
   // Reads what appendGrids wrote (through `readGrid(name)`, which returns null for a missing grid)
   // and adds it to this. Throws std::runtime_error if a grid is missing or of the wrong type, or
   // if the scale differs.
@@ -71,8 +77,15 @@ class ExactGridSum {
 
  private:
   struct Block {
+    using Channel = std::array<FixedPoint, GridAccumulator::kBlockSize>;
     openvdb::util::NodeMask<3> on, modelErrorOn;
-    FixedPoint v[kChannels][GridAccumulator::kBlockSize] = {};
+    Channel v[kChannels - 1] = {};     // fluence, rgb, flux
+    std::unique_ptr<Channel> modelError;  // allocated on its first use
+    FixedPoint* channel(int c) {
+      if (c < kChannels - 1) return v[c].data();
+      if (!modelError) modelError = std::make_unique<Channel>(Channel{});
+      return modelError->data();
+    }
   };
   Block& blockAt(const openvdb::Coord& origin);
   void addGridPair(int channel, const openvdb::Int64Grid& hi, const openvdb::Int64Grid& lo);

@@ -145,8 +145,9 @@ void GridAccumulator::addProlongated(const GridAccumulator& coarse, int factor, 
 AccumulatedGrids GridAccumulator::toGrids(bool modelError) {
   AccumulatedGrids g{openvdb::FloatGrid::create(0.0f), openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f)),
                      openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f)), openvdb::FloatGrid::create(0.0f)};
-  for (auto& [origin, block] : blocks_) {
-    const Block& b = *block;
+  for (auto it = blocks_.begin(); it != blocks_.end(); it = blocks_.erase(it)) {  // each block freed once converted
+    const openvdb::Coord origin = it->first;
+    const Block& b = *it->second;
     if (b.on.isOff()) continue;
     auto* fluence = new openvdb::FloatTree::LeafNodeType(origin, 0.0f, false);
     auto* rgb = new openvdb::Vec3fTree::LeafNodeType(origin, openvdb::Vec3f(0.0f), false);

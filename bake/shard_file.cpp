@@ -100,7 +100,7 @@ std::string shownValue(const openvdb::MetaMap& m, const std::string& key) {
 
 void writeShardVdb(const BakeResult& result, const Scene& scene, StagedOutput& out) {
   if (!result.shard) throw std::logic_error("writeShardVdb: the bake is not a shard");
-  const ShardSums& s = *result.shard;
+  ShardSums& s = *result.shard;  // its sums move into the file's grids
   openvdb::MetaMap meta = causticsMetadata(result, scene);
   const std::string m = kMergePrefix, own = kShardPrefix;
   meta.insertMeta(m + "format", openvdb::Int32Metadata(kShardFormat));
@@ -119,8 +119,8 @@ void writeShardVdb(const BakeResult& result, const Scene& scene, StagedOutput& o
   meta.insertMeta(own + "seconds", openvdb::DoubleMetadata(result.stats.seconds));
 
   openvdb::GridPtrVec grids;
-  s.fine.appendGrids(grids, "fine");
-  s.weakMedia.appendGrids(grids, "weak_media");
+  s.fine.moveIntoGrids(grids, "fine");
+  s.weakMedia.moveIntoGrids(grids, "weak_media");
   for (auto& g : grids) g->setTransform(s.finish.transform->copy());
   if (s.keep) grids.push_back(bareCopy(*s.keep, "merge.keep"));
   if (s.skip) grids.push_back(bareCopy(*s.skip, "merge.skip"));

@@ -27,7 +27,7 @@
 namespace caustic::bake {
 
 // The shard file of a bake made with BakeOptions::shard, into the temporary file of `out` (not
-// committed).
+// committed). The sums move into the file's grids: result.shard's sums are left empty.
 void writeShardVdb(const BakeResult& result, const Scene& scene, StagedOutput& out);
 
 struct MergeSummary {

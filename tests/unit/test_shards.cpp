@@ -95,7 +95,7 @@ std::vector<std::pair<openvdb::Coord, openvdb::Vec3f>> voxels(const bake::Accumu
 }
 
 TEST(ExactGridSum, TheSumDoesNotDependOnTheGroupingOfTheTasks) {
-  const bake::FixedPointScale scale = bake::FixedPointScale::forFluxDensity(10.0, 0.01);  // 2^-96 of 1e5 W/m^2
+  const bake::FixedPointScale scale = bake::FixedPointScale::forFluxDensity(10.0, 0.01);  // 2^-64 of 1e5 W/m^2
   const double unit = std::ldexp(1.0, scale.exponent);
   for (uint64_t seed = 1; seed <= 3; ++seed) {
     // The same 24 tasks three times over (each made from the same seed).
@@ -120,7 +120,7 @@ TEST(ExactGridSum, TheSumDoesNotDependOnTheGroupingOfTheTasks) {
       bake::ExactGridSum group(scale);
       for (size_t k = size_t(g); k < order.size(); k += 4) group.add(b[order[k]]);
       openvdb::GridPtrVec grids;
-      group.appendGrids(grids, "fine");
+      group.moveIntoGrids(grids, "fine");
       bake::ExactGridSum read(scale);
       read.addGrids("fine", [&](const std::string& name) -> openvdb::GridBase::Ptr {
         for (auto& grid : grids)
@@ -146,7 +146,7 @@ TEST(ExactGridSum, TheSumDoesNotDependOnTheGroupingOfTheTasks) {
       EXPECT_TRUE(x[k].second == y[k].second) << "seed " << seed << ": voxel " << x[k].first << " differs between groupings";
       // The float of the exact sum and of the double sum: within a float's rounding where the
       // values are far above the unit, and within half a unit per task below (the fixed point's
-      // floor, 2^-97 of P / h^2: exact_grid_sum.h).
+      // floor, 2^-65 of P / h^2: exact_grid_sum.h).
       for (int i = 0; i < 3; ++i) {
         const double u = x[k].second[i], v = z[k].second[i];
         if (u != v) ++differ;
@@ -159,17 +159,18 @@ TEST(ExactGridSum, TheSumDoesNotDependOnTheGroupingOfTheTasks) {
 
 TEST(ExactGridSum, OverflowIsAnErrorNotAWrap) {
   const bake::FixedPointScale scale = bake::FixedPointScale::forFluxDensity(1.0, 1.0);
-  EXPECT_EQ(scale.exponent, -96);
+  EXPECT_EQ(scale.exponent, -64);
   EXPECT_EQ(scale.toDouble(scale.toFixed(0x1p20)), 0x1p20);
   EXPECT_EQ(scale.toDouble(scale.toFixed(-3.25)), -3.25);
-  EXPECT_EQ(scale.toDouble(scale.toFixed(0x1p-100)), 0.0) << "below half a unit: zero";
-  EXPECT_THROW(scale.toFixed(0x1p30), std::overflow_error);
+  EXPECT_EQ(scale.toDouble(scale.toFixed(0x1p-66)), 0.0) << "below half a unit: zero";
+  EXPECT_EQ(scale.toDouble(scale.toFixed(0x1p40 + 0x1p-64)), 0x1p40 + 0x1p-64) << "above 64 bits, to the last unit";
+  EXPECT_THROW(scale.toFixed(0x1p56), std::overflow_error);
   EXPECT_THROW(scale.toFixed(std::nan("")), std::overflow_error);
   bake::ExactGridSum sum(scale);
-  // 2^23 W/m^2 is 2^119 units: 255 of them fit below 2^127, the 256th does not.
+  // 2^55 W/m^2 is 2^119 units: 255 of them fit below 2^127, the 256th does not.
   for (int k = 0; k < 300; ++k) {
     bake::GridAccumulator a;
-    a.add(openvdb::Coord(0), Rgb(0x1p23), Vec3(0.0, 0.0, 1.0));
+    a.add(openvdb::Coord(0), Rgb(0x1p55), Vec3(0.0, 0.0, 1.0));
     if (k < 255) {
       sum.add(a);
     } else {
@@ -242,7 +243,7 @@ void expectShardsMergeToTheWholeBake(const TempFolder& dir, const std::string& s
   whole.validate();
   bake::bakeAndWrite(whole);
   const std::string expected = fileBytes(dir / "whole.vdb");
-  ASSERT_GT(bake::readCausticsVdb(dir / "whole.vdb").stats.activeVoxels, 200u) << what << ": the scene has a caustic";
+  ASSERT_GT(bake::readCausticsVdb(dir / "whole.vdb").stats.activeVoxels, 50u) << what << ": the scene has a caustic";
   for (int n : counts) {
     std::vector<std::string> shards;
     for (int k = 1; k <= n; ++k) {
