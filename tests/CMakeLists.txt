@@ -62,3 +62,11 @@ set_tests_properties(bench.pytest PROPERTIES TIMEOUT 300 ENVIRONMENT "PYTHONDONT
 add_test(NAME blender.end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/blender_end_to_end.sh)
 set_tests_properties(blender.end_to_end PROPERTIES LABELS blender SKIP_RETURN_CODE 77 TIMEOUT 600
   ENVIRONMENT "CAUSTIC_BAKE=$<TARGET_FILE:caustic-bake>")
+
+# A one-node Slurm cluster (Debian's slurm-wlm, started by the test in a network namespace of its
+# own, stopped by process id) runs tools/slurm/submit: 3 frames x 4 shards and the merges, compared
+# with local bakes byte for byte (tests/slurm/slurm_cluster.sh; label "slurm"; skipped, exit 77,
+# where slurmctld or unshare is missing). About 30 s on 2 cores.
+add_test(NAME slurm.cluster COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_cluster.sh)
+set_tests_properties(slurm.cluster PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 600 ENVIRONMENT
+  "CAUSTIC_BAKE=$<TARGET_FILE:caustic-bake>;CAUSTIC_MERGE=$<TARGET_FILE:caustic-merge>;CAUSTICS_DATA_DIR=${CMAKE_SOURCE_DIR}/data;CAUSTICS_TOOLS=${CMAKE_SOURCE_DIR}/tools")
