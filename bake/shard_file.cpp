@@ -7,6 +7,7 @@
 #include "scene/vdb_file_check.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <map>
 #include <set>
 
@@ -218,6 +219,17 @@ MergeSummary mergeShards(const std::vector<std::string>& shardPaths, const std::
   finish.fineBounds = openvdb::CoordBBox(
       toCoord(metaValue<openvdb::Vec3IMetadata>(first, std::string(kMergePrefix) + "fine_bounds_min")),
       toCoord(metaValue<openvdb::Vec3IMetadata>(first, std::string(kMergePrefix) + "fine_bounds_max")));
+  // What a hostile file could set to make the merge run away: the same ranges the bake allows.
+  const openvdb::Coord lo = finish.fineBounds.min(), hi = finish.fineBounds.max();
+  const auto inRange = [](const openvdb::Coord& c) {
+    return std::abs(int64_t(c.x())) <= (int64_t(1) << 30) && std::abs(int64_t(c.y())) <= (int64_t(1) << 30) &&
+           std::abs(int64_t(c.z())) <= (int64_t(1) << 30);
+  };
+  if (finish.weakMediaFactor < 0 || finish.weakMediaFactor > 64 || !inRange(lo) || !inRange(hi) || scale.exponent < -1074 ||
+      scale.exponent > 1023)
+    throw InputError(FileLoc(first.path), "the shard's caustic_merge_* metadata is out of range (weak_media_factor " +
+                                              std::to_string(finish.weakMediaFactor) + ", fixed_point_exponent " +
+                                              std::to_string(scale.exponent) + ", or the fine bounds)");
   finish.keep = keep.get();
   finish.skip = skip.get();
   finish.modelErrorGrid = metaValue<openvdb::BoolMetadata>(first, std::string(kMergePrefix) + "model_error_grid");
