@@ -40,8 +40,8 @@ FixedPoint FixedPointScale::toFixed(double value) const { return unitsToFixed(st
 double FixedPointScale::toDouble(FixedPoint value) const { return std::ldexp(double(value), exponent); }
 
 const std::array<const char*, ExactGridSum::kChannels>& ExactGridSum::channelNames() {
-  static const std::array<const char*, kChannels> names = {"fluence", "rgb.x",  "rgb.y",  "rgb.z",
-                                                           "flux.x",  "flux.y", "flux.z", "model_error"};
+  static const std::array<const char*, kChannels> names = {"rgb.x",  "rgb.y",  "rgb.z",      "flux.x",
+                                                           "flux.y", "flux.z", "model_error"};
   return names;
 }
 
@@ -61,16 +61,15 @@ void ExactGridSum::add(GridAccumulator& task) {
     for (auto o = b.on.beginOn(); o; ++o) {
       const uint32_t v = o.pos();
       a.on.setOn(v);
-      addChecked(a.v[0][v], fixed(b.fluence[v]));
       for (int k = 0; k < 3; ++k) {
-        addChecked(a.v[1 + k][v], fixed(b.rgb[v][k]));
-        addChecked(a.v[4 + k][v], fixed(b.flux[v][k]));
+        addChecked(a.v[k][v], fixed(b.rgb[v][k]));
+        addChecked(a.v[3 + k][v], fixed(b.flux[v][k]));
       }
     }
     if (!b.modelError.empty())
       for (auto o = b.modelErrorOn.beginOn(); o; ++o) {
         a.modelErrorOn.setOn(o.pos());
-        addChecked(a.channel(7)[o.pos()], fixed(double(b.modelError[o.pos()])));
+        addChecked(a.channel(kModelError)[o.pos()], fixed(double(b.modelError[o.pos()])));
       }
   }
   task.blocks_.clear();
@@ -90,7 +89,7 @@ void ExactGridSum::add(ExactGridSum& other) {
     a.on |= b.on;
     a.modelErrorOn |= b.modelErrorOn;
     for (int c = 0; c < kChannels; ++c) {
-      if (c == 7 && !b.modelError) continue;
+      if (c == kModelError && !b.modelError) continue;
       FixedPoint* x = a.channel(c);
       const FixedPoint* y = b.channel(c);
       for (uint32_t v = 0; v < GridAccumulator::kBlockSize; ++v) addChecked(x[v], y[v]);
@@ -114,16 +113,26 @@ GridAccumulator ExactGridSum::toAccumulator() {
     b->on = a.on;
     for (auto o = a.on.beginOn(); o; ++o) {
       const uint32_t v = o.pos();
-      b->fluence[v] = scale_.toDouble(a.v[0][v]);
+      // The fluence is the mean of the bands (grid-format.md), here of their exact sums: it is
+      // not summed on its own, so it equals mean(fluence_rgb) to the last rounding however few
+      // units a voxel holds.
+      FixedPoint bands = 0;
       for (int k = 0; k < 3; ++k) {
-        b->rgb[v][k] = scale_.toDouble(a.v[1 + k][v]);
-        b->flux[v][k] = scale_.toDouble(a.v[4 + k][v]);
+        addChecked(bands, a.v[k][v]);
+        b->rgb[v][k] = scale_.toDouble(a.v[k][v]);
+        b->flux[v][k] = scale_.toDouble(a.v[3 + k][v]);
       }
+      b->fluence[v] = scale_.toDouble(bands) / 3.0;
+      // Each deposit's |flux| is at most its fluence; the sums keep that but for the rounding of
+      // each component to a unit (2^-65 P / h^2 per tile), which can tip a voxel of a few units
+      // over: such a flux is shortened to the fluence.
+      const double length = b->flux[v].length();
+      if (length > b->fluence[v]) b->flux[v] *= b->fluence[v] > 0.0 ? b->fluence[v] / length : 0.0;
     }
     if (!a.modelErrorOn.isOff()) {
       b->modelErrorOn = a.modelErrorOn;
       b->modelError.assign(GridAccumulator::kBlockSize, 0.0f);
-      for (auto o = a.modelErrorOn.beginOn(); o; ++o) b->modelError[o.pos()] = float(scale_.toDouble(a.channel(7)[o.pos()]));
+      for (auto o = a.modelErrorOn.beginOn(); o; ++o) b->modelError[o.pos()] = float(scale_.toDouble(a.channel(kModelError)[o.pos()]));
     }
     out.blocks_.emplace(origin, std::move(b));
   }
@@ -139,7 +148,7 @@ void ExactGridSum::moveIntoGrids(openvdb::GridPtrVec& out, const std::string& pr
   for (auto it = blocks_.begin(); it != blocks_.end(); it = blocks_.erase(it)) {  // each block freed once written
     Block& a = *it->second;
     for (int c = 0; c < kChannels; ++c) {
-      const openvdb::util::NodeMask<3>& on = c == 7 ? a.modelErrorOn : a.on;
+      const openvdb::util::NodeMask<3>& on = c == kModelError ? a.modelErrorOn : a.on;
       if (on.isOff()) continue;
       const FixedPoint* values = a.channel(c);
       auto* loLeaf = new openvdb::Int64Tree::LeafNodeType(it->first, 0, false);
@@ -183,7 +192,7 @@ void ExactGridSum::addGridPair(int channel, const openvdb::Int64Grid& hi, const 
     FixedPoint* values = a.channel(channel);
     for (auto it = leaf->cbeginValueOn(); it; ++it) {
       const uint32_t v = uint32_t(it.pos());
-      (channel == 7 ? a.modelErrorOn : a.on).setOn(v);
+      (channel == kModelError ? a.modelErrorOn : a.on).setOn(v);
       FixedPoint value = FixedPoint(it.getValue());  // sign-extended: the sum fits in 64 bits
       if (hiLeaf && hiLeaf->isValueOn(v))
         value = FixedPoint((UFixedPoint(uint64_t(hiLeaf->getValue(v))) << 64) | UFixedPoint(uint64_t(it.getValue())));

@@ -57,7 +57,7 @@ class ExactGridSum {
 
   // The sums as OpenVDB Int64 grids, two per channel, named "<prefix>.<channel>.lo" (the low 64
   // bits of every sum, which is the sum where it fits in 64 bits: read as signed) and ".hi" (the
-  // high 64 bits, only where it does not), for the channels fluence, rgb.x/y/z, flux.x/y/z and
+  // high 64 bits, only where it does not), for the channels rgb.x/y/z, flux.x/y/z and
   // model_error; the fixed-point exponent is in each grid's metadata "caustic_fixed_point_exponent".
   // This is left empty (each block is freed once its leaves are made: the sums and the grids are
   // not held twice).
@@ -69,17 +69,19 @@ class ExactGridSum {
   void addGrids(const std::string& prefix, ReadGrid&& readGrid);
 
   size_t blockCount() const { return blocks_.size(); }
-  uint64_t activeVoxelCount() const;  // voxels holding a fluence sum
+  uint64_t activeVoxelCount() const;  // voxels holding sums (fluence_rgb, flux)
   const FixedPointScale& scale() const { return scale_; }
 
-  static constexpr int kChannels = 8;  // fluence, rgb (3), flux (3), model error
+  // rgb (3), flux (3), model error; the fluence is the mean of the rgb sums (toAccumulator).
+  static constexpr int kChannels = 7;
+  static constexpr int kModelError = 6;
   static const std::array<const char*, kChannels>& channelNames();
 
  private:
   struct Block {
     using Channel = std::array<FixedPoint, GridAccumulator::kBlockSize>;
     openvdb::util::NodeMask<3> on, modelErrorOn;
-    Channel v[kChannels - 1] = {};     // fluence, rgb, flux
+    Channel v[kChannels - 1] = {};     // rgb, flux
     std::unique_ptr<Channel> modelError;  // allocated on its first use
     FixedPoint* channel(int c) {
       if (c < kChannels - 1) return v[c].data();

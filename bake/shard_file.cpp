@@ -194,7 +194,7 @@ MergeSummary mergeShards(const std::vector<std::string>& shardPaths, const std::
       fine.add(shardFine);
       weakMedia.add(shardWeak);
       if (&f == &first) {
-        transform = file.readGrid("fine.fluence.hi")->transform().copy();
+        transform = file.readGrid("fine.rgb.x.lo")->transform().copy();
         if (file.hasGrid("merge.keep")) keep = openvdb::gridPtrCast<openvdb::MaskGrid>(file.readGrid("merge.keep"));
         if (file.hasGrid("merge.skip")) skip = openvdb::gridPtrCast<openvdb::MaskGrid>(file.readGrid("merge.skip"));
         if (file.hasGrid("merge.extinction")) {
