@@ -79,13 +79,15 @@ ShardFile describeShard(const std::string& path) {
   return f;
 }
 
-// The first key (other than this shard's own) whose value differs between a and b, or "".
+// The first key (other than this shard's own) whose value differs between a and b, or "". The
+// scene's path is not compared (farm nodes may reach the same scene by other paths): its content
+// is, by caustic_scene_hash.
 std::string firstDifference(const openvdb::MetaMap& a, const openvdb::MetaMap& b) {
   std::set<std::string> keys;
   for (auto it = a.beginMeta(); it != a.endMeta(); ++it) keys.insert(it->first);
   for (auto it = b.beginMeta(); it != b.endMeta(); ++it) keys.insert(it->first);
   for (const std::string& key : keys) {
-    if (startsWith(key, kShardPrefix)) continue;
+    if (startsWith(key, kShardPrefix) || key == "caustic_scene") continue;
     const auto ma = a[key], mb = b[key];
     if (!ma || !mb || !(*ma == *mb)) return key;
   }
@@ -242,8 +244,10 @@ MergeSummary mergeShards(const std::vector<std::string>& shardPaths, const std::
   if (finish.modelErrorGrid) result.modelError = grids.modelError;
   result.extinction = extinction;
 
+  // The metadata of shard 1 (its scene path, where the shards' differ), whatever the files' order.
+  const ShardFile& one = *byIndex.begin()->second;
   openvdb::MetaMap meta;
-  for (auto it = first.meta->beginMeta(); it != first.meta->endMeta(); ++it)
+  for (auto it = one.meta->beginMeta(); it != one.meta->endMeta(); ++it)
     if (!startsWith(it->first, kShardPrefix) && !startsWith(it->first, kMergePrefix)) meta.insertMeta(it->first, *it->second);
   StagedOutput out(outPath, "caustics grids");
   checkFiniteGrids(result, outPath);

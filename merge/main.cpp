@@ -18,7 +18,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> shards;
   std::string outPath;
   bool quiet = false;
-  app.add_option("shards", shards, "the shard files (.vdb), each shard K of N once")->required()->type_name("SHARD.vdb...");
+  app.add_option("shards", shards, "the shard files (.vdb), each shard K of N once")->required()->type_name("SHARD.vdb");
   app.add_option("-o,--output", outPath, "the caustics file to write (.vdb)")->required();
   app.add_flag("-q,--quiet", quiet, "no summary");
   app.footer("Exit status: 0 on success, 1 for bad input (a file that is not a shard, a shard of another bake, a shard "

@@ -385,6 +385,15 @@ TEST(ShardMerge, RefusesWrongSetsOfShardsAndWritesNothing) {
   EXPECT_EQ(fileBytes(out), "an old file") << "a refused merge leaves the output as it was";
   for (const auto& entry : fs::directory_iterator(dir.path()))
     EXPECT_NE(entry.path().filename().string()[0], '.') << "a temporary file was left behind: " << entry.path();
+  // The same scene by another path (a farm node's mount): merged, with shard 1's path.
+  fs::create_directory(dir / "mount");
+  fs::copy_file(data + "glass_sphere.json", dir / "mount/glass_sphere.json");
+  bake::BakeCommandLine copied = bakeCommand(dir / "mount/glass_sphere.json", settings, dir / "copy2.vdb");
+  copied.shardArg = "2/3";
+  copied.validate();
+  bake::bakeAndWrite(copied);
+  bake::mergeShards({dir / "copy2.vdb", shards[2], shards[0]}, dir / "via_copy.vdb");
+  EXPECT_TRUE(fileBytes(dir / "via_copy.vdb") == fileBytes(dir / "whole.vdb"));
   // The output may not be one of the shards.
   EXPECT_THROW(bake::mergeShards(shards, shards[0]), std::exception);
   // And the right set merges over the old file.
