@@ -201,15 +201,15 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
     for (size_t t = 0; t < images[l].tileCount(); ++t) tasks.push_back({l, t});
   // A shard rasterizes its run of the tiles (shard.h); the rest of the bake is the same.
   std::optional<TaskRange> shardRange;
+  std::vector<Task> shardTasks;
   if (options.shard) {
     if (!options.lightmaps.empty()) throw std::logic_error("bakeCaustics: a shard bakes no lightmaps");
     std::vector<uint64_t> weights;
     for (const Task& task : tasks) weights.push_back(images[task[0]].tileLeaves(task[1]));
     shardRange = shardTaskRange(weights, *options.shard);
+    shardTasks.assign(tasks.begin() + std::ptrdiff_t(shardRange->begin), tasks.begin() + std::ptrdiff_t(shardRange->end));
   }
-  const std::vector<Task> rasterTasks =
-      shardRange ? std::vector<Task>(tasks.begin() + std::ptrdiff_t(shardRange->begin), tasks.begin() + std::ptrdiff_t(shardRange->end))
-                 : tasks;
+  const std::vector<Task>& rasterTasks = shardRange ? shardTasks : tasks;
   SinkSet sinks;
   VolumeSink& volume =
       sinks.add(std::make_unique<VolumeSink>(plan, FixedPointScale::forFluxDensity(lights.emittedPowerW(), settings.voxelSize)));

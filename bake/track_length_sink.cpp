@@ -107,7 +107,7 @@ void TrackLengthSink::add(const Section& s) {
   }
   for (int r = 0; r < 3; ++r)
     sum_ += attenuatedTrackLengthPower(s.iOmega / 3.0 * g.throughput[r], g.start[r], g.end[r], g.extinction, worldBox_,
-                                       g.depth ? &(*g.depth)[size_t(r)] : nullptr);
+                                       &(*g.depth)[size_t(r)]);
 }
 
 void TrackLengthSink::add(const RaySegment& r) {

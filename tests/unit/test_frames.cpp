@@ -6,6 +6,7 @@
 // frame-path substitution and the refusals of --frames; bad animations are errors naming the
 // file and the JSON pointer.
 #include "gltf_test_scene.h"
+#include "temp_folder.h"
 
 #include "bake/bake_command_line.h"
 #include "bake/frame_sequence.h"
@@ -421,30 +422,11 @@ TEST(FramePaths, FramesRefuseOutputsWithoutTheToken) {
 // ---------------------------------------------------------------------------------------------
 // A sequence is its frames baked alone.
 
-class TempFolder {
- public:
-  TempFolder() {
-    std::string pattern = (fs::temp_directory_path() / "caustic_frames_XXXXXX").string();
-    path_ = ::mkdtemp(pattern.data()) ? pattern : "";
-  }
-  ~TempFolder() {
-    std::error_code ec;
-    if (!path_.empty()) fs::remove_all(path_, ec);
-  }
-  std::string operator/(const std::string& name) const { return (fs::path(path_) / name).string(); }
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
-
-std::string fileBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+using testing::fileBytes;
+using testing::TempFolder;
 
 TEST(FrameSequence, FramesAreByteIdenticalToEachFrameBakedAlone) {
-  const TempFolder dir;
+  const TempFolder dir("caustic_frames");
   ASSERT_FALSE(dir.path().empty());
   {
     std::ofstream settings(dir / "settings.json");
@@ -492,7 +474,7 @@ TEST(FrameSequence, FramesAreByteIdenticalToEachFrameBakedAlone) {
 }
 
 TEST(FrameSequence, OutputsOfAllFramesAreCheckedBeforeTheFirst) {
-  const TempFolder dir;
+  const TempFolder dir("caustic_frames");
   bake::BakeCommandLine c;
   c.scenePath = dir / "s.####.json";
   c.outPath = dir / "o.####.vdb";

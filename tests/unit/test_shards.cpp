@@ -7,6 +7,8 @@
 // axis, tilted floors, glass resting on them); the merge refuses a shard missing or given twice, a
 // shard of another scene or settings, a whole bake's file and a file cut short, with nothing written
 // and an existing output left as it was; the command line refuses what a shard cannot write.
+#include "temp_folder.h"
+
 #include "bake/bake_command_line.h"
 #include "bake/bake_run.h"
 #include "bake/baker.h"
@@ -37,27 +39,8 @@ namespace fs = std::filesystem;
 #define EXPECT_CONTAINS(haystack, needle) \
   EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "message: " << (haystack)
 
-class TempFolder {
- public:
-  TempFolder() {
-    std::string pattern = (fs::temp_directory_path() / "caustic_shards_XXXXXX").string();
-    path_ = ::mkdtemp(pattern.data()) ? pattern : "";
-  }
-  ~TempFolder() {
-    std::error_code ec;
-    if (!path_.empty()) fs::remove_all(path_, ec);
-  }
-  std::string operator/(const std::string& name) const { return (fs::path(path_) / name).string(); }
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
-
-std::string fileBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+using testing::fileBytes;
+using testing::TempFolder;
 
 void writeFile(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
@@ -269,7 +252,7 @@ std::string coarseSettings(const TempFolder& dir, const std::string& extra = "")
 }
 
 TEST(ShardMerge, EqualsTheWholeBakeOnDataScenes) {
-  const TempFolder dir;
+  const TempFolder dir("caustic_shards");
   ASSERT_FALSE(dir.path().empty());
   const std::string data = std::string(CAUSTICS_DATA_DIR) + "/scenes/";
   expectShardsMergeToTheWholeBake(dir, data + "glass_sphere.json", coarseSettings(dir), "glass_sphere (point light)");
@@ -319,7 +302,7 @@ std::string randomScene(uint64_t seed) {
 }
 
 TEST(ShardMerge, EqualsTheWholeBakeOnSeededRandomScenes) {
-  const TempFolder dir;
+  const TempFolder dir("caustic_shards");
   ASSERT_FALSE(dir.path().empty());
   for (uint64_t seed = 1; seed <= 4; ++seed) {
     const std::string scene = dir / ("random" + std::to_string(seed) + ".json");
@@ -341,7 +324,7 @@ std::string mergeError(const std::vector<std::string>& shards, const std::string
 }
 
 TEST(ShardMerge, RefusesWrongSetsOfShardsAndWritesNothing) {
-  const TempFolder dir;
+  const TempFolder dir("caustic_shards");
   ASSERT_FALSE(dir.path().empty());
   const std::string data = std::string(CAUSTICS_DATA_DIR) + "/scenes/";
   const std::string settings = coarseSettings(dir);
