@@ -215,7 +215,8 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
       sinks.add(std::make_unique<VolumeSink>(plan, FixedPointScale::forFluxDensity(lights.emittedPowerW(), settings.voxelSize)));
   result.lightmaps = makeLightmaps(scene, lightmapTargets);
   if (!lightmapTargets.empty()) sinks.add(std::make_unique<LightmapSink>(scene, lightmapTargets, &result.lightmaps));
-  TrackLengthSink& trackLength = sinks.add(std::make_unique<TrackLengthSink>(plan.fine.worldBox));
+  TrackLengthSink& trackLength =
+      sinks.add(std::make_unique<TrackLengthSink>(plan.fine.worldBox, plan.weakMedia ? &*plan.weakMedia : nullptr));
 
   const double cutoff = cutoffFluxDensity(scene, images, lights, tasks);
   std::vector<DispersionContext> dispersion;

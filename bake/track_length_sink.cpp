@@ -58,11 +58,16 @@ double attenuatedTrackLengthPower(const Rgb& power, const Vec3& a, const Vec3& b
 
 // One beamlet of a section at barycentrics `bary`: how it meets the box, and its power times its
 // length inside.
-TrackLengthSink::Beamlet TrackLengthSink::beamlet(const SectionGeometry& g, const Rgb& iOmega, const Vec3& bary) const {
+const Bounds& TrackLengthSink::boxFor(double branchThroughput, const MediumProperties& region) const {
+  return weakMedia_ && weakMedia_->takes(branchThroughput, region) ? weakMedia_->grid.worldBox : fineBox_;
+}
+
+TrackLengthSink::Beamlet TrackLengthSink::beamlet(const SectionGeometry& g, const Rgb& iOmega, const Vec3& bary,
+                                                  const Bounds& box) const {
   Vec3 a(0.0), e(0.0);
   Rgb t(0.0);
   for (int r = 0; r < 3; ++r) a += g.start[r] * bary[r], e += g.end[r] * bary[r], t += g.throughput[r] * bary[r];
-  Beamlet out{bary, clipToBox(a, e, worldBox_), 0.0};
+  Beamlet out{bary, clipToBox(a, e, box), 0.0};
   out.powerLength = attenuatedTrackLengthPower(iOmega / 3.0 * t, a, e, g.extinction, out.clip.t0, out.clip.t1, nullptr);
   return out;
 }
@@ -75,20 +80,22 @@ TrackLengthSink::Beamlet TrackLengthSink::beamlet(const SectionGeometry& g, cons
 // box while the beamlets between them cross it, which tools/soak found putting the voxels'
 // integral at 1.6-1.8x the rays' mean).
 double TrackLengthSink::clippedBeamlets(const SectionGeometry& g, const Rgb& iOmega, const std::array<Beamlet, 3>& c,
-                                        double share, int depth) const {
+                                        double share, int depth, const Bounds& box) const {
   if ((c[0].clip.sameAs(c[1].clip) && c[0].clip.sameAs(c[2].clip)) || depth == kMaxClipDepth)
     return share * (c[0].powerLength + c[1].powerLength + c[2].powerLength);
-  const Beamlet m01 = beamlet(g, iOmega, (c[0].bary + c[1].bary) * 0.5), m12 = beamlet(g, iOmega, (c[1].bary + c[2].bary) * 0.5),
-                m20 = beamlet(g, iOmega, (c[2].bary + c[0].bary) * 0.5);
+  const Beamlet m01 = beamlet(g, iOmega, (c[0].bary + c[1].bary) * 0.5, box),
+                m12 = beamlet(g, iOmega, (c[1].bary + c[2].bary) * 0.5, box),
+                m20 = beamlet(g, iOmega, (c[2].bary + c[0].bary) * 0.5, box);
   const double quarter = share * 0.25;
-  return clippedBeamlets(g, iOmega, {c[0], m01, m20}, quarter, depth + 1) +
-         clippedBeamlets(g, iOmega, {m01, c[1], m12}, quarter, depth + 1) +
-         clippedBeamlets(g, iOmega, {m20, m12, c[2]}, quarter, depth + 1) +
-         clippedBeamlets(g, iOmega, {m01, m12, m20}, quarter, depth + 1);
+  return clippedBeamlets(g, iOmega, {c[0], m01, m20}, quarter, depth + 1, box) +
+         clippedBeamlets(g, iOmega, {m01, c[1], m12}, quarter, depth + 1, box) +
+         clippedBeamlets(g, iOmega, {m20, m12, c[2]}, quarter, depth + 1, box) +
+         clippedBeamlets(g, iOmega, {m01, m12, m20}, quarter, depth + 1, box);
 }
 
 void TrackLengthSink::add(const Section& s) {
   const SectionGeometry& g = s.geometry;
+  const Bounds& box = boxFor(s.branchThroughput, s.region);
   // The section's beamlets (the barycentric combinations of its three rays, section_raster.cpp)
   // clipped to the box (clippedBeamlets); in a heterogeneous medium (optical-depth tables per ray)
   // the three rays' mean.
@@ -98,20 +105,21 @@ void TrackLengthSink::add(const Section& s) {
     Bounds hull = Bounds::none();
     for (int r = 0; r < 3; ++r) hull.grow(g.start[r]), hull.grow(g.end[r]);
     for (int axis = 0; axis < 3; ++axis)
-      if (hull.max[axis] < worldBox_.min[axis] || hull.min[axis] > worldBox_.max[axis]) return;
+      if (hull.max[axis] < box.min[axis] || hull.min[axis] > box.max[axis]) return;
     sum_ += clippedBeamlets(g, s.iOmega,
-                            {beamlet(g, s.iOmega, Vec3(1, 0, 0)), beamlet(g, s.iOmega, Vec3(0, 1, 0)),
-                             beamlet(g, s.iOmega, Vec3(0, 0, 1))},
-                            1.0, 0);
+                            {beamlet(g, s.iOmega, Vec3(1, 0, 0), box), beamlet(g, s.iOmega, Vec3(0, 1, 0), box),
+                             beamlet(g, s.iOmega, Vec3(0, 0, 1), box)},
+                            1.0, 0, box);
     return;
   }
   for (int r = 0; r < 3; ++r)
-    sum_ += attenuatedTrackLengthPower(s.iOmega / 3.0 * g.throughput[r], g.start[r], g.end[r], g.extinction, worldBox_,
+    sum_ += attenuatedTrackLengthPower(s.iOmega / 3.0 * g.throughput[r], g.start[r], g.end[r], g.extinction, box,
                                        &(*g.depth)[size_t(r)]);
 }
 
 void TrackLengthSink::add(const RaySegment& r) {
-  sum_ += attenuatedTrackLengthPower(r.power, r.from, r.to, r.region.extinction(), worldBox_, r.depth);
+  sum_ += attenuatedTrackLengthPower(r.power, r.from, r.to, r.region.extinction(), boxFor(r.branchThroughput, r.region),
+                                     r.depth);
 }
 
 void TrackLengthSink::merge(SectionSink& task) {

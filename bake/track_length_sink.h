@@ -1,9 +1,12 @@
 // The track-length tally (section_sink.h; DESIGN.md, the track-length identity): the sum over
-// sections and segments of their power times their length inside the grid's world box, the power
-// falling as exp(-sigma_t s) in media. The grid's integral must match it (BakeStats::
-// trackLengthPowerWm); tests check that it does.
+// sections and segments of their power times their length inside the world box of the grid they
+// are deposited on, the power falling as exp(-sigma_t s) in media: the fine grid's, or for the weak
+// sections in media the coarse grid's (weak_media_grid.h), whose voxels reach up to a coarse voxel
+// beyond the fine box and are interpolated into the fine voxels inside it. The grid's integral
+// cannot exceed it (BakeStats::trackLengthPowerWm); tests check that it does not.
 #pragma once
 #include "section_sink.h"
+#include "weak_media_grid.h"
 
 #include <array>
 
@@ -23,11 +26,12 @@ struct BoxClip {
 
 class TrackLengthSink final : public SectionSink {
  public:
-  explicit TrackLengthSink(const Bounds& worldBox) : worldBox_(worldBox) {}
+  // `weakMedia`: the plan's coarse grid for weak sections in media, or null.
+  TrackLengthSink(const Bounds& fineWorldBox, const WeakMediaGrid* weakMedia) : fineBox_(fineWorldBox), weakMedia_(weakMedia) {}
 
   void add(const Section& section) override;
   void add(const RaySegment& segment) override;
-  std::unique_ptr<SectionSink> emptyCopy() const override { return std::make_unique<TrackLengthSink>(worldBox_); }
+  std::unique_ptr<SectionSink> emptyCopy() const override { return std::make_unique<TrackLengthSink>(fineBox_, weakMedia_); }
   void merge(SectionSink& task) override;
 
   double powerTimesLength() const { return sum_; }  // W m, band average
@@ -39,10 +43,13 @@ class TrackLengthSink final : public SectionSink {
     BoxClip clip;
     double powerLength = 0.0;  // W m inside the box
   };
-  Beamlet beamlet(const SectionGeometry& g, const Rgb& iOmega, const Vec3& bary) const;
+  // The world box of the grid a section or segment in `region` carrying `branchThroughput` goes to.
+  const Bounds& boxFor(double branchThroughput, const MediumProperties& region) const;
+  Beamlet beamlet(const SectionGeometry& g, const Rgb& iOmega, const Vec3& bary, const Bounds& box) const;
   double clippedBeamlets(const SectionGeometry& g, const Rgb& iOmega, const std::array<Beamlet, 3>& corners, double share,
-                         int depth) const;
-  Bounds worldBox_;
+                         int depth, const Bounds& box) const;
+  Bounds fineBox_;
+  const WeakMediaGrid* weakMedia_ = nullptr;
   double sum_ = 0.0;
 };
 

@@ -1,6 +1,8 @@
 // See weak_media_grid.h.
 #include "weak_media_grid.h"
 
+#include "grid_bounds.h"
+
 #include <cmath>
 
 namespace caustic::bake {
@@ -19,7 +21,7 @@ WeakMediaGrid weakMediaGrid(const RasterGrid& fine, int factor, double throughpu
     hi[a] = int(std::ceil(double(fine.indexBounds.max()[a]) / factor));
   }
   w.grid.indexBounds = openvdb::CoordBBox(lo, hi);
-  w.grid.worldBox = fine.worldBox;
+  w.grid.worldBox = voxelCoverage(w.grid.indexBounds, w.grid.voxelSize);
   return w;
 }
 
