@@ -35,18 +35,26 @@ class IndexSpace {
   Vec3 centre(const openvdb::Coord& ijk) const { return Vec3(ijk.x() * h_, ijk.y() * h_, ijk.z() * h_); }
   Vec3 centre(int i, int j, int k) const { return Vec3(i * h_, j * h_, k * h_); }
 
-  // The voxels whose centres lie in the world box [lo, hi] (ceil of lo, floor of hi).
+  // The voxels whose centres lie in the world box [lo, hi] (ceil of lo, floor of hi). A centre
+  // within kOnBoundIndex (relative) of a side counts as on it: a bound on a voxel centre (a
+  // scene's bounds at a multiple of its voxel size) then gives the same voxels whatever the last
+  // bits of the division, so that a scene scaled by any factor keeps its voxels.
   openvdb::CoordBBox voxelsCentredIn(const Vec3& lo, const Vec3& hi) const {
-    return {openvdb::Coord(int(std::ceil(lo.x() / h_)), int(std::ceil(lo.y() / h_)), int(std::ceil(lo.z() / h_))),
-            openvdb::Coord(int(std::floor(hi.x() / h_)), int(std::floor(hi.y() / h_)), int(std::floor(hi.z() / h_)))};
+    return {openvdb::Coord(ceilIndex(lo.x() / h_), ceilIndex(lo.y() / h_), ceilIndex(lo.z() / h_)),
+            openvdb::Coord(floorIndex(hi.x() / h_), floorIndex(hi.y() / h_), floorIndex(hi.z() / h_))};
   }
   // The voxels whose centres lie in the index box [lo, hi] rounded outwards by less than a voxel
   // (floor of lo, ceil of hi): every voxel a world box [lo, hi] touches, and the one beyond each
-  // side whose centre is within a voxel of it.
+  // side whose centre is within a voxel of it (with the same tolerance on a side at a centre).
   openvdb::CoordBBox voxelsAround(const Vec3& lo, const Vec3& hi) const {
-    return {openvdb::Coord(int(std::floor(lo.x() / h_)), int(std::floor(lo.y() / h_)), int(std::floor(lo.z() / h_))),
-            openvdb::Coord(int(std::ceil(hi.x() / h_)), int(std::ceil(hi.y() / h_)), int(std::ceil(hi.z() / h_)))};
+    return {openvdb::Coord(floorIndex(lo.x() / h_), floorIndex(lo.y() / h_), floorIndex(lo.z() / h_)),
+            openvdb::Coord(ceilIndex(hi.x() / h_), ceilIndex(hi.y() / h_), ceilIndex(hi.z() / h_))};
   }
+
+  // Relative distance (in index units) below which an index counts as the integer it is near.
+  static constexpr double kOnBoundIndex = 1e-9;
+  static int ceilIndex(double x) { return int(std::ceil(x - kOnBoundIndex * (1.0 + std::abs(x)))); }
+  static int floorIndex(double x) { return int(std::floor(x + kOnBoundIndex * (1.0 + std::abs(x)))); }
 
  private:
   double h_;

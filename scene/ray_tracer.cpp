@@ -287,6 +287,8 @@ double RayTracer::epsilonAt(const Vec3& p) const {
 
 namespace {
 
+constexpr int kMaxUnconfirmedHits = 4;
+
 // Embree's closest hit on (tMin, tMax) in `scene`; false when there is none.
 bool closestHit(RTCScene scene, const Vec3& origin, const Vec3& direction, double tMin, double tMax, RTCRayHit& rh) {
   RTCIntersectContext context;
@@ -310,8 +312,13 @@ bool closestHit(RTCScene scene, const Vec3& origin, const Vec3& direction, doubl
   return rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
 }
 
-// The hit Embree found, refined in double precision (ray_tracer.h).
-Hit refineHit(const Scene& scene, const RTCRayHit& rh, const Vec3& origin, const Vec3& direction, double tMin) {
+// The hit Embree found, refined in double precision (ray_tracer.h); none where the double ray
+// has no root of an analytic shape near it. `slackFloor`: the distance that sets the refinement
+// window where the hit is near (1e-4 of it; the origin's magnitude or a hundredth of the scene's
+// size, so that the window is the same in the scene's own units at any scale: a floor of 1 world
+// unit made the bakes depend on the units).
+std::optional<Hit> refineHit(const Scene& scene, const RTCRayHit& rh, const Vec3& origin, const Vec3& direction,
+                             double tMin, double slackFloor) {
   Hit hit;
   hit.shape = int(rh.hit.geomID);
   hit.primitive = int(rh.hit.primID);
@@ -326,7 +333,7 @@ Hit refineHit(const Scene& scene, const RTCRayHit& rh, const Vec3& origin, const
     double uRefined = 0.0, vRefined = 0.0;
     const double tRefined = intersectTriangle(p0, p1, p2, origin, direction, uRefined, vRefined);
     // Keep the double solution unless the float hit was an edge case the double test disagrees on.
-    if (tRefined > 0.0 && std::abs(tRefined - t) <= 1e-4 * std::max(1.0, t)) {
+    if (tRefined > 0.0 && std::abs(tRefined - t) <= 1e-4 * std::max(slackFloor, t)) {
       t = tRefined;
       u = std::clamp(uRefined, 0.0, 1.0);
       v = std::clamp(vRefined, 0.0, 1.0 - u);
@@ -344,9 +351,17 @@ Hit refineHit(const Scene& scene, const RTCRayHit& rh, const Vec3& origin, const
     }
   } else {
     // Re-solve in double from the double ray, taking the root nearest Embree's float one.
-    const double slack = 1e-4 * std::max(1.0, t);
-    const double tRefined = intersectAnalytic(shape, origin, direction, std::max(tMin, t - slack), t + slack);
-    if (tRefined > 0.0) t = tRefined;
+    const double slack = 1e-4 * std::max(slackFloor, t);
+    double tRefined = intersectAnalytic(shape, origin, direction, std::max(tMin, t - slack), t + slack);
+    if (!(tRefined > 0.0)) tRefined = intersectAnalytic(shape, origin, direction, tMin, t + slack);
+    // No root of the double ray up to the float hit: the float ray's origin, rounded to float, was
+    // on the other side of the surface it leaves (a grazing exit from a sphere: 6e-8 of the
+    // origin's magnitude inside puts a root at that over the exit's cosine), and the hit is not
+    // one. Taking it made a ray leaving a sphere at a grazing angle hit the sphere again, and
+    // which rays did so changed with the last bits of the scene's coordinates (1e-9 of the
+    // light's position moved 2% of the edge rays, and a scaled scene baked differently).
+    if (!(tRefined > 0.0)) return std::nullopt;
+    t = tRefined;
     hit.position = origin + direction * t;
     hit.geometricNormal = analyticNormal(shape, hit.position);
     hit.shadingNormal = hit.geometricNormal;
@@ -360,9 +375,19 @@ Hit refineHit(const Scene& scene, const RTCRayHit& rh, const Vec3& origin, const
 
 std::optional<Hit> RayTracer::intersect(const Vec3& origin, const Vec3& direction, double tMin,
                                         double tMax) const {
+  const double slackFloor =
+      std::max({std::abs(origin.x()), std::abs(origin.y()), std::abs(origin.z()), 1e-2 * impl_->sceneScale});
   RTCRayHit rh;
-  if (!closestHit(impl_->scene, origin, direction, tMin, tMax, rh)) return std::nullopt;
-  Hit hit = refineHit(scene_, rh, origin, direction, tMin);
+  std::optional<Hit> refined;
+  // A float hit that the double ray does not confirm (refineHit) is passed over: the search goes
+  // on beyond it, a few times at most.
+  for (int attempt = 0; attempt < kMaxUnconfirmedHits && !refined; ++attempt) {
+    if (!closestHit(impl_->scene, origin, direction, tMin, tMax, rh)) return std::nullopt;
+    refined = refineHit(scene_, rh, origin, direction, tMin, slackFloor);
+    if (!refined) tMin = double(rh.ray.tfar) + 1e-4 * std::max(slackFloor, double(rh.ray.tfar));
+  }
+  if (!refined) return std::nullopt;
+  Hit hit = *refined;
   // Contact: an opaque surface within the contact distance of a dielectric's face, measured
   // along the face's normal (a grazing ray meets two nearly coplanar planes far apart along it),
   // is the hit.
@@ -372,8 +397,8 @@ std::optional<Hit> RayTracer::intersect(const Vec3& origin, const Vec3& directio
     RTCRayHit contact;
     if (closestHit(impl_->contactScene, origin, direction, std::max(tMin, hit.t - window),
                    std::min(tMax, hit.t + window), contact)) {
-      const Hit opaque = refineHit(scene_, contact, origin, direction, tMin);
-      if (std::abs(opaque.t - hit.t) <= window) return opaque;
+      const std::optional<Hit> opaque = refineHit(scene_, contact, origin, direction, tMin, slackFloor);
+      if (opaque && std::abs(opaque->t - hit.t) <= window) return opaque;
     }
   }
   return hit;

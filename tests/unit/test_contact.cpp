@@ -135,5 +135,56 @@ TEST(Contact, RestingBoxBakesAsCoherentlyAsALiftedOne) {
   }
 }
 
+// A ray leaving a glass sphere at a grazing angle does not hit the sphere again (issue 31, scale
+// invariance): Embree's float ray starts at the exit point rounded to float, up to 6e-8 of its
+// magnitude inside the sphere, which puts a root about that over the exit's cosine along the
+// ray, beyond the tracer's epsilon for cosines below ~1e-2. The tracer drops a float hit that the
+// double ray does not confirm (scene/ray_tracer.cpp, refineHit); taking it sent such rays back
+// into the sphere, and which ones did changed with the last bits of the scene's coordinates.
+// Seeded random spheres anywhere over a large floor, at scales 1e-3 to 1e4, exit cosines 1e-7 to
+// 1e-2: a ray may reach the floor, never the sphere.
+TEST(Contact, GrazingExitsFromASphereMissItOnSeededRandomScenes) {
+  std::mt19937_64 rng(20261224);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), unit(0.0, 1.0);
+  int rays = 0, spurious = 0;
+  for (int scene = 0; scene < 8; ++scene) {
+    const double scale = std::pow(10.0, -3.0 + 7.0 * unit(rng));
+    const Vec3 centre = Vec3(3.0 * u(rng), 3.0 * u(rng), 2.0 + 2.0 * unit(rng)) * scale;
+    const double radius = (0.2 + 0.8 * unit(rng)) * scale;
+    const Json sphereJson = {
+        {"version", 1},
+        {"lights", Json::array({{{"name", "key"}, {"type", "point"}, {"position", vec3(centre + Vec3(0, 0, 3) * scale)},
+                                 {"intensity", 1.0}}})},
+        {"materials", Json::array({{{"name", "floor"}, {"type", "diffuse"}, {"albedo", {0.8, 0.8, 0.8}}},
+                                   {{"name", "glass"}, {"type", "dielectric"}, {"ior", 1.5}}})},
+        {"shapes", Json::array({{{"name", "floor"}, {"type", "quad"}, {"material", "floor"},
+                                 {"corner", vec3(Vec3(-100, -100, -50) * scale)}, {"edge1", vec3(Vec3(200, 0, 0) * scale)},
+                                 {"edge2", vec3(Vec3(0, 200, 0) * scale)}},
+                                {{"name", "ball"}, {"type", "sphere"}, {"material", "glass"}, {"center", vec3(centre)},
+                                 {"radius", radius}}})},
+        {"camera", {{"eye", vec3(centre + Vec3(0, -3, 0) * scale)}, {"look_at", vec3(centre)}, {"up", {0, 0, 1}},
+                    {"fov_y_degrees", 40.0}, {"width", 16}, {"height", 12}}},
+        {"bake", {{"voxel_size", 0.05 * scale}, {"light_image_resolution", 8}, {"max_specular_events", 4}}}};
+    const Scene s = parseScene(sphereJson.dump(), "grazing.json");
+    const RayTracer tracer(s);
+    for (int i = 0; i < 500; ++i) {
+      Vec3 n(u(rng), u(rng), u(rng));
+      n = n / n.length();
+      const Vec3 p = centre + n * radius;
+      Vec3 t = n.cross(Vec3(u(rng), u(rng), u(rng)));
+      t = t / t.length();
+      const double cosine = std::pow(10.0, -7.0 + 5.0 * unit(rng));
+      Vec3 d = t * std::sqrt(1.0 - cosine * cosine) + n * cosine;
+      d = d / d.length();
+      if (d.dot(n) <= 0.0) continue;
+      ++rays;
+      const auto hit = tracer.intersect(p, d, tracer.epsilonAt(p));
+      if (hit && hit->shape == 1) ++spurious;  // (the floor, shape 0, is a hit)
+    }
+  }
+  ASSERT_GT(rays, 2000);
+  EXPECT_EQ(spurious, 0) << spurious << " of " << rays << " rays leaving a sphere at a grazing angle hit it again";
+}
+
 }  // namespace
 }  // namespace caustic

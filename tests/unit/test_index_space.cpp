@@ -57,3 +57,30 @@ TEST(IndexSpace, CentresRoundTripAndBoxesHoldTheirCentresOnSeededRandomInput) {
     }
   }
 }
+
+// Bounds on voxel centres (a scene's bounds at multiples of its voxel size) give the same voxels
+// in any units: the division's last bits do not move a side by a voxel (IndexSpace::
+// kOnBoundIndex). Scaled by a factor that is not a power of two, half of such bounds used to
+// lose or gain a layer of voxels (e.g. data/scenes/glass_sphere.json times 1.0000001: 111,005 of
+// its 114,005 voxels).
+TEST(IndexSpace, BoundsOnVoxelCentresKeepTheirVoxelsInOtherUnitsOnSeededRandomInput) {
+  std::mt19937_64 rng(20261224);
+  std::uniform_real_distribution<double> size(1e-3, 1.0), exponent(-4.0, 4.0);
+  std::uniform_int_distribution<int> index(-5000, 5000), extent(0, 300);
+  int changed = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const double h = size(rng), scale = std::pow(10.0, exponent(rng));
+    const openvdb::Coord lo(index(rng), index(rng), index(rng));
+    const openvdb::Coord hi = lo + openvdb::Coord(extent(rng), extent(rng), extent(rng));
+    const Vec3 wlo(lo.x() * h, lo.y() * h, lo.z() * h), whi(hi.x() * h, hi.y() * h, hi.z() * h);
+    const IndexSpace one(h), other(h * scale);
+    EXPECT_EQ(one.voxelsCentredIn(wlo, whi), openvdb::CoordBBox(lo, hi));
+    EXPECT_EQ(other.voxelsCentredIn(wlo * scale, whi * scale), openvdb::CoordBBox(lo, hi)) << "scale " << scale;
+    EXPECT_EQ(other.voxelsAround(wlo * scale, whi * scale), openvdb::CoordBBox(lo, hi)) << "scale " << scale;
+    // (How often the plain ceil and floor would have moved a side.)
+    for (int a = 0; a < 3; ++a)
+      if (int(std::ceil(wlo[a] * scale / (h * scale))) != lo[a] || int(std::floor(whi[a] * scale / (h * scale))) != hi[a])
+        ++changed;
+  }
+  EXPECT_GT(changed, 0);  // the case arises in these trials
+}

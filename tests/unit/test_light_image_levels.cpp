@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <string>
 
@@ -188,6 +189,80 @@ TEST(LightImageLevels, TheMemoryLimitLowersTheLevelsInsteadOfRefusing) {
   EXPECT_LE(bake::estimateLightImages(s, tracer, r, lights.trace()).bytes() / 1073741824.0, 0.05);
   r.maxLevel = levels.maxLevel[0] + 1;
   EXPECT_GT(bake::estimateLightImages(s, tracer, r, lights.trace()).bytes() / 1073741824.0, 0.05);
+}
+
+// The fluence of `b` times `factor`, against `a`, voxel by voxel in index space: sum |a - factor b|
+// over both grids' active voxels, over sum |a|.
+double relL1InIndexSpace(const openvdb::FloatGrid& a, const openvdb::FloatGrid& b, double factor) {
+  auto ab = b.getConstAccessor(), aa = a.getConstAccessor();
+  double diff = 0.0, norm = 0.0;
+  for (auto it = a.cbeginValueOn(); it; ++it) {
+    diff += std::abs(double(*it) - factor * double(ab.getValue(it.getCoord())));
+    norm += std::abs(double(*it));
+  }
+  for (auto it = b.cbeginValueOn(); it; ++it)
+    if (!aa.isValueOn(it.getCoord())) diff += std::abs(factor * double(*it));
+  return norm > 0.0 ? diff / norm : diff;
+}
+
+// Scale invariance of the whole bake (issue 31): the same scene in other units (every length, the
+// voxel size and the bounds times s) makes the same beams and, in index space, the same grids
+// (the fluence of a point or spot light of the same intensity times s^2), and moving the light by
+// 1e-9 of its distance changes neither the beam count nor the edge rays by more than rounding.
+// Seeded random scenes: a light off every axis, 1 to 4 m from a sphere anywhere over the floor,
+// explicit bounds on voxel centres or automatic ones. Before the tracer's refinement window was
+// scale-free and unconfirmed float hits were dropped (scene/ray_tracer.cpp), rays leaving the
+// sphere at a grazing angle hit it again depending on the last bits of the coordinates: scaled by
+// 1e4, data/scenes/glass_sphere.json made 1.5% more beams and differed by 0.40%; 1e-9 of the
+// light's height moved 2% of its edge rays. Measured now (these scenes): beams equal to 1.4e-3,
+// fluence to 4.5e-4 rel. L1, the light moved by 1e-9 changes no edge ray; explicit bounds keep
+// every voxel, automatic ones (the lit region's box, from traced positions) to 0.5%.
+// Tolerances: 2e-3 of the beams and 1e-3 rel. L1 (above the largest seen, four times below the
+// failure), 1e-3 of the edge rays for the nudged light, 1% of the voxels with automatic bounds.
+TEST(LightImageLevels, BakesTheSameInOtherUnitsOnSeededRandomScenes) {
+  std::mt19937_64 rng(20261224);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), unit(0.0, 1.0);
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 centre(0.4 * u(rng), 0.4 * u(rng), 0.45 + 0.3 * unit(rng));
+    const double radius = 0.25 + 0.2 * unit(rng);
+    Vec3 dir(u(rng), u(rng), 0.3 + unit(rng));
+    dir = dir / dir.length();
+    const Vec3 position = centre + dir * (1.0 + 3.0 * unit(rng));
+    const bool spot = k == 1;
+    const double voxel = 0.025;
+    auto sceneAt = [&](double scale, double lightNudge) {
+      Json light = {{"name", "key"}, {"type", spot ? "spot" : "point"}, {"position", vec3(position * scale * (1.0 + lightNudge))},
+                    {"intensity", 10.0}};
+      if (spot) light["direction"] = vec3(centre - position), light["outer_cone_angle"] = 30.0;
+      Json bake = {{"voxel_size", voxel * scale}, {"light_image_resolution", 32}, {"light_image_max_level", 2},
+                   {"max_specular_events", 6}};
+      if (k != 2) bake["bounds"] = {{"min", vec3(Vec3(-1.5, -1.5, -0.1) * scale)}, {"max", vec3(Vec3(1.5, 1.5, 1.5) * scale)}};
+      return parseScene(sphereScene(centre, radius, light, scale, bake).dump(), "units.json");
+    };
+    const bake::BakeResult one = test::bakeQuietly(sceneAt(1.0, 0.0));
+    ASSERT_GT(one.stats.beams, 1000u);
+    for (double scale : {1e4, 1e-3, 3.0}) {
+      const bake::BakeResult other = test::bakeQuietly(sceneAt(scale, 0.0));
+      const double beams = double(one.stats.beams);
+      EXPECT_LE(std::abs(double(other.stats.beams) - beams), 2e-3 * beams) << "scene " << k << " scale " << scale;
+      const double voxels = double(one.fluence->activeVoxelCount());
+      if (k != 2)
+        EXPECT_EQ(other.fluence->activeVoxelCount(), one.fluence->activeVoxelCount()) << "scene " << k << " scale " << scale;
+      else
+        EXPECT_LE(std::abs(double(other.fluence->activeVoxelCount()) - voxels), 1e-2 * voxels) << "scene " << k << " scale " << scale;
+      const double rel = relL1InIndexSpace(*one.fluence, *other.fluence, scale * scale);
+      EXPECT_LE(rel, 1e-3) << "scene " << k << " scale " << scale;
+      std::printf("units: scene %d scale %g: beams %zu vs %zu, edge rays %zu vs %zu, rel. L1 in index space %.3g\n", k, scale,
+                  size_t(other.stats.beams), size_t(one.stats.beams), size_t(other.stats.edgeRays),
+                  size_t(one.stats.edgeRays), rel);
+    }
+    const bake::BakeResult nudged = test::bakeQuietly(sceneAt(1.0, 1e-9));
+    EXPECT_LE(std::abs(double(nudged.stats.edgeRays) - double(one.stats.edgeRays)), 1e-3 * double(one.stats.edgeRays))
+        << "scene " << k;
+    EXPECT_LE(relL1InIndexSpace(*one.fluence, *nudged.fluence, 1.0), 1e-3) << "scene " << k;
+    std::printf("units: scene %d light moved by 1e-9: edge rays %zu vs %zu\n", k, size_t(nudged.stats.edgeRays),
+                size_t(one.stats.edgeRays));
+  }
 }
 
 }  // namespace
