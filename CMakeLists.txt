@@ -10,8 +10,14 @@ endif()
 
 option(CAUSTICS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 if(CAUSTICS_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  # UBSan without its alignment, null and object-size checks: they instrument every pointer use,
+  # and cost most of UBSan's compile time (bake/baker.cpp at -O1 -g1: 14.1 s with all of UBSan,
+  # 9.5 s without alignment and null, 8.0 s with ASan alone; issue 31, CI within 40 minutes). A
+  # null dereference still stops the test (SIGSEGV, with ASan's stack), ASan covers object bounds,
+  # and x86-64 loads need no alignment; the checks kept are the ones this code's arithmetic needs
+  # (signed overflow, shifts, bounds, enum and bool values, vptr for the sinks' downcasts, ...).
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment,null,object-size -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined -fno-sanitize=alignment,null,object-size)
   # -O1 -g1 (line tables: symbolized stacks with file:line) instead of RelWithDebInfo's -O2 -g:
   # measured on bake/baker.cpp (2 cores), 5 min 12 s with -O2 -g, 3 min 8 s with -O2 -g1, 2 min 28 s
   # with -O1 -g1; full debug info of the OpenVDB templates is most of the sanitizer build's time.
