@@ -332,6 +332,10 @@ std::optional<Hit> refineHit(const Scene& scene, const RTCRayHit& rh, const Vec3
     double u = rh.hit.u, v = rh.hit.v;
     double uRefined = 0.0, vRefined = 0.0;
     const double tRefined = intersectTriangle(p0, p1, p2, origin, direction, uRefined, vRefined);
+    // The double ray meets the triangle's plane at tRefined. At or before tMin, the float hit is
+    // the float origin's rounding across the plane of the triangle the ray leaves (a grazing exit
+    // from a mesh, as from a sphere below), not a hit.
+    if (!(tRefined > tMin)) return std::nullopt;
     // Keep the double solution unless the float hit was an edge case the double test disagrees on.
     if (tRefined > 0.0 && std::abs(tRefined - t) <= 1e-4 * std::max(slackFloor, t)) {
       t = tRefined;
