@@ -59,6 +59,10 @@ class RayTracer {
   RayTracer& operator=(const RayTracer&) = delete;
 
   // Closest hit along origin + t*direction for t in (tMin, tMax); direction must be unit length.
+  // Embree's float hit is refined in double from the double ray; a float hit the double ray does
+  // not confirm (no root of an analytic shape near it, or a triangle whose plane it meets at or
+  // before tMin: the float origin rounded across the surface the ray leaves, at grazing angles)
+  // is passed over, and the search goes on beyond it.
   std::optional<Hit> intersect(const Vec3& origin, const Vec3& direction, double tMin,
                                double tMax = kInfinity) const;
   // True if anything lies on the open segment (tMin, tMax).
