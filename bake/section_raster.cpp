@@ -55,7 +55,7 @@ namespace caustic::bake {
 namespace {
 
 // Rays within this cosine of the mean direction only (about 87 degrees); wider beams have no
-// meaningful slicing and go to the fallback (counted as degenerate).
+// meaningful slicing and are split (rasterize, below).
 constexpr double kMinCosToMean = 0.05;
 // Every ray must advance along the slicing axis by at least this fraction of its length.
 constexpr double kMinAxisCosine = 0.02;
@@ -232,8 +232,9 @@ bool wavefrontWellConditioned(const SectionGeometry& sec) {
   return true;
 }
 
-// Fallback for a section that cannot be sliced (rays too far apart in direction): its whole power
-// along the beamlet through the centroids of its ends, by exact track length.
+// Fallback for a section that cannot be sliced even after kMaxFallbackSplits splits (rasterize
+// below), or one in a heterogeneous region (whose optical-depth tables are per ray): its whole
+// power along the beamlet through the centroids of its ends, by exact track length.
 void depositFallback(const SectionGeometry& sec, const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out,
                      RasterCounters& counters) {
   ++counters.degenerateSections;
@@ -288,7 +289,7 @@ enum class Slicing { Sliced, Degenerate, Fallback };
 // coordinates (x = world / h + 1/2: pixel i is voxel i's footprint). Non-finite rays are
 // degenerate; rays too far from n or from the axis cannot be sliced (Fallback).
 Slicing sliceFrame(const SectionGeometry& sec, const IndexSpace& index, SectionSlicing& s, std::array<Vec3, 3>& edge,
-                   std::array<Vec3, 3>& dir) {
+                   std::array<Vec3, 3>& dir, double minCosToMean) {
   Vec3 meanDir(0.0);
   for (int i = 0; i < 3; ++i) {
     edge[i] = sec.end[i] - sec.start[i];
@@ -305,7 +306,7 @@ Slicing sliceFrame(const SectionGeometry& sec, const IndexSpace& index, SectionS
   f.vAxis = (f.axis + 2) % 3;
   f.sign = s.n[f.axis] >= 0.0 ? 1.0 : -1.0;
   for (int i = 0; i < 3; ++i)
-    if (dir[i].dot(s.n) < kMinCosToMean || f.sign * dir[i][f.axis] < kMinAxisCosine) return Slicing::Fallback;
+    if (dir[i].dot(s.n) < minCosToMean || f.sign * dir[i][f.axis] < kMinAxisCosine) return Slicing::Fallback;
   Vec3 u(0.0);  // d(beamlet)/dw of the centroid beamlet, world units per unit w (u[axis] = sign)
   for (int i = 0; i < 3; ++i) {
     const double ea = edge[i][f.axis];
@@ -358,11 +359,11 @@ std::array<double, 3> perpendicularArea(const SectionGeometry& sec, const std::a
 
 // The whole slicing set-up of a section (sliceFrame, the caps, the breakpoints, the
 // perpendicular area and the w range clipped to the grid).
-Slicing setUpSlicing(const SectionGeometry& sec, const RasterGrid& grid, SectionSlicing& s) {
+Slicing setUpSlicing(const SectionGeometry& sec, const RasterGrid& grid, SectionSlicing& s, double minCosToMean) {
   const IndexSpace index = grid.indexSpace();
   const double h = index.voxelSize();
   std::array<Vec3, 3> edge, dir;
-  const Slicing frame = sliceFrame(sec, index, s, edge, dir);
+  const Slicing frame = sliceFrame(sec, index, s, edge, dir, minCosToMean);
   if (frame != Slicing::Sliced) return frame;
   SliceFrame& f = s.f;
   for (int i = 0; i < 3; ++i) {
@@ -440,18 +441,27 @@ template <bool kAttenuating>
 class SectionRasterizer {
  public:
   SectionRasterizer(const SectionGeometry& sec, const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out,
-                    RasterCounters& counters)
-      : sec_(sec), iOmega_(iOmega), grid_(grid), out_(out), counters_(counters), h_(grid.voxelSize), att_(sec, kAttenuating) {}
+                    RasterCounters& counters, double minCosToMean)
+      : sec_(sec), iOmega_(iOmega), grid_(grid), out_(out), counters_(counters), h_(grid.voxelSize), att_(sec, kAttenuating),
+        minCosToMean_(minCosToMean) {}
 
   // The section must touch the storable voxels (missesStorableVoxels, tested before the set-up).
-  void run() {
-    const Slicing slicing = setUpSlicing(sec_, grid_, s_);
+  // False when its rays are too far apart in direction to slice (Slicing::Fallback): nothing was
+  // deposited.
+  bool run() {
+    runSliced();
+    return !wide_;
+  }
+
+ private:
+  void runSliced() {
+    const Slicing slicing = setUpSlicing(sec_, grid_, s_, minCosToMean_);
     if (slicing == Slicing::Degenerate) {
       ++counters_.degenerateSections;
       return;
     }
     if (slicing == Slicing::Fallback) {
-      depositFallback(sec_, iOmega_, grid_, out_, counters_);
+      wide_ = true;
       return;
     }
     if (!(s_.wLo < s_.wHi)) return;
@@ -480,7 +490,6 @@ class SectionRasterizer {
     }
   }
 
- private:
   // Layer k's w range and pixel footprint: the ray triangles at both ends bound the slices between
   // (each vertex moves linearly), clipped to the storable voxels. False when nothing can be stored.
   bool footprint(int k, LayerFootprint& L) const {
@@ -745,15 +754,85 @@ class SectionRasterizer {
   LayerBuffers& buf_ = tlsBuffers;
   Polygon2 poly_, scratch_;
   std::optional<openvdb::MaskGrid::ConstAccessor> voxelBand_;  // grid.voxelBand's, made at the first deposit
+  const double minCosToMean_;
+  bool wide_ = false;  // Slicing::Fallback
 };
+
+// The beamlet of a section at barycentrics b (a ray of a sub-section): the barycentric combination
+// of the rays' ends, throughputs and wavefronts (section_raster.h).
+struct Beamlet {
+  Vec3 start, end;
+  Rgb throughput;
+  double fluxFactor, curvatureTrace, curvatureDet;
+};
+Beamlet beamletAt(const SectionGeometry& sec, double b0, double b1, double b2) {
+  const double b[3] = {b0, b1, b2};
+  Beamlet o{Vec3(0.0), Vec3(0.0), Rgb(0.0), 0.0, 0.0, 0.0};
+  for (int i = 0; i < 3; ++i) {
+    o.start += sec.start[i] * b[i];
+    o.end += sec.end[i] * b[i];
+    o.throughput += sec.throughput[i] * b[i];
+    o.fluxFactor += sec.fluxFactor[i] * b[i];
+    o.curvatureTrace += sec.curvatureTrace[i] * b[i];
+    o.curvatureDet += sec.curvatureDet[i] * b[i];
+  }
+  return o;
+}
+SectionGeometry subSection(const SectionGeometry& sec, const std::array<Beamlet, 3>& rays) {
+  SectionGeometry s = sec;
+  for (int i = 0; i < 3; ++i) {
+    s.start[i] = rays[i].start, s.end[i] = rays[i].end, s.throughput[i] = rays[i].throughput;
+    s.fluxFactor[i] = rays[i].fluxFactor, s.curvatureTrace[i] = rays[i].curvatureTrace, s.curvatureDet[i] = rays[i].curvatureDet;
+  }
+  return s;
+}
+
+// A section whose rays spread more than 30 degrees from their mean direction (a wide fan: a coarse
+// light-image triangle whose corners left a faceted mesh through differently turned faces, or a
+// sphere near its silhouette) is split into its four barycentric sub-sections (the beamlets at the
+// midpoints of its edges become rays; each carries a quarter of the solid angle, so the power
+// I dOmega mean(T) is kept exactly for throughputs linear in the barycentrics), and those on until
+// each spreads at most 20 degrees, down to kMaxFallbackSplits levels (1024 sub-sections); the last
+// level is sliced up to the 87 degrees of kMinCosToMean, and only wider ones go along their
+// centroid beamlet (depositFallback). The voxels then hold the fan's beamlets, the barycentric
+// combinations of the rays' starts and ends, as the track-length tally (track_length_sink.cpp)
+// counts them; the slicer interpolates between the rays' points on each slice plane instead, which
+// agrees for narrow beams and parts from it with a section's spread. The whole power along the
+// centroid beamlet put it where the middle ray went (tools/soak found the voxels' integral at 1.9x,
+// 3.1x and 5.3x the tally: tests/data/soak_regressions/*-[13]*00000*.txt), and fans sliced whole
+// up to 87 degrees erred as much. Measurements (test_section_raster.cpp; the soak scenes;
+// data/scenes): docs/design-measurements.md, "Wide fans". Heterogeneous regions are not split
+// (their optical-depth tables are per ray).
+constexpr double kSplitCosToMean = 0.8660254037844386;   // cos 30 degrees: a section this wide is split
+constexpr double kFanSplitCosToMean = 0.9396926207859084;  // cos 20 degrees: and its sub-sections down to this
+constexpr int kMaxFallbackSplits = 5;
+
+void rasterize(const SectionGeometry& sec, const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out,
+               RasterCounters& counters, int splits) {
+  if (missesStorableVoxels(sec, grid)) return;  // before any set-up, the attenuation's included
+  const double minCos = sec.depth || splits == kMaxFallbackSplits ? kMinCosToMean
+                        : splits == 0                             ? kSplitCosToMean
+                                                                  : kFanSplitCosToMean;
+  const bool sliced = sec.extinction != Rgb(0.0) ? SectionRasterizer<true>(sec, iOmega, grid, out, counters, minCos).run()
+                                                 : SectionRasterizer<false>(sec, iOmega, grid, out, counters, minCos).run();
+  if (sliced) return;
+  if (splits == kMaxFallbackSplits || sec.depth) {
+    depositFallback(sec, iOmega, grid, out, counters);
+    return;
+  }
+  const Beamlet c0 = beamletAt(sec, 1, 0, 0), c1 = beamletAt(sec, 0, 1, 0), c2 = beamletAt(sec, 0, 0, 1);
+  const Beamlet m01 = beamletAt(sec, 0.5, 0.5, 0), m12 = beamletAt(sec, 0, 0.5, 0.5), m20 = beamletAt(sec, 0.5, 0, 0.5);
+  const Rgb quarter = iOmega * 0.25;
+  for (const std::array<Beamlet, 3>& rays : {std::array<Beamlet, 3>{c0, m01, m20}, std::array<Beamlet, 3>{m01, c1, m12},
+                                             std::array<Beamlet, 3>{m20, m12, c2}, std::array<Beamlet, 3>{m01, m12, m20}})
+    rasterize(subSection(sec, rays), quarter, grid, out, counters, splits + 1);
+}
 
 }  // namespace
 
 void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolidAngle,
                       const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
-  if (missesStorableVoxels(sec, grid)) return;  // before any set-up, the attenuation's included
-  if (sec.extinction != Rgb(0.0)) SectionRasterizer<true>(sec, intensityTimesSolidAngle, grid, out, counters).run();
-  else SectionRasterizer<false>(sec, intensityTimesSolidAngle, grid, out, counters).run();
+  rasterize(sec, intensityTimesSolidAngle, grid, out, counters, 0);
 }
 
 }  // namespace caustic::bake

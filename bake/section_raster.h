@@ -63,7 +63,8 @@ struct RasterGrid {
 
 struct RasterCounters {
   uint64_t voxelSamples = 0;       // voxel deposits: (section, voxel) pairs with a share of the section
-  uint64_t degenerateSections = 0; // rays too far apart to slice (~87 degrees): deposited along one beamlet
+  uint64_t degenerateSections = 0; // non-finite rays (skipped), or sub-sections still too wide to slice after 4 splits
+                                   // (~87 degrees; section_raster.cpp): deposited along one beamlet
   uint64_t nonFiniteSamples = 0;   // samples rejected because E was not finite
 };
 

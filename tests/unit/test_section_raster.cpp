@@ -1,0 +1,146 @@
+// Wide fans in the section rasterizer (bake/section_raster.cpp, rasterize): a section whose rays
+// spread far apart in direction (a coarse light-image triangle whose corners left a faceted mesh
+// through differently turned faces) holds its beamlets, the barycentric combinations of its rays'
+// starts and ends (paper section 3, Fig. 5), by the track-length identity: the voxels' integral,
+// sum(E) h^3, equals the beamlets' power times their length inside the voxels' box.
+//
+// Over 200 seeded random fans (rays from a cluster a tenth of the box across, inside the box or up
+// to a box beyond its faces, aimed at a point inside; spreads of 35 to 170 degrees; lengths 1 to 3
+// boxes; throughputs 0.2 to 1 per ray), the integral is compared with an independent quadrature of
+// the beamlets (an 80 x 80 barycentric grid, each beamlet clipped to the box by slabs here, not by
+// the baker's tally) and with the baker's track-length tally (bake/track_length_sink.cpp), the bound
+// the stress suite's P4 checks at 1.5x. Measured over the 149 fans that cross the box: 132 within
+// 10% of the quadrature, 111 within 5%, all in 0.80-1.37 (the slicer interpolates beamlets on each
+// slice plane, not between the rays' ends: the two part with a sub-section's remaining spread, up
+// to 20 degrees, and near the point of a fan whose opposite rays cancel, where no split narrows
+// the beamlets' directions); the tally 0.84-1.19; P4 held for all. Checked: every fan within
+// [0.55, 1.45], at least 85% within 10%, the tally at least 0.8x, P4 on each. With the split
+// disabled (kSplitCosToMean = kMinCosToMean: fans wider than 87 degrees went wholly along their
+// centroid beamlet, narrower ones were sliced whole) 39 fans were beyond 25%, the worst at 3.2x,
+// and 23 failed P4.
+#include "bake/section.h"
+#include "bake/section_raster.h"
+#include "bake/track_length_sink.h"
+
+#include <gtest/gtest.h>
+#include <openvdb/openvdb.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+using namespace caustic;
+
+namespace {
+
+// The length of segment a -> b inside the box (slab clipping).
+double lengthInBox(const Vec3& a, const Vec3& b, const Bounds& box) {
+  double t0 = 0.0, t1 = 1.0;
+  for (int k = 0; k < 3; ++k) {
+    const double d = b[k] - a[k];
+    if (d == 0.0) {
+      if (a[k] < box.min[k] || a[k] > box.max[k]) return 0.0;
+      continue;
+    }
+    double ta = (box.min[k] - a[k]) / d, tb = (box.max[k] - a[k]) / d;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta), t1 = std::min(t1, tb);
+  }
+  return t1 > t0 ? (t1 - t0) * (b - a).length() : 0.0;
+}
+
+Vec3 randomUnit(std::mt19937_64& rng) {
+  std::normal_distribution<double> n;
+  for (;;) {
+    const Vec3 v(n(rng), n(rng), n(rng));
+    if (v.length() > 1e-3) return normalized(v);
+  }
+}
+
+// A unit vector at `angle` radians from `axis`, turned by a random azimuth.
+Vec3 atAngle(const Vec3& axis, double angle, std::mt19937_64& rng) {
+  Vec3 side = axis.cross(randomUnit(rng));
+  while (side.length() < 1e-6) side = axis.cross(randomUnit(rng));
+  side = normalized(side);
+  return axis * std::cos(angle) + side * std::sin(angle);
+}
+
+}  // namespace
+
+TEST(SectionRaster, WideFansHoldTheirBeamletsTrackLengthOnSeededRandomFans) {
+  openvdb::initialize();
+  std::mt19937_64 rng(20261224);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double h = 0.05;  // the box: 40 voxels across, [-1, 1]^3
+  bake::RasterGrid grid;
+  grid.voxelSize = h;
+  grid.indexBounds = openvdb::CoordBBox(openvdb::Coord(-20), openvdb::Coord(20));
+  grid.worldBox = Bounds{Vec3(-20.5 * h), Vec3(20.5 * h)};
+  const Bounds& box = grid.worldBox;
+  double worst = 1.0, worstTally = 1.0;
+  int partial = 0, crossing = 0, within10 = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    bake::SectionGeometry sec;
+    // Rays from a cluster inside the box or up to a box beyond its faces, towards a point inside.
+    const Vec3 centre(u(rng) * 4.0 - 2.0, u(rng) * 4.0 - 2.0, u(rng) * 4.0 - 2.0);
+    const Vec3 target(u(rng) * 1.4 - 0.7, u(rng) * 1.4 - 0.7, u(rng) * 1.4 - 0.7);
+    const Vec3 axis = (target - centre).length() > 0.1 ? normalized(target - centre) : randomUnit(rng);
+    const double spread = (35.0 + 135.0 * u(rng)) * M_PI / 180.0;  // the largest angle between two rays
+    for (int i = 0; i < 3; ++i) {
+      sec.start[i] = centre + randomUnit(rng) * (0.1 * u(rng));
+      const Vec3 dir = atAngle(axis, 0.5 * spread, rng);
+      sec.end[i] = sec.start[i] + dir * ((1.0 + 2.0 * u(rng)) * 2.0);
+      sec.throughput[i] = Rgb(0.2 + 0.8 * u(rng));
+    }
+    const Rgb iOmega(1.0);
+    bake::GridAccumulator acc;
+    bake::RasterCounters counters;
+    bake::rasterizeSection(sec, iOmega, grid, acc, counters);
+    double voxels = 0.0;
+    const bake::AccumulatedGrids g = acc.toGrids(false);
+    for (auto it = g.fluence->cbeginValueOn(); it; ++it) voxels += double(*it);
+    voxels *= h * h * h;
+    ASSERT_TRUE(std::isfinite(voxels));
+
+    // The beamlets, independently: the power of the cell around each barycentric grid point
+    // (I dOmega T(b) / n^2 over the 2 n^2 half cells) times its length in the box.
+    const int n = 80;
+    double quadrature = 0.0, whole = 0.0;
+    for (int a = 0; a < n; ++a)
+      for (int b = 0; a + b < n; ++b)
+        for (int up = 0; up < 2; ++up) {
+          if (up && a + b + 1 >= n) continue;
+          const double b0 = (a + (up ? 2.0 : 1.0) / 3.0) / n, b1 = (b + (up ? 2.0 : 1.0) / 3.0) / n, b2 = 1.0 - b0 - b1;
+          Vec3 s(0.0), e(0.0);
+          double t = 0.0;
+          const double bary[3] = {b0, b1, b2};
+          for (int i = 0; i < 3; ++i) s += sec.start[i] * bary[i], e += sec.end[i] * bary[i], t += sec.throughput[i].r() * bary[i];
+          quadrature += t / (double(n) * n) * lengthInBox(s, e, box);
+          whole += t / (double(n) * n) * (e - s).length();
+        }
+
+    bake::Section section;
+    section.geometry = sec;
+    section.iOmega = iOmega;
+    bake::TrackLengthSink tally(box, nullptr);
+    tally.add(section);
+
+    SCOPED_TRACE("fan " + std::to_string(trial) + ": spread " + std::to_string(spread * 180.0 / M_PI) + " degrees");
+    if (quadrature < 1e-3) {  // the fan misses the box
+      EXPECT_LE(voxels, 1e-3);
+      continue;
+    }
+    if (quadrature < 0.99 * whole) ++partial;
+    EXPECT_NEAR(voxels / quadrature, 1.0, 0.45) << "voxels " << voxels << " W m, beamlets " << quadrature << " W m";
+    EXPECT_GE(tally.powerTimesLength(), 0.8 * quadrature) << "tally " << tally.powerTimesLength() << " W m";
+    EXPECT_LE(voxels, 1.5 * tally.powerTimesLength()) << "tally " << tally.powerTimesLength() << " W m (the stress suite's P4)";
+    if (std::abs(voxels / quadrature - 1.0) < 0.1) ++within10;
+    ++crossing;
+    worst = std::max(worst, std::max(voxels / quadrature, quadrature / voxels));
+    worstTally = std::max(worstTally, std::max(tally.powerTimesLength() / quadrature, quadrature / tally.powerTimesLength()));
+  }
+  EXPECT_GE(partial, 100) << "too few fans cross the box's faces";
+  EXPECT_GE(within10, 0.85 * crossing) << within10 << " of " << crossing << " fans within 10% of their beamlets";
+  std::printf("wide fans: %d of %d within 10%% of their beamlets; worst voxels/beamlets %.4f, tally/beamlets %.4f; %d partly inside\n",
+              within10, crossing, worst, worstTally, partial);
+}
