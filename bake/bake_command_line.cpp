@@ -124,6 +124,17 @@ void BakeCommandLine::addOptions(CLI::App& app) {
                  "and program. With --frames, every frame's shard K. Not with --lightmap, --nanovdb, --light-image")
       ->type_name("K/N");
   app.add_flag("-q,--quiet", options.quiet, "no progress line and no summary");
+  app.add_option_function<std::string>(
+         "--progress-format",
+         [this](const std::string& format) {
+           options.progressFormat = format == "json" ? ProgressFormat::Json : ProgressFormat::Line;
+         },
+         "line (default): a progress line on stderr, updated in place; json: for programs, one JSON object per "
+         "line on stderr at the start and end of each stage (light image, rasterizing, writing) and at most four "
+         "times a second between, {\"progress\": {\"label\", \"done\", \"total\", \"seconds\"[, \"finished\": true]}}, "
+         "with --quiet too; warnings and the summary stay text")
+      ->check(CLI::IsMember({"line", "json"}))
+      ->type_name("line|json");
   // A plain range: CLI::NonNegativeNumber's message prints its upper end, the largest double, in
   // 309 digits.
   app.add_option("--threads", options.threads, "worker threads (0: all cores; at most 4096)")->check(CLI::Range(0, 4096));

@@ -4,6 +4,7 @@
 #include "bake_report.h"
 #include "baker.h"
 #include "process_memory.h"
+#include "progress.h"
 #include "spectral_response.h"
 
 #include "scene/errors.h"
@@ -62,8 +63,14 @@ void bakeAndWrite(const BakeCommandLine& command, const SceneFrame* frame, std::
     throw ResourceError(command.scenePath + ": " + e.what());
   }
   checkFinitePower(scene, result.stats);  // a NaN power is an error, never a skip
-  staged.write(result, scene);
-  staged.commit();
+  {
+    // Only for programs (ProgressFormat::Json): the line format shows no stage for the writing.
+    const BakeOptions& o = command.options;
+    Progress progress(o.progressLabel + ": writing", 1, o.progressFormat == ProgressFormat::Json, o.progressFormat);
+    staged.write(result, scene);
+    staged.commit();
+    progress.advance();
+  }
   report(command, scene, result, staged.paths());
 }
 

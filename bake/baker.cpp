@@ -176,7 +176,8 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   std::vector<AdaptiveLightImage> images;
   LightImageLevels levels;
   {
-    Progress progress(options.progressLabel + ": light image", uint64_t(scene.lights.size()) * 6, !options.quiet);
+    Progress progress(options.progressLabel + ": light image", uint64_t(scene.lights.size()) * 6, options.progressShown(),
+                      options.progressFormat);
     images = buildLightImages(scene, tracer, lights, &progress, &levels);
   }
 
@@ -241,7 +242,8 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   BeamTally tally;
   tally.incoherentPerLight.assign(scene.lights.size(), 0.0);
   {
-    Progress progress(options.progressLabel + ": rasterizing", rasterTasks.size(), !options.quiet && !plan.empty());
+    Progress progress(options.progressLabel + ": rasterizing", rasterTasks.size(), options.progressShown() && !plan.empty(),
+                      options.progressFormat);
     if (!plan.empty()) rasterizeTiles(images, rasterTasks, contextOf, settings.memoryLimitGiB, sinks, tally, progress);
   }
   finishLightmaps(scene, lightmapTargets, result.lightmaps);

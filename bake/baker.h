@@ -3,6 +3,7 @@
 #pragma once
 #include "light_image_picture.h"
 #include "lightmap.h"
+#include "progress.h"
 #include "shard.h"
 #include "throughput_quadrature.h"
 #include "scene/ray_tracer.h"
@@ -32,6 +33,9 @@ struct BakeOptions {
   std::optional<ShardSpec> shard;
   // What the progress lines start with ("caustic-bake: frame 3/10 (12)" in a sequence).
   std::string progressLabel = "caustic-bake";
+  // Json: the progress as JSON lines on stderr for programs (progress.h), printed with quiet too.
+  ProgressFormat progressFormat = ProgressFormat::Line;
+  bool progressShown() const { return !quiet || progressFormat == ProgressFormat::Json; }
 };
 
 struct BakeStats {

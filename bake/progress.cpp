@@ -1,5 +1,8 @@
 #include "progress.h"
 
+#include <nlohmann/json.hpp>
+
+#include <cmath>
 #include <cstdio>
 
 namespace caustic::bake {
@@ -24,10 +27,28 @@ std::string progressLine(const std::string& label, uint64_t done, uint64_t total
   return text;
 }
 
-Progress::Progress(std::string label, uint64_t total, bool enabled)
-    : label_(std::move(label)), total_(total), enabled_(enabled), start_(Clock::now()) {}
+std::string progressJson(const std::string& label, uint64_t done, uint64_t total, double seconds, bool finished) {
+  nlohmann::json stage = {{"label", label}, {"done", done}, {"total", total}, {"seconds", std::round(seconds * 1000.0) / 1000.0}};
+  if (finished) stage["finished"] = true;
+  // Labels are the program's own text (file names in frame labels): invalid UTF-8 is replaced.
+  return nlohmann::json{{"progress", stage}}.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
+Progress::Progress(std::string label, uint64_t total, bool enabled, ProgressFormat format)
+    : label_(std::move(label)), total_(total), enabled_(enabled), format_(format), start_(Clock::now()) {
+  if (enabled_ && format_ == ProgressFormat::Json) {
+    std::fprintf(stderr, "%s\n", progressJson(label_, 0, total_, 0.0, false).c_str());
+    std::fflush(stderr);
+  }
+}
 
 Progress::~Progress() {
+  if (enabled_ && format_ == ProgressFormat::Json) {
+    const double seconds = std::chrono::duration<double>(Clock::now() - start_).count();
+    std::fprintf(stderr, "%s\n", progressJson(label_, done_.load(), total_, seconds, true).c_str());
+    std::fflush(stderr);
+    return;
+  }
   if (!printedAny_) return;
   // "done" only when every item was reported (not when the work stopped early on an error).
   if (done_.load() >= total_) std::fprintf(stderr, "\r%s: done                                        \n", label_.c_str());
@@ -38,11 +59,13 @@ void Progress::advance(uint64_t n) {
   const uint64_t done = done_.fetch_add(n) + n;
   if (!enabled_) return;
   const int64_t ms = std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - start_).count();
-  if (ms < 1000 || ms - lastPrintMs_.load() < 250) return;
+  const bool json = format_ == ProgressFormat::Json;
+  if ((!json && ms < 1000) || ms - lastPrintMs_.load() < 250) return;
   bool expected = false;
   if (!printing_.compare_exchange_strong(expected, true)) return;
   lastPrintMs_ = ms;
-  std::fprintf(stderr, "\r%s   ", progressLine(label_, done, total_, ms / 1000.0).c_str());
+  if (json) std::fprintf(stderr, "%s\n", progressJson(label_, done, total_, ms / 1000.0, false).c_str());
+  else std::fprintf(stderr, "\r%s   ", progressLine(label_, done, total_, ms / 1000.0).c_str());
   std::fflush(stderr);
   printedAny_ = true;
   printing_ = false;

@@ -2,6 +2,12 @@
 // four times a second from whichever worker thread reports; thread-safe, lock-free. The line
 // shows the time elapsed, and a remaining time only where the work done so far is a fair sample
 // of what is left (progressLine).
+//
+// ProgressFormat::Json is the same for programs (the Blender add-on's bake button,
+// tools/blender/caustic_vdb.py; caustic-bake --progress-format json): one JSON object per line,
+//   {"progress": {"label": "caustic-bake: rasterizing", "done": 12, "total": 40, "seconds": 1.25}}
+// at the start of each stage, at most four times a second while it runs, and at its end (then
+// "finished": true, with "done" < "total" where the work stopped early on an error).
 #pragma once
 #include <atomic>
 #include <chrono>
@@ -20,9 +26,14 @@ inline constexpr double kMinSecondsForEstimate = 2.0;
 // The text of the progress line after `done` of `total` items and `seconds`.
 std::string progressLine(const std::string& label, uint64_t done, uint64_t total, double seconds);
 
+enum class ProgressFormat { Line, Json };
+
+// The JSON line of a stage (ProgressFormat::Json), without the newline.
+std::string progressJson(const std::string& label, uint64_t done, uint64_t total, double seconds, bool finished);
+
 class Progress {
  public:
-  Progress(std::string label, uint64_t total, bool enabled);
+  Progress(std::string label, uint64_t total, bool enabled, ProgressFormat format = ProgressFormat::Line);
   ~Progress();  // ends the line if one was printed ("done" only when every item was reported)
   void advance(uint64_t n = 1);
 
@@ -31,6 +42,7 @@ class Progress {
   std::string label_;
   uint64_t total_;
   bool enabled_;
+  ProgressFormat format_;
   Clock::time_point start_;
   std::atomic<uint64_t> done_{0};
   std::atomic<int64_t> lastPrintMs_{-1000000};

@@ -134,6 +134,10 @@ BLENDER_USER_SCRIPTS="$tmp/user_scripts" BLENDER_USER_CONFIG="$tmp/user_config" 
   run_blender "$tmp/scene.blend" --python "$E2E" -- install "$tmp/bake_1.vdb" || rc=$?
 count_stage "$rc" "install stage"
 
+# The bake button (export, caustic-bake with JSON progress, import in place; cancel; stale).
+rc=0; run_blender --python "$E2E" -- button "$tmp" || rc=$?
+count_stage "$rc" "button stage"
+
 # 4. Renders and checks.
 rc=0; run_blender --python "$E2E" -- check "$tmp" "${checks[@]}" || rc=$?
 count_stage "$rc" "check stage"

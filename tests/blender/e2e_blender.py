@@ -11,6 +11,8 @@
 #                       grids (the texel-centre world positions found through the glTF's own UVs)
 #   install VDB         (with SCENE.blend open) install the add-on as Preferences > Add-ons does,
 #                       enable it, run File > Import > Caustics VDB on VDB, disable it
+#   button OUT          (opens OUT/scene.blend) the add-on's bake button: cancel, progress, import,
+#                       bake again in place, stale after a change; a Z-up export's bake flagged
 #   picture IMPORTED.blend OUT.png
 #                       the picture of docs/blender.md (320x240, 256 samples)
 #   check OUT CASE=IMPORTED.blend:BAKE.vdb ...
@@ -525,6 +527,99 @@ def stage_install(vdb_path):
     report(not hasattr(bpy.types, "IMPORT_SCENE_OT_caustic_vdb"), "add-on: disables (unregister)")
 
 
+def stage_button(out):
+    """The add-on's bake button (issue 30 item 4), driven headless on the test scene: a bake
+    cancelled at its first progress report leaves no file and the scene as it was; a bake reports
+    its progress rising to 1 and imports one volume with the floor's lightmap, storing the bake's
+    scene hash; baking again replaces that import; moving the sphere makes the bake stale; a glTF
+    exported Z-up (+Y Up unticked) and baked gets a warning on import, a +Y-up one does not."""
+    import glob
+    import shutil
+    import subprocess
+    import tempfile
+    import bpy
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(out, "scene.blend"))
+    cv = load_addon()
+    cv.register()
+    scene = bpy.context.scene
+    settings = scene.caustic_bake
+    settings.executable = os.environ["CAUSTIC_BAKE"]
+    folder = os.path.join(out, "button")
+    shutil.rmtree(folder, ignore_errors=True)
+    settings.output = os.path.join(folder, "caustics.vdb")
+    settings.quality = 'DRAFT'
+    settings.lightmap_resolution = 128
+    settings.extra_args = "--voxel-size 0.03 --threads 2"
+    objects_before = sorted(o.name for o in scene.objects)
+    exports_before = set(glob.glob(os.path.join(tempfile.gettempdir(), "caustic-bake-*")))
+
+    # 1. Cancelled at the first progress report (the light image's start; a bake of some seconds).
+    seen = []
+    settings.extra_args, settings.quality = "--voxel-size 0.004 --threads 2", 'FINAL'
+    try:
+        cv.bake_caustics(settings=settings, progress=lambda f, t: seen.append((f, t)), cancel=lambda: bool(seen))
+        report(False, "bake button: a cancelled bake stops", "it finished")
+    except cv.CausticBakeCancelled:
+        left = sorted(os.listdir(folder)) if os.path.isdir(folder) else []
+        report(not left and sorted(o.name for o in scene.objects) == objects_before,
+               "bake button: cancelled at its first progress report, no file written, the scene unchanged",
+               "progress %s; files left %s" % (seen[:2], left))
+
+    settings.extra_args, settings.quality = "--voxel-size 0.03 --threads 2", 'DRAFT'
+
+    # 2. A bake, its progress, its import.
+    seen = []
+    result = cv.bake_caustics(settings=settings, progress=lambda f, t: seen.append((f, t)))
+    fractions = [f for f, _ in seen]
+    report(len(seen) >= 3 and all(b >= a for a, b in zip(fractions, fractions[1:])) and fractions[-1] == 1.0
+           and any("rasterizing" in t for _, t in seen),
+           "bake button: progress from the baker's JSON lines rises to 1", "%d reports, last %s" % (len(seen), seen[-1:]))
+    volumes = [o for o in scene.objects if o.type == 'VOLUME']
+    floor = bpy.data.objects["Floor"]
+    images = [n.image.filepath for n in floor.active_material.node_tree.nodes
+              if n.type == 'TEX_IMAGE' and n.name.startswith("CausticVDB") and n.image]
+    metadata = cv.read_file_metadata(settings.output)
+    report(len(volumes) == 1 and volumes[0].get(cv.BAKE_TAG) and len(images) == 1 and os.path.isfile(images[0])
+           and scene.get("caustic_bake_scene_hash") == str(metadata.get("caustic_scene_hash"))
+           and scene.get("caustic_bake_scene_hash"),
+           "bake button: imports one volume and the floor's lightmap, stores the bake's scene hash",
+           "volumes %s, floor images %s, hash %s" % ([v.name for v in volumes], images,
+                                                     scene.get("caustic_bake_scene_hash")))
+    report(not any("+Y Up" in w for w in result.warnings), "bake button: no Z-up warning on its own export",
+           "; ".join(result.warnings))
+    report(cv.bake_is_stale(scene) is False, "bake button: not stale right after the bake")
+
+    # 3. The operator (execute: blocking, as blender -b runs it) bakes again in place of it.
+    status = bpy.ops.caustic.bake()
+    volumes = [o for o in scene.objects if o.type == 'VOLUME']
+    report(status == {'FINISHED'} and len(volumes) == 1 and len(bpy.data.volumes) == 1,
+           "bake button: the operator bakes again, replacing the previous import",
+           "%s; volume objects %s, volume data %d" % (status, [v.name for v in volumes], len(bpy.data.volumes)))
+
+    # 4. A change makes it stale.
+    bpy.data.objects["Sphere"].location.x += 0.05
+    bpy.context.view_layer.update()
+    report(cv.bake_is_stale(scene) is True, "bake button: moving the sphere makes the bake stale")
+
+    # 5. A Z-up export baked by hand: the import warns.
+    zup = os.path.join(out, "scene_zup.gltf")
+    bpy.data.objects["Sphere"].location.x -= 0.05
+    bpy.ops.export_scene.gltf(filepath=zup, export_format='GLTF_SEPARATE', export_lights=True, export_yup=False,
+                              export_apply=True, export_cameras=False)
+    vdb = os.path.join(out, "bake_zup.vdb")
+    baked = subprocess.run([os.environ["CAUSTIC_BAKE"], zup, "-o", vdb, "--voxel-size", "0.03", "-q"],
+                           capture_output=True, text=True)
+    if baked.returncode != 0:
+        report(False, "bake button: a Z-up export bakes", baked.stderr[-300:])
+    else:
+        imported = cv.import_caustics(vdb, receivers=[])
+        report(any("+Y Up" in w for w in imported.warnings), "import: a Z-up glTF's bake is flagged (+Y Up unticked)",
+               "; ".join(imported.warnings) or "no warning")
+    cv.unregister()
+    left = set(glob.glob(os.path.join(tempfile.gettempdir(), "caustic-bake-*"))) - exports_before
+    report(not left, "bake button: its temporary exports are removed (cancelled or baked)", "left: %s" % sorted(left))
+
+
 def stage_picture(blend, png, width=320, height=240, samples=256):
     """The picture in docs/blender.md: the imported scene in perspective, Cycles, Filmic."""
     import bpy
@@ -559,6 +654,8 @@ def main(argv):
         stage_lightmap(argv[1], argv[2], argv[3])
     elif stage == "install":
         stage_install(argv[1])
+    elif stage == "button":
+        stage_button(argv[1])
     elif stage == "picture":
         stage_picture(argv[1], argv[2])
     elif stage == "check":

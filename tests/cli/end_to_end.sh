@@ -213,6 +213,43 @@ else
   pass "lightmap of the floor (written; oiiotool missing, header not read)"
 fi
 
+# --- --progress-format json (bake/progress.h; the Blender add-on's bake button reads it) --------
+rc=0
+"$CAUSTIC_BAKE" "$scene" -o "$tmp/progress.vdb" -q --progress-format json 2>"$tmp/stderr" || rc=$?
+why=$("$PYTHON" - "$tmp/stderr" <<'PY'
+import json, sys
+lines = [l for l in open(sys.argv[1]).read().splitlines() if l]
+stages, why = [], []
+for l in lines:
+    try:
+        p = json.loads(l)["progress"]
+    except Exception:
+        why.append("not a JSON progress line: %r" % l[:80])
+        continue
+    if not (0 <= p["done"] <= p["total"] and p["seconds"] >= 0):
+        why.append("done/total/seconds out of range: %r" % l)
+    if p.get("finished"):
+        if p["done"] != p["total"]:
+            why.append("a stage finished before its end: %r" % l)
+        stages.append(p["label"].rsplit(": ", 1)[-1])
+if stages != ["light image", "rasterizing", "writing"]:
+    why.append("finished stages %s, not light image, rasterizing, writing" % stages)
+print("; ".join(why))
+PY
+)
+if [ "$rc" -ne 0 ] || [ -n "$why" ]; then
+  fail "--progress-format json: one JSON object per line, each stage from start to finish" "exit $rc; $why"
+else
+  pass "--progress-format json: one JSON object per line, each stage from start to finish (with -q)"
+fi
+rc=0
+"$CAUSTIC_BAKE" "$scene" -o "$tmp/progress.vdb" --progress-format xml 2>"$tmp/stderr" || rc=$?
+if [ "$rc" -eq 1 ] && grep -q -- "--progress-format" "$tmp/stderr" && grep -q "xml" "$tmp/stderr"; then
+  pass "--progress-format xml: exit 1 naming the option and the value"
+else
+  fail "--progress-format xml: exit 1 naming the option and the value" "exit $rc"
+fi
+
 if [ "$failures" -ne 0 ]; then
   echo "end_to_end: $failures failure(s)"
   exit 1

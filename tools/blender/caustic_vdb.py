@@ -750,6 +750,10 @@ def import_caustics(filepath, *, receivers=None, lightmaps=None, auto_lightmaps=
                 "caustic_direct_light_stored"):
         if key in metadata:
             obj[key] = str(metadata[key])
+    # A glTF exported Z-up (+Y Up unticked) bakes without a word, its lights elsewhere (issue 30).
+    mismatch = light_mismatch(metadata, scene)
+    if mismatch:
+        result.warnings.append("%s: %s" % (filepath, mismatch))
     # Issue 32: a bake with store_direct_light_in_media carries the direct light inside fog bounded
     # by interface shapes; Blender's own lamps light that fog too, so it would be counted twice.
     if str(metadata.get("caustic_direct_light_stored", "")).lower() in ("true", "1"):
@@ -870,6 +874,452 @@ if bpy is not None:
             return {'FINISHED'}
 
 
+# --------------------------------------------------------------------------------------------
+# The bake button (issue 30, item 4): Properties > Render > Caustics. Exports the scene to a
+# temporary glTF (lights on, +Y up), runs caustic-bake on it with its progress as JSON lines
+# (caustic-bake --progress-format json, bake/progress.h) shown in Blender's progress bar and
+# status line, and imports the result in place of the previous one. Esc cancels: the baker is
+# stopped (SIGTERM; its outputs are written to temporary files and renamed only at the end, so
+# nothing partial is left) and the scene is left as it was. The bake's scene hash and a
+# fingerprint of what the baker reads from Blender (scene_fingerprint) are stored on the scene;
+# the panel says when the scene has changed since (a stale bake).
+
+BAKE_TAG = "caustic_bake_button"   # on the objects the bake button imported
+BAKE_STAGES = (("light image", 0.0, 0.45), ("rasterizing", 0.45, 0.95), ("writing", 0.95, 1.0))
+
+
+class CausticBakeCancelled(Exception):
+    """The bake was cancelled (Esc, or the caller's cancel callback)."""
+
+
+def find_caustic_bake(preferred=""):
+    """The caustic-bake program: `preferred` (a path), else $CAUSTIC_BAKE, else caustic-bake on PATH."""
+    import shutil
+    for candidate in (preferred, os.environ.get("CAUSTIC_BAKE", "")):
+        if candidate:
+            path = os.path.abspath(bpy.path.abspath(candidate)) if bpy is not None else os.path.abspath(candidate)
+            if os.path.isfile(path) and os.access(path, os.X_OK):
+                return path
+            raise CausticVDBError("caustic-bake program %r: no such executable file" % candidate)
+    found = shutil.which("caustic-bake")
+    if not found:
+        raise CausticVDBError("caustic-bake is not on PATH: set the program in Render Properties > Caustics, or "
+                              "the CAUSTIC_BAKE environment variable")
+    return found
+
+
+def progress_of(line):
+    """(fraction 0..1, text) from one JSON progress line of caustic-bake, or None for other lines."""
+    import json
+    if not line.startswith('{"progress"'):
+        return None
+    try:
+        stage = json.loads(line)["progress"]
+        label, done, total = str(stage["label"]), int(stage["done"]), int(stage["total"])
+    except (ValueError, KeyError, TypeError):
+        return None
+    name = label.rsplit(": ", 1)[-1]
+    for key, lo, hi in BAKE_STAGES:
+        if name == key:
+            part = done / total if total > 0 else 1.0
+            return lo + (hi - lo) * min(1.0, max(0.0, part)), "%s %d/%d" % (name, done, total)
+    return None
+
+
+def _fingerprint_floats(h, values, digits=7):
+    h.update((",".join("%.*g" % (digits, v) for v in values) + ";").encode())
+
+
+def scene_fingerprint(scene):
+    """A hash of what a bake reads from the scene: the renderable meshes (world matrix, vertices,
+    faces, material slots), their materials' Principled BSDF inputs, and the lights. Not what the
+    import adds (volume objects, the caustic's material nodes and attributes)."""
+    import hashlib
+    h = hashlib.sha256()
+    for obj in sorted(scene.objects, key=lambda o: o.name):
+        if obj.type not in ('MESH', 'LIGHT') or obj.hide_render or obj.get(BAKE_TAG):
+            continue
+        h.update(("%s|%s|" % (obj.type, obj.name)).encode())
+        _fingerprint_floats(h, [v for row in obj.matrix_world for v in row])
+        if obj.type == 'LIGHT':
+            light = obj.data
+            h.update(light.type.encode())
+            _fingerprint_floats(h, [light.energy, *light.color, getattr(light, "spot_size", 0.0),
+                                    getattr(light, "spot_blend", 0.0), getattr(light, "shadow_soft_size", 0.0),
+                                    getattr(light, "angle", 0.0)])
+            continue
+        mesh = obj.data
+        co = [0.0] * (3 * len(mesh.vertices))
+        mesh.vertices.foreach_get("co", co)
+        _fingerprint_floats(h, co)
+        loops = [0] * len(mesh.loops)
+        mesh.loops.foreach_get("vertex_index", loops)
+        h.update(bytes(str(loops), "ascii"))
+        shading = [0] * len(mesh.polygons)
+        mesh.polygons.foreach_get("use_smooth", shading)
+        h.update(bytes(str(shading), "ascii"))
+        for slot in obj.material_slots:
+            material = slot.material
+            h.update(("slot %s|" % (material.name if material else "")).encode())
+            bsdf = _principled_like(material) if material is not None else None
+            if bsdf is not None:
+                for socket in bsdf.inputs:
+                    value = getattr(socket, "default_value", None)
+                    if isinstance(value, (int, float)):
+                        _fingerprint_floats(h, [value])
+                    elif value is not None and hasattr(value, "__len__"):
+                        _fingerprint_floats(h, list(value))
+    return h.hexdigest()
+
+
+def light_mismatch(metadata, scene):
+    """A warning when the lights in a bake's metadata are not Blender's (a glTF exported Z-up:
+    +Y Up unticked, which the baker reads as Y-up), else None. Checked only for bakes of glTF
+    files, against a scene that has lights."""
+    from mathutils import Vector
+    source = str(metadata.get("caustic_scene_file", "")).lower()
+    if not source.endswith((".gltf", ".glb")):
+        return None
+    lights = [o for o in scene.objects if o.type == 'LIGHT' and not o.hide_render]
+    if not lights:
+        return None
+    extent = max([1.0] + [abs(c) for o in scene.objects for c in o.matrix_world.translation])
+    count = int(metadata.get("caustic_light_count", 0))
+    for i in range(count):
+        key = "caustic_light%d_" % i
+        kind = str(metadata.get(key + "type", ""))
+        if kind in ("point", "spot") and key + "position" in metadata:
+            p = Vector(tuple(metadata[key + "position"]))
+            nearest = min((o.matrix_world.translation - p).length for o in lights)
+            if nearest > 1e-4 * extent:
+                return ("the bake's light %r at (%.4g, %.4g, %.4g) is %.3g m from every Blender light: was the glTF "
+                        "exported with +Y Up unticked? Export with +Y Up (the Bake caustics button does)"
+                        % (str(metadata.get(key + "name", i)), p.x, p.y, p.z, nearest))
+        elif kind == "directional" and key + "direction" in metadata:
+            d = Vector(tuple(metadata[key + "direction"])).normalized()
+            suns = [o for o in lights if o.data.type == 'SUN']
+            best = max(((o.matrix_world.to_3x3() @ Vector((0.0, 0.0, -1.0))).normalized().dot(d) for o in suns),
+                       default=-1.0)
+            if best < math.cos(math.radians(0.1)):
+                return ("the bake's sun %r shines along (%.4g, %.4g, %.4g), no Blender sun does: was the glTF "
+                        "exported with +Y Up unticked? Export with +Y Up (the Bake caustics button does)"
+                        % (str(metadata.get(key + "name", i)), d.x, d.y, d.z))
+    return None
+
+
+def _bake_outputs(scene, settings):
+    """The .vdb path and the lightmaps ({key for import_caustics: exr path}, with the --lightmap
+    arguments) of a bake-button bake."""
+    out = settings.output if settings is not None else ""
+    if not out:
+        out = "//caustics/caustics.vdb"
+    if out.startswith("//") and not bpy.data.filepath:
+        import tempfile
+        out = os.path.join(tempfile.gettempdir(), "caustics-bake", out[2:])
+    out = os.path.abspath(bpy.path.abspath(out))
+    if not out.lower().endswith(".vdb"):
+        out += ".vdb"
+    maps, arguments = {}, []
+    if settings is None or settings.lightmaps:
+        for obj in scene.objects:
+            if obj.type != 'MESH' or obj.hide_render or obj.get(BAKE_TAG) or not is_diffuse_receiver(obj):
+                continue
+            if not obj.data.uv_layers:
+                continue
+            slots = used_material_slots(obj)
+            for p in range(len(slots)):
+                shape = "%s/%d" % (obj.data.name, p)
+                path = default_lightmap_path(out, "%s/%d" % (obj.name, p))
+                maps[shape] = path
+                arguments += ["--lightmap", "%s/%d=%s" % (obj.name, p, path)]
+        if arguments and settings is not None:
+            arguments += ["--lightmap-resolution", str(settings.lightmap_resolution)]
+    return out, maps, arguments
+
+
+class BakeProcess:
+    """caustic-bake running on an exported glTF: start(), then poll() until it returns the exit
+    status; progress (fraction, text) as the baker reports it; cancel() stops it."""
+
+    def __init__(self, command):
+        import subprocess
+        import threading
+        self.command = command
+        self.fraction, self.text = 0.0, "starting"
+        self.reported = False  # a progress line has come
+        self.lines = []
+        self._process = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                         stderr=subprocess.STDOUT, text=True, errors="replace", bufsize=1)
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self):
+        for line in self._process.stdout:
+            line = line.rstrip("\n")
+            progress = progress_of(line)
+            if progress is not None:
+                self.fraction, self.text = max(self.fraction, progress[0]), progress[1]
+                self.reported = True
+            elif line:
+                self.lines.append(line)
+
+    def poll(self):
+        status = self._process.poll()
+        if status is not None:
+            self._reader.join(timeout=5.0)
+        return status
+
+    def wait(self):
+        self._process.wait()
+        self._reader.join(timeout=5.0)
+        return self._process.returncode
+
+    def cancel(self):
+        if self._process.poll() is None:
+            self._process.terminate()  # SIGTERM: the baker removes its temporary outputs
+            try:
+                self._process.wait(timeout=30)
+            except Exception:
+                self._process.kill()
+                self._process.wait()
+        self._reader.join(timeout=5.0)
+
+    def error(self):
+        errors = [l for l in self.lines if "error" in l]
+        return (errors or self.lines or ["exit status %s" % self._process.returncode])[-1]
+
+
+class CausticBake:
+    """One bake-button bake: prepare() exports the scene and starts caustic-bake; finish() imports
+    its result in place of the previous one; abort() cancels it and removes the export."""
+
+    def __init__(self, context, settings=None, executable=None, extra_args=()):
+        import shlex
+        import tempfile
+        self.context = context
+        self.scene = context.scene
+        self.settings = settings
+        program = find_caustic_bake(executable if executable is not None else (settings.executable if settings else ""))
+        self.fingerprint = scene_fingerprint(self.scene)
+        self.folder = tempfile.mkdtemp(prefix="caustic-bake-")
+        self.gltf = os.path.join(self.folder, "scene.gltf")
+        try:
+            # Lights on (KHR_lights_punctual), +Y up (the baker converts to Z up), modifiers applied.
+            bpy.ops.export_scene.gltf(filepath=self.gltf, export_format='GLTF_SEPARATE', export_lights=True,
+                                      export_yup=True, export_apply=True, export_cameras=False)
+        except Exception as error:
+            self._remove_folder()
+            raise CausticVDBError("the glTF export failed: %s" % error)
+        self.vdb, self.lightmaps, arguments = _bake_outputs(self.scene, settings)
+        os.makedirs(os.path.dirname(self.vdb), exist_ok=True)
+        command = [program, self.gltf, "-o", self.vdb, "--progress-format", "json"] + arguments
+        if settings is not None:
+            command += ["--quality", settings.quality.lower()]
+            command += shlex.split(settings.extra_args)
+        command += list(extra_args)
+        self.process = BakeProcess(command)
+
+    def _remove_folder(self):
+        import shutil
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+    def abort(self):
+        self.process.cancel()
+        self._remove_folder()
+
+    def finish(self):
+        """Import the finished bake (raises CausticVDBError when the baker failed)."""
+        status = self.process.wait()
+        if status != 0:
+            self._remove_folder()
+            raise CausticVDBError("caustic-bake failed (exit status %d): %s" % (status, self.process.error()))
+        remove_bake_button_import(self.scene)
+        result = import_caustics(self.vdb, receivers=None, lightmaps=self.lightmaps, auto_lightmaps=False,
+                                 context=self.context, name="Caustics")
+        for obj in (result.volume, result.gn_mesh):
+            if obj is not None:
+                obj[BAKE_TAG] = True
+        metadata = read_file_metadata(self.vdb)
+        store = self.scene
+        store["caustic_bake_vdb"] = self.vdb
+        store["caustic_bake_scene_hash"] = str(metadata.get("caustic_scene_hash", ""))
+        store["caustic_bake_fingerprint"] = self.fingerprint
+        store["caustic_bake_warnings"] = "\n".join(result.warnings)
+        _stale_cache.clear()
+        self._remove_folder()
+        return result
+
+
+def remove_bake_button_import(scene):
+    """Remove what an earlier bake-button bake imported (its volume object and data)."""
+    for obj in [o for o in scene.objects if o.get(BAKE_TAG)]:
+        data = obj.data
+        bpy.data.objects.remove(obj, do_unlink=True)
+        if data is not None and data.users == 0 and isinstance(data, bpy.types.Volume):
+            bpy.data.volumes.remove(data)
+
+
+_stale_cache = {}
+
+
+def bake_is_stale(scene):
+    """None when the scene has no bake-button bake; else whether the scene changed since it."""
+    stored = scene.get("caustic_bake_fingerprint")
+    if not stored:
+        return None
+    key = scene.name
+    if key not in _stale_cache:
+        _stale_cache[key] = scene_fingerprint(scene) != stored
+    return _stale_cache[key]
+
+
+def bake_caustics(context=None, *, settings=None, executable=None, extra_args=(), progress=None, cancel=None):
+    """The bake button without the UI, blocking: export, bake, import. progress(fraction, text)
+    is called as the baker reports (its JSON progress lines); cancel() returning True stops the bake (CausticBakeCancelled,
+    the scene as it was). Returns the ImportResult; raises CausticVDBError."""
+    import time
+    context = context or bpy.context
+    job = CausticBake(context, settings, executable, extra_args)
+    last = None
+    while job.process.poll() is None:
+        if cancel is not None and cancel():
+            job.abort()
+            raise CausticBakeCancelled("cancelled")
+        if progress is not None and job.process.reported and (job.process.fraction, job.process.text) != last:
+            last = (job.process.fraction, job.process.text)
+            progress(*last)
+        time.sleep(0.05)
+    if progress is not None:
+        progress(job.process.fraction, job.process.text)
+    return job.finish()
+
+
+if bpy is not None:
+    def _stale_handler(scene, depsgraph=None):
+        _stale_cache.clear()
+
+    class CausticBakeSettings(bpy.types.PropertyGroup):
+        executable: bpy.props.StringProperty(
+            name="Program", subtype='FILE_PATH',
+            description="caustic-bake (empty: $CAUSTIC_BAKE, else caustic-bake on PATH)")
+        quality: bpy.props.EnumProperty(
+            name="Quality",
+            items=(('DRAFT', "Draft", "caustic-bake --quality draft"),
+                   ('DEFAULT', "Default", "caustic-bake --quality default"),
+                   ('FINAL', "Final", "caustic-bake --quality final")),
+            default='DEFAULT')
+        output: bpy.props.StringProperty(
+            name="Output", subtype='FILE_PATH', default="//caustics/caustics.vdb",
+            description="The .vdb to write (its lightmaps go beside it); replaced by every bake")
+        lightmaps: bpy.props.BoolProperty(
+            name="Lightmaps", default=True,
+            description="Bake a lightmap for every diffuse mesh with UVs (else the caustic is sampled per vertex)")
+        lightmap_resolution: bpy.props.IntProperty(name="Lightmap size", default=512, min=16, max=8192)
+        extra_args: bpy.props.StringProperty(
+            name="Arguments", description="More caustic-bake options (e.g. --voxel-size 0.01)")
+
+    class CAUSTIC_OT_bake(bpy.types.Operator):
+        """Export the scene, bake its caustics with caustic-bake and import them (Esc cancels)"""
+        bl_idname = "caustic.bake"
+        bl_label = "Bake Caustics"
+
+        _job = None
+        _timer = None
+
+        def execute(self, context):  # blocking (scripts, blender -b)
+            wm = context.window_manager
+            wm.progress_begin(0, 1000)
+            try:
+                result = bake_caustics(context, settings=context.scene.caustic_bake,
+                                       progress=lambda f, t: wm.progress_update(int(1000 * f)))
+            except CausticVDBError as error:
+                self.report({'ERROR'}, str(error))
+                return {'CANCELLED'}
+            finally:
+                wm.progress_end()
+            return self._done(result)
+
+        def _done(self, result):
+            for warning in result.warnings:
+                self.report({'WARNING'}, warning)
+            self.report({'INFO'}, "Caustics baked: %s; receivers: %s" % (
+                bpy.path.basename(result.volume["caustic_vdb"]),
+                ", ".join(name for name, _ in result.receivers) or "none"))
+            return {'FINISHED'}
+
+        def invoke(self, context, event):
+            try:
+                self._job = CausticBake(context, context.scene.caustic_bake)
+            except CausticVDBError as error:
+                self.report({'ERROR'}, str(error))
+                return {'CANCELLED'}
+            wm = context.window_manager
+            self._timer = wm.event_timer_add(0.1, window=context.window)
+            wm.progress_begin(0, 1000)
+            wm.modal_handler_add(self)
+            return {'RUNNING_MODAL'}
+
+        def _end(self, context):
+            wm = context.window_manager
+            wm.progress_end()
+            if self._timer is not None:
+                wm.event_timer_remove(self._timer)
+            context.workspace.status_text_set(None)
+
+        def modal(self, context, event):
+            if event.type == 'ESC':
+                self._job.abort()
+                self._end(context)
+                self.report({'WARNING'}, "Caustics bake cancelled: the scene is as it was")
+                return {'CANCELLED'}
+            if event.type != 'TIMER':
+                return {'PASS_THROUGH'}
+            process = self._job.process
+            context.window_manager.progress_update(int(1000 * process.fraction))
+            context.workspace.status_text_set("Baking caustics: %s (%d%%), Esc to cancel" % (
+                process.text, int(100 * process.fraction)))
+            if process.poll() is None:
+                return {'RUNNING_MODAL'}
+            self._end(context)
+            try:
+                result = self._job.finish()
+            except CausticVDBError as error:
+                self.report({'ERROR'}, str(error))
+                return {'CANCELLED'}
+            return self._done(result)
+
+    class CAUSTIC_PT_bake(bpy.types.Panel):
+        bl_label = "Caustics"
+        bl_space_type = 'PROPERTIES'
+        bl_region_type = 'WINDOW'
+        bl_context = "render"
+
+        def draw(self, context):
+            layout = self.layout
+            settings = context.scene.caustic_bake
+            layout.prop(settings, "quality")
+            layout.prop(settings, "output")
+            row = layout.row()
+            row.prop(settings, "lightmaps")
+            sub = row.row()
+            sub.enabled = settings.lightmaps
+            sub.prop(settings, "lightmap_resolution", text="Size")
+            layout.prop(settings, "extra_args")
+            layout.prop(settings, "executable")
+            layout.operator(CAUSTIC_OT_bake.bl_idname, icon='LIGHT_SUN')
+            stale = bake_is_stale(context.scene)
+            if stale is None:
+                layout.label(text="Not baked yet")
+            elif stale:
+                layout.label(text="The scene changed since the bake: bake again", icon='ERROR')
+            else:
+                layout.label(text="Baked: " + bpy.path.basename(context.scene.get("caustic_bake_vdb", "")),
+                             icon='CHECKMARK')
+            for warning in str(context.scene.get("caustic_bake_warnings", "")).splitlines():
+                layout.label(text=warning, icon='ERROR')
+
+
+
 def menu_func_import(self, context):
     self.layout.operator(IMPORT_OT_caustic_vdb.bl_idname, text="Caustics VDB (.vdb)")
 
@@ -877,9 +1327,20 @@ def menu_func_import(self, context):
 def register():
     bpy.utils.register_class(IMPORT_OT_caustic_vdb)
     bpy.types.TOPBAR_MT_file_import.append(menu_func_import)
+    bpy.utils.register_class(CausticBakeSettings)
+    bpy.types.Scene.caustic_bake = bpy.props.PointerProperty(type=CausticBakeSettings)
+    bpy.utils.register_class(CAUSTIC_OT_bake)
+    bpy.utils.register_class(CAUSTIC_PT_bake)
+    bpy.app.handlers.depsgraph_update_post.append(_stale_handler)
 
 
 def unregister():
+    if _stale_handler in bpy.app.handlers.depsgraph_update_post:
+        bpy.app.handlers.depsgraph_update_post.remove(_stale_handler)
+    bpy.utils.unregister_class(CAUSTIC_PT_bake)
+    bpy.utils.unregister_class(CAUSTIC_OT_bake)
+    del bpy.types.Scene.caustic_bake
+    bpy.utils.unregister_class(CausticBakeSettings)
     bpy.types.TOPBAR_MT_file_import.remove(menu_func_import)
     bpy.utils.unregister_class(IMPORT_OT_caustic_vdb)
 
