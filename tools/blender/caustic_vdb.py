@@ -926,38 +926,38 @@ def progress_of(line):
     return None
 
 
-def _fingerprint_floats(h, values, digits=7):
-    h.update((",".join("%.*g" % (digits, v) for v in values) + ";").encode())
-
-
 def scene_fingerprint(scene):
     """A hash of what a bake reads from the scene: the renderable meshes (world matrix, vertices,
-    faces, material slots), their materials' Principled BSDF inputs, and the lights. Not what the
-    import adds (volume objects, the caustic's material nodes and attributes)."""
+    faces, smooth flags, material slots), their materials' Principled BSDF inputs, and the lights.
+    Not what the import adds (volume objects, the caustic's material nodes and attributes). numpy
+    arrays of Blender's own float32 and int data: a million vertices in about 0.1 s."""
     import hashlib
+    import numpy as np
     h = hashlib.sha256()
+
+    def floats(values):
+        h.update(np.asarray(values, dtype=np.float64).tobytes())
+
     for obj in sorted(scene.objects, key=lambda o: o.name):
         if obj.type not in ('MESH', 'LIGHT') or obj.hide_render or obj.get(BAKE_TAG):
             continue
         h.update(("%s|%s|" % (obj.type, obj.name)).encode())
-        _fingerprint_floats(h, [v for row in obj.matrix_world for v in row])
+        floats([v for row in obj.matrix_world for v in row])
         if obj.type == 'LIGHT':
             light = obj.data
             h.update(light.type.encode())
-            _fingerprint_floats(h, [light.energy, *light.color, getattr(light, "spot_size", 0.0),
-                                    getattr(light, "spot_blend", 0.0), getattr(light, "shadow_soft_size", 0.0),
-                                    getattr(light, "angle", 0.0)])
+            floats([light.energy, *light.color, getattr(light, "spot_size", 0.0), getattr(light, "spot_blend", 0.0),
+                    getattr(light, "shadow_soft_size", 0.0), getattr(light, "angle", 0.0)])
             continue
         mesh = obj.data
-        co = [0.0] * (3 * len(mesh.vertices))
+        co = np.empty(3 * len(mesh.vertices), dtype=np.float32)
         mesh.vertices.foreach_get("co", co)
-        _fingerprint_floats(h, co)
-        loops = [0] * len(mesh.loops)
+        loops = np.empty(len(mesh.loops), dtype=np.int32)
         mesh.loops.foreach_get("vertex_index", loops)
-        h.update(bytes(str(loops), "ascii"))
-        shading = [0] * len(mesh.polygons)
-        mesh.polygons.foreach_get("use_smooth", shading)
-        h.update(bytes(str(shading), "ascii"))
+        smooth = np.empty(len(mesh.polygons), dtype=bool)
+        mesh.polygons.foreach_get("use_smooth", smooth)
+        for array in (co, loops, smooth):
+            h.update(array.tobytes())
         for slot in obj.material_slots:
             material = slot.material
             h.update(("slot %s|" % (material.name if material else "")).encode())
@@ -966,9 +966,9 @@ def scene_fingerprint(scene):
                 for socket in bsdf.inputs:
                     value = getattr(socket, "default_value", None)
                     if isinstance(value, (int, float)):
-                        _fingerprint_floats(h, [value])
+                        floats([value])
                     elif value is not None and hasattr(value, "__len__"):
-                        _fingerprint_floats(h, list(value))
+                        floats(list(value))
     return h.hexdigest()
 
 
