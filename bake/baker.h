@@ -50,7 +50,7 @@ struct BakeStats {
   uint64_t weakMediaSections = 0;  // of those, weak ones in scattering media on the coarse grid (bake.weak_media_coarsening)
   uint64_t faces = 0;          // cube faces that see a specular object (others are skipped)
   uint64_t voxelSamples = 0;   // voxel-centre evaluations inside sections
-  uint64_t degenerateSections = 0;  // non-finite (skipped), or too wide to slice after 4 splits (along one beamlet)
+  uint64_t degenerateSections = 0;  // non-finite (skipped), or too wide to slice in a heterogeneous region (one beamlet)
   uint64_t nonFiniteSamples = 0;    // rejected samples whose E was NaN or Inf (never written)
   uint64_t activeVoxels = 0;
   uint64_t bandVoxels = 0;     // voxels of the narrow band around receivers (0: full volume)

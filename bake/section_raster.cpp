@@ -54,8 +54,9 @@
 namespace caustic::bake {
 namespace {
 
-// Rays within this cosine of the mean direction only (about 87 degrees); wider beams have no
-// meaningful slicing and are split (rasterize, below).
+// Rays within this cosine of the mean direction only (about 87 degrees; a fan in a heterogeneous
+// region: within 30 degrees elsewhere, depositFanBeamlets below); wider beams have no meaningful
+// slicing.
 constexpr double kMinCosToMean = 0.05;
 // Every ray must advance along the slicing axis by at least this fraction of its length.
 constexpr double kMinAxisCosine = 0.02;
@@ -232,9 +233,9 @@ bool wavefrontWellConditioned(const SectionGeometry& sec) {
   return true;
 }
 
-// Fallback for a section that cannot be sliced even after kMaxFallbackSplits splits (rasterize
-// below), or one in a heterogeneous region (whose optical-depth tables are per ray): its whole
-// power along the beamlet through the centroids of its ends, by exact track length.
+// Fallback for a section in a heterogeneous region (whose optical-depth tables are per ray) too
+// wide to slice: its whole power along the beamlet through the centroids of its ends, by exact
+// track length.
 void depositFallback(const SectionGeometry& sec, const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out,
                      RasterCounters& counters) {
   ++counters.degenerateSections;
@@ -758,81 +759,89 @@ class SectionRasterizer {
   bool wide_ = false;  // Slicing::Fallback
 };
 
-// The beamlet of a section at barycentrics b (a ray of a sub-section): the barycentric combination
-// of the rays' ends, throughputs and wavefronts (section_raster.h).
+// The beamlet of a section at barycentrics (b0, b1, b2): the barycentric combination of its rays'
+// starts, ends and throughputs (the beamlets of section_raster.h).
 struct Beamlet {
   Vec3 start, end;
   Rgb throughput;
-  double fluxFactor, curvatureTrace, curvatureDet;
 };
 Beamlet beamletAt(const SectionGeometry& sec, double b0, double b1, double b2) {
   const double b[3] = {b0, b1, b2};
-  Beamlet o{Vec3(0.0), Vec3(0.0), Rgb(0.0), 0.0, 0.0, 0.0};
+  Beamlet o{Vec3(0.0), Vec3(0.0), Rgb(0.0)};
   for (int i = 0; i < 3; ++i) {
     o.start += sec.start[i] * b[i];
     o.end += sec.end[i] * b[i];
     o.throughput += sec.throughput[i] * b[i];
-    o.fluxFactor += sec.fluxFactor[i] * b[i];
-    o.curvatureTrace += sec.curvatureTrace[i] * b[i];
-    o.curvatureDet += sec.curvatureDet[i] * b[i];
   }
   return o;
 }
-SectionGeometry subSection(const SectionGeometry& sec, const std::array<Beamlet, 3>& rays) {
-  SectionGeometry s = sec;
+
+// A section whose rays spread more than 30 degrees from their mean direction is a fan, not a beam:
+// a coarse light-image triangle whose corners left a faceted mesh through differently turned
+// faces, a box through opposite faces, or a sphere near its silhouette. It is deposited as its
+// beamlets, the barycentric combinations of its rays' starts and ends, kFanSubdivision^2 of them
+// (the centroids of the triangle's regular subdivision, each with its sub-triangle's share of the
+// solid angle, so the power I dOmega mean(T) is kept exactly for throughputs linear in the
+// barycentrics), each by exact track length (track_length.h), attenuated in homogeneous media.
+// That is the model the track-length tally (track_length_sink.cpp) integrates. Before, a fan wider
+// than 87 degrees went wholly along its centroid beamlet, which put its power where its middle ray
+// went (tools/soak: the voxels' integral at 1.9x, 3.1x and 5.3x the tally,
+// tests/data/soak_regressions/*-[13]*00000*.txt, or at 0 with a box left through opposite faces,
+// grazing-9900000196), and fans sliced whole or split into sub-sections sliced on their own
+// (tried: up to 3.6x) part from the beamlets the more they spread, since the slicer interpolates
+// between the rays' points on each slice plane. Measurements: docs/design-measurements.md, "Wide
+// fans". A fan in a heterogeneous region (optical-depth tables per ray) still goes along its
+// centroid beamlet (depositFallback).
+constexpr double kFanCosToMean = 0.8660254037844386;  // cos 30 degrees
+constexpr int kFanSubdivision = 24;                   // 576 beamlets
+
+}  // namespace
+
+bool sectionIsFan(const SectionGeometry& sec) {
+  if (sec.depth) return false;
+  Vec3 mean(0.0);
+  std::array<Vec3, 3> dir;
   for (int i = 0; i < 3; ++i) {
-    s.start[i] = rays[i].start, s.end[i] = rays[i].end, s.throughput[i] = rays[i].throughput;
-    s.fluxFactor[i] = rays[i].fluxFactor, s.curvatureTrace[i] = rays[i].curvatureTrace, s.curvatureDet[i] = rays[i].curvatureDet;
+    dir[i] = normalized(sec.end[i] - sec.start[i]);
+    mean += dir[i];
   }
-  return s;
+  mean = normalized(mean);
+  for (int i = 0; i < 3; ++i)
+    if (!(dir[i].dot(mean) >= kFanCosToMean)) return true;
+  return false;
 }
 
-// A section whose rays spread more than 30 degrees from their mean direction (a wide fan: a coarse
-// light-image triangle whose corners left a faceted mesh through differently turned faces, or a
-// sphere near its silhouette) is split into its four barycentric sub-sections (the beamlets at the
-// midpoints of its edges become rays; each carries a quarter of the solid angle, so the power
-// I dOmega mean(T) is kept exactly for throughputs linear in the barycentrics), and those on until
-// each spreads at most 20 degrees, down to kMaxFallbackSplits levels (1024 sub-sections); the last
-// level is sliced up to the 87 degrees of kMinCosToMean, and only wider ones go along their
-// centroid beamlet (depositFallback). The voxels then hold the fan's beamlets, the barycentric
-// combinations of the rays' starts and ends, as the track-length tally (track_length_sink.cpp)
-// counts them; the slicer interpolates between the rays' points on each slice plane instead, which
-// agrees for narrow beams and parts from it with a section's spread. The whole power along the
-// centroid beamlet put it where the middle ray went (tools/soak found the voxels' integral at 1.9x,
-// 3.1x and 5.3x the tally: tests/data/soak_regressions/*-[13]*00000*.txt), and fans sliced whole
-// up to 87 degrees erred as much. Measurements (test_section_raster.cpp; the soak scenes;
-// data/scenes): docs/design-measurements.md, "Wide fans". Heterogeneous regions are not split
-// (their optical-depth tables are per ray).
-constexpr double kSplitCosToMean = 0.8660254037844386;   // cos 30 degrees: a section this wide is split
-constexpr double kFanSplitCosToMean = 0.9396926207859084;  // cos 20 degrees: and its sub-sections down to this
-constexpr int kMaxFallbackSplits = 5;
+namespace {
 
-void rasterize(const SectionGeometry& sec, const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out,
-               RasterCounters& counters, int splits) {
-  if (missesStorableVoxels(sec, grid)) return;  // before any set-up, the attenuation's included
-  const double minCos = sec.depth || splits == kMaxFallbackSplits ? kMinCosToMean
-                        : splits == 0                             ? kSplitCosToMean
-                                                                  : kFanSplitCosToMean;
-  const bool sliced = sec.extinction != Rgb(0.0) ? SectionRasterizer<true>(sec, iOmega, grid, out, counters, minCos).run()
-                                                 : SectionRasterizer<false>(sec, iOmega, grid, out, counters, minCos).run();
-  if (sliced) return;
-  if (splits == kMaxFallbackSplits || sec.depth) {
-    depositFallback(sec, iOmega, grid, out, counters);
-    return;
-  }
-  const Beamlet c0 = beamletAt(sec, 1, 0, 0), c1 = beamletAt(sec, 0, 1, 0), c2 = beamletAt(sec, 0, 0, 1);
-  const Beamlet m01 = beamletAt(sec, 0.5, 0.5, 0), m12 = beamletAt(sec, 0, 0.5, 0.5), m20 = beamletAt(sec, 0.5, 0, 0.5);
-  const Rgb quarter = iOmega * 0.25;
-  for (const std::array<Beamlet, 3>& rays : {std::array<Beamlet, 3>{c0, m01, m20}, std::array<Beamlet, 3>{m01, c1, m12},
-                                             std::array<Beamlet, 3>{m20, m12, c2}, std::array<Beamlet, 3>{m01, m12, m20}})
-    rasterize(subSection(sec, rays), quarter, grid, out, counters, splits + 1);
+void depositFanBeamlets(const SectionGeometry& sec, const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out,
+                        RasterCounters& counters) {
+  const int n = kFanSubdivision;
+  const double share = 1.0 / (double(n) * n);
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; a + b < n; ++b)
+      for (int up = 0; up < 2 && (up == 0 || a + b + 1 < n); ++up) {
+        const double third = up ? 2.0 / 3.0 : 1.0 / 3.0;
+        const double b0 = (a + third) / n, b1 = (b + third) / n;
+        const Beamlet m = beamletAt(sec, b0, b1, 1.0 - b0 - b1);
+        const Rgb power = iOmega * m.throughput * share;
+        if (isFinite(m.start) && isFinite(m.end) && isFinite(power) && power != Rgb(0.0))
+          depositTrackLength(m.start, m.end, power, grid, out, counters, sec.extinction, nullptr);
+      }
 }
 
 }  // namespace
 
 void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolidAngle,
                       const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
-  rasterize(sec, intensityTimesSolidAngle, grid, out, counters, 0);
+  if (missesStorableVoxels(sec, grid)) return;  // before any set-up, the attenuation's included
+  const double minCos = sec.depth ? kMinCosToMean : kFanCosToMean;
+  const bool sliced =
+      sec.extinction != Rgb(0.0)
+          ? SectionRasterizer<true>(sec, intensityTimesSolidAngle, grid, out, counters, minCos).run()
+          : SectionRasterizer<false>(sec, intensityTimesSolidAngle, grid, out, counters, minCos).run();
+  if (sliced) return;
+  if (sec.depth) depositFallback(sec, intensityTimesSolidAngle, grid, out, counters);
+  else depositFanBeamlets(sec, intensityTimesSolidAngle, grid, out, counters);
 }
 
 }  // namespace caustic::bake

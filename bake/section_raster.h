@@ -63,10 +63,16 @@ struct RasterGrid {
 
 struct RasterCounters {
   uint64_t voxelSamples = 0;       // voxel deposits: (section, voxel) pairs with a share of the section
-  uint64_t degenerateSections = 0; // non-finite rays (skipped), or sub-sections still too wide to slice after 4 splits
+  uint64_t degenerateSections = 0; // non-finite rays (skipped), or a section in a heterogeneous region too wide to slice
                                    // (~87 degrees; section_raster.cpp): deposited along one beamlet
   uint64_t nonFiniteSamples = 0;   // samples rejected because E was not finite
 };
+
+// Whether a section is a fan, not a beam: its rays spread more than 30 degrees from their mean
+// direction (and it is not in a heterogeneous region). rasterizeSection deposits a fan as its
+// beamlets (section_raster.cpp, depositFanBeamlets); the track-length tally integrates them
+// finer (track_length_sink.cpp).
+bool sectionIsFan(const SectionGeometry& section);
 
 // Deposits the box average of E and of E*d (d the section's mean direction) into every voxel
 // the section meets.

@@ -99,6 +99,24 @@ void TrackLengthSink::add(const Section& s) {
   // The section's beamlets (the barycentric combinations of its three rays, section_raster.cpp)
   // clipped to the box (clippedBeamlets); in a heterogeneous medium (optical-depth tables per ray)
   // the three rays' mean.
+  if (sectionIsFan(g)) {
+    // A fan (deposited as its beamlets, section_raster.cpp): the midpoint rule over a barycentric
+    // subdivision finer than the deposit's, kFanTallySubdivision^2 beamlets (the corners' means
+    // below err by up to 6x where only a sliver of the fan crosses the box, tools/soak's
+    // grazing-9900000196).
+    const int n = kFanTallySubdivision;
+    double sum = 0.0;
+    for (int a = 0; a < n; ++a)
+      for (int b = 0; a + b < n; ++b)
+        for (int up = 0; up < 2 && (up == 0 || a + b + 1 < n); ++up) {
+          const double third = up ? 2.0 / 3.0 : 1.0 / 3.0;
+          const double b0 = (a + third) / n, b1 = (b + third) / n;
+          sum += beamlet(g, s.iOmega, Vec3(b0, b1, 1.0 - b0 - b1), box).powerLength;
+        }
+    // beamlet() gives a third of the section's power at those barycentrics: times 3 / n^2 each.
+    sum_ += sum * 3.0 / (double(n) * n);
+    return;
+  }
   if (!g.depth) {
     // The beamlets lie in the convex hull of the six end points: none of them in the box, none
     // of the section either.

@@ -37,7 +37,8 @@ class TrackLengthSink final : public SectionSink {
   double powerTimesLength() const { return sum_; }  // W m, band average
 
  private:
-  static constexpr int kMaxClipDepth = 4;  // splits of a section cut between its rays by the box (1/16 of an edge)
+  static constexpr int kMaxClipDepth = 4;
+  static constexpr int kFanTallySubdivision = 64;  // 4096 beamlets per fan (rare: coarse light images)  // splits of a section cut between its rays by the box (1/16 of an edge)
   struct Beamlet {
     Vec3 bary;
     BoxClip clip;

@@ -1,23 +1,23 @@
-// Wide fans in the section rasterizer (bake/section_raster.cpp, rasterize): a section whose rays
-// spread far apart in direction (a coarse light-image triangle whose corners left a faceted mesh
-// through differently turned faces) holds its beamlets, the barycentric combinations of its rays'
-// starts and ends (paper section 3, Fig. 5), by the track-length identity: the voxels' integral,
-// sum(E) h^3, equals the beamlets' power times their length inside the voxels' box.
+// Wide fans in the section rasterizer (bake/section_raster.cpp, depositFanBeamlets): a section
+// whose rays spread more than 30 degrees from their mean direction (a coarse light-image triangle
+// whose corners left a faceted mesh through differently turned faces, a box through opposite
+// faces) holds its beamlets, the barycentric combinations of its rays' starts and ends (paper
+// section 3, Fig. 5), by the track-length identity: the voxels' integral, sum(E) h^3, equals the
+// beamlets' power times their length inside the voxels' box.
 //
 // Over 200 seeded random fans (rays from a cluster a tenth of the box across, inside the box or up
-// to a box beyond its faces, aimed at a point inside; spreads of 35 to 170 degrees; lengths 1 to 3
-// boxes; throughputs 0.2 to 1 per ray), the integral is compared with an independent quadrature of
-// the beamlets (an 80 x 80 barycentric grid, each beamlet clipped to the box by slabs here, not by
-// the baker's tally) and with the baker's track-length tally (bake/track_length_sink.cpp), the bound
-// the stress suite's P4 checks at 1.5x. Measured over the 149 fans that cross the box: 132 within
-// 10% of the quadrature, 111 within 5%, all in 0.80-1.37 (the slicer interpolates beamlets on each
-// slice plane, not between the rays' ends: the two part with a sub-section's remaining spread, up
-// to 20 degrees, and near the point of a fan whose opposite rays cancel, where no split narrows
-// the beamlets' directions); the tally 0.84-1.19; P4 held for all. Checked: every fan within
-// [0.55, 1.45], at least 85% within 10%, the tally at least 0.8x, P4 on each. With the split
-// disabled (kSplitCosToMean = kMinCosToMean: fans wider than 87 degrees went wholly along their
-// centroid beamlet, narrower ones were sliced whole) 39 fans were beyond 25%, the worst at 3.2x,
-// and 23 failed P4.
+// to a box beyond its faces, aimed at a point inside; spreads of 35 to 170 degrees between rays,
+// so some are narrower than 30 degrees from their mean and sliced whole; lengths 1 to 3 boxes;
+// throughputs 0.2 to 1 per ray), the integral is compared with an independent quadrature of the
+// beamlets (an 80 x 80 barycentric grid, each beamlet clipped to the box by slabs here) and with
+// the baker's track-length tally (bake/track_length_sink.cpp), the bound the stress suite's P4
+// checks at 1.5x. Measured over the 149 fans that cross the box: 139 within 10% of the quadrature,
+// all in 0.80-1.37 (the worst are sliced whole: the slicer interpolates beamlets on each slice
+// plane, not between the rays' ends, which parts from them with the spread); the tally within
+// 0.93-1.07; P4 held for all. Checked: every fan within [0.55, 1.45], at least 90% within 10%, the
+// tally within 10%, P4 on each. Before (fans wider than 87 degrees wholly along their centroid
+// beamlet, narrower ones sliced whole, the tally from corner means) 39 fans were beyond 25%, the
+// worst at 3.2x, and 23 failed P4.
 #include "bake/section.h"
 #include "bake/section_raster.h"
 #include "bake/track_length_sink.h"
@@ -132,7 +132,7 @@ TEST(SectionRaster, WideFansHoldTheirBeamletsTrackLengthOnSeededRandomFans) {
     }
     if (quadrature < 0.99 * whole) ++partial;
     EXPECT_NEAR(voxels / quadrature, 1.0, 0.45) << "voxels " << voxels << " W m, beamlets " << quadrature << " W m";
-    EXPECT_GE(tally.powerTimesLength(), 0.8 * quadrature) << "tally " << tally.powerTimesLength() << " W m";
+    EXPECT_NEAR(tally.powerTimesLength() / quadrature, 1.0, 0.1) << "tally " << tally.powerTimesLength() << " W m";
     EXPECT_LE(voxels, 1.5 * tally.powerTimesLength()) << "tally " << tally.powerTimesLength() << " W m (the stress suite's P4)";
     if (std::abs(voxels / quadrature - 1.0) < 0.1) ++within10;
     ++crossing;
@@ -140,7 +140,7 @@ TEST(SectionRaster, WideFansHoldTheirBeamletsTrackLengthOnSeededRandomFans) {
     worstTally = std::max(worstTally, std::max(tally.powerTimesLength() / quadrature, quadrature / tally.powerTimesLength()));
   }
   EXPECT_GE(partial, 100) << "too few fans cross the box's faces";
-  EXPECT_GE(within10, 0.85 * crossing) << within10 << " of " << crossing << " fans within 10% of their beamlets";
+  EXPECT_GE(within10, 0.9 * crossing) << within10 << " of " << crossing << " fans within 10% of their beamlets";
   std::printf("wide fans: %d of %d within 10%% of their beamlets; worst voxels/beamlets %.4f, tally/beamlets %.4f; %d partly inside\n",
               within10, crossing, worst, worstTally, partial);
 }
