@@ -1110,14 +1110,18 @@ class CausticBake:
         except Exception as error:
             self._remove_folder()
             raise CausticVDBError("the glTF export failed: %s" % error)
-        self.vdb, self.lightmaps, arguments = _bake_outputs(self.scene, settings)
-        os.makedirs(os.path.dirname(self.vdb), exist_ok=True)
-        command = [program, self.gltf, "-o", self.vdb, "--progress-format", "json"] + arguments
-        if settings is not None:
-            command += ["--quality", settings.quality.lower()]
-            command += shlex.split(settings.extra_args)
-        command += list(extra_args)
-        self.process = BakeProcess(command)
+        try:
+            self.vdb, self.lightmaps, arguments = _bake_outputs(self.scene, settings)
+            os.makedirs(os.path.dirname(self.vdb), exist_ok=True)
+            command = [program, self.gltf, "-o", self.vdb, "--progress-format", "json"] + arguments
+            if settings is not None:
+                command += ["--quality", settings.quality.lower()]
+                command += shlex.split(settings.extra_args)
+            command += list(extra_args)
+            self.process = BakeProcess(command)
+        except (OSError, ValueError) as error:  # the output folder, the arguments' quotes, the program
+            self._remove_folder()
+            raise CausticVDBError("cannot start caustic-bake: %s" % error)
 
     def _remove_folder(self):
         import shutil
