@@ -1137,12 +1137,19 @@ class CausticBake:
         if status != 0:
             self._remove_folder()
             raise CausticVDBError("caustic-bake failed (exit status %d): %s" % (status, self.process.error()))
-        remove_bake_button_import(self.scene)
-        result = import_caustics(self.vdb, receivers=None, lightmaps=self.lightmaps, auto_lightmaps=False,
-                                 context=self.context, name="Caustics")
+        # The new import first, then the old one removed: a failed import leaves the old in place.
+        previous = [o.name for o in self.scene.objects if o.get(BAKE_TAG)]
+        try:
+            result = import_caustics(self.vdb, receivers=None, lightmaps=self.lightmaps, auto_lightmaps=False,
+                                     context=self.context, name="Caustics")
+        except CausticVDBError:
+            self._remove_folder()
+            raise
+        remove_bake_button_import(self.scene, previous)
         for obj in (result.volume, result.gn_mesh):
             if obj is not None:
                 obj[BAKE_TAG] = True
+        result.volume.name = result.volume.data.name = "Caustics"
         metadata = read_file_metadata(self.vdb)
         store = self.scene
         store["caustic_bake_vdb"] = self.vdb
@@ -1154,9 +1161,10 @@ class CausticBake:
         return result
 
 
-def remove_bake_button_import(scene):
-    """Remove what an earlier bake-button bake imported (its volume object and data)."""
-    for obj in [o for o in scene.objects if o.get(BAKE_TAG)]:
+def remove_bake_button_import(scene, names=None):
+    """Remove what an earlier bake-button bake imported (its volume object and data); `names`:
+    only those objects."""
+    for obj in [o for o in scene.objects if o.get(BAKE_TAG) and (names is None or o.name in names)]:
         data = obj.data
         bpy.data.objects.remove(obj, do_unlink=True)
         if data is not None and data.users == 0 and isinstance(data, bpy.types.Volume):
