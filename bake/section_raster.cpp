@@ -54,9 +54,10 @@
 namespace caustic::bake {
 namespace {
 
-// Rays within this cosine of the mean direction only (about 87 degrees; a fan in a heterogeneous
-// region: within 30 degrees elsewhere, depositFanBeamlets below); wider beams have no meaningful
-// slicing.
+// Rays within this cosine of the mean direction only (about 87 degrees); wider beams have no
+// meaningful slicing and go to the fallback (counted as degenerate). Only sections in
+// heterogeneous regions get here wider than 30 degrees: other fans are deposited as their
+// beamlets (depositFanBeamlets, below).
 constexpr double kMinCosToMean = 0.05;
 // Every ray must advance along the slicing axis by at least this fraction of its length.
 constexpr double kMinAxisCosine = 0.02;
@@ -290,7 +291,7 @@ enum class Slicing { Sliced, Degenerate, Fallback };
 // coordinates (x = world / h + 1/2: pixel i is voxel i's footprint). Non-finite rays are
 // degenerate; rays too far from n or from the axis cannot be sliced (Fallback).
 Slicing sliceFrame(const SectionGeometry& sec, const IndexSpace& index, SectionSlicing& s, std::array<Vec3, 3>& edge,
-                   std::array<Vec3, 3>& dir, double minCosToMean) {
+                   std::array<Vec3, 3>& dir) {
   Vec3 meanDir(0.0);
   for (int i = 0; i < 3; ++i) {
     edge[i] = sec.end[i] - sec.start[i];
@@ -307,7 +308,7 @@ Slicing sliceFrame(const SectionGeometry& sec, const IndexSpace& index, SectionS
   f.vAxis = (f.axis + 2) % 3;
   f.sign = s.n[f.axis] >= 0.0 ? 1.0 : -1.0;
   for (int i = 0; i < 3; ++i)
-    if (dir[i].dot(s.n) < minCosToMean || f.sign * dir[i][f.axis] < kMinAxisCosine) return Slicing::Fallback;
+    if (dir[i].dot(s.n) < kMinCosToMean || f.sign * dir[i][f.axis] < kMinAxisCosine) return Slicing::Fallback;
   Vec3 u(0.0);  // d(beamlet)/dw of the centroid beamlet, world units per unit w (u[axis] = sign)
   for (int i = 0; i < 3; ++i) {
     const double ea = edge[i][f.axis];
@@ -360,11 +361,11 @@ std::array<double, 3> perpendicularArea(const SectionGeometry& sec, const std::a
 
 // The whole slicing set-up of a section (sliceFrame, the caps, the breakpoints, the
 // perpendicular area and the w range clipped to the grid).
-Slicing setUpSlicing(const SectionGeometry& sec, const RasterGrid& grid, SectionSlicing& s, double minCosToMean) {
+Slicing setUpSlicing(const SectionGeometry& sec, const RasterGrid& grid, SectionSlicing& s) {
   const IndexSpace index = grid.indexSpace();
   const double h = index.voxelSize();
   std::array<Vec3, 3> edge, dir;
-  const Slicing frame = sliceFrame(sec, index, s, edge, dir, minCosToMean);
+  const Slicing frame = sliceFrame(sec, index, s, edge, dir);
   if (frame != Slicing::Sliced) return frame;
   SliceFrame& f = s.f;
   for (int i = 0; i < 3; ++i) {
@@ -442,27 +443,18 @@ template <bool kAttenuating>
 class SectionRasterizer {
  public:
   SectionRasterizer(const SectionGeometry& sec, const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out,
-                    RasterCounters& counters, double minCosToMean)
-      : sec_(sec), iOmega_(iOmega), grid_(grid), out_(out), counters_(counters), h_(grid.voxelSize), att_(sec, kAttenuating),
-        minCosToMean_(minCosToMean) {}
+                    RasterCounters& counters)
+      : sec_(sec), iOmega_(iOmega), grid_(grid), out_(out), counters_(counters), h_(grid.voxelSize), att_(sec, kAttenuating) {}
 
   // The section must touch the storable voxels (missesStorableVoxels, tested before the set-up).
-  // False when its rays are too far apart in direction to slice (Slicing::Fallback): nothing was
-  // deposited.
-  bool run() {
-    runSliced();
-    return !wide_;
-  }
-
- private:
-  void runSliced() {
-    const Slicing slicing = setUpSlicing(sec_, grid_, s_, minCosToMean_);
+  void run() {
+    const Slicing slicing = setUpSlicing(sec_, grid_, s_);
     if (slicing == Slicing::Degenerate) {
       ++counters_.degenerateSections;
       return;
     }
     if (slicing == Slicing::Fallback) {
-      wide_ = true;
+      depositFallback(sec_, iOmega_, grid_, out_, counters_);
       return;
     }
     if (!(s_.wLo < s_.wHi)) return;
@@ -491,6 +483,7 @@ class SectionRasterizer {
     }
   }
 
+ private:
   // Layer k's w range and pixel footprint: the ray triangles at both ends bound the slices between
   // (each vertex moves linearly), clipped to the storable voxels. False when nothing can be stored.
   bool footprint(int k, LayerFootprint& L) const {
@@ -755,8 +748,6 @@ class SectionRasterizer {
   LayerBuffers& buf_ = tlsBuffers;
   Polygon2 poly_, scratch_;
   std::optional<openvdb::MaskGrid::ConstAccessor> voxelBand_;  // grid.voxelBand's, made at the first deposit
-  const double minCosToMean_;
-  bool wide_ = false;  // Slicing::Fallback
 };
 
 // The beamlet of a section at barycentrics (b0, b1, b2): the barycentric combination of its rays'
@@ -802,7 +793,9 @@ bool sectionIsFan(const SectionGeometry& sec) {
   Vec3 mean(0.0);
   std::array<Vec3, 3> dir;
   for (int i = 0; i < 3; ++i) {
-    dir[i] = normalized(sec.end[i] - sec.start[i]);
+    const Vec3 edge = sec.end[i] - sec.start[i];
+    if (!isFinite(edge) || !isFinite(sec.start[i])) return false;  // degenerate: the slicer counts it
+    dir[i] = normalized(edge);
     mean += dir[i];
   }
   mean = normalized(mean);
@@ -815,18 +808,13 @@ namespace {
 
 void depositFanBeamlets(const SectionGeometry& sec, const Rgb& iOmega, const RasterGrid& grid, GridAccumulator& out,
                         RasterCounters& counters) {
-  const int n = kFanSubdivision;
-  const double share = 1.0 / (double(n) * n);
-  for (int a = 0; a < n; ++a)
-    for (int b = 0; a + b < n; ++b)
-      for (int up = 0; up < 2 && (up == 0 || a + b + 1 < n); ++up) {
-        const double third = up ? 2.0 / 3.0 : 1.0 / 3.0;
-        const double b0 = (a + third) / n, b1 = (b + third) / n;
-        const Beamlet m = beamletAt(sec, b0, b1, 1.0 - b0 - b1);
-        const Rgb power = iOmega * m.throughput * share;
-        if (isFinite(m.start) && isFinite(m.end) && isFinite(power) && power != Rgb(0.0))
-          depositTrackLength(m.start, m.end, power, grid, out, counters, sec.extinction, nullptr);
-      }
+  const double share = 1.0 / (double(kFanSubdivision) * kFanSubdivision);
+  forEachSubdivisionCentroid(kFanSubdivision, [&](double b0, double b1, double b2) {
+    const Beamlet m = beamletAt(sec, b0, b1, b2);
+    const Rgb power = iOmega * m.throughput * share;
+    if (isFinite(m.start) && isFinite(m.end) && isFinite(power) && power != Rgb(0.0))
+      depositTrackLength(m.start, m.end, power, grid, out, counters, sec.extinction, nullptr);
+  });
 }
 
 }  // namespace
@@ -834,14 +822,9 @@ void depositFanBeamlets(const SectionGeometry& sec, const Rgb& iOmega, const Ras
 void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolidAngle,
                       const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {
   if (missesStorableVoxels(sec, grid)) return;  // before any set-up, the attenuation's included
-  const double minCos = sec.depth ? kMinCosToMean : kFanCosToMean;
-  const bool sliced =
-      sec.extinction != Rgb(0.0)
-          ? SectionRasterizer<true>(sec, intensityTimesSolidAngle, grid, out, counters, minCos).run()
-          : SectionRasterizer<false>(sec, intensityTimesSolidAngle, grid, out, counters, minCos).run();
-  if (sliced) return;
-  if (sec.depth) depositFallback(sec, intensityTimesSolidAngle, grid, out, counters);
-  else depositFanBeamlets(sec, intensityTimesSolidAngle, grid, out, counters);
+  if (sectionIsFan(sec)) depositFanBeamlets(sec, intensityTimesSolidAngle, grid, out, counters);
+  else if (sec.extinction != Rgb(0.0)) SectionRasterizer<true>(sec, intensityTimesSolidAngle, grid, out, counters).run();
+  else SectionRasterizer<false>(sec, intensityTimesSolidAngle, grid, out, counters).run();
 }
 
 }  // namespace caustic::bake

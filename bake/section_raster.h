@@ -74,6 +74,19 @@ struct RasterCounters {
 // finer (track_length_sink.cpp).
 bool sectionIsFan(const SectionGeometry& section);
 
+// Calls f(b0, b1, b2) at the centroids of the n^2 triangles of the regular n x n subdivision of the
+// barycentric triangle (each carries 1/n^2 of its area): the fans' beamlets, deposited and tallied.
+template <class F>
+void forEachSubdivisionCentroid(int n, F&& f) {
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; a + b < n; ++b)
+      for (int up = 0; up < 2 && (up == 0 || a + b + 1 < n); ++up) {
+        const double third = up ? 2.0 / 3.0 : 1.0 / 3.0;
+        const double b0 = (a + third) / n, b1 = (b + third) / n;
+        f(b0, b1, 1.0 - b0 - b1);
+      }
+}
+
 // Deposits the box average of E and of E*d (d the section's mean direction) into every voxel
 // the section meets.
 // `intensityTimesSolidAngle` is I * dOmega per RGB band (W).

@@ -106,13 +106,9 @@ void TrackLengthSink::add(const Section& s) {
     // grazing-9900000196).
     const int n = kFanTallySubdivision;
     double sum = 0.0;
-    for (int a = 0; a < n; ++a)
-      for (int b = 0; a + b < n; ++b)
-        for (int up = 0; up < 2 && (up == 0 || a + b + 1 < n); ++up) {
-          const double third = up ? 2.0 / 3.0 : 1.0 / 3.0;
-          const double b0 = (a + third) / n, b1 = (b + third) / n;
-          sum += beamlet(g, s.iOmega, Vec3(b0, b1, 1.0 - b0 - b1), box).powerLength;
-        }
+    forEachSubdivisionCentroid(n, [&](double b0, double b1, double b2) {
+      sum += beamlet(g, s.iOmega, Vec3(b0, b1, b2), box).powerLength;
+    });
     // beamlet() gives a third of the section's power at those barycentrics: times 3 / n^2 each.
     sum_ += sum * 3.0 / (double(n) * n);
     return;
