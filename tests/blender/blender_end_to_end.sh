@@ -19,6 +19,10 @@
 #     beams' own focus, sharper than the voxels' box average);
 #   * Cycles' point light on the floor matches I cos(theta) / r^2 * albedo / pi with the I that
 #     caustic-bake reads from the glTF (cd / 683), to 1 %: the add-on's emission needs no factor;
+#   * a frame sequence: the sphere animated in Blender (frames 1-3), exported with its animation,
+#     baked with --frames 1-3 and a lightmap per frame, imported as a volume and lightmap
+#     sequence; rendered at frames 1 and 3, each frame's caustic is where that frame's grid puts
+#     it (2 pixels), and the grids' caustic moved as the sphere did seen from the light (15 %);
 #   * on a synthetic grid: full-float precision, Cycles shows the moved volume where OpenVDB has
 #     the voxels (0.05 h), and not moved it is off by +h/2; Geometry Nodes' Volume to Mesh (on the
 #     volume, and the add-on's helper) lands where OpenVDB's own mesher does (0.01 h).
@@ -137,6 +141,32 @@ count_stage "$rc" "install stage"
 # The bake button (export, caustic-bake with JSON progress, import in place; cancel; stale).
 rc=0; run_blender --python "$E2E" -- button "$tmp" || rc=$?
 count_stage "$rc" "button stage"
+
+# A frame sequence (issue 29 item 6): the sphere animated in Blender, exported with its animation,
+# baked with --frames and a lightmap per frame, imported (from its middle frame) as a volume and
+# lightmap sequence, rendered at frames 1 and 3.
+rc=0; run_blender --python "$E2E" -- sequence_scene "$tmp" || rc=$?
+count_stage "$rc" "sequence scene stage"
+if [ -f "$tmp/anim.gltf" ] && [ -f "$tmp/anim.blend" ]; then
+  rc=0
+  "$CAUSTIC_BAKE" "$tmp/anim.gltf" --frames 1-3 --fps 24 -o "$tmp/anim.####.vdb" --voxel-size 0.03 -q \
+    --lightmap Floor/0 --lightmap-resolution 256 >"$logs/last" 2>&1 || rc=$?
+  if [ "$rc" -ne 0 ] || [ ! -s "$tmp/anim.0003.vdb" ] || [ ! -s "$tmp/anim.lightmap.Floor_0.0003.exr" ]; then
+    fail "bake anim.gltf --frames 1-3 with --lightmap Floor/0" "exit status $rc, or no anim.0003.vdb / anim.lightmap.Floor_0.0003.exr"
+  else
+    pass "bake anim.gltf --frames 1-3 with --lightmap Floor/0 (anim.0001-0003.vdb and their lightmaps)"
+    rc=0
+    run_blender "$tmp/anim.blend" --python "$ADDON" -- --vdb "$tmp/anim.0002.vdb" --save "$tmp/imp_seq.blend" || rc=$?
+    if [ "$rc" -ne 0 ] || ! grep -q 'sequence of frames 1-3' "$logs/last" \
+        || ! grep -q 'receiver Floor: lightmap sequence anim.lightmap.Floor_0.0002.exr, frames 1-3' "$logs/last"; then
+      fail "import the sequence with the add-on (from its middle frame)" "exit status $rc; $(grep caustic_vdb "$logs/last" | head -n 3)"
+    else
+      pass "import the sequence with the add-on: $(grep 'sequence of frames\|receiver Floor' "$logs/last" | sed 's/^caustic_vdb: //' | tr '\n' ';')"
+      rc=0; run_blender --python "$E2E" -- sequence "$tmp" "$tmp/anim.####.vdb" || rc=$?
+      count_stage "$rc" "sequence stage"
+    fi
+  fi
+fi
 
 # 4. Renders and checks.
 rc=0; run_blender --python "$E2E" -- check "$tmp" "${checks[@]}" || rc=$?

@@ -13,6 +13,11 @@
 #                       enable it, run File > Import > Caustics VDB on VDB, disable it
 #   button OUT          (opens OUT/scene.blend) the add-on's bake button: cancel, progress, import,
 #                       bake again in place, stale after a change; a Z-up export's bake flagged
+#   sequence_scene OUT  (opens OUT/scene.blend) the sphere animated (frames 1-3), exported with its
+#                       animation as OUT/anim.gltf, saved as OUT/anim.blend
+#   sequence OUT OUT/anim.####.vdb
+#                       render OUT/imp_seq.blend (the bake's sequence imported) at frames 1 and 3
+#                       and compare with each frame's grid; the caustic moved with the sphere
 #   picture IMPORTED.blend OUT.png
 #                       the picture of docs/blender.md (320x240, 256 samples)
 #   check OUT CASE=IMPORTED.blend:BAKE.vdb ...
@@ -323,12 +328,15 @@ def predicted_caustic(vdb_path):
     return L.reshape(HEIGHT, SUPERSAMPLE, WIDTH, SUPERSAMPLE).mean(axis=(1, 3))
 
 
-def render_caustic(scene_path, out_path):
+def render_caustic(scene_path, out_path, frame=None):
     """The imported scene's floor from above: only the caustic emission (no lights, no bounces;
-    the sphere hidden so that the camera sees the floor under it)."""
+    the sphere hidden so that the camera sees the floor under it); at the scene's frame, or at
+    `frame`."""
     import bpy
     bpy.ops.wm.open_mainfile(filepath=scene_path)
     scene = bpy.context.scene
+    if frame is not None:
+        scene.frame_set(frame)
     setup_render(scene, WIDTH, HEIGHT, samples=16, bounces=0)
     for obj in scene.objects:
         if obj.type in ('LIGHT', 'VOLUME') or obj.name == "Sphere":
@@ -502,6 +510,86 @@ def stage_check(out, cases):
     check_volume(cv, out)
 
 
+# ---------------------------------------------------------------------------------------------
+# sequence (issue 29 item 6): an animated glTF from Blender, baked with --frames, imported as a
+# volume and lightmap sequence, rendered at two frames
+
+SEQUENCE_FRAMES = (1, 3)             # keyframes of the sphere (linear between); baked 1-3
+SEQUENCE_MOVE = (0.12, -0.08, 0.0)   # the sphere's move between them (Blender, metres, Z up)
+TOLERANCE_SHIFT = 0.15               # grids' caustic shift / the sphere's shift seen from the light
+
+
+def stage_sequence_scene(out):
+    """OUT/scene.blend with the sphere moving (off both floor axes) from frame 1 to 3, exported
+    with its animation as OUT/anim.gltf and saved as OUT/anim.blend."""
+    import bpy
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(out, "scene.blend"))
+    scene = bpy.context.scene
+    scene.render.fps, scene.render.fps_base = 24, 1.0
+    scene.frame_start, scene.frame_end = SEQUENCE_FRAMES
+    sphere = bpy.data.objects["Sphere"]
+    first, last = SEQUENCE_FRAMES
+    sphere.location = SPHERE_CENTRE
+    sphere.keyframe_insert("location", frame=first)
+    sphere.location = tuple(c + d for c, d in zip(SPHERE_CENTRE, SEQUENCE_MOVE))
+    sphere.keyframe_insert("location", frame=last)
+    for curve in sphere.animation_data.action.fcurves:
+        for key in curve.keyframe_points:
+            key.interpolation = 'LINEAR'
+    scene.frame_set(first)
+    path = os.path.join(out, "anim.gltf")
+    bpy.ops.export_scene.gltf(filepath=path, export_format='GLTF_SEPARATE', export_lights=True,
+                              export_yup=True, export_apply=True, export_cameras=False,
+                              export_animations=True)
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.join(out, "anim.blend"))
+    doc = json.load(open(path))
+    channels = [c["target"].get("path") for a in doc.get("animations", []) for c in a.get("channels", [])]
+    report("translation" in channels, "glTF export: the sphere's animation (translation channel)",
+           "channels %s" % channels)
+
+
+def stage_sequence(out, vdb_pattern):
+    """Renders OUT/imp_seq.blend (the anim.blend with the bake's sequence imported) at the first
+    and last keyframe: each frame's caustic where that frame's grid puts it (the volume and
+    lightmap sequences show file f at scene frame f), and the caustic moved with the sphere: the
+    grids' shift is the sphere's (Blender's own positions at those frames) seen from the light."""
+    import bpy
+    shifts = {}
+    for frame in SEQUENCE_FRAMES:
+        vdb_path = vdb_pattern.replace("####", "%04d" % frame)
+        name = "sequence frame %d" % frame
+        predicted = predicted_caustic(vdb_path)
+        rendered = render_caustic(os.path.join(out, "imp_seq.blend"), os.path.join(out, "seq_%d.exr" % frame), frame)
+        import pyopenvdb as vdb
+        check_caustic(name, rendered, predicted,
+                      float(vdb.readMetadata(vdb_path)["caustic_voxel_size"]) / PIXEL)
+        volumes = [o for o in bpy.context.scene.objects if o.type == 'VOLUME']
+        evaluated = volumes[0].evaluated_get(bpy.context.evaluated_depsgraph_get()).data if volumes else None
+        loaded = bpy.path.abspath(evaluated.grids.frame_filepath) if evaluated is not None else ""
+        report(len(volumes) == 1 and os.path.abspath(loaded) == os.path.abspath(vdb_path),
+               "%s: the volume sequence shows that frame's file" % name,
+               "%d volume object(s); at frame %d it loads %s" % (len(volumes), frame, loaded or "nothing"))
+        centre = np.array(bpy.data.objects["Sphere"].matrix_world.translation)
+        shifts[frame] = (centroid_px(rendered), centroid_px(predicted), centre)
+    (r1, p1, c1), (r2, p2, c2) = shifts[SEQUENCE_FRAMES[0]], shifts[SEQUENCE_FRAMES[1]]
+    # The sphere's centre seen from the point light, on the floor (z = 0), in pixels.
+    light = np.array(LIGHT_POSITION)
+    def on_floor(c):
+        return (light + (c - light) * light[2] / (light[2] - c[2]))[:2] / PIXEL
+    expected = on_floor(c2) - on_floor(c1)
+    grid_shift, rendered_shift = p2 - p1, r2 - r1
+    ratio = float(np.dot(grid_shift, expected) / np.dot(expected, expected))
+    report(np.linalg.norm(c2 - c1) > 0.1 and abs(ratio - 1.0) <= TOLERANCE_SHIFT
+           and np.linalg.norm(grid_shift - ratio * expected) <= TOLERANCE_SHIFT * np.linalg.norm(expected),
+           "sequence: the baked caustic moved with the sphere (bake frame f is Blender's frame f)",
+           "grids' centroid moved (%.2f, %.2f) px; the sphere seen from the light (%.2f, %.2f) px; ratio %.3f "
+           "(tolerance 1 +- %.2f)" % (grid_shift[0], grid_shift[1], expected[0], expected[1], ratio, TOLERANCE_SHIFT))
+    d = float(np.linalg.norm(rendered_shift - grid_shift))
+    report(d <= TOLERANCE_PX, "sequence: the rendered caustic moved as the grids' did",
+           "rendered (%.2f, %.2f) px, grids (%.2f, %.2f) px, %.2f px apart (tolerance %.1f)"
+           % (rendered_shift[0], rendered_shift[1], grid_shift[0], grid_shift[1], d, TOLERANCE_PX))
+
+
 def stage_install(vdb_path):
     """Preferences > Add-ons > Install (into the BLENDER_USER_SCRIPTS the caller set), enable, the
     File > Import entry, the operator on the open scene, disable."""
@@ -656,6 +744,10 @@ def main(argv):
         stage_install(argv[1])
     elif stage == "button":
         stage_button(argv[1])
+    elif stage == "sequence_scene":
+        stage_sequence_scene(argv[1])
+    elif stage == "sequence":
+        stage_sequence(argv[1], argv[2])
     elif stage == "picture":
         stage_picture(argv[1], argv[2])
     elif stage == "check":

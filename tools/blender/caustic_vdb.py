@@ -29,7 +29,9 @@
 #   material as emission of radiance L = albedo * E / pi: E from a lightmap EXR written by
 #   caustic-bake --lightmap (on the mesh's first UV map), or sampled per vertex from the flux grid
 #   (E = max(0, -F.n), pyopenvdb) into a colour attribute. Cycles' own caustics (the filter
-#   options) are turned off so that the caustic is not counted twice.
+#   options) are turned off so that the caustic is not counted twice;
+# * a frame of caustic-bake --frames (OUT.0012.vdb) brings its run of frames: a volume sequence
+#   and lightmap image sequences, scene frame f showing file f (docs/blender.md, "Frame sequences").
 #
 # Units: caustic-bake reads a glTF point light of I_cd candela as I_cd / 683 W/sr; Blender's glTF
 # exporter writes a point light of P W as P / (4 pi) * 683 cd, so the baker's light is P / (4 pi)
@@ -204,6 +206,71 @@ def sanitize_receiver_name(name):
 def default_lightmap_path(vdb_path, receiver_name):
     stem, _ = os.path.splitext(vdb_path)
     return "%s.lightmap.%s.exr" % (stem, sanitize_receiver_name(receiver_name))
+
+
+# --------------------------------------------------------------------------------------------
+# Frame sequences (caustic-bake --frames A-B -o OUT.####.vdb, issue 29 item 6): OUT.0001.vdb,
+# OUT.0002.vdb, ... and the lightmaps OUT.lightmap.NAME.0001.exr, ... (the frame number goes last,
+# where Blender looks for it: it takes the last run of digits in a file name as the frame).
+
+_FRAME_IN_STEM = re.compile(r"^(.*?)(\d+)$")
+
+
+def split_frame_number(path):
+    """(folder, stem before the number, number, digits, extension) of a numbered file
+    (".../OUT.0012.vdb" -> (".../", "OUT.", 12, 4, ".vdb")), or None when its stem does not end in
+    digits (Blender's rule: the last run of digits, just before the extension)."""
+    folder, name = os.path.split(path)
+    stem, ext = os.path.splitext(name)
+    m = _FRAME_IN_STEM.match(stem)
+    if not m:
+        return None
+    return folder, m.group(1), int(m.group(2)), len(m.group(2)), ext
+
+
+def frame_path(path, frame):
+    """The file of another frame of path's sequence (the number replaced, zero-padded as in path)."""
+    folder, before, _, digits, ext = split_frame_number(path)
+    return os.path.join(folder, "%s%0*d%s" % (before, digits, frame, ext))
+
+
+def sequence_frames(path, metadata=None):
+    """(first, last) of the run of consecutive frames on disk that holds path's frame, or None
+    when path is not numbered or stands alone; with a .vdb's metadata, also None unless the file
+    says it is that frame (caustic_frame, written by caustic-bake --frames), so that bake_1.vdb
+    beside bake_2.vdb is not taken for a sequence."""
+    parts = split_frame_number(path)
+    if parts is None:
+        return None
+    if metadata is not None and str(metadata.get("caustic_frame", "")) != str(parts[2]):
+        return None
+    frame = parts[2]
+    first = last = frame
+    while first > 0 and os.path.isfile(frame_path(path, first - 1)):
+        first -= 1
+    while os.path.isfile(frame_path(path, last + 1)):
+        last += 1
+    return (first, last) if last > first else None
+
+
+def sequence_lightmap_path(vdb_path, receiver_name, frame=None):
+    """caustic-bake's default lightmap of a sequence frame: OUT.0012.vdb ->
+    OUT.lightmap.NAME.0012.exr (bake/bake_command_line.cpp, defaultLightmapPath: the stem loses
+    its number and the separator before it, the number goes last)."""
+    folder, before, number, digits, _ = split_frame_number(vdb_path)
+    stem = before[:-1] if before[-1:] in (".", "_", "-") else before
+    prefix = stem + "." if stem else ""
+    return os.path.join(folder, "%slightmap.%s.%0*d.exr" % (
+        prefix, sanitize_receiver_name(receiver_name), digits, number if frame is None else frame))
+
+
+def _set_sequence(owner, first, last):
+    """Blender's frame mapping for a volume (Volume) or an image texture (ImageUser): file number
+    = scene frame - frame_start + 1 + frame_offset, the scene frames outside [first, last]
+    holding the nearest baked frame (volumes: sequence_mode EXTEND; image users clamp)."""
+    owner.frame_start = first
+    owner.frame_duration = last - first + 1
+    owner.frame_offset = first - 1
 
 
 def read_exr_header(path):
@@ -471,7 +538,7 @@ def _attribute_irradiance(nt):
     return node.outputs["Color"]
 
 
-def _lightmap_irradiance(image, uv_map):
+def _lightmap_irradiance(image, uv_map, frames=None):
     def make(nt):
         uv = nt.nodes.new("ShaderNodeUVMap")
         uv.name = uv.label = NODE_PREFIX + " UV"
@@ -481,6 +548,10 @@ def _lightmap_irradiance(image, uv_map):
         tex.image = image
         tex.interpolation = 'Linear'
         tex.extension = 'EXTEND'
+        if frames is not None:  # an image sequence: one lightmap per frame
+            _set_sequence(tex.image_user, *frames)
+            tex.image_user.use_cyclic = False
+            tex.image_user.use_auto_refresh = True
         nt.links.new(uv.outputs["UV"], tex.inputs["Vector"])
         uv.location = (tex.location.x - 200, tex.location.y)
         return tex.outputs["Color"]
@@ -496,9 +567,10 @@ def apply_vertex_caustic(obj, vdb_path, scale=1.0, subdivide=0.0, voxel_size=Non
     return "per-vertex: %d vertices, peak E %.6g W/m^2" % (count, peak), warning
 
 
-def apply_lightmap(obj, exr_path, slot_index=None, scale=1.0, shape_name=None):
+def apply_lightmap(obj, exr_path, slot_index=None, scale=1.0, shape_name=None, frames=None):
     """The lightmap's E on the object's first UV map, as emission on the slot's material (all
-    slots where slot_index is None). Returns (what was done, warning or None)."""
+    slots where slot_index is None); frames=(first, last): exr_path is one file of an image
+    sequence holding those frames. Returns (what was done, warning or None)."""
     if not os.path.isfile(exr_path):
         raise CausticVDBError("%s: no such lightmap" % exr_path)
     header = read_exr_header(exr_path)
@@ -513,13 +585,21 @@ def apply_lightmap(obj, exr_path, slot_index=None, scale=1.0, shape_name=None):
         raise CausticVDBError("%s: a lightmap needs a UV map, and the mesh has none" % obj.name)
     image = bpy.data.images.load(os.path.abspath(exr_path), check_existing=True)
     image.colorspace_settings.name = 'Non-Color'
+    if frames is not None:
+        image.source = 'SEQUENCE'
     uv_map = obj.data.uv_layers[0].name  # TEXCOORD_0
     slots = [slot_index] if slot_index is not None else list(range(max(1, len(obj.material_slots))))
     for i in slots:
         mat = _receiver_material(obj, i, own_copy=True)
-        add_caustic_emission(mat, _lightmap_irradiance(image, uv_map), scale)
+        add_caustic_emission(mat, _lightmap_irradiance(image, uv_map, frames), scale)
     w, h = image.size
-    return "lightmap %s (%dx%d, UV map %s)" % (os.path.basename(exr_path), w, h, uv_map), warning
+    if (w, h) == (0, 0) and "dataWindow" in header:  # a sequence's image loads when first shown
+        w, h = header["dataWindow"][2] - header["dataWindow"][0] + 1, header["dataWindow"][3] - header["dataWindow"][1] + 1
+    what = "lightmap %s (%dx%d, UV map %s)" % (os.path.basename(exr_path), w, h, uv_map)
+    if frames is not None:
+        what = "lightmap sequence %s, frames %d-%d (%dx%d, UV map %s)" % (
+            os.path.basename(exr_path), frames[0], frames[1], w, h, uv_map)
+    return what, warning
 
 
 # --------------------------------------------------------------------------------------------
@@ -612,13 +692,14 @@ class ImportResult:
         self.gn_mesh = None
         self.receivers = []   # (object name, what was applied)
         self.warnings = []
+        self.frames = None    # (first, last) when a frame sequence was imported
 
     def __repr__(self):
         return "ImportResult(volume=%r, voxel_size=%r, receivers=%r, warnings=%r)" % (
             self.volume.name if self.volume else None, self.voxel_size, self.receivers, self.warnings)
 
 
-def _parse_lightmaps(lightmaps, vdb_path):
+def _parse_lightmaps(lightmaps, vdb_path, default=None):
     """{receiver name: exr path} from a dict, or from strings NAME=PATH, NAME (default path beside
     the .vdb) or PATH.exr (the receiver from the file's caustic_receiver)."""
     if not lightmaps:
@@ -635,7 +716,7 @@ def _parse_lightmaps(lightmaps, vdb_path):
             if not name:
                 raise CausticVDBError("%s: no caustic_receiver attribute; give NAME=%s" % (path, path))
         else:
-            name, path = item, default_lightmap_path(vdb_path, item)
+            name, path = item, (default or (lambda shape: default_lightmap_path(vdb_path, shape)))(item)
         result[name] = path
     return result
 
@@ -643,7 +724,7 @@ def _parse_lightmaps(lightmaps, vdb_path):
 def import_caustics(filepath, *, receivers=None, lightmaps=None, auto_lightmaps=True, subdivide=0.0,
                     caustic_scale=1.0, scattering=1.0, align='CYCLES', render_volume=None,
                     gn_mesh=False, gn_threshold=None, disable_cycles_caustics=True, name=None,
-                    context=None):
+                    sequence=True, context=None):
     """Import a caustic-bake .vdb into the current scene and put the caustic on the receivers.
 
     receivers: None for every diffuse mesh of the scene (caustic-bake's receivers), [] for none,
@@ -660,6 +741,10 @@ def import_caustics(filepath, *, receivers=None, lightmaps=None, auto_lightmaps=
     render_volume: whether the volume shows in renders (default: only without receivers).
     gn_mesh: also add the Geometry Nodes iso-surface helper at gn_threshold (W/m^2; default 10 %
       of the peak fluence).
+    sequence: where filepath is one frame of a numbered run of files (caustic-bake --frames A-B
+      -o OUT.####.vdb), import the run as a volume sequence, and the receivers' lightmaps as image
+      sequences, scene frame f showing file f (frames outside the run hold the nearest one);
+      False: that one file only.
     Returns an ImportResult; raises CausticVDBError for bad input."""
     context = context or bpy.context
     scene = context.scene
@@ -670,6 +755,28 @@ def import_caustics(filepath, *, receivers=None, lightmaps=None, auto_lightmaps=
     result = ImportResult()
     metadata = read_file_metadata(filepath)
     names = grid_names(filepath)
+    frames = sequence_frames(filepath, metadata) if sequence else None
+    result.frames = frames
+
+    def lightmap_frames(path):
+        """The frames of a lightmap sequence path belongs to, checked against the volume's."""
+        if frames is None:
+            return None
+        if split_frame_number(path) is None:
+            result.warnings.append("%s: not numbered, so the same lightmap on every frame of the sequence "
+                                   "%d-%d" % (path, frames[0], frames[1]))
+            return None
+        have = sequence_frames(path)
+        if have is None or have[0] > frames[0] or have[1] < frames[1]:
+            missing = [os.path.basename(frame_path(path, f)) for f in range(frames[0], frames[1] + 1)
+                       if not os.path.isfile(frame_path(path, f))]
+            raise CausticVDBError("%s: the volume sequence has frames %d-%d, the lightmap sequence lacks %s%s" % (
+                path, frames[0], frames[1], ", ".join(missing[:3]), " ..." if len(missing) > 3 else ""))
+        return frames
+
+    def default_lightmap(shape):
+        return (sequence_lightmap_path(filepath, shape) if frames is not None
+                else default_lightmap_path(filepath, shape))
 
     # Receivers and lightmaps first: bad names fail before anything is added to the scene.
     if receivers is None:
@@ -682,7 +789,7 @@ def import_caustics(filepath, *, receivers=None, lightmaps=None, auto_lightmaps=
                 raise CausticVDBError("receiver %r: no mesh object of that name, nor one whose mesh is "
                                       "named %r" % (r, split_shape_name(r)[0]))
             targets.append((r, found))
-    maps = _parse_lightmaps(lightmaps, filepath)
+    maps = _parse_lightmaps(lightmaps, filepath, default_lightmap)
     for key, path in maps.items():
         found = find_receiver_objects(key, scene)
         if not found:
@@ -709,16 +816,18 @@ def import_caustics(filepath, *, receivers=None, lightmaps=None, auto_lightmaps=
                     if key in maps and (key == shape or len(slots) == 1):
                         path = maps[key]
                         break
-                if path is None and auto_lightmaps and os.path.isfile(default_lightmap_path(filepath, shape)):
-                    path = default_lightmap_path(filepath, shape)
+                if path is None and auto_lightmaps and os.path.isfile(default_lightmap(shape)):
+                    path = default_lightmap(shape)
                 if path is not None:
-                    per_slot[slots[p]] = path
+                    per_slot[slots[p]] = (path, lightmap_frames(path))
             rest = [s for s in slots if s not in per_slot]
             if rest and pyopenvdb() is None:
                 raise CausticVDBError("%s: per-vertex caustics need pyopenvdb (Debian: apt-get install "
                                       "python3-openvdb); or bake a lightmap (caustic-bake --lightmap)" % o.name)
             plan.append((o, shape_names, slots, per_slot, rest))
 
+    if name is None and frames is not None:  # OUT.0012.vdb: "OUT"
+        name = split_frame_number(filepath)[1].rstrip("._-") or None
     name = name or os.path.splitext(os.path.basename(filepath))[0]
     volume = bpy.data.volumes.new(name)
     volume.filepath = filepath
@@ -726,6 +835,13 @@ def import_caustics(filepath, *, receivers=None, lightmaps=None, auto_lightmaps=
     if not volume.grids.is_loaded:
         raise CausticVDBError("%s: Blender cannot read it: %s" % (filepath, volume.grids.error_message))
     blender_names = [g.name for g in volume.grids]
+    if frames is not None:
+        # After the load: the original data block loads the file of frame 0 of a sequence (its
+        # frame is set by the depsgraph, at the scene's frame, when the scene is evaluated).
+        volume.is_sequence = True
+        _set_sequence(volume, *frames)
+        volume.sequence_mode = 'EXTEND'
+
     names = names or blender_names
     if "fluence" not in blender_names and "fluence_rgb" not in blender_names:
         result.warnings.append("%s: no fluence grid (grids: %s)" % (filepath, ", ".join(blender_names)))
@@ -744,6 +860,8 @@ def import_caustics(filepath, *, receivers=None, lightmaps=None, auto_lightmaps=
         volume.grids.active_index = blender_names.index("fluence")
     obj["caustic_vdb"] = filepath
     obj["caustic_voxel_size"] = h
+    if frames is not None:
+        obj["caustic_frames"] = "%d-%d" % frames
     obj["caustic_alignment"] = ("cycles: moved by -h/2 (%g)" % (-h / 2) if align == 'CYCLES'
                                 else "openvdb: not moved")
     for key in ("caustic_scene_file", "caustic_scene_hash", "caustic_program_version",
@@ -779,8 +897,9 @@ def import_caustics(filepath, *, receivers=None, lightmaps=None, auto_lightmaps=
     applied = []
     for o, shape_names, slots, per_slot, rest in plan:
         notes = []
-        for slot, path in per_slot.items():
-            note, warning = apply_lightmap(o, path, slot, caustic_scale, shape_names[slots.index(slot)])
+        for slot, (path, path_frames) in per_slot.items():
+            note, warning = apply_lightmap(o, path, slot, caustic_scale, shape_names[slots.index(slot)],
+                                           path_frames)
             notes.append(note)
             if warning:
                 result.warnings.append(warning)
@@ -788,6 +907,10 @@ def import_caustics(filepath, *, receivers=None, lightmaps=None, auto_lightmaps=
             if per_slot:
                 result.warnings.append("%s: lightmaps for %d of %d material slots; the others get the "
                                        "per-vertex caustic" % (o.name, len(per_slot), len(slots)))
+            if frames is not None:
+                result.warnings.append("%s: the per-vertex caustic is frame %d's on every frame (it does "
+                                       "not follow the sequence); bake lightmaps for it (caustic-bake "
+                                       "--lightmap) to animate it" % (o.name, split_frame_number(filepath)[2]))
             note, warning = apply_vertex_caustic(o, filepath, caustic_scale, subdivide, h, rest)
             notes.append(note)
             if warning:
@@ -847,6 +970,10 @@ if bpy is not None:
         gn_mesh: bpy.props.BoolProperty(
             name="Iso-surface mesh", default=False,
             description="Add a Geometry Nodes mesh of the fluence, placed where OpenVDB has the voxels")
+        sequence: bpy.props.BoolProperty(
+            name="Sequence", default=True,
+            description="A numbered file (caustic-bake --frames): import its run of frames as a volume "
+                        "sequence and the lightmaps as image sequences")
 
         def execute(self, context):
             if self.receivers_mode == 'AUTO':
@@ -862,7 +989,7 @@ if bpy is not None:
                                          subdivide=self.subdivide, caustic_scale=self.caustic_scale,
                                          scattering=self.scattering, align=self.align,
                                          render_volume=True if self.render_volume else None,
-                                         gn_mesh=self.gn_mesh, context=context)
+                                         gn_mesh=self.gn_mesh, sequence=self.sequence, context=context)
             except CausticVDBError as error:
                 self.report({'ERROR'}, str(error))
                 return {'CANCELLED'}
@@ -1386,6 +1513,9 @@ def main(argv):
     parser.add_argument("--gn-threshold", type=float, default=None)
     parser.add_argument("--keep-cycles-caustics", action="store_true",
                         help="leave Cycles' caustics filter options as they are")
+    parser.add_argument("--no-sequence", action="store_true",
+                        help="import only this file, not the numbered frames beside it (caustic-bake --frames) "
+                             "as a volume and lightmap sequence")
     parser.add_argument("--save", metavar="OUT.blend", help="save the scene")
     parser.add_argument("--render", metavar="OUT.png", help="render a still with the scene's settings")
     args = parser.parse_args(argv)
@@ -1396,12 +1526,14 @@ def main(argv):
                                  caustic_scale=args.scale, scattering=args.scattering,
                                  align=args.align.upper(), render_volume=True if args.render_volume else None,
                                  gn_mesh=args.gn_mesh, gn_threshold=args.gn_threshold,
-                                 disable_cycles_caustics=not args.keep_cycles_caustics)
+                                 disable_cycles_caustics=not args.keep_cycles_caustics,
+                                 sequence=not args.no_sequence)
     except CausticVDBError as error:
         print("caustic_vdb: error: %s" % error, file=sys.stderr)
         return 1
-    print("caustic_vdb: %s: volume %s, voxel size %g, moved by %s" % (
-        args.vdb, result.volume.name, result.voxel_size, tuple(round(c, 9) for c in result.offset)))
+    print("caustic_vdb: %s: volume %s, voxel size %g, moved by %s%s" % (
+        args.vdb, result.volume.name, result.voxel_size, tuple(round(c, 9) for c in result.offset),
+        ", sequence of frames %d-%d" % result.frames if result.frames else ""))
     for name, what in result.receivers:
         print("caustic_vdb: receiver %s: %s" % (name, what))
     for warning in result.warnings:
