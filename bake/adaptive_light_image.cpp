@@ -135,14 +135,39 @@ class FaceBuilder {
 
   size_t tileCount() const { return tiles_.size(); }
   uint64_t tileLeaves(size_t k) const { return tileLeaves_.at(k); }
+  const RayTracer& tracer() const { return tracer_; }
+  std::array<int, 2> tileOrigin(size_t k) const { return {tiles_[k].i0, tiles_[k].j0}; }
 
   // Pass 2: tile k as a LightImage of its own; `keys` receives each vertex's lattice key.
-  LightImage tile(size_t k, std::vector<uint64_t>& keys) const {
-    Tile t(*this, tiles_[k]);
+  LightImage tile(size_t k, const RayTracer& tracer, std::vector<uint64_t>& keys) const {
+    Tile t(*this, tiles_[k], tracer);
     t.build();
     keys = std::move(t.keys);
     return std::move(t.out);
   }
+
+  // Tile k's leaves and the lattice keys of their triangles' vertices, hashed (FNV-1a): what pass 2
+  // builds the tile from before it traces anything.
+  uint64_t tileStructureHash(size_t k) const {
+    uint64_t h = 0xcbf29ce484222325ull;
+    auto mix = [&](uint64_t v) {
+      for (int b = 0; b < 8; ++b) h = (h ^ ((v >> (8 * b)) & 0xffu)) * 0x100000001b3ull;
+    };
+    const Tile t(*this, tiles_[k], tracer_);
+    std::vector<std::array<int, 3>> leaves;
+    for (const auto& base : tiles_[k].baseCells) t.collectLeaves({0, base[0], base[1]}, leaves);
+    std::sort(leaves.begin(), leaves.end());
+    std::vector<uint64_t> loop;
+    for (const auto& cell : leaves) {
+      mix(cellKey(cell[0], cell[1], cell[2]));
+      const std::optional<uint64_t> centre = leafLoop(cell, loop);
+      mix(loop.size());
+      for (uint64_t key : loop) mix(key);
+      mix(centre ? *centre : ~uint64_t(0));
+    }
+    return h;
+  }
+
 
  private:
   struct TileCells {
@@ -401,6 +426,7 @@ class FaceBuilder {
   struct Tile {
     const FaceBuilder& f;
     const TileCells& cells;
+    const RayTracer& tracer;  // f's, or a view of it that records the tile's footprint
     LightImage out;
     std::vector<uint64_t> keys;                      // lattice key of each vertex of out
     std::unordered_map<uint64_t, uint32_t> index;    // lattice key -> vertex of out
@@ -415,7 +441,10 @@ class FaceBuilder {
     };
     std::vector<PendingFan> pendingFans;
 
-    Tile(const FaceBuilder& face, const TileCells& tileCells) : f(face), cells(tileCells) { out.settings = f.settings_; }
+    Tile(const FaceBuilder& face, const TileCells& tileCells, const RayTracer& tileTracer)
+        : f(face), cells(tileCells), tracer(tileTracer) {
+      out.settings = f.settings_;
+    }
 
     uint32_t vertex(uint64_t key) {
       auto [it, inserted] = index.try_emplace(key, uint32_t(out.vertices.size()));
@@ -431,7 +460,7 @@ class FaceBuilder {
       const uint64_t key = vertexKey(I, J);
       if (!index.count(key)) {
         LightImageVertex& v = out.vertices[vertex(key)];
-        f.emitter_.trace(f.tracer_, v.coordinate, f.traceSettings_, v.paths);
+        f.emitter_.trace(tracer, v.coordinate, f.traceSettings_, v.paths);
       }
       return &index.at(key);
     }
@@ -468,7 +497,7 @@ class FaceBuilder {
       }
       tbb::parallel_for(size_t(0), out.vertices.size(), [&](size_t k) {
         LightImageVertex& v = out.vertices[k];
-        f.emitter_.trace(f.tracer_, v.coordinate, f.traceSettings_, v.paths);
+        f.emitter_.trace(tracer, v.coordinate, f.traceSettings_, v.paths);
       });
       if (f.settings_.weakBranchThroughput > 0.0 && f.settings_.maxLevel > 0) coarsenWeakBranches();
     }
@@ -726,7 +755,24 @@ uint64_t AdaptiveLightImage::tileLeaves(size_t k) const {
 LightImage AdaptiveLightImage::tile(size_t k) const {
   std::vector<uint64_t> keys;
   const auto [face, t] = faces_->tiles.at(k);
-  return faces_->faces[face]->tile(t, keys);
+  return faces_->faces[face]->tile(t, faces_->faces[face]->tracer(), keys);
+}
+
+LightImage AdaptiveLightImage::tile(size_t k, const RayTracer& tracer) const {
+  std::vector<uint64_t> keys;
+  const auto [face, t] = faces_->tiles.at(k);
+  return faces_->faces[face]->tile(t, tracer, keys);
+}
+
+uint64_t AdaptiveLightImage::tileKey(size_t k) const {
+  const auto [face, t] = faces_->tiles.at(k);
+  const std::array<int, 2> origin = faces_->faces[face]->tileOrigin(t);
+  return (uint64_t(face) << 56) | (uint64_t(uint32_t(origin[0])) << 28) | uint64_t(uint32_t(origin[1]));
+}
+
+uint64_t AdaptiveLightImage::tileStructureHash(size_t k) const {
+  const auto [face, t] = faces_->tiles.at(k);
+  return faces_->faces[face]->tileStructureHash(t) ^ (uint64_t(face) << 56);
 }
 
 const LightImage& AdaptiveLightImage::structure() const { return faces_->structure; }
@@ -739,7 +785,7 @@ LightImage AdaptiveLightImage::whole() const {
   std::unordered_map<uint64_t, uint32_t> merged;  // (face, lattice key) -> vertex of image
   std::vector<uint64_t> keys;
   for (const auto& [face, t] : faces_->tiles) {
-    LightImage tile = faces_->faces[face]->tile(t, keys);
+    LightImage tile = faces_->faces[face]->tile(t, faces_->faces[face]->tracer(), keys);
     std::vector<uint32_t> to(tile.vertices.size());
     for (size_t v = 0; v < tile.vertices.size(); ++v) {
       const uint64_t key = keys[v] ^ (uint64_t(face) << 61);  // lattice coordinates stay below 2^29

@@ -140,7 +140,12 @@ struct LightImage {
 // deterministic), so neighbouring tiles meet on the same rays. A coarse fan claims its branches
 // within its tile: along the tile's border it keeps every lattice vertex, as beside leaf
 // triangles, so the fans of two tiles never depend on each other.
-inline constexpr int kTileLevels = 5;
+// kTileLevels was 5 until issue 29 item 2: tiles 8 finest cells wide are what an incremental frame
+// traces again (incremental_bake.h), and smaller ones balance the threads better. Measured
+// (bake seconds, medians of 3, 2 cores): glass_sphere 6.48 -> 6.31, ring 1.18 -> 1.22, pool 0.45,
+// prism 0.37 unchanged; glass_bead_moving at fixed bounds 2.74 -> 2.48, and its incremental frames
+// 0.77 -> 0.55 of a full bake.
+inline constexpr int kTileLevels = 3;
 inline constexpr int kMinTilesPerEdge = 8;  // tiles per face edge, at least (where base cells allow)
 
 class AdaptiveLightImage {
@@ -160,6 +165,15 @@ class AdaptiveLightImage {
   // leaf triangles and coarse fans. Thread-safe; leaves, leavesPerLevel and the capped counts are
   // left empty (they describe the whole image: structure()).
   LightImage tile(size_t k) const;
+  // The same, its rays traced by `tracer` (a view of the tracer this image was built with that
+  // records the tile's footprint, scene/ray_footprint.h; an incremental bake, issue 29 item 2).
+  LightImage tile(size_t k, const RayTracer& tracer) const;
+  // A hash of what pass 2 builds tile k from (its leaves and their triangles' lattice vertices):
+  // equal hashes in two frames mean the tile traces the same rays.
+  uint64_t tileStructureHash(size_t k) const;
+  // Which tile k is, the same in every frame: its face and first base cell (the tiles a face has
+  // change when the cells that see specular objects do).
+  uint64_t tileKey(size_t k) const;
   // The whole image without paths: vertex coordinates (one per lattice vertex), leaves, leaves per
   // level and capped counts; no triangles.
   const LightImage& structure() const;

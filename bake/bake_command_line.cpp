@@ -117,6 +117,12 @@ void BakeCommandLine::addOptions(CLI::App& app) {
   app.add_option("--fps", framesPerSecond, "frames per second of --frames (default 24): frame f is at time f / fps seconds")
       ->check(CLI::PositiveNumber)
       ->needs(framesOption);
+  app.add_flag("--no-incremental", noIncremental,
+               "with --frames, bake every frame in full. By default a frame traces again only the light-image tiles "
+               "whose rays met a shape that changed since the previous frame and reuses the others' deposits: the "
+               "grids are the same bit for bit, and a frame costs what its traced tiles cost (the summary says how many "
+               "were traced, or why the frame was baked in full)")
+      ->needs(framesOption);
   app.add_option("--shard", shardArg,
                  "bake only shard K of N, for a render farm: the K-th of N runs of the light-image tiles (balanced by "
                  "their refinement), written to -o as a partial file of exact sums; caustic-merge adds the N shard files "

@@ -37,6 +37,7 @@ struct BakeCommandLine {
   std::string framesArg;   // --frames A-B[:STEP]
   double framesPerSecond = kDefaultFramesPerSecond;  // --fps
   std::optional<FrameRange> frames;  // after validate(), with --frames
+  bool noIncremental = false;        // --no-incremental: every frame in full (incremental_bake.h)
   std::string shardArg;              // --shard K/N; options.shard after validate()
 
   // Declares every option on `app` (with its help text) bound to the members above.

@@ -62,6 +62,12 @@ nlohmann::json statsToJson(const BakeStats& s) {
                       {"max", {s.gridBounds.max.x(), s.gridBounds.max.y(), s.gridBounds.max.z()}}};
   j["beams_per_second"] = s.seconds > 0 ? double(s.beams) / s.seconds : 0.0;
   j["voxel_samples_per_second"] = s.seconds > 0 ? double(s.voxelSamples) / s.seconds : 0.0;
+  if (s.frameReuse.tiles > 0 || !s.frameReuse.fullReason.empty())  // a frame of an incremental sequence
+    j["frame_reuse"] = {{"tiles", s.frameReuse.tiles},
+                        {"traced_tiles", s.frameReuse.tracedTiles},
+                        {"changed_shapes", s.frameReuse.changedShapes},
+                        {"full_bake_reason", s.frameReuse.fullReason.empty() ? nlohmann::json(nullptr)
+                                                                              : nlohmann::json(s.frameReuse.fullReason)}};
   return j;
 }
 
@@ -140,6 +146,17 @@ std::string formatSummary(const BakeStats& s, uint64_t fileBytes) {
   if (s.cutoffFluxDensity > 0.0) {
     std::snprintf(buf, sizeof buf, "flux cutoff %.4g W/m^2: %llu beams cut short, carrying %.4g W\n", s.cutoffFluxDensity,
                   (unsigned long long)s.cutBeams, s.cutPowerW);
+    out += buf;
+  }
+  if (const FrameReuse& r = s.frameReuse; r.tiles > 0 || !r.fullReason.empty()) {
+    if (r.fullReason.empty())
+      std::snprintf(buf, sizeof buf,
+                    "incremental: %llu of %llu light-image tiles traced again (%llu shape%s changed since the previous "
+                    "frame), the others' deposits reused\n",
+                    (unsigned long long)r.tracedTiles, (unsigned long long)r.tiles, (unsigned long long)r.changedShapes,
+                    r.changedShapes == 1 ? "" : "s");
+    else
+      std::snprintf(buf, sizeof buf, "incremental: baked in full (%s)\n", r.fullReason.c_str());
     out += buf;
   }
   if (s.degenerateSections || s.nonFiniteSamples)

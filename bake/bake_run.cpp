@@ -40,25 +40,32 @@ void report(const BakeCommandLine& command, const Scene& scene, const BakeResult
 
 }  // namespace
 
-void bakeAndWrite(const BakeCommandLine& command, const SceneFrame* frame, std::set<std::string>* printedWarnings) {
+BakeResult bakeStill(std::shared_ptr<const Scene> scene, const BakeOptions& options) {
+  const RayTracer tracer(*scene);
+  return bakeCaustics(*scene, tracer, options);
+}
+
+void bakeAndWrite(const BakeCommandLine& command, const SceneFrame* frame, std::set<std::string>* printedWarnings,
+                  const SceneBake& bake) {
   // Every output path is checked before any work, against the scene and settings files first and
   // then against every file the scene read (meshes, glTF buffers and images, density grids): a
   // bake never fails late on an output, nor writes over one of its inputs.
   std::vector<PlannedOutput> outputs = command.plannedOutputs();
   checkOutputPaths(outputs, {command.scenePath, command.overrides.settingsPath});
-  Scene scene = loadSceneFile(command.scenePath, "caustic-bake", frame, printedWarnings);
-  applyBakeOverrides(scene, command.overrides);
-  checkOutputPaths(outputs, scene.inputFiles);
-  command.applyTo(scene);
+  auto loaded = std::make_shared<Scene>(loadSceneFile(command.scenePath, "caustic-bake", frame, printedWarnings));
+  applyBakeOverrides(*loaded, command.overrides);
+  checkOutputPaths(outputs, loaded->inputFiles);
+  command.applyTo(*loaded);
+  const std::shared_ptr<const Scene> scenePtr = loaded;
+  const Scene& scene = *scenePtr;
   // Every output goes to a temporary file beside it; all are renamed into place together at the
   // end, so a failure (a full disk, a signal) leaves every existing file as it was.
   BakeOutputs staged(command, scene.lights.size(), outputs, scene.inputFiles);
   checkDispersionAtSamples(scene);  // the settings are final: the very wavelengths sampled
 
-  const RayTracer tracer(scene);
   BakeResult result;
   try {
-    result = bakeCaustics(scene, tracer, command.options);
+    result = bake(scenePtr, command.options);
   } catch (const WorkingSetError& e) {
     throw ResourceError(command.scenePath + ": " + e.what());
   }

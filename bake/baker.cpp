@@ -14,6 +14,7 @@
 // each into an empty copy of the sinks, merged in tile order.
 #include "baker.h"
 
+#include "bake_stages.h"
 #include "bake_lights.h"
 #include "light_image_levels.h"
 #include "flux_cutoff.h"
@@ -40,47 +41,6 @@
 namespace caustic::bake {
 namespace {
 
-// The corners of a light-image triangle.
-std::array<BeamCorner, 3> cornersOf(const LightImage& image, const LightImageTriangle& tri) {
-  std::array<BeamCorner, 3> corners;
-  for (int r = 0; r < 3; ++r) corners[r] = {image.vertices[tri.vertex[r]].coordinate, &image.vertices[tri.vertex[r]].paths};
-  return corners;
-}
-
-// Hands every triangle of one light-image tile (AdaptiveLightImage::tile) to the sinks, in order.
-void rasterizeTile(const LightImage& tile, const TriangleContext& ctx, BeamTally& tally) {
-  for (const LightImageTriangle& tri : tile.triangles) {
-    const BranchFilter filter{tri.branches >= 0 ? &tile.branchSets[size_t(tri.branches)] : nullptr, tri.coarse,
-                              tri.coarse ? &tile.branchScales[size_t(tri.branches)] : nullptr};
-    // A coarse fan's branches are coherent over its cell: nothing to edge-refine.
-    rasterizeTriangle(cornersOf(tile, tri), ctx, tri.coarse ? 0 : ctx.edgeLevels, filter, tally);
-  }
-  tally.triangles += tile.triangles.size() - tile.coarseTriangles;
-  tally.coarseTriangles += tile.coarseTriangles;
-  tally.tileRays += tile.vertices.size();
-}
-
-using Task = std::array<size_t, 2>;  // (light, tile)
-
-// The flux density cutoff (paper 5.2), relative to the scene's peak node flux density: one more
-// pass over the tiles, only when the cutoff is on (0 otherwise).
-double cutoffFluxDensity(const Scene& scene, const std::vector<AdaptiveLightImage>& images, const BakeLights& lights,
-                         const std::vector<Task>& tasks) {
-  if (!(scene.bake.fluxCutoff > 0.0)) return 0.0;
-  const double peak = tbb::parallel_reduce(
-      tbb::blocked_range<size_t>(0, tasks.size()), 0.0,
-      [&](const tbb::blocked_range<size_t>& r, double m) {
-        for (size_t t = r.begin(); t != r.end(); ++t) {
-          const LightImage tile = images[tasks[t][0]].tile(tasks[t][1]);
-          for (const LightImageTriangle& tri : tile.triangles)  // coarse fans hold weak branches only
-            if (!tri.coarse) m = std::max(m, peakNodeFluxDensity(cornersOf(tile, tri), lights.emitters()[tasks[t][0]]));
-        }
-        return m;
-      },
-      [](double a, double b) { return std::max(a, b); });
-  return scene.bake.fluxCutoff * peak;
-}
-
 // What one tile's rasterization hands to the ordered merge.
 struct TileRaster {
   std::unique_ptr<SectionSink> sinks;
@@ -91,8 +51,8 @@ struct TileRaster {
 // into `sinks` and `tally` in tile order, so the outputs are bit-identical for any thread count
 // and at most `tokens` tiles are held at once.
 void rasterizeTiles(const std::vector<AdaptiveLightImage>& images, const std::vector<Task>& tasks,
-                    const std::function<TriangleContext(size_t light, SectionSink&)>& contextOf, double memoryLimitGiB,
-                    SinkSet& sinks, BeamTally& tally, Progress& progress) {
+                    const TileContexts& contexts, const RayTracer& tracer, double memoryLimitGiB, SinkSet& sinks,
+                    BeamTally& tally, Progress& progress) {
   const size_t threads = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
   // Tiles finished out of order wait for the merge; with few tokens one slow tile stalls the other
   // threads (docs/design-measurements.md, "Tile pipeline tokens").
@@ -114,7 +74,7 @@ void rasterizeTiles(const std::vector<AdaptiveLightImage>& images, const std::ve
                 raster->sinks = sinks.emptyCopy();
                 raster->tally.incoherentPerLight.assign(lights, 0.0);
                 const LightImage tile = images[tasks[t][0]].tile(tasks[t][1]);
-                rasterizeTile(tile, contextOf(tasks[t][0], *raster->sinks), raster->tally);
+                rasterizeTile(tile, contexts.of(tasks[t][0], tracer, *raster->sinks), raster->tally);
                 return raster;
               }) &
           tbb::make_filter<std::shared_ptr<TileRaster>, void>(tbb::filter_mode::serial_in_order,
@@ -123,38 +83,6 @@ void rasterizeTiles(const std::vector<AdaptiveLightImage>& images, const std::ve
                                                                 tally.add(raster->tally);
                                                                 progress.advance(1);
                                                               }));
-}
-
-// The bake's statistics from the tally, the sinks and the light images.
-void recordStats(const BeamTally& tally, const VolumeSink& volume, const TrackLengthSink& trackLength,
-                 const std::vector<AdaptiveLightImage>& images, BakeStats& stats) {
-  stats.beams = tally.beams;
-  stats.coarseBeams = tally.coarseBeams;
-  stats.sections = tally.sections;
-  stats.weakMediaSections = volume.weakMediaSections();
-  stats.edgeRays = tally.edgeRays;
-  stats.quadratureRays = tally.quadratureRays;
-  stats.cutBeams = tally.cutBeams;
-  stats.cutPowerW = tally.cutPower;
-  stats.voxelSamples = volume.counters().voxelSamples;
-  stats.degenerateSections = volume.counters().degenerateSections;
-  stats.nonFiniteSamples = volume.counters().nonFiniteSamples;
-  stats.specularPowerW = tally.specularPower;
-  stats.incoherentPowerW = tally.incoherentPower;
-  stats.lostPowerW = tally.lostPower;
-  stats.trackLengthPowerWm = trackLength.powerTimesLength();
-  stats.lightImageTriangles = tally.triangles;
-  stats.coarseTriangles = tally.coarseTriangles;
-  stats.tileRays = tally.tileRays;
-  stats.incoherentPowerPerLightW = tally.incoherentPerLight;
-  for (const AdaptiveLightImage& light : images) {
-    const LightImage& image = light.structure();
-    stats.vertexRays += image.vertices.size();
-    stats.cappedLeaves += image.cappedLeaves;
-    stats.toleranceCappedLeaves += image.toleranceCappedLeaves;
-    if (stats.leavesPerLevel.size() < image.leavesPerLevel.size()) stats.leavesPerLevel.resize(image.leavesPerLevel.size(), 0);
-    for (size_t k = 0; k < image.leavesPerLevel.size(); ++k) stats.leavesPerLevel[k] += image.leavesPerLevel[k];
-  }
 }
 
 }  // namespace
@@ -183,23 +111,10 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
 
   // 2. The grid plan: bounds, media, band, coarse media grid, transforms.
   const GridPlan plan = planGrids(scene, tracer, beamBounds(images), {options.modelErrorGrid, true});
-  BakeResult result;
-  result.stats.voxelSize = settings.voxelSize;
-  result.stats.lightImageResolution = settings.lightImageResolution;
-  result.stats.lightImageMaxLevel = levels.highest();
-  result.stats.quality = qualityName(settings.quality);
-  result.stats.lightMaxLevels = levels.maxLevel;
-  result.stats.lightLevelsAsked = levels.asked;
-  result.stats.tolerance = settings.tolerance;
-  result.stats.gridBounds = plan.bounds;
-  result.stats.emittedPowerW = lights.emittedPowerW();
-  if (plan.band) result.stats.bandVoxels = plan.band->activeVoxelCount();
-  result.extinction = plan.media.extinction;
+  BakeResult result = beginResult(scene, levels, plan, lights);
 
   // 3. The sinks of every output, and the tiles of every light image handed to them.
-  std::vector<Task> tasks;
-  for (size_t l = 0; l < images.size(); ++l)
-    for (size_t t = 0; t < images[l].tileCount(); ++t) tasks.push_back({l, t});
+  const std::vector<Task> tasks = bakeTasks(images);
   // A shard rasterizes its run of the tiles (shard.h); the rest of the bake is the same.
   std::optional<TaskRange> shardRange;
   std::vector<Task> shardTasks;
@@ -220,31 +135,13 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
       sinks.add(std::make_unique<TrackLengthSink>(plan.fine.worldBox, plan.weakMedia ? &*plan.weakMedia : nullptr));
 
   const double cutoff = cutoffFluxDensity(scene, images, lights, tasks);
-  std::vector<DispersionContext> dispersion;
-  if (lights.dispersive())
-    for (size_t l = 0; l < scene.lights.size(); ++l)
-      dispersion.push_back({lights.trace().wavelengthsNm, lights.spectral(l), scene.lights[l].intensity, settings.spreadWavelengths});
-  auto contextOf = [&](size_t light, SectionSink& sink) {
-    return TriangleContext{tracer,
-                           lights.trace(),
-                           lights.emitters()[light],
-                           int(light),
-                           lights.emitters()[light].emission(),
-                           settings.voxelSize,
-                           settings.receiverExtension * settings.voxelSize,
-                           settings.edgeRefineLevels,
-                           settings.boundaryBisections,
-                           cutoff,
-                           sink,
-                           dispersion.empty() ? nullptr : &dispersion[light],
-                           options.powerQuadrature};
-  };
+  const TileContexts contexts(scene, lights, options, cutoff);
   BeamTally tally;
   tally.incoherentPerLight.assign(scene.lights.size(), 0.0);
   {
     Progress progress(options.progressLabel + ": rasterizing", rasterTasks.size(), options.progressShown() && !plan.empty(),
                       options.progressFormat);
-    if (!plan.empty()) rasterizeTiles(images, rasterTasks, contextOf, settings.memoryLimitGiB, sinks, tally, progress);
+    if (!plan.empty()) rasterizeTiles(images, rasterTasks, contexts, tracer, settings.memoryLimitGiB, sinks, tally, progress);
   }
   finishLightmaps(scene, lightmapTargets, result.lightmaps);
   AccumulatedGrids grids;
@@ -264,20 +161,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   } else {
     grids = volume.finish();
   }
-  result.fluence = grids.fluence;
-  result.fluenceRgb = grids.fluenceRgb;
-  result.flux = grids.flux;
-  if (options.modelErrorGrid) result.modelError = grids.modelError;
-  result.stats.cutoffFluxDensity = cutoff;
-  recordStats(tally, volume, trackLength, images, result.stats);
-  if (options.keepLightImagePictures)
-    for (const AdaptiveLightImage& image : images) result.lightImagePictures.push_back(pictureOf(image.structure()));
-
-  if (!result.shard) result.stats.activeVoxels = result.fluence->activeVoxelCount();
-  result.stats.gridBytes = result.fluence->memUsage() + result.fluenceRgb->memUsage() + result.flux->memUsage() +
-                           (result.modelError ? result.modelError->memUsage() : 0);
-  result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  result.stats.peakRssBytes = peakResidentBytes();
+  finishResult(result, grids, options, tally, volume, trackLength, images, cutoff, t0);
   return result;
 }
 

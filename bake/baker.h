@@ -38,6 +38,14 @@ struct BakeOptions {
   bool progressShown() const { return !quiet || progressFormat == ProgressFormat::Json; }
 };
 
+// An incremental frame bake's reuse (incremental_bake.h); tiles 0 for a still bake.
+struct FrameReuse {
+  uint64_t tiles = 0;         // light-image tiles of the frame
+  uint64_t tracedTiles = 0;   // of them, traced (all, in a full bake)
+  uint64_t changedShapes = 0; // shapes that changed since the previous frame
+  std::string fullReason;     // why the frame was baked in full (empty: it reused the previous one)
+};
+
 struct BakeStats {
   uint64_t vertexRays = 0;     // light-image vertices (lattice directions; their rays are traced while refining)
   uint64_t tileRays = 0;       // the vertex rays traced again per tile (adaptive_light_image.h, pass 2)
@@ -80,6 +88,7 @@ struct BakeStats {
   // level used and the one asked for before fitting the memory limit (light_image_levels.h).
   std::string quality = "fixed";
   std::vector<int> lightMaxLevels, lightLevelsAsked;
+  FrameReuse frameReuse;
 };
 
 struct BakeResult {

@@ -61,6 +61,7 @@ void ExactGridSum::add(GridAccumulator& task) {
     for (auto o = b.on.beginOn(); o; ++o) {
       const uint32_t v = o.pos();
       a.on.setOn(v);
+      ++a.tasks[v];
       for (int k = 0; k < 3; ++k) {
         addChecked(a.v[k][v], fixed(b.rgb[v][k]));
         addChecked(a.v[3 + k][v], fixed(b.flux[v][k]));
@@ -76,6 +77,43 @@ void ExactGridSum::add(GridAccumulator& task) {
   task.last_ = nullptr;
 }
 
+void ExactGridSum::subtract(const ExactGridSum& task) {
+  if (task.scale_.exponent != scale_.exponent) throw std::logic_error("ExactGridSum::subtract: different fixed-point units");
+  for (const auto& [origin, theirs] : task.blocks_) {
+    const Block& b = *theirs;
+    if (!b.modelErrorOn.isOff()) throw std::logic_error("ExactGridSum::subtract: sums with the model error channel");
+    const auto it = blocks_.find(origin);
+    if (it == blocks_.end()) throw std::logic_error("ExactGridSum::subtract: sums that were never added");
+    Block& a = *it->second;
+    for (auto o = b.on.beginOn(); o; ++o) {
+      const uint32_t v = o.pos();
+      if (!a.on.isOn(v) || a.tasks[v] < b.tasks[v]) throw std::logic_error("ExactGridSum::subtract: a voxel that was never added");
+      for (int c = 0; c < kChannels - 1; ++c) addChecked(a.v[c][v], -b.v[c][v]);
+      if ((a.tasks[v] -= b.tasks[v]) == 0) {
+        for (int c = 0; c < kChannels - 1; ++c)
+          if (a.v[c][v] != 0) throw std::logic_error("ExactGridSum::subtract: a voxel left with a sum and no task");
+        a.on.setOff(v);
+      }
+    }
+    if (a.on.isOff() && a.modelErrorOn.isOff()) blocks_.erase(it);
+  }
+}
+
+ExactGridSum ExactGridSum::clone() const {
+  ExactGridSum out(scale_);
+  out.blocks_.reserve(blocks_.size());
+  for (const auto& [origin, block] : blocks_) {
+    auto b = std::make_unique<Block>();
+    b->on = block->on;
+    b->modelErrorOn = block->modelErrorOn;
+    for (int c = 0; c < kChannels - 1; ++c) b->v[c] = block->v[c];
+    if (block->modelError) b->modelError = std::make_unique<Block::Channel>(*block->modelError);
+    b->tasks = block->tasks;
+    out.blocks_.emplace(origin, std::move(b));
+  }
+  return out;
+}
+
 void ExactGridSum::add(ExactGridSum& other) {
   if (other.scale_.exponent != scale_.exponent) throw std::logic_error("ExactGridSum::add: different fixed-point units");
   for (auto& [origin, theirs] : other.blocks_) {
@@ -88,6 +126,7 @@ void ExactGridSum::add(ExactGridSum& other) {
     Block& b = *theirs;
     a.on |= b.on;
     a.modelErrorOn |= b.modelErrorOn;
+    for (uint32_t v = 0; v < GridAccumulator::kBlockSize; ++v) a.tasks[v] += b.tasks[v];
     for (int c = 0; c < kChannels; ++c) {
       if (c == kModelError && !b.modelError) continue;
       FixedPoint* x = a.channel(c);
@@ -193,6 +232,7 @@ void ExactGridSum::addGridPair(int channel, const openvdb::Int64Grid& hi, const 
     for (auto it = leaf->cbeginValueOn(); it; ++it) {
       const uint32_t v = uint32_t(it.pos());
       (channel == kModelError ? a.modelErrorOn : a.on).setOn(v);
+      if (channel == 0) ++a.tasks[v];  // a shard's sum counts as one task
       FixedPoint value = FixedPoint(it.getValue());  // sign-extended: the sum fits in 64 bits
       if (hiLeaf && hiLeaf->isValueOn(v))
         value = FixedPoint((UFixedPoint(uint64_t(hiLeaf->getValue(v))) << 64) | UFixedPoint(uint64_t(it.getValue())));

@@ -50,6 +50,12 @@ class ExactGridSum {
   void add(GridAccumulator& task);
   // this += other (same scale); other is left empty.
   void add(ExactGridSum& other);
+  // this -= task, sums that were added before (add of a copy of them), exactly: an incremental
+  // bake takes a tile's previous frame out (issue 29 item 2). A voxel that no task's sums hold any
+  // more is no longer stored. Throws std::logic_error where the sums were never added (or the model
+  // error channel is in use, which an incremental bake does not support).
+  void subtract(const ExactGridSum& task);
+  ExactGridSum clone() const;
 
   // The sums rounded to double, as an accumulator (its band: none; the values were stored only
   // where the tasks' bands let them); this is left empty.
@@ -83,6 +89,7 @@ class ExactGridSum {
     openvdb::util::NodeMask<3> on, modelErrorOn;
     Channel v[kChannels - 1] = {};     // rgb, flux
     std::unique_ptr<Channel> modelError;  // allocated on its first use
+    std::array<uint32_t, GridAccumulator::kBlockSize> tasks = {};  // per voxel: how many tasks' sums it holds
     FixedPoint* channel(int c) {
       if (c < kChannels - 1) return v[c].data();
       if (!modelError) modelError = std::make_unique<Channel>(Channel{});

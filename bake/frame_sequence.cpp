@@ -1,6 +1,7 @@
 #include "frame_sequence.h"
 
 #include "bake_run.h"
+#include "incremental_bake.h"
 
 #include "scene/atomic_write.h"
 #include "scene/errors.h"
@@ -68,6 +69,12 @@ void bakeFrameSequence(const BakeCommandLine& command) {
   checkFrameSequencePaths(command);
   const std::vector<int> numbers = command.frames->numbers();
   std::set<std::string> printedWarnings;  // a glTF's warnings, once for the whole sequence
+  IncrementalBaker incremental;           // the previous frame, for the next (incremental_bake.h)
+  const SceneBake bake = command.noIncremental || command.options.shard
+                             ? SceneBake(bakeStill)
+                             : SceneBake([&incremental](std::shared_ptr<const Scene> scene, const BakeOptions& options) {
+                                 return incremental.bake(std::move(scene), options);
+                               });
   for (std::size_t i = 0; i < numbers.size(); ++i) {
     const int f = numbers[i];
     const SceneFrame frame = SceneFrame::at(f, command.framesPerSecond);
@@ -80,7 +87,7 @@ void bakeFrameSequence(const BakeCommandLine& command) {
       std::cerr << "caustic-bake: " << label << ", " << time << ": " << c.scenePath << " -> " << c.outPath << "\n";
     }
     try {
-      bakeAndWrite(c, &frame, &printedWarnings);
+      bakeAndWrite(c, &frame, &printedWarnings, bake);
     } catch (...) {
       // Said here, where the frames are known; main reports the error itself and picks the status.
       std::cerr << "caustic-bake: " << label << " failed: none of its outputs was written"

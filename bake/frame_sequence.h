@@ -1,9 +1,10 @@
 // caustic-bake --frames A-B[:STEP] (issue 29 item 1): one bake per frame, in order, each exactly
-// the bake of that frame alone (--frames N-N), since nothing is carried from one frame to the
-// next: frame f's scene is the glTF file's animations sampled at t = f / fps (or the sequence's
-// file for f), its outputs the paths with #### replaced by f (frames.h), its grids tagged with the
-// frame and time (docs/grid-format.md). Re-tracing only what moved (the seed paper's section 5.1,
-// "Incremental Update of Light Beams") is the issue's item 2 and not done here.
+// the bake of that frame alone (--frames N-N): frame f's scene is the glTF file's animations
+// sampled at t = f / fps (or the sequence's file for f), its outputs the paths with #### replaced
+// by f (frames.h), its grids tagged with the frame and time (docs/grid-format.md). Unless
+// --no-incremental, a frame re-traces only the light-image tiles whose rays met what changed
+// since the previous frame (the seed paper's section 5.1, "Incremental Update of Light Beams";
+// incremental_bake.h), with the same grids bit for bit.
 //
 // Every frame's outputs are checked before the first frame is baked (folders, clashes between any
 // two outputs of any frames, with the scene files too; a numbered sequence's scene files must

@@ -35,6 +35,9 @@ class TrackLengthSink final : public SectionSink {
   void merge(SectionSink& task) override;
 
   double powerTimesLength() const { return sum_; }  // W m, band average
+  // merge() of a task whose powerTimesLength() was `taskSum` (an incremental bake replays its
+  // tiles' sums in tile order: incremental_bake.h).
+  void mergeTaskSum(double taskSum) { sum_ += taskSum; }
 
  private:
   static constexpr int kMaxClipDepth = 4;

@@ -1,6 +1,8 @@
 // The volume sink; see volume_sink.h.
 #include "volume_sink.h"
 
+#include <stdexcept>
+
 #include "track_length.h"
 
 namespace caustic::bake {
@@ -61,6 +63,27 @@ void VolumeSink::merge(SectionSink& task) {
   weakMediaSections_ += o.weakMediaSections_;
   o.counters_ = {};
   o.weakMediaSections_ = 0;
+}
+
+ExactGridSum VolumeSink::takeTaskSums(VolumeSink& task) {
+  if (task.weakMediaSections_ != 0) throw std::logic_error("VolumeSink::takeTaskSums: a task with weak media sections");
+  ExactGridSum sums(task.fineSum_.scale());
+  sums.add(task.fine_);
+  return sums;
+}
+
+void VolumeSink::mergeSums(ExactGridSum taskSums, const RasterCounters& taskCounters) {
+  fineSum_.add(taskSums);
+  counters_.voxelSamples += taskCounters.voxelSamples;
+  counters_.degenerateSections += taskCounters.degenerateSections;
+  counters_.nonFiniteSamples += taskCounters.nonFiniteSamples;
+}
+
+void VolumeSink::unmergeSums(const ExactGridSum& taskSums, const RasterCounters& taskCounters) {
+  fineSum_.subtract(taskSums);
+  counters_.voxelSamples -= taskCounters.voxelSamples;
+  counters_.degenerateSections -= taskCounters.degenerateSections;
+  counters_.nonFiniteSamples -= taskCounters.nonFiniteSamples;
 }
 
 AccumulatedGrids VolumeSink::finish() {

@@ -53,6 +53,18 @@ class VolumeSink final : public SectionSink {
     return std::move(weakMediaSum_);
   }
 
+  // An incremental bake (incremental_bake.h): the merged sums start from a previous frame's; a
+  // task's deposits are rounded to exact sums of their own (as merge rounds them), which are added
+  // and, at a later frame, taken out again exactly (no media); the sums are copied before finish.
+  void startFrom(ExactGridSum merged, const RasterCounters& counters) {
+    fineSum_ = std::move(merged);
+    counters_ = counters;
+  }
+  static ExactGridSum takeTaskSums(VolumeSink& task);  // task's deposits are moved out
+  void mergeSums(ExactGridSum taskSums, const RasterCounters& taskCounters);  // (a copy, or moved in)
+  void unmergeSums(const ExactGridSum& taskSums, const RasterCounters& taskCounters);
+  ExactGridSum cloneMergedSums() const { return fineSum_.clone(); }
+
   const RasterCounters& counters() const { return counters_; }
   uint64_t weakMediaSections() const { return weakMediaSections_; }
 

@@ -205,23 +205,25 @@ struct RayTracer::Impl {
   double sceneScale = 1.0;
 };
 
-RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique<Impl>()) {
-  impl_->scene = rtcNewScene(impl_->device.get());
-  rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
-  impl_->userGeometries.reserve(2 * scene.shapes.size());  // stable addresses: Embree keeps pointers
+RayTracer::RayTracer(const Scene& scene) : scene_(scene) {
+  const std::shared_ptr<Impl> impl = std::make_shared<Impl>();
+  impl_ = impl;
+  impl->scene = rtcNewScene(impl->device.get());
+  rtcSetSceneBuildQuality(impl->scene, RTC_BUILD_QUALITY_HIGH);
+  impl->userGeometries.reserve(2 * scene.shapes.size());  // stable addresses: Embree keeps pointers
   auto attach = [&](RTCScene target, size_t i) {
     const Shape& shape = scene.shapes[i];
     RTCGeometry geom = nullptr;
     if (shape.kind == ShapeKind::TriangleMesh) {
       const TriangleMesh& mesh = shape.mesh;
-      geom = rtcNewGeometry(impl_->device.get(), RTC_GEOMETRY_TYPE_TRIANGLE);
+      geom = rtcNewGeometry(impl->device.get(), RTC_GEOMETRY_TYPE_TRIANGLE);
       auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
           geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.positions.size()));
       auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
           geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.triangles.size()));
       if (!geom || !vertices || !indices) {
         if (geom) rtcReleaseGeometry(geom);
-        impl_->device.throwIfFailed("allocating the mesh of shape '" + shape.name + "'");
+        impl->device.throwIfFailed("allocating the mesh of shape '" + shape.name + "'");
         throw ResourceError("Embree could not allocate the mesh of shape '" + shape.name + "'");
       }
       for (size_t v = 0; v < mesh.positions.size(); ++v)
@@ -229,10 +231,10 @@ RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique
       for (size_t t = 0; t < mesh.triangles.size(); ++t)
         for (int c = 0; c < 3; ++c) indices[3 * t + c] = mesh.triangles[t][c];
     } else {
-      impl_->userGeometries.push_back({&shape});
-      geom = rtcNewGeometry(impl_->device.get(), RTC_GEOMETRY_TYPE_USER);
+      impl->userGeometries.push_back({&shape});
+      geom = rtcNewGeometry(impl->device.get(), RTC_GEOMETRY_TYPE_USER);
       rtcSetGeometryUserPrimitiveCount(geom, 1);
-      rtcSetGeometryUserData(geom, &impl_->userGeometries.back());
+      rtcSetGeometryUserData(geom, &impl->userGeometries.back());
       rtcSetGeometryBoundsFunction(geom, boundsFunction, nullptr);
       rtcSetGeometryIntersectFunction(geom, intersectFunction);
       rtcSetGeometryOccludedFunction(geom, occludedFunction);
@@ -241,11 +243,11 @@ RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique
     rtcAttachGeometryByID(target, geom, unsigned(i));
     rtcReleaseGeometry(geom);
   };
-  for (size_t i = 0; i < scene.shapes.size(); ++i) attach(impl_->scene, i);
-  rtcCommitScene(impl_->scene);
-  impl_->device.throwIfFailed("building the scene's bounding volume hierarchy");
+  for (size_t i = 0; i < scene.shapes.size(); ++i) attach(impl->scene, i);
+  rtcCommitScene(impl->scene);
+  impl->device.throwIfFailed("building the scene's bounding volume hierarchy");
   const Bounds b = scene.geometryBounds();
-  if (!b.empty()) impl_->sceneScale = std::max(1e-300, maxComponent(b.max - b.min));
+  if (!b.empty()) impl->sceneScale = std::max(1e-300, maxComponent(b.max - b.min));
 
   // Contact candidates: a dielectric and an opaque shape (diffuse or mirror) whose bounding boxes
   // meet, within the contact distance at the scene's scale.
@@ -253,30 +255,35 @@ RayTracer::RayTracer(const Scene& scene) : scene_(scene), impl_(std::make_unique
   auto dielectric = [&](size_t i) { return scene.materials[size_t(scene.shapes[i].material)].kind == MaterialKind::Dielectric; };
   std::vector<Bounds> bounds(n);
   for (size_t i = 0; i < n; ++i) bounds[i] = worldBounds(scene.shapes[i]);
-  const double slack = 1e-4 * impl_->sceneScale;
+  const double slack = 1e-4 * impl->sceneScale;
   auto meet = [&](const Bounds& a, const Bounds& c) {
     for (int k = 0; k < 3; ++k)
       if (a.min[k] > c.max[k] + slack || c.min[k] > a.max[k] + slack) return false;
     return true;
   };
-  impl_->touchesOpaque.assign(n, 0);
+  impl->touchesOpaque.assign(n, 0);
   std::vector<char> opaqueInContact(n, 0);
   for (size_t d = 0; d < n; ++d) {
     if (!dielectric(d)) continue;
     for (size_t o = 0; o < n; ++o)
-      if (!dielectric(o) && meet(bounds[d], bounds[o])) impl_->touchesOpaque[d] = 1, opaqueInContact[o] = 1;
+      if (!dielectric(o) && meet(bounds[d], bounds[o])) impl->touchesOpaque[d] = 1, opaqueInContact[o] = 1;
   }
   if (std::find(opaqueInContact.begin(), opaqueInContact.end(), 1) != opaqueInContact.end()) {
-    impl_->contactScene = rtcNewScene(impl_->device.get());
-    rtcSetSceneBuildQuality(impl_->contactScene, RTC_BUILD_QUALITY_HIGH);
+    impl->contactScene = rtcNewScene(impl->device.get());
+    rtcSetSceneBuildQuality(impl->contactScene, RTC_BUILD_QUALITY_HIGH);
     for (size_t i = 0; i < n; ++i)
-      if (opaqueInContact[i]) attach(impl_->contactScene, i);
-    rtcCommitScene(impl_->contactScene);
-    impl_->device.throwIfFailed("building the contact shapes' bounding volume hierarchy");
+      if (opaqueInContact[i]) attach(impl->contactScene, i);
+    rtcCommitScene(impl->contactScene);
+    impl->device.throwIfFailed("building the contact shapes' bounding volume hierarchy");
   }
 }
 
-RayTracer::~RayTracer() = default;  // Impl releases the scenes and the device
+RayTracer::RayTracer(const RayTracer& base, RayFootprint& footprint)
+    : scene_(base.scene_), impl_(base.impl_), footprint_(&footprint) {}
+
+RayTracer::~RayTracer() = default;  // the last of a tracer and its views releases the scenes and the device
+
+double RayTracer::sceneScale() const { return impl_->sceneScale; }
 
 double RayTracer::epsilonAt(const Vec3& p) const {
   // Embree traverses in float (relative precision ~6e-8); 1e-5 relative leaves a wide margin
@@ -379,6 +386,13 @@ std::optional<Hit> refineHit(const Scene& scene, const RTCRayHit& rh, const Vec3
 
 std::optional<Hit> RayTracer::intersect(const Vec3& origin, const Vec3& direction, double tMin,
                                         double tMax) const {
+  std::optional<Hit> hit = closestHitRefined(origin, direction, tMin, tMax);
+  if (footprint_) footprint_->mark(origin, direction, tMin, hit ? hit->t : tMax);
+  return hit;
+}
+
+std::optional<Hit> RayTracer::closestHitRefined(const Vec3& origin, const Vec3& direction, double tMin,
+                                                double tMax) const {
   const double slackFloor =
       std::max({std::abs(origin.x()), std::abs(origin.y()), std::abs(origin.z()), 1e-2 * impl_->sceneScale});
   RTCRayHit rh;
@@ -427,6 +441,7 @@ bool RayTracer::occluded(const Vec3& origin, const Vec3& direction, double tMin,
   ray.id = 0;
   ray.flags = 0;
   rtcOccluded1(impl_->scene, &context, &ray);
+  if (footprint_) footprint_->mark(origin, direction, tMin, tMax);
   return ray.tfar < 0.0f;
 }
 

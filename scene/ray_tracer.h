@@ -2,6 +2,7 @@
 // then refined in double precision (exact sphere/disk roots, double Moller-Trumbore for triangles)
 // so beam geometry downstream keeps double accuracy.
 #pragma once
+#include "ray_footprint.h"
 #include "scene.h"
 
 #include <memory>
@@ -54,6 +55,10 @@ struct Hit {
 class RayTracer {
  public:
   explicit RayTracer(const Scene& scene);
+  // A view of `base` (the same scene and structures, shared) that marks every query's segment in
+  // `footprint` (scene/ray_footprint.h: where one piece of work's rays went, issue 29 item 2);
+  // its results are exactly base's. Lives no longer than base's scene.
+  RayTracer(const RayTracer& base, RayFootprint& footprint);
   ~RayTracer();
   RayTracer(const RayTracer&) = delete;
   RayTracer& operator=(const RayTracer&) = delete;
@@ -72,13 +77,17 @@ class RayTracer {
   // scene size; Embree works in float).
   double epsilonAt(const Vec3& p) const;
   const Scene& scene() const { return scene_; }
+  // The largest extent of the scene's geometry, which epsilonAt and the hit refinement scale with.
+  double sceneScale() const;
 
   static constexpr double kInfinity = 1e30;
 
  private:
   struct Impl;
+  std::optional<Hit> closestHitRefined(const Vec3& origin, const Vec3& direction, double tMin, double tMax) const;
   const Scene& scene_;
-  std::unique_ptr<Impl> impl_;
+  std::shared_ptr<const Impl> impl_;
+  RayFootprint* footprint_ = nullptr;
 };
 
 }  // namespace caustic

@@ -8,11 +8,19 @@
 #pragma once
 #include "scene.h"
 
+#include <cstddef>
+#include <cstdint>
 #include <string>
 
 namespace caustic {
 
 // "fnv1a64:" followed by 16 lower-case hex digits.
 std::string sceneContentHash(const Scene& scene);
+
+// For comparing two frames of an animation (an incremental bake, issue 29 item 2): one shape
+// with its material and medium, and everything the scene hash covers except the shapes
+// themselves (their count included). 64-bit FNV-1a values, as sceneContentHash's.
+uint64_t shapeContentHash(const Scene& scene, size_t shape);
+uint64_t sceneContentHashWithoutShapes(const Scene& scene);
 
 }  // namespace caustic

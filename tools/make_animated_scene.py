@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """Generates data/scenes/glass_sphere_moving.gltf and its buffer glass_sphere_moving.bin: an
 animated glTF 2.0 scene for caustic-bake --frames (issue 29; docs/scene-format.md, "Animations").
+With --bead, data/scenes/glass_bead_moving.gltf instead (below).
 
 In glTF's axes (+Y up, metres):
   * "Floor": a diffuse 4 m x 4 m quad at y = 0 (albedo 0.8), with TEXCOORD_0 (lightmaps);
@@ -13,7 +14,14 @@ In glTF's axes (+Y up, metres):
 At 24 frames per second (caustic-bake's default --fps) frames 0 to 48 cover the motion; the
 caustic under the sphere follows it across the floor.
 
-Usage: /usr/bin/python3 tools/make_animated_scene.py [OUT.gltf]   (default data/scenes/glass_sphere_moving.gltf)
+--bead: the scene of the incremental re-bake (issue 29 item 2: a small object moving under
+static specular ones): the same floor, light and camera; "Sphere", the glass sphere above, held
+still at x = -0.5; "Bead", a glass bead of radius 0.1 (the same UV sphere scaled) rolling along
++Z from z = -0.6 to z = +0.6 at x = 0.55, 0.1 above the floor, over 2 s (it carries 4.8% of the
+beam power at frame 1).
+
+Usage: /usr/bin/python3 tools/make_animated_scene.py [--bead] [OUT.gltf]
+       (default data/scenes/glass_sphere_moving.gltf, or glass_bead_moving.gltf with --bead)
 Standard library only; the output is byte-identical from run to run.
 """
 
@@ -95,9 +103,17 @@ FLOAT, USHORT = 5126, 5123
 ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
 
 
+BEAD_RADIUS = 0.1
+BEAD_X, BEAD_HEIGHT = 0.55, 0.2
+SPHERE_STILL_X = -0.5
+
+
 def main():
-    out = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..", "data", "scenes",
-                                                             "glass_sphere_moving.gltf")
+    args = sys.argv[1:]
+    bead = "--bead" in args
+    args = [a for a in args if a != "--bead"]
+    default = "glass_bead_moving.gltf" if bead else "glass_sphere_moving.gltf"
+    out = args[0] if args else os.path.join(os.path.dirname(__file__), "..", "data", "scenes", default)
     bin_name = os.path.splitext(os.path.basename(out))[0] + ".bin"
     buf = Buffer()
 
@@ -133,17 +149,53 @@ def main():
     pitch = math.atan2(eye[1], eye[2])  # rotation about +X that turns -Z towards the centre
     camera_rotation = [-math.sin(0.5 * pitch), 0.0, 0.0, math.cos(0.5 * pitch)]
 
+    nodes = [
+        {"name": "Floor", "mesh": 0},
+        {"name": "Sphere", "mesh": 1, "translation": [X_START, HEIGHT, 0.0]},
+        {"name": "Light", "translation": [0.0, 3.0, 0.0], "extensions": {"KHR_lights_punctual": {"light": 0}}},
+        {"name": "Camera", "camera": 0, "translation": list(eye), "rotation": camera_rotation},
+    ]
+    animation = {
+        "name": "Glide",
+        "channels": [
+            {"sampler": 0, "target": {"node": 1, "path": "translation"}},
+            {"sampler": 1, "target": {"node": 1, "path": "rotation"}},
+        ],
+        "samplers": [
+            {"input": times_t, "output": translations, "interpolation": "LINEAR"},
+            {"input": times_r, "output": rotations, "interpolation": "LINEAR"},
+        ],
+    }
+    if bead:
+        # The sphere still; the bead (the same mesh, scaled) rolls along +Z, turning about +X.
+        nodes[1] = {"name": "Sphere", "mesh": 1, "translation": [SPHERE_STILL_X, HEIGHT, 0.0]}
+        nodes.append({"name": "Bead", "mesh": 1, "translation": [BEAD_X, BEAD_HEIGHT, X_START],
+                      "scale": [BEAD_RADIUS / RADIUS] * 3})
+        bead_t = buf.add("3f", [(BEAD_X, BEAD_HEIGHT, X_START), (BEAD_X, BEAD_HEIGHT, X_END)], "VEC3", FLOAT)
+        bead_angle = (X_END - X_START) / BEAD_RADIUS
+        bead_q = []
+        for k in range(ROTATION_KEYS):
+            half = 0.5 * bead_angle * k / (ROTATION_KEYS - 1) / 4.0  # a quarter turn per key at most (slerp)
+            bead_q.append((math.sin(half), 0.0, 0.0, math.cos(half)))
+        bead_r = buf.add("4f", bead_q, "VEC4", FLOAT)
+        animation = {
+            "name": "Roll",
+            "channels": [
+                {"sampler": 0, "target": {"node": 4, "path": "translation"}},
+                {"sampler": 1, "target": {"node": 4, "path": "rotation"}},
+            ],
+            "samplers": [
+                {"input": times_t, "output": bead_t, "interpolation": "LINEAR"},
+                {"input": times_r, "output": bead_r, "interpolation": "LINEAR"},
+            ],
+        }
+
     gltf = {
-        "asset": {"version": "2.0", "generator": "tools/make_animated_scene.py"},
+        "asset": {"version": "2.0", "generator": "tools/make_animated_scene.py" + (" --bead" if bead else "")},
         "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_transmission", "KHR_materials_ior"],
         "scene": 0,
-        "scenes": [{"nodes": [0, 1, 2, 3]}],
-        "nodes": [
-            {"name": "Floor", "mesh": 0},
-            {"name": "Sphere", "mesh": 1, "translation": [X_START, HEIGHT, 0.0]},
-            {"name": "Light", "translation": [0.0, 3.0, 0.0], "extensions": {"KHR_lights_punctual": {"light": 0}}},
-            {"name": "Camera", "camera": 0, "translation": list(eye), "rotation": camera_rotation},
-        ],
+        "scenes": [{"nodes": list(range(len(nodes)))}],
+        "nodes": nodes,
         "meshes": [
             {"name": "Floor", "primitives": [{"attributes": floor_acc, "indices": floor_idx, "material": 0}]},
             {"name": "Sphere", "primitives": [{"attributes": sphere_acc, "indices": sphere_idx, "material": 1}]},
@@ -156,17 +208,7 @@ def main():
              "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1.0}, "KHR_materials_ior": {"ior": 1.5}}},
         ],
         "cameras": [{"type": "perspective", "perspective": {"yfov": 0.6, "aspectRatio": 4.0 / 3.0, "znear": 0.05}}],
-        "animations": [{
-            "name": "Glide",
-            "channels": [
-                {"sampler": 0, "target": {"node": 1, "path": "translation"}},
-                {"sampler": 1, "target": {"node": 1, "path": "rotation"}},
-            ],
-            "samplers": [
-                {"input": times_t, "output": translations, "interpolation": "LINEAR"},
-                {"input": times_r, "output": rotations, "interpolation": "LINEAR"},
-            ],
-        }],
+        "animations": [animation],
         "extensions": {"KHR_lights_punctual": {"lights": [{"name": "key", "type": "point", "intensity": 6830.0}]}},
         "accessors": buf.accessors,
         "bufferViews": buf.views,

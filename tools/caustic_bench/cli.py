@@ -4,6 +4,7 @@ the exit status (goals.exit_status; 2 when the run cannot finish)."""
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shlex
 import shutil
@@ -20,11 +21,52 @@ from .scenes import scene_name, scene_path
 DESCRIPTION = "tools/bench: run time against error, caustic-bake against a photon baseline."
 
 
+def run_temporal_size(args, command: str, out: str, docs: str, work: str, t0: float) -> int:
+    """tools/bench --size temporal: writes benchmarks_temporal.md (and .json) into --docs (default
+    docs/); exit status 0 when every goal is met (the baker changes no voxel that nothing moving
+    reaches; incremental frames are their full bakes byte for byte and cost at most 25% of them),
+    5 if one is not."""
+    from . import temporal
+    try:
+        progs = Programs(os.path.abspath(args.bin), args.threads)
+        result = temporal.run_temporal(progs, work, log)
+        result["incremental"] = temporal.run_incremental(progs, work, os.path.join(REPO, "data", "scenes"), log)
+    except ImportError as e:
+        log("error: %s (install python3-numpy and python3-openvdb, e.g. with tools/setup)" % e)
+        return goals.EXIT_ERROR
+    except BenchError as e:
+        log("error: %s" % e)
+        return goals.EXIT_ERROR
+    if args.docs is None:
+        docs = os.path.join(REPO, "docs")
+    elapsed = time.perf_counter() - t0
+    md = temporal.markdown(result, command, machine_info(), elapsed)
+    for folder in {docs, out}:
+        with open(os.path.join(folder, "benchmarks_temporal.md"), "w") as f:
+            f.write(md)
+    with open(os.path.join(out, "temporal.json"), "w") as f:
+        json.dump(result, f, indent=1)
+    if not args.keep:
+        shutil.rmtree(work, ignore_errors=True)
+    log("wrote %s in %.0f s" % (os.path.join(docs, "benchmarks_temporal.md"), elapsed))
+    unmet = []
+    if not temporal.baker_is_stable(result):
+        unmet.append("the baker changed voxels that nothing moving reaches")
+    if not temporal.incremental_is_exact(result["incremental"]):
+        unmet.append("an incremental frame differs from its full bake")
+    if not temporal.incremental_is_fast(result["incremental"]):
+        unmet.append("an incremental frame costs %.2f of a full bake (goal %.2f)" % (
+            result["incremental"]["median_ratio"], result["incremental"]["goal"]))
+    for u in unmet:
+        log("goal not met: %s (benchmarks_temporal.md)" % u)
+    return goals.EXIT_TEMPORAL_GOAL if unmet else goals.EXIT_OK
+
+
 def main(argv: List[str]) -> int:
     ap = argparse.ArgumentParser(prog="tools/bench", description=DESCRIPTION,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--size", choices=sorted(SIZES), default="full",
-                    help="smoke: small and quick (docs into --out); fog: the participating-media benchmark (docs into --out); dispersion: the prism benchmark (docs into --out); full: the documented benchmark (default)")
+    ap.add_argument("--size", choices=sorted(SIZES) + ["temporal"], default="full",
+                    help="smoke: small and quick (docs into --out); fog: the participating-media benchmark (docs into --out); dispersion: the prism benchmark (docs into --out); temporal: frame-to-frame stability of what does not move, baker and photons (docs/benchmarks_temporal.md; tools/caustic_bench/temporal.py); full: the documented benchmark (default)")
     ap.add_argument("--out", default=None, help="output folder (default out/bench, or out/bench-SIZE)")
     ap.add_argument("--scenes", default=None,
                     help="comma-separated scene names in data/scenes/ or paths to scene files (default: the size's "
@@ -53,6 +95,8 @@ def main(argv: List[str]) -> int:
     os.makedirs(work)
 
     t0 = time.perf_counter()
+    if size == "temporal":
+        return run_temporal_size(args, command, out, docs, work, t0)
     try:
         import matplotlib  # noqa: F401  (fail before hours of runs)
         progs = Programs(os.path.abspath(args.bin), args.threads)

@@ -23,6 +23,8 @@ EXIT_CROSS_CHECK = 1   # a reference cross-check beyond its tolerance (wins over
 EXIT_ERROR = 2         # the run could not finish (BenchError, missing module) or bad usage (argparse)
 EXIT_BEAM_GOAL = 3     # an unmet beam goal (wins over 4)
 EXIT_SPEED_GOAL = 4    # an unmet speed goal
+EXIT_TEMPORAL_GOAL = 5  # --size temporal: a goal unmet (a voxel nothing moving reaches changed, or an
+                        # incremental frame differs from its full bake or costs more than 25% of it)
 
 
 @dataclass(frozen=True)
