@@ -183,7 +183,9 @@ void expectSameBake(const bake::BakeResult& full, const bake::BakeResult& increm
 
 TEST(IncrementalBake, EveryFrameEqualsItsFullBakeOnSeededRandomAnimations) {
   uint64_t reusedSomewhere = 0, tracedSomewhere = 0, tiles = 0, traced = 0;
-  for (uint64_t seed = 1; seed <= 4; ++seed) {
+  // Seed 2: the sphere above the floor; seed 3: resting on it, with a spot light too (two seeds keep
+  // the sanitizer stage within its minutes: 20 s here, 200 s under ASan for four).
+  for (uint64_t seed : {2, 3}) {
     bake::IncrementalBaker incremental;
     // Frames 0, 1, 2, then frame 2 again (nothing moved), then 3.
     for (int f : {0, 1, 2, 2, 3}) {
