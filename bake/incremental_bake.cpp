@@ -113,6 +113,7 @@ std::string compare(const Scene& prevScene, const RayTracer& prevTracer, const S
   if (!sameSettings(prevScene.bake, next.bake)) return "the bake settings changed";
   if (prevTracer.sceneScale() != nextTracer.sceneScale()) return "the scene's extent changed";
   if (!sameBounds(sceneExtent(prevScene), sceneExtent(next))) return "the scene's extent changed";
+  if (prevShapeHashes.size() != next.shapes.size()) return "the shapes changed";
   nextShapeHashes.resize(next.shapes.size());
   for (size_t i = 0; i < next.shapes.size(); ++i) nextShapeHashes[i] = shapeContentHash(next, i);
   for (size_t i = 0; i < next.shapes.size(); ++i) {

@@ -6,6 +6,17 @@
 #include "track_length.h"
 
 namespace caustic::bake {
+namespace {
+
+// sum += sign * task, counter by counter (unsigned: a subtraction undoes an earlier addition).
+void addCounters(RasterCounters& sum, const RasterCounters& task, int sign) {
+  const auto step = [sign](uint64_t& a, uint64_t b) { a = sign > 0 ? a + b : a - b; };
+  step(sum.voxelSamples, task.voxelSamples);
+  step(sum.degenerateSections, task.degenerateSections);
+  step(sum.nonFiniteSamples, task.nonFiniteSamples);
+}
+
+}  // namespace
 
 VolumeFinish VolumeFinish::of(const GridPlan& plan) {
   VolumeFinish f;
@@ -57,9 +68,7 @@ void VolumeSink::merge(SectionSink& task) {
   weakMediaSum_.add(o.weakMedia_);
   fineSum_.add(o.fineSum_);  // a sink that has merged others (the photon baseline's tree of blocks)
   weakMediaSum_.add(o.weakMediaSum_);
-  counters_.voxelSamples += o.counters_.voxelSamples;
-  counters_.degenerateSections += o.counters_.degenerateSections;
-  counters_.nonFiniteSamples += o.counters_.nonFiniteSamples;
+  addCounters(counters_, o.counters_, +1);
   weakMediaSections_ += o.weakMediaSections_;
   o.counters_ = {};
   o.weakMediaSections_ = 0;
@@ -74,16 +83,12 @@ ExactGridSum VolumeSink::takeTaskSums(VolumeSink& task) {
 
 void VolumeSink::mergeSums(ExactGridSum taskSums, const RasterCounters& taskCounters) {
   fineSum_.add(taskSums);
-  counters_.voxelSamples += taskCounters.voxelSamples;
-  counters_.degenerateSections += taskCounters.degenerateSections;
-  counters_.nonFiniteSamples += taskCounters.nonFiniteSamples;
+  addCounters(counters_, taskCounters, +1);
 }
 
 void VolumeSink::unmergeSums(const ExactGridSum& taskSums, const RasterCounters& taskCounters) {
   fineSum_.subtract(taskSums);
-  counters_.voxelSamples -= taskCounters.voxelSamples;
-  counters_.degenerateSections -= taskCounters.degenerateSections;
-  counters_.nonFiniteSamples -= taskCounters.nonFiniteSamples;
+  addCounters(counters_, taskCounters, -1);
 }
 
 AccumulatedGrids VolumeSink::finish() {
