@@ -20,6 +20,15 @@ set(SLOW_UNIT_TESTS
 file(GLOB UNIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 list(REMOVE_ITEM UNIT_TEST_SOURCES ${SLOW_UNIT_TESTS})
 
+# The test sources compile in unity batches of 8 (CMake's UNITY_BUILD): each batch parses the
+# OpenVDB, GoogleTest and JSON headers and instantiates their templates once instead of 8 times.
+# Measured (issue 31: CI within 40 minutes): the 50 test sources' objects, Release, 2 cores, no
+# ccache, a soak running beside it at nice 19: 562 s of CPU (938 s wall) one by one, 259 s (422 s)
+# in batches.
+# A test file's helpers therefore need names of their own (or a shared header: expect_contains.h);
+# -DCAUSTICS_UNITY_TESTS=OFF compiles them one by one (an edit then recompiles one file).
+option(CAUSTICS_UNITY_TESTS "Compile the unit tests in unity batches" ON)
+
 # The sanitizer build does not build what it does not run.
 set(UNIT_TEST_TARGETS unit_tests)
 if(NOT CAUSTICS_SANITIZE)
@@ -31,6 +40,7 @@ foreach(target ${UNIT_TEST_TARGETS})
   else()
     add_executable(${target} ${SLOW_UNIT_TESTS})
   endif()
+  set_target_properties(${target} PROPERTIES UNITY_BUILD ${CAUSTICS_UNITY_TESTS} UNITY_BUILD_BATCH_SIZE 8)
   target_link_libraries(${target} PRIVATE caustic_bake caustic_render caustic_benchlib CLI11::CLI11 GTest::gtest GTest::gtest_main)
   target_compile_definitions(${target} PRIVATE CAUSTICS_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
                                                CAUSTICS_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data")

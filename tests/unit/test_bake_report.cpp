@@ -1,6 +1,7 @@
 // The bake summary and --stats name what the bake was asked for and what it reached (issue 30,
 // item 1: a default glTF bake looked faceted and nothing said it was an unrefined light image).
 #include "bake/bake_report.h"
+#include "expect_contains.h"
 
 #include <gtest/gtest.h>
 
@@ -8,9 +9,6 @@
 
 namespace caustic {
 namespace {
-
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "text: " << (haystack)
 
 TEST(BakeReport, SummaryAndStatsNameTheVoxelSizeAndTheLightImageLevels) {
   bake::BakeStats s;

@@ -12,6 +12,7 @@
 #include "scene/scene_file.h"
 #include "scene/scene_gltf.h"
 #include "scene/scene_json.h"
+#include "expect_contains.h"
 
 #include <CLI/CLI.hpp>
 #include <gtest/gtest.h>
@@ -26,9 +27,6 @@ namespace caustic {
 namespace {
 
 namespace fs = std::filesystem;
-
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "message: " << (haystack)
 
 const std::string kGlassSphere = std::string(CAUSTICS_DATA_DIR) + "/scenes/glass_sphere.json";
 

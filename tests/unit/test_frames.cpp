@@ -16,6 +16,7 @@
 #include "scene/gltf_animation.h"
 #include "scene/gltf_units.h"
 #include "scene/scene_gltf.h"
+#include "expect_contains.h"
 
 #include <gtest/gtest.h>
 #include <openvdb/openvdb.h>
@@ -36,9 +37,6 @@ namespace fs = std::filesystem;
 using gltf::AnimatedProperty;
 using gltf::AnimationChannel;
 using gltf::Interpolation;
-
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "message: " << (haystack)
 
 AnimationChannel channel(AnimatedProperty property, Interpolation interpolation, std::vector<double> times,
                          std::vector<std::array<double, 4>> values) {

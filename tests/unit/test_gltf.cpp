@@ -12,6 +12,7 @@
 #include "scene/scene_file.h"
 #include "scene/scene_gltf.h"
 #include "scene/scene_json.h"
+#include "expect_contains.h"
 
 #include <gtest/gtest.h>
 
@@ -33,9 +34,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using test::GltfQuad;
-
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "message: " << (haystack)
 
 // The twin: flat_mirror.json's layout with coordinates that floats hold exactly. Native +Z up;
 // the glTF has each point (x, y, z) as (x, z, -y).

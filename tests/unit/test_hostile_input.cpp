@@ -7,6 +7,7 @@
 #include "scene/errors.h"
 #include "scene/scene_json.h"
 #include "scene/vdb_file_check.h"
+#include "expect_contains.h"
 
 #include <gtest/gtest.h>
 #include <openvdb/openvdb.h>
@@ -24,9 +25,6 @@ namespace caustic {
 namespace {
 
 namespace fs = std::filesystem;
-
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "message: " << (haystack)
 
 class HostileInput : public ::testing::Test {
  protected:

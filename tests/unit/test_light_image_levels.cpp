@@ -29,7 +29,7 @@ namespace {
 
 using Json = nlohmann::json;
 
-Json vec3(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
+Json levelsVec(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
 // A glass sphere of radius r at c over a floor, lit by `light`, with the given bake object.
 Json sphereScene(const Vec3& c, double r, const Json& light, double scale, const Json& bake) {
@@ -38,11 +38,11 @@ Json sphereScene(const Vec3& c, double r, const Json& light, double scale, const
           {"materials", Json::array({{{"name", "floor"}, {"type", "diffuse"}, {"albedo", {0.8, 0.8, 0.8}}},
                                      {{"name", "glass"}, {"type", "dielectric"}, {"ior", 1.5}}})},
           {"shapes", Json::array({{{"name", "floor"}, {"type", "quad"}, {"material", "floor"},
-                                   {"corner", vec3(Vec3(-2, -2, 0) * scale)}, {"edge1", vec3(Vec3(4, 0, 0) * scale)},
-                                   {"edge2", vec3(Vec3(0, 4, 0) * scale)}},
-                                  {{"name", "ball"}, {"type", "sphere"}, {"material", "glass"}, {"center", vec3(c * scale)},
+                                   {"corner", levelsVec(Vec3(-2, -2, 0) * scale)}, {"edge1", levelsVec(Vec3(4, 0, 0) * scale)},
+                                   {"edge2", levelsVec(Vec3(0, 4, 0) * scale)}},
+                                  {{"name", "ball"}, {"type", "sphere"}, {"material", "glass"}, {"center", levelsVec(c * scale)},
                                    {"radius", r * scale}}})},
-          {"camera", {{"eye", vec3(Vec3(0, -3, 1.5) * scale)}, {"look_at", vec3(c * scale)}, {"up", {0, 0, 1}},
+          {"camera", {{"eye", levelsVec(Vec3(0, -3, 1.5) * scale)}, {"look_at", levelsVec(c * scale)}, {"up", {0, 0, 1}},
                       {"fov_y_degrees", 40.0}, {"width", 32}, {"height", 24}}},
           {"bake", bake}};
 }
@@ -72,8 +72,8 @@ TEST(LightImageLevels, PointAndSpotLevelsFollowTheDistanceAndTheVoxelSize) {
     const double voxel = 0.005 + 0.03 * unit(rng);
     const int resolution = 16 << (k % 3);
     const bool spot = k % 2 == 1;
-    Json light = {{"name", "key"}, {"type", spot ? "spot" : "point"}, {"position", vec3(position)}, {"intensity", 10.0}};
-    if (spot) light["direction"] = vec3(centre - position);
+    Json light = {{"name", "key"}, {"type", spot ? "spot" : "point"}, {"position", levelsVec(position)}, {"intensity", 10.0}};
+    if (spot) light["direction"] = levelsVec(centre - position);
     for (const char* quality : {"draft", "default", "final"}) {
       const Json bake = {{"voxel_size", voxel}, {"light_image_resolution", resolution}, {"max_specular_events", 4},
                          {"quality", quality}};
@@ -86,7 +86,7 @@ TEST(LightImageLevels, PointAndSpotLevelsFollowTheDistanceAndTheVoxelSize) {
       // Scale invariance: the same scene 1000 times larger (or 100 times smaller) chooses the same level.
       for (double scale : {1e3, 1e-2}) {
         Json big = light;
-        big["position"] = vec3(position * scale);
+        big["position"] = levelsVec(position * scale);
         Json bakeScaled = bake;
         bakeScaled["voxel_size"] = voxel * scale;
         const Scene t = parseScene(sphereScene(centre, radius, big, scale, bakeScaled).dump(), "scaled.json");
@@ -102,7 +102,7 @@ TEST(LightImageLevels, SunLevelsFollowTheLightImageSide) {
   for (int k = 0; k < 12; ++k) {
     const Vec3 centre(0.3 * u(rng), 0.3 * u(rng), 0.5);
     const double radius = 0.1 + 0.4 * unit(rng), voxel = 0.005 + 0.02 * unit(rng);
-    const Json light = {{"name", "sun"}, {"type", "directional"}, {"direction", vec3(Vec3(u(rng), u(rng), -0.3 - unit(rng)))},
+    const Json light = {{"name", "sun"}, {"type", "directional"}, {"direction", levelsVec(Vec3(u(rng), u(rng), -0.3 - unit(rng)))},
                         {"irradiance", 100.0}};
     const Json bake = {{"voxel_size", voxel}, {"light_image_resolution", 32}, {"max_specular_events", 4}, {"quality", "default"}};
     const Scene s = parseScene(sphereScene(centre, radius, light, 1.0, bake).dump(), "sun.json");
@@ -231,12 +231,12 @@ TEST(LightImageLevels, BakesTheSameInOtherUnitsOnSeededRandomScenes) {
     const bool spot = k == 1;
     const double voxel = 0.025;
     auto sceneAt = [&](double scale, double lightNudge) {
-      Json light = {{"name", "key"}, {"type", spot ? "spot" : "point"}, {"position", vec3(position * scale * (1.0 + lightNudge))},
+      Json light = {{"name", "key"}, {"type", spot ? "spot" : "point"}, {"position", levelsVec(position * scale * (1.0 + lightNudge))},
                     {"intensity", 10.0}};
-      if (spot) light["direction"] = vec3(centre - position), light["outer_cone_angle"] = 30.0;
+      if (spot) light["direction"] = levelsVec(centre - position), light["outer_cone_angle"] = 30.0;
       Json bake = {{"voxel_size", voxel * scale}, {"light_image_resolution", 32}, {"light_image_max_level", 2},
                    {"max_specular_events", 6}};
-      if (k != 2) bake["bounds"] = {{"min", vec3(Vec3(-1.5, -1.5, -0.1) * scale)}, {"max", vec3(Vec3(1.5, 1.5, 1.5) * scale)}};
+      if (k != 2) bake["bounds"] = {{"min", levelsVec(Vec3(-1.5, -1.5, -0.1) * scale)}, {"max", levelsVec(Vec3(1.5, 1.5, 1.5) * scale)}};
       return parseScene(sphereScene(centre, radius, light, scale, bake).dump(), "units.json");
     };
     const bake::BakeResult one = test::bakeQuietly(sceneAt(1.0, 0.0));

@@ -38,6 +38,7 @@
 #include "bake_quietly.h"
 #include "glass_sphere_scene.h"
 #include "gltf_test_scene.h"
+#include "expect_contains.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -53,9 +54,6 @@ namespace caustic {
 namespace {
 
 using Json = nlohmann::json;
-
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "message: " << (haystack)
 
 bake::BakeResult bakeWithLightmap(const Scene& scene, const std::string& receiver, int resolution) {
   const RayTracer tracer(scene);

@@ -18,6 +18,7 @@
 #include "scene/input_file.h"
 #include "scene/scene_hash.h"
 #include "scene/scene_json.h"
+#include "expect_contains.h"
 
 #include <gtest/gtest.h>
 #include <openvdb/openvdb.h>
@@ -33,9 +34,6 @@ namespace caustic {
 namespace {
 
 namespace fs = std::filesystem;
-
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "message: " << (haystack)
 
 Scene dataScene(const std::string& name) { return loadScene(std::string(CAUSTICS_DATA_DIR) + "/scenes/" + name + ".json"); }
 

@@ -7,6 +7,7 @@
 #include "bake/vdb_io.h"
 #include "scene/atomic_write.h"
 #include "scene/errors.h"
+#include "expect_contains.h"
 
 #include <gtest/gtest.h>
 #include <openvdb/openvdb.h>
@@ -27,9 +28,6 @@ namespace caustic {
 namespace {
 
 namespace fs = std::filesystem;
-
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "message: " << (haystack)
 
 class OutputFiles : public ::testing::Test {
  protected:

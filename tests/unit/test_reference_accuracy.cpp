@@ -23,13 +23,13 @@ using namespace caustic;
 
 namespace {
 
-std::string dataPath(const std::string& rel) { return std::string(CAUSTICS_DATA_DIR) + "/" + rel; }
+std::string referenceDataPath(const std::string& rel) { return std::string(CAUSTICS_DATA_DIR) + "/" + rel; }
 std::string referencePath(const std::string& name) {
   return std::string(CAUSTICS_TEST_DATA_DIR) + "/references/" + name + ".vdb";
 }
 
 void expectWithinOnePercent(const std::string& name) {
-  const Scene scene = loadScene(dataPath("scenes/" + name + ".json"));
+  const Scene scene = loadScene(referenceDataPath("scenes/" + name + ".json"));
   const bake::BakeResult result = test::bakeQuietly(scene);
   ASSERT_TRUE(result.fluence);
   const openvdb::FloatGrid::Ptr reference = bench::readFluenceGrid(referencePath(name));

@@ -34,7 +34,7 @@
 namespace caustic::render {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPiMedia = 3.14159265358979323846;
 
 // In-memory caustic grids holding a uniform beam over the voxels of `box`: fluence rate e
 // (band average), fluence_rgb e * colour (colour of band mean 1), flux e * direction.
@@ -125,7 +125,7 @@ TEST(RenderMedia, BakedBeamInScatteringMatchesClosedForm) {
     const double cosine = beam.dot(Vec3(0.0, -1.0, 0.0));
     for (int c = 0; c < 3; ++c) {
       const double sigmaT = scene.media[0].absorption[c] + scene.media[0].scattering[c];
-      const double expected = scene.media[0].scattering[c] / (4.0 * kPi) * e * colour[c] *
+      const double expected = scene.media[0].scattering[c] / (4.0 * kPiMedia) * e * colour[c] *
                               std::max(0.0, 1.0 + 3.0 * g * cosine) * expIntegral(sigmaT, 3.0 - halfChord, 3.0 + halfChord);
       const double got = image.pixel(0, 0)[c];
       EXPECT_NEAR(got, expected, 0.01 * expected) << "g " << g << " band " << c;
@@ -159,7 +159,7 @@ TEST(RenderMedia, FogInsideAnInterfaceBoxScattersOverItsChordOnly) {
   const Image image = renderImage(scene, tracer, lookup.get(), options(false, true, 16));
   for (int c = 0; c < 3; ++c) {
     const double sigmaT = scene.media[0].absorption[c] + scene.media[0].scattering[c];
-    const double expected = std::exp(-sigmaT) + scene.media[0].scattering[c] / (4.0 * kPi) * e * colour[c] *
+    const double expected = std::exp(-sigmaT) + scene.media[0].scattering[c] / (4.0 * kPiMedia) * e * colour[c] *
                                                     expIntegral(sigmaT, 0.0, 1.0);
     const double got = image.pixel(0, 0)[c];
     EXPECT_NEAR(got, expected, 0.01 * expected) << "band " << c;
@@ -247,8 +247,8 @@ TEST(RenderMedia, SpotAirlightMatchesQuadrature) {
       spot.type = LightType::Spot;
       spot.position = Vec3(0.0, 0.0, 3.0);
       spot.direction = Vec3(0.0, 0.0, -1.0);
-      spot.innerConeRadians = 8.0 * kPi / 180.0;
-      spot.outerConeRadians = 12.0 * kPi / 180.0;
+      spot.innerConeRadians = 8.0 * kPiMedia / 180.0;
+      spot.outerConeRadians = 12.0 * kPiMedia / 180.0;
       spot.intensity = 20.0;
       spot.colour = Rgb(1.0, 0.8, 0.6);
       scene.lights.push_back(spot);
@@ -351,7 +351,7 @@ TEST(RenderMedia, SunAirlightMatchesClosedForm) {
 }
 
 // A Lambertian floor z = 0 over [-3, 3]^2, a point light above it, the camera looking down.
-Scene floorScene() {
+Scene mediaFloorScene() {
   Scene scene;
   Material floor;
   floor.name = "floor";
@@ -390,7 +390,7 @@ Scene floorScene() {
 TEST(RenderMedia, SurfaceSeenThroughFogIsAttenuatedByBeerLambert) {
   const Rgb sigmaA(0.1, 0.3, 0.05);
   for (const bool inBox : {false, true}) {
-    Scene scene = floorScene();
+    Scene scene = mediaFloorScene();
     scene.media.push_back(fog(sigmaA, Rgb(0.0), 0.0));
     if (inBox) {
       Material boundary;
@@ -423,11 +423,11 @@ TEST(RenderMedia, SurfaceSeenThroughFogIsAttenuatedByBeerLambert) {
       const Vec3 toLight = scene.lights[0].position - p;
       const double dist = toLight.length();
       for (int c = 0; c < 3; ++c) {
-        const double surface = scene.materials[0].albedo[c] / kPi * scene.lights[0].intensityRgb()[c] *
+        const double surface = scene.materials[0].albedo[c] / kPiMedia * scene.lights[0].intensityRgb()[c] *
                                (toLight.z() / dist) / (dist * dist);
         const double expected = surface * std::exp(-sigmaA[c] * (dist + d));
         EXPECT_NEAR(image.pixel(x, y)[c], expected, 1e-4 * expected) << "in box " << inBox << " pixel " << x << "," << y;
-        const double expectedCaustic = scene.materials[0].albedo[c] / kPi * e0 * std::exp(-sigmaA[c] * d);
+        const double expectedCaustic = scene.materials[0].albedo[c] / kPiMedia * e0 * std::exp(-sigmaA[c] * d);
         EXPECT_NEAR(caustic.pixel(x, y)[c], expectedCaustic, 1e-4 * expectedCaustic)
             << "in box " << inBox << " pixel " << x << "," << y;
       }
@@ -453,7 +453,7 @@ TEST(RenderMedia, SurfaceSeenThroughADensityGridIsAttenuatedByItsIntegral) {
         for (int k = -10; k <= 45; ++k) acc.setValue(openvdb::Coord(i, j, k), float(rho(Vec3(i, j, k) * 0.1)));
   }
   const Rgb sigmaA(0.1, 0.3, 0.05);
-  Scene scene = floorScene();
+  Scene scene = mediaFloorScene();
   Medium smoke = fog(sigmaA, Rgb(0.0), 0.0);
   smoke.density = std::make_shared<const DensityField>(grid, Mat4::identity(), 1.0, "test grid");
   smoke.densityStep = 0.05;
@@ -470,7 +470,7 @@ TEST(RenderMedia, SurfaceSeenThroughADensityGridIsAttenuatedByItsIntegral) {
     const double dist = toLight.length();
     const double depth = dist * rho((p + scene.lights[0].position) * 0.5) + d * rho((p + r.origin) * 0.5);
     for (int c = 0; c < 3; ++c) {
-      const double surface = scene.materials[0].albedo[c] / kPi * scene.lights[0].intensityRgb()[c] * (toLight.z() / dist) / (dist * dist);
+      const double surface = scene.materials[0].albedo[c] / kPiMedia * scene.lights[0].intensityRgb()[c] * (toLight.z() / dist) / (dist * dist);
       const double expected = surface * std::exp(-sigmaA[c] * depth);
       EXPECT_NEAR(image.pixel(x, y)[c], expected, 1e-4 * expected) << "pixel " << x << "," << y << " band " << c;
     }

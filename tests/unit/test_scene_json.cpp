@@ -4,6 +4,7 @@
 #include "scene/errors.h"
 #include "scene/scene.h"
 #include "scene/scene_json.h"
+#include "expect_contains.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -20,7 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-constexpr double kTol = 1e-12;
+constexpr double kJsonTol = 1e-12;
 
 // A valid scene with one light, one material of each kind and no shapes.
 Json baseScene() {
@@ -56,22 +57,19 @@ std::string errorOfText(const std::string& text, const std::string& name = "test
   ADD_FAILURE() << "no InputError for:\n" << text;
   return {};
 }
-std::string errorOf(const Json& scene) { return errorOfText(scene.dump(2)); }
-
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "message: " << (haystack)
+std::string jsonErrorOf(const Json& scene) { return errorOfText(scene.dump(2)); }
 
 Vec3 triangleNormal(const TriangleMesh& m, std::size_t t) {
   const auto& tri = m.triangles[t];
   return (m.positions[tri[1]] - m.positions[tri[0]]).cross(m.positions[tri[2]] - m.positions[tri[0]]);
 }
 
-void expectNear(const Vec3& actual, const Vec3& expected, double tol = kTol) {
+void expectNear(const Vec3& actual, const Vec3& expected, double tol = kJsonTol) {
   EXPECT_NEAR(actual.x(), expected.x(), tol);
   EXPECT_NEAR(actual.y(), expected.y(), tol);
   EXPECT_NEAR(actual.z(), expected.z(), tol);
 }
-void expectNear(const Rgb& actual, const Rgb& expected, double tol = kTol) {
+void expectNear(const Rgb& actual, const Rgb& expected, double tol = kJsonTol) {
   EXPECT_NEAR(actual.r(), expected.r(), tol);
   EXPECT_NEAR(actual.g(), expected.g(), tol);
   EXPECT_NEAR(actual.b(), expected.b(), tol);
@@ -205,7 +203,7 @@ TEST(SceneJson, QuadNormalIsEdge1CrossEdge2) {
       expectNear(normalized(n), Vec3(0, 0, sign));
       area += 0.5 * n.length();
     }
-    EXPECT_NEAR(area, 6.0, kTol);  // |edge1 x edge2|
+    EXPECT_NEAR(area, 6.0, kJsonTol);  // |edge1 x edge2|
     const Bounds b = s.geometryBounds();
     expectNear(b.min, Vec3(1, 1, 0));
     expectNear(b.max, Vec3(3, 4, 0));
@@ -257,7 +255,7 @@ TEST(SceneJson, TransformAppliesScaleThenRotateThenTranslate) {
   byMatrix["transform"] = R"({"matrix": [0, -2, 0, 1,  2, 0, 0, 0,  0, 0, 2, 0,  0, 0, 0, 1]})"_json;
   const Shape m = parse(withShape(byMatrix)).shapes[0];
   for (int i = 0; i < 4; ++i) {
-    for (int k = 0; k < 4; ++k) EXPECT_NEAR(m.objectToWorld(i, k), s.objectToWorld(i, k), kTol);
+    for (int k = 0; k < 4; ++k) EXPECT_NEAR(m.objectToWorld(i, k), s.objectToWorld(i, k), kJsonTol);
   }
   const Bounds b = parse(withShape(byMatrix)).geometryBounds();
   expectNear(b.min, Vec3(-1, -2, -2));
@@ -306,8 +304,8 @@ TEST_F(SceneFiles, MeshWithNormalsKeepsOneVertexPerPositionNormalPair) {
   ASSERT_EQ(m.normals.size(), 6u);
   const Vec3 slanted = normalized(Vec3(0.5, 1, 0));  // inverse transpose of scale (2,1,1) on (1,1,0)
   for (std::size_t v = 0; v < 6; ++v) {
-    EXPECT_NEAR(m.normals[v].length(), 1.0, kTol);
-    const bool bottom = std::abs(m.normals[v].z() + 1.0) < kTol;
+    EXPECT_NEAR(m.normals[v].length(), 1.0, kJsonTol);
+    const bool bottom = std::abs(m.normals[v].z() + 1.0) < kJsonTol;
     if (!bottom) expectNear(m.normals[v], slanted);
   }
   expectNear(m.positions[m.triangles[0][2]], Vec3(2, 0, 0));  // vertex 2 scaled
@@ -331,22 +329,22 @@ TEST(SceneJsonErrors, MalformedJsonGivesLineAndColumn) {
 TEST(SceneJsonErrors, UnknownKeysNameThePointerAndTheAllowedKeys) {
   Json j = baseScene();
   j["lihgts"] = j["lights"];
-  std::string e = errorOf(j);
+  std::string e = jsonErrorOf(j);
   EXPECT_CONTAINS(e, "test.json: /lihgts: unknown key \"lihgts\" in the scene (did you mean \"lights\"?)");
   EXPECT_CONTAINS(e, "allowed keys: version, lights, materials, media, medium, shapes, camera, bake, render");
 
   j = baseScene();
   j["lights"][0]["intensty"] = 3;
-  e = errorOf(j);
+  e = jsonErrorOf(j);
   EXPECT_CONTAINS(e, "test.json: /lights/0/intensty: unknown key \"intensty\" in a point light");
   EXPECT_CONTAINS(e, "allowed keys: name, type, position, intensity, colour, color");
 
   j = baseScene();
   j["materials"][0]["ior"] = 1.5;  // valid for dielectrics only
-  e = errorOf(j);
+  e = jsonErrorOf(j);
   EXPECT_CONTAINS(e, "test.json: /materials/0/ior: unknown key \"ior\" in a diffuse material; allowed keys: name, type, albedo");
 
-  e = errorOf(withShape(R"({"type": "sphere", "material": "floor", "center": [0, 0, 0], "radius": 1, "transform": {"rotate": {"axis": [0, 0, 1], "degree": 5}}})"_json));
+  e = jsonErrorOf(withShape(R"({"type": "sphere", "material": "floor", "center": [0, 0, 0], "radius": 1, "transform": {"rotate": {"axis": [0, 0, 1], "degree": 5}}})"_json));
   EXPECT_CONTAINS(e, "/shapes/0/transform/rotate/degree: unknown key \"degree\" in a rotation (did you mean \"degrees\"?)");
 }
 
@@ -358,50 +356,50 @@ TEST(SceneJsonErrors, DuplicateKeysAreRejected) {
 TEST(SceneJsonErrors, WrongTypesAndMissingKeys) {
   Json j = baseScene();
   j["lights"][0]["intensity"] = "bright";
-  EXPECT_CONTAINS(errorOf(j), "test.json: /lights/0/intensity: expected a number >= 0 (W/sr), got \"bright\"");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /lights/0/intensity: expected a number >= 0 (W/sr), got \"bright\"");
 
   j = baseScene();
   j["lights"][0]["position"] = {1, 2};
-  EXPECT_CONTAINS(errorOf(j), "test.json: /lights/0/position: expected an [x, y, z] array of 3 numbers, got [1,2]");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /lights/0/position: expected an [x, y, z] array of 3 numbers, got [1,2]");
 
   j = baseScene();
   j["lights"][0].erase("intensity");
-  EXPECT_CONTAINS(errorOf(j), "test.json: /lights/0/intensity: expected a number >= 0 (W/sr), got nothing (this key is required)");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /lights/0/intensity: expected a number >= 0 (W/sr), got nothing (this key is required)");
 
   j = baseScene();
   j["lights"] = Json::array();
-  EXPECT_CONTAINS(errorOf(j), "test.json: /lights: expected a non-empty array of lights, got []");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /lights: expected a non-empty array of lights, got []");
 
   j = baseScene();
   j.erase("bake");
-  EXPECT_CONTAINS(errorOf(j), "test.json: /bake: expected the bake settings (a JSON object), got nothing");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /bake: expected the bake settings (a JSON object), got nothing");
 
   EXPECT_CONTAINS(errorOfText("[1, 2]"), "test.json: /: expected a JSON object (the scene), got [1,2]");
 
   j = baseScene();
   j["camera"]["width"] = 12.5;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /camera/width: expected an integer in 1..32768, got 12.5");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /camera/width: expected an integer in 1..32768, got 12.5");
 }
 
 TEST(SceneJsonErrors, NewBakeSettings) {
   Json j = baseScene();
   j["bake"]["flux_model"] = "photons";
-  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/flux_model: expected \"triangle-area\", \"wavefront\" or \"auto\"");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /bake/flux_model: expected \"triangle-area\", \"wavefront\" or \"auto\"");
   j = baseScene();
   j["bake"]["flux_cutoff"] = 1.0;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/flux_cutoff: expected a number in [0, 1)");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /bake/flux_cutoff: expected a number in [0, 1)");
   j = baseScene();
   j["bake"]["tolerance"] = -0.1;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/tolerance: expected a number >= 0");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /bake/tolerance: expected a number >= 0");
   j = baseScene();
   j["bake"]["edge_refine_levels"] = 13;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/edge_refine_levels: expected an integer");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /bake/edge_refine_levels: expected an integer");
   j = baseScene();
   j["bake"]["weak_media_coarsening"] = 0;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/weak_media_coarsening: expected an integer");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /bake/weak_media_coarsening: expected an integer");
   j = baseScene();
   j["bake"]["weak_media_coarsening"] = 1.5;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/weak_media_coarsening: expected an integer");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /bake/weak_media_coarsening: expected an integer");
   j = baseScene();
   EXPECT_EQ(parse(j, "test.json").bake.weakMediaCoarsening, 2);
   j["bake"]["weak_media_coarsening"] = 1;
@@ -423,59 +421,59 @@ TEST(SceneJsonErrors, NewBakeSettings) {
 TEST(SceneJsonErrors, OutOfRangeNumbers) {
   Json j = baseScene();
   j["lights"][0]["intensity"] = -3;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /lights/0/intensity: expected a number >= 0 (W/sr), got -3");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /lights/0/intensity: expected a number >= 0 (W/sr), got -3");
 
   j = baseScene();
   j["lights"][0]["colour"] = {1, -0.5, 1};
-  EXPECT_CONTAINS(errorOf(j), "test.json: /lights/0/colour/1: expected a number >= 0, got -0.5");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /lights/0/colour/1: expected a number >= 0, got -0.5");
 
   for (const double ior : {0.0, -1.5}) {
     j = baseScene();
     j["materials"][2]["ior"] = ior;
-    const std::string e = errorOf(j);
+    const std::string e = jsonErrorOf(j);
     EXPECT_CONTAINS(e, "test.json: /materials/2/ior: expected a number > 0 (index of refraction), got ");
     EXPECT_CONTAINS(e, ior == 0.0 ? "got 0.0" : "got -1.5");
   }
 
   j = baseScene();
   j["materials"][0]["albedo"] = {0.5, 1.2, 0.5};
-  EXPECT_CONTAINS(errorOf(j), "test.json: /materials/0/albedo/1: expected a number in [0, 1], got 1.2");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /materials/0/albedo/1: expected a number in [0, 1], got 1.2");
 
   for (const double size : {0.0, -0.1}) {
     j = baseScene();
     j["bake"]["voxel_size"] = size;
-    EXPECT_CONTAINS(errorOf(j), "test.json: /bake/voxel_size: expected a number > 0 (world units), got " + Json(size).dump());
+    EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /bake/voxel_size: expected a number > 0 (world units), got " + Json(size).dump());
   }
 
   j = baseScene();
   j["bake"]["light_image_resolution"] = 5000;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/light_image_resolution: expected an integer in 1..4096, got 5000");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /bake/light_image_resolution: expected an integer in 1..4096, got 5000");
   j["bake"]["light_image_resolution"] = 0;
-  EXPECT_CONTAINS(errorOf(j), "/bake/light_image_resolution: expected an integer in 1..4096, got 0");
+  EXPECT_CONTAINS(jsonErrorOf(j), "/bake/light_image_resolution: expected an integer in 1..4096, got 0");
 
   j = baseScene();
   j["bake"]["max_specular_events"] = 65;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/max_specular_events: expected an integer in 0..64, got 65");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /bake/max_specular_events: expected an integer in 0..64, got 65");
   j["bake"]["max_specular_events"] = -1;
-  EXPECT_CONTAINS(errorOf(j), "/bake/max_specular_events: expected an integer in 0..64, got -1");
+  EXPECT_CONTAINS(jsonErrorOf(j), "/bake/max_specular_events: expected an integer in 0..64, got -1");
 
   j = baseScene();
   j["camera"]["fov_y_degrees"] = 180;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /camera/fov_y_degrees: expected a number of degrees in (0, 180), got 180");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /camera/fov_y_degrees: expected a number of degrees in (0, 180), got 180");
   j["camera"]["fov_y_degrees"] = 0;
-  EXPECT_CONTAINS(errorOf(j), "/camera/fov_y_degrees: expected a number of degrees in (0, 180), got 0");
+  EXPECT_CONTAINS(jsonErrorOf(j), "/camera/fov_y_degrees: expected a number of degrees in (0, 180), got 0");
 
   j = baseScene();
   j["camera"]["height"] = 0;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /camera/height: expected an integer in 1..32768, got 0");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /camera/height: expected an integer in 1..32768, got 0");
 
   j = baseScene();
   j["bake"]["bounds"] = {{"min", {0, 0, 0}}, {"max", {1, 0, 1}}};
-  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/bounds/max: expected a point greater than \"min\" in every component");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /bake/bounds/max: expected a point greater than \"min\" in every component");
 
   j = baseScene();
   j["camera"]["look_at"] = j["camera"]["eye"];
-  EXPECT_CONTAINS(errorOf(j), "test.json: /camera/look_at: expected a point different from \"eye\"");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /camera/look_at: expected a point different from \"eye\"");
 }
 
 TEST(SceneJsonErrors, NumbersTooLargeForADouble) {
@@ -487,56 +485,56 @@ TEST(SceneJsonErrors, NumbersTooLargeForADouble) {
   // Finite inputs whose transform overflows.
   Json quad = R"({"type": "quad", "material": "floor", "corner": [1e308, 0, 0], "edge1": [1, 0, 0], "edge2": [0, 1, 0]})"_json;
   quad["transform"] = {{"scale", 10}};
-  EXPECT_CONTAINS(errorOf(withShape(quad)), "test.json: /shapes/0: expected geometry that stays finite in world space");
+  EXPECT_CONTAINS(jsonErrorOf(withShape(quad)), "test.json: /shapes/0: expected geometry that stays finite in world space");
 }
 
 TEST(SceneJsonErrors, BadShapes) {
-  EXPECT_CONTAINS(errorOf(withShape(R"({"type": "sphere", "material": "floor", "center": [0, 0, 0], "radius": 0})"_json)),
+  EXPECT_CONTAINS(jsonErrorOf(withShape(R"({"type": "sphere", "material": "floor", "center": [0, 0, 0], "radius": 0})"_json)),
                   "test.json: /shapes/0/radius: expected a number > 0 (world units before the transform), got 0");
-  EXPECT_CONTAINS(errorOf(withShape(R"({"type": "sphere", "material": "floor", "center": [0, 0, 0], "radius": -2})"_json)),
+  EXPECT_CONTAINS(jsonErrorOf(withShape(R"({"type": "sphere", "material": "floor", "center": [0, 0, 0], "radius": -2})"_json)),
                   "/shapes/0/radius: expected a number > 0");
-  EXPECT_CONTAINS(errorOf(withShape(R"({"type": "sphere", "material": "glas", "center": [0, 0, 0], "radius": 1})"_json)),
+  EXPECT_CONTAINS(jsonErrorOf(withShape(R"({"type": "sphere", "material": "glas", "center": [0, 0, 0], "radius": 1})"_json)),
                   "test.json: /shapes/0/material: expected the name of a material (one of \"chrome\", \"floor\", \"glass\"), got \"glas\"");
-  EXPECT_CONTAINS(errorOf(withShape(R"({"type": "cube", "material": "floor"})"_json)),
+  EXPECT_CONTAINS(jsonErrorOf(withShape(R"({"type": "cube", "material": "floor"})"_json)),
                   "test.json: /shapes/0/type: expected a shape type (one of \"sphere\", \"disk\", \"quad\", \"box\", \"mesh\"), got \"cube\"");
-  EXPECT_CONTAINS(errorOf(withShape(R"({"type": "disk", "material": "floor", "center": [0, 0, 0], "normal": [0, 0, 0], "radius": 1})"_json)),
+  EXPECT_CONTAINS(jsonErrorOf(withShape(R"({"type": "disk", "material": "floor", "center": [0, 0, 0], "normal": [0, 0, 0], "radius": 1})"_json)),
                   "test.json: /shapes/0/normal: expected a non-zero, finite [x, y, z] vector, got [0,0,0]");
-  EXPECT_CONTAINS(errorOf(withShape(R"({"type": "quad", "material": "floor", "corner": [0, 0, 0], "edge1": [1, 1, 0], "edge2": [2, 2, 0]})"_json)),
+  EXPECT_CONTAINS(jsonErrorOf(withShape(R"({"type": "quad", "material": "floor", "corner": [0, 0, 0], "edge1": [1, 1, 0], "edge2": [2, 2, 0]})"_json)),
                   "test.json: /shapes/0: expected a quad of non-zero, finite area");
-  EXPECT_CONTAINS(errorOf(withShape(R"({"type": "box", "material": "floor", "min": [0, 0, 0], "max": [1, 1, 0]})"_json)),
+  EXPECT_CONTAINS(jsonErrorOf(withShape(R"({"type": "box", "material": "floor", "min": [0, 0, 0], "max": [1, 1, 0]})"_json)),
                   "test.json: /shapes/0/max: expected a point greater than \"min\" in every component");
-  EXPECT_CONTAINS(errorOf(withShape(R"({"type": "box", "material": "floor", "min": [0, 0, 0], "max": [1, 1, 1], "radius": 1})"_json)),
+  EXPECT_CONTAINS(jsonErrorOf(withShape(R"({"type": "box", "material": "floor", "min": [0, 0, 0], "max": [1, 1, 1], "radius": 1})"_json)),
                   "test.json: /shapes/0/radius: unknown key \"radius\" in a box shape");
 }
 
 TEST(SceneJsonErrors, SingularTransforms) {
   Json sphere = R"({"type": "sphere", "material": "floor", "center": [0, 0, 0], "radius": 1})"_json;
   sphere["transform"] = {{"scale", {1, 0, 1}}};
-  EXPECT_CONTAINS(errorOf(withShape(sphere)), "test.json: /shapes/0/transform/scale/1: expected a non-zero number, got 0");
+  EXPECT_CONTAINS(jsonErrorOf(withShape(sphere)), "test.json: /shapes/0/transform/scale/1: expected a non-zero number, got 0");
   sphere["transform"] = {{"matrix", {1, 0, 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 0, 0, 0, 1}}};
-  EXPECT_CONTAINS(errorOf(withShape(sphere)), "test.json: /shapes/0/transform: expected an invertible transform with a finite determinant, got a determinant of 0");
+  EXPECT_CONTAINS(jsonErrorOf(withShape(sphere)), "test.json: /shapes/0/transform: expected an invertible transform with a finite determinant, got a determinant of 0");
   sphere["transform"] = {{"matrix", {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 1, 1}}};
-  EXPECT_CONTAINS(errorOf(withShape(sphere)), "test.json: /shapes/0/transform/matrix/14: expected 0 (the last row of an affine matrix is 0 0 0 1), got 1");
+  EXPECT_CONTAINS(jsonErrorOf(withShape(sphere)), "test.json: /shapes/0/transform/matrix/14: expected 0 (the last row of an affine matrix is 0 0 0 1), got 1");
   sphere["transform"] = {{"matrix", {1, 0, 0}}};
-  EXPECT_CONTAINS(errorOf(withShape(sphere)), "/shapes/0/transform/matrix: expected an array of 16 numbers");
+  EXPECT_CONTAINS(jsonErrorOf(withShape(sphere)), "/shapes/0/transform/matrix: expected an array of 16 numbers");
   sphere["transform"] = {{"matrix", Json::array()}, {"scale", 2}};
-  EXPECT_CONTAINS(errorOf(withShape(sphere)), "/shapes/0/transform/scale: \"matrix\" cannot be combined with translate, rotate or scale");
+  EXPECT_CONTAINS(jsonErrorOf(withShape(sphere)), "/shapes/0/transform/scale: \"matrix\" cannot be combined with translate, rotate or scale");
 }
 
 TEST(SceneJsonErrors, MaterialNamesAreUnique) {
   Json j = baseScene();
   j["materials"].push_back({{"name", "glass"}, {"type", "mirror"}});
-  EXPECT_CONTAINS(errorOf(j), "test.json: /materials/3/name: expected a material name not used before, got \"glass\" (already the name of /materials/2)");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /materials/3/name: expected a material name not used before, got \"glass\" (already the name of /materials/2)");
 }
 
 TEST(SceneJsonErrors, BadVersion) {
   Json j = baseScene();
   j["version"] = 4;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 to 3 (\"version\": 3), got 4 (this program reads versions 1 to 3)");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /version: expected format version 1 to 3 (\"version\": 3), got 4 (this program reads versions 1 to 3)");
   j["version"] = "1";
-  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 to 3 (\"version\": 3), got \"1\"");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /version: expected format version 1 to 3 (\"version\": 3), got \"1\"");
   j.erase("version");
-  EXPECT_CONTAINS(errorOf(j), "test.json: /version: expected format version 1 to 3 (\"version\": 3), got nothing");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /version: expected format version 1 to 3 (\"version\": 3), got nothing");
   // The version is checked before anything else, so a future format fails with the version message.
   EXPECT_CONTAINS(errorOfText(R"({"version": 4, "emitters": []})"), "/version: expected format version 1 to 3");
 }
@@ -565,29 +563,29 @@ TEST(SceneJson, MediaFillTheAirAndDielectricInsides) {
 TEST(SceneJsonErrors, MediaErrorsSayWhere) {
   Json j = baseScene();
   j["media"] = Json::array({{{"name", "fog"}, {"sigma_s", 0.2}}});
-  EXPECT_CONTAINS(errorOf(j), "test.json: /media: participating media need \"version\": 2 (this file says version 1)");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /media: participating media need \"version\": 2 (this file says version 1)");
   j["version"] = 2;
   j["medium"] = "smoke";
-  EXPECT_CONTAINS(errorOf(j), "test.json: /medium: expected the name of a medium (one of \"fog\")");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /medium: expected the name of a medium (one of \"fog\")");
   j["medium"] = "fog";
   j["media"][0]["g"] = 1.0;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /media/0/g: expected a Henyey-Greenstein anisotropy in (-1, 1), got 1");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /media/0/g: expected a Henyey-Greenstein anisotropy in (-1, 1), got 1");
   j["media"][0]["g"] = 0.0;
   j["media"][0]["sigma_s"] = -1.0;
-  EXPECT_CONTAINS(errorOf(j), "/media/0/sigma_s");
+  EXPECT_CONTAINS(jsonErrorOf(j), "/media/0/sigma_s");
   j["media"][0].erase("sigma_s");
-  EXPECT_CONTAINS(errorOf(j), "test.json: /media/0: expected a medium with sigma_a or sigma_s > 0 in some band");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /media/0: expected a medium with sigma_a or sigma_s > 0 in some band");
   j["media"][0]["sigma_s"] = 0.2;
   j["media"][0]["density"] = 1.0;
-  EXPECT_CONTAINS(errorOf(j), "/media/0");
+  EXPECT_CONTAINS(jsonErrorOf(j), "/media/0");
   j["media"][0].erase("density");
   // A medium fills a closed dielectric: not a diffuse shape, not a quad.
   j["shapes"].push_back({{"type", "sphere"}, {"center", {0, 0, 0}}, {"radius", 1.0}, {"material", "floor"}, {"medium", "fog"}});
-  EXPECT_CONTAINS(errorOf(j), "/shapes/0/medium: ");
+  EXPECT_CONTAINS(jsonErrorOf(j), "/shapes/0/medium: ");
   j["shapes"][0].erase("medium");
   j["materials"].push_back({{"name", "boundary"}, {"type", "interface"}});
   j["shapes"].push_back({{"type", "quad"}, {"corner", {0, 0, 0}}, {"edge1", {1, 0, 0}}, {"edge2", {0, 1, 0}}, {"material", "boundary"}, {"medium", "fog"}});
-  EXPECT_CONTAINS(errorOf(j), "has no inside to fill");
+  EXPECT_CONTAINS(jsonErrorOf(j), "has no inside to fill");
 }
 
 TEST_F(SceneFiles, MissingFilesSayWhereTheyWereLookedFor) {
@@ -709,18 +707,18 @@ TEST(SceneJsonErrors, NestingDepthAndMessageSizeAreBounded) {
   // A huge string, a huge array and a huge unknown key give short messages (and quickly).
   Json j = baseScene();
   j["lights"][0]["intensity"] = std::string(1 << 20, 'x');
-  message = errorOf(j);
+  message = jsonErrorOf(j);
   EXPECT_CONTAINS(message, "test.json: /lights/0/intensity: expected a number >= 0 (W/sr), got \"xxxx");
   EXPECT_LT(message.size(), 300u);
   j = baseScene();
   j["lights"][0]["position"] = Json::array();
   for (int i = 0; i < 200000; ++i) j["lights"][0]["position"].push_back(i);
-  message = errorOf(j);
+  message = jsonErrorOf(j);
   EXPECT_CONTAINS(message, "/lights/0/position: expected an [x, y, z] array of 3 numbers, got [0,1,2,3,");
   EXPECT_LT(message.size(), 300u);
   j = baseScene();
   j["lights"][0][std::string(1 << 20, 'k')] = 1;
-  message = errorOf(j);
+  message = jsonErrorOf(j);
   EXPECT_CONTAINS(message, "unknown key \"kkkk");
   EXPECT_LT(message.size(), 1000u);
   // A lexer error quotes what it last read: a long string literal is cut.
@@ -733,19 +731,19 @@ TEST(SceneJsonErrors, NestingDepthAndMessageSizeAreBounded) {
 TEST(SceneJsonErrors, RadiometricValuesMustFitFloats) {
   Json j = baseScene();
   j["lights"][0]["intensity"] = 1e300;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /lights/0/intensity: expected a number in [0, 1e+30] (W/sr; the grids and images "
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /lights/0/intensity: expected a number in [0, 1e+30] (W/sr; the grids and images "
                               "store 32-bit floats, at most about 3.4e38, and larger inputs overflow to infinity), got 1e+300");
   j["lights"][0]["intensity"] = 1e30;
   EXPECT_NO_THROW(parse(j));
   j["lights"][0]["colour"] = {1, 2, 1};
-  EXPECT_CONTAINS(errorOf(j), "test.json: /lights/0/colour/1: expected a number in [0, 1e+30] (W/sr, intensity times colour");
-  EXPECT_CONTAINS(errorOf(j), "got 2 with intensity 1e+30");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /lights/0/colour/1: expected a number in [0, 1e+30] (W/sr, intensity times colour");
+  EXPECT_CONTAINS(jsonErrorOf(j), "got 2 with intensity 1e+30");
   j["lights"][0]["intensity"] = 1;
   j["lights"][0]["colour"] = {1, 1e31, 1};
-  EXPECT_CONTAINS(errorOf(j), "test.json: /lights/0/colour/1: expected a number in [0, 1e+30]");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /lights/0/colour/1: expected a number in [0, 1e+30]");
   j = baseScene();
   j["render"] = {{"background", {0, 0, 1e35}}};
-  EXPECT_CONTAINS(errorOf(j), "test.json: /render/background/2: expected a number in [0, 1e+30] (W/(sr m^2)");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /render/background/2: expected a number in [0, 1e+30] (W/(sr m^2)");
 }
 
 // Issue 12: voxel sizes that OpenVDB refuses, or whose indices leave its range, fail at load with
@@ -753,29 +751,29 @@ TEST(SceneJsonErrors, RadiometricValuesMustFitFloats) {
 TEST(SceneJsonErrors, VoxelSizeIsCheckedAtLoad) {
   Json j = baseScene();
   j["bake"]["voxel_size"] = 1e-6;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/voxel_size: expected a number >= 1.5e-05 (world units; OpenVDB's grid "
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /bake/voxel_size: expected a number >= 1.5e-05 (world units; OpenVDB's grid "
                               "transform needs voxel_size^3 >= 3e-15), got 1e-06");
   j["bake"]["voxel_size"] = 1.5e-5;
   EXPECT_NO_THROW(parse(j));
 
   j["bake"]["voxel_size"] = 2e-5;
   j["bake"]["bounds"] = {{"min", {-1e5, 0, 0}}, {"max", {1, 1, 1}}};
-  std::string message = errorOf(j);
+  std::string message = jsonErrorOf(j);
   EXPECT_CONTAINS(message, "test.json: /bake/voxel_size: expected a voxel size that keeps voxel indices within OpenVDB's range "
                            "(|coordinate| / voxel_size <= 2^30 along every axis), got 2e-05, with the bounds reaching 100000");
   // Automatic bounds: the geometry is where the grid can reach.
   j = withShape(R"({"type": "quad", "material": "floor", "corner": [30000, 0, 0], "edge1": [1, 0, 0], "edge2": [0, 1, 0]})"_json);
   j["bake"]["voxel_size"] = 2e-5;
-  EXPECT_CONTAINS(errorOf(j), "with the geometry (automatic bounds) reaching 30001");
+  EXPECT_CONTAINS(jsonErrorOf(j), "with the geometry (automatic bounds) reaching 30001");
   j["bake"]["voxel_size"] = 1e-4;
   EXPECT_NO_THROW(parse(j));
 
   j = baseScene();
   j["bake"]["narrow_band_voxels"] = 1e300;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/narrow_band_voxels: expected a number in [0, 1e6]");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /bake/narrow_band_voxels: expected a number in [0, 1e6]");
   j = baseScene();
   j["bake"]["receiver_extension_voxels"] = 1e7;
-  EXPECT_CONTAINS(errorOf(j), "test.json: /bake/receiver_extension_voxels: expected a number in [0, 1e6]");
+  EXPECT_CONTAINS(jsonErrorOf(j), "test.json: /bake/receiver_extension_voxels: expected a number in [0, 1e6]");
 }
 
 }  // namespace

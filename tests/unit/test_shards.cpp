@@ -17,6 +17,7 @@
 #include "bake/shard_file.h"
 
 #include "scene/errors.h"
+#include "expect_contains.h"
 
 #include <gtest/gtest.h>
 #include <openvdb/openvdb.h>
@@ -35,9 +36,6 @@ namespace caustic {
 namespace {
 
 namespace fs = std::filesystem;
-
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "message: " << (haystack)
 
 using testing::fileBytes;
 using testing::TempFolder;

@@ -172,7 +172,7 @@ class Rng {
   std::mt19937_64 engine_;
 };
 
-Json vec(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
+Json jsonVec(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
 
 // ---------------------------------------------------------------------------------------------
 // Scene builder: shapes are given in unit coordinates; world = scale * (unit + offset).
@@ -194,13 +194,13 @@ class Builder {
   Vec3 world(const Vec3& unit) const { return (unit + offset_) * s_; }
   Rng& rng() { return rng_; }
 
-  std::string diffuse() { return material({{"type", "diffuse"}, {"albedo", vec(Vec3(rng_.uniform(0, 1)))}}); }
+  std::string diffuse() { return material({{"type", "diffuse"}, {"albedo", jsonVec(Vec3(rng_.uniform(0, 1)))}}); }
   std::string mirror(double reflectance = -1.0) {
     if (reflectance < 0.0) reflectance = rng_.chance(0.3) ? 1.0 : rng_.uniform(0.0, 1.0);
     Vec3 r(reflectance);
     if (rng_.chance(0.3)) r = Vec3(rng_.uniform(0, 1), rng_.uniform(0, 1), reflectance);
     maxMirrorLoss_ = std::max(maxMirrorLoss_, 1.0 - std::min({r.x(), r.y(), r.z()}));
-    return material({{"type", "mirror"}, {"reflectance", vec(r)}});
+    return material({{"type", "mirror"}, {"reflectance", jsonVec(r)}});
   }
   // A dielectric; 20% of them disperse (issue 14: an Abbe number in [15, 90] with the index as
   // n_d, glTF's model), where the index allows it (> 1).
@@ -223,18 +223,18 @@ class Builder {
   void light(const Vec3& worldPos) {
     double intensity = rng_.logUniform(0.1, 1000.0);
     if (rng_.chance(0.03)) intensity = 0.0;
-    Json l = {{"position", vec(worldPos)}, {"intensity", intensity}};
+    Json l = {{"position", jsonVec(worldPos)}, {"intensity", intensity}};
     const double type = pointLightsOnly ? 1.0 : rng_.uniform(0, 1);
     if (type < 0.15) {
       Vec3 axis = world(Vec3(0.0)) - worldPos + rng_.unitVector() * (0.3 * s_);
       if (!(axis.length() > 1e-6 * s_)) axis = Vec3(0, 0, -1);
       const double outer = rng_.uniform(5.0, 90.0);
-      l = {{"type", "spot"}, {"position", vec(worldPos)}, {"direction", vec(axis)}, {"intensity", intensity},
+      l = {{"type", "spot"}, {"position", jsonVec(worldPos)}, {"direction", jsonVec(axis)}, {"intensity", intensity},
            {"outer_cone_angle", outer}, {"inner_cone_angle", rng_.uniform(0.0, 0.95) * outer}};
     } else if (type < 0.3) {
-      l = {{"type", "directional"}, {"direction", vec(rng_.unitVector())}, {"irradiance", intensity}};
+      l = {{"type", "directional"}, {"direction", jsonVec(rng_.unitVector())}, {"irradiance", intensity}};
     }
-    if (rng_.chance(0.4)) l["colour"] = vec(Vec3(rng_.uniform(0, 1), rng_.uniform(0, 1), rng_.chance(0.2) ? 0.0 : 1.0));
+    if (rng_.chance(0.4)) l["colour"] = jsonVec(Vec3(rng_.uniform(0, 1), rng_.uniform(0, 1), rng_.chance(0.2) ? 0.0 : 1.0));
     lights_.push_back(l);
   }
   void lightAtUnit(const Vec3& unit) { light(world(unit)); }
@@ -242,39 +242,39 @@ class Builder {
   void sphere(const Vec3& c, double r, const std::string& m, bool allowEllipsoid = true) {
     if (allowEllipsoid && rng_.chance(0.2)) {  // an ellipsoid through the transform
       const Vec3 axes(rng_.uniform(0.5, 1.5), rng_.uniform(0.5, 1.5), rng_.uniform(0.5, 1.5));
-      shapes_.push_back({{"type", "sphere"}, {"material", m}, {"center", vec(Vec3(0.0))}, {"radius", r},
-                         {"transform", {{"scale", vec(axes * s_)}, {"rotate", randomRotation()}, {"translate", vec(world(c))}}}});
+      shapes_.push_back({{"type", "sphere"}, {"material", m}, {"center", jsonVec(Vec3(0.0))}, {"radius", r},
+                         {"transform", {{"scale", jsonVec(axes * s_)}, {"rotate", randomRotation()}, {"translate", jsonVec(world(c))}}}});
       return;
     }
-    shapes_.push_back({{"type", "sphere"}, {"material", m}, {"center", vec(world(c))}, {"radius", r * s_}});
+    shapes_.push_back({{"type", "sphere"}, {"material", m}, {"center", jsonVec(world(c))}, {"radius", r * s_}});
   }
   // Box [lo, hi] (unit space), axis-aligned or turned by a random rotation about its centre.
   void box(const Vec3& lo, const Vec3& hi, const std::string& m, bool rotated = false) {
     if (!rotated) {
-      shapes_.push_back({{"type", "box"}, {"material", m}, {"min", vec(world(lo))}, {"max", vec(world(hi))}});
+      shapes_.push_back({{"type", "box"}, {"material", m}, {"min", jsonVec(world(lo))}, {"max", jsonVec(world(hi))}});
       return;
     }
     const Vec3 c = (lo + hi) * 0.5, half = (hi - lo) * 0.5;
-    shapes_.push_back({{"type", "box"}, {"material", m}, {"min", vec(-half)}, {"max", vec(half)},
-                       {"transform", {{"scale", s_}, {"rotate", randomRotation()}, {"translate", vec(world(c))}}}});
+    shapes_.push_back({{"type", "box"}, {"material", m}, {"min", jsonVec(-half)}, {"max", jsonVec(half)},
+                       {"transform", {{"scale", s_}, {"rotate", randomRotation()}, {"translate", jsonVec(world(c))}}}});
   }
   void quad(const Vec3& corner, const Vec3& e1, const Vec3& e2, const std::string& m) {
-    shapes_.push_back({{"type", "quad"}, {"material", m}, {"corner", vec(world(corner))},
-                       {"edge1", vec(e1 * s_)}, {"edge2", vec(e2 * s_)}});
+    shapes_.push_back({{"type", "quad"}, {"material", m}, {"corner", jsonVec(world(corner))},
+                       {"edge1", jsonVec(e1 * s_)}, {"edge2", jsonVec(e2 * s_)}});
   }
   // An OBJ file (unit coordinates about its own origin), placed with scale * size, a random
   // rotation and the translation to `c`.
   void mesh(const std::string& objText, const Vec3& c, double size, const std::string& m) {
     const std::string name = "mesh" + std::to_string(meshCount_++) + ".obj";
     std::ofstream(dir_ / name) << objText;
-    Json xf = {{"scale", size * s_}, {"translate", vec(world(c))}};
+    Json xf = {{"scale", size * s_}, {"translate", jsonVec(world(c))}};
     if (rng_.chance(0.7)) xf["rotate"] = randomRotation();
-    if (rng_.chance(0.1)) xf["scale"] = vec(Vec3(-size * s_, size * s_, size * s_));  // mirrored
+    if (rng_.chance(0.1)) xf["scale"] = jsonVec(Vec3(-size * s_, size * s_, size * s_));  // mirrored
     shapes_.push_back({{"type", "mesh"}, {"material", m}, {"file", name}, {"transform", xf}});
   }
   void floor(double z = -1.0) { quad(Vec3(-1.5, -1.5, z), Vec3(3, 0, 0), Vec3(0, 3, 0), diffuse()); }
 
-  Json randomRotation() { return {{"axis", vec(rng_.unitVector())}, {"degrees", rng_.uniform(-180, 180)}}; }
+  Json randomRotation() { return {{"axis", jsonVec(rng_.unitVector())}, {"degrees", rng_.uniform(-180, 180)}}; }
 
   // The whole document, with cheap random bake settings and explicit bounds scaled with s.
   Json finish(bool adaptiveLightImage) {
@@ -301,7 +301,7 @@ class Builder {
     while (resolution > 8 && cost() > kCostBudget) --resolution;
     if (cost() > kCostBudget) level = 0;
     const double voxel = longest / rng_.integer(16, events <= 3 ? 40 : 28);  // <= 40^3 = 64000 voxels
-    Json bake = {{"bounds", {{"min", vec(world(lo))}, {"max", vec(world(hi))}}},
+    Json bake = {{"bounds", {{"min", jsonVec(world(lo))}, {"max", jsonVec(world(hi))}}},
                  {"voxel_size", voxel * s_},
                  {"light_image_resolution", resolution},
                  {"max_specular_events", events},
@@ -313,7 +313,7 @@ class Builder {
                 {"lights", lights_},
                 {"materials", materials_},
                 {"shapes", shapes_},
-                {"camera", {{"eye", vec(world(Vec3(0, -4, 2)))}, {"look_at", vec(world(Vec3(0.0)))},
+                {"camera", {{"eye", jsonVec(world(Vec3(0, -4, 2)))}, {"look_at", jsonVec(world(Vec3(0.0)))},
                             {"fov_y_degrees", 40}, {"width", 64}, {"height", 48}}},
                 {"bake", bake}};
     // 15% of the scenes fill the air with a fog (issue 13): optical depth 0.05 to 1.5 across the

@@ -41,6 +41,7 @@
 
 #include "bake_quietly.h"
 #include "gltf_test_scene.h"
+#include "expect_contains.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -54,9 +55,9 @@ namespace {
 
 using Json = nlohmann::json;
 
-Json vec(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
+Json spotVec(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
 
-std::string errorOf(const Json& scene) {
+std::string spotErrorOf(const Json& scene) {
   try {
     parseScene(scene.dump(), "test.json");
   } catch (const std::exception& e) {
@@ -64,9 +65,6 @@ std::string errorOf(const Json& scene) {
   }
   return "";
 }
-
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "message: " << (haystack)
 
 Json sceneWith(const Json& light) {
   return Json{{"version", 1},
@@ -95,18 +93,18 @@ TEST(SunAndSpotFormat, ParsesAndChecksTheirKeys) {
   EXPECT_EQ(s.lights[0].innerConeRadians, 0.0);
   EXPECT_NEAR(s.lights[0].outerConeRadians, M_PI / 4.0, 1e-15);
 
-  EXPECT_CONTAINS(errorOf(sceneWith({{"type", "directional"}, {"direction", {0, 0, -1}}, {"intensity", 5}})),
+  EXPECT_CONTAINS(spotErrorOf(sceneWith({{"type", "directional"}, {"direction", {0, 0, -1}}, {"intensity", 5}})),
                   "test.json: /lights/0/intensity: unknown key \"intensity\" in a directional light");
-  EXPECT_CONTAINS(errorOf(sceneWith({{"type", "directional"}, {"direction", {0, 0, 0}}, {"irradiance", 5}})),
+  EXPECT_CONTAINS(spotErrorOf(sceneWith({{"type", "directional"}, {"direction", {0, 0, 0}}, {"irradiance", 5}})),
                   "test.json: /lights/0/direction: expected a non-zero, finite [x, y, z] vector");
-  EXPECT_CONTAINS(errorOf(sceneWith({{"type", "directional"}, {"irradiance", 5}})), "test.json: /lights/0/direction:");
-  EXPECT_CONTAINS(errorOf(sceneWith({{"type", "spot"}, {"position", {0, 0, 1}}, {"direction", {0, 0, -1}}, {"intensity", 1},
+  EXPECT_CONTAINS(spotErrorOf(sceneWith({{"type", "directional"}, {"irradiance", 5}})), "test.json: /lights/0/direction:");
+  EXPECT_CONTAINS(spotErrorOf(sceneWith({{"type", "spot"}, {"position", {0, 0, 1}}, {"direction", {0, 0, -1}}, {"intensity", 1},
                                      {"inner_cone_angle", 30}, {"outer_cone_angle", 20}})),
                   "test.json: /lights/0/inner_cone_angle: expected an angle smaller than outer_cone_angle (20.0 degrees)");
-  EXPECT_CONTAINS(errorOf(sceneWith({{"type", "spot"}, {"position", {0, 0, 1}}, {"direction", {0, 0, -1}}, {"intensity", 1},
+  EXPECT_CONTAINS(spotErrorOf(sceneWith({{"type", "spot"}, {"position", {0, 0, 1}}, {"direction", {0, 0, -1}}, {"intensity", 1},
                                      {"outer_cone_angle", 95}})),
                   "test.json: /lights/0/outer_cone_angle: expected an angle in degrees in [0, 90], got 95");
-  EXPECT_CONTAINS(errorOf(sceneWith({{"type", "area"}, {"position", {0, 0, 1}}})),
+  EXPECT_CONTAINS(spotErrorOf(sceneWith({{"type", "area"}, {"position", {0, 0, 1}}})),
                   "test.json: /lights/0/type: expected a light type (one of \"point\", \"spot\", \"directional\")");
 }
 
@@ -229,7 +227,7 @@ TEST(SpotLight, BeamPowerIsTheFalloffIntegral) {
     const Vec3 axis = randomNear(rng, Vec3(0, 0, -1), 10.0 * M_PI / 180.0);
     const Json j = {
         {"version", 1},
-        {"lights", Json::array({{{"type", "spot"}, {"position", {0, 0, hs}}, {"direction", vec(axis)}, {"intensity", I},
+        {"lights", Json::array({{{"type", "spot"}, {"position", {0, 0, hs}}, {"direction", spotVec(axis)}, {"intensity", I},
                                  {"inner_cone_angle", cone.inner}, {"outer_cone_angle", cone.outer}}})},
         {"materials", Json::array({{{"name", "ceiling"}, {"type", "diffuse"}},
                                    {{"name", "mirror"}, {"type", "mirror"}, {"reflectance", {rho, rho, rho}}}})},
@@ -269,11 +267,11 @@ TEST(SunLight, FlatMirrorPatchIsRhoTimesE) {
     // quad's normal edge1 x edge2 = e1 x e2 = n.
     const Json scene = {
         {"version", 1},
-        {"lights", Json::array({{{"type", "directional"}, {"direction", vec(d)}, {"irradiance", E}}})},
+        {"lights", Json::array({{{"type", "directional"}, {"direction", spotVec(d)}, {"irradiance", E}}})},
         {"materials", Json::array({{{"name", "floor"}, {"type", "diffuse"}},
                                    {{"name", "mirror"}, {"type", "mirror"}, {"reflectance", {rho, rho, rho}}}})},
         {"shapes", Json::array({{{"type", "quad"}, {"material", "floor"}, {"corner", {-4, -4, 0}}, {"edge1", {8, 0, 0}}, {"edge2", {0, 8, 0}}},
-                                {{"type", "quad"}, {"material", "mirror"}, {"corner", vec(corner)}, {"edge1", vec(e1 * side)}, {"edge2", vec(e2 * side)}}})},
+                                {{"type", "quad"}, {"material", "mirror"}, {"corner", spotVec(corner)}, {"edge1", spotVec(e1 * side)}, {"edge2", spotVec(e2 * side)}}})},
         {"camera", {{"eye", {0, -5, 2}}, {"look_at", {0, 0, 0}}, {"fov_y_degrees", 40}, {"width", 64}, {"height", 48}}},
         {"bake", {{"voxel_size", h}, {"light_image_resolution", 16}, {"light_image_max_level", 4}, {"max_specular_events", 4}}}};
     const Scene s = parseScene(scene.dump(), "sun.json");
@@ -329,7 +327,7 @@ TEST(SpotLight, ConeEdgeLandsWhereItsAngleSays) {
       const double h = 0.02;
       const Json scene = {
           {"version", 1},
-          {"lights", Json::array({{{"type", "spot"}, {"position", {0, 0, hs}}, {"direction", vec(axis)}, {"intensity", I},
+          {"lights", Json::array({{{"type", "spot"}, {"position", {0, 0, hs}}, {"direction", spotVec(axis)}, {"intensity", I},
                                    {"inner_cone_angle", cone.inner}, {"outer_cone_angle", cone.outer}}})},
           {"materials", Json::array({{{"name", "ceiling"}, {"type", "diffuse"}},
                                      {{"name", "mirror"}, {"type", "mirror"}, {"reflectance", {rho, rho, rho}}}})},
