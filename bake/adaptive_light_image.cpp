@@ -62,59 +62,30 @@ class FaceBuilder {
     for (const auto& cell : baseCells_) {
       const std::array<int, 2> b = {cell[1] / tileSide_, cell[0] / tileSide_};
       auto [it, inserted] = tileOfBlock_.try_emplace(b, tiles_.size());
-      if (inserted) tiles_.push_back({b[1] * tileSide_, b[0] * tileSide_, {}});
+      if (inserted) tiles_.push_back({b[1] * tileSide_, b[0] * tileSide_, {}, {}});
       tiles_[it->second].baseCells.push_back(cell);
+      tiles_[it->second].baseCellKeys.push_back(cellKey(0, cell[0], cell[1]));
     }
+    for (TileCells& t : tiles_) std::sort(t.baseCellKeys.begin(), t.baseCellKeys.end());
   }
 
   // Pass 1: refine every tile on its own, then balance and place the T-vertices on the whole
-  // face. Appends the leaves and the lattice vertices (coordinates only) to `structure`.
-  void buildStructure(LightImage& structure, Bounds& bounds) {
+  // face. Appends the leaves and the lattice vertices (coordinates only) to `structure`; with
+  // `record`, keeps each tile's refinement (LightImagePass1) for a shard plan.
+  void buildStructure(LightImage& structure, Bounds& bounds, LightImagePass1::Face* record) {
     std::vector<BaseCellResult> results(tiles_.size());
     tbb::parallel_for(size_t(0), tiles_.size(), [&](size_t k) {
       checkWorkingSet(settings_.memoryLimitGiB, "building the light image");
       refineTile(tiles_[k], results[k]);
     });
-    std::vector<uint64_t> traced;
-    for (BaseCellResult& r : results) {
-      for (const auto& [key, leaf] : r.nodes) nodes_[key] = leaf;
-      cappedCells_.insert(cappedCells_.end(), r.capped.begin(), r.capped.end());
-      structure.toleranceCappedLeaves += r.toleranceCapped;
-      bounds.grow(r.bounds);
-      traced.insert(traced.end(), r.vertices.begin(), r.vertices.end());
-      r = BaseCellResult{};
+    if (record) {
+      record->tiles.resize(tiles_.size());
+      for (size_t k = 0; k < tiles_.size(); ++k)
+        record->tiles[k] = {results[k].nodes, results[k].capped, results[k].toleranceCapped};
     }
-    std::sort(traced.begin(), traced.end());
-    traced.erase(std::unique(traced.begin(), traced.end()), traced.end());
-    balance();
-
-    // The leaves, and the lattice vertices of their triangles (paper Fig. 4).
-    std::vector<std::array<int, 3>> leaves;
-    for (const auto& [key, leaf] : nodes_)
-      if (leaf) leaves.push_back(decodeCell(key));
-    std::sort(leaves.begin(), leaves.end());
-    std::sort(cappedCells_.begin(), cappedCells_.end());
-    vertexKeys_ = traced;
-    std::vector<uint64_t> loop;
-    tileLeaves_.assign(tiles_.size(), 0);
-    for (const auto& cell : leaves) {
-      const uint64_t key = cellKey(cell[0], cell[1], cell[2]);
-      const std::array<int, 2> block = {(cell[2] >> cell[0]) / tileSide_, (cell[1] >> cell[0]) / tileSide_};
-      if (const auto it = tileOfBlock_.find(block); it != tileOfBlock_.end()) ++tileLeaves_[it->second];
-      structure.leaves.push_back({faceIndex_, cell[0], cell[1], cell[2],
-                                  std::binary_search(cappedCells_.begin(), cappedCells_.end(), key)});
-      if (structure.leavesPerLevel.size() <= size_t(cell[0])) structure.leavesPerLevel.resize(cell[0] + 1, 0);
-      ++structure.leavesPerLevel[cell[0]];
-      const std::optional<uint64_t> centre = leafLoop(cell, loop);
-      vertexKeys_.insert(vertexKeys_.end(), loop.begin(), loop.end());
-      if (centre) vertexKeys_.push_back(*centre);
-    }
-    structure.cappedLeaves += cappedCells_.size();
-    std::sort(vertexKeys_.begin(), vertexKeys_.end());
-    vertexKeys_.erase(std::unique(vertexKeys_.begin(), vertexKeys_.end()), vertexKeys_.end());
+    const std::vector<uint64_t> traced = collectResults(results, structure, bounds);
+    const std::vector<uint64_t> added = finishStructure(structure, traced);
     // The vertices balancing and the T-vertices added are traced once here for the bounds.
-    std::vector<uint64_t> added;
-    std::set_difference(vertexKeys_.begin(), vertexKeys_.end(), traced.begin(), traced.end(), std::back_inserter(added));
     bounds.grow(tbb::parallel_reduce(
         tbb::blocked_range<size_t>(0, added.size()), Bounds::none(),
         [&](const tbb::blocked_range<size_t>& r, Bounds b) {
@@ -130,6 +101,37 @@ class FaceBuilder {
           a.grow(b);
           return a;
         }));
+    structure.vertices.reserve(structure.vertices.size() + vertexKeys_.size());
+    for (uint64_t key : vertexKeys_) structure.vertices.push_back({coordinate(key), {}});
+  }
+
+  // Pass 1 from a recorded refinement (a shard plan, shard_plan.h), tracing nothing: the same
+  // structure as buildStructure, since a tile's traced rays are the corners of its cells. The
+  // record is checked to be a quadtree over this face's base cells (InputError otherwise).
+  void restoreStructure(LightImage& structure, const LightImagePass1::Face& record) {
+    if (record.tiles.size() != tiles_.size())
+      throw InputError("face " + std::to_string(faceIndex_) + ": " + std::to_string(record.tiles.size()) +
+                       " tiles recorded, the scene's light image has " + std::to_string(tiles_.size()));
+    std::vector<BaseCellResult> results(tiles_.size());
+    for (size_t k = 0; k < tiles_.size(); ++k) {
+      const LightImagePass1::Tile& t = record.tiles[k];
+      checkRecordedTile(k, t);
+      BaseCellResult& r = results[k];
+      r.nodes = t.nodes;
+      r.vertices.reserve(4 * t.nodes.size());
+      r.capped = t.capped;
+      r.toleranceCapped = t.toleranceCapped;
+      for (const auto& [key, leaf] : t.nodes) {
+        const auto cell = decodeCell(key);
+        const int s = step(cell[0]), I = cell[1] * s, J = cell[2] * s;
+        for (const uint64_t v : {vertexKey(I, J), vertexKey(I + s, J), vertexKey(I + s, J + s), vertexKey(I, J + s)})
+          r.vertices.push_back(v);
+      }
+    }
+    Bounds unused = Bounds::none();  // the plan holds the bounds
+    const std::vector<uint64_t> traced = collectResults(results, structure, unused);
+    finishStructure(structure, traced);
+    structure.vertices.reserve(structure.vertices.size() + vertexKeys_.size());
     for (uint64_t key : vertexKeys_) structure.vertices.push_back({coordinate(key), {}});
   }
 
@@ -173,6 +175,7 @@ class FaceBuilder {
   struct TileCells {
     int i0, j0;                                 // its first base cell's (i, j)
     std::vector<std::array<int, 2>> baseCells;  // the active base cells in it, in a fixed order
+    std::vector<uint64_t> baseCellKeys;         // their cell keys, sorted (checkRecordedTile)
   };
 
   struct BaseCellResult {
@@ -182,6 +185,108 @@ class FaceBuilder {
     std::vector<uint64_t> vertices;                 // lattice keys of the rays traced
     Bounds bounds = Bounds::none();
   };
+
+  // Merges the tiles' refinements into the face's quadtree; returns the lattice keys traced.
+  std::vector<uint64_t> collectResults(std::vector<BaseCellResult>& results, LightImage& structure, Bounds& bounds) {
+    std::vector<uint64_t> traced;
+    size_t nodes = nodes_.size(), vertices = 0;
+    for (const BaseCellResult& r : results) {
+      nodes += r.nodes.size();
+      vertices += r.vertices.size();
+    }
+    nodes_.reserve(nodes + nodes / 4);  // balancing adds a few
+    traced.reserve(vertices);
+    for (BaseCellResult& r : results) {
+      for (const auto& [key, leaf] : r.nodes) nodes_[key] = leaf;
+      cappedCells_.insert(cappedCells_.end(), r.capped.begin(), r.capped.end());
+      structure.toleranceCappedLeaves += r.toleranceCapped;
+      bounds.grow(r.bounds);
+      traced.insert(traced.end(), r.vertices.begin(), r.vertices.end());
+      r = BaseCellResult{};
+    }
+    std::sort(traced.begin(), traced.end());
+    traced.erase(std::unique(traced.begin(), traced.end()), traced.end());
+    return traced;
+  }
+
+  // Balances the quadtree, lists the leaves and the lattice vertices of their triangles (paper
+  // Fig. 4) into `structure`; returns the vertices not among `traced` (sorted).
+  std::vector<uint64_t> finishStructure(LightImage& structure, const std::vector<uint64_t>& traced) {
+    balance();
+    std::vector<std::array<int, 3>> leaves;
+    leaves.reserve(nodes_.size());
+    for (const auto& [key, leaf] : nodes_)
+      if (leaf) leaves.push_back(decodeCell(key));
+    std::sort(leaves.begin(), leaves.end());
+    std::sort(cappedCells_.begin(), cappedCells_.end());
+    vertexKeys_.reserve(traced.size() + leaves.size());
+    vertexKeys_ = traced;
+    structure.leaves.reserve(structure.leaves.size() + leaves.size());
+    std::vector<uint64_t> loop;
+    tileLeaves_.assign(tiles_.size(), 0);
+    for (const auto& cell : leaves) {
+      const uint64_t key = cellKey(cell[0], cell[1], cell[2]);
+      const std::array<int, 2> block = {(cell[2] >> cell[0]) / tileSide_, (cell[1] >> cell[0]) / tileSide_};
+      if (const auto it = tileOfBlock_.find(block); it != tileOfBlock_.end()) ++tileLeaves_[it->second];
+      structure.leaves.push_back({faceIndex_, cell[0], cell[1], cell[2],
+                                  std::binary_search(cappedCells_.begin(), cappedCells_.end(), key)});
+      if (structure.leavesPerLevel.size() <= size_t(cell[0])) structure.leavesPerLevel.resize(cell[0] + 1, 0);
+      ++structure.leavesPerLevel[cell[0]];
+      const std::optional<uint64_t> centre = leafLoop(cell, loop);
+      vertexKeys_.insert(vertexKeys_.end(), loop.begin(), loop.end());
+      if (centre) vertexKeys_.push_back(*centre);
+    }
+    structure.cappedLeaves += cappedCells_.size();
+    std::sort(vertexKeys_.begin(), vertexKeys_.end());
+    vertexKeys_.erase(std::unique(vertexKeys_.begin(), vertexKeys_.end()), vertexKeys_.end());
+    std::vector<uint64_t> added;
+    std::set_difference(vertexKeys_.begin(), vertexKeys_.end(), traced.begin(), traced.end(), std::back_inserter(added));
+    return added;
+  }
+
+  // A recorded tile (restoreStructure) is what refineTile makes: its cells sorted and each once,
+  // every one inside the face at a level up to the maximum, its level-0 cells the tile's base
+  // cells, every other cell's parent a refined cell of the tile, every refined cell's four
+  // children there, and its capped cells leaves at the maximum level.
+  void checkRecordedTile(size_t k, const LightImagePass1::Tile& t) const {
+    const auto bad = [&](const std::string& why) {
+      throw InputError("face " + std::to_string(faceIndex_) + ", tile " + std::to_string(k) + ": " + why);
+    };
+    std::unordered_map<uint64_t, bool> cells;
+    size_t base = 0;
+    for (size_t n = 0; n < t.nodes.size(); ++n) {
+      const auto [key, leaf] = t.nodes[n];
+      if (n > 0 && !(t.nodes[n - 1].first < key)) bad("the cells are not sorted, or one is given twice");
+      const auto c = decodeCell(key);
+      const int size = settings_.baseResolution << std::min(c[0], 30);
+      if (c[0] > settings_.maxLevel || c[1] >= size || c[2] >= size || cellKey(c[0], c[1], c[2]) != key)
+        bad("cell key " + std::to_string(key) + " is not a cell of this light image");
+      if (c[0] == 0) {
+        ++base;
+        if (!std::binary_search(tiles_[k].baseCellKeys.begin(), tiles_[k].baseCellKeys.end(), key))
+          bad("base cell (" + std::to_string(c[1]) + ", " + std::to_string(c[2]) + ") is not in this tile");
+      }
+      if (!leaf && c[0] == settings_.maxLevel) bad("a cell at the maximum level is refined");
+      cells.emplace(key, leaf);
+    }
+    if (base != tiles_[k].baseCells.size()) bad("base cells missing");
+    for (const auto& [key, leaf] : t.nodes) {
+      const auto c = decodeCell(key);
+      if (c[0] > 0) {
+        const auto parent = cells.find(cellKey(c[0] - 1, c[1] / 2, c[2] / 2));
+        if (parent == cells.end() || parent->second) bad("a cell whose parent is not a refined cell of the tile");
+      }
+      if (!leaf)
+        for (int q = 0; q < 4; ++q)
+          if (cells.count(cellKey(c[0] + 1, 2 * c[1] + (q & 1), 2 * c[2] + (q >> 1))) == 0) bad("a refined cell lacks a child");
+    }
+    for (const uint64_t key : t.capped) {
+      const auto it = cells.find(key);
+      if (it == cells.end() || !it->second || decodeCell(key)[0] != settings_.maxLevel)
+        bad("a capped cell that is not a leaf at the maximum level");
+    }
+    if (t.toleranceCapped > t.capped.size()) bad("more tolerance-capped cells than capped ones");
+  }
 
   Vec3 coordinate(uint64_t key) const { return emitter_.vertex(faceIndex_, finest_, int(key >> 32), int(key & 0xffffffffu)); }
   int step(int level) const { return 1 << (settings_.maxLevel - level); }
@@ -724,21 +829,44 @@ struct AdaptiveLightImage::Faces {
 
 AdaptiveLightImage::AdaptiveLightImage(const RayTracer& tracer, const LightEmitter& emitter,
                                        const RefinementSettings& settings, const PathTraceSettings& traceSettings,
-                                       double receiverExtension, Progress* progress)
+                                       double receiverExtension, Progress* progress, LightImagePass1* record)
     : faces_(std::make_unique<Faces>(emitter)) {
   Faces& f = *faces_;
   f.settings = settings;
   f.trace = traceSettings;
   f.structure.settings = settings;
+  if (record) *record = LightImagePass1{};
   // Progress counts six faces per light whatever the emitter (a directional light has one).
   for (int face = 0; face < 6; ++face) {
     if (face < f.emitter.faceCount()) {
       f.faces.push_back(std::make_unique<FaceBuilder>(tracer, f.emitter, face, f.settings, f.trace, receiverExtension));
-      f.faces.back()->buildStructure(f.structure, f.bounds);
+      LightImagePass1::Face* recordFace = nullptr;
+      if (record) recordFace = &record->faces.emplace_back();
+      f.faces.back()->buildStructure(f.structure, f.bounds, recordFace);
       for (size_t k = 0; k < f.faces.back()->tileCount(); ++k) f.tiles.push_back({f.faces.size() - 1, k});
     }
     if (progress) progress->advance(1);
   }
+  if (record) record->beamBounds = f.bounds;
+}
+
+AdaptiveLightImage::AdaptiveLightImage(const RayTracer& tracer, const LightEmitter& emitter,
+                                       const RefinementSettings& settings, const PathTraceSettings& traceSettings,
+                                       double receiverExtension, const LightImagePass1& pass1)
+    : faces_(std::make_unique<Faces>(emitter)) {
+  Faces& f = *faces_;
+  f.settings = settings;
+  f.trace = traceSettings;
+  f.structure.settings = settings;
+  if (pass1.faces.size() != size_t(f.emitter.faceCount()))
+    throw InputError(std::to_string(pass1.faces.size()) + " light-image faces recorded, the light has " +
+                     std::to_string(f.emitter.faceCount()));
+  for (int face = 0; face < f.emitter.faceCount(); ++face) {
+    f.faces.push_back(std::make_unique<FaceBuilder>(tracer, f.emitter, face, f.settings, f.trace, receiverExtension));
+    f.faces.back()->restoreStructure(f.structure, pass1.faces[size_t(face)]);
+    for (size_t k = 0; k < f.faces.back()->tileCount(); ++k) f.tiles.push_back({f.faces.size() - 1, k});
+  }
+  f.bounds = pass1.beamBounds;
 }
 
 AdaptiveLightImage::~AdaptiveLightImage() = default;

@@ -148,12 +148,36 @@ struct LightImage {
 inline constexpr int kTileLevels = 3;
 inline constexpr int kMinTilesPerEdge = 8;  // tiles per face edge, at least (where base cells allow)
 
+// What pass 1 decided, enough to build the same structure again without tracing a ray (a shard
+// plan, shard_plan.h: the shards of a farm bake read it instead of each running pass 1): per face
+// of the light and per tile, the cells of its quadtree before balancing (cell key, is leaf;
+// sorted) and the leaves capped at the maximum level, and the bounds of every traced path's nodes.
+// The rays pass 1 traced are the corners of those cells.
+struct LightImagePass1 {
+  struct Tile {
+    std::vector<std::pair<uint64_t, bool>> nodes;
+    std::vector<uint64_t> capped;
+    uint64_t toleranceCapped = 0;
+  };
+  struct Face {
+    std::vector<Tile> tiles;
+  };
+  std::vector<Face> faces;
+  Bounds beamBounds = Bounds::none();
+};
+
 class AdaptiveLightImage {
  public:
   // `receiverExtension`: the bounds of the nodes (beamBounds) grow along the rays behind a
-  // diffuse receiver by this depth (world units, extensionAlongRay).
+  // diffuse receiver by this depth (world units, extensionAlongRay). With `record`, pass 1's
+  // decisions are kept there too.
   AdaptiveLightImage(const RayTracer& tracer, const LightEmitter& emitter, const RefinementSettings& settings,
-                     const PathTraceSettings& traceSettings, double receiverExtension, Progress* progress);
+                     const PathTraceSettings& traceSettings, double receiverExtension, Progress* progress,
+                     LightImagePass1* record = nullptr);
+  // Pass 1 from its record (the same structure, no ray traced); throws InputError (naming the
+  // face and tile) when the record is not a refinement of this light's image under these settings.
+  AdaptiveLightImage(const RayTracer& tracer, const LightEmitter& emitter, const RefinementSettings& settings,
+                     const PathTraceSettings& traceSettings, double receiverExtension, const LightImagePass1& pass1);
   ~AdaptiveLightImage();
   AdaptiveLightImage(AdaptiveLightImage&&) noexcept;
   AdaptiveLightImage& operator=(AdaptiveLightImage&&) noexcept;

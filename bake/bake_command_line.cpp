@@ -44,7 +44,7 @@ std::string lightPicturePath(const std::string& path, size_t l) {
 
 void BakeCommandLine::addOptions(CLI::App& app) {
   app.add_option("scene", scenePath, "scene description (native JSON, or glTF 2.0 .gltf/.glb)")->required();
-  app.add_option("-o,--output", outPath, "output .vdb file")->required();
+  app.add_option("-o,--output", outPath, "output .vdb file (required, but with --write-shard-plan)");
   app.add_option("--nanovdb", nanovdbPath, "also write the grids as a NanoVDB file (.nvdb; names and classes, no metadata)");
   app.add_option("--nanovdb-codec", nanovdbCodec,
                  "values of the NanoVDB file's float grids: float (the .vdb's exactly, default), fp16 (16 bits between "
@@ -129,6 +129,16 @@ void BakeCommandLine::addOptions(CLI::App& app) {
                  "into the caustics file a whole bake writes, byte for byte. Every shard needs the same scene, settings "
                  "and program. With --frames, every frame's shard K. Not with --lightmap, --nanovdb, --light-image")
       ->type_name("K/N");
+  app.add_option("--write-shard-plan", writeShardPlanPath,
+                 "for a render farm: run only pass 1 of the light images (their refinement, which every shard needs) "
+                 "and write it to this file, the shard plan, instead of baking (no -o); each --shard then reads it with "
+                 "--shard-plan instead of tracing pass 1 again. With --frames, one plan per frame (its path needs ####)")
+      ->type_name("PLAN");
+  app.add_option("--shard-plan", shardPlanPath,
+                 "with --shard: take pass 1 from this shard plan (written by --write-shard-plan for the same scene, "
+                 "settings and program; refused otherwise) instead of tracing it: the same shard file, bit for bit, "
+                 "for less work")
+      ->type_name("PLAN");
   app.add_flag("-q,--quiet", options.quiet, "no progress line and no summary");
   app.add_option_function<std::string>(
          "--progress-format",
@@ -150,6 +160,7 @@ void BakeCommandLine::addOptions(CLI::App& app) {
 }
 
 std::vector<PlannedOutput> BakeCommandLine::plannedOutputs() const {
+  if (!writeShardPlanPath.empty()) return {{"--write-shard-plan", writeShardPlanPath}};
   std::vector<PlannedOutput> outputs{{"-o", outPath}};
   if (!statsPath.empty()) outputs.push_back({"--stats", statsPath});
   if (!nanovdbPath.empty()) outputs.push_back({"--nanovdb", nanovdbPath});
@@ -160,7 +171,9 @@ std::vector<PlannedOutput> BakeCommandLine::plannedOutputs() const {
 
 BakeCommandLine BakeCommandLine::atFrame(int frame) const {
   BakeCommandLine c = *this;
-  for (std::string* path : {&c.scenePath, &c.outPath, &c.statsPath, &c.nanovdbPath, &c.picturePath}) *path = framePath(*path, frame);
+  for (std::string* path : {&c.scenePath, &c.outPath, &c.statsPath, &c.nanovdbPath, &c.picturePath, &c.shardPlanPath,
+                            &c.writeShardPlanPath})
+    *path = framePath(*path, frame);
   for (LightmapRequest& r : c.options.lightmaps) r.path = framePath(r.path, frame);
   return c;
 }
@@ -195,6 +208,26 @@ std::vector<PlannedOutput> BakeCommandLine::validate() {
     refuse(!nanovdbPath.empty(), "--nanovdb", "a shard file is not a caustics file");
     refuse(!picturePath.empty(), "--light-image", "the light image is the same in every shard");
   }
+  if (!writeShardPlanPath.empty()) {
+    const auto refuse = [&](bool given, const char* option) {
+      if (given)
+        throw InputError(std::string("--write-shard-plan with ") + option +
+                         ": a plan run writes the shard plan alone; bake the shards with --shard K/N --shard-plan " +
+                         writeShardPlanPath);
+    };
+    refuse(!outPath.empty(), "-o");
+    refuse(!statsPath.empty(), "--stats");
+    refuse(!nanovdbPath.empty(), "--nanovdb");
+    refuse(!options.lightmaps.empty(), "--lightmap");
+    refuse(!picturePath.empty(), "--light-image");
+    refuse(options.shard.has_value(), "--shard");
+    refuse(!shardPlanPath.empty(), "--shard-plan");
+    refuse(options.modelErrorGrid, "--error-grid");
+  } else if (outPath.empty()) {
+    throw InputError("--output is required (-o OUT.vdb), but with --write-shard-plan");
+  }
+  if (!shardPlanPath.empty() && !options.shard)
+    throw InputError("--shard-plan without --shard: a plan is read by the shards of a farm bake (--shard K/N)");
   std::vector<PlannedOutput> outputs = plannedOutputs();
   frames.reset();
   if (framesArg.empty()) return outputs;

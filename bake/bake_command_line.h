@@ -39,6 +39,8 @@ struct BakeCommandLine {
   std::optional<FrameRange> frames;  // after validate(), with --frames
   bool noIncremental = false;        // --no-incremental: every frame in full (incremental_bake.h)
   std::string shardArg;              // --shard K/N; options.shard after validate()
+  std::string shardPlanPath;         // --shard-plan: pass 1 from this file (shard_plan.h)
+  std::string writeShardPlanPath;    // --write-shard-plan: run pass 1 only and write it here
 
   // Declares every option on `app` (with its help text) bound to the members above.
   void addOptions(CLI::App& app);

@@ -45,8 +45,16 @@ struct LightImageLevels;
 // its maximum level (light_image_levels.h: bake.light_image_max_level, or from bake.quality),
 // checked against the memory limit before any tracing. `progress` and `levels` (the levels
 // chosen) may be null.
+// With `record`, each light's pass-1 decisions are kept there too (a shard plan, shard_plan.h).
 std::vector<AdaptiveLightImage> buildLightImages(const Scene& scene, const RayTracer& tracer, const BakeLights& lights,
-                                                 Progress* progress, LightImageLevels* levels = nullptr);
+                                                 Progress* progress, LightImageLevels* levels = nullptr,
+                                                 std::vector<LightImagePass1>* record = nullptr);
+
+struct ShardPlan;
+// The same light images from a shard plan's records (no ray traced; shard_plan.h), at its levels.
+// Throws InputError (naming the light; the caller adds the file) when a record does not fit.
+std::vector<AdaptiveLightImage> restoreLightImages(const Scene& scene, const RayTracer& tracer, const BakeLights& lights,
+                                                   const ShardPlan& plan);
 
 // Where the light images' beams go (AdaptiveLightImage::beamBounds over every light).
 Bounds beamBounds(const std::vector<AdaptiveLightImage>& images);

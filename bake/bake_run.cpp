@@ -1,15 +1,21 @@
 #include "bake_run.h"
 
 #include "bake_outputs.h"
+#include "bake_lights.h"
 #include "bake_report.h"
 #include "baker.h"
 #include "process_memory.h"
 #include "progress.h"
+#include "shard_plan.h"
 #include "spectral_response.h"
 
 #include "scene/errors.h"
 #include "scene/scene_file.h"
 
+#include <tbb/global_control.h>
+
+#include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 
@@ -38,6 +44,42 @@ void report(const BakeCommandLine& command, const Scene& scene, const BakeResult
   for (const std::string& path : written) std::cerr << "wrote " << path << "\n";
 }
 
+// A --write-shard-plan run: pass 1 of every light image, written as a shard plan (shard_plan.h).
+void writeShardPlanOf(const BakeCommandLine& command, const Scene& scene) {
+  const auto t0 = std::chrono::steady_clock::now();
+  StagedOutput out(command.writeShardPlanPath, "shard plan");
+  ShardPlan plan;
+  uint64_t tiles = 0, leaves = 0;
+  try {
+    std::unique_ptr<tbb::global_control> threadLimit;
+    if (command.options.threads > 0)
+      threadLimit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                          size_t(command.options.threads));
+    const RayTracer tracer(scene);
+    const BakeLights lights(scene, tracer);
+    const BakeOptions& o = command.options;
+    Progress progress(o.progressLabel + ": light image", uint64_t(scene.lights.size()) * 6, o.progressShown(), o.progressFormat);
+    const std::vector<AdaptiveLightImage> images =
+        buildLightImages(scene, tracer, lights, &progress, &plan.levels, &plan.images);
+    for (const AdaptiveLightImage& image : images) {
+      tiles += image.tileCount();
+      leaves += image.structure().leaves.size();
+    }
+  } catch (const WorkingSetError& e) {
+    throw ResourceError(command.scenePath + ": " + e.what());
+  }
+  writeShardPlan(plan, scene, out);
+  out.commit();
+  if (command.options.quiet) return;
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(command.writeShardPlanPath, ec);
+  std::fprintf(stderr, "shard plan: pass 1 of %zu light image%s in %.2f s: %llu tiles, %llu leaves, %.1f KiB\n",
+               scene.lights.size(), scene.lights.size() == 1 ? "" : "s", seconds, static_cast<unsigned long long>(tiles),
+               static_cast<unsigned long long>(leaves), ec ? 0.0 : double(bytes) / 1024.0);
+  std::cerr << "wrote " << command.writeShardPlanPath << "\n";
+}
+
 }  // namespace
 
 BakeResult bakeStill(std::shared_ptr<const Scene> scene, const BakeOptions& options) {
@@ -51,13 +93,19 @@ void bakeAndWrite(const BakeCommandLine& command, const SceneFrame* frame, std::
   // then against every file the scene read (meshes, glTF buffers and images, density grids): a
   // bake never fails late on an output, nor writes over one of its inputs.
   std::vector<PlannedOutput> outputs = command.plannedOutputs();
-  checkOutputPaths(outputs, {command.scenePath, command.overrides.settingsPath});
+  checkOutputPaths(outputs, {command.scenePath, command.overrides.settingsPath, command.shardPlanPath});
   auto loaded = std::make_shared<Scene>(loadSceneFile(command.scenePath, "caustic-bake", frame, printedWarnings));
   applyBakeOverrides(*loaded, command.overrides);
   checkOutputPaths(outputs, loaded->inputFiles);
   command.applyTo(*loaded);
   const std::shared_ptr<const Scene> scenePtr = loaded;
   const Scene& scene = *scenePtr;
+  if (!command.writeShardPlanPath.empty()) {
+    writeShardPlanOf(command, scene);
+    return;
+  }
+  BakeOptions options = command.options;
+  if (!command.shardPlanPath.empty()) options.shardPlan = std::make_shared<ShardPlan>(readShardPlan(command.shardPlanPath, scene));
   // Every output goes to a temporary file beside it; all are renamed into place together at the
   // end, so a failure (a full disk, a signal) leaves every existing file as it was.
   BakeOutputs staged(command, scene.lights.size(), outputs, scene.inputFiles);
@@ -65,7 +113,7 @@ void bakeAndWrite(const BakeCommandLine& command, const SceneFrame* frame, std::
 
   BakeResult result;
   try {
-    result = bake(scenePtr, command.options);
+    result = bake(scenePtr, options);
   } catch (const WorkingSetError& e) {
     throw ResourceError(command.scenePath + ": " + e.what());
   }

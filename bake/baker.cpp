@@ -28,6 +28,8 @@
 #include "triangle_beams.h"
 #include "volume_sink.h"
 
+#include "scene/errors.h"
+
 #include <tbb/global_control.h>
 #include <tbb/parallel_pipeline.h>
 #include <tbb/parallel_reduce.h>
@@ -106,7 +108,16 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
   {
     Progress progress(options.progressLabel + ": light image", uint64_t(scene.lights.size()) * 6, options.progressShown(),
                       options.progressFormat);
-    images = buildLightImages(scene, tracer, lights, &progress, &levels);
+    if (options.shardPlan) {
+      try {
+        images = restoreLightImages(scene, tracer, lights, *options.shardPlan);
+      } catch (const InputError& e) {
+        throw InputError(FileLoc(options.shardPlan->path), std::string("shard plan refused: ") + e.what());
+      }
+      levels = options.shardPlan->levels;
+    } else {
+      images = buildLightImages(scene, tracer, lights, &progress, &levels);
+    }
   }
 
   // 2. The grid plan: bounds, media, band, coarse media grid, transforms.

@@ -5,6 +5,7 @@
 #include "lightmap.h"
 #include "progress.h"
 #include "shard.h"
+#include "shard_plan.h"
 #include "throughput_quadrature.h"
 #include "scene/ray_tracer.h"
 #include "scene/scene.h"
@@ -31,6 +32,9 @@ struct BakeOptions {
   // Bake only this shard of the light-image tiles (shard.h): BakeResult::shard holds its exact
   // sums, and the grids are empty. No lightmaps.
   std::optional<ShardSpec> shard;
+  // Pass 1 of the light images from a shard plan (shard_plan.h) instead of tracing it; the same
+  // bake bit for bit. Null: pass 1 is traced.
+  std::shared_ptr<const ShardPlan> shardPlan;
   // What the progress lines start with ("caustic-bake: frame 3/10 (12)" in a sequence).
   std::string progressLabel = "caustic-bake";
   // Json: the progress as JSON lines on stderr for programs (progress.h), printed with quiet too.

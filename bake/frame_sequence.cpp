@@ -44,7 +44,7 @@ void checkFrameSequencePaths(const BakeCommandLine& command) {
   for (const int f : numbers) {
     const BakeCommandLine c = command.atFrame(f);
     const std::vector<PlannedOutput> outputs = c.plannedOutputs();
-    checkOutputPaths(outputs, {c.scenePath, c.overrides.settingsPath});
+    checkOutputPaths(outputs, {c.scenePath, c.overrides.settingsPath, c.shardPlanPath});
     if (sequence) {
       struct stat st {};
       if (::stat(c.scenePath.c_str(), &st) != 0)
@@ -70,7 +70,7 @@ void bakeFrameSequence(const BakeCommandLine& command) {
   const std::vector<int> numbers = command.frames->numbers();
   std::set<std::string> printedWarnings;  // a glTF's warnings, once for the whole sequence
   IncrementalBaker incremental;           // the previous frame, for the next (incremental_bake.h)
-  const SceneBake bake = command.noIncremental || command.options.shard
+  const SceneBake bake = command.noIncremental || command.options.shard || !command.writeShardPlanPath.empty()
                              ? SceneBake(bakeStill)
                              : SceneBake([&incremental](std::shared_ptr<const Scene> scene, const BakeOptions& options) {
                                  return incremental.bake(std::move(scene), options);

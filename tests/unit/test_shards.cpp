@@ -217,26 +217,42 @@ bake::BakeCommandLine bakeCommand(const std::string& scene, const std::string& s
   return c;
 }
 
-// Bakes `scene` whole and in N shards for each N, merges, and expects the same bytes.
+// Writes the shard plan of `scene` (--write-shard-plan) to `plan`.
+void writePlan(const std::string& scene, const std::string& settings, const std::string& plan) {
+  bake::BakeCommandLine c = bakeCommand(scene, settings, "");
+  c.writeShardPlanPath = plan;
+  c.validate();
+  bake::bakeAndWrite(c);
+}
+
+// Bakes `scene` whole and in N shards for each N, merges, and expects the same bytes. With
+// `planCounts`, those N bake their shards from a shard plan (shard_plan.h) instead of pass 1.
 void expectShardsMergeToTheWholeBake(const TempFolder& dir, const std::string& scene, const std::string& settings,
-                                     const std::string& what, std::vector<int> counts = {1, 2, 3, 7}) {
+                                     const std::string& what, std::vector<int> counts = {1, 2, 3, 7},
+                                     const std::vector<int>& planCounts = {}) {
   bake::BakeCommandLine whole = bakeCommand(scene, settings, dir / "whole.vdb");
   whole.validate();
   bake::bakeAndWrite(whole);
   const std::string expected = fileBytes(dir / "whole.vdb");
   ASSERT_GT(bake::readCausticsVdb(dir / "whole.vdb").stats.activeVoxels, 50u) << what << ": the scene has a caustic";
-  for (int n : counts) {
+  if (!planCounts.empty()) writePlan(scene, settings, dir / "plan.shardplan");
+  counts.insert(counts.end(), planCounts.begin(), planCounts.end());
+  for (size_t i = 0; i < counts.size(); ++i) {
+    const int n = counts[i];
+    const bool planned = i + planCounts.size() >= counts.size();
     std::vector<std::string> shards;
     for (int k = 1; k <= n; ++k) {
       bake::BakeCommandLine c = bakeCommand(scene, settings, dir / ("shard" + std::to_string(k) + ".vdb"));
       c.shardArg = std::to_string(k) + "/" + std::to_string(n);
+      if (planned) c.shardPlanPath = dir / "plan.shardplan";
       c.validate();
       bake::bakeAndWrite(c);
       shards.push_back(c.outPath);
     }
     std::reverse(shards.begin(), shards.end());  // any order
     bake::mergeShards(shards, dir / "merged.vdb");
-    EXPECT_TRUE(fileBytes(dir / "merged.vdb") == expected) << what << ": " << n << " shards merged differ from the whole bake";
+    EXPECT_TRUE(fileBytes(dir / "merged.vdb") == expected)
+        << what << ": " << n << " shards" << (planned ? " from a shard plan" : "") << " merged differ from the whole bake";
     for (const auto& s : shards) fs::remove(s);
     fs::remove(dir / "merged.vdb");
   }
@@ -253,13 +269,20 @@ TEST(ShardMerge, EqualsTheWholeBakeOnDataScenes) {
   const TempFolder dir("caustic_shards");
   ASSERT_FALSE(dir.path().empty());
   const std::string data = std::string(CAUSTICS_DATA_DIR) + "/scenes/";
-  expectShardsMergeToTheWholeBake(dir, data + "glass_sphere.json", coarseSettings(dir), "glass_sphere (point light)");
-  expectShardsMergeToTheWholeBake(dir, data + "pool_sun.json", coarseSettings(dir), "pool_sun (sun)", {2, 3});
-  expectShardsMergeToTheWholeBake(dir, data + "prism.json", coarseSettings(dir), "prism (spot, dispersion)", {3});
+  expectShardsMergeToTheWholeBake(dir, data + "glass_sphere.json", coarseSettings(dir), "glass_sphere (point light)",
+                                  {1, 2, 3, 7}, {1, 4});
+  expectShardsMergeToTheWholeBake(dir, data + "pool_sun.json", coarseSettings(dir), "pool_sun (sun)", {2, 3}, {3});
+  expectShardsMergeToTheWholeBake(dir, data + "prism.json", coarseSettings(dir), "prism (spot, dispersion)", {3}, {2});
   // Fog: the coarse media grid (finished after the merge) and the extinction grid.
   expectShardsMergeToTheWholeBake(dir, data + "glass_sphere_fog.json",
                                   coarseSettings(dir, R"(, "weak_media_coarsening": 2, "weak_branch_throughput": 0.05)"),
-                                  "glass_sphere_fog (media)", {1, 3});
+                                  "glass_sphere_fog (media)", {1, 3}, {3});
+  // A light image refined to level 4 (T-vertices, balancing, leaves capped by the tolerance), from a
+  // plan only.
+  writeFile(dir / "refined.json",
+            R"({"voxel_size": 0.04, "light_image_resolution": 16, "light_image_max_level": 4, "tolerance": 0.01})");
+  expectShardsMergeToTheWholeBake(dir, data + "glass_sphere.json", dir / "refined.json", "glass_sphere refined to level 4",
+                                  {}, {3});
 }
 
 // A seeded random scene: a tilted floor, a glass sphere resting on it or above it, a glass box
@@ -305,8 +328,84 @@ TEST(ShardMerge, EqualsTheWholeBakeOnSeededRandomScenes) {
   for (uint64_t seed = 1; seed <= 4; ++seed) {
     const std::string scene = dir / ("random" + std::to_string(seed) + ".json");
     writeFile(scene, randomScene(seed));
-    expectShardsMergeToTheWholeBake(dir, scene, "", "random scene " + std::to_string(seed), {2, 7});
+    expectShardsMergeToTheWholeBake(dir, scene, "", "random scene " + std::to_string(seed), {2}, {7});
   }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Shard plans
+
+std::string bakeError(bake::BakeCommandLine c) {
+  try {
+    c.validate();
+    bake::bakeAndWrite(c);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// FNV-1a 64 over the bytes, as the plan's last 8 bytes hold it (shard_plan.h).
+std::string withChecksum(std::string body) {
+  uint64_t h = 0xcbf29ce484222325ull;
+  for (unsigned char c : body) h = (h ^ c) * 0x100000001b3ull;
+  body.append(reinterpret_cast<const char*>(&h), sizeof h);
+  return body;
+}
+
+TEST(ShardPlan, RefusesAPlanOfAnotherSceneOrSettingsAndAnAlteredOneWritingNothing) {
+  const TempFolder dir("caustic_shard_plan");
+  ASSERT_FALSE(dir.path().empty());
+  const std::string data = std::string(CAUSTICS_DATA_DIR) + "/scenes/";
+  const std::string settings = coarseSettings(dir);
+  writePlan(data + "glass_sphere.json", settings, dir / "sphere.plan");
+  writePlan(data + "ring.json", settings, dir / "ring.plan");
+  writeFile(dir / "settings2.json",
+            R"({"voxel_size": 0.04, "light_image_resolution": 16, "light_image_max_level": 3, "edge_refine_levels": 1})");
+  writePlan(data + "glass_sphere.json", dir / "settings2.json", dir / "finer.plan");
+  const std::string bytes = fileBytes(dir / "sphere.plan");
+  writeFile(dir / "cut.plan", bytes.substr(0, bytes.size() - 100));
+  std::string flipped = bytes;
+  flipped[flipped.size() / 2] ^= 0x10;
+  writeFile(dir / "flipped.plan", flipped);
+  // A checksum that matches, over cells that are not a refinement: the last cell's leaf flag
+  // (the byte before the capped count and the tolerance-capped count of the last tile) cleared,
+  // so a refined cell has no children.
+  std::string body = bytes.substr(0, bytes.size() - 8);
+  const size_t flag = body.size() - 8 - 8 - 1;
+  ASSERT_EQ(body[flag], 1) << "the last tile's last cell is a leaf";
+  body[flag] = 0;
+  writeFile(dir / "forged.plan", withChecksum(body));
+  writeFile(dir / "out.vdb", "an old file");
+
+  const auto shardWith = [&](const std::string& plan) {
+    bake::BakeCommandLine c = bakeCommand(data + "glass_sphere.json", settings, dir / "out.vdb");
+    c.shardArg = "1/2";
+    c.shardPlanPath = plan;
+    return c;
+  };
+  EXPECT_EQ(bakeError(shardWith(dir / "sphere.plan")), "");
+  writeFile(dir / "out.vdb", "an old file");
+  EXPECT_CONTAINS(bakeError(shardWith(dir / "ring.plan")), "ring.plan: shard plan refused: made for another scene");
+  EXPECT_CONTAINS(bakeError(shardWith(dir / "finer.plan")), "made for another set of bake settings");
+  EXPECT_CONTAINS(bakeError(shardWith(dir / "cut.plan")), "cut.plan: shard plan refused: its checksum does not match");
+  EXPECT_CONTAINS(bakeError(shardWith(dir / "flipped.plan")), "its checksum does not match its content");
+  const std::string forged = bakeError(shardWith(dir / "forged.plan"));
+  EXPECT_CONTAINS(forged, "forged.plan: shard plan refused: light 0, face ");
+  EXPECT_CONTAINS(forged, "a refined cell lacks a child");
+  EXPECT_CONTAINS(bakeError(shardWith(data + "glass_sphere.json")), "not a shard plan");
+  EXPECT_CONTAINS(bakeError(shardWith(dir / "missing.plan")), "missing.plan");
+  EXPECT_EQ(fileBytes(dir / "out.vdb"), "an old file") << "a refused plan leaves the output as it was";
+  for (const auto& entry : fs::directory_iterator(dir.path()))
+    EXPECT_NE(entry.path().filename().string()[0], '.') << "a temporary file was left behind: " << entry.path();
+  // A plan may not be written over its scene, nor a shard over its plan.
+  bake::BakeCommandLine over = bakeCommand(data + "glass_sphere.json", settings, "");
+  over.writeShardPlanPath = dir / "settings.json";
+  EXPECT_CONTAINS(bakeError(over), "settings.json");
+  bake::BakeCommandLine onPlan = shardWith(dir / "sphere.plan");
+  onPlan.outPath = dir / "sphere.plan";
+  EXPECT_NE(bakeError(onPlan), "");
+  EXPECT_TRUE(fileBytes(dir / "sphere.plan") == bytes);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -409,6 +508,22 @@ TEST(ShardCommandLine, RefusesWhatAShardCannotWrite) {
   bake::BakeCommandLine bad = c;
   bad.shardArg = "4/3";
   EXPECT_CONTAINS(error(bad), "--shard '4/3'");
+  bake::BakeCommandLine planWithoutShard;
+  planWithoutShard.scenePath = "scene.json";
+  planWithoutShard.outPath = "out.vdb";
+  planWithoutShard.shardPlanPath = "p.plan";
+  EXPECT_CONTAINS(error(planWithoutShard), "--shard-plan without --shard");
+  bake::BakeCommandLine writePlanAndBake = planWithoutShard;
+  writePlanAndBake.shardPlanPath.clear();
+  writePlanAndBake.writeShardPlanPath = "p.plan";
+  EXPECT_CONTAINS(error(writePlanAndBake), "--write-shard-plan with -o");
+  writePlanAndBake.outPath.clear();
+  EXPECT_EQ(error(writePlanAndBake), "");
+  writePlanAndBake.shardArg = "1/2";
+  EXPECT_CONTAINS(error(writePlanAndBake), "--write-shard-plan with --shard");
+  bake::BakeCommandLine nothing;
+  nothing.scenePath = "scene.json";
+  EXPECT_CONTAINS(error(nothing), "--output is required");
 }
 
 }  // namespace
