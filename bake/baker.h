@@ -33,8 +33,9 @@ struct BakeOptions {
   // sums, and the grids are empty. No lightmaps.
   std::optional<ShardSpec> shard;
   // Pass 1 of the light images from a shard plan (shard_plan.h) instead of tracing it; the same
-  // bake bit for bit. Null: pass 1 is traced.
-  std::shared_ptr<const ShardPlan> shardPlan;
+  // bake bit for bit. Null: pass 1 is traced. The bake consumes its records (ShardPlan::images
+  // are emptied once the light images are rebuilt, so a shard's peak memory does not hold them).
+  std::shared_ptr<ShardPlan> shardPlan;
   // What the progress lines start with ("caustic-bake: frame 3/10 (12)" in a sequence).
   std::string progressLabel = "caustic-bake";
   // Json: the progress as JSON lines on stderr for programs (progress.h), printed with quiet too.

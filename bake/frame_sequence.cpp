@@ -84,7 +84,7 @@ void bakeFrameSequence(const BakeCommandLine& command) {
     if (!c.options.quiet) {
       char time[64];
       std::snprintf(time, sizeof time, "t = %.6g s", frame.timeSeconds);
-      std::cerr << "caustic-bake: " << label << ", " << time << ": " << c.scenePath << " -> " << c.outPath << "\n";
+      std::cerr << "caustic-bake: " << label << ", " << time << ": " << c.scenePath << " -> " << (c.writeShardPlanPath.empty() ? c.outPath : c.writeShardPlanPath) << "\n";
     }
     try {
       bakeAndWrite(c, &frame, &printedWarnings, bake);

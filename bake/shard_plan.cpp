@@ -57,12 +57,13 @@ class Writer {
 // Reads the file's bytes in order; running past the end is an error (a file cut short).
 class Reader {
  public:
-  Reader(const std::string& data, std::string path) : data_(data), path_(std::move(path)) {}
+  // Reads the first `size` bytes of `data` (the file without its checksum).
+  Reader(const std::string& data, size_t size, std::string path) : data_(data), size_(size), path_(std::move(path)) {}
   [[noreturn]] void fail(const std::string& why) const {
     throw InputError(FileLoc(path_), "shard plan refused: " + why);
   }
   void bytes(void* p, size_t n) {
-    if (n > data_.size() - pos_) fail("the file is cut short (" + std::to_string(data_.size()) + " bytes)");
+    if (n > size_ - pos_) fail("the file is cut short (" + std::to_string(size_) + " bytes)");
     std::memcpy(p, data_.data() + pos_, n);
     pos_ += n;
   }
@@ -75,7 +76,7 @@ class Reader {
   // A count of items of at least `itemBytes` each: no more than the bytes left can hold.
   uint64_t count(size_t itemBytes) {
     const uint64_t n = value<uint64_t>();
-    if (n > (data_.size() - pos_) / itemBytes) fail("the file is cut short (a count of " + std::to_string(n) + ")");
+    if (n > (size_ - pos_) / itemBytes) fail("the file is cut short (a count of " + std::to_string(n) + ")");
     return n;
   }
   std::string text() {
@@ -84,10 +85,11 @@ class Reader {
     bytes(s.data(), n);
     return s;
   }
-  size_t left() const { return data_.size() - pos_; }
+  size_t left() const { return size_ - pos_; }
 
  private:
   const std::string& data_;
+  size_t size_;
   std::string path_;
   size_t pos_ = 0;
 };
@@ -158,7 +160,7 @@ void writeShardPlan(const ShardPlan& plan, const Scene& scene, StagedOutput& out
 
 ShardPlan readShardPlan(const std::string& path, const Scene& scene) {
   const std::string data = readInputFile(path, kMaxPlanBytes, "shard plans", {FileLoc{}, "cannot open shard plan", "shard plan refused"});
-  Reader r(data, path);
+  Reader r(data, data.size(), path);
   if (data.size() < sizeof kMagic - 1 + sizeof(uint64_t) || data.compare(0, sizeof kMagic - 1, kMagic) != 0)
     r.fail("not a shard plan (caustic-bake --write-shard-plan writes them)");
   uint64_t stored;
@@ -166,8 +168,7 @@ ShardPlan readShardPlan(const std::string& path, const Scene& scene) {
   Fnv f;
   f.bytes(data.data(), data.size() - sizeof stored);
   if (f.h != stored) r.fail("its checksum does not match its content (the file was cut short or altered)");
-  const std::string body = data.substr(0, data.size() - sizeof stored);
-  Reader b(body, path);
+  Reader b(data, data.size() - sizeof stored, path);
   char magic[sizeof kMagic - 1];
   b.bytes(magic, sizeof magic);
   if (const uint32_t format = b.value<uint32_t>(); format != kFormat)

@@ -4,6 +4,8 @@
 # bake's file byte for byte, and each shard's summary names its tiles. caustic-merge with a shard
 # missing, with a shard twice, or with a whole bake's file exits 1, names the problem and leaves
 # an existing output as it was; --shard with a bad K/N or with --lightmap exits 1 writing nothing.
+# A shard plan (--write-shard-plan, then --shard K/N --shard-plan): the shards merge to the whole
+# bake byte for byte; a plan of another scene is refused (exit 1, naming the plan, nothing written).
 #
 # Environment: CAUSTIC_BAKE, CAUSTIC_MERGE (binaries), CAUSTICS_DATA_DIR (data/).
 set -u
@@ -71,6 +73,36 @@ for args in "--shard 0/3" "--shard 4/3" "--shard 1/3 --lightmap floor"; do
     fail "refused: $args" "exit $rc (expected 1 and nothing written)"
   fi
 done
+
+rc=0
+"$CAUSTIC_BAKE" "$scene" --settings "$settings" --write-shard-plan "$tmp/sphere.shardplan" 2>"$tmp/stderr" || rc=$?
+if [ $rc -eq 0 ] && [ -s "$tmp/sphere.shardplan" ] && grep -q "shard plan: pass 1 of 1 light image" "$tmp/stderr" &&
+  grep -q "wrote $tmp/sphere.shardplan" "$tmp/stderr"; then
+  pass "the shard plan is written and named"
+else
+  fail "shard plan" "exit $rc, or no plan, or no summary"
+fi
+ok=1
+for k in 1 2 3; do
+  "$CAUSTIC_BAKE" "$scene" --settings "$settings" --shard "$k/3" --shard-plan "$tmp/sphere.shardplan" -o "$tmp/p$k.vdb" -q \
+    2>"$tmp/stderr" || ok=0
+done
+if [ $ok = 1 ] && "$CAUSTIC_MERGE" "$tmp/p2.vdb" "$tmp/p3.vdb" "$tmp/p1.vdb" -o "$tmp/planned.vdb" 2>"$tmp/stderr" &&
+  cmp -s "$tmp/whole.vdb" "$tmp/planned.vdb"; then
+  pass "three shards from the plan merge to the whole bake byte for byte"
+else
+  fail "shards from the plan" "a shard or the merge failed, or the merged file differs from the whole bake"
+fi
+"$CAUSTIC_BAKE" "$CAUSTICS_DATA_DIR/scenes/ring.json" --settings "$settings" --write-shard-plan "$tmp/ring.shardplan" -q ||
+  fail "ring's plan" "exit $?"
+rc=0
+"$CAUSTIC_BAKE" "$scene" --settings "$settings" --shard 1/3 --shard-plan "$tmp/ring.shardplan" -o "$tmp/wrong.vdb" \
+  2>"$tmp/stderr" || rc=$?
+if [ $rc -eq 1 ] && [ ! -e "$tmp/wrong.vdb" ] && grep -q "ring.shardplan: shard plan refused: made for another scene" "$tmp/stderr"; then
+  pass "a plan of another scene is refused"
+else
+  fail "another scene's plan" "exit $rc (expected 1, the plan named and nothing written)"
+fi
 
 echo "$((cases - failures)) of $cases cases passed"
 [ $failures -eq 0 ]

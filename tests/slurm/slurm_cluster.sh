@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # A one-node Slurm cluster runs tools/slurm/submit (issue 29 item 5): 3 frames x 4 shards of the
-# animated data/scenes/glass_sphere_moving.gltf (coarse settings) as one job array and three merge
-# jobs that depend on their frame's shards; every merged frame must equal the same frame baked on
-# this machine, byte for byte.
+# animated data/scenes/glass_sphere_moving.gltf (coarse settings): a plan array (one shard plan per
+# frame), per frame a shard array that depends on its plan and a merge job that depends on the
+# shards; every merged frame must equal the same frame baked on this machine, byte for byte.
 #
 # The cluster is Debian's slurm-wlm (slurmctld, slurmd; auth/none, no munge, no systemd), started
 # here in a network namespace of its own (unshare --net: only its loopback, so the daemons, which
@@ -135,7 +135,9 @@ for f in 0001 0002 0003; do
     echo "PASS frame $n: merged from 4 shards on the cluster = the local bake, byte for byte"
   fi
 done
-left=$(find "$tmp/out" -maxdepth 1 -name '*.shard-*' | wc -l)
-[ "$left" -eq 0 ] && echo "PASS the merges removed their shards" || { echo "FAIL $left shard files left"; failures=$((failures + 1)); }
+left=$(find "$tmp/out" -maxdepth 1 \( -name '*.shard-*' -o -name '*.shardplan' \) | wc -l)
+[ "$left" -eq 0 ] && echo "PASS the merges removed their shards and plans" || { echo "FAIL $left shard or plan files left"; failures=$((failures + 1)); }
+grep -q "plan array: job" "$tmp/submit.out" && echo "PASS the shards were baked from shard plans" ||
+  { echo "FAIL submit made no plan array"; failures=$((failures + 1)); }
 [ $failures -eq 0 ] || fail "$failures checks"
 echo "slurm test: $((SECONDS - t0)) s in all"
