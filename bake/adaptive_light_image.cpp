@@ -115,6 +115,7 @@ class FaceBuilder {
     std::vector<BaseCellResult> results(tiles_.size());
     for (size_t k = 0; k < tiles_.size(); ++k) {
       const LightImagePass1::Tile& t = record.tiles[k];
+      checkWorkingSet(settings_.memoryLimitGiB, "rebuilding the light image from a shard plan");
       checkRecordedTile(k, t);
       BaseCellResult& r = results[k];
       r.nodes = t.nodes;

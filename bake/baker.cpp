@@ -115,6 +115,7 @@ BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeO
         throw InputError(FileLoc(options.shardPlan->path), std::string("shard plan refused: ") + e.what());
       }
       levels = options.shardPlan->levels;
+      progress.advance(uint64_t(scene.lights.size()) * 6);
       std::vector<LightImagePass1>().swap(options.shardPlan->images);  // consumed (baker.h)
     } else {
       images = buildLightImages(scene, tracer, lights, &progress, &levels);

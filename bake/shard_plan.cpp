@@ -14,8 +14,10 @@ namespace {
 
 constexpr char kMagic[] = "CAUSTIC-SHARD-PLAN\n";
 constexpr uint32_t kFormat = 1;
-// Pass 1 of the largest light image the memory limit admits holds a few hundred MB of cells.
-constexpr std::uintmax_t kMaxPlanBytes = std::uintmax_t(4) << 30;
+// A plan holds 9 bytes per cell and 16 in memory: glass_sphere's is 3.0 MiB at 64 + 5 levels and
+// 7.8 MiB at 64 + 6. 1 GiB (about 2 GiB parsed) is far above any light image the light-image budget
+// admits (light_image_budget.h), and keeps a hostile file from taking more.
+constexpr std::uintmax_t kMaxPlanBytes = std::uintmax_t(1) << 30;
 
 struct Fnv {
   uint64_t h = 0xcbf29ce484222325ull;
