@@ -44,7 +44,7 @@ std::string lightPicturePath(const std::string& path, size_t l) {
 
 void BakeCommandLine::addOptions(CLI::App& app) {
   app.add_option("scene", scenePath, "scene description (native JSON, or glTF 2.0 .gltf/.glb)")->required();
-  app.add_option("-o,--output", outPath, "output .vdb file (required, but with --write-shard-plan)");
+  app.add_option("-o,--output", outPath, "output .vdb file (required unless --write-shard-plan)");
   app.add_option("--nanovdb", nanovdbPath, "also write the grids as a NanoVDB file (.nvdb; names and classes, no metadata)");
   app.add_option("--nanovdb-codec", nanovdbCodec,
                  "values of the NanoVDB file's float grids: float (the .vdb's exactly, default), fp16 (16 bits between "
@@ -224,7 +224,7 @@ std::vector<PlannedOutput> BakeCommandLine::validate() {
     refuse(!shardPlanPath.empty(), "--shard-plan");
     refuse(options.modelErrorGrid, "--error-grid");
   } else if (outPath.empty()) {
-    throw InputError("--output is required (-o OUT.vdb), but with --write-shard-plan");
+    throw InputError("--output is required (-o OUT.vdb) unless --write-shard-plan is given");
   }
   if (!shardPlanPath.empty() && !options.shard)
     throw InputError("--shard-plan without --shard: a plan is read by the shards of a farm bake (--shard K/N)");
