@@ -3,6 +3,7 @@
 #include "bake_outputs.h"
 #include "bake_lights.h"
 #include "bake_report.h"
+#include "bake_stages.h"
 #include "baker.h"
 #include "process_memory.h"
 #include "progress.h"
@@ -11,8 +12,6 @@
 
 #include "scene/errors.h"
 #include "scene/scene_file.h"
-
-#include <tbb/global_control.h>
 
 #include <chrono>
 #include <cstdio>
@@ -51,10 +50,7 @@ void writeShardPlanOf(const BakeCommandLine& command, const Scene& scene) {
   ShardPlan plan;
   uint64_t tiles = 0, leaves = 0;
   try {
-    std::unique_ptr<tbb::global_control> threadLimit;
-    if (command.options.threads > 0)
-      threadLimit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                          size_t(command.options.threads));
+    const auto threadLimit = limitThreads(command.options.threads);
     const RayTracer tracer(scene);
     const BakeLights lights(scene, tracer);
     const BakeOptions& o = command.options;

@@ -9,6 +9,11 @@
 #include <algorithm>
 
 namespace caustic::bake {
+
+std::unique_ptr<tbb::global_control> limitThreads(int threads) {
+  if (threads <= 0) return nullptr;
+  return std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(threads));
+}
 namespace {
 
 // The corners of a light-image triangle.

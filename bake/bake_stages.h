@@ -11,11 +11,17 @@
 #include "triangle_beams.h"
 #include "volume_sink.h"
 
+#include <tbb/global_control.h>
+
 #include <array>
 #include <chrono>
+#include <memory>
 #include <vector>
 
 namespace caustic::bake {
+
+// BakeOptions::threads as TBB's limit for as long as the result lives (null: 0, all cores).
+std::unique_ptr<tbb::global_control> limitThreads(int threads);
 
 using Task = std::array<size_t, 2>;  // (light, tile)
 

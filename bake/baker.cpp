@@ -91,10 +91,7 @@ void rasterizeTiles(const std::vector<AdaptiveLightImage>& images, const std::ve
 
 BakeResult bakeCaustics(const Scene& scene, const RayTracer& tracer, const BakeOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
-  std::unique_ptr<tbb::global_control> threadLimit;
-  if (options.threads > 0)
-    threadLimit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                        size_t(options.threads));
+  const auto threadLimit = limitThreads(options.threads);
   const BakeSettings& settings = scene.bake;
   const BakeLights lights(scene, tracer);
   // Lightmaps: their receivers are resolved before any tracing (a wrong name fails at once);

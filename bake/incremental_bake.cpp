@@ -141,9 +141,7 @@ BakeResult IncrementalBaker::bake(std::shared_ptr<const Scene> scenePtr, const B
     result.stats.frameReuse.fullReason = why;
     return result;
   }
-  std::unique_ptr<tbb::global_control> threadLimit;
-  if (options.threads > 0)
-    threadLimit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(options.threads));
+  const auto threadLimit = limitThreads(options.threads);
 
   auto next = std::make_unique<Frame>();
   next->scene = scenePtr;
