@@ -9,7 +9,8 @@
 // of its mean direction (w: that world coordinate). Each plane meets the three supporting rays at
 // X_i(w), linear in w, so the slice is the triangle X_0 X_1 X_2 (clipped by the section's end
 // caps, the planes through the A_i and through the B_i), and the beam is the family of straight
-// beamlets sum_i b_i X_i(w) with the light's flux spread uniformly in b. The power through the
+// beamlets sum_i b_i X_i(w) with the light's flux spread in b as the rays' throughputs
+// interpolated, sum_i b_i T_i (uniformly where they are equal). The power through the
 // slice is Phi = I dOmega T and the track length per unit w of the beamlets is |u| = |dX/dw|, so
 //     (1/V) int_voxel E dV = (1/h^3) int dw int_{slice(w) ∩ pixel} E_perp dA,
 // with E_perp distributed over each slice by the paper's models and normalized so that every
@@ -460,6 +461,17 @@ class SectionRasterizer {
     if (!(s_.wLo < s_.wHi)) return;
     const Rgb tMean = (sec_.throughput[0] + sec_.throughput[1] + sec_.throughput[2]) / 3.0;
     sectionPower_ = iOmega_ * tMean;
+    // Clear sections whose rays carry different throughputs spread the power across the beam as
+    // their barycentric interpolation, like the beamlets of the fans and of the track-length
+    // tally (track_length_sink.cpp) and like the attenuating rasterizer (SectionAttenuation): a
+    // uniform spread put the bright ray's share into the box where only the dim one enters it
+    // (tools/soak's mirrors-4700000205: a spot's falloff across a coarse beam cut by the grid's
+    // edge, 1.8x the tally). Equal throughputs keep the uniform shares bit for bit.
+    if (!kAttenuating) {
+      const double m = meanComponent(tMean);
+      for (int r = 0; r < 3; ++r) tRel_[r] = m > 0.0 ? meanComponent(sec_.throughput[r]) / m : 1.0;
+      tWeighted_ = m > 0.0 && std::isfinite(m) && !(tRel_[0] == tRel_[1] && tRel_[0] == tRel_[2]);
+    }
     useWave_ = grid_.model == FluxModel::Wavefront || (grid_.model == FluxModel::Auto && wavefrontWellConditioned(sec_));
     needWave_ = useWave_ || grid_.modelErrorGrid;
     perVoxel_ = kAttenuating ? std::min(double(kMaxSubslices), std::ceil(kMediaSubslicesBase + kMediaSubslicesPerSlope * s_.speed))
@@ -609,7 +621,8 @@ class SectionRasterizer {
 
   // Triangle-area model: E = Phi / A_perp(tau) at each piece's centroid, tau its position along
   // the mean direction n (the paper's plane through P along the beam, Fig. 5), normalized so the
-  // slice carries exactly Phi |u| dw (the pieces' share of the uniform b-weights): the track
+  // slice carries exactly Phi |u| dw (the pieces' share of the b-weights, sum_i b_i T_i / mean T
+  // where the rays' throughputs differ, uniform where they do not): the track
   // length is exact and the 1/A_perp variation across an oblique slice, first order in the beam
   // width, is kept. A piece on a focus plane (A_perp -> 0) is floored at kMinPerpAreaRatio of the
   // slice's mean, so the rule stays finite. Returns the normalization (0: the uniform shares).
@@ -625,9 +638,17 @@ class SectionRasterizer {
       const double tau = x.dot(s_.n);
       return 1.0 / std::max(perpFloor, std::abs(s_.perpArea[0] + tau * (s_.perpArea[1] + tau * s_.perpArea[2])));
     };
+    // The rays' relative throughputs interpolated at a point of this slice (1 when they are equal).
+    const SliceBarycentrics tBary = tWeighted_ ? SliceBarycentrics(f.ray(0, w), f.ray(1, w), f.ray(2, w)) : SliceBarycentrics();
+    auto throughputAt = [&](const Point2& c) {
+      if (!tBary.valid) return 1.0;
+      double b1, b2;
+      tBary.at(c, b1, b2);
+      return tRel_[0] * (1.0 - b1 - b2) + tRel_[1] * b1 + tRel_[2] * b2;
+    };
     double uniform = 0.0, weighted = 0.0;
     forEachPixelCoverage(poly_, L.i0, L.i1, L.j0, L.j1, [&](int i, int j, double covered, const Point2& c) {
-      const double wgt = covered * inversePerp(c);
+      const double wgt = tBary.valid ? covered * inversePerp(c) * throughputAt(c) : covered * inversePerp(c);
       Piece& pc = pieces[nPieces++];  // at most one piece per pixel of the layer's footprint
       pc.index = L.index(i, j);
       pc.weight = wgt;
@@ -647,8 +668,8 @@ class SectionRasterizer {
       const Point2 t0 = f.ray(0, w), t1 = f.ray(1, w), t2 = f.ray(2, w);
       for (const auto& r : kTriangleRule) {
         const double g = inversePerp({r[0] * t0.x + r[1] * t1.x + r[2] * t2.x, r[0] * t0.y + r[1] * t1.y + r[2] * t2.y});
-        quadrature += r[3] * g;
-        lo = std::min(lo, g), hi = std::max(hi, g);
+        quadrature += tBary.valid ? r[3] * g * (r[0] * tRel_[0] + r[1] * tRel_[1] + r[2] * tRel_[2]) : r[3] * g;
+        lo = std::min(lo, g), hi = std::max(hi, g);  // (the focal-plane test: 1 / A_perp alone)
       }
       if (hi <= kMaxInversePerpSpread * lo || !(weighted > 0.0)) meanInverse = quadrature;
     }
@@ -742,6 +763,8 @@ class SectionRasterizer {
   const SectionAttenuation att_;
   SectionSlicing s_;
   Rgb sectionPower_{0.0};
+  std::array<double, 3> tRel_{1.0, 1.0, 1.0};  // the rays' band-mean throughputs / their mean (clear sections)
+  bool tWeighted_ = false;                     // they differ: the triangle-area shares follow them
   bool useWave_ = false, needWave_ = false;
   double perVoxel_ = 0.0;
   openvdb::Coord vMin_, vMax_;  // the storable voxels' box
@@ -818,6 +841,60 @@ void depositFanBeamlets(const SectionGeometry& sec, const Rgb& iOmega, const Ras
 }
 
 }  // namespace
+
+SlicedBeamlets::SlicedBeamlets(const SectionGeometry& sec) {
+  if (sectionIsFan(sec)) return;
+  // The frame of sliceFrame (below): the dominant axis of the rays' mean direction.
+  std::array<Vec3, 3> edge, dir;
+  Vec3 meanDir(0.0);
+  for (int i = 0; i < 3; ++i) {
+    edge[i] = sec.end[i] - sec.start[i];
+    if (!isFinite(edge[i]) || !isFinite(sec.start[i])) return;
+    dir[i] = normalized(edge[i]);
+    meanDir += dir[i];
+  }
+  const Vec3 n = normalized(meanDir);
+  axis_ = 0;
+  for (int a = 1; a < 3; ++a)
+    if (std::abs(n[a]) > std::abs(n[axis_])) axis_ = a;
+  sign_ = n[axis_] >= 0.0 ? 1.0 : -1.0;
+  for (int i = 0; i < 3; ++i) {
+    if (!(dir[i].dot(n) >= kMinCosToMean && sign_ * dir[i][axis_] >= kMinAxisCosine)) return;
+    q_[i] = edge[i] / edge[i][axis_];
+    p0_[i] = sec.start[i] - q_[i] * sec.start[i][axis_];
+  }
+  // The caps of capLine (below), in world coordinates.
+  const auto cap = [&](const std::array<Vec3, 3>& p) {
+    Cap c;
+    Vec3 m = (p[1] - p[0]).cross(p[2] - p[0]);
+    const double len = m.length();
+    c.planar = len > 0.0 && std::isfinite(len);
+    if (c.planar) {
+      m /= len;
+      if (m.dot(dir[0] + dir[1] + dir[2]) < 0.0) m = -m;
+      for (int i = 0; i < 3 && c.planar; ++i) c.planar = m.dot(dir[i]) >= kMinCapCosine;
+    }
+    if (c.planar) c.normal = m, c.offset = (p[0].dot(m) + p[1].dot(m) + p[2].dot(m)) / 3.0;
+    else c.offset = (p[0][axis_] + p[1][axis_] + p[2][axis_]) / 3.0;
+    return c;
+  };
+  start_ = cap(sec.start);
+  end_ = cap(sec.end);
+  sliced_ = true;
+}
+
+double SlicedBeamlets::capW(const Cap& cap, const Vec3& p0, const Vec3& q) const {
+  if (!cap.planar) return cap.offset;
+  return (cap.offset - cap.normal.dot(p0)) / cap.normal.dot(q);  // every ray crosses it forwards: n.q != 0
+}
+
+void SlicedBeamlets::segment(const Vec3& bary, Vec3& from, Vec3& to) const {
+  Vec3 p0(0.0), q(0.0);
+  for (int i = 0; i < 3; ++i) p0 += p0_[i] * bary[i], q += q_[i] * bary[i];
+  const double w0 = capW(start_, p0, q), w1 = capW(end_, p0, q);
+  from = p0 + q * w0;
+  to = sign_ * (w1 - w0) > 0.0 ? p0 + q * w1 : from;
+}
 
 void rasterizeSection(const SectionGeometry& sec, const Rgb& intensityTimesSolidAngle,
                       const RasterGrid& grid, GridAccumulator& out, RasterCounters& counters) {

@@ -74,6 +74,36 @@ struct RasterCounters {
 // finer (track_length_sink.cpp).
 bool sectionIsFan(const SectionGeometry& section);
 
+// The beamlets of a section as rasterizeSection slices it: beamlet b is the line of the points
+// sum_i b_i X_i(w), X_i(w) where ray i meets the slice plane w, between the caps (the planes
+// through the A_i and through the B_i, or the slice planes at their mean where a ray does not
+// cross one forwards). At the corners of a planar-capped section they are the rays A_i -> B_i; in
+// between they are not the segments sum_i b_i A_i -> sum_i b_i B_i where the caps are oblique to
+// the slices. The track-length tally follows them (track_length_sink.cpp), so that it measures
+// what the rasterizer deposits where the grid's edge cuts a wide section.
+class SlicedBeamlets {
+ public:
+  explicit SlicedBeamlets(const SectionGeometry& section);
+  // False where rasterizeSection does not slice the section (a fan, a fallback beam, non-finite
+  // rays): its beamlets are then the segments between the interpolated ends.
+  bool sliced() const { return sliced_; }
+  // Beamlet b's segment (world); from == to where the caps leave none of it.
+  void segment(const Vec3& bary, Vec3& from, Vec3& to) const;
+
+ private:
+  struct Cap {
+    bool planar = false;
+    Vec3 normal{0.0};
+    double offset = 0.0;  // planar: normal . X = offset; else the slice plane w = offset
+  };
+  double capW(const Cap& cap, const Vec3& p0, const Vec3& q) const;
+  bool sliced_ = false;
+  int axis_ = 2;
+  double sign_ = 1.0;
+  std::array<Vec3, 3> p0_, q_;  // ray i at w: p0_i + w q_i
+  Cap start_, end_;
+};
+
 // Calls f(b0, b1, b2) at the centroids of the n^2 triangles of the regular n x n subdivision of the
 // barycentric triangle (each carries 1/n^2 of its area): the fans' beamlets, deposited and tallied.
 template <class F>

@@ -62,11 +62,12 @@ const Bounds& TrackLengthSink::boxFor(double branchThroughput, const MediumPrope
   return weakMedia_ && weakMedia_->takes(branchThroughput, region) ? weakMedia_->grid.worldBox : fineBox_;
 }
 
-TrackLengthSink::Beamlet TrackLengthSink::beamlet(const SectionGeometry& g, const Rgb& iOmega, const Vec3& bary,
-                                                  const Bounds& box) const {
+TrackLengthSink::Beamlet TrackLengthSink::beamlet(const SectionGeometry& g, const SlicedBeamlets& sliced, const Rgb& iOmega,
+                                                  const Vec3& bary, const Bounds& box) const {
   Vec3 a(0.0), e(0.0);
   Rgb t(0.0);
   for (int r = 0; r < 3; ++r) a += g.start[r] * bary[r], e += g.end[r] * bary[r], t += g.throughput[r] * bary[r];
+  if (sliced.sliced()) sliced.segment(bary, a, e);  // the rasterizer's beamlet (section_raster.h)
   Beamlet out{bary, clipToBox(a, e, box), 0.0};
   out.powerLength = attenuatedTrackLengthPower(iOmega / 3.0 * t, a, e, g.extinction, out.clip.t0, out.clip.t1, nullptr);
   return out;
@@ -79,18 +80,18 @@ TrackLengthSink::Beamlet TrackLengthSink::beamlet(const SectionGeometry& g, cons
 // beamlets between the corners (a wide section across the grid's edge: its rays may all miss the
 // box while the beamlets between them cross it, which tools/soak found putting the voxels'
 // integral at 1.6-1.8x the rays' mean).
-double TrackLengthSink::clippedBeamlets(const SectionGeometry& g, const Rgb& iOmega, const std::array<Beamlet, 3>& c,
-                                        double share, int depth, const Bounds& box) const {
+double TrackLengthSink::clippedBeamlets(const SectionGeometry& g, const SlicedBeamlets& sliced, const Rgb& iOmega,
+                                        const std::array<Beamlet, 3>& c, double share, int depth, const Bounds& box) const {
   if ((c[0].clip.sameAs(c[1].clip) && c[0].clip.sameAs(c[2].clip)) || depth == kMaxClipDepth)
     return share * (c[0].powerLength + c[1].powerLength + c[2].powerLength);
-  const Beamlet m01 = beamlet(g, iOmega, (c[0].bary + c[1].bary) * 0.5, box),
-                m12 = beamlet(g, iOmega, (c[1].bary + c[2].bary) * 0.5, box),
-                m20 = beamlet(g, iOmega, (c[2].bary + c[0].bary) * 0.5, box);
+  const Beamlet m01 = beamlet(g, sliced, iOmega, (c[0].bary + c[1].bary) * 0.5, box),
+                m12 = beamlet(g, sliced, iOmega, (c[1].bary + c[2].bary) * 0.5, box),
+                m20 = beamlet(g, sliced, iOmega, (c[2].bary + c[0].bary) * 0.5, box);
   const double quarter = share * 0.25;
-  return clippedBeamlets(g, iOmega, {c[0], m01, m20}, quarter, depth + 1, box) +
-         clippedBeamlets(g, iOmega, {m01, c[1], m12}, quarter, depth + 1, box) +
-         clippedBeamlets(g, iOmega, {m20, m12, c[2]}, quarter, depth + 1, box) +
-         clippedBeamlets(g, iOmega, {m01, m12, m20}, quarter, depth + 1, box);
+  return clippedBeamlets(g, sliced, iOmega, {c[0], m01, m20}, quarter, depth + 1, box) +
+         clippedBeamlets(g, sliced, iOmega, {m01, c[1], m12}, quarter, depth + 1, box) +
+         clippedBeamlets(g, sliced, iOmega, {m20, m12, c[2]}, quarter, depth + 1, box) +
+         clippedBeamlets(g, sliced, iOmega, {m01, m12, m20}, quarter, depth + 1, box);
 }
 
 void TrackLengthSink::add(const Section& s) {
@@ -106,8 +107,9 @@ void TrackLengthSink::add(const Section& s) {
     // grazing-9900000196).
     const int n = kFanTallySubdivision;
     double sum = 0.0;
+    const SlicedBeamlets segments(g);  // (a fan: not sliced, the interpolated ends)
     forEachSubdivisionCentroid(n, [&](double b0, double b1, double b2) {
-      sum += beamlet(g, s.iOmega, Vec3(b0, b1, b2), box).powerLength;
+      sum += beamlet(g, segments, s.iOmega, Vec3(b0, b1, b2), box).powerLength;
     });
     // beamlet() gives a third of the section's power at those barycentrics: times 3 / n^2 each.
     sum_ += sum * 3.0 / (double(n) * n);
@@ -120,9 +122,10 @@ void TrackLengthSink::add(const Section& s) {
     for (int r = 0; r < 3; ++r) hull.grow(g.start[r]), hull.grow(g.end[r]);
     for (int axis = 0; axis < 3; ++axis)
       if (hull.max[axis] < box.min[axis] || hull.min[axis] > box.max[axis]) return;
-    sum_ += clippedBeamlets(g, s.iOmega,
-                            {beamlet(g, s.iOmega, Vec3(1, 0, 0), box), beamlet(g, s.iOmega, Vec3(0, 1, 0), box),
-                             beamlet(g, s.iOmega, Vec3(0, 0, 1), box)},
+    const SlicedBeamlets sliced(g);
+    sum_ += clippedBeamlets(g, sliced, s.iOmega,
+                            {beamlet(g, sliced, s.iOmega, Vec3(1, 0, 0), box), beamlet(g, sliced, s.iOmega, Vec3(0, 1, 0), box),
+                             beamlet(g, sliced, s.iOmega, Vec3(0, 0, 1), box)},
                             1.0, 0, box);
     return;
   }

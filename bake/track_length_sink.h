@@ -49,9 +49,10 @@ class TrackLengthSink final : public SectionSink {
   };
   // The world box of the grid a section or segment in `region` carrying `branchThroughput` goes to.
   const Bounds& boxFor(double branchThroughput, const MediumProperties& region) const;
-  Beamlet beamlet(const SectionGeometry& g, const Rgb& iOmega, const Vec3& bary, const Bounds& box) const;
-  double clippedBeamlets(const SectionGeometry& g, const Rgb& iOmega, const std::array<Beamlet, 3>& corners, double share,
-                         int depth, const Bounds& box) const;
+  Beamlet beamlet(const SectionGeometry& g, const SlicedBeamlets& sliced, const Rgb& iOmega, const Vec3& bary,
+                  const Bounds& box) const;
+  double clippedBeamlets(const SectionGeometry& g, const SlicedBeamlets& sliced, const Rgb& iOmega,
+                         const std::array<Beamlet, 3>& corners, double share, int depth, const Bounds& box) const;
   Bounds fineBox_;
   const WeakMediaGrid* weakMedia_ = nullptr;
   double sum_ = 0.0;

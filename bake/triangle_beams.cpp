@@ -4,6 +4,7 @@
 
 #include "flux_cutoff.h"
 #include "light_image.h"
+#include "prefix_lookup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -34,18 +35,19 @@ struct MergedBeams {
   std::vector<std::vector<uint32_t>> beams;
 };
 
-const MergedSection* findSection(const MergedSections& list, const std::vector<uint32_t>& prefix) {
-  for (const MergedSection& m : list)
-    if (m.prefix == prefix) return &m;
-  return nullptr;
-}
+// The three corners' trees of a triangle, searched by hash (prefix_lookup.h).
+struct CornerPaths {
+  explicit CornerPaths(const std::array<BeamCorner, 3>& v) : p{PathLookup(*v[0].paths), PathLookup(*v[1].paths), PathLookup(*v[2].paths)} {}
+  std::array<PathLookup, 3> p;
+  const PathLookup& operator[](int r) const { return p[size_t(r)]; }
+};
 
-// A path of a corner's tree that has the section named by `prefix`.
-const LightPath* pathWithSection(const std::vector<LightPath>& paths, const std::vector<uint32_t>& prefix) {
-  for (const LightPath& p : paths)
-    if (p.nodes.size() > prefix.size() && std::equal(prefix.begin(), prefix.end(), p.objectPath.begin())) return &p;
-  return nullptr;
-}
+const std::vector<uint32_t>& sectionCodes(const MergedSection& m) { return m.prefix; }
+const std::vector<uint32_t>& sectionPointerCodes(const MergedSection* m) { return m->prefix; }
+const std::vector<uint32_t>& beamCodes(const std::vector<uint32_t>& b) { return b; }
+using SectionList = PrefixList<MergedSection, decltype(&sectionCodes)>;
+using SectionPointerList = PrefixList<const MergedSection*, decltype(&sectionPointerCodes)>;
+using BeamList = PrefixList<std::vector<uint32_t>, decltype(&beamCodes)>;
 
 // The fraction of the spectrum wavelength sample w stands for alone (1 for w = -1, no dispersion):
 // what a dispersed path's power counts in the tallies and criteria, where each sample's path
@@ -74,16 +76,17 @@ struct BuiltSection {
 };
 
 // Whether every corner of triangle v has the section named by `prefix` (what building it needs).
-bool coherentOver(const std::array<BeamCorner, 3>& v, const std::vector<uint32_t>& prefix) {
+bool coherentOver(const CornerPaths& corners, const std::vector<uint32_t>& prefix) {
   for (int r = 0; r < 3; ++r)
-    if (!pathWithSection(*v[r].paths, prefix)) return false;
+    if (!corners[r].withSection(prefix)) return false;
   return true;
 }
 
-bool buildMergedSection(const std::array<BeamCorner, 3>& v, const MergedSection& m, const TriangleContext& ctx, BuiltSection& out) {
+bool buildMergedSection(const std::array<BeamCorner, 3>& v, const CornerPaths& corners, const MergedSection& m,
+                        const TriangleContext& ctx, BuiltSection& out) {
   std::array<const LightPath*, 3> rays;
   for (int r = 0; r < 3; ++r)
-    if (!(rays[r] = pathWithSection(*v[r].paths, m.prefix))) return false;  // present at every leaf corner
+    if (!(rays[r] = corners[r].withSection(m.prefix))) return false;  // present at every leaf corner
   const size_t k = m.prefix.size() - 1;
   out.omega = ctx.emitter.measure(v[0].coordinate, v[1].coordinate, v[2].coordinate);
   const Rgb mean = (rays[0]->nodes[k].throughput + rays[1]->nodes[k].throughput + rays[2]->nodes[k].throughput) / 3.0;
@@ -139,10 +142,10 @@ void depositSection(BuiltSection& b, const Rgb& emission, const TriangleContext&
 }
 
 // Deposits one merged section over triangle v.
-void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const MergedSection& m, const TriangleContext& ctx,
-                            BeamTally& tally) {
+void rasterizeMergedSection(const std::array<BeamCorner, 3>& v, const CornerPaths& corners, const MergedSection& m,
+                            const TriangleContext& ctx, BeamTally& tally) {
   BuiltSection b;
-  if (!buildMergedSection(v, m, ctx, b)) return;
+  if (!buildMergedSection(v, corners, m, ctx, b)) return;
   depositSection(b, ctx.intensity, ctx, tally);
 }
 
@@ -188,28 +191,28 @@ void depositSpectral(BuiltSection b, double lo, double hi, const TriangleContext
 // silhouette), each sample deposits its own section for its half of the interval. Either way
 // every wavelength of the range is deposited exactly once, so the colour maps add up to the
 // light's colour.
-void rasterizeSpectralSections(const std::array<BeamCorner, 3>& v, const std::vector<const MergedSection*>& list,
-                               const TriangleContext& ctx, BeamTally& tally) {
+void rasterizeSpectralSections(const std::array<BeamCorner, 3>& v, const CornerPaths& corners,
+                               const std::vector<const MergedSection*>& list, const TriangleContext& ctx, BeamTally& tally) {
   const std::vector<double>& nm = ctx.dispersion->wavelengthsNm;
   const int count = int(nm.size());
+  const SectionPointerList byPrefix(list, &sectionPointerCodes);
   auto find = [&](const std::vector<uint32_t>& prefix) -> const MergedSection* {
-    for (const MergedSection* m : list)
-      if (m->prefix == prefix) return m;
-    return nullptr;
+    const MergedSection* const* m = byPrefix.find(prefix);
+    return m ? *m : nullptr;
   };
   for (const MergedSection* m : list) {
     const int w = prefixWavelength(m->prefix);
     BuiltSection a;
-    if (!buildMergedSection(v, *m, ctx, a)) continue;
+    if (!buildMergedSection(v, corners, *m, ctx, a)) continue;
     // The half-interval below, unless sample w - 1 pairs with this one there.
     if (w > 0) {
       const MergedSection* below = ctx.dispersion->spreadWavelengths ? find(withWavelength(m->prefix, w - 1)) : nullptr;
-      if (!below || !coherentOver(v, below->prefix)) depositSpectral(a, 0.5 * (nm[size_t(w - 1)] + nm[size_t(w)]), nm[size_t(w)], ctx, tally);
+      if (!below || !coherentOver(corners, below->prefix)) depositSpectral(a, 0.5 * (nm[size_t(w - 1)] + nm[size_t(w)]), nm[size_t(w)], ctx, tally);
     }
     if (w + 1 >= count) continue;
     const MergedSection* above = ctx.dispersion->spreadWavelengths ? find(withWavelength(m->prefix, w + 1)) : nullptr;
     BuiltSection b;
-    if (!above || !buildMergedSection(v, *above, ctx, b)) {
+    if (!above || !buildMergedSection(v, corners, *above, ctx, b)) {
       depositSpectral(a, nm[size_t(w)], 0.5 * (nm[size_t(w)] + nm[size_t(w + 1)]), ctx, tally);
       continue;
     }
@@ -281,25 +284,27 @@ void rasterizeSpectralSections(const std::array<BeamCorner, 3>& v, const std::ve
 // ones together (rasterizeSpectralSections).
 void rasterizeSections(const std::array<BeamCorner, 3>& v, const std::vector<const MergedSection*>& list,
                        const TriangleContext& ctx, BeamTally& tally) {
+  const CornerPaths corners(v);
   bool spectral = false;
   for (const MergedSection* m : list) {
     if (ctx.dispersion && prefixWavelength(m->prefix) >= 0) spectral = true;
-    else rasterizeMergedSection(v, *m, ctx, tally);
+    else rasterizeMergedSection(v, corners, *m, ctx, tally);
   }
   if (!spectral) return;
   std::vector<const MergedSection*> dispersed;
   for (const MergedSection* m : list)
     if (prefixWavelength(m->prefix) >= 0) dispersed.push_back(m);
-  rasterizeSpectralSections(v, dispersed, ctx, tally);
+  rasterizeSpectralSections(v, corners, dispersed, ctx, tally);
 }
 
 // Whether two rays' trees hold the same owned object paths (the paths `filter` gives the
 // triangle): rays on the same side of every path boundary.
 bool samePathSet(const std::vector<LightPath>& x, const std::vector<LightPath>& y, const BranchFilter& filter) {
+  const PathLookup inX(x), inY(y);
   for (const LightPath& p : x)
-    if (filter.owns(p) && !findSamePath(y, p)) return false;
+    if (filter.owns(p) && !inY.same(p)) return false;
   for (const LightPath& p : y)
-    if (filter.owns(p) && !findSamePath(x, p)) return false;
+    if (filter.owns(p) && !inX.same(p)) return false;
   return true;
 }
 
@@ -400,16 +405,24 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
                            const BranchFilter& filter, double solidAngle, BeamTally& tally) {
   if (filter.coarse) return;
   const Rgb iOmegaThird = ctx.intensity * (solidAngle / 3.0);
-  std::vector<std::vector<uint32_t>> done;
+  const CornerPaths corners(v);
+  const SectionList coherentSections(coherent, &sectionCodes);
+  std::vector<std::vector<uint32_t>> done;  // this corner's prefixes deposited
+  GrowingPrefixIndex doneIndex;
+  auto isDone = [&](const std::vector<uint32_t>& prefix) {
+    return doneIndex.contains(prefix, done.size(), [&](size_t i) -> const std::vector<uint32_t>& { return done[i]; });
+  };
+  auto markDone = [&](std::vector<uint32_t>&& prefix) { done.push_back(std::move(prefix)); };
   for (int r = 0; r < 3; ++r) {
     done.clear();
+    doneIndex.clear();
     for (const LightPath& p : *v[r].paths) {
-      if (findSamePath(*v[(r + 1) % 3].paths, p) && findSamePath(*v[(r + 2) % 3].paths, p)) continue;
+      if (corners[(r + 1) % 3].same(p) && corners[(r + 2) % 3].same(p)) continue;
       const bool terminalDiffuse = p.terminal() == PathEvent::DiffuseReceiver;
       for (size_t k = 0; k + 1 < p.nodes.size(); ++k) {
         if (!filter.rasterizes(p, k)) continue;
         std::vector<uint32_t> prefix(p.objectPath.begin(), p.objectPath.begin() + k + 1);
-        if (findSection(coherent, prefix) || std::find(done.begin(), done.end(), prefix) != done.end()) continue;
+        if (coherentSections.find(prefix) || isDone(prefix)) continue;
         const PathNode& from = p.nodes[k];
         const PathNode& to = p.nodes[k + 1];
         RaySegment seg;
@@ -420,7 +433,7 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
         seg.power = w >= 0 ? spectralEmission(ctx, w, from.throughput) * (solidAngle / 3.0)
                            : iOmegaThird * from.throughput;
         if (w >= 0 && seg.power == Rgb(0.0)) {  // a wavelength the light does not emit: nothing to deposit
-          done.push_back(std::move(prefix));
+          markDone(std::move(prefix));
           continue;
         }
         thread_local OpticalDepthTable rayDepth;
@@ -438,7 +451,7 @@ void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSecti
           seg.arrivingPower = w >= 0 ? spectralEmission(ctx, w, to.throughput) * (solidAngle / 3.0) : iOmegaThird * to.throughput;
         }
         ctx.sink.add(seg);
-        done.push_back(std::move(prefix));
+        markDone(std::move(prefix));
       }
     }
   }
@@ -483,9 +496,10 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
   // triangle's power is lost unless edge refinement recovers it. Only the paths this triangle
   // owns count (a claimed weak branch belongs to its cell's coarse fan, and is coherent there).
   double incoherentThroughput = 0.0, incoherentSpectral = 0.0;
+  const CornerPaths corners(v);
   for (int r = 0; r < 3; ++r)
     for (const LightPath& p : *v[r].paths)
-      if (filter.owns(p) && (!findSamePath(*v[(r + 1) % 3].paths, p) || !findSamePath(*v[(r + 2) % 3].paths, p))) {
+      if (filter.owns(p) && (!corners[(r + 1) % 3].same(p) || !corners[(r + 2) % 3].same(p))) {
         incoherentThroughput += meanComponent(criterionThroughputAtEnd(p)) *
                                 (ctx.dispersion ? spectralShare(ctx, prefixWavelength(p.objectPath)) : 1.0);
         if (ctx.dispersion) incoherentSpectral += powerOf(p, criterionThroughputAtEnd(p));
@@ -504,14 +518,16 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
     std::vector<MergedBeams> below(n);
     for (size_t c = 0; c < n; ++c)
       below[c] = refineTriangle(split.children[c], ctx, split.levels[c], filter, imageMeasure, tally);
-    auto has = [](const std::vector<std::vector<uint32_t>>& list, const std::vector<uint32_t>& q) {
-      return std::find(list.begin(), list.end(), q) != list.end();
-    };
+    std::vector<SectionList> sectionsBelow;
+    std::vector<BeamList> beamsBelow;
+    sectionsBelow.reserve(n), beamsBelow.reserve(n);
+    for (size_t c = 0; c < n; ++c)
+      sectionsBelow.emplace_back(below[c].sections, &sectionCodes), beamsBelow.emplace_back(below[c].beams, &beamCodes);
     for (const MergedSection& m : below[0].sections) {
       Rgb sum = m.power;
       bool everywhere = true;
       for (size_t c = 1; c < n && everywhere; ++c) {
-        const MergedSection* mc = findSection(below[c].sections, m.prefix);
+        const MergedSection* mc = sectionsBelow[c].find(m.prefix);
         if (mc) sum += mc->power;
         else everywhere = false;
       }
@@ -519,21 +535,24 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
     }
     for (const auto& q : below[0].beams) {
       bool everywhere = true;
-      for (size_t c = 1; c < n && everywhere; ++c) everywhere = has(below[c].beams, q);
+      for (size_t c = 1; c < n && everywhere; ++c) everywhere = beamsBelow[c].find(q) != nullptr;
       if (everywhere) merged.beams.push_back(q);
     }
+    const SectionList mergedSections(merged.sections, &sectionCodes);
+    const BeamList mergedBeams(merged.beams, &beamCodes);
     for (size_t c = 0; c < n; ++c) {
       if (!ctx.dispersion) {  // no dispersion: section by section, as always
+        const CornerPaths childCorners(split.children[c]);
         for (const MergedSection& m : below[c].sections)
-          if (!findSection(merged.sections, m.prefix)) rasterizeMergedSection(split.children[c], m, ctx, tally);
+          if (!mergedSections.find(m.prefix)) rasterizeMergedSection(split.children[c], childCorners, m, ctx, tally);
       } else {
         std::vector<const MergedSection*> own;
         for (const MergedSection& m : below[c].sections)
-          if (!findSection(merged.sections, m.prefix)) own.push_back(&m);
+          if (!mergedSections.find(m.prefix)) own.push_back(&m);
         rasterizeSections(split.children[c], own, ctx, tally);
       }
       for (const auto& q : below[c].beams)
-        if (!has(merged.beams, q)) {
+        if (!mergedBeams.find(q)) {
           ++tally.beams;
           if (filter.coarse) ++tally.coarseBeams;
         }
@@ -548,9 +567,15 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
   // A leaf. The paths of one ray form a tree: paths that share an object-path prefix share its
   // sections (the chord inside a glass sphere is the prefix of both the refract-out and the
   // reflect-inside paths); each section is listed once.
+  GrowingPrefixIndex sectionIndex;  // merged.sections, as they are found
+  auto listed = [&](const std::vector<uint32_t>& prefix) {
+    return sectionIndex.contains(prefix, merged.sections.size(), [&](size_t i) -> const std::vector<uint32_t>& {
+      return merged.sections[i].prefix;
+    });
+  };
   for (const LightPath& a : *v[0].paths) {
-    const LightPath* b = findSamePath(*v[1].paths, a);
-    const LightPath* c = b ? findSamePath(*v[2].paths, a) : nullptr;
+    const LightPath* b = corners[1].same(a);
+    const LightPath* c = b ? corners[2].same(a) : nullptr;
     if (!c) continue;
     // A path of a claimed weak branch still has its sections before the branch rasterized by the
     // leaf triangles. Its power is counted here too, on the leaves, where every other path of the
@@ -572,7 +597,7 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
       if (lastKept == size_t(-1) || k > lastKept) break;
       if (!filter.rasterizes(a, k)) continue;
       std::vector<uint32_t> prefix(a.objectPath.begin(), a.objectPath.begin() + k + 1);
-      if (findSection(merged.sections, prefix)) continue;
+      if (listed(prefix)) continue;
       const Rgb scale = filter.coarse ? filter.scale(prefix) : Rgb(1.0);
       if (!filter.coarse && ctx.quadrature.maxDepth > 0 &&
           needsIntegration({a.nodes[k].throughput, b->nodes[k].throughput, c->nodes[k].throughput},
@@ -607,7 +632,8 @@ void rasterizeTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext
   const double imageMeasure = ctx.emitter.measure(v[0].coordinate, v[1].coordinate, v[2].coordinate);
   const MergedBeams merged = refineTriangle(v, ctx, edgeLevels, filter, imageMeasure, tally);
   if (!ctx.dispersion) {  // no dispersion: section by section, as always
-    for (const MergedSection& m : merged.sections) rasterizeMergedSection(v, m, ctx, tally);
+    const CornerPaths corners(v);
+    for (const MergedSection& m : merged.sections) rasterizeMergedSection(v, corners, m, ctx, tally);
   } else {
     std::vector<const MergedSection*> all;
     for (const MergedSection& m : merged.sections) all.push_back(&m);
