@@ -639,13 +639,11 @@ class SectionRasterizer {
       return 1.0 / std::max(perpFloor, std::abs(s_.perpArea[0] + tau * (s_.perpArea[1] + tau * s_.perpArea[2])));
     };
     // The rays' relative throughputs interpolated at a point of this slice (1 when they are equal).
+    // It is affine in the pixel coordinates: t0 + tx x + ty y (floored at 0 against rounding).
     const SliceBarycentrics tBary = tWeighted_ ? SliceBarycentrics(f.ray(0, w), f.ray(1, w), f.ray(2, w)) : SliceBarycentrics();
-    auto throughputAt = [&](const Point2& c) {
-      if (!tBary.valid) return 1.0;
-      double b1, b2;
-      tBary.at(c, b1, b2);
-      return tRel_[0] * (1.0 - b1 - b2) + tRel_[1] * b1 + tRel_[2] * b2;
-    };
+    const double d1 = tRel_[1] - tRel_[0], d2 = tRel_[2] - tRel_[0];
+    const double t0 = tRel_[0] + d1 * tBary.c1 + d2 * tBary.c2, tx = d1 * tBary.x1 + d2 * tBary.x2, ty = d1 * tBary.y1 + d2 * tBary.y2;
+    auto throughputAt = [&](const Point2& c) { return std::max(0.0, t0 + tx * c.x + ty * c.y); };
     double uniform = 0.0, weighted = 0.0;
     forEachPixelCoverage(poly_, L.i0, L.i1, L.j0, L.j1, [&](int i, int j, double covered, const Point2& c) {
       const double wgt = tBary.valid ? covered * inversePerp(c) * throughputAt(c) : covered * inversePerp(c);

@@ -122,6 +122,19 @@ void TrackLengthSink::add(const Section& s) {
     for (int r = 0; r < 3; ++r) hull.grow(g.start[r]), hull.grow(g.end[r]);
     for (int axis = 0; axis < 3; ++axis)
       if (hull.max[axis] < box.min[axis] || hull.min[axis] > box.max[axis]) return;
+    // Wholly inside the box (most sections): every beamlet's whole length counts, and the corners'
+    // mean is that of the rays A_i -> B_i, the sliced corner beamlets of a planar-capped section
+    // (a cap a ray grazes, whose corners' sliced beamlets differ, is rare; the mean of the rays
+    // stands for it there).
+    bool inside = true;
+    for (int axis = 0; axis < 3 && inside; ++axis) inside = hull.min[axis] >= box.min[axis] && hull.max[axis] <= box.max[axis];
+    if (inside) {
+      double corners = 0.0;
+      for (int r = 0; r < 3; ++r)
+        corners += attenuatedTrackLengthPower(s.iOmega / 3.0 * g.throughput[r], g.start[r], g.end[r], g.extinction, 0.0, 1.0, nullptr);
+      sum_ += corners;
+      return;
+    }
     const SlicedBeamlets sliced(g);
     sum_ += clippedBeamlets(g, sliced, s.iOmega,
                             {beamlet(g, sliced, s.iOmega, Vec3(1, 0, 0), box), beamlet(g, sliced, s.iOmega, Vec3(0, 1, 0), box),

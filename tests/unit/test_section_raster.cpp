@@ -157,3 +157,75 @@ TEST(SectionRaster, WideFansHoldTheirBeamletsTrackLengthOnSeededRandomFans) {
   std::printf("wide fans: %d of %d within 10%% of their beamlets; worst voxels/beamlets %.4f, tally/beamlets %.4f; %d partly inside\n",
               within10, crossing, worst, worstTally, partial);
 }
+
+// A clear section whose rays carry different throughputs (a spot's falloff across a coarse beam,
+// Fresnel factors near grazing) spreads its power across the beam as their barycentric
+// interpolation, sum_i b_i T_i (bake/section_raster.cpp, areaModelShares), like its beamlets in the
+// track-length tally, the fans and the attenuating rasterizer: a parallel beam along z, 1 long,
+// rays at X0, X1, X2 with T = (1, 0, 0). Whole in the grid: sum(E) h^3 = I dOmega mean(T) L to
+// float rounding (1e-6; the slices' normalization is exact), and the fluence's centroid in x, y is the
+// T-weighted one, X0 / 2 + (X1 + X2) / 4, to 0.1 voxel (the box filter and the polygon pieces keep
+// a linear density's first moment to O(h^2) per edge voxel; a uniform spread puts it at the
+// triangle's centroid, 3.2 voxels away). Cut by the grid's edge at x = -0.175 (the bright ray inside,
+// the others out): the voxels hold the T-weighted power of the part inside (a 400^2 barycentric
+// midpoint quadrature) within 1% (a uniform spread held 0.49 of it), and the tally within 2%.
+TEST(SectionRaster, ClearSectionSpreadsItsPowerAsItsRaysThroughputs) {
+  openvdb::initialize();
+  const double h = 0.05;
+  bake::SectionGeometry sec;
+  const std::array<Vec3, 3> xy = {Vec3(-0.5, -0.4, 0.0), Vec3(0.6, -0.3, 0.0), Vec3(0.0, 0.6, 0.0)};
+  for (int i = 0; i < 3; ++i) {
+    sec.start[i] = xy[i] + Vec3(0.0, 0.0, -0.5);
+    sec.end[i] = xy[i] + Vec3(0.0, 0.0, 0.5);
+    sec.throughput[i] = Rgb(i == 0 ? 1.0 : 0.0);
+  }
+  const Rgb iOmega(3.0);  // I dOmega mean(T) = 1 W
+  auto rasterize = [&](int xMax, double& sum, Vec3& centroid) {
+    bake::RasterGrid grid;
+    grid.voxelSize = h;
+    grid.indexBounds = openvdb::CoordBBox(openvdb::Coord(-20), openvdb::Coord(xMax, 20, 20));
+    grid.worldBox = Bounds{Vec3(-20.5 * h), Vec3((xMax + 0.5) * h, 20.5 * h, 20.5 * h)};
+    bake::GridAccumulator acc;
+    bake::RasterCounters counters;
+    bake::rasterizeSection(sec, iOmega, grid, acc, counters);
+    const bake::AccumulatedGrids g = acc.toGrids(false);
+    sum = 0.0;
+    centroid = Vec3(0.0);
+    for (auto it = g.fluence->cbeginValueOn(); it; ++it) {
+      sum += double(*it);
+      centroid += Vec3(it.getCoord().x(), it.getCoord().y(), it.getCoord().z()) * (h * double(*it));
+    }
+    centroid /= sum;
+    sum *= h * h * h;
+    bake::Section s;
+    s.geometry = sec;
+    s.iOmega = iOmega;
+    bake::TrackLengthSink tally(grid.worldBox, nullptr);
+    tally.add(s);
+    return tally.powerTimesLength();
+  };
+  double whole = 0.0;
+  Vec3 c(0.0);
+  rasterize(20, whole, c);
+  EXPECT_NEAR(whole, 1.0, 1e-6);  // float voxels
+  const Vec3 expected = xy[0] * 0.5 + (xy[1] + xy[2]) * 0.25;
+  EXPECT_NEAR(c.x(), expected.x(), 0.1 * h) << "uniform would be " << (xy[0].x() + xy[1].x() + xy[2].x()) / 3.0;
+  EXPECT_NEAR(c.y(), expected.y(), 0.1 * h) << "uniform would be " << (xy[0].y() + xy[1].y() + xy[2].y()) / 3.0;
+
+  double cut = 0.0;
+  const double tally = rasterize(-4, cut, c);
+  const double xCut = -3.5 * h;
+  const int n = 400;
+  double weighted = 0.0, uniform = 0.0;
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; a + b < n; ++b)
+      for (int up = 0; up < 2 && (up == 0 || a + b + 1 < n); ++up) {
+        const double b0 = (a + (up ? 2.0 : 1.0) / 3.0) / n, b1 = (b + (up ? 2.0 : 1.0) / 3.0) / n, b2 = 1.0 - b0 - b1;
+        if ((xy[0] * b0 + xy[1] * b1 + xy[2] * b2).x() > xCut) continue;
+        weighted += 3.0 * b0 / (double(n) * n);  // T(b) / mean(T), the power of a 1 W beam, times length 1
+        uniform += 1.0 / (double(n) * n);
+      }
+  EXPECT_NEAR(cut / weighted, 1.0, 0.01) << "voxels " << cut << " W m, T-weighted beamlets " << weighted << ", uniform " << uniform;
+  EXPECT_GT(std::abs(uniform / weighted - 1.0), 0.3) << "the check cannot tell the spreads apart";
+  EXPECT_NEAR(tally / weighted, 1.0, 0.02) << "tally " << tally << " W m";
+}
