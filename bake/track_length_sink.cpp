@@ -100,7 +100,30 @@ void TrackLengthSink::add(const Section& s) {
   // The section's beamlets (the barycentric combinations of its three rays, section_raster.cpp)
   // clipped to the box (clippedBeamlets); in a heterogeneous medium (optical-depth tables per ray)
   // the three rays' mean.
+  // The beamlets lie in the convex hull of the six end points: where it misses the box, none of
+  // them meets it; where it lies inside, each counts its whole length.
+  Bounds hull = Bounds::none();
+  for (int r = 0; r < 3; ++r) hull.grow(g.start[r]), hull.grow(g.end[r]);
+  bool misses = false, inside = true;
+  for (int axis = 0; axis < 3; ++axis) {
+    misses = misses || hull.max[axis] < box.min[axis] || hull.min[axis] > box.max[axis];
+    inside = inside && hull.min[axis] >= box.min[axis] && hull.max[axis] <= box.max[axis];
+  }
   if (sectionIsFan(g)) {
+    if (misses) return;
+    if (inside) {  // the midpoint rule over the deposit's own beamlets (section_raster.cpp), unclipped
+      const int n = kFanInsideSubdivision;
+      double sum = 0.0;
+      forEachSubdivisionCentroid(n, [&](double b0, double b1, double b2) {
+        Vec3 a(0.0), e(0.0);
+        Rgb t(0.0);
+        const double b[3] = {b0, b1, b2};
+        for (int r = 0; r < 3; ++r) a += g.start[r] * b[r], e += g.end[r] * b[r], t += g.throughput[r] * b[r];
+        sum += attenuatedTrackLengthPower(s.iOmega * t, a, e, g.extinction, 0.0, 1.0, nullptr);
+      });
+      sum_ += sum / (double(n) * n);
+      return;
+    }
     // A fan (deposited as its beamlets, section_raster.cpp): the midpoint rule over a barycentric
     // subdivision finer than the deposit's, kFanTallySubdivision^2 beamlets (the corners' means
     // below err by up to 6x where only a sliver of the fan crosses the box, tools/soak's
@@ -116,18 +139,10 @@ void TrackLengthSink::add(const Section& s) {
     return;
   }
   if (!g.depth) {
-    // The beamlets lie in the convex hull of the six end points: none of them in the box, none
-    // of the section either.
-    Bounds hull = Bounds::none();
-    for (int r = 0; r < 3; ++r) hull.grow(g.start[r]), hull.grow(g.end[r]);
-    for (int axis = 0; axis < 3; ++axis)
-      if (hull.max[axis] < box.min[axis] || hull.min[axis] > box.max[axis]) return;
-    // Wholly inside the box (most sections): every beamlet's whole length counts, and the corners'
-    // mean is that of the rays A_i -> B_i, the sliced corner beamlets of a planar-capped section
-    // (a cap a ray grazes, whose corners' sliced beamlets differ, is rare; the mean of the rays
-    // stands for it there).
-    bool inside = true;
-    for (int axis = 0; axis < 3 && inside; ++axis) inside = hull.min[axis] >= box.min[axis] && hull.max[axis] <= box.max[axis];
+    if (misses) return;
+    // Wholly inside the box (most sections): the corners' mean is that of the rays A_i -> B_i,
+    // the sliced corner beamlets of a planar-capped section (a cap a ray grazes, whose corners'
+    // sliced beamlets differ, is rare; the mean of the rays stands for it there).
     if (inside) {
       double corners = 0.0;
       for (int r = 0; r < 3; ++r)

@@ -41,6 +41,7 @@ class TrackLengthSink final : public SectionSink {
 
  private:
   static constexpr int kMaxClipDepth = 4;
+  static constexpr int kFanInsideSubdivision = 24;  // a fan wholly inside the box: the deposit's 576 beamlets
   static constexpr int kFanTallySubdivision = 64;  // 4096 beamlets per fan (rare: coarse light images)  // splits of a section cut between its rays by the box (1/16 of an edge)
   struct Beamlet {
     Vec3 bary;
