@@ -129,18 +129,33 @@ struct SliceFrame {
   Point2 ray(int i, double w) const { return {pu[i] + qu[i] * w, pv[i] + qv[i] * w}; }
 };
 
+// The plane through a section's three start (or end) points q, its unit normal m turned along the
+// rays: planar when every ray crosses it forwards at cosine >= kMinCapCosine (the rasterizer's
+// caps, capLine, and the tally's beamlets, SlicedBeamlets).
+struct CapPlane {
+  bool planar = false;
+  Vec3 m{0.0};
+};
+CapPlane capPlane(const std::array<Vec3, 3>& q, const std::array<Vec3, 3>& dir) {
+  CapPlane c;
+  c.m = (q[1] - q[0]).cross(q[2] - q[0]);
+  const double len = c.m.length();
+  c.planar = len > 0.0 && std::isfinite(len);
+  if (c.planar) {
+    c.m /= len;
+    if (c.m.dot(dir[0] + dir[1] + dir[2]) < 0.0) c.m = -c.m;
+    for (int i = 0; i < 3 && c.planar; ++i) c.planar = c.m.dot(dir[i]) >= kMinCapCosine;
+  }
+  return c;
+}
+
 // Half-plane of points on the forward side of the plane through q (start) or on its near side
 // (end), or the axis plane through their mean when the plane is not crossed forwards by every ray.
 CapLine capLine(const std::array<Vec3, 3>& q, const std::array<Vec3, 3>& dir, bool isStart, const SliceFrame& f,
                 double h, Breaks& breaks) {
-  Vec3 m = (q[1] - q[0]).cross(q[2] - q[0]);
-  const double len = m.length();
-  bool planar = len > 0.0 && std::isfinite(len);
-  if (planar) {
-    m /= len;
-    if (m.dot(dir[0] + dir[1] + dir[2]) < 0.0) m = -m;
-    for (int i = 0; i < 3 && planar; ++i) planar = m.dot(dir[i]) >= kMinCapCosine;
-  }
+  const CapPlane plane = capPlane(q, dir);
+  const bool planar = plane.planar;
+  const Vec3& m = plane.m;
   CapLine c;
   if (!planar) {  // w on the forward side of the mean w (start) or before it (end)
     const double wMean = (q[0][f.axis] + q[1][f.axis] + q[2][f.axis]) / 3.0;
@@ -864,14 +879,9 @@ SlicedBeamlets::SlicedBeamlets(const SectionGeometry& sec) {
   // The caps of capLine (below), in world coordinates.
   const auto cap = [&](const std::array<Vec3, 3>& p) {
     Cap c;
-    Vec3 m = (p[1] - p[0]).cross(p[2] - p[0]);
-    const double len = m.length();
-    c.planar = len > 0.0 && std::isfinite(len);
-    if (c.planar) {
-      m /= len;
-      if (m.dot(dir[0] + dir[1] + dir[2]) < 0.0) m = -m;
-      for (int i = 0; i < 3 && c.planar; ++i) c.planar = m.dot(dir[i]) >= kMinCapCosine;
-    }
+    const CapPlane plane = capPlane(p, dir);
+    const Vec3& m = plane.m;
+    c.planar = plane.planar;
     if (c.planar) c.normal = m, c.offset = (p[0].dot(m) + p[1].dot(m) + p[2].dot(m)) / 3.0;
     else c.offset = (p[0][axis_] + p[1][axis_] + p[2][axis_]) / 3.0;
     return c;

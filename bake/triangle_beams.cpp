@@ -401,11 +401,10 @@ void clipAtBoundary(const std::array<BeamCorner, 3>& v, int odd, int steps, cons
 // (track_length.h), like three photons: the power is kept, only its shape inside the triangle is
 // lost, which matters little for the weak branches left incoherent. (Not used for the slivers of
 // clipAtBoundary, kSliver, whose power is reported as lost.)
-void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const MergedSections& coherent, const TriangleContext& ctx,
-                           const BranchFilter& filter, double solidAngle, BeamTally& tally) {
+void depositIncoherentRays(const std::array<BeamCorner, 3>& v, const CornerPaths& corners, const MergedSections& coherent,
+                           const TriangleContext& ctx, const BranchFilter& filter, double solidAngle, BeamTally& tally) {
   if (filter.coarse) return;
   const Rgb iOmegaThird = ctx.intensity * (solidAngle / 3.0);
-  const CornerPaths corners(v);
   const SectionList coherentSections(coherent, &sectionCodes);
   std::vector<std::vector<uint32_t>> done;  // this corner's prefixes deposited
   GrowingPrefixIndex doneIndex;
@@ -617,7 +616,7 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
     for (size_t n = 0; n < integrated.size(); ++n) merged.sections[integrated[n]].power = power[n];
   }
   if (incoherentThroughput > 0.0 && edgeLevels != kSliver)
-    depositIncoherentRays(v, merged.sections, ctx, filter, solidAngle, tally);
+    depositIncoherentRays(v, corners, merged.sections, ctx, filter, solidAngle, tally);
   else if (incoherentThroughput > 0.0) {
     tally.lostPower += incoherentW;
   }
