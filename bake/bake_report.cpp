@@ -22,6 +22,7 @@ nlohmann::json statsToJson(const BakeStats& s) {
   j["tile_rays"] = s.tileRays;
   j["edge_rays"] = s.edgeRays;
   j["quadrature_rays"] = s.quadratureRays;
+  j["quadrature_sub_beams"] = s.quadratureSubBeams;
   j["faces"] = s.faces;
   j["beams"] = s.beams;
   j["coarse_beams"] = s.coarseBeams;
@@ -137,7 +138,9 @@ std::string formatSummary(const BakeStats& s, uint64_t fileBytes) {
     out += buf;
   }
   if (s.edgeRays) out += "edge refinement: " + std::to_string(s.edgeRays) + " extra rays\n";
-  if (s.quadratureRays) out += "beam power integration: " + std::to_string(s.quadratureRays) + " extra rays\n";
+  if (s.quadratureRays)
+    out += "beam power integration: " + std::to_string(s.quadratureRays) + " extra rays, " +
+           std::to_string(s.quadratureSubBeams) + " sub-beams\n";
   if (s.coarseBeams)
     out += "weak branches: " + std::to_string(s.coarseBeams) + " of the beams over " +
            std::to_string(s.coarseTriangles) + " coarse light-image triangles\n";

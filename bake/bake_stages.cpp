@@ -97,6 +97,7 @@ void recordStats(const BeamTally& tally, const VolumeSink& volume, const TrackLe
   stats.weakMediaSections = volume.weakMediaSections();
   stats.edgeRays = tally.edgeRays;
   stats.quadratureRays = tally.quadratureRays;
+  stats.quadratureSubBeams = tally.subBeams;
   stats.cutBeams = tally.cutBeams;
   stats.cutPowerW = tally.cutPower;
   stats.voxelSamples = volume.counters().voxelSamples;

@@ -56,6 +56,7 @@ struct BakeStats {
   uint64_t tileRays = 0;       // the vertex rays traced again per tile (adaptive_light_image.h, pass 2)
   uint64_t edgeRays = 0;       // extra rays of edge refinement (bake.edge_refine_levels)
   uint64_t quadratureRays = 0;  // rays integrating beam power where the throughput varies (throughput_quadrature.h)
+  uint64_t quadratureSubBeams = 0;  // sections deposited as that quadrature's sub-beams
   uint64_t beams = 0;          // beams rasterized: one per object path and light-image triangle, where
                                // merged edge refinement and weak-branch fans count one for the triangle they cover
   uint64_t coarseBeams = 0;    // of those, weak-branch beams over coarse fans (bake.weak_branch_throughput)

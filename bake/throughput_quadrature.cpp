@@ -15,17 +15,24 @@ const Rgb* sectionThroughput(const std::vector<LightPath>& paths, const SectionP
   return nullptr;
 }
 
-bool needsIntegration(const std::array<Rgb, 3>& corner, double share, const ThroughputQuadratureSettings& settings) {
+ThroughputIntegration needsIntegration(const std::array<Rgb, 3>& corner, double share,
+                                       const ThroughputQuadratureSettings& settings) {
   const double t0 = meanComponent(corner[0]), t1 = meanComponent(corner[1]), t2 = meanComponent(corner[2]);
   const double hi = std::max({t0, t1, t2}), lo = std::min({t0, t1, t2});
-  return (hi - lo) * share > settings.spread;
+  if ((hi - lo) * share > settings.spread) return ThroughputIntegration::SubBeams;
+  if (hi - lo > settings.relativeFloor && hi - lo > settings.relativeSpread * hi) return ThroughputIntegration::Power;
+  return ThroughputIntegration::None;
 }
 
 namespace {
 
-// One ray of the quadrature: its light-image coordinate and, per section, its throughput there.
+enum Outcome : uint8_t { Done, Deeper, Lacks };  // of a section at one split (Integrator::integrate)
+
+// One ray of the quadrature: its light-image coordinate, its paths and, per section, its
+// throughput there.
 struct Sample {
   Vec3 coordinate;
+  const std::vector<LightPath>* paths = nullptr;
   std::vector<Rgb> throughput;
   std::vector<uint8_t> has;  // whether the ray's tree has the section
 };
@@ -33,12 +40,27 @@ struct Sample {
 class Integrator {
  public:
   Integrator(const std::vector<SectionPrefix>& prefixes, const LightEmitter& emitter, const RayTracer& tracer,
-             const PathTraceSettings& trace, const ThroughputQuadratureSettings& settings, uint64_t& rays)
-      : prefixes_(prefixes), emitter_(emitter), tracer_(tracer), trace_(trace), settings_(settings), rays_(rays) {}
+             const PathTraceSettings& trace, const ThroughputQuadratureSettings& settings, uint64_t& rays,
+             ThroughputIntegral& out)
+      : prefixes_(prefixes), emitter_(emitter), tracer_(tracer), trace_(trace), settings_(settings), rays_(rays), out_(out) {
+    // The dispersed sections that differ only in their wavelength sample form one group.
+    group_.resize(prefixes.size());
+    groupOutcome_.assign(prefixes.size(), Done);
+    std::vector<std::pair<SectionPrefix, size_t>> groups;  // the wavelength-blind key, its first section
+    for (size_t i = 0; i < prefixes.size(); ++i) {
+      group_[i] = i;
+      if (prefixWavelength(prefixes[i]) < 0) continue;
+      SectionPrefix key = withWavelength(prefixes[i], 0);
+      const auto g = std::find_if(groups.begin(), groups.end(), [&](const auto& e) { return e.first == key; });
+      if (g != groups.end()) group_[i] = g->second;
+      else groups.emplace_back(std::move(key), i);
+    }
+  }
 
   const Sample& corner(const BeamCorner& c) {
     Sample& s = samples_.emplace_back();
     s.coordinate = c.coordinate;
+    s.paths = c.paths;
     fill(s, *c.paths);
     return s;
   }
@@ -46,19 +68,32 @@ class Integrator {
   const Sample& traced(const Vec3& coordinate) {
     Sample& s = samples_.emplace_back();
     s.coordinate = coordinate;
-    paths_.clear();
-    emitter_.trace(tracer_, coordinate, trace_, paths_);
+    out_.traced.push_back(std::make_unique<std::vector<LightPath>>());
+    emitter_.trace(tracer_, coordinate, trace_, *out_.traced.back());
     ++rays_;
-    fill(s, paths_);
+    s.paths = out_.traced.back().get();
+    fill(s, *s.paths);
     return s;
   }
 
   // The integral over triangle `tri` (measure `omega`) of each listed section, added to
-  // `result`; `estimate[j]` is the level above's estimate for section list[j] (its corner rule).
+  // out.power; `estimate[j]` is the level above's estimate for section list[j] (its corner rule).
+  // Below the first level (depth >= 1: the section's T was not linear over the whole triangle),
+  // the parts where the quadrature ends are kept as its sub-beams.
   void integrate(const std::array<const Sample*, 3>& tri, double omega, const std::vector<size_t>& list,
-                 const std::vector<Rgb>& estimate, const std::vector<double>& budget, int depth, std::vector<Rgb>& result) {
+                 const std::vector<Rgb>& estimate, const std::vector<double>& budget, int depth) {
+    std::vector<Rgb>& result = out_.power;
+    const bool keep = depth >= 1;
+    auto beamOf = [](const std::array<const Sample*, 3>& t, const Rgb& power) {
+      return QuadratureBeam{{BeamCorner{t[0]->coordinate, t[0]->paths}, BeamCorner{t[1]->coordinate, t[1]->paths},
+                             BeamCorner{t[2]->coordinate, t[2]->paths}},
+                            power};
+    };
     if (depth >= settings_.maxDepth) {
-      for (size_t j = 0; j < list.size(); ++j) result[list[j]] += estimate[j];
+      for (size_t j = 0; j < list.size(); ++j) {
+        result[list[j]] += estimate[j];
+        if (keep) out_.subBeams[list[j]].push_back(beamOf(tri, estimate[j]));
+      }
       return;
     }
     const Sample* a = tri[0];
@@ -72,28 +107,47 @@ class Integrator {
     std::array<double, 4> measure;
     for (int q = 0; q < 4; ++q)
       measure[q] = emitter_.measure(children[q][0]->coordinate, children[q][1]->coordinate, children[q][2]->coordinate);
+    // Each section's outcome here: a boundary inside (keep the estimate above), deeper, or done.
+    // A dispersed section's wavelengths decide together (the most refined outcome of any of them
+    // is theirs), so that their sub-beams are the same triangles, deposited as one spectrum.
+    std::vector<Outcome> outcome(list.size(), Done);
+    std::vector<std::array<Rgb, 4>> parts(list.size());
+    std::vector<Rgb> composites(list.size(), Rgb(0.0));
+    for (size_t j = 0; j < list.size(); ++j) {
+      const size_t i = list[j];
+      if (!m0->has[i] || !m1->has[i] || !m2->has[i]) {
+        outcome[j] = Lacks;
+        continue;
+      }
+      for (int q = 0; q < 4; ++q) {
+        const auto& t = children[q];
+        parts[j][q] = (t[0]->throughput[i] + t[1]->throughput[i] + t[2]->throughput[i]) * (measure[q] / 3.0);
+        composites[j] += parts[j][q];
+      }
+      const Rgb change = composites[j] - estimate[j];
+      const double largest = std::max({std::abs(change.r()), std::abs(change.g()), std::abs(change.b())});
+      if (largest > budget[i] && depth + 1 < settings_.maxDepth) outcome[j] = Deeper;
+    }
+    for (size_t j = 0; j < list.size(); ++j) groupOutcome_[group_[list[j]]] = std::max(groupOutcome_[group_[list[j]]], outcome[j]);
+    for (size_t j = 0; j < list.size(); ++j) outcome[j] = groupOutcome_[group_[list[j]]];
+    for (size_t j = 0; j < list.size(); ++j) groupOutcome_[group_[list[j]]] = Done;
     std::vector<size_t> deeper;
     std::array<std::vector<Rgb>, 4> childEstimate;
     for (size_t j = 0; j < list.size(); ++j) {
       const size_t i = list[j];
-      if (!m0->has[i] || !m1->has[i] || !m2->has[i]) {  // a boundary inside: keep the estimate above
+      if (outcome[j] == Lacks) {  // a boundary inside: keep the estimate above
         result[i] += estimate[j];
+        if (keep) out_.subBeams[i].push_back(beamOf(tri, estimate[j]));
         continue;
       }
-      std::array<Rgb, 4> part;
-      Rgb composite(0.0);
-      for (int q = 0; q < 4; ++q) {
-        const auto& t = children[q];
-        part[q] = (t[0]->throughput[i] + t[1]->throughput[i] + t[2]->throughput[i]) * (measure[q] / 3.0);
-        composite += part[q];
-      }
-      const Rgb change = composite - estimate[j];
-      const double largest = std::max({std::abs(change.r()), std::abs(change.g()), std::abs(change.b())});
-      if (largest > budget[i] && depth + 1 < settings_.maxDepth) {
+      const std::array<Rgb, 4>& part = parts[j];
+      const Rgb& composite = composites[j];
+      if (outcome[j] == Deeper) {
         deeper.push_back(i);
         for (int q = 0; q < 4; ++q) childEstimate[q].push_back(part[q]);
         continue;
       }
+      const Rgb change = composite - estimate[j];
       // Richardson: the corner rule's error is second order, a quarter per split. Held to the
       // range of the throughputs seen, so an extrapolation never leaves what T can be.
       Rgb extrapolated = composite + change / 3.0;
@@ -106,9 +160,14 @@ class Integrator {
         extrapolated[ch] = std::clamp(extrapolated[ch], lo * omega, hi * omega);
       }
       result[i] += extrapolated;
+      if (keep) {  // the four children, each with its part of the extrapolated integral
+        Rgb ratio(0.0);
+        for (int ch = 0; ch < 3; ++ch) ratio[ch] = composite[ch] > 0.0 ? extrapolated[ch] / composite[ch] : 0.0;
+        for (int q = 0; q < 4; ++q) out_.subBeams[i].push_back(beamOf(children[q], part[q] * ratio));
+      }
     }
     if (deeper.empty()) return;
-    for (int q = 0; q < 4; ++q) integrate(children[q], measure[q], deeper, childEstimate[q], budget, depth + 1, result);
+    for (int q = 0; q < 4; ++q) integrate(children[q], measure[q], deeper, childEstimate[q], budget, depth + 1);
   }
 
  private:
@@ -125,17 +184,22 @@ class Integrator {
   const PathTraceSettings& trace_;
   const ThroughputQuadratureSettings& settings_;
   uint64_t& rays_;
+  ThroughputIntegral& out_;
+  std::vector<size_t> group_;   // per section: the first section of its wavelengths' group
+  std::vector<Outcome> groupOutcome_;  // per group, while one split decides (Done between)
   std::deque<Sample> samples_;  // stable addresses
-  std::vector<LightPath> paths_;
 };
 
 }  // namespace
 
-std::vector<Rgb> integrateThroughput(const std::array<BeamCorner, 3>& v, const std::vector<SectionPrefix>& prefixes,
-                                     double imageMeasure, const LightEmitter& emitter, const RayTracer& tracer,
-                                     const PathTraceSettings& trace, const ThroughputQuadratureSettings& settings,
-                                     uint64_t& rays) {
-  Integrator integrator(prefixes, emitter, tracer, trace, settings, rays);
+ThroughputIntegral integrateThroughput(const std::array<BeamCorner, 3>& v, const std::vector<SectionPrefix>& prefixes,
+                                       double imageMeasure, const LightEmitter& emitter, const RayTracer& tracer,
+                                       const PathTraceSettings& trace, const ThroughputQuadratureSettings& settings,
+                                       uint64_t& rays) {
+  ThroughputIntegral out;
+  out.power.assign(prefixes.size(), Rgb(0.0));
+  out.subBeams.resize(prefixes.size());
+  Integrator integrator(prefixes, emitter, tracer, trace, settings, rays, out);
   const std::array<const Sample*, 3> tri = {&integrator.corner(v[0]), &integrator.corner(v[1]), &integrator.corner(v[2])};
   const double omega = emitter.measure(v[0].coordinate, v[1].coordinate, v[2].coordinate);
   std::vector<size_t> list;
@@ -147,9 +211,8 @@ std::vector<Rgb> integrateThroughput(const std::array<BeamCorner, 3>& v, const s
     estimate.push_back(q);
     budget[i] = settings.tolerance * maxComponent(q) * std::sqrt(imageMeasure / omega);
   }
-  std::vector<Rgb> result(prefixes.size(), Rgb(0.0));
-  integrator.integrate(tri, omega, list, estimate, budget, 0, result);
-  return result;
+  integrator.integrate(tri, omega, list, estimate, budget, 0);
+  return out;
 }
 
 }  // namespace caustic::bake

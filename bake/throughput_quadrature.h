@@ -25,6 +25,17 @@
 // A sample whose ray lacks the section's object path (a boundary inside the triangle that the
 // corners did not see) stops the refinement of that section there; it keeps its estimate from the
 // level above.
+//
+// Sub-beams (issue 31's spheres-1406211007, issue 28 item 1): the power of a section is only half
+// of it; where it sits inside the beam is the other. The section's rasterizer spreads it as the
+// corners' throughputs, linearly (section_raster.h), which is the integral's own model where T is
+// linear. Where the quadrature had to split below its first level (T far from linear over the
+// triangle: a grazing reflection with T from 1e-5 to 0.7 over one beam, a spot's cone edge), the
+// section is deposited as the sub-triangles where its quadrature ended instead, each a beam of
+// its own three traced rays carrying its part of the integral: the geometry and the flux follow
+// the rays there, as a refined light image would, and their parts add up to the same power. A
+// section whose quadrature ended at its first split keeps its one beam (its T is linear to the
+// tolerance).
 #pragma once
 #include "beam_geometry.h"
 #include "light_emitter.h"
@@ -35,6 +46,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace caustic::bake {
@@ -45,11 +57,23 @@ struct ThroughputQuadratureSettings {
   // rise, about spread^2 / 12 of the power where T is smooth), so weak branches, whose
   // throughput is small everywhere, are left to the corner rule.
   double spread = 0.02;
+  // Integrate it too, for its power only, where the corners' throughputs differ by more than
+  // relativeSpread of the largest and by more than relativeFloor: a weak branch whose corner
+  // rule is wrong by a large part of its own power though not of its triangle's (a grazing
+  // reflection off glass of index 1.0016, with T from 1e-5 to 0.02 over a beam: its corner mean
+  // was 2.6x the integral, and such beams were all that reached a part of the grid in issue 31's
+  // soak scene spheres-1406211007). Such sections keep their one beam: their power is what the
+  // corner rule gets wrong, their place inside the beam matters little against the strong
+  // branches' (glass_sphere's rel. L1 0.1272% with their sub-beams, 0.1255% without, at 4.1 M
+  // sections against 3.3 M).
+  double relativeSpread = 0.5;
+  double relativeFloor = 1e-4;
   // Refine a sub-triangle while the children's estimate differs from its own by more than this
   // fraction of the triangle's power (times sqrt(light-image triangle / triangle) for the
   // children of edge refinement, whose power is a small part of their light-image triangle's).
   double tolerance = 1e-2;
   int maxDepth = 4;  // splits in four below the triangle; 0: the corners' mean (no integration)
+  bool subBeams = true;  // deposit the sub-beams (false: the integral over the section's own beam)
 };
 
 // Which section of a beam's object path: nodes 0..k's codes (a prefix, adaptive_light_image.h).
@@ -59,13 +83,34 @@ using SectionPrefix = std::vector<uint32_t>;
 const Rgb* sectionThroughput(const std::vector<LightPath>& paths, const SectionPrefix& prefix);
 
 // Whether the corners' throughputs of a section spread enough to be integrated, on a triangle
-// that is `share` of its light-image triangle (edge refinement's children are parts of one).
-bool needsIntegration(const std::array<Rgb, 3>& corner, double share, const ThroughputQuadratureSettings& settings);
+// that is `share` of its light-image triangle (edge refinement's children are parts of one):
+// None (the corners' mean), Power (the integral, over the section's own beam) or SubBeams (the
+// integral, deposited as the quadrature's sub-beams where it is not linear).
+enum class ThroughputIntegration { None, Power, SubBeams };
+ThroughputIntegration needsIntegration(const std::array<Rgb, 3>& corner, double share,
+                                       const ThroughputQuadratureSettings& settings);
+
+// One part of a light-image triangle where a section's quadrature ended: its three rays (every one
+// has the section) and the integral of the section's start throughput over it.
+struct QuadratureBeam {
+  std::array<BeamCorner, 3> corners;
+  Rgb power{0.0};
+};
+
+// integrateThroughput's result, per section prefix: the integral over the whole triangle, and the
+// sub-beams it is deposited as (empty: the triangle's own beam). The sub-beams' corners point into
+// `traced`, which owns the quadrature's rays.
+struct ThroughputIntegral {
+  std::vector<Rgb> power;
+  std::vector<std::vector<QuadratureBeam>> subBeams;
+  std::vector<std::unique_ptr<std::vector<LightPath>>> traced;
+};
 
 // For each section prefix (every corner of v has it), the integral over light-image triangle v of
 // the section's start throughput, per band: measure (sr, or m^2 for a directional light) times
-// the mean throughput. `rays` counts the rays traced.
-std::vector<Rgb> integrateThroughput(const std::array<BeamCorner, 3>& v, const std::vector<SectionPrefix>& prefixes,
+// the mean throughput, and where it is not linear, the sub-beams that carry it (above). `rays`
+// counts the rays traced.
+ThroughputIntegral integrateThroughput(const std::array<BeamCorner, 3>& v, const std::vector<SectionPrefix>& prefixes,
                                      double imageMeasure, const LightEmitter& emitter, const RayTracer& tracer,
                                      const PathTraceSettings& trace, const ThroughputQuadratureSettings& settings,
                                      uint64_t& rays);

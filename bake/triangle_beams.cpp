@@ -24,6 +24,9 @@ constexpr double kEdgeRefineMinThroughput = 0.03;
 struct MergedSection {
   std::vector<uint32_t> prefix;
   Rgb power{0.0};
+  // Deposited already, as the sub-beams of its throughput quadrature (throughput_quadrature.h):
+  // never merged upward nor rasterized again; still coherent for the incoherent rays.
+  bool subBeams = false;
 };
 using MergedSections = std::vector<MergedSection>;
 
@@ -523,11 +526,12 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
     for (size_t c = 0; c < n; ++c)
       sectionsBelow.emplace_back(below[c].sections, &sectionCodes), beamsBelow.emplace_back(below[c].beams, &beamCodes);
     for (const MergedSection& m : below[0].sections) {
+      if (m.subBeams) continue;
       Rgb sum = m.power;
       bool everywhere = true;
       for (size_t c = 1; c < n && everywhere; ++c) {
         const MergedSection* mc = sectionsBelow[c].find(m.prefix);
-        if (mc) sum += mc->power;
+        if (mc && !mc->subBeams) sum += mc->power;
         else everywhere = false;
       }
       if (everywhere) merged.sections.push_back({m.prefix, sum});
@@ -543,11 +547,11 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
       if (!ctx.dispersion) {  // no dispersion: section by section, as always
         const CornerPaths childCorners(split.children[c]);
         for (const MergedSection& m : below[c].sections)
-          if (!mergedSections.find(m.prefix)) rasterizeMergedSection(split.children[c], childCorners, m, ctx, tally);
+          if (!m.subBeams && !mergedSections.find(m.prefix)) rasterizeMergedSection(split.children[c], childCorners, m, ctx, tally);
       } else {
         std::vector<const MergedSection*> own;
         for (const MergedSection& m : below[c].sections)
-          if (!mergedSections.find(m.prefix)) own.push_back(&m);
+          if (!m.subBeams && !mergedSections.find(m.prefix)) own.push_back(&m);
         rasterizeSections(split.children[c], own, ctx, tally);
       }
       for (const auto& q : below[c].beams)
@@ -563,6 +567,7 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
 
   std::vector<size_t> integrated;  // the sections whose power is integrated, and their prefixes
   std::vector<SectionPrefix> integratedPrefixes;
+  std::vector<uint8_t> integratedShape;  // whether it may become sub-beams
   // A leaf. The paths of one ray form a tree: paths that share an object-path prefix share its
   // sections (the chord inside a glass sphere is the prefix of both the refract-out and the
   // reflect-inside paths); each section is listed once.
@@ -598,22 +603,90 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
       std::vector<uint32_t> prefix(a.objectPath.begin(), a.objectPath.begin() + k + 1);
       if (listed(prefix)) continue;
       const Rgb scale = filter.coarse ? filter.scale(prefix) : Rgb(1.0);
-      if (!filter.coarse && ctx.quadrature.maxDepth > 0 &&
-          needsIntegration({a.nodes[k].throughput, b->nodes[k].throughput, c->nodes[k].throughput},
-                           solidAngle / imageMeasure, ctx.quadrature)) {
+      const ThroughputIntegration need =
+          filter.coarse || ctx.quadrature.maxDepth <= 0
+              ? ThroughputIntegration::None
+              : needsIntegration({a.nodes[k].throughput, b->nodes[k].throughput, c->nodes[k].throughput},
+                                 solidAngle / imageMeasure, ctx.quadrature);
+      if (need != ThroughputIntegration::None) {
         integrated.push_back(merged.sections.size());
         integratedPrefixes.push_back(prefix);
+        integratedShape.push_back(need == ThroughputIntegration::SubBeams && ctx.quadrature.subBeams);
       }
       merged.sections.push_back({std::move(prefix), (a.nodes[k].throughput + b->nodes[k].throughput + c->nodes[k].throughput) *
                                                (solidAngle / 3.0) * scale});
     }
   }
+  // A dispersed section's wavelengths are integrated together (throughput_quadrature.h), and
+  // become sub-beams together: one spectrum over each sub-beam (rasterizeSpectralSections).
+  if (ctx.dispersion && !integrated.empty()) {
+    std::vector<std::pair<std::vector<uint32_t>, uint8_t>> families;  // wavelength-blind key, shape
+    for (size_t n = 0; n < integrated.size(); ++n)
+      if (prefixWavelength(integratedPrefixes[n]) >= 0) {
+        std::vector<uint32_t> key = withWavelength(integratedPrefixes[n], 0);
+        auto f = std::find_if(families.begin(), families.end(), [&](const auto& e) { return e.first == key; });
+        if (f == families.end()) families.emplace_back(std::move(key), integratedShape[n]);
+        else f->second |= integratedShape[n];
+      }
+    if (!families.empty()) {
+      std::vector<uint8_t> isIntegrated(merged.sections.size(), 0);
+      for (size_t idx : integrated) isIntegrated[idx] = 1;
+      for (size_t idx = 0; idx < merged.sections.size(); ++idx) {
+        const std::vector<uint32_t>& prefix = merged.sections[idx].prefix;
+        if (prefixWavelength(prefix) < 0) continue;
+        const std::vector<uint32_t> key = withWavelength(prefix, 0);
+        const auto f = std::find_if(families.begin(), families.end(), [&](const auto& e) { return e.first == key; });
+        if (f == families.end()) continue;
+        if (!isIntegrated[idx]) integrated.push_back(idx), integratedPrefixes.push_back(prefix), integratedShape.push_back(0);
+      }
+      for (size_t n = 0; n < integrated.size(); ++n)
+        if (prefixWavelength(integratedPrefixes[n]) >= 0) {
+          const std::vector<uint32_t> key = withWavelength(integratedPrefixes[n], 0);
+          integratedShape[n] = std::find_if(families.begin(), families.end(), [&](const auto& e) { return e.first == key; })->second;
+        }
+    }
+  }
   // Beam power by integration where the throughput varies across the triangle
-  // (throughput_quadrature.h): the sections keep their rays, and carry I * integral of T.
+  // (throughput_quadrature.h): the sections carry I * integral of T, over their own rays where T
+  // is close to linear, as the quadrature's sub-beams where it is not.
   if (!integrated.empty()) {
-    const std::vector<Rgb> power = integrateThroughput(v, integratedPrefixes, imageMeasure, ctx.emitter, ctx.tracer,
-                                                       ctx.trace, ctx.quadrature, tally.quadratureRays);
-    for (size_t n = 0; n < integrated.size(); ++n) merged.sections[integrated[n]].power = power[n];
+    const ThroughputIntegral integral = integrateThroughput(v, integratedPrefixes, imageMeasure, ctx.emitter, ctx.tracer,
+                                                            ctx.trace, ctx.quadrature, tally.quadratureRays);
+    std::vector<uint8_t> done(integrated.size(), 0);
+    for (size_t n = 0; n < integrated.size(); ++n) {
+      MergedSection& m = merged.sections[integrated[n]];
+      m.power = integral.power[n];
+      if (done[n] || !integratedShape[n] || integral.subBeams[n].empty()) continue;
+      if (prefixWavelength(m.prefix) < 0 || !ctx.dispersion) {
+        m.subBeams = true;
+        for (const QuadratureBeam& sub : integral.subBeams[n]) {
+          const CornerPaths subCorners(sub.corners);
+          rasterizeMergedSection(sub.corners, subCorners, MergedSection{m.prefix, sub.power}, ctx, tally);
+          ++tally.subBeams;
+        }
+        continue;
+      }
+      // The wavelengths of a dispersed section: the same sub-beams (they were split together),
+      // each deposited as one spectrum.
+      const std::vector<uint32_t> key = withWavelength(m.prefix, 0);
+      std::vector<size_t> family;
+      for (size_t o = n; o < integrated.size(); ++o)
+        if (prefixWavelength(integratedPrefixes[o]) >= 0 && withWavelength(integratedPrefixes[o], 0) == key) family.push_back(o);
+      bool aligned = true;
+      for (size_t o : family) aligned = aligned && integral.subBeams[o].size() == integral.subBeams[n].size();
+      for (size_t o : family) done[o] = 1;
+      if (!aligned) continue;  // (not expected: the group decides every split together)
+      for (size_t o : family) merged.sections[integrated[o]].subBeams = true;
+      for (size_t j = 0; j < integral.subBeams[n].size(); ++j) {
+        const QuadratureBeam& sub = integral.subBeams[n][j];
+        std::vector<MergedSection> parts;
+        for (size_t o : family) parts.push_back({integratedPrefixes[o], integral.subBeams[o][j].power});
+        std::vector<const MergedSection*> list;
+        for (const MergedSection& part : parts) list.push_back(&part);
+        rasterizeSpectralSections(sub.corners, CornerPaths(sub.corners), list, ctx, tally);
+        ++tally.subBeams;
+      }
+    }
   }
   if (incoherentThroughput > 0.0 && edgeLevels != kSliver)
     depositIncoherentRays(v, corners, merged.sections, ctx, filter, solidAngle, tally);
@@ -632,10 +705,12 @@ void rasterizeTriangle(const std::array<BeamCorner, 3>& v, const TriangleContext
   const MergedBeams merged = refineTriangle(v, ctx, edgeLevels, filter, imageMeasure, tally);
   if (!ctx.dispersion) {  // no dispersion: section by section, as always
     const CornerPaths corners(v);
-    for (const MergedSection& m : merged.sections) rasterizeMergedSection(v, corners, m, ctx, tally);
+    for (const MergedSection& m : merged.sections)
+      if (!m.subBeams) rasterizeMergedSection(v, corners, m, ctx, tally);
   } else {
     std::vector<const MergedSection*> all;
-    for (const MergedSection& m : merged.sections) all.push_back(&m);
+    for (const MergedSection& m : merged.sections)
+      if (!m.subBeams) all.push_back(&m);
     rasterizeSections(v, all, ctx, tally);
   }
   tally.beams += merged.beams.size();

@@ -28,6 +28,7 @@ struct BeamTally {
   std::vector<double> incoherentPerLight;
   uint64_t triangles = 0, coarseTriangles = 0, tileRays = 0;  // of the light-image tiles
   uint64_t quadratureRays = 0;  // rays of the throughput quadrature (throughput_quadrature.h)
+  uint64_t subBeams = 0;        // sections deposited as the quadrature's sub-beams (there)
 
   void add(const BeamTally& o) {
     beams += o.beams;
@@ -44,6 +45,7 @@ struct BeamTally {
     coarseTriangles += o.coarseTriangles;
     tileRays += o.tileRays;
     quadratureRays += o.quadratureRays;
+    subBeams += o.subBeams;
   }
 };
 

@@ -28,6 +28,11 @@
 // at 32 + 4; the test also holds that the corners' mean is more than 3% high there, so it sees
 // what the integration fixes. The absorbing and clear bakes run at 32 + 4 too (they needed 32 + 6
 // with the corners' mean): measured +0.05%, +0.08%, +0.14% per band (absorbing).
+//
+// AbsorbingGlass.BlackGlassReflectionLandsWhereFresnelPutsIt: where that reflection lands, ring
+// by ring on the floor, against the same quadrature binned by each reflected ray's landing
+// radius; the power integration alone gets the total right and the place wrong, the quadrature's
+// sub-beams (throughput_quadrature.h) put it where the rays carrying it go.
 #include "bake/baker.h"
 #include "scene/optics.h"
 #include "scene/ray_tracer.h"
@@ -41,6 +46,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <vector>
 
 namespace caustic {
 namespace {
@@ -194,3 +200,76 @@ TEST(AbsorbingGlass, GltfVolumeExtensionMapsOneToOne) {
 
 }  // namespace
 }  // namespace caustic
+
+// The floor reflection's power in rings about the axis, against the quadrature above binned by
+// where each reflected ray meets the floor (the reflection lands in the annulus
+// r in [0.5, 3] m from rays within a few degrees of the silhouette, where the Fresnel
+// reflectance climbs from 0.04 to 1). The total power is right with the power integration alone;
+// where it lands is what the quadrature's sub-beams change (bake/throughput_quadrature.h): a
+// beam across that climb spreads its power over its footprint, the sub-beams put it near the
+// silhouette's rays that carry it.
+std::vector<double> quadratureReflectionRings(const std::vector<double>& edges) {
+  const double distance = kLightZ - kCentreZ, alphaMax = std::asin(kR / distance);
+  const int n = 200000;
+  const Vec3 light(0, 0, kLightZ), centre(0, 0, kCentreZ);
+  std::vector<double> rings(edges.size() - 1, 0.0);
+  for (int k = 0; k < n; ++k) {
+    const double alpha = alphaMax * (k + 0.5) / n;
+    const Vec3 d(std::sin(alpha), 0.0, -std::cos(alpha));
+    const Vec3 oc = light - centre;
+    const double b = oc.dot(d), c = oc.lengthSqr() - kR * kR, disc = b * b - c;
+    if (disc <= 0.0) continue;
+    const Vec3 p = light + d * (-b - std::sqrt(disc));
+    const DielectricSplit in = splitAtDielectric(d, normalized(p - centre), kIor);
+    if (!meetsFloor(p, in.reflected)) continue;
+    const Vec3 f = p + in.reflected * (-p.z() / in.reflected.z());
+    const double r = std::hypot(f.x(), f.y());
+    for (size_t i = 0; i + 1 < edges.size(); ++i)
+      if (r >= edges[i] && r < edges[i + 1]) rings[i] += in.reflectance * kI * 2.0 * M_PI * std::sin(alpha) * alphaMax / n;
+  }
+  return rings;
+}
+
+// The baked lightmap's power per ring (each texel by its centre's radius: u = 0.5 + 0.5 x / r,
+// v = 0.5 - 0.5 y / r on a disk, scene/surface_uv.h).
+std::vector<double> bakedReflectionRings(const Scene& s, bool subBeams, const std::vector<double>& edges) {
+  const RayTracer tracer(s);
+  bake::BakeOptions options;
+  options.quiet = true;
+  options.powerQuadrature.subBeams = subBeams;
+  const int w = 512;
+  options.lightmaps.push_back({"floor", "unused.exr", w, w});
+  const bake::BakeResult result = bake::bakeCaustics(s, tracer, options);
+  const std::vector<Rgb>& power = result.lightmaps.at(0).power;
+  std::vector<double> rings(edges.size() - 1, 0.0);
+  for (int j = 0; j < w; ++j)
+    for (int i = 0; i < w; ++i) {
+      const double x = (2.0 * (i + 0.5) / w - 1.0) * kFloorRadius, y = (2.0 * (j + 0.5) / w - 1.0) * kFloorRadius;
+      const double r = std::hypot(x, y);
+      for (size_t e = 0; e + 1 < edges.size(); ++e)
+        if (r >= edges[e] && r < edges[e + 1]) rings[e] += meanComponent(power[size_t(j) * w + i]);
+    }
+  return rings;
+}
+
+TEST(AbsorbingGlass, BlackGlassReflectionLandsWhereFresnelPutsIt) {
+  const Scene s = scene(true, Rgb(1e-6, 1e-6, 1e-6), 2);
+  const std::vector<double> edges = {0.0, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.9, 1.0, 1.5, 3.0};
+  const std::vector<double> expected = quadratureReflectionRings(edges);
+  const std::vector<double> withSubBeams = bakedReflectionRings(s, true, edges);
+  const std::vector<double> without = bakedReflectionRings(s, false, edges);
+  double total = 0.0, errorSub = 0.0, errorWithout = 0.0;
+  for (size_t i = 0; i < expected.size(); ++i) {
+    total += expected[i];
+    errorSub += std::abs(withSubBeams[i] - expected[i]);
+    errorWithout += std::abs(without[i] - expected[i]);
+  }
+  // Misplaced power (sum over rings of |baked - quadrature|, over the whole), measured at 32 + 2,
+  // 3, 4 levels: 2.7%, 2.1%, 1.9% with the sub-beams; 13.8%, 10.2%, 6.8% without. What stays
+  // with them is mostly the texel binning (0.012 m texels by their centres against 0.05 m rings
+  // where the density climbs steeply). Bounds: 4% with them, and more than 8% without (so the
+  // test sees what they change).
+  EXPECT_NEAR(total, 0.089787, 1e-5);
+  EXPECT_LT(errorSub / total, 0.04) << "misplaced with sub-beams";
+  EXPECT_GT(errorWithout / total, 0.08) << "misplaced without sub-beams";
+}
