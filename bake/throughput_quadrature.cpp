@@ -41,8 +41,11 @@ class Integrator {
  public:
   Integrator(const std::vector<SectionPrefix>& prefixes, const LightEmitter& emitter, const RayTracer& tracer,
              const PathTraceSettings& trace, const ThroughputQuadratureSettings& settings, uint64_t& rays,
-             ThroughputIntegral& out)
+             const std::vector<uint8_t>& powerOnly, ThroughputIntegral& out)
       : prefixes_(prefixes), emitter_(emitter), tracer_(tracer), trace_(trace), settings_(settings), rays_(rays), out_(out) {
+    depthLimit_.resize(prefixes.size());
+    for (size_t i = 0; i < prefixes.size(); ++i)
+      depthLimit_[i] = i < powerOnly.size() && powerOnly[i] ? std::min(settings.maxDepth, settings.powerOnlyDepth) : settings.maxDepth;
     // The dispersed sections that differ only in their wavelength sample form one group.
     group_.resize(prefixes.size());
     groupOutcome_.assign(prefixes.size(), Done);
@@ -126,7 +129,7 @@ class Integrator {
       }
       const Rgb change = composites[j] - estimate[j];
       const double largest = std::max({std::abs(change.r()), std::abs(change.g()), std::abs(change.b())});
-      if (largest > budget[i] && depth + 1 < settings_.maxDepth) outcome[j] = Deeper;
+      if (largest > budget[i] && depth + 1 < depthLimit_[i]) outcome[j] = Deeper;
     }
     for (size_t j = 0; j < list.size(); ++j) groupOutcome_[group_[list[j]]] = std::max(groupOutcome_[group_[list[j]]], outcome[j]);
     for (size_t j = 0; j < list.size(); ++j) outcome[j] = groupOutcome_[group_[list[j]]];
@@ -185,6 +188,7 @@ class Integrator {
   const ThroughputQuadratureSettings& settings_;
   uint64_t& rays_;
   ThroughputIntegral& out_;
+  std::vector<int> depthLimit_;  // per section: the splits it may take
   std::vector<size_t> group_;   // per section: the first section of its wavelengths' group
   std::vector<Outcome> groupOutcome_;  // per group, while one split decides (Done between)
   std::deque<Sample> samples_;  // stable addresses
@@ -195,11 +199,11 @@ class Integrator {
 ThroughputIntegral integrateThroughput(const std::array<BeamCorner, 3>& v, const std::vector<SectionPrefix>& prefixes,
                                        double imageMeasure, const LightEmitter& emitter, const RayTracer& tracer,
                                        const PathTraceSettings& trace, const ThroughputQuadratureSettings& settings,
-                                       uint64_t& rays) {
+                                       const std::vector<uint8_t>& powerOnly, uint64_t& rays) {
   ThroughputIntegral out;
   out.power.assign(prefixes.size(), Rgb(0.0));
   out.subBeams.resize(prefixes.size());
-  Integrator integrator(prefixes, emitter, tracer, trace, settings, rays, out);
+  Integrator integrator(prefixes, emitter, tracer, trace, settings, rays, powerOnly, out);
   const std::array<const Sample*, 3> tri = {&integrator.corner(v[0]), &integrator.corner(v[1]), &integrator.corner(v[2])};
   const double omega = emitter.measure(v[0].coordinate, v[1].coordinate, v[2].coordinate);
   std::vector<size_t> list;

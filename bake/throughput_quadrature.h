@@ -68,6 +68,14 @@ struct ThroughputQuadratureSettings {
   // sections against 3.3 M).
   double relativeSpread = 0.5;
   double relativeFloor = 1e-4;
+  // Such power-only sections take at most this many splits, and only on triangles whose rays
+  // hold at most powerOnlyMaxPaths paths: in nested dispersive glass nearly every triangle holds
+  // one of its hundreds of weak branches whose T varies by half, and each quadrature ray traces
+  // all of them (the stress suite's nested_glass index 15: 5.1 s without the rule; with it, 24.5 s
+  // at full depth (119,106 quadrature rays), 16.9 s at one split (31,482); with the path bound
+  // 5.2 s). spheres-1406211007's P3: 1.13 at full depth, 1.25 at one split, 1.14 at two.
+  int powerOnlyDepth = 2;
+  int powerOnlyMaxPaths = 8;
   // Refine a sub-triangle while the children's estimate differs from its own by more than this
   // fraction of the triangle's power (times sqrt(light-image triangle / triangle) for the
   // children of edge refinement, whose power is a small part of their light-image triangle's).
@@ -108,11 +116,12 @@ struct ThroughputIntegral {
 
 // For each section prefix (every corner of v has it), the integral over light-image triangle v of
 // the section's start throughput, per band: measure (sr, or m^2 for a directional light) times
-// the mean throughput, and where it is not linear, the sub-beams that carry it (above). `rays`
-// counts the rays traced.
+// the mean throughput, and where it is not linear, the sub-beams that carry it (above).
+// `powerOnly[i]`: section i is integrated for its power only (ThroughputIntegration::Power), to at
+// most settings.powerOnlyDepth splits. `rays` counts the rays traced.
 ThroughputIntegral integrateThroughput(const std::array<BeamCorner, 3>& v, const std::vector<SectionPrefix>& prefixes,
                                      double imageMeasure, const LightEmitter& emitter, const RayTracer& tracer,
                                      const PathTraceSettings& trace, const ThroughputQuadratureSettings& settings,
-                                     uint64_t& rays);
+                                     const std::vector<uint8_t>& powerOnly, uint64_t& rays);
 
 }  // namespace caustic::bake

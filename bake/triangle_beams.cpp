@@ -568,6 +568,16 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
   std::vector<size_t> integrated;  // the sections whose power is integrated, and their prefixes
   std::vector<SectionPrefix> integratedPrefixes;
   std::vector<uint8_t> integratedShape;  // whether it may become sub-beams
+  std::vector<uint8_t> integratedPowerOnly;  // whether it is integrated for its power only
+  // The power-only integration of weak branches (throughput_quadrature.h) where a quadrature ray
+  // is cheap: its rays trace every path of the tree, hundreds in nested glass. Paths are counted
+  // as if the light had one wavelength (those of the first sample), so that glass that splits the
+  // rays without dispersing them bakes as the same glass unsplit.
+  auto blindPaths = [](const std::vector<LightPath>& paths) {
+    return size_t(std::count_if(paths.begin(), paths.end(), [](const LightPath& p) { return prefixWavelength(p.objectPath) <= 0; }));
+  };
+  const bool powerOnlyAffordable =
+      std::max({blindPaths(*v[0].paths), blindPaths(*v[1].paths), blindPaths(*v[2].paths)}) <= size_t(ctx.quadrature.powerOnlyMaxPaths);
   // A leaf. The paths of one ray form a tree: paths that share an object-path prefix share its
   // sections (the chord inside a glass sphere is the prefix of both the refract-out and the
   // reflect-inside paths); each section is listed once.
@@ -603,15 +613,17 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
       std::vector<uint32_t> prefix(a.objectPath.begin(), a.objectPath.begin() + k + 1);
       if (listed(prefix)) continue;
       const Rgb scale = filter.coarse ? filter.scale(prefix) : Rgb(1.0);
-      const ThroughputIntegration need =
+      ThroughputIntegration need =
           filter.coarse || ctx.quadrature.maxDepth <= 0
               ? ThroughputIntegration::None
               : needsIntegration({a.nodes[k].throughput, b->nodes[k].throughput, c->nodes[k].throughput},
                                  solidAngle / imageMeasure, ctx.quadrature);
+      if (need == ThroughputIntegration::Power && !powerOnlyAffordable) need = ThroughputIntegration::None;
       if (need != ThroughputIntegration::None) {
         integrated.push_back(merged.sections.size());
         integratedPrefixes.push_back(prefix);
         integratedShape.push_back(need == ThroughputIntegration::SubBeams && ctx.quadrature.subBeams);
+        integratedPowerOnly.push_back(need == ThroughputIntegration::Power);
       }
       merged.sections.push_back({std::move(prefix), (a.nodes[k].throughput + b->nodes[k].throughput + c->nodes[k].throughput) *
                                                (solidAngle / 3.0) * scale});
@@ -637,7 +649,9 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
         const std::vector<uint32_t> key = withWavelength(prefix, 0);
         const auto f = std::find_if(families.begin(), families.end(), [&](const auto& e) { return e.first == key; });
         if (f == families.end()) continue;
-        if (!isIntegrated[idx]) integrated.push_back(idx), integratedPrefixes.push_back(prefix), integratedShape.push_back(0);
+        if (!isIntegrated[idx])
+          integrated.push_back(idx), integratedPrefixes.push_back(prefix), integratedShape.push_back(0),
+              integratedPowerOnly.push_back(0);
       }
       for (size_t n = 0; n < integrated.size(); ++n)
         if (prefixWavelength(integratedPrefixes[n]) >= 0) {
@@ -651,7 +665,8 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
   // is close to linear, as the quadrature's sub-beams where it is not.
   if (!integrated.empty()) {
     const ThroughputIntegral integral = integrateThroughput(v, integratedPrefixes, imageMeasure, ctx.emitter, ctx.tracer,
-                                                            ctx.trace, ctx.quadrature, tally.quadratureRays);
+                                                            ctx.trace, ctx.quadrature, integratedPowerOnly,
+                                                            tally.quadratureRays);
     std::vector<uint8_t> done(integrated.size(), 0);
     for (size_t n = 0; n < integrated.size(); ++n) {
       MergedSection& m = merged.sections[integrated[n]];
