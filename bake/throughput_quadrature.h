@@ -19,8 +19,9 @@
 // the composite rule plus its Richardson correction, (4 Q_children - Q_parent) / 3, which is exact
 // for T quadratic in the light-image coordinate (the corner-mean rule's error is second order and
 // falls by 4 per split). So the rays concentrate along the curve of the light image where T is
-// not smooth: their count grows as 1/h there, not 1/h^2. The geometry of the beam (its three
-// rays, its flux model) is unchanged: only the power it carries is integrated.
+// not smooth: their count grows as 1/h there, not 1/h^2. Where T is close to linear the beam
+// keeps its three rays and only the power it carries is integrated; elsewhere it becomes the
+// quadrature's sub-beams (below).
 //
 // A sample whose ray lacks the section's object path (a boundary inside the triangle that the
 // corners did not see) stops the refinement of that section there; it keeps its estimate from the
