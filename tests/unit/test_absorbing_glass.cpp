@@ -84,12 +84,12 @@ double exitDistance(const Vec3& o, const Vec3& d) {
   return -b + std::sqrt(std::max(0.0, b * b - c));
 }
 
-Rgb quadratureFloorPower(bool absorbing, const Rgb& colour = kColour) {
-  const Rgb sigma = absorbing ? Rgb(-std::log(colour.r()), -std::log(colour.g()), -std::log(colour.b())) / kDistance : Rgb(0.0);
+// The midpoint rule over the angle alpha from the light's axis on n intervals: for each ray that
+// meets the sphere, f(entry point, the split there, I 2 pi sin(alpha) d alpha).
+template <class F>
+void forEachSphereEntry(int n, F&& f) {
   const double distance = kLightZ - kCentreZ, alphaMax = std::asin(kR / distance);
-  const int n = 20000;
   const Vec3 light(0, 0, kLightZ), centre(0, 0, kCentreZ);
-  Rgb power(0.0);
   for (int k = 0; k < n; ++k) {
     const double alpha = alphaMax * (k + 0.5) / n;
     const Vec3 d(std::sin(alpha), 0.0, -std::cos(alpha));
@@ -98,8 +98,15 @@ Rgb quadratureFloorPower(bool absorbing, const Rgb& colour = kColour) {
     const double b = oc.dot(d), c = oc.lengthSqr() - kR * kR, disc = b * b - c;
     if (disc <= 0.0) continue;
     const Vec3 p = light + d * (-b - std::sqrt(disc));
-    const Vec3 nrm = normalized(p - centre);
-    const DielectricSplit in = splitAtDielectric(d, nrm, kIor);
+    f(p, splitAtDielectric(d, normalized(p - centre), kIor), kI * 2.0 * M_PI * std::sin(alpha) * alphaMax / n);
+  }
+}
+
+Rgb quadratureFloorPower(bool absorbing, const Rgb& colour = kColour) {
+  const Rgb sigma = absorbing ? Rgb(-std::log(colour.r()), -std::log(colour.g()), -std::log(colour.b())) / kDistance : Rgb(0.0);
+  const Vec3 centre(0, 0, kCentreZ);
+  Rgb power(0.0);
+  forEachSphereEntry(20000, [&](const Vec3& p, const DielectricSplit& in, double weight) {
     Rgb reaching(0.0);
     if (meetsFloor(p, in.reflected)) reaching += Rgb(in.reflectance);
     if (in.refracted) {
@@ -112,8 +119,8 @@ Rgb quadratureFloorPower(bool absorbing, const Rgb& colour = kColour) {
         reaching += Rgb(tt * std::exp(-sigma.r() * chord), tt * std::exp(-sigma.g() * chord), tt * std::exp(-sigma.b() * chord));
       }
     }
-    power += reaching * (kI * 2.0 * M_PI * std::sin(alpha) * alphaMax / n);
-  }
+    power += reaching * weight;
+  });
   return power;
 }
 
@@ -209,24 +216,14 @@ TEST(AbsorbingGlass, GltfVolumeExtensionMapsOneToOne) {
 // beam across that climb spreads its power over its footprint, the sub-beams put it near the
 // silhouette's rays that carry it.
 std::vector<double> quadratureReflectionRings(const std::vector<double>& edges) {
-  const double distance = kLightZ - kCentreZ, alphaMax = std::asin(kR / distance);
-  const int n = 200000;
-  const Vec3 light(0, 0, kLightZ), centre(0, 0, kCentreZ);
   std::vector<double> rings(edges.size() - 1, 0.0);
-  for (int k = 0; k < n; ++k) {
-    const double alpha = alphaMax * (k + 0.5) / n;
-    const Vec3 d(std::sin(alpha), 0.0, -std::cos(alpha));
-    const Vec3 oc = light - centre;
-    const double b = oc.dot(d), c = oc.lengthSqr() - kR * kR, disc = b * b - c;
-    if (disc <= 0.0) continue;
-    const Vec3 p = light + d * (-b - std::sqrt(disc));
-    const DielectricSplit in = splitAtDielectric(d, normalized(p - centre), kIor);
-    if (!meetsFloor(p, in.reflected)) continue;
+  forEachSphereEntry(200000, [&](const Vec3& p, const DielectricSplit& in, double weight) {
+    if (!meetsFloor(p, in.reflected)) return;
     const Vec3 f = p + in.reflected * (-p.z() / in.reflected.z());
     const double r = std::hypot(f.x(), f.y());
     for (size_t i = 0; i + 1 < edges.size(); ++i)
-      if (r >= edges[i] && r < edges[i + 1]) rings[i] += in.reflectance * kI * 2.0 * M_PI * std::sin(alpha) * alphaMax / n;
-  }
+      if (r >= edges[i] && r < edges[i + 1]) rings[i] += in.reflectance * weight;
+  });
   return rings;
 }
 
