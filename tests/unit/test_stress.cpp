@@ -1,6 +1,6 @@
 // Stress suite (issue part 5): seeded random scenes, many of them cheap, written as scene JSON and
 // read back through parseScene (so the loader, its transforms and the OBJ reader are exercised
-// too), then baked twice (1 thread and 2 threads).
+// too), then baked twice (1 thread and 2 threads; once, with 2 threads, under AddressSanitizer).
 //
 // Scene families (one TEST each; every family also spans the scene scales): random spheres,
 // ellipsoids, boxes and OBJ meshes of random sizes, positions and IORs in [1.0001, 3]; mirrors
@@ -52,8 +52,9 @@
 //         of Phi * length over the sections it rasterized: the rasterizer may not put more into
 //         the voxels than the sections carry (works for small objects too, where P3 is skipped).
 //  * determinism: the 1-thread and 2-thread bakes are compared voxel by voxel (same active
-//    voxels, same bits). Bit equality is required (kRequireBitIdentical). Each family prints a
-//    summary line (scenes, bit-identical count, largest ratio to each bound, seconds).
+//    voxels, same bits; not under AddressSanitizer, kCompareThreadCounts). Bit equality is
+//    required (kRequireBitIdentical). Each family prints a summary line (scenes, bit-identical
+//    count, largest ratio to each bound, seconds).
 //
 // Seeds (issue 31, tools/soak): scene i of a family (i = 0, 1, ...) uses seed seedBase * 1000 + i
 // for i < 1000 and seedBase * 10^9 + i above (seedFor), so every family's scenes are distinct.
@@ -135,7 +136,12 @@ constexpr uint64_t kMinContributingSamples = 200;
 // mean of its three rays' lengths, exact for narrow beams but not for wide ones (light image 8)
 // cut by the grid boundary or converging; observed up to 1.31. A 2x double deposition fails.
 constexpr double kSectionSlack = 1.5;
-// Determinism across thread counts: bit equality is what the baker promises.
+// Determinism across thread counts: bit equality is what the baker promises. Checked in the
+// Release suite (24 scenes per family) and by tools/soak; under AddressSanitizer each scene is
+// baked once, with 2 threads (the concurrent code is what ASan should see), since the second bake
+// adds no memory-safety coverage and was half of the sanitizer stage's stress time (issue 31, CI
+// within 40 minutes: StressScenes.LightInsideGlass 312 s of ASan test time at stop 43).
+constexpr bool kCompareThreadCounts = !CAUSTIC_STRESS_SANITIZED;
 constexpr bool kRequireBitIdentical = true;
 // Used only if kRequireBitIdentical is false: relative to the voxel's fluence.
 constexpr double kThreadRelTol = 1e-5;
@@ -1092,16 +1098,20 @@ void runCase(const FamilyInfo& family, uint64_t index, const fs::path& dir, Summ
     const RayTracer tracer(scene);
     bake::BakeOptions options;
     options.quiet = true;
-    options.threads = 1;
+    options.threads = kCompareThreadCounts ? 1 : 2;
     one = bake::bakeCaustics(scene, tracer, options);
-    options.threads = 2;
-    two = bake::bakeCaustics(scene, tracer, options);
+    if (kCompareThreadCounts) {
+      options.threads = 2;
+      two = bake::bakeCaustics(scene, tracer, options);
+    }
     summary.bakeSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - tBake).count();
     ++summary.baked;
 
     // Grids.
     ASSERT_TRUE(one.fluence && one.fluenceRgb && one.flux);
-    ASSERT_TRUE(two.fluence && two.fluenceRgb && two.flux);
+    if (kCompareThreadCounts) {
+      ASSERT_TRUE(two.fluence && two.fluenceRgb && two.flux);
+    }
     const GridSums sums = checkGrids(one, where);
     const bake::BakeStats& st = one.stats;
     const double h = st.voxelSize;
@@ -1201,6 +1211,7 @@ void runCase(const FamilyInfo& family, uint64_t index, const fs::path& dir, Summ
     }
 
     // Determinism: 1 thread against 2 threads.
+    if (!kCompareThreadCounts) return;
     const auto dPhi = compareGrids(*one.fluence, *two.fluence, *one.fluence);
     const auto dRgb = compareGrids(*one.fluenceRgb, *two.fluenceRgb, *one.fluence);
     const auto dFlux = compareGrids(*one.flux, *two.flux, *one.fluence);
@@ -1250,9 +1261,13 @@ void runFamily(const FamilyInfo& family) {
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::ostringstream line;
   line << "stress " << family.name << ": " << summary.scenes << " scenes, " << summary.baked << " baked, "
-       << summary.rejectedAsDocumented << " rejected as documented; 1 vs 2 threads bit-identical in "
-       << summary.bitIdentical << "/" << summary.baked << " (max relative difference " << summary.maxThreadRelDiff
-       << "); max ratios P1 " << summary.maxP1 << ", P2 " << summary.maxP2 << ", P3 " << summary.maxP3
+       << summary.rejectedAsDocumented << " rejected as documented; ";
+  if (kCompareThreadCounts)
+    line << "1 vs 2 threads bit-identical in " << summary.bitIdentical << "/" << summary.baked << " (max relative difference "
+         << summary.maxThreadRelDiff << ")";
+  else
+    line << "threads not compared (sanitizer build)";
+  line << "; max ratios P1 " << summary.maxP1 << ", P2 " << summary.maxP2 << ", P3 " << summary.maxP3
        << " (checked in " << summary.p3Checked << "; full-volume bake/MC in [" << summary.minP3Full << ", "
        << summary.maxP3Full << "]), P4 " << summary.maxP4 << " (full-volume min " << summary.minP4Full << ")";
   if (summary.minEnclosed < 1.0) line << "; enclosed light min " << summary.minEnclosed;
