@@ -46,18 +46,8 @@ class Integrator {
     depthLimit_.resize(prefixes.size());
     for (size_t i = 0; i < prefixes.size(); ++i)
       depthLimit_[i] = i < powerOnly.size() && powerOnly[i] ? std::min(settings.maxDepth, settings.powerOnlyDepth) : settings.maxDepth;
-    // The dispersed sections that differ only in their wavelength sample form one group.
-    group_.resize(prefixes.size());
+    group_ = wavelengthFamilies(prefixes);
     groupOutcome_.assign(prefixes.size(), Done);
-    std::vector<std::pair<SectionPrefix, size_t>> groups;  // the wavelength-blind key, its first section
-    for (size_t i = 0; i < prefixes.size(); ++i) {
-      group_[i] = i;
-      if (prefixWavelength(prefixes[i]) < 0) continue;
-      SectionPrefix key = withWavelength(prefixes[i], 0);
-      const auto g = std::find_if(groups.begin(), groups.end(), [&](const auto& e) { return e.first == key; });
-      if (g != groups.end()) group_[i] = g->second;
-      else groups.emplace_back(std::move(key), i);
-    }
   }
 
   const Sample& corner(const BeamCorner& c) {
@@ -189,7 +179,7 @@ class Integrator {
   uint64_t& rays_;
   ThroughputIntegral& out_;
   std::vector<int> depthLimit_;  // per section: the splits it may take
-  std::vector<size_t> group_;   // per section: the first section of its wavelengths' group
+  std::vector<size_t> group_;   // per section: the first section of its wavelengths' family
   std::vector<Outcome> groupOutcome_;  // per group, while one split decides (Done between)
   std::deque<Sample> samples_;  // stable addresses
 };

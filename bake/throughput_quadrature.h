@@ -48,6 +48,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <utility>
 #include <vector>
 
 namespace caustic::bake {
@@ -98,6 +99,30 @@ const Rgb* sectionThroughput(const std::vector<LightPath>& paths, const SectionP
 enum class ThroughputIntegration { None, Power, SubBeams };
 ThroughputIntegration needsIntegration(const std::array<Rgb, 3>& corner, double share,
                                        const ThroughputQuadratureSettings& settings);
+
+// The dispersed sections that differ only in their wavelength sample form one family (they are
+// integrated, split and deposited together): family[i] is the index of the first prefix of i's
+// family, i itself for a prefix without a wavelength and for the first of each family.
+// prefixOf(i) gives prefix i of `count`.
+template <class PrefixOf>
+std::vector<size_t> wavelengthFamilies(size_t count, PrefixOf prefixOf) {
+  std::vector<size_t> family(count);
+  std::vector<std::pair<SectionPrefix, size_t>> firsts;  // the wavelength-blind key, its first section
+  for (size_t i = 0; i < count; ++i) {
+    family[i] = i;
+    const SectionPrefix& prefix = prefixOf(i);
+    if (prefixWavelength(prefix) < 0) continue;
+    SectionPrefix key = withWavelength(prefix, 0);
+    size_t f = 0;
+    while (f < firsts.size() && firsts[f].first != key) ++f;
+    if (f < firsts.size()) family[i] = firsts[f].second;
+    else firsts.emplace_back(std::move(key), i);
+  }
+  return family;
+}
+inline std::vector<size_t> wavelengthFamilies(const std::vector<SectionPrefix>& prefixes) {
+  return wavelengthFamilies(prefixes.size(), [&](size_t i) -> const SectionPrefix& { return prefixes[i]; });
+}
 
 // One part of a light-image triangle where a section's quadrature ended: its three rays (every one
 // has the section) and the integral of the section's start throughput over it.

@@ -631,34 +631,23 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
   }
   // A dispersed section's wavelengths are integrated together (throughput_quadrature.h), and
   // become sub-beams together: one spectrum over each sub-beam (rasterizeSpectralSections).
+  std::vector<size_t> familyOf;  // per merged section: the first section of its wavelengths' family
   if (ctx.dispersion && !integrated.empty()) {
-    std::vector<std::pair<std::vector<uint32_t>, uint8_t>> families;  // wavelength-blind key, shape
-    for (size_t n = 0; n < integrated.size(); ++n)
-      if (prefixWavelength(integratedPrefixes[n]) >= 0) {
-        std::vector<uint32_t> key = withWavelength(integratedPrefixes[n], 0);
-        auto f = std::find_if(families.begin(), families.end(), [&](const auto& e) { return e.first == key; });
-        if (f == families.end()) families.emplace_back(std::move(key), integratedShape[n]);
-        else f->second |= integratedShape[n];
-      }
-    if (!families.empty()) {
-      std::vector<uint8_t> isIntegrated(merged.sections.size(), 0);
-      for (size_t idx : integrated) isIntegrated[idx] = 1;
-      for (size_t idx = 0; idx < merged.sections.size(); ++idx) {
-        const std::vector<uint32_t>& prefix = merged.sections[idx].prefix;
-        if (prefixWavelength(prefix) < 0) continue;
-        const std::vector<uint32_t> key = withWavelength(prefix, 0);
-        const auto f = std::find_if(families.begin(), families.end(), [&](const auto& e) { return e.first == key; });
-        if (f == families.end()) continue;
-        if (!isIntegrated[idx])
-          integrated.push_back(idx), integratedPrefixes.push_back(prefix), integratedShape.push_back(0),
-              integratedPowerOnly.push_back(0);
-      }
-      for (size_t n = 0; n < integrated.size(); ++n)
-        if (prefixWavelength(integratedPrefixes[n]) >= 0) {
-          const std::vector<uint32_t> key = withWavelength(integratedPrefixes[n], 0);
-          integratedShape[n] = std::find_if(families.begin(), families.end(), [&](const auto& e) { return e.first == key; })->second;
-        }
+    familyOf = wavelengthFamilies(merged.sections.size(), [&](size_t i) -> const SectionPrefix& { return merged.sections[i].prefix; });
+    std::vector<uint8_t> isIntegrated(merged.sections.size(), 0), familyIntegrated(merged.sections.size(), 0),
+        familyShape(merged.sections.size(), 0);
+    for (size_t n = 0; n < integrated.size(); ++n) {
+      isIntegrated[integrated[n]] = 1;
+      familyIntegrated[familyOf[integrated[n]]] = 1;
+      familyShape[familyOf[integrated[n]]] |= integratedShape[n];
     }
+    for (size_t idx = 0; idx < merged.sections.size(); ++idx) {
+      const std::vector<uint32_t>& prefix = merged.sections[idx].prefix;
+      if (prefixWavelength(prefix) < 0 || !familyIntegrated[familyOf[idx]] || isIntegrated[idx]) continue;
+      integrated.push_back(idx), integratedPrefixes.push_back(prefix), integratedShape.push_back(0), integratedPowerOnly.push_back(0);
+    }
+    for (size_t n = 0; n < integrated.size(); ++n)
+      if (prefixWavelength(integratedPrefixes[n]) >= 0) integratedShape[n] = familyShape[familyOf[integrated[n]]];
   }
   // Beam power by integration where the throughput varies across the triangle
   // (throughput_quadrature.h): the sections carry I * integral of T, over their own rays where T
@@ -683,10 +672,9 @@ MergedBeams refineTriangle(const std::array<BeamCorner, 3>& v, const TriangleCon
       }
       // The wavelengths of a dispersed section: the same sub-beams (they were split together),
       // each deposited as one spectrum.
-      const std::vector<uint32_t> key = withWavelength(m.prefix, 0);
       std::vector<size_t> family;
       for (size_t o = n; o < integrated.size(); ++o)
-        if (prefixWavelength(integratedPrefixes[o]) >= 0 && withWavelength(integratedPrefixes[o], 0) == key) family.push_back(o);
+        if (prefixWavelength(integratedPrefixes[o]) >= 0 && familyOf[integrated[o]] == familyOf[integrated[n]]) family.push_back(o);
       bool aligned = true;
       for (size_t o : family) aligned = aligned && integral.subBeams[o].size() == integral.subBeams[n].size();
       for (size_t o : family) done[o] = 1;
