@@ -47,6 +47,25 @@ double attenuatedTrackLengthPower(const Rgb& power, const Vec3& a, const Vec3& b
   return meanComponent(power * l);
 }
 
+// The length of the part [t0, t1] of segment a -> b, per band each metre weighted by exp(-sigma_t
+// s) where the segment is in a homogeneous medium (m).
+Rgb attenuatedSegmentLength(const Vec3& a, const Vec3& b, const Rgb& extinction, double t0, double t1) {
+  if (!(t1 > t0)) return Rgb(0.0);
+  const double length = (b - a).length();
+  if (extinction == Rgb(0.0)) return Rgb((t1 - t0) * length);
+  return attenuatedLength(extinction, t0 * length, t1 * length);
+}
+
+// The mean over a triangle of the product of two functions linear in the barycentrics with corner
+// values p_i and l_i (per band, then the band mean): (sum_i p_i l_i + sum_i p_i sum_j l_j) / 12.
+// The corners' mean of the products is off by the covariance of p and l over the triangle
+// (TrackLengthSink::clippedBeamlets says where that was the whole answer).
+double meanOfLinearProduct(const std::array<Rgb, 3>& p, const std::array<Rgb, 3>& l) {
+  const Rgb products = p[0] * l[0] + p[1] * l[1] + p[2] * l[2];
+  const Rgb cross = (p[0] + p[1] + p[2]) * (l[0] + l[1] + l[2]);
+  return meanComponent(products + cross) / 12.0;
+}
+
 // The same for the part inside the box.
 double attenuatedTrackLengthPower(const Rgb& power, const Vec3& a, const Vec3& b, const Rgb& extinction, const Bounds& box,
                                   const OpticalDepthTable* depth) {
@@ -68,8 +87,8 @@ TrackLengthSink::Beamlet TrackLengthSink::beamlet(const SectionGeometry& g, cons
   Rgb t(0.0);
   for (int r = 0; r < 3; ++r) a += g.start[r] * bary[r], e += g.end[r] * bary[r], t += g.throughput[r] * bary[r];
   if (sliced.sliced()) sliced.segment(bary, a, e);  // the rasterizer's beamlet (section_raster.h)
-  Beamlet out{bary, clipToBox(a, e, box), 0.0};
-  out.powerLength = attenuatedTrackLengthPower(iOmega / 3.0 * t, a, e, g.extinction, out.clip.t0, out.clip.t1, nullptr);
+  Beamlet out{bary, clipToBox(a, e, box), 0.0, iOmega / 3.0 * t};
+  out.powerLength = attenuatedTrackLengthPower(out.power, a, e, g.extinction, out.clip.t0, out.clip.t1, nullptr);
   return out;
 }
 
@@ -82,11 +101,21 @@ TrackLengthSink::Beamlet TrackLengthSink::beamlet(const SectionGeometry& g, cons
 // integral at 1.6-1.8x the rays' mean).
 double TrackLengthSink::clippedBeamlets(const SectionGeometry& g, const SlicedBeamlets& sliced, const Rgb& iOmega,
                                         const std::array<Beamlet, 3>& c, double share, int depth, const Bounds& box) const {
-  if ((c[0].clip.sameAs(c[1].clip) && c[0].clip.sameAs(c[2].clip)) || depth == kMaxClipDepth)
-    return share * (c[0].powerLength + c[1].powerLength + c[2].powerLength);
+  const bool same = c[0].clip.sameAs(c[1].clip) && c[0].clip.sameAs(c[2].clip);
+  const bool equalPower = c[0].power == c[1].power && c[0].power == c[2].power;
+  if ((same && equalPower) || depth == kMaxClipDepth) return share * (c[0].powerLength + c[1].powerLength + c[2].powerLength);
   const Beamlet m01 = beamlet(g, sliced, iOmega, (c[0].bary + c[1].bary) * 0.5, box),
                 m12 = beamlet(g, sliced, iOmega, (c[1].bary + c[2].bary) * 0.5, box),
                 m20 = beamlet(g, sliced, iOmega, (c[2].bary + c[0].bary) * 0.5, box);
+  // The powers differ across the triangle and its beamlets meet the box through the same faces:
+  // power and clipped length are then both about linear in the barycentrics and their product
+  // quadratic, which the edge-midpoint rule integrates exactly (the corners' mean of the products
+  // misses their covariance, the whole answer where they are anti-correlated: a beam whose bright
+  // ray leaves the box at once while its dark rays run on inside, tools/soak's
+  // light_on_surface-8600000477, the tally at 1/13 of the voxels' integral on one section). Where
+  // a midpoint meets the box otherwise, the triangle is split.
+  if (same && c[0].clip.sameAs(m01.clip) && c[0].clip.sameAs(m12.clip) && c[0].clip.sameAs(m20.clip))
+    return share * (m01.powerLength + m12.powerLength + m20.powerLength);
   const double quarter = share * 0.25;
   return clippedBeamlets(g, sliced, iOmega, {c[0], m01, m20}, quarter, depth + 1, box) +
          clippedBeamlets(g, sliced, iOmega, {m01, c[1], m12}, quarter, depth + 1, box) +
@@ -144,10 +173,21 @@ void TrackLengthSink::add(const Section& s) {
     // the sliced corner beamlets of a planar-capped section (a cap a ray grazes, whose corners'
     // sliced beamlets differ, is rare; the mean of the rays stands for it there).
     if (inside) {
-      double corners = 0.0;
-      for (int r = 0; r < 3; ++r)
-        corners += attenuatedTrackLengthPower(s.iOmega / 3.0 * g.throughput[r], g.start[r], g.end[r], g.extinction, 0.0, 1.0, nullptr);
-      sum_ += corners;
+      if (g.throughput[0] == g.throughput[1] && g.throughput[0] == g.throughput[2]) {
+        double corners = 0.0;
+        for (int r = 0; r < 3; ++r)
+          corners += attenuatedTrackLengthPower(s.iOmega / 3.0 * g.throughput[r], g.start[r], g.end[r], g.extinction, 0.0, 1.0, nullptr);
+        sum_ += corners;
+        return;
+      }
+      // The rays' powers differ (a spot's falloff, Fresnel across the beam): the mean of the
+      // product of power and length, both linear across the beam (meanOfLinearProduct).
+      std::array<Rgb, 3> power, length;
+      for (int r = 0; r < 3; ++r) {
+        power[size_t(r)] = s.iOmega / 3.0 * g.throughput[r];
+        length[size_t(r)] = attenuatedSegmentLength(g.start[r], g.end[r], g.extinction, 0.0, 1.0);
+      }
+      sum_ += 3.0 * meanOfLinearProduct(power, length);
       return;
     }
     const SlicedBeamlets sliced(g);

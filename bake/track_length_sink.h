@@ -47,6 +47,7 @@ class TrackLengthSink final : public SectionSink {
     Vec3 bary;
     BoxClip clip;
     double powerLength = 0.0;  // W m inside the box
+    Rgb power{0.0};            // W per band: a third of the section's power at bary
   };
   // The world box of the grid a section or segment in `region` carrying `branchThroughput` goes to.
   const Bounds& boxFor(double branchThroughput, const MediumProperties& region) const;

@@ -145,7 +145,9 @@ TEST(SectionRaster, WideFansHoldTheirBeamletsTrackLengthOnSeededRandomFans) {
     // the slices the caps cut are normalized by a quadrature over the uncut triangle).
     EXPECT_LE(std::abs(voxels - quadrature), 0.45 * quadrature + 0.005 * whole)
         << "voxels " << voxels << " W m, beamlets " << quadrature << " W m of " << whole << " W m";
-    EXPECT_NEAR(tally.powerTimesLength() / quadrature, 1.0, 0.1) << "tally " << tally.powerTimesLength() << " W m";
+    // The tally within 5% of the beamlets (worst 2.5% over these 200 fans with the edge-midpoint
+    // rule of TrackLengthSink::clippedBeamlets; the corners' mean it replaced reached 9.99%).
+    EXPECT_NEAR(tally.powerTimesLength() / quadrature, 1.0, 0.05) << "tally " << tally.powerTimesLength() << " W m";
     EXPECT_LE(voxels, 1.5 * tally.powerTimesLength()) << "tally " << tally.powerTimesLength() << " W m (the stress suite's P4)";
     if (std::abs(voxels / quadrature - 1.0) < 0.1) ++within10;
     ++crossing;
@@ -228,4 +230,58 @@ TEST(SectionRaster, ClearSectionSpreadsItsPowerAsItsRaysThroughputs) {
   EXPECT_NEAR(cut / weighted, 1.0, 0.01) << "voxels " << cut << " W m, T-weighted beamlets " << weighted << ", uniform " << uniform;
   EXPECT_GT(std::abs(uniform / weighted - 1.0), 0.3) << "the check cannot tell the spreads apart";
   EXPECT_NEAR(tally / weighted, 1.0, 0.02) << "tally " << tally << " W m";
+}
+
+// The track-length tally of a section whose bright ray leaves the grid's box at once while its
+// dark rays run on inside (tools/soak's light_on_surface-8600000477, scaled by 1000: a spot's beam
+// leaving a glass box's side for the floor, T = (0, 0, 1), the box's floor 0.009 below the bright
+// ray's start and 0.2 below the others'). Every corner beamlet meets the box through the same
+// faces, so the tally took the corners' mean of power times clipped length: 1/13 of the beamlets'
+// integral (the bright corner's length is 0.01, the dark ones' 0.3; the product peaks between).
+// Checked against an independent 300^2 quadrature of the sliced beamlets (bake::SlicedBeamlets,
+// clipped here by slabs), 0.18198 W m: the voxels within 2% (measured 0.18401, +1.1%: the slices
+// the box's floor cuts) and the tally within 2% (measured 0.18008, -1.0%: the edge-midpoint rule
+// is exact for the product of two linear functions, and the clipped length is linear only to first
+// order); the corners' mean gives 0.0146.
+TEST(SectionRaster, TallyFollowsABeamWhoseBrightRayLeavesTheBoxFirst) {
+  openvdb::initialize();
+  const double h = 0.31;
+  bake::SectionGeometry sec;
+  sec.start = {Vec3(0.523522, 0.23085, -0.88013), Vec3(0.523522, 0.0351127, -0.88013), Vec3(0.523522, 0.0351127, -1.07587)};
+  sec.end = {Vec3(4.29097, 3.5282, -4.17748), Vec3(4.29104, 2.86141, -4.17748), Vec3(3.62434, 2.36132, -4.17748)};
+  sec.throughput = {Rgb(0.0), Rgb(0.0), Rgb(1.0)};
+  const Rgb iOmega(3.0);  // 1 W
+  bake::RasterGrid grid;
+  grid.voxelSize = h;
+  grid.indexBounds = openvdb::CoordBBox(openvdb::Coord(-11, -4, -3), openvdb::Coord(4, 16, 15));
+  grid.worldBox = Bounds{Vec3(-11.5 * h, -4.5 * h, -3.5 * h), Vec3(4.5 * h, 16.5 * h, 15.5 * h)};
+  bake::GridAccumulator acc;
+  bake::RasterCounters counters;
+  bake::rasterizeSection(sec, iOmega, grid, acc, counters);
+  double voxels = 0.0;
+  const bake::AccumulatedGrids g = acc.toGrids(false);
+  for (auto it = g.fluence->cbeginValueOn(); it; ++it) voxels += double(*it);
+  voxels *= h * h * h;
+
+  const bake::SlicedBeamlets sliced(sec);
+  ASSERT_TRUE(sliced.sliced());
+  const int n = 300;
+  double beamlets = 0.0, corners = 0.0;
+  bake::forEachSubdivisionCentroid(n, [&](double b0, double b1, double b2) {
+    Vec3 s, e;
+    sliced.segment(Vec3(b0, b1, b2), s, e);
+    beamlets += 3.0 * b2 / (double(n) * n) * lengthInBox(s, e, grid.worldBox);  // T(b) / mean(T) = 3 b2
+  });
+  for (int i = 0; i < 3; ++i) corners += sec.throughput[size_t(i)].r() * lengthInBox(sec.start[size_t(i)], sec.end[size_t(i)], grid.worldBox);
+  bake::Section section;
+  section.geometry = sec;
+  section.iOmega = iOmega;
+  bake::TrackLengthSink tally(grid.worldBox, nullptr);
+  tally.add(section);
+  const double t = tally.powerTimesLength();
+  EXPECT_GT(beamlets, 5.0 * corners) << "the case no longer tells the corners' mean from the beamlets";
+  EXPECT_NEAR(voxels / beamlets, 1.0, 0.02) << "voxels " << voxels << " W m, beamlets " << beamlets;
+  EXPECT_NEAR(t / beamlets, 1.0, 0.02) << "tally " << t << " W m, beamlets " << beamlets << ", corners' mean " << corners;
+  EXPECT_LE(voxels, 1.5 * t);
+  std::printf("bright ray out first: beamlets %.5g W m, voxels %.5g, tally %.5g, corners' mean %.5g\n", beamlets, voxels, t, corners);
 }
