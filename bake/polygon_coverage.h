@@ -67,12 +67,13 @@ inline double areaAndCentroid(const Polygon2& p, Point2& centroid) {
   return 0.5 * std::abs(a2);
 }
 
-// Keeps the part of `in` where a*x + b*y <= c.
+// Keeps the part of `in` where a*x + b*y <= c. (The edges are visited in order, p = v[i] and
+// q = v[i + 1], the last one back to v[0], without an integer remainder per vertex.)
 inline void clipHalfPlane(const Polygon2& in, double a, double b, double c, Polygon2& out) {
   out.n = 0;
   for (int i = 0; i < in.n; ++i) {
     const Point2& p = in.v[i];
-    const Point2& q = in.v[(i + 1) % in.n];
+    const Point2& q = in.v[i + 1 < in.n ? i + 1 : 0];
     const double dp = a * p.x + b * p.y - c, dq = a * q.x + b * q.y - c;
     if (dp <= 0.0) out.add(p);
     if ((dp < 0.0 && dq > 0.0) || (dp > 0.0 && dq < 0.0)) {
@@ -82,21 +83,23 @@ inline void clipHalfPlane(const Polygon2& in, double a, double b, double c, Poly
   }
 }
 
-// Keeps the part with coordinate `axis` (0: x, 1: y) >= lo (keepAbove) or <= hi; the crossing
-// points get that coordinate exactly, so neighbouring pixels share their clipped edges bit for bit.
-inline void clipAxis(const Polygon2& in, int axis, double bound, bool keepAbove, Polygon2& out) {
+// Keeps the part with coordinate kAxis (0: x, 1: y) >= bound (kKeepAbove) or <= bound; the
+// crossing points get that coordinate exactly, so neighbouring pixels share their clipped edges bit
+// for bit. (Axis and side are template parameters: this is the rasterizer's innermost loop.)
+template <int kAxis, bool kKeepAbove>
+inline void clipAxis(const Polygon2& in, double bound, Polygon2& out) {
   out.n = 0;
-  auto coord = [axis](const Point2& p) { return axis == 0 ? p.x : p.y; };
+  auto coord = [](const Point2& p) { return kAxis == 0 ? p.x : p.y; };
   for (int i = 0; i < in.n; ++i) {
     const Point2& p = in.v[i];
-    const Point2& q = in.v[(i + 1) % in.n];
-    const double dp = keepAbove ? bound - coord(p) : coord(p) - bound;
-    const double dq = keepAbove ? bound - coord(q) : coord(q) - bound;
+    const Point2& q = in.v[i + 1 < in.n ? i + 1 : 0];
+    const double dp = kKeepAbove ? bound - coord(p) : coord(p) - bound;
+    const double dq = kKeepAbove ? bound - coord(q) : coord(q) - bound;
     if (dp <= 0.0) out.add(p);
     if ((dp < 0.0 && dq > 0.0) || (dp > 0.0 && dq < 0.0)) {
       const double t = dp / (dp - dq);
       Point2 x{p.x + t * (q.x - p.x), p.y + t * (q.y - p.y)};
-      (axis == 0 ? x.x : x.y) = bound;
+      (kAxis == 0 ? x.x : x.y) = bound;
       out.add(x);
     }
   }
@@ -125,8 +128,8 @@ void forEachPixelCoverage(const Polygon2& poly, int iLo, int iHi, int jLo, int j
   }
   Polygon2 tmp, row, cell, cell2;
   for (int j = j0; j <= j1; ++j) {
-    clipAxis(poly, 1, double(j), true, tmp);
-    clipAxis(tmp, 1, double(j + 1), false, row);
+    clipAxis<1, true>(poly, double(j), tmp);
+    clipAxis<1, false>(tmp, double(j + 1), row);
     if (row.n < 3) continue;
     double xMin = row.v[0].x, xMax = xMin;
     // The chords at the row's bottom and top edges: where the polygon spans the whole row, the
@@ -145,8 +148,8 @@ void forEachPixelCoverage(const Polygon2& poly, int iLo, int iHi, int jLo, int j
         visit(i, j, 1.0, Point2{i + 0.5, j + 0.5});
         continue;
       }
-      clipAxis(row, 0, double(i), true, cell);
-      clipAxis(cell, 0, double(i + 1), false, cell2);
+      clipAxis<0, true>(row, double(i), cell);
+      clipAxis<0, false>(cell, double(i + 1), cell2);
       Point2 c;
       const double area = areaAndCentroid(cell2, c);
       if (area > 0.0) visit(i, j, area, c);
