@@ -69,6 +69,17 @@ Vec3 atAngle(const Vec3& axis, double angle, std::mt19937_64& rng) {
   return axis * std::cos(angle) + side * std::sin(angle);
 }
 
+// sum(E) h^3 of one section rasterized alone (W m).
+double rasterizedIntegral(const bake::SectionGeometry& sec, const Rgb& iOmega, const bake::RasterGrid& grid) {
+  bake::GridAccumulator acc;
+  bake::RasterCounters counters;
+  bake::rasterizeSection(sec, iOmega, grid, acc, counters);
+  double voxels = 0.0;
+  const bake::AccumulatedGrids g = acc.toGrids(false);
+  for (auto it = g.fluence->cbeginValueOn(); it; ++it) voxels += double(*it);
+  return voxels * grid.voxelSize * grid.voxelSize * grid.voxelSize;
+}
+
 }  // namespace
 
 TEST(SectionRaster, WideFansHoldTheirBeamletsTrackLengthOnSeededRandomFans) {
@@ -97,13 +108,7 @@ TEST(SectionRaster, WideFansHoldTheirBeamletsTrackLengthOnSeededRandomFans) {
       sec.throughput[i] = Rgb(0.2 + 0.8 * u(rng));
     }
     const Rgb iOmega(1.0);
-    bake::GridAccumulator acc;
-    bake::RasterCounters counters;
-    bake::rasterizeSection(sec, iOmega, grid, acc, counters);
-    double voxels = 0.0;
-    const bake::AccumulatedGrids g = acc.toGrids(false);
-    for (auto it = g.fluence->cbeginValueOn(); it; ++it) voxels += double(*it);
-    voxels *= h * h * h;
+    const double voxels = rasterizedIntegral(sec, iOmega, grid);
     ASSERT_TRUE(std::isfinite(voxels));
 
     // The beamlets, independently: the power of the cell around each barycentric grid point
@@ -255,13 +260,7 @@ TEST(SectionRaster, TallyFollowsABeamWhoseBrightRayLeavesTheBoxFirst) {
   grid.voxelSize = h;
   grid.indexBounds = openvdb::CoordBBox(openvdb::Coord(-11, -4, -3), openvdb::Coord(4, 16, 15));
   grid.worldBox = Bounds{Vec3(-11.5 * h, -4.5 * h, -3.5 * h), Vec3(4.5 * h, 16.5 * h, 15.5 * h)};
-  bake::GridAccumulator acc;
-  bake::RasterCounters counters;
-  bake::rasterizeSection(sec, iOmega, grid, acc, counters);
-  double voxels = 0.0;
-  const bake::AccumulatedGrids g = acc.toGrids(false);
-  for (auto it = g.fluence->cbeginValueOn(); it; ++it) voxels += double(*it);
-  voxels *= h * h * h;
+  const double voxels = rasterizedIntegral(sec, iOmega, grid);
 
   const bake::SlicedBeamlets sliced(sec);
   ASSERT_TRUE(sliced.sliced());
