@@ -241,4 +241,9 @@ void ExactGridSum::addGridPair(int channel, const openvdb::Int64Grid& hi, const 
   }
 }
 
+size_t ExactGridSum::blockBytes() {
+  // The block, its unique_ptr and the hash map's node (key, pointer, next pointer, hash) and bucket.
+  return sizeof(Block) + sizeof(openvdb::Coord) + 4 * sizeof(void*);
+}
+
 }  // namespace caustic::bake

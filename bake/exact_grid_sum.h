@@ -75,6 +75,8 @@ class ExactGridSum {
   void addGrids(const std::string& prefix, ReadGrid&& readGrid);
 
   size_t blockCount() const { return blocks_.size(); }
+  // The memory one block holds (its sums, task counts and masks, and its map entry), bytes.
+  static size_t blockBytes();
   uint64_t activeVoxelCount() const;  // voxels holding sums (fluence_rgb, flux)
   const FixedPointScale& scale() const { return scale_; }
 

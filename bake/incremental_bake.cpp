@@ -77,6 +77,23 @@ struct TileRecord {
   RasterCounters counters;
 };
 
+// How many blocks of tile sums a frame keeps for the next one (which then takes those tiles'
+// deposits out without rasterizing them again on this frame's scene): kKeptSumsPerGridBlock
+// times the blocks of the grid's own sums, and at most kKeptSumsShareOfLimit of
+// bake.memory_limit_gib. The tiles a moving object touches are where the light image is refined,
+// and their beams spread over much of the grid: on glass_bead_moving.gltf (tools/bench --size
+// temporal) the ~40 tiles a frame traces hold 6x the grid's 2,178 blocks, so a budget of the
+// grid's own size (before) kept 7 of them and rasterized the other 30-37 a second time, half of
+// the frame's time.
+constexpr size_t kKeptSumsPerGridBlock = 8;
+constexpr double kKeptSumsShareOfLimit = 0.25;
+size_t keptSumsBudget(size_t gridBlocks, double memoryLimitGiB) {
+  size_t budget = kKeptSumsPerGridBlock * gridBlocks;
+  if (memoryLimitGiB > 0.0)
+    budget = std::min(budget, size_t(kKeptSumsShareOfLimit * memoryLimitGiB * double(1ull << 30) / double(ExactGridSum::blockBytes())));
+  return budget;
+}
+
 }  // namespace
 
 struct IncrementalBaker::Frame {
@@ -238,7 +255,7 @@ BakeResult IncrementalBaker::bake(std::shared_ptr<const Scene> scenePtr, const B
   for (const Work& w : work) tracedTiles += w.task.has_value();
 
   VolumeSink volume(plan, next->scale);
-  const size_t keepBlocks = reuse ? prev->sums.blockCount() : 0;  // (below)
+  const size_t keepBlocks = reuse ? keptSumsBudget(prev->sums.blockCount(), scene.bake.memoryLimitGiB) : 0;  // (below)
   if (reuse) volume.startFrom(std::move(prev->sums), prev->counters);
   const size_t lightCount = scene.lights.size();
 
@@ -250,8 +267,8 @@ BakeResult IncrementalBaker::bake(std::shared_ptr<const Scene> scenePtr, const B
     VolumeSink* volume = nullptr;    // of them
     TileRecord* record = nullptr;
   };
-  // The tiles' sums kept for the next frame, at most as many blocks as the grid's own sums hold
-  // (the rest is traced again on this frame's scene when the next frame needs it out).
+  // The tiles' sums kept for the next frame, within keptSumsBudget (the rest is traced again on
+  // this frame's scene when the next frame needs it out).
   size_t keptBlocks = 0;
   // A tile rasterized into sinks of its own (the full bake's emptyCopy of its SinkSet: the volume
   // and the track length); returns its volume sink.

@@ -28,8 +28,9 @@
 //
 // Memory: the previous frame's scene, tracer and light images, the exact sums of the grids (as a
 // still bake holds them before its grids are made), per tile its footprint (24 bytes a ray
-// segment) and tally, and the sums of the tiles the last frame traced. Nothing grows
-// from frame to frame.
+// segment) and tally, and the sums of the tiles the last frame traced (at most 8 times the grid's
+// sums, and at most a quarter of bake.memory_limit_gib: incremental_bake.cpp, keptSumsBudget).
+// Nothing grows from frame to frame.
 #pragma once
 #include "baker.h"
 
