@@ -89,8 +89,9 @@ constexpr size_t kKeptSumsPerGridBlock = 8;
 constexpr double kKeptSumsShareOfLimit = 0.25;
 size_t keptSumsBudget(size_t gridBlocks, double memoryLimitGiB) {
   size_t budget = kKeptSumsPerGridBlock * gridBlocks;
-  if (memoryLimitGiB > 0.0)
-    budget = std::min(budget, size_t(kKeptSumsShareOfLimit * memoryLimitGiB * double(1ull << 30) / double(ExactGridSum::blockBytes())));
+  // (Compared in double before the conversion: the scene may give any limit > 0, 1e300 included.)
+  const double fit = kKeptSumsShareOfLimit * memoryLimitGiB * double(1ull << 30) / double(ExactGridSum::blockBytes());
+  if (memoryLimitGiB > 0.0 && fit < double(budget)) budget = size_t(fit);
   return budget;
 }
 
